@@ -1,0 +1,72 @@
+cmake_minimum_required(VERSION 3.25)
+project(hida VERSION 0.1.0 LANGUAGES C CXX)
+
+# HIDA: an assistive 3D scene-understanding daemon for a belt-worn depth camera.
+# One static library per module (src/<module>), executables on top (src/apps). Modules are
+# discovered, so adding one means adding src/<module>/CMakeLists.txt and nothing else here.
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+
+option(HIDA_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(HIDA_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
+set(HIDA_SANITIZE "" CACHE STRING "Sanitizers to build with: '', 'address;undefined' or 'thread'")
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_C_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+# Portable code only: hot loops pick AVX2/AVX-512 at run time (function-level target attributes),
+# so nothing here may add -march=native.
+add_compile_options(-Wall -Wextra -Wno-psabi)
+if(HIDA_SANITIZE)
+  string(REPLACE ";" "," _san "${HIDA_SANITIZE}")
+  add_compile_options(-fsanitize=${_san} -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=${_san})
+endif()
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(GNUInstallDirs)
+
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(PkgConfig REQUIRED)
+
+# Absolute path of the shared data folder (tests and benchmarks read it, never copy it).
+get_filename_component(HIDA_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" ABSOLUTE)
+set(HIDA_SOURCE_DIR "${CMAKE_CURRENT_SOURCE_DIR}")
+
+include(HidaModule)
+
+if(HIDA_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+endif()
+
+set(HIDA_MODULES core sim sensor tracking nn perception guidance voice daemon)
+foreach(m IN LISTS HIDA_MODULES)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/${m}/CMakeLists.txt)
+    add_subdirectory(src/${m})
+  endif()
+endforeach()
+add_subdirectory(src/apps)
+
+if(HIDA_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()
+
+install(FILES config/hida.yaml DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/hida)
+install(DIRECTORY models/ DESTINATION ${CMAKE_INSTALL_DATADIR}/hida/models
+        FILES_MATCHING PATTERN "*.safetensors" PATTERN "*.md")

@@ -1,0 +1,55 @@
+# Helpers shared by every module's CMakeLists.txt.
+
+# hida_add_module(<name> SOURCES ... [PUBLIC_LIBS ...] [PRIVATE_LIBS ...])
+# Defines static library hida_<name>, public include dir include/, alias hida::<name>.
+function(hida_add_module name)
+  cmake_parse_arguments(A "" "" "SOURCES;PUBLIC_LIBS;PRIVATE_LIBS" ${ARGN})
+  add_library(hida_${name} STATIC ${A_SOURCES})
+  add_library(hida::${name} ALIAS hida_${name})
+  target_include_directories(hida_${name} PUBLIC ${HIDA_SOURCE_DIR}/include
+                                          PRIVATE ${HIDA_SOURCE_DIR}/src)
+  target_link_libraries(hida_${name} PUBLIC ${A_PUBLIC_LIBS} PRIVATE ${A_PRIVATE_LIBS})
+endfunction()
+
+# hida_add_command(<name> SOURCES ... LIBS ...)
+# Adds `hida <name>` to the offline tool. The sources define
+#   const hida::cli::Command hida_command_<name> = {...};
+# The registry in src/apps/hida is generated from every command registered this way.
+function(hida_add_command name)
+  cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
+  add_library(hida_cmd_${name} OBJECT ${A_SOURCES})
+  target_include_directories(hida_cmd_${name} PRIVATE ${HIDA_SOURCE_DIR}/src)
+  target_link_libraries(hida_cmd_${name} PUBLIC hida::core CLI11::CLI11 ${A_LIBS})
+  set_property(GLOBAL APPEND PROPERTY HIDA_COMMANDS ${name})
+endfunction()
+
+# hida_add_test(<name> SOURCES ... LIBS ... [LABELS ...] [TIMEOUT s])
+# One GoogleTest executable, registered with CTest per test case. Tests find the shared data
+# through the HIDA_SHARED_DIR compile definition and write under the build tree.
+function(hida_add_test name)
+  cmake_parse_arguments(A "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${A_SOURCES})
+  target_link_libraries(${name} PRIVATE ${A_LIBS} GTest::gtest GTest::gtest_main GTest::gmock)
+  target_include_directories(${name} PRIVATE ${HIDA_SOURCE_DIR}/src ${HIDA_SOURCE_DIR}/tests)
+  target_compile_definitions(${name} PRIVATE
+    HIDA_SHARED_DIR="${HIDA_SHARED_DIR}" HIDA_SOURCE_DIR="${HIDA_SOURCE_DIR}"
+    HIDA_TEST_TMP="${CMAKE_BINARY_DIR}/test-tmp/${name}")
+  if(NOT A_TIMEOUT)
+    set(A_TIMEOUT 300)
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+    PROPERTIES LABELS "${A_LABELS}" TIMEOUT ${A_TIMEOUT})
+endfunction()
+
+# hida_add_bench(<area> SOURCES ... LIBS ...)
+# Adds `hida bench <area>`. The sources define
+#   const hida::cli::Command hida_bench_<area> = {"<area>", "<summary>", &run};
+function(hida_add_bench area)
+  cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
+  add_library(hida_bench_${area} OBJECT ${A_SOURCES})
+  target_include_directories(hida_bench_${area} PRIVATE ${HIDA_SOURCE_DIR}/src)
+  target_link_libraries(hida_bench_${area} PUBLIC hida::core CLI11::CLI11 ${A_LIBS})
+  target_compile_definitions(hida_bench_${area} PRIVATE
+    HIDA_SHARED_DIR="${HIDA_SHARED_DIR}" HIDA_SOURCE_DIR="${HIDA_SOURCE_DIR}")
+  set_property(GLOBAL APPEND PROPERTY HIDA_BENCHES ${area})
+endfunction()

@@ -1,0 +1,53 @@
+# HIDA configuration. Every key is listed with its default; remove a key to keep the default.
+# Unknown keys and bad values stop the daemon with a message that names them.
+
+sensor:
+  source: auto                 # "auto" = first RealSense camera found; or a recording path (TUM folder, .bag, .sens)
+  width: 640                   # depth mode requested from the camera (L515: 640x480 or 1024x768)
+  height: 480                  # (its height)
+  fps: 30                      # frames per second requested
+  ring_capacity: 8             # frames buffered between sensor and tracking threads; oldest dropped when full
+  stall_timeout_s: 1.0         # no frame for this long = stalled stream, reported and reconnected
+  reconnect_max_s: 5.0         # longest wait between reconnect attempts (back-off doubles up to this)
+  disable_free_fall_detection: true  # a belt-worn L515 must not shut its laser when the wearer steps
+
+tracking:
+  pyramid_levels: 3            # coarse-to-fine levels of the ICP image pyramid
+  icp_iterations: 12           # Gauss-Newton iterations per pyramid level
+  max_depth_m: 6.0             # returns farther than this are not used for tracking
+  keyframe_translation_m: 0.10 # new keyframe after this much motion ...
+  keyframe_rotation_deg: 12.0  # ... or this much rotation
+  map_voxel_m: 0.02            # voxel size of the fused map handed to perception
+  loss_timeout_s: 0.5          # tracking loss is reported within this time
+
+perception:
+  model: models/hida-ddunet-s.safetensors  # network weights; relative paths are from the install's data dir
+  max_points: 200000           # map points kept after even downsampling
+  voxel_m: 0.02                # network voxel size (PointGroup: 2 cm)
+  threads: 0                   # inference threads; 0 = one per core
+
+guidance:
+  range_m: 2.0                 # obstacle-avoidance range ("set range 3 meters" changes it)
+  body_width_m: 0.6            # narrowest gap worth suggesting
+  ankle_height_m: 0.10         # obstacles are what lies between these heights above the floor
+  head_height_m: 1.90          # (upper bound of that band)
+  wording: clock               # clock ("two o'clock") or relative ("ahead", "slightly left", ...)
+  verbosity: normal            # brief | normal | detailed
+
+voice:
+  wake_phrase: hida            # keyword that starts listening for a command
+  wake_threshold: 1.0e-20      # keyword-spotting threshold (lower = more sensitive)
+  capture_device: default      # ALSA device of the headset microphone
+  playback_device: default     # ALSA device of the bone-conduction headset
+  button_device: ""            # /dev/input/event* of the headset's play/pause key; "" = none
+  volume: 1.0                  # speech volume (0..2)
+  speech_rate_wpm: 175         # speaking rate, words per minute
+  listen_timeout_s: 5.0        # how long to wait for a command after the wake word
+
+daemon:
+  state_dir: /var/lib/hida     # saved scans (systemd's StateDirectory)
+  control_socket: /run/hida/control.sock  # hidactl's Unix socket
+  scan_duration_s: 20.0        # a scan ends after this long, or when coverage is complete
+  max_saved_scans: 20          # oldest saved scans are deleted beyond this count ...
+  max_saved_scans_mb: 500      # ... or this total size
+  log_level: warning           # error | warning | notice | info | debug

@@ -1,0 +1,22 @@
+// Small file helpers: whole-file reads with clear errors, and atomic writes (a temp file in the
+// same directory, fsync, rename) so a power cut never leaves a half-written file behind.
+#pragma once
+
+#include <cstdio>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace hida {
+
+std::string read_text_file(const std::string& path);
+std::vector<uint8_t> read_binary_file(const std::string& path);
+
+// Calls `write` with a FILE* opened on a temp file next to `path`, then fsyncs and renames it
+// over `path`. On any failure (including a full disk) the temp file is removed, `path` is left
+// as it was, and hida::Error is thrown.
+void write_file_atomically(const std::string& path, const std::function<void(std::FILE*)>& write);
+void write_text_file_atomically(const std::string& path, const std::string& text);
+
+}  // namespace hida

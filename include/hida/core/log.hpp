@@ -1,0 +1,34 @@
+// Logging that journald understands: each line goes to stderr with a syslog priority prefix
+// ("<6>...") when the process runs under systemd (JOURNAL_STREAM is set), or as
+// "hida[level]: ..." on a terminal. Quiet by default: only warnings and errors are printed
+// until set_level() asks for more. Safe to call from any thread (one write per line).
+#pragma once
+
+#include <string_view>
+
+namespace hida::log {
+
+// Syslog priorities, the numbers journald stores.
+enum class Level : int { error = 3, warning = 4, notice = 5, info = 6, debug = 7 };
+
+void set_level(Level level);
+Level level();
+bool enabled(Level level);
+// Parses "error" | "warning" | "notice" | "info" | "debug"; throws hida::Error otherwise.
+Level parse_level(std::string_view name);
+
+void write(Level level, const char* fmt, ...) __attribute__((format(printf, 2, 3)));
+
+#define HIDA_LOG_FN(name, lvl)                                                        \
+  template <typename... Args>                                                         \
+  inline void name(const char* fmt, Args... args) {                                   \
+    if (enabled(Level::lvl)) write(Level::lvl, fmt, args...);                          \
+  }
+HIDA_LOG_FN(error, error)
+HIDA_LOG_FN(warn, warning)
+HIDA_LOG_FN(notice, notice)
+HIDA_LOG_FN(info, info)
+HIDA_LOG_FN(debug, debug)
+#undef HIDA_LOG_FN
+
+}  // namespace hida::log

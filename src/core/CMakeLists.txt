@@ -1,0 +1,5 @@
+hida_add_module(core
+  SOURCES error.cpp log.cpp cli.cpp intrinsics.cpp frame.cpp pose.cpp point_cloud.cpp ply.cpp
+          labels.cpp instance.cpp files.cpp config.cpp
+  PUBLIC_LIBS Eigen3::Eigen Threads::Threads
+  PRIVATE_LIBS yaml-cpp)

@@ -1,0 +1,58 @@
+#include "hida/core/log.hpp"
+
+#include <atomic>
+#include <cstdarg>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "hida/core/error.hpp"
+
+namespace hida::log {
+
+namespace {
+std::atomic<int> g_level{int(Level::warning)};
+
+const char* level_name(Level l) {
+  switch (l) {
+    case Level::error: return "error";
+    case Level::warning: return "warning";
+    case Level::notice: return "notice";
+    case Level::info: return "info";
+    case Level::debug: return "debug";
+  }
+  return "?";
+}
+
+// journald sets JOURNAL_STREAM for services whose stderr it reads; then "<N>" prefixes carry
+// the priority and journald adds its own timestamp.
+bool under_journald() {
+  static const bool yes = std::getenv("JOURNAL_STREAM") != nullptr;
+  return yes;
+}
+}  // namespace
+
+void set_level(Level level) { g_level.store(int(level), std::memory_order_relaxed); }
+Level level() { return Level(g_level.load(std::memory_order_relaxed)); }
+bool enabled(Level l) { return int(l) <= g_level.load(std::memory_order_relaxed); }
+
+Level parse_level(std::string_view name) {
+  for (Level l : {Level::error, Level::warning, Level::notice, Level::info, Level::debug})
+    if (name == level_name(l)) return l;
+  fail("unknown log level '%.*s' (expected error, warning, notice, info or debug)",
+       int(name.size()), name.data());
+}
+
+void write(Level l, const char* fmt, ...) {
+  char body[2048];
+  va_list args;
+  va_start(args, fmt);
+  std::vsnprintf(body, sizeof body, fmt, args);
+  va_end(args);
+  // One fputs per line: stdio locks the stream, so lines from threads never interleave.
+  std::string line = under_journald() ? strprintf("<%d>%s\n", int(l), body)
+                                      : strprintf("hida[%s]: %s\n", level_name(l), body);
+  std::fputs(line.c_str(), stderr);
+}
+
+}  // namespace hida::log

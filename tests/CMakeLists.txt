@@ -1,0 +1,11 @@
+# Each module's tests live in tests/<module>/ and are added when that folder has a CMakeLists.
+foreach(m IN LISTS HIDA_MODULES)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${m}/CMakeLists.txt)
+    add_subdirectory(${m})
+  endif()
+endforeach()
+foreach(extra fuzz e2e)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${extra}/CMakeLists.txt)
+    add_subdirectory(${extra})
+  endif()
+endforeach()
