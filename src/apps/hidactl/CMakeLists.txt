@@ -1,0 +1,3 @@
+add_executable(hidactl main.cpp)
+target_link_libraries(hidactl PRIVATE hida::daemon CLI11::CLI11)
+install(TARGETS hidactl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
