@@ -27,6 +27,11 @@ endif()
 # Portable code only: hot loops pick AVX2/AVX-512 at run time (function-level target attributes),
 # so nothing here may add -march=native.
 add_compile_options(-Wall -Wextra -Wno-psabi)
+if(HIDA_BUILD_FUZZERS)
+  # Coverage instrumentation everywhere; fuzz executables add -fsanitize=fuzzer at link time.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 if(HIDA_SANITIZE)
   string(REPLACE ";" "," _san "${HIDA_SANITIZE}")
   add_compile_options(-fsanitize=${_san} -fno-omit-frame-pointer -g)

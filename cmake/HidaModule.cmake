@@ -53,3 +53,17 @@ function(hida_add_bench area)
     HIDA_SHARED_DIR="${HIDA_SHARED_DIR}" HIDA_SOURCE_DIR="${HIDA_SOURCE_DIR}")
   set_property(GLOBAL APPEND PROPERTY HIDA_BENCHES ${area})
 endfunction()
+
+# hida_add_fuzzer(<name> SOURCES ... LIBS ...)
+# A libFuzzer target `fuzz_<name>` (only when HIDA_BUILD_FUZZERS is ON, which needs clang).
+# scripts/fuzz.sh builds every fuzz_* target and runs each for a few seconds.
+function(hida_add_fuzzer name)
+  if(NOT HIDA_BUILD_FUZZERS)
+    return()
+  endif()
+  cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(fuzz_${name} ${A_SOURCES})
+  target_link_libraries(fuzz_${name} PRIVATE ${A_LIBS})
+  target_include_directories(fuzz_${name} PRIVATE ${HIDA_SOURCE_DIR}/src ${HIDA_SOURCE_DIR}/tests)
+  target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
+endfunction()
