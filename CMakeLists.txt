@@ -72,6 +72,26 @@ if(HIDA_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
-install(FILES config/hida.yaml DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/hida)
+# With CMAKE_INSTALL_PREFIX=/usr (the .deb) the configuration lands in /etc/hida.
+install(FILES config/hida.yaml DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/hida)
 install(DIRECTORY models/ DESTINATION ${CMAKE_INSTALL_DATADIR}/hida/models
         FILES_MATCHING PATTERN "*.safetensors" PATTERN "*.md")
+
+# systemd unit, sysusers entry and udev rule, at the paths Debian's systemd and udev read.
+install(FILES systemd/hida.service DESTINATION lib/systemd/system)
+install(FILES systemd/hida.sysusers DESTINATION lib/sysusers.d RENAME hida.conf)
+install(FILES systemd/99-hida-realsense.rules DESTINATION lib/udev/rules.d)
+install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+
+# `cpack -G DEB` in the build folder makes hida_<version>_<arch>.deb.
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGE_NAME hida)
+set(CPACK_PACKAGE_CONTACT "HIDA developers <hida@localhost>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "Wearable assistive 3D scene understanding: depth camera in, speech out")
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "espeak-ng-data, pocketsphinx-en-us")
+set(CPACK_DEBIAN_PACKAGE_SECTION misc)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${CMAKE_CURRENT_SOURCE_DIR}/systemd/debian/postinst)
+include(CPack)
