@@ -1,5 +1,7 @@
 // The `hida` tool's subcommand interface. A module adds a command by defining
-//   const hida::cli::Command hida_command_<name> = {"<name>", "<one-line summary>", &run};
+//   extern const hida::cli::Command hida_command_<name> = {"<name>", "<one-line summary>", &run};
+// (extern: a namespace-scope const has internal linkage otherwise, and the generated table
+// could not link to it)
 // in a source registered with hida_add_command() (cmake/HidaModule.cmake).
 #pragma once
 
