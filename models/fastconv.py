@@ -1,0 +1,143 @@
+"""Faster sparse convolutions for TRAINING the reference networks on a CPU.
+
+models/reference/sparse.py computes a conv as one small matmul + index_add per kernel offset
+(27 for SubM3), which on a CPU spends most of its time copying. Here every conv is one
+"gather-GEMM": a per-output-row table of input rows (one column per kernel offset, -1 where
+there is no input) gathers the inputs into [M, K*Cin] and a single matmul with the RSCK weight
+viewed as [K*Cin, Cout] gives the output. A custom autograd Function recomputes the gather in
+backward instead of storing the [M, K*Cin] matrix, so memory stays O(M*Cin).
+
+The weights, state-dict names and the math are the reference's (same rulebooks: same sites,
+same boundary drop); only the summation order differs (float32 rounding). `enable()` swaps the
+forward methods of the reference classes; `check()` compares both paths.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from models.reference import sparse as ref
+
+_ORIGINAL = {}
+
+
+class _GatherGemm(torch.autograd.Function):
+    """out[o] = sum_k features[table[o, k]] @ W[k] (table -1: no contribution)."""
+
+    @staticmethod
+    def forward(ctx, features, weight, table):
+        k, cin, cout = weight.shape
+        padded = torch.cat([features, features.new_zeros(1, cin)])
+        idx = torch.where(table >= 0, table, torch.full_like(table, features.shape[0]))
+        out = padded[idx].reshape(-1, k * cin) @ weight.reshape(k * cin, cout)
+        ctx.save_for_backward(features, weight, idx)
+        return out
+
+    @staticmethod
+    def backward(ctx, grad_out):
+        features, weight, idx = ctx.saved_tensors
+        k, cin, cout = weight.shape
+        grad_features = grad_weight = None
+        if ctx.needs_input_grad[1]:
+            padded = torch.cat([features, features.new_zeros(1, cin)])
+            gathered = padded[idx].reshape(-1, k * cin)
+            grad_weight = (gathered.t() @ grad_out).reshape(k, cin, cout)
+            del gathered
+        if ctx.needs_input_grad[0]:
+            g = (grad_out @ weight.reshape(k * cin, cout).t()).reshape(-1, cin)
+            grad_padded = features.new_zeros(features.shape[0] + 1, cin)
+            grad_padded.index_add_(0, idx.reshape(-1), g)
+            grad_features = grad_padded[:-1]
+        return grad_features, grad_weight, None
+
+
+def _subm_table(x: ref.SparseTensor, key: str) -> torch.Tensor:
+    name = key + "#table"
+    table = x.rulebooks.get(name)
+    if table is None:
+        index = ref.CoordinateIndex(x.coords, x.spatial_shape)
+        cols = []
+        for d in ref.kernel_offsets(3, True, x.coords.device):
+            q = x.coords.clone()
+            q[:, 1:] += d
+            cols.append(index.lookup(q))
+        table = torch.stack(cols, dim=1)
+        x.rulebooks[name] = table
+    return table
+
+
+def _strided_tables(x: ref.SparseTensor, key: str):
+    """(down table [Mc, 8] of fine rows, up table [Mf, 8] of coarse rows) for the pair `key`."""
+    book = ref.strided_rulebook(x, key)
+    name = key + "#tables"
+    tables = x.rulebooks.get(name)
+    if tables is None:
+        mc, mf = book.coarse_coords.shape[0], book.fine_coords.shape[0]
+        down = torch.full((mc, 8), -1, dtype=torch.long, device=x.coords.device)
+        up = torch.full((mf, 8), -1, dtype=torch.long, device=x.coords.device)
+        for k, (fine, coarse) in enumerate(book.pairs):
+            down[coarse, k] = fine
+            up[fine, k] = coarse
+        tables = (down, up)
+        x.rulebooks[name] = tables
+    return book, tables
+
+
+def _subm_forward(self, x):
+    w = self.weight.reshape(-1, self.weight.shape[-2], self.weight.shape[-1])
+    if self.kernel_size == 1:
+        return x.replace_feature(x.features @ w[0])
+    return x.replace_feature(_GatherGemm.apply(x.features, w, _subm_table(x, self.indice_key)))
+
+
+def _down_forward(self, x):
+    book, (down, _) = _strided_tables(x, self.indice_key)
+    w = self.weight.reshape(8, self.weight.shape[-2], self.weight.shape[-1])
+    out = _GatherGemm.apply(x.features, w, down)
+    return ref.SparseTensor(out, book.coarse_coords, book.coarse_shape, x.batch_size, x.rulebooks)
+
+
+def _up_forward(self, x):
+    book = x.rulebooks[self.indice_key]
+    _, up = x.rulebooks[self.indice_key + "#tables"]   # built by the paired strided conv
+    w = self.weight.reshape(8, self.weight.shape[-2], self.weight.shape[-1])
+    out = _GatherGemm.apply(x.features, w, up)
+    return ref.SparseTensor(out, book.fine_coords, book.fine_shape, x.batch_size, x.rulebooks)
+
+
+def enable() -> None:
+    """Route SubMConv3d / SparseConv3d / SparseInverseConv3d through the gather-GEMM path."""
+    if _ORIGINAL:
+        return
+    for cls, fwd in ((ref.SubMConv3d, _subm_forward), (ref.SparseConv3d, _down_forward),
+                     (ref.SparseInverseConv3d, _up_forward)):
+        _ORIGINAL[cls] = cls.forward
+        cls.forward = fwd
+
+
+def disable() -> None:
+    for cls, fwd in _ORIGINAL.items():
+        cls.forward = fwd
+    _ORIGINAL.clear()
+
+
+def check(model, vin, rtol: float = 1e-4) -> float:
+    """Max relative difference of the model outputs (and of a loss gradient) between the
+    reference path and the gather-GEMM path."""
+    def run():
+        model.zero_grad()
+        out = model(vin)
+        (out["semantic_logits"].square().mean() + out["offsets"].square().mean()).backward()
+        grads = torch.cat([p.grad.flatten() for p in model.parameters() if p.grad is not None])
+        return out["semantic_logits"].detach(), out["offsets"].detach(), grads
+    was = bool(_ORIGINAL)
+    disable()
+    a = run()
+    enable()
+    b = run()
+    if not was:
+        disable()
+    worst = 0.0
+    for u, v in zip(a, b):
+        worst = max(worst, float((u - v).abs().max() / (u.abs().max() + 1e-12)))
+    return worst
