@@ -1,0 +1,164 @@
+// The sensor module: every depth source (live RealSense L515 / D400 over V4L2, RealSense .bag,
+// TUM RGB-D / simulator folders, ScanNet .sens) behind one FrameSource interface, a fixed-capacity
+// single-producer/single-consumer FrameRing between the sensor thread and its consumer, and the
+// SensorThread that runs a source, reports faults as events and reconnects with back-off.
+// The rest of the process cannot tell live from replay.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <span>
+#include <stop_token>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "hida/core/frame.hpp"
+#include "hida/core/intrinsics.hpp"
+
+namespace hida::sensor {
+
+struct SourceInfo {
+  std::string kind;            // "tum", "bag", "sens", "l515", "d400"
+  int64_t frame_count = -1;    // -1 for a live camera
+  double fps = 0;
+  CameraIntrinsics intrinsics; // of the depth image as delivered (landscape)
+  float depth_unit = 0;        // metres per depth count
+  double duration_s = 0;       // 0 for a live camera
+  bool has_rgb = false, has_imu = false;
+  std::vector<std::string> streams;  // one human-readable line per stream ("depth 640x480 z16 ...")
+};
+
+enum class ReadStatus { frame, timeout, end, fault };
+const char* to_string(ReadStatus);
+
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  virtual SourceInfo info() const = 0;
+  // Fills `frame` (reusing its buffers) and appends IMU samples up to the frame's time.
+  // Waits at most `timeout` (a paced replay returns `timeout` when its next frame is not due yet).
+  virtual ReadStatus read(DepthFrame& frame, std::vector<ImuSample>& imu,
+                          std::chrono::milliseconds timeout) = 0;
+  // Why the last read returned `fault` ("camera unplugged", "stream stalled", "format refused").
+  virtual std::string last_fault() const = 0;
+};
+
+// uri: a TUM/sim/ICL folder, a .bag, a .sens, or "live" / "auto" / "l515" / "d400" for a camera.
+// `realtime` paces a recording at its own frame rate; otherwise it plays as fast as read.
+// Throws hida::Error naming the file (and byte offset) when a recording cannot be opened.
+std::unique_ptr<FrameSource> open_source(const std::string& uri, bool realtime = false);
+
+// Fixed-capacity SPSC ring of preallocated frames. When the consumer falls behind, the producer
+// drops the oldest queued frame and counts it; it never blocks and never allocates per frame
+// (slots keep their buffers). IMU samples travel in their own bounded queue so that a dropped
+// frame does not lose the samples the consumer needs to integrate across the gap.
+// Lock-free: slot indices move through atomics; the consumer sleeps on a futex with a timeout.
+class FrameRing {
+ public:
+  struct Stats {
+    uint64_t published = 0;    // frames handed to the ring
+    uint64_t popped = 0;       // frames the consumer received
+    uint64_t dropped = 0;      // frames overwritten before the consumer got them
+    uint64_t imu_dropped = 0;  // IMU samples refused because the IMU queue was full
+  };
+
+  // `width`x`height` (+ rgb) preallocates every slot; a larger frame grows a slot once.
+  FrameRing(size_t capacity, int width, int height, bool with_rgb, size_t imu_capacity = 2048);
+  FrameRing(const FrameRing&) = delete;
+  FrameRing& operator=(const FrameRing&) = delete;
+
+  // --- producer thread ---
+  // The frame the producer fills in place; valid until publish().
+  DepthFrame& write_slot() { return slots_[write_index_]; }
+  void publish();
+  void push(const DepthFrame& frame);   // copies into write_slot(), then publish()
+  void push_imu(std::span<const ImuSample> samples);  // before publishing the frame they precede
+  void close();  // end of stream: the consumer drains what is queued, then gets `end`
+
+  // --- consumer thread ---
+  // Copies the oldest queued frame into `out` (reusing out's buffers) and appends every queued
+  // IMU sample stamped at or before it. Returns frame, timeout, or end (closed and drained).
+  ReadStatus pop(DepthFrame& out, std::vector<ImuSample>& imu, std::chrono::milliseconds timeout);
+
+  Stats stats() const;
+  size_t capacity() const { return capacity_; }
+  size_t size() const;  // frames queued now (approximate while the other side runs)
+
+ private:
+  bool try_take(uint32_t& slot);
+  void wake();
+
+  const size_t capacity_;
+  std::vector<DepthFrame> slots_;           // capacity + 2: queued + producer's + consumer's
+  std::vector<std::atomic<uint32_t>> queue_;  // slot indices, positions head..tail-1 are queued
+  std::vector<std::atomic<uint32_t>> free_;   // slots the consumer handed back
+  std::atomic<uint64_t> head_{0}, tail_{0};   // queue_ positions (monotonic counters)
+  std::atomic<uint64_t> free_head_{0}, free_tail_{0};
+  uint32_t write_index_ = 0;                  // producer-owned
+
+  std::vector<ImuSample> imu_;                // IMU ring, classic SPSC (full = sample refused)
+  std::atomic<uint64_t> imu_head_{0}, imu_tail_{0};
+
+  std::atomic<uint32_t> signal_{0};           // futex word: bumped on every publish / close
+  std::atomic<bool> waiting_{false};
+  std::atomic<bool> closed_{false};
+  std::atomic<uint64_t> published_{0}, popped_{0}, dropped_{0}, imu_dropped_{0};
+};
+
+struct SensorEvent {
+  enum class Kind { fault, reconnected, end };
+  Kind kind = Kind::fault;
+  std::string message;  // speakable: "camera unplugged", "stream stalled", "format refused", ...
+};
+
+struct SensorThreadOptions {
+  size_t ring_capacity = 8;
+  int width = 640, height = 480;       // ring preallocation
+  bool with_rgb = true;
+  std::chrono::milliseconds read_timeout{200};
+  std::chrono::milliseconds stall_timeout{1000};    // live: no frame this long = stalled
+  std::chrono::milliseconds reconnect_initial{250};
+  std::chrono::milliseconds reconnect_max{5000};    // back-off doubles up to this
+  size_t event_capacity = 32;                       // oldest event dropped beyond this
+};
+
+// Runs the read loop on its own thread: source -> ring. A fault (or a live stall) closes the
+// source, queues an event and reopens with exponential back-off; the end of a recording closes
+// the ring. Stopping interrupts every wait (std::stop_token), so stop() returns promptly.
+class SensorThread {
+ public:
+  using Opener = std::function<std::unique_ptr<FrameSource>()>;  // may throw hida::Error
+  SensorThread(Opener open, SensorThreadOptions options = {});
+  ~SensorThread();  // stops and joins
+  void start();
+  void stop();
+
+  FrameRing& ring() { return ring_; }
+  // Next queued event, waiting at most `timeout`.
+  std::optional<SensorEvent> next_event(std::chrono::milliseconds timeout);
+  uint64_t reconnects() const { return reconnects_.load(); }
+
+ private:
+  void run(std::stop_token stop);
+  void emit(SensorEvent::Kind kind, std::string message);
+  bool sleep_for(std::stop_token& stop, std::chrono::milliseconds d);
+
+  Opener open_;
+  SensorThreadOptions options_;
+  FrameRing ring_;
+  std::mutex event_mutex_;
+  std::condition_variable_any event_cv_;
+  std::deque<SensorEvent> events_;
+  std::atomic<uint64_t> reconnects_{0};
+  std::jthread thread_;
+};
+
+}  // namespace hida::sensor

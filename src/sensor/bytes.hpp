@@ -1,0 +1,84 @@
+// Reading recordings: a read-only memory map of a file, and a bounds-checked little-endian
+// cursor whose every failure names the file and the byte offset ("x.bag: truncated at byte
+// offset 4123: need 8 bytes for chunk size").
+#pragma once
+
+#include <cstdint>
+#include <cstring>
+#include <span>
+#include <string>
+
+#include "hida/core/error.hpp"
+
+namespace hida::sensor {
+
+class MappedFile {
+ public:
+  explicit MappedFile(const std::string& path);  // throws hida::Error
+  ~MappedFile();
+  MappedFile(const MappedFile&) = delete;
+  MappedFile& operator=(const MappedFile&) = delete;
+  std::span<const uint8_t> bytes() const { return {data_, size_}; }
+
+ private:
+  const uint8_t* data_ = nullptr;
+  size_t size_ = 0;
+};
+
+class ByteCursor {
+ public:
+  // `base` is the offset of bytes[0] in the file, so nested buffers (a decompressed chunk)
+  // report positions the reader can map back.
+  ByteCursor(std::span<const uint8_t> bytes, const std::string& name, uint64_t base = 0)
+      : bytes_(bytes), name_(&name), base_(base) {}
+
+  size_t pos() const { return pos_; }
+  uint64_t file_offset() const { return base_ + pos_; }
+  size_t left() const { return bytes_.size() - pos_; }
+  bool done() const { return pos_ == bytes_.size(); }
+  void seek(size_t p) {
+    if (p > bytes_.size()) fail_at("seek past the end");
+    pos_ = p;
+  }
+  void need(size_t n, const char* what) const {
+    if (n > left())
+      fail("%s: truncated at byte offset %llu: need %zu bytes for %s, %zu left", name_->c_str(),
+           (unsigned long long)file_offset(), n, what, left());
+  }
+  std::span<const uint8_t> take(size_t n, const char* what) {
+    need(n, what);
+    auto s = bytes_.subspan(pos_, n);
+    pos_ += n;
+    return s;
+  }
+  template <typename T>
+  T get(const char* what) {
+    T v;
+    std::memcpy(&v, take(sizeof(T), what).data(), sizeof(T));
+    return v;
+  }
+  uint8_t u8(const char* w) { return get<uint8_t>(w); }
+  uint32_t u32(const char* w) { return get<uint32_t>(w); }
+  int32_t i32(const char* w) { return get<int32_t>(w); }
+  uint64_t u64(const char* w) { return get<uint64_t>(w); }
+  float f32(const char* w) { return get<float>(w); }
+  double f64(const char* w) { return get<double>(w); }
+  // u32 length + bytes (ROS strings and arrays).
+  std::string ros_string(const char* what) {
+    const uint32_t n = u32(what);
+    auto s = take(n, what);
+    return std::string(s.begin(), s.end());
+  }
+  [[noreturn]] void fail_at(const std::string& why) const {
+    fail("%s: %s at byte offset %llu", name_->c_str(), why.c_str(),
+         (unsigned long long)file_offset());
+  }
+
+ private:
+  std::span<const uint8_t> bytes_;
+  const std::string* name_;
+  uint64_t base_;
+  size_t pos_ = 0;
+};
+
+}  // namespace hida::sensor

@@ -1,0 +1,97 @@
+// `hida replay SOURCE`: what a recording (or camera) holds, then plays it through a FrameRing
+// exactly as the daemon would, in real time or as fast as possible.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+
+#include "hida/core/cli.hpp"
+#include "hida/core/error.hpp"
+#include "hida/sensor/sensor.hpp"
+
+namespace {
+
+const char* distortion_name(hida::CameraIntrinsics::Distortion d) {
+  switch (d) {
+    case hida::CameraIntrinsics::Distortion::none: return "none";
+    case hida::CameraIntrinsics::Distortion::brown_conrady: return "brown_conrady";
+    case hida::CameraIntrinsics::Distortion::inverse_brown_conrady: return "inverse_brown_conrady";
+  }
+  return "?";
+}
+
+int run(int argc, char** argv) {
+  CLI::App app{"Replay a recording (TUM/sim folder, .bag, .sens) or a camera and print what it holds"};
+  std::string uri;
+  bool realtime = false;
+  int64_t max_frames = -1;
+  app.add_option("SOURCE", uri, "folder, .bag, .sens, or live|l515|d400")->required();
+  app.add_flag("--realtime", realtime, "pace frames at the recorded rate");
+  app.add_option("--frames", max_frames, "stop after N frames");
+  CLI11_PARSE(app, argc, argv);
+
+  using namespace hida::sensor;
+  auto source = open_source(uri, realtime);
+  const SourceInfo info = source->info();
+  const auto& k = info.intrinsics;
+  std::printf("source:      %s\nkind:        %s\n", uri.c_str(), info.kind.c_str());
+  for (const auto& s : info.streams) std::printf("stream:      %s\n", s.c_str());
+  if (info.frame_count >= 0) std::printf("frames:      %lld\n", (long long)info.frame_count);
+  else std::printf("frames:      live\n");
+  std::printf("fps:         %.3f\n", info.fps);
+  std::printf("intrinsics:  %dx%d fx %.3f fy %.3f cx %.3f cy %.3f distortion %s",
+              k.width, k.height, k.fx, k.fy, k.cx, k.cy, distortion_name(k.distortion));
+  if (k.distortion != hida::CameraIntrinsics::Distortion::none)
+    std::printf(" [%g %g %g %g %g]", k.coeffs[0], k.coeffs[1], k.coeffs[2], k.coeffs[3], k.coeffs[4]);
+  std::printf("\ndepth unit:  %.6g m\n", info.depth_unit);
+  std::printf("duration:    %.3f s\nrgb:         %s\nimu:         %s\n", info.duration_s,
+              info.has_rgb ? "yes" : "no", info.has_imu ? "yes" : "no");
+  std::fflush(stdout);
+
+  // Play through a ring as the daemon does; the consumer is this thread.
+  SensorThreadOptions options;
+  options.width = k.width;
+  options.height = k.height;
+  bool opened = false;
+  SensorThread thread([&]() -> std::unique_ptr<FrameSource> {
+    if (opened) return open_source(uri, realtime);  // reconnect after a live fault
+    opened = true;
+    return std::move(source);
+  }, options);
+  thread.start();
+  hida::DepthFrame frame;
+  std::vector<hida::ImuSample> imu;
+  int64_t frames = 0, imu_count = 0, first_ns = 0, last_ns = 0;
+  double valid_share = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (max_frames < 0 || frames < max_frames) {
+    const ReadStatus s = thread.ring().pop(frame, imu, std::chrono::milliseconds(500));
+    while (auto e = thread.next_event(std::chrono::milliseconds(0)))
+      if (e->kind != SensorEvent::Kind::end) std::fprintf(stderr, "event: %s\n", e->message.c_str());
+    if (s == ReadStatus::end) break;
+    if (s != ReadStatus::frame) continue;
+    if (frames == 0) first_ns = frame.timestamp_ns;
+    last_ns = frame.timestamp_ns;
+    size_t valid = 0;
+    for (uint16_t d : frame.depth) valid += d != 0;
+    valid_share += frame.depth.empty() ? 0 : double(valid) / double(frame.depth.size());
+    imu_count += int64_t(imu.size());
+    imu.clear();
+    ++frames;
+  }
+  thread.stop();
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto st = thread.ring().stats();
+  std::printf("played:      %lld frames, %lld imu samples, %.3f s of recording in %.3f s wall (%.1f frames/s)\n",
+              (long long)frames, (long long)imu_count, (last_ns - first_ns) * 1e-9, wall,
+              wall > 0 ? frames / wall : 0.0);
+  std::printf("valid depth: %.1f %% of pixels (mean over frames)\n",
+              frames ? 100.0 * valid_share / double(frames) : 0.0);
+  std::printf("ring:        %llu published, %llu delivered, %llu dropped\n",
+              (unsigned long long)st.published, (unsigned long long)st.popped,
+              (unsigned long long)st.dropped);
+  return 0;
+}
+
+}  // namespace
+
+extern const hida::cli::Command hida_command_replay;
+const hida::cli::Command hida_command_replay = {"replay", "print and play a recording or camera", &run};

@@ -1,0 +1,122 @@
+// SensorThread: the read loop between a FrameSource and the FrameRing.
+#include "hida/core/error.hpp"
+#include "hida/core/log.hpp"
+#include "hida/sensor/sensor.hpp"
+
+namespace hida::sensor {
+
+SensorThread::SensorThread(Opener open, SensorThreadOptions options)
+    : open_(std::move(open)), options_(options),
+      ring_(options.ring_capacity, options.width, options.height, options.with_rgb) {}
+
+SensorThread::~SensorThread() { stop(); }
+
+void SensorThread::start() {
+  if (thread_.joinable()) return;
+  thread_ = std::jthread([this](std::stop_token st) { run(st); });
+}
+
+void SensorThread::stop() {
+  if (!thread_.joinable()) return;
+  thread_.request_stop();
+  event_cv_.notify_all();
+  thread_.join();
+}
+
+void SensorThread::emit(SensorEvent::Kind kind, std::string message) {
+  {
+    std::lock_guard lock(event_mutex_);
+    if (events_.size() >= options_.event_capacity) events_.pop_front();
+    events_.push_back({kind, std::move(message)});
+  }
+  event_cv_.notify_all();
+}
+
+std::optional<SensorEvent> SensorThread::next_event(std::chrono::milliseconds timeout) {
+  std::unique_lock lock(event_mutex_);
+  if (!event_cv_.wait_for(lock, timeout, [&] { return !events_.empty(); })) return std::nullopt;
+  SensorEvent e = std::move(events_.front());
+  events_.pop_front();
+  return e;
+}
+
+// Sleeps `d` unless a stop is requested first; returns false when stopping.
+bool SensorThread::sleep_for(std::stop_token& stop, std::chrono::milliseconds d) {
+  std::mutex m;
+  std::condition_variable_any cv;
+  std::unique_lock lock(m);
+  cv.wait_for(lock, stop, d, [] { return false; });
+  return !stop.stop_requested();
+}
+
+void SensorThread::run(std::stop_token stop) {
+  std::unique_ptr<FrameSource> source;
+  std::vector<ImuSample> imu;
+  imu.reserve(512);
+  auto backoff = options_.reconnect_initial;
+  bool had_source = false, live = false;
+  auto last_frame = std::chrono::steady_clock::now();
+
+  // Closes the source, reports why, and waits out the back-off; false when stopping.
+  auto drop_source = [&](std::string why) {
+    log::warn("sensor: %s", why.c_str());
+    emit(SensorEvent::Kind::fault, std::move(why));
+    source.reset();
+    const bool go_on = sleep_for(stop, backoff);
+    backoff = std::min(backoff * 2, options_.reconnect_max);
+    return go_on;
+  };
+
+  while (!stop.stop_requested()) {
+    if (!source) {
+      try {
+        source = open_();
+      } catch (const Error& e) {
+        if (!had_source) emit(SensorEvent::Kind::fault, e.what());
+        had_source = true;  // one "not found" event, then retry quietly
+        if (!sleep_for(stop, backoff)) break;
+        backoff = std::min(backoff * 2, options_.reconnect_max);
+        continue;
+      }
+      if (had_source) {
+        reconnects_.fetch_add(1);
+        emit(SensorEvent::Kind::reconnected, "camera reconnected");
+      }
+      had_source = true;
+      live = source->info().frame_count < 0;
+      last_frame = std::chrono::steady_clock::now();
+    }
+    imu.clear();
+    ReadStatus status;
+    try {
+      status = source->read(ring_.write_slot(), imu, options_.read_timeout);
+    } catch (const Error& e) {
+      // A recording that cannot be read further: report it and end the stream.
+      emit(SensorEvent::Kind::fault, e.what());
+      status = ReadStatus::end;
+    }
+    switch (status) {
+      case ReadStatus::frame:
+        ring_.push_imu(imu);
+        ring_.publish();
+        last_frame = std::chrono::steady_clock::now();
+        backoff = options_.reconnect_initial;  // healthy again
+        break;
+      case ReadStatus::timeout:
+        if (!imu.empty()) ring_.push_imu(imu);
+        if (live && std::chrono::steady_clock::now() - last_frame > options_.stall_timeout)
+          drop_source("stream stalled");
+        break;
+      case ReadStatus::fault:
+        drop_source(source->last_fault());
+        break;
+      case ReadStatus::end:
+        ring_.close();
+        emit(SensorEvent::Kind::end, "end of recording");
+        return;
+    }
+  }
+  ring_.close();
+}
+
+}  // namespace hida::sensor
