@@ -1,0 +1,200 @@
+// Guidance: what the wearer hears. A top-view model of a segmented scan (built once per scan),
+// questions answered for any wearer pose (obstacles around me, where is the chair), and the
+// short sentences, JSON and top-view picture that carry the answers.
+//
+// Frames: the floor frame is the segmented cloud's (z up, floor at z = 0). The wearer's frame
+// is +x ahead, +y left. Directions are 12 clock sectors of 30 degrees: sector 0 is 12 o'clock
+// (straight ahead), sector k is k o'clock, 3 o'clock is to the right.
+//
+// Cost model: build_scene() is one pass over the points (milliseconds for 200k points). Every
+// per-pose query works on the top-view model only, so it can be rerun at tracking rate as the
+// wearer moves; find_object() additionally runs one Dijkstra over the occupancy grid.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+#include <Eigen/Geometry>
+
+#include "hida/core/config.hpp"
+#include "hida/core/instance.hpp"
+#include "hida/core/point_cloud.hpp"
+
+namespace hida::guidance {
+
+inline constexpr int kSectors = 12;
+inline constexpr double kSectorRad = 3.14159265358979323846 / 6;
+inline constexpr double kCellM = 0.05;  // occupancy grid resolution
+
+// Where the wearer stands and looks, in the floor frame.
+struct WearerPose {
+  double x = 0, y = 0;
+  double yaw = 0;  // heading of +x (ahead), radians, counter-clockwise from the floor's +x
+};
+// The wearer's heading from a camera pose in the floor frame (optical +z forward, projected).
+WearerPose wearer_pose_from_camera(const Eigen::Isometry3d& floor_from_camera);
+
+// Bearing in the wearer's frame (radians, left positive, in (-pi, pi]) -> clock sector.
+int sector_of_bearing(double bearing_rad);
+// Centre bearing of a sector.
+double bearing_of_sector(int sector);
+
+// Top-view occupancy of the scan: which cells were observed (any point up to head height,
+// floor included) and which hold something between ankle and head height.
+struct OccupancyGrid {
+  Eigen::Vector2d origin = Eigen::Vector2d::Zero();  // floor-frame corner of cell (0, 0)
+  int width = 0, height = 0;
+  enum : uint8_t { kObserved = 1, kOccupied = 2, kUnclaimed = 4 };  // kUnclaimed: no instance
+  std::vector<uint8_t> flags;   // width * height, row-major (row = y)
+  std::vector<int8_t> label;    // class index of the unclaimed occupying points, -1 unknown
+
+  bool contains(int cx, int cy) const { return cx >= 0 && cy >= 0 && cx < width && cy < height; }
+  int index(int cx, int cy) const { return cy * width + cx; }
+  Eigen::Vector2i cell_of(const Eigen::Vector2d& floor_xy) const;
+  Eigen::Vector2d center_of(int cx, int cy) const;
+  uint8_t at(const Eigen::Vector2d& floor_xy) const;  // 0 outside the grid
+};
+
+// One recognised object seen from above.
+struct SceneObject {
+  int class_index = -1;   // kClasses
+  float score = 0;
+  int instance_id = 0;    // the cloud's per-point instance id where it has one, else index + 1
+  std::vector<Eigen::Vector2f> footprint;  // floor-frame centres of the cells its points cover
+  Eigen::Vector2f centroid = Eigen::Vector2f::Zero();
+  float min_z = 0, max_z = 0;
+  bool in_band = false;   // has points between ankle and head height (something to walk into)
+};
+
+struct SceneModel {
+  OccupancyGrid grid;
+  std::vector<SceneObject> objects;
+  Eigen::Vector3d scan_origin = Eigen::Vector3d::Zero();
+  Config::Guidance config;
+};
+
+// One pass over the cloud (floor frame) and its instances. Throws hida::Error for an instance
+// index outside the cloud or a cloud with non-finite coordinates only.
+SceneModel build_scene(const PointCloud& cloud, const std::vector<Instance>& instances,
+                       const Eigen::Vector3d& scan_origin, const Config::Guidance& config);
+
+// An object as the wearer sees it from one pose (wearer frame, the paper's five points).
+struct ObjectView {
+  int object = -1;                  // index into SceneModel::objects
+  Eigen::Vector2d nearest;          // nearest footprint point
+  double distance_m = 0;
+  int sector = 0;                   // of the nearest point
+  std::array<Eigen::Vector2d, 4> extremes;  // min x, max x, min y, max y
+  int span_first = 0, span_last = 0;        // occupied sectors, clockwise first..last
+};
+std::vector<ObjectView> view_objects(const SceneModel& scene, const WearerPose& pose);
+ObjectView view_object(const SceneModel& scene, const WearerPose& pose, int object);
+
+// Something in the way: a recognised object, or occupied cells no instance claimed (walls and
+// unrecognised things), grouped into connected blobs.
+struct Obstacle {
+  int object = -1;          // index into SceneModel::objects; -1 for unclaimed geometry
+  int class_index = -1;     // -1: unrecognised ("obstacle"); 0 = wall for unclaimed wall points
+  double distance_m = 0;
+  int sector = 0;
+  int span_first = 0, span_last = 0;
+  Eigen::Vector2d nearest;  // wearer frame
+};
+
+struct FreeDirection {
+  double bearing_rad = 0;   // where to walk (wearer frame), with margin from the gap's edges
+  int sector = 0;
+  double width_rad = 0;     // angular width of the passable gap it lies in
+};
+
+struct ObstacleReport {
+  WearerPose pose;
+  double range_m = 0;
+  std::vector<Obstacle> obstacles;           // within range, nearest first
+  std::array<bool, kSectors> blocked{};      // no body-wide passage to range in the sector
+  std::array<bool, kSectors> unscanned{};    // the scan saw (almost) nothing there
+  std::vector<FreeDirection> free;           // scanned, body-wide passable; nearest ahead first
+  std::vector<int> unscanned_fallback;       // when `free` is empty: unscanned, not blocked
+};
+ObstacleReport avoid_obstacles(const SceneModel& scene, const WearerPose& pose, double range_m);
+
+// The class a spoken name means ("couch" -> sofa, "fridge" -> refrigerator, plurals), or -1.
+int class_from_spoken(std::string_view word);
+
+struct FindReport {
+  std::string asked;            // the name as requested ("couch")
+  int asked_class = -1;         // -1: not a class we know
+  int found_class = -1;         // differs from asked_class after the table <-> desk fallback
+  int object = -1;              // index into SceneModel::objects; -1: none in the scan
+  ObjectView view;              // of the found object
+  double walking_m = -1;        // along the planned path; -1 when no path was found
+  bool straight = true;         // the body-wide straight line to it is clear
+  double first_leg_bearing = 0; // where to head first (== view's bearing when straight)
+  int first_leg_sector = 0;
+  double first_leg_m = 0;
+  std::vector<Obstacle> on_the_way;  // in the body-wide corridor to it, nearest first
+  std::vector<Eigen::Vector2d> path; // floor frame, wearer to object
+  std::array<bool, kSectors> unscanned{};
+};
+FindReport find_object(const SceneModel& scene, const WearerPose& pose, std::string_view name);
+
+// ---- What to say ----
+
+enum class Verbosity { brief, normal, detailed };
+enum class Wording { clock, relative };
+Verbosity parse_verbosity(std::string_view);  // throws hida::Error naming the value
+Wording parse_wording(std::string_view);
+int word_budget(Verbosity);                   // brief 8, normal 20, detailed 40
+int count_words(std::string_view text);
+
+std::string direction_words(int sector, Wording);   // "two o'clock" | "half right"
+std::string metres_words(double metres);            // "2.3 metres"
+
+// One thing worth saying, in a short form (brief, at most 8 words) and a long one (detailed).
+struct Sentence {
+  std::string brief;
+  std::string full;
+};
+std::vector<Sentence> describe(const SceneModel&, const ObstacleReport&, Wording);
+std::vector<Sentence> describe(const SceneModel&, const FindReport&, Wording);
+
+// The answer being spoken: its sentences, most urgent first, handed out a word budget at a
+// time ("more" continues where the last chunk stopped, "repeat" says the last chunk again).
+class Speech {
+ public:
+  explicit Speech(Verbosity verbosity = Verbosity::normal) : verbosity_(verbosity) {}
+  std::string say(std::vector<Sentence> sentences);  // first chunk of a new answer
+  std::string more();                                // next chunk; "Nothing more." at the end
+  const std::string& repeat() const { return last_; }
+  bool has_more() const { return next_ < sentences_.size(); }
+  void set_verbosity(Verbosity v) { verbosity_ = v; }
+
+ private:
+  std::string next_chunk();
+  Verbosity verbosity_;
+  std::vector<Sentence> sentences_;
+  size_t next_ = 0;
+  std::string last_;
+};
+
+// A typed or recognised request: "obstacles", "find a chair", "where is the fridge", "more",
+// "repeat".
+struct Request {
+  enum class Kind { obstacles, find, more, repeat, unknown } kind = Kind::unknown;
+  std::string name;  // for find: the object's name as said
+};
+Request parse_request(std::string_view text);
+
+// The data behind an answer, as JSON text (for `hida guide`, saved scans and the control socket).
+std::string to_json(const SceneModel&, const ObstacleReport&);
+std::string to_json(const SceneModel&, const FindReport&);
+
+// Top view for a sighted helper: floor plan, objects with labels, the wearer, the 12 sectors
+// within range (blocked ones shaded) and the free direction or the path to a found object.
+// Either report may be null. Written atomically; throws hida::Error on failure.
+void write_top_view(const std::string& png_path, const SceneModel&, const WearerPose&,
+                    const ObstacleReport* obstacles, const FindReport* found);
+
+}  // namespace hida::guidance

@@ -1,0 +1,17 @@
+# Guidance: top-view scene model, obstacle avoidance, object finding, phrasing, top-view PNG.
+# OpenCV is confined to topview.cpp.
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+
+hida_add_module(guidance
+  SOURCES scene.cpp query.cpp phrasing.cpp json.cpp topview.cpp synthetic.cpp
+  PUBLIC_LIBS hida::core Eigen3::Eigen
+  PRIVATE_LIBS nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs)
+target_include_directories(hida_guidance PRIVATE ${OpenCV_INCLUDE_DIRS})
+
+hida_add_command(guide SOURCES guide_command.cpp LIBS hida::guidance)
+# The bench's second task runs on simulated rooms.
+if(TARGET hida_sim)
+  hida_add_bench(guide SOURCES bench_guide.cpp LIBS hida::guidance hida::sim)
+else()
+  message(STATUS "guidance: hida::sim not built yet; no `hida bench guide`")
+endif()

@@ -1,0 +1,371 @@
+// What the wearer hears: names for classes and directions, the sentences of an answer (most
+// urgent first, a short and a long form each), and handing them out within a word budget.
+// The users of the original system found its speech too long: brief and normal answers use
+// the short forms only.
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <functional>
+#include <sstream>
+
+#include "hida/core/error.hpp"
+#include "hida/core/labels.hpp"
+#include "hida/guidance/guidance.hpp"
+#include "guidance/geometry.hpp"
+
+namespace hida::guidance {
+
+namespace {
+
+std::string normalise(std::string_view text) {
+  std::string out;
+  for (char ch : text) {
+    const unsigned char c = static_cast<unsigned char>(ch);
+    if (std::isalpha(c)) out += static_cast<char>(std::tolower(c));
+    else if (!out.empty() && out.back() != ' ') out += ' ';
+  }
+  while (!out.empty() && out.back() == ' ') out.pop_back();
+  return out;
+}
+
+std::vector<std::string> split_words(const std::string& s) {
+  std::vector<std::string> words;
+  std::istringstream in(s);
+  for (std::string w; in >> w;) words.push_back(w);
+  return words;
+}
+
+std::string join(const std::vector<std::string>& words, size_t from, size_t to) {
+  std::string out;
+  for (size_t i = from; i < to; ++i) out += (out.empty() ? "" : " ") + words[i];
+  return out;
+}
+
+struct Synonym {
+  std::string_view spoken, benchmark_name;
+};
+// Everyday words for the benchmark classes (singular; plurals are reduced before lookup).
+constexpr Synonym kSynonyms[] = {
+    {"couch", "sofa"},           {"settee", "sofa"},           {"loveseat", "sofa"},
+    {"fridge", "refrigerator"},  {"freezer", "refrigerator"},  {"bookcase", "bookshelf"},
+    {"book shelf", "bookshelf"}, {"shelf", "bookshelf"},       {"shelving", "bookshelf"},
+    {"seat", "chair"},           {"stool", "chair"},           {"armchair", "chair"},
+    {"cupboard", "cabinet"},     {"wardrobe", "cabinet"},      {"dresser", "cabinet"},
+    {"drawer", "cabinet"},       {"chest of drawer", "cabinet"}, {"nightstand", "cabinet"},
+    {"closet", "cabinet"},       {"worktop", "counter"},       {"countertop", "counter"},
+    {"drape", "curtain"},        {"blind", "curtain"},         {"shower", "shower curtain"},
+    {"loo", "toilet"},           {"wc", "toilet"},             {"lavatory", "toilet"},
+    {"basin", "sink"},           {"washbasin", "sink"},        {"wash basin", "sink"},
+    {"bath", "bathtub"},         {"tub", "bathtub"},           {"bath tub", "bathtub"},
+    {"doorway", "door"},         {"exit", "door"},             {"painting", "picture"},
+    {"poster", "picture"},       {"photo", "picture"},         {"workstation", "desk"},
+    {"furniture", "otherfurniture"},
+};
+
+int lookup_phrase(const std::string& phrase) {
+  if (auto c = class_from_name(phrase)) return *c;
+  for (const Synonym& s : kSynonyms)
+    if (s.spoken == phrase) return *class_from_name(s.benchmark_name);
+  return -1;
+}
+
+// "shelves" -> "shelf", "couches" -> "couch", "chairs" -> "chair".
+std::vector<std::string> singulars(const std::string& w) {
+  std::vector<std::string> out{w};
+  auto ends = [&](std::string_view suf) { return w.size() > suf.size() + 1 && w.ends_with(suf); };
+  if (ends("ves")) out.push_back(w.substr(0, w.size() - 3) + "f");
+  if (ends("ies")) out.push_back(w.substr(0, w.size() - 3) + "y");
+  if (ends("es")) out.push_back(w.substr(0, w.size() - 2));
+  if (ends("s")) out.push_back(w.substr(0, w.size() - 1));
+  return out;
+}
+
+constexpr std::string_view kHours[] = {"twelve", "one", "two", "three", "four", "five",
+                                       "six", "seven", "eight", "nine", "ten", "eleven"};
+constexpr std::string_view kRelative[] = {
+    "ahead", "slightly right", "half right", "right", "sharp right", "behind right",
+    "behind", "behind left", "sharp left", "left", "half left", "slightly left"};
+
+std::string capitalised(std::string s) {
+  if (!s.empty()) s[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(s[0])));
+  return s;
+}
+
+std::string class_words(int class_index) {
+  if (class_index < 0 || class_index >= kNumClasses) return "obstacle";
+  const std::string_view n = kClasses[class_index].name;
+  return n == "otherfurniture" ? "furniture" : std::string(n);
+}
+
+std::string obstacle_name(const Obstacle& o) { return class_words(o.class_index); }
+
+// "between ten and two o'clock" / "from slightly left to half right"; empty for one sector.
+std::string span_words(int first, int last, Wording wording) {
+  if (first == last) return "";
+  if (wording == Wording::clock)
+    return "between " + std::string(kHours[first]) + " and " + std::string(kHours[last]) + " o'clock";
+  return "from " + std::string(kRelative[first]) + " to " + std::string(kRelative[last]);
+}
+
+// Several sectors in one phrase: "five, seven o'clock" / "behind right, behind left".
+std::string sectors_words(const std::vector<int>& sectors, Wording wording) {
+  std::string out;
+  for (size_t i = 0; i < sectors.size(); ++i) {
+    if (i) out += ", ";
+    out += wording == Wording::clock ? std::string(kHours[sectors[i]]) : std::string(kRelative[sectors[i]]);
+  }
+  return wording == Wording::clock ? out + " o'clock" : out;
+}
+
+// Keeps as many leading sectors as fit a brief sentence built by `make`.
+std::string fit_brief(std::vector<int> sectors, Wording wording,
+                      const std::function<std::string(const std::string&)>& make) {
+  while (sectors.size() > 1 && count_words(make(sectors_words(sectors, wording))) > word_budget(Verbosity::brief))
+    sectors.pop_back();
+  return make(sectors_words(sectors, wording));
+}
+
+// Unscanned sectors as parts of the body: "behind you", "to your left and behind you".
+std::string unscanned_region_words(const std::array<bool, kSectors>& unscanned) {
+  struct Region {
+    std::string_view words;
+    std::array<int, 3> sectors;
+  };
+  constexpr Region kRegions[] = {{"ahead", {11, 0, 1}},
+                                 {"to your right", {2, 3, 4}},
+                                 {"behind you", {5, 6, 7}},
+                                 {"to your left", {8, 9, 10}}};
+  std::vector<std::string_view> parts;
+  for (const Region& r : kRegions)
+    if (std::any_of(r.sectors.begin(), r.sectors.end(), [&](int s) { return unscanned[s]; }))
+      parts.push_back(r.words);
+  std::string out;
+  for (size_t i = 0; i < parts.size(); ++i)
+    out += (i == 0 ? "" : i + 1 == parts.size() ? " and " : ", ") + std::string(parts[i]);
+  return out;
+}
+
+bool in_front(int sector) { return sector <= 2 || sector >= 10; }
+
+Sentence obstacle_sentence(const Obstacle& o, Wording wording, const std::string& lead) {
+  const std::string name = obstacle_name(o);
+  const std::string dir = direction_words(o.sector, wording);
+  const std::string span = span_words(o.span_first, o.span_last, wording);
+  Sentence s;
+  s.brief = lead + (lead.empty() ? capitalised(name) : name) + ", " + metres_words(o.distance_m) + ", " + dir + ".";
+  s.full = lead + (lead.empty() ? capitalised(name) : name) + " at " + dir + ", " + metres_words(o.distance_m) +
+           (span.empty() ? "" : ", " + span) + ".";
+  return s;
+}
+
+}  // namespace
+
+int class_from_spoken(std::string_view text) {
+  std::vector<std::string> words = split_words(normalise(text));
+  constexpr std::string_view kFillers[] = {"a", "an", "the", "my", "some", "any", "me", "nearest",
+                                           "closest", "next", "please"};
+  std::erase_if(words, [&](const std::string& w) {
+    return std::find(std::begin(kFillers), std::end(kFillers), w) != std::end(kFillers);
+  });
+  // The whole phrase first ("shower curtain", "chest of drawers"), then shorter tails: the head
+  // noun of "office chair" or "kitchen counter" is its last word.
+  for (size_t from = 0; from < words.size(); ++from) {
+    std::vector<std::string> tail(words.begin() + from, words.end());
+    for (const std::string& last : singulars(tail.back())) {
+      tail.back() = last;
+      if (int c = lookup_phrase(join(tail, 0, tail.size())); c >= 0) return c;
+    }
+  }
+  return -1;
+}
+
+Request parse_request(std::string_view text) {
+  const std::string s = normalise(text);
+  const std::vector<std::string> words = split_words(s);
+  Request r;
+  if (words.empty()) return r;
+  auto has = [&](std::string_view w) { return std::find(words.begin(), words.end(), w) != words.end(); };
+  if (has("repeat") || s == "again" || s == "say again" || s == "say that again") {
+    r.kind = Request::Kind::repeat;
+  } else if (has("more") || s == "continue" || s == "next" || s == "go on") {
+    r.kind = Request::Kind::more;
+  } else if (words[0] == "find" || words[0] == "locate" || words[0] == "search" ||
+             (words[0] == "look" && words.size() > 2 && words[1] == "for") ||
+             (words[0] == "where" && words.size() > 2)) {
+    size_t from = words[0] == "look" ? 2 : 1;
+    while (from < words.size() && (words[from] == "is" || words[from] == "are" || words[from] == "s" ||
+                                   words[from] == "for"))
+      ++from;
+    r.kind = Request::Kind::find;
+    r.name = join(words, from, words.size());
+    if (r.name.empty()) r.kind = Request::Kind::unknown;
+  } else if (has("obstacle") || has("obstacles") || has("around") || has("free") || has("way") ||
+             has("avoid") || has("go")) {
+    r.kind = Request::Kind::obstacles;
+  }
+  return r;
+}
+
+Verbosity parse_verbosity(std::string_view v) {
+  if (v == "brief") return Verbosity::brief;
+  if (v == "normal") return Verbosity::normal;
+  if (v == "detailed") return Verbosity::detailed;
+  fail("guidance.verbosity: expected brief, normal or detailed, got '%.*s'", static_cast<int>(v.size()), v.data());
+}
+
+Wording parse_wording(std::string_view v) {
+  if (v == "clock") return Wording::clock;
+  if (v == "relative") return Wording::relative;
+  fail("guidance.wording: expected clock or relative, got '%.*s'", static_cast<int>(v.size()), v.data());
+}
+
+int word_budget(Verbosity v) {
+  switch (v) {
+    case Verbosity::brief: return 8;
+    case Verbosity::normal: return 20;
+    case Verbosity::detailed: return 40;
+  }
+  return 20;
+}
+
+int count_words(std::string_view text) {
+  int n = 0;
+  bool in_word = false;
+  for (char c : text) {
+    const bool space = std::isspace(static_cast<unsigned char>(c)) != 0;
+    if (!space && !in_word) ++n;
+    in_word = !space;
+  }
+  return n;
+}
+
+std::string direction_words(int sector, Wording wording) {
+  sector = ((sector % kSectors) + kSectors) % kSectors;
+  return wording == Wording::clock ? std::string(kHours[sector]) + " o'clock" : std::string(kRelative[sector]);
+}
+
+std::string metres_words(double metres) { return strprintf("%.1f metres", metres); }
+
+std::vector<Sentence> describe(const SceneModel&, const ObstacleReport& rep, Wording wording) {
+  std::vector<Sentence> out;
+  // Walls are everywhere in a room: name them only when they are what is ahead.
+  std::vector<const Obstacle*> named;
+  for (const Obstacle& o : rep.obstacles)
+    if (o.class_index != 0 || in_front(o.sector)) named.push_back(&o);
+  // Something within arm's reach in front comes before everything else.
+  size_t first_other = 0;
+  if (!named.empty() && named.front()->distance_m < 0.7 && in_front(named.front()->sector)) {
+    out.push_back(obstacle_sentence(*named.front(), wording, "Stop, "));
+    first_other = 1;
+  }
+  const std::string range = metres_words(rep.range_m);
+  if (!rep.free.empty()) {
+    for (size_t i = 0; i < rep.free.size() && i < 3; ++i) {
+      const std::string dir = direction_words(rep.free[i].sector, wording);
+      const bool everywhere = rep.free[i].width_rad >= 2 * kPi - 1e-9;
+      if (everywhere) {
+        out.push_back({"All clear within " + range + ".", "Nothing in the way within " + range + "."});
+      } else if (i == 0) {
+        out.push_back({"Free at " + dir + ".", "The way is free at " + dir + ", clear for " + range + "."});
+      } else {
+        out.push_back({"Also free at " + dir + ".", "Also free at " + dir + "."});
+      }
+    }
+  } else if (!rep.unscanned_fallback.empty()) {
+    out.push_back({fit_brief(rep.unscanned_fallback, wording,
+                             [](const std::string& d) { return "No free way; unscanned at " + d + "."; }),
+                   "No free way within " + range + "; not scanned, maybe passable: " +
+                       sectors_words(rep.unscanned_fallback, wording) + "."});
+  } else {
+    out.push_back({"No free way within " + range + ".", "Blocked all around within " + range + "."});
+  }
+  for (size_t i = first_other; i < named.size(); ++i) out.push_back(obstacle_sentence(*named[i], wording, ""));
+  if (!rep.free.empty()) {
+    std::vector<int> unscanned;
+    for (int s = 0; s < kSectors; ++s)
+      if (rep.unscanned[s]) unscanned.push_back(s);
+    if (!unscanned.empty())
+      out.push_back({fit_brief(unscanned, wording, [](const std::string& d) { return "Unscanned: " + d + "."; }),
+                     "Not scanned: " + sectors_words(unscanned, wording) + "."});
+  }
+  return out;
+}
+
+std::vector<Sentence> describe(const SceneModel&, const FindReport& rep, Wording wording) {
+  std::vector<Sentence> out;
+  std::vector<std::string> asked_words = split_words(normalise(rep.asked));
+  if (asked_words.size() > 3) asked_words.erase(asked_words.begin(), asked_words.end() - 3);
+  const std::string asked = join(asked_words, 0, asked_words.size());
+  if (rep.asked_class < 0) {
+    out.push_back({"I don't know " + (asked.empty() ? std::string("that") : "a " + asked) + ".",
+                   "I don't know " + (asked.empty() ? std::string("that") : "a " + asked) +
+                       "; try chair, table, sofa, bed or door."});
+    return out;
+  }
+  const std::string wanted = class_words(rep.asked_class);
+  if (rep.object < 0) {
+    out.push_back({"No " + wanted + " in the scanned area.", "No " + wanted + " in the scanned area."});
+    const std::string region = unscanned_region_words(rep.unscanned);
+    if (!region.empty()) {
+      out.back().full.pop_back();
+      out.back().full += "; the part " + region + " is unscanned.";
+      std::string brief = "The part " + region + " is unscanned.";
+      if (count_words(brief) > word_budget(Verbosity::brief)) brief = "Unscanned: " + region + ".";
+      if (count_words(brief) > word_budget(Verbosity::brief)) brief = "Most of the room is unscanned.";
+      out.push_back({brief, ""});  // the long form said it already
+    }
+    return out;
+  }
+  const std::string found = class_words(rep.found_class);
+  if (rep.found_class != rep.asked_class)
+    out.push_back({"No " + wanted + ", but a " + found + ".", "No " + wanted + ", but a " + found + "."});
+  const std::string dir = direction_words(rep.view.sector, wording);
+  const std::string dist = metres_words(rep.view.distance_m);
+  out.push_back({capitalised(found) + ", " + dist + ", " + dir + ".",
+                 "Found a " + found + ", " + dist + ", at " + dir + "."});
+  for (const Obstacle& o : rep.on_the_way)
+    out.push_back({"Attention, " + obstacle_name(o) + " on the way, " + metres_words(o.distance_m) + ".",
+                   "Attention, a " + obstacle_name(o) + " in this direction, " + metres_words(o.distance_m) +
+                       (o.sector != rep.view.sector ? ", at " + direction_words(o.sector, wording) : "") + "."});
+  if (!rep.straight) {
+    const std::string leg = direction_words(rep.first_leg_sector, wording);
+    out.push_back({"Go " + leg + " first, " + metres_words(rep.first_leg_m) + ".",
+                   "Go around: head " + leg + " first for " + metres_words(rep.first_leg_m) + ", then ask again."});
+  }
+  if (rep.walking_m > 0 && rep.walking_m > rep.view.distance_m + 0.5)
+    out.push_back({metres_words(rep.walking_m) + " to walk.", "About " + metres_words(rep.walking_m) + " to walk."});
+  return out;
+}
+
+std::string Speech::say(std::vector<Sentence> sentences) {
+  sentences_ = std::move(sentences);
+  next_ = 0;
+  last_ = next_chunk();
+  return last_;
+}
+
+std::string Speech::more() {
+  last_ = has_more() ? next_chunk() : "Nothing more.";
+  return last_;
+}
+
+std::string Speech::next_chunk() {
+  const int budget = word_budget(verbosity_);
+  std::string chunk;
+  int words = 0;
+  while (next_ < sentences_.size()) {
+    const std::string& s = verbosity_ == Verbosity::detailed ? sentences_[next_].full : sentences_[next_].brief;
+    const int n = count_words(s);
+    if (n == 0) {  // said within another sentence's long form
+      ++next_;
+      continue;
+    }
+    if (!chunk.empty() && words + n > budget) break;
+    chunk += (chunk.empty() ? "" : " ") + s;
+    words += n;
+    ++next_;
+  }
+  return chunk;
+}
+
+}  // namespace hida::guidance

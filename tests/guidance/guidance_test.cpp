@@ -1,0 +1,472 @@
+// Guidance on hand-built box scenes whose answers are worked out on paper.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "guidance/synthetic.hpp"
+#include "hida/core/error.hpp"
+#include "hida/core/labels.hpp"
+#include "hida/guidance/guidance.hpp"
+
+namespace hida::guidance {
+namespace {
+
+using synthetic::Box;
+constexpr double kDeg = 3.14159265358979323846 / 180;
+constexpr int32_t kChair = 5, kTable = 7, kDesk = 14, kWall = 1;
+constexpr double kSpacing = 0.02;
+
+int cls(const char* name) { return *class_from_name(name); }
+
+struct SceneBuilder {
+  PointCloud cloud;
+  SceneBuilder& box(Box b) {
+    synthetic::add_box(cloud, b, kSpacing);
+    return *this;
+  }
+  SceneBuilder& floor(double half = 5, std::function<bool(const Eigen::Vector2d&)> keep = {}) {
+    synthetic::add_floor(cloud, {-half, -half}, {half, half}, 0.04, std::move(keep));
+    return *this;
+  }
+  SceneModel build(const Config::Guidance& config = {}) const {
+    return build_scene(cloud, instances_from_labels(cloud), Eigen::Vector3d::Zero(), config);
+  }
+};
+
+Box chair_at(double x, double y, int id, double half = 0.25) {
+  Box b;
+  b.center = {x, y};
+  b.half = {half, half};
+  b.z0 = 0, b.z1 = 0.9;
+  b.nyu40 = kChair;
+  b.instance_id = id;
+  return b;
+}
+
+// Every brief answer in this file goes through here: its first chunk and every sentence's
+// short form must fit the brief word budget.
+void expect_brief_fits(const std::vector<Sentence>& sentences) {
+  ASSERT_FALSE(sentences.empty());
+  for (const Sentence& s : sentences)
+    EXPECT_LE(count_words(s.brief), word_budget(Verbosity::brief)) << s.brief;
+  Speech brief(Verbosity::brief);
+  std::string chunk = brief.say(sentences);
+  EXPECT_LE(count_words(chunk), word_budget(Verbosity::brief)) << chunk;
+  while (brief.has_more()) {
+    chunk = brief.more();
+    EXPECT_LE(count_words(chunk), word_budget(Verbosity::brief)) << chunk;
+  }
+}
+
+TEST(Directions, SectorsAreClockHours) {
+  EXPECT_EQ(sector_of_bearing(0), 0);
+  EXPECT_EQ(sector_of_bearing(-90 * kDeg), 3);   // right
+  EXPECT_EQ(sector_of_bearing(90 * kDeg), 9);    // left
+  EXPECT_EQ(sector_of_bearing(180 * kDeg), 6);
+  EXPECT_EQ(sector_of_bearing(-180 * kDeg), 6);
+  EXPECT_EQ(sector_of_bearing(-14 * kDeg), 0);
+  EXPECT_EQ(sector_of_bearing(-16 * kDeg), 1);
+  EXPECT_EQ(sector_of_bearing(16 * kDeg), 11);
+  for (int s = 0; s < kSectors; ++s) EXPECT_EQ(sector_of_bearing(bearing_of_sector(s)), s);
+  EXPECT_EQ(direction_words(2, Wording::clock), "two o'clock");
+  EXPECT_EQ(direction_words(0, Wording::clock), "twelve o'clock");
+  EXPECT_EQ(direction_words(0, Wording::relative), "ahead");
+  EXPECT_EQ(direction_words(11, Wording::relative), "slightly left");
+  EXPECT_EQ(direction_words(6, Wording::relative), "behind");
+  EXPECT_EQ(metres_words(2.25), "2.2 metres");  // one decimal (round half to even is fine)
+  EXPECT_EQ(metres_words(0.84), "0.8 metres");
+}
+
+TEST(Directions, WearerPoseFromCameraLooksAlongOpticalAxis) {
+  // Camera optical +z along floor +y, x right (-x floor), y down.
+  Eigen::Isometry3d cam = Eigen::Isometry3d::Identity();
+  cam.linear() << -1, 0, 0, 0, 0, 1, 0, -1, 0;
+  cam.translation() = Eigen::Vector3d(1, 2, 0.9);
+  const WearerPose p = wearer_pose_from_camera(cam);
+  EXPECT_NEAR(p.x, 1, 1e-12);
+  EXPECT_NEAR(p.y, 2, 1e-12);
+  EXPECT_NEAR(p.yaw, 90 * kDeg, 1e-12);
+}
+
+TEST(Scene, NearestAndExtremePointsOfABoxAhead) {
+  const SceneModel scene = SceneBuilder().floor().box(chair_at(2, 0, 1)).build();
+  ASSERT_EQ(scene.objects.size(), 1u);
+  EXPECT_EQ(scene.objects[0].class_index, cls("chair"));
+  EXPECT_EQ(scene.objects[0].instance_id, 1);
+  EXPECT_TRUE(scene.objects[0].in_band);
+  const ObjectView v = view_object(scene, {0, 0, 0}, 0);
+  // Front face at x = 1.75; footprint cells are 5 cm, so within half a cell diagonal.
+  EXPECT_NEAR(v.distance_m, 1.75, 0.04);
+  EXPECT_EQ(v.sector, 0);
+  EXPECT_NEAR(v.extremes[0].x(), 1.75, 0.04);
+  EXPECT_NEAR(v.extremes[1].x(), 2.25, 0.04);
+  EXPECT_NEAR(v.extremes[2].y(), -0.25, 0.04);
+  EXPECT_NEAR(v.extremes[3].y(), 0.25, 0.04);
+  EXPECT_EQ(v.span_first, 0);
+  EXPECT_EQ(v.span_last, 0);
+}
+
+TEST(Scene, WideObjectSpansSectorsLeftToRight) {
+  Box table = chair_at(1.4, 0, 1);
+  table.half = {0.4, 0.8};  // near face x = 1.0, y in [-0.8, 0.8]: +-38.7 degrees
+  table.nyu40 = kTable;
+  table.z1 = 0.75;
+  const SceneModel scene = SceneBuilder().floor().box(table).build();
+  const ObjectView v = view_object(scene, {0, 0, 0}, 0);
+  EXPECT_NEAR(v.distance_m, 1.0, 0.04);
+  EXPECT_EQ(v.span_first, 11);  // clockwise from eleven ...
+  EXPECT_EQ(v.span_last, 1);    // ... to one o'clock
+}
+
+TEST(Scene, PoseUpdatesReexpressTheSameObject) {
+  const SceneModel scene = SceneBuilder().floor().box(chair_at(2, 0, 1)).build();
+  // Facing +y from the origin: the chair is on the right (three o'clock).
+  EXPECT_EQ(view_object(scene, {0, 0, 90 * kDeg}, 0).sector, 3);
+  // Standing beyond it, facing back towards the origin: ahead, 0.75 m.
+  const ObjectView back = view_object(scene, {3, 0, 180 * kDeg}, 0);
+  EXPECT_EQ(back.sector, 0);
+  EXPECT_NEAR(back.distance_m, 0.75, 0.04);
+  // Walking a circle of radius 1.5 around it, looking along +x: direction follows geometry.
+  for (int i = 0; i < 72; ++i) {
+    const double a = i * 5 * kDeg;
+    const WearerPose p{2 + 1.5 * std::cos(a), 1.5 * std::sin(a), 0};
+    const ObjectView v = view_object(scene, p, 0);
+    const double bearing = std::atan2(-p.y, 2 - p.x);
+    const double expected_distance = synthetic::distance_to_footprint(chair_at(2, 0, 1), {p.x, p.y});
+    EXPECT_NEAR(v.distance_m, expected_distance, 0.04) << i;
+    // Only bearings well inside a sector have a single right answer.
+    const double in_sector = std::fmod(std::abs(-bearing / (30 * kDeg)) + 0.5, 1.0);
+    if (in_sector > 0.2 && in_sector < 0.8) {
+      EXPECT_EQ(v.sector, sector_of_bearing(bearing)) << i;
+    }
+  }
+}
+
+TEST(Scene, BandKeepsOverhangsAndDropsRugs) {
+  Box top = chair_at(1.5, 0, 1);  // a table top on thin air (legs not sampled)
+  top.nyu40 = kTable, top.z0 = 0.70, top.z1 = 0.75;
+  Box rug = chair_at(-1.5, 0, 0, 0.5);
+  rug.nyu40 = 0, rug.z0 = 0.0, rug.z1 = 0.02;
+  Box head_high = chair_at(0, 1.5, 0);
+  head_high.nyu40 = 0, head_high.z0 = 2.0, head_high.z1 = 2.2;
+  const SceneModel scene = SceneBuilder().floor().box(top).box(rug).box(head_high).build();
+  const OccupancyGrid& g = scene.grid;
+  EXPECT_TRUE(g.at({1.5, 0}) & OccupancyGrid::kOccupied);
+  EXPECT_FALSE(g.at({-1.5, 0}) & OccupancyGrid::kOccupied);
+  EXPECT_FALSE(g.at({0, 1.5}) & OccupancyGrid::kOccupied);
+  EXPECT_TRUE(g.at({-1.5, 0}) & OccupancyGrid::kObserved);
+  EXPECT_FALSE(g.at({1.5, 0}) & OccupancyGrid::kUnclaimed);
+}
+
+TEST(Scene, RejectsInstancesOutsideTheCloud) {
+  PointCloud cloud;
+  synthetic::add_box(cloud, chair_at(1, 0, 1), kSpacing);
+  std::vector<Instance> bad{{cls("chair"), 1.f, {0, static_cast<uint32_t>(cloud.size())}}};
+  EXPECT_THROW(build_scene(cloud, bad, Eigen::Vector3d::Zero(), {}), Error);
+}
+
+TEST(Scene, StrayFarPointDoesNotBlowUpTheGrid) {
+  SceneBuilder b;
+  b.floor(2).box(chair_at(1, 0, 1));
+  b.cloud.xyz.push_back({5000.f, -3000.f, 0.5f});
+  b.cloud.semantic.push_back(0);
+  b.cloud.instance.push_back(0);
+  b.cloud.xyz.push_back({NAN, 0.f, 0.f});
+  b.cloud.semantic.push_back(0);
+  b.cloud.instance.push_back(0);
+  const SceneModel scene = b.build();
+  EXPECT_LE(scene.grid.width, 900);
+  EXPECT_LE(scene.grid.height, 900);
+}
+
+// Chairs on a circle of radius 1.5 around the wearer, leaving one gap centred on `gap_bearing`.
+SceneBuilder ring_with_gap(double gap_bearing_deg) {
+  SceneBuilder b;
+  b.floor();
+  int id = 1;
+  for (int a = 0; a < 360; a += 15) {
+    const double off = std::remainder(a - gap_bearing_deg, 360.0);
+    if (std::abs(off) < 30) continue;  // a gap about 1.2 m wide
+    b.box(chair_at(1.5 * std::cos(a * kDeg), 1.5 * std::sin(a * kDeg), id++, 0.22));
+  }
+  return b;
+}
+
+TEST(Obstacles, TheGapInARingIsTheFreeDirection) {
+  for (double gap : {-60.0, 0.0, 90.0, 150.0}) {
+    const SceneModel scene = ring_with_gap(gap).build();
+    const ObstacleReport rep = avoid_obstacles(scene, {0, 0, 0}, 2.0);
+    ASSERT_EQ(rep.free.size(), 1u) << gap;
+    EXPECT_EQ(rep.free[0].sector, sector_of_bearing(gap * kDeg)) << gap;
+    EXPECT_NEAR(rep.free[0].bearing_rad, gap * kDeg, 5 * kDeg) << gap;
+    EXPECT_FALSE(rep.blocked[sector_of_bearing(gap * kDeg)]);
+    EXPECT_TRUE(rep.blocked[sector_of_bearing((gap + 180) * kDeg)]);
+    ASSERT_FALSE(rep.obstacles.empty());
+    // Axis-aligned chairs: the nearest corner of a diagonal one is 1.5 - 0.22 * sqrt(2) away.
+    EXPECT_NEAR(rep.obstacles.front().distance_m, 1.5 - 0.22 * std::sqrt(2.0), 0.04);
+    for (size_t i = 1; i < rep.obstacles.size(); ++i)
+      EXPECT_LE(rep.obstacles[i - 1].distance_m, rep.obstacles[i].distance_m);
+    const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+    EXPECT_EQ(said.front().brief, "Free at " + direction_words(sector_of_bearing(gap * kDeg), Wording::clock) + ".");
+    expect_brief_fits(said);
+    expect_brief_fits(describe(scene, rep, Wording::relative));
+  }
+}
+
+TEST(Obstacles, ChairAheadSendsTheWearerAroundIt) {
+  const SceneModel scene = SceneBuilder().floor().box(chair_at(1.0, 0, 1)).build();
+  const ObstacleReport rep = avoid_obstacles(scene, {0, 0, 0}, 2.0);
+  EXPECT_TRUE(rep.blocked[0]);
+  ASSERT_FALSE(rep.free.empty());
+  // The chair's front face is 0.75 m away, 0.25 m either side: it blocks
+  // atan(0.25 / 0.75) + asin(0.325 / 0.79) = 42.7 degrees each side; plus the 10 degree margin.
+  EXPECT_NEAR(std::abs(rep.free[0].bearing_rad), 52.7 * kDeg, 3 * kDeg);
+  EXPECT_TRUE(rep.free[0].sector == 2 || rep.free[0].sector == 10);
+  ASSERT_EQ(rep.obstacles.size(), 1u);
+  EXPECT_EQ(rep.obstacles[0].class_index, cls("chair"));
+  EXPECT_EQ(rep.obstacles[0].sector, 0);
+  const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  expect_brief_fits(said);
+  // Out of range: the same chair no longer blocks.
+  const ObstacleReport short_range = avoid_obstacles(scene, {0, 0, 0}, 0.5);
+  EXPECT_FALSE(short_range.blocked[0]);
+  EXPECT_TRUE(short_range.obstacles.empty());
+  ASSERT_FALSE(short_range.free.empty());
+  EXPECT_EQ(short_range.free[0].sector, 0);
+}
+
+TEST(Obstacles, ArmsReachObstacleIsSaidFirst) {
+  const SceneModel scene = SceneBuilder().floor().box(chair_at(0.75, 0, 1)).build();
+  const ObstacleReport rep = avoid_obstacles(scene, {0, 0, 0}, 2.0);
+  const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  EXPECT_EQ(said.front().brief, "Stop, chair, 0.5 metres, twelve o'clock.");
+  expect_brief_fits(said);
+}
+
+TEST(Obstacles, UnrecognisedGeometryAndWallsAreObstaclesToo) {
+  Box crate = chair_at(1.2, 0, 0);  // instance 0: nothing claimed it
+  crate.nyu40 = 0;
+  Box wall = chair_at(0, -1.0, 0);
+  wall.half = {2.0, 0.05};
+  wall.z1 = 2.5;
+  wall.nyu40 = kWall;
+  const SceneModel scene = SceneBuilder().floor().box(crate).box(wall).build();
+  EXPECT_TRUE(scene.objects.empty());
+  const ObstacleReport rep = avoid_obstacles(scene, {0, 0, 0}, 2.0);
+  ASSERT_EQ(rep.obstacles.size(), 2u);
+  EXPECT_EQ(rep.obstacles[0].class_index, 0);  // wall, 0.95 m to the right
+  EXPECT_EQ(rep.obstacles[0].sector, 3);
+  EXPECT_NEAR(rep.obstacles[0].distance_m, 0.95, 0.04);
+  EXPECT_EQ(rep.obstacles[1].class_index, -1);
+  EXPECT_EQ(rep.obstacles[1].sector, 0);
+  EXPECT_TRUE(rep.blocked[0]);
+  const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  bool named_obstacle = false;
+  for (const Sentence& s : said) named_obstacle |= s.brief.rfind("Obstacle, 0.9 metres", 0) == 0;
+  EXPECT_TRUE(named_obstacle);
+  expect_brief_fits(said);
+}
+
+TEST(Obstacles, NoFreeWayFallsBackToUnscannedDirections) {
+  // Chairs close around the front half and sides; the floor was only scanned ahead (x > -0.2).
+  SceneBuilder b;
+  b.floor(5, [](const Eigen::Vector2d& p) { return p.x() > -0.2; });
+  int id = 1;
+  for (int a = -120; a <= 120; a += 12) b.box(chair_at(1.2 * std::cos(a * kDeg), 1.2 * std::sin(a * kDeg), id++, 0.2));
+  const SceneModel scene = b.build();
+  const ObstacleReport rep = avoid_obstacles(scene, {0, 0, 0}, 2.0);
+  EXPECT_TRUE(rep.free.empty());
+  EXPECT_TRUE(rep.unscanned[6]);
+  EXPECT_FALSE(rep.unscanned[0]);
+  ASSERT_FALSE(rep.unscanned_fallback.empty());
+  EXPECT_TRUE(std::find(rep.unscanned_fallback.begin(), rep.unscanned_fallback.end(), 6) !=
+              rep.unscanned_fallback.end());
+  for (int s : rep.unscanned_fallback) EXPECT_TRUE(s >= 4 && s <= 8) << s;
+  const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  EXPECT_EQ(said.front().brief.rfind("No free way; unscanned at ", 0), 0u) << said.front().brief;
+  expect_brief_fits(said);
+  expect_brief_fits(describe(scene, rep, Wording::relative));
+}
+
+TEST(Find, SynonymsAndPlurals) {
+  EXPECT_EQ(class_from_spoken("couch"), cls("sofa"));
+  EXPECT_EQ(class_from_spoken("fridge"), cls("refrigerator"));
+  EXPECT_EQ(class_from_spoken("Bookcases"), cls("bookshelf"));
+  EXPECT_EQ(class_from_spoken("shelves"), cls("bookshelf"));
+  EXPECT_EQ(class_from_spoken("the nearest office chair"), cls("chair"));
+  EXPECT_EQ(class_from_spoken("chest of drawers"), cls("cabinet"));
+  EXPECT_EQ(class_from_spoken("shower curtain"), cls("shower curtain"));
+  EXPECT_EQ(class_from_spoken("a table"), cls("table"));
+  EXPECT_EQ(class_from_spoken("tables"), cls("table"));
+  EXPECT_EQ(class_from_spoken("unicorn"), -1);
+  EXPECT_EQ(class_from_spoken(""), -1);
+
+  Request r = parse_request("Find a chair");
+  EXPECT_EQ(r.kind, Request::Kind::find);
+  EXPECT_EQ(r.name, "a chair");
+  r = parse_request("Where is the fridge?");
+  EXPECT_EQ(r.kind, Request::Kind::find);
+  EXPECT_EQ(r.name, "the fridge");
+  r = parse_request("where's my couch");
+  EXPECT_EQ(r.kind, Request::Kind::find);
+  EXPECT_EQ(class_from_spoken(r.name), cls("sofa"));
+  EXPECT_EQ(parse_request("look for the desk").kind, Request::Kind::find);
+  EXPECT_EQ(parse_request("obstacles").kind, Request::Kind::obstacles);
+  EXPECT_EQ(parse_request("which way is free").kind, Request::Kind::obstacles);
+  EXPECT_EQ(parse_request("more").kind, Request::Kind::more);
+  EXPECT_EQ(parse_request("repeat").kind, Request::Kind::repeat);
+  EXPECT_EQ(parse_request("find").kind, Request::Kind::unknown);
+  EXPECT_EQ(parse_request("banana").kind, Request::Kind::unknown);
+}
+
+TEST(Find, StraightToTheNearestChair) {
+  const SceneModel scene =
+      SceneBuilder().floor().box(chair_at(2.0, 1.0, 1)).box(chair_at(-3.0, 0, 2)).box(chair_at(0, -4, 3)).build();
+  const FindReport rep = find_object(scene, {0, 0, 0}, "chair");
+  ASSERT_GE(rep.object, 0);
+  EXPECT_EQ(scene.objects[rep.object].instance_id, 1);
+  const Eigen::Vector2d truth = synthetic::nearest_on_footprint(chair_at(2.0, 1.0, 1), {0, 0});
+  EXPECT_NEAR(rep.view.distance_m, truth.norm(), 0.04);
+  EXPECT_EQ(rep.view.sector, sector_of_bearing(std::atan2(truth.y(), truth.x())));  // 11 o'clock
+  EXPECT_TRUE(rep.straight);
+  EXPECT_TRUE(rep.on_the_way.empty());
+  EXPECT_NEAR(rep.walking_m, truth.norm(), 0.2);
+  const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  EXPECT_EQ(said.front().brief, "Chair, " + metres_words(rep.view.distance_m) + ", eleven o'clock.");
+  EXPECT_EQ(said.front().full, "Found a chair, " + metres_words(rep.view.distance_m) + ", at eleven o'clock.");
+  expect_brief_fits(said);
+}
+
+TEST(Find, TableInTheWayIsNamedAndWalkedAround) {
+  Box table = chair_at(1.5, 0, 2);
+  table.half = {0.3, 0.6};
+  table.nyu40 = kTable;
+  table.z1 = 0.75;
+  const SceneModel scene = SceneBuilder().floor().box(chair_at(3.0, 0, 1)).box(table).build();
+  const FindReport rep = find_object(scene, {0, 0, 0}, "find a chair");
+  ASSERT_GE(rep.object, 0);
+  EXPECT_EQ(scene.objects[rep.object].class_index, cls("chair"));
+  EXPECT_NEAR(rep.view.distance_m, 2.75, 0.04);
+  EXPECT_EQ(rep.view.sector, 0);
+  ASSERT_EQ(rep.on_the_way.size(), 1u);
+  EXPECT_EQ(rep.on_the_way[0].class_index, cls("table"));
+  EXPECT_NEAR(rep.on_the_way[0].distance_m, 1.2, 0.04);
+  EXPECT_FALSE(rep.straight);
+  EXPECT_NE(rep.first_leg_sector, 0);  // around the table, left or right
+  EXPECT_GT(rep.walking_m, 2.75);
+  EXPECT_LT(rep.walking_m, 4.5);
+  const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  ASSERT_GE(said.size(), 3u);
+  EXPECT_EQ(said[1].brief, "Attention, table on the way, 1.2 metres.");
+  EXPECT_EQ(said[1].full, "Attention, a table in this direction, 1.2 metres.");
+  expect_brief_fits(said);
+}
+
+TEST(Find, WalkingDistanceBeatsStraightLineThroughAWall) {
+  // A chair 2 m away behind a wall, another 3 m away in the open.
+  Box wall = chair_at(1.0, 0, 0);
+  wall.half = {0.05, 2.5};
+  wall.z1 = 2.5;
+  wall.nyu40 = kWall;
+  const SceneModel scene =
+      SceneBuilder().floor().box(wall).box(chair_at(2.25, 0, 1)).box(chair_at(0, 3.25, 2)).build();
+  const FindReport rep = find_object(scene, {0, 0, 0}, "chair");
+  ASSERT_GE(rep.object, 0);
+  EXPECT_EQ(scene.objects[rep.object].instance_id, 2);
+  EXPECT_EQ(rep.view.sector, 9);  // to the left
+  EXPECT_TRUE(rep.straight);
+}
+
+TEST(Find, TableFallsBackToDesk) {
+  Box desk = chair_at(2, 0, 1);
+  desk.nyu40 = kDesk;
+  const SceneModel scene = SceneBuilder().floor().box(desk).build();
+  const FindReport rep = find_object(scene, {0, 0, 0}, "table");
+  EXPECT_EQ(rep.asked_class, cls("table"));
+  EXPECT_EQ(rep.found_class, cls("desk"));
+  ASSERT_GE(rep.object, 0);
+  const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  EXPECT_EQ(said[0].brief, "No table, but a desk.");
+  EXPECT_EQ(said[1].brief, "Desk, 1.8 metres, twelve o'clock.");
+  expect_brief_fits(said);
+}
+
+TEST(Find, AbsentClassSaysWhatWasNotScanned) {
+  // Scanned only ahead of the wearer; no chair anywhere.
+  Box desk = chair_at(2, 0, 1);
+  desk.nyu40 = kDesk;
+  const SceneModel scene =
+      SceneBuilder().floor(5, [](const Eigen::Vector2d& p) { return p.x() > 0.5; }).box(desk).build();
+  const FindReport rep = find_object(scene, {0, 0, 0}, "chair");
+  EXPECT_EQ(rep.object, -1);
+  EXPECT_TRUE(rep.unscanned[6]);
+  EXPECT_FALSE(rep.unscanned[0]);
+  const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  expect_brief_fits(said);
+  Speech detailed(Verbosity::detailed);
+  EXPECT_NE(detailed.say(said).find("No chair in the scanned area; the part"), std::string::npos);
+  Speech brief(Verbosity::brief);
+  EXPECT_EQ(brief.say(said), "No chair in the scanned area.");
+  EXPECT_NE(brief.more().find("unscanned"), std::string::npos);
+
+  const FindReport unknown = find_object(scene, {0, 0, 0}, "unicorn");
+  EXPECT_EQ(unknown.asked_class, -1);
+  const std::vector<Sentence> unknown_said = describe(scene, unknown, Wording::clock);
+  EXPECT_EQ(unknown_said[0].brief, "I don't know a unicorn.");
+  expect_brief_fits(unknown_said);
+}
+
+TEST(Speech, BudgetsMoreAndRepeat) {
+  const std::vector<Sentence> s = {
+      {"Free at one o'clock.", "The way is free at one o'clock, clear for 2.0 metres."},
+      {"Chair, 0.8 metres, twelve o'clock.", "Chair at twelve o'clock, 0.8 metres."},
+      {"Table, 1.5 metres, two o'clock.", "Table at two o'clock, 1.5 metres, between one and three o'clock."},
+      {"Sofa, 1.9 metres, nine o'clock.", "Sofa at nine o'clock, 1.9 metres."}};
+  expect_brief_fits(s);
+  Speech brief(Verbosity::brief);
+  EXPECT_EQ(brief.say(s), "Free at one o'clock.");
+  EXPECT_EQ(brief.repeat(), "Free at one o'clock.");
+  EXPECT_EQ(brief.more(), "Chair, 0.8 metres, twelve o'clock.");
+  EXPECT_EQ(brief.repeat(), "Chair, 0.8 metres, twelve o'clock.");
+  brief.more();
+  brief.more();
+  EXPECT_FALSE(brief.has_more());
+  EXPECT_EQ(brief.more(), "Nothing more.");
+
+  Speech normal(Verbosity::normal);
+  const std::string first = normal.say(s);
+  EXPECT_EQ(first, "Free at one o'clock. Chair, 0.8 metres, twelve o'clock. Table, 1.5 metres, two o'clock. "
+                   "Sofa, 1.9 metres, nine o'clock.");  // 19 words
+  EXPECT_FALSE(normal.has_more());
+  Speech detailed(Verbosity::detailed);
+  EXPECT_LE(count_words(detailed.say(s)), 40);
+  EXPECT_NE(detailed.repeat().find("clear for 2.0 metres"), std::string::npos);
+
+  EXPECT_EQ(parse_verbosity("brief"), Verbosity::brief);
+  EXPECT_THROW(parse_verbosity("chatty"), Error);
+  EXPECT_THROW(parse_wording("compass"), Error);
+}
+
+TEST(TopView, WritesAPng) {
+  const SceneModel scene = ring_with_gap(30).box(chair_at(3, 0, 99)).build();
+  const WearerPose pose{0, 0, 10 * kDeg};
+  const ObstacleReport rep = avoid_obstacles(scene, pose, 2.0);
+  const FindReport found = find_object(scene, pose, "chair");
+  std::filesystem::create_directories(HIDA_TEST_TMP);
+  const std::string path = std::string(HIDA_TEST_TMP) + "/top.png";
+  write_top_view(path, scene, pose, &rep, &found);
+  std::ifstream in(path, std::ios::binary);
+  char sig[8] = {};
+  in.read(sig, 8);
+  EXPECT_EQ(std::string(sig + 1, 3), "PNG");
+  EXPECT_GT(std::filesystem::file_size(path), 1000u);
+  EXPECT_THROW(write_top_view("/nonexistent-dir/x.png", scene, pose, &rep, nullptr), Error);
+  // The JSON carries the same facts.
+  EXPECT_NE(to_json(scene, rep).find("\"free\""), std::string::npos);
+  EXPECT_NE(to_json(scene, found).find("\"on_the_way\""), std::string::npos);
+}
+
+}  // namespace
+}  // namespace hida::guidance
