@@ -1,0 +1,204 @@
+// `hida bench segment`: PRE / BB / CL / S&P on the real ScanNet room and a simulated room,
+// beside the HIDA paper's GPU-laptop numbers and PCL's stock filters as the pre-processing
+// baseline (same process, same input).
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <random>
+
+#include "hida/core/cli.hpp"
+#include "hida/core/config.hpp"
+#include "hida/core/error.hpp"
+#include "hida/core/labels.hpp"
+#include "hida/perception/perception.hpp"
+#include "pcl_stages.hpp"
+#if HIDA_PERCEPTION_HAVE_NN
+#include "hida/nn/nn.hpp"
+#endif
+#if HIDA_BENCH_HAVE_SIM
+#include "hida/sim/sim.hpp"
+#endif
+
+namespace {
+
+using hida::perception::PointPredictions;
+constexpr double kPaperPre = 2.48, kPaperBackbone = 1.50, kPaperCluster = 0.29, kPaperScoreNms = 0.37;
+
+// Best of `reps` wall-clock runs (the least disturbed by the other engineers' builds).
+double best_of(int reps, const std::function<void()>& f) {
+  double best = 1e30;
+  for (int r = 0; r < reps; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    f();
+    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  return best;
+}
+
+// Ground truth in place of the network: class from the NYU40 label, offset to the centre of the
+// point's instance (zero for points in none).
+PointPredictions oracle(const hida::PointCloud& c) {
+  PointPredictions p;
+  p.class_index.resize(c.size());
+  p.offsets.assign(c.size(), Eigen::Vector3f::Zero());
+  std::unordered_map<int32_t, std::pair<Eigen::Vector3d, int>> centre;
+  for (size_t i = 0; i < c.size(); ++i) {
+    p.class_index[i] = int8_t(hida::class_from_nyu40(c.semantic[i]));
+    if (c.instance[i] > 0) {
+      auto& e = centre.try_emplace(c.instance[i], Eigen::Vector3d::Zero(), 0).first->second;
+      e.first += c.xyz[i].cast<double>();
+      ++e.second;
+    }
+  }
+  for (size_t i = 0; i < c.size(); ++i)
+    if (c.instance[i] > 0) {
+      const auto& e = centre[c.instance[i]];
+      p.offsets[i] = (e.first / e.second).cast<float>() - c.xyz[i];
+    }
+  return p;
+}
+
+struct Row {
+  std::string name;
+  size_t points = 0;
+  double pre = -1, bb = -1, cl = -1, sp = -1;
+};
+
+void print_row(const Row& r) {
+  auto f = [](double v) { return v < 0 ? std::string("      -") : hida::strprintf("%7.3f", v); };
+  std::printf("%-34s %8zu %s %s %s %s\n", r.name.c_str(), r.points, f(r.pre).c_str(), f(r.bb).c_str(), f(r.cl).c_str(), f(r.sp).c_str());
+}
+
+// PRE, then CL and S&P with the given predictions (oracle or network) on the levelled cloud.
+Row measure(const std::string& name, const hida::PointCloud& map, const hida::Config::Perception& cfg,
+            const hida::nn::Model* model, int reps) {
+  Row row;
+  row.name = name;
+  row.points = map.size();
+  hida::perception::Preprocessed pre;
+  row.pre = best_of(reps, [&] { pre = hida::perception::preprocess(map, hida::perception::preprocess_options(cfg)); });
+  PointPredictions pred;
+  std::vector<float> scores;
+  std::vector<std::vector<uint32_t>> proposals;
+#if HIDA_PERCEPTION_HAVE_NN
+  hida::nn::PointOutputs out;
+  if (model) {
+    row.bb = best_of(1, [&] { out = model->forward(pre.cloud.xyz, pre.cloud.rgb); });
+    pred.class_index.resize(pre.cloud.size());
+    pred.offsets.resize(pre.cloud.size());
+    for (size_t i = 0; i < pre.cloud.size(); ++i) {
+      const float* l = out.semantic_logits.data() + i * hida::kNumClasses;
+      pred.class_index[i] = int8_t(std::max_element(l, l + hida::kNumClasses) - l);
+      pred.offsets[i] = Eigen::Vector3f(out.offsets[3 * i], out.offsets[3 * i + 1], out.offsets[3 * i + 2]);
+    }
+  }
+#endif
+  if (!model) {
+    if (!pre.cloud.has_labels()) return row;
+    pred = oracle(pre.cloud);
+  }
+  hida::perception::ClusterOptions copt;
+  copt.threads = cfg.threads;
+  row.cl = best_of(reps, [&] { proposals = hida::perception::cluster_proposals(pre.cloud.xyz, pred, copt); });
+  std::vector<hida::Instance> inst;
+  row.sp = best_of(reps, [&] {
+#if HIDA_PERCEPTION_HAVE_NN
+    if (model) scores = model->score_clusters(out, pre.cloud.xyz, proposals);
+#endif
+    if (!model) scores = hida::perception::geometric_scores(pre.cloud.xyz, pred, proposals);
+    inst = hida::perception::select_instances(proposals, scores, pred);
+  });
+  std::printf("  %s: %zu levelled points, %zu proposals, %zu instances\n", name.c_str(), pre.cloud.size(), proposals.size(), inst.size());
+  return row;
+}
+
+// The real room replicated with 1 cm jitter until it has about `target` points: a dense
+// tracker map stand-in for the 800k-point pre-processing goal.
+hida::PointCloud densified(const hida::PointCloud& room, size_t target) {
+  hida::PointCloud out;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> jitter(-0.01f, 0.01f);
+  while (out.size() < target)
+    for (size_t i = 0; i < room.size() && out.size() < target; ++i) {
+      out.push_back_from(room, i);
+      out.xyz.back() += Eigen::Vector3f(jitter(rng), jitter(rng), jitter(rng));
+    }
+  return out;
+}
+
+int run(int argc, char** argv) {
+  CLI::App app{"Time perception's stages (PRE / BB / CL / S&P) against the HIDA paper and PCL", "hida bench segment"};
+  std::string model_path = std::string(HIDA_SOURCE_DIR) + "/models/hida-ddunet-s.safetensors";
+  int reps = 3;
+  app.add_option("--model", model_path, "weights for the BB column (skipped when the file is missing)");
+  app.add_option("--reps", reps, "repetitions per stage (best is reported)");
+  CLI11_PARSE(app, argc, argv);
+  const hida::Config config;
+  const std::string room_dir = std::string(HIDA_SHARED_DIR) + "/data/scannet_scene0000/scene0000_00";
+  const hida::PointCloud room = hida::perception::read_cloud(room_dir);
+
+  const hida::nn::Model* model = nullptr;
+#if HIDA_PERCEPTION_HAVE_NN
+  std::optional<hida::nn::Model> loaded;
+  if (std::filesystem::exists(model_path)) {
+    loaded.emplace(hida::nn::Model::load(model_path, config.perception.threads));
+    model = &*loaded;
+    std::printf("model: %s (%s)\n", model_path.c_str(), model->architecture().c_str());
+  } else {
+    std::printf("model: %s not found; BB not measured, CL and S&P on ground-truth (oracle) predictions\n", model_path.c_str());
+  }
+#else
+  std::printf("this build has no network engine; BB not measured, CL and S&P on ground-truth (oracle) predictions\n");
+#endif
+
+  std::printf("\n%-34s %8s %7s %7s %7s %7s   (seconds, best of %d)\n", "input", "points", "PRE", "BB", "CL", "S&P", reps);
+  std::vector<Row> rows;
+  rows.push_back(measure("scene0000_00 (real, ScanNet)", room, config.perception, model, reps));
+  if (model) rows.push_back(measure("scene0000_00 oracle", room, config.perception, nullptr, reps));
+#if HIDA_BENCH_HAVE_SIM
+  {
+    const hida::sim::Room sim_room = hida::sim::generate_room(1);
+    double spacing = 0.02;
+    hida::PointCloud samples = sim_room.surface_samples(spacing);
+    spacing *= std::sqrt(double(samples.size()) / 150000.0);
+    samples = sim_room.surface_samples(spacing);
+    rows.push_back(measure(hida::strprintf("sim room seed 1 (%.3f m spacing)", spacing), samples, config.perception, model, reps));
+  }
+#else
+  std::printf("  (simulated 150k room skipped: hida::sim is not in this build)\n");
+#endif
+  const hida::PointCloud dense = densified(room, 800000);
+  Row dense_row;
+  dense_row.name = "scene0000_00 x10 jittered";
+  dense_row.points = dense.size();
+  dense_row.pre = best_of(reps, [&] { hida::perception::preprocess(dense, hida::perception::preprocess_options(config.perception)); });
+  rows.push_back(dense_row);
+  for (const Row& r : rows) print_row(r);
+  std::printf("%-34s %8s %7.2f %7.2f %7.2f %7.2f\n", "HIDA paper (GPU laptop)", "?", kPaperPre, kPaperBackbone, kPaperCluster, kPaperScoreNms);
+
+  const double pcl = best_of(1, [&] { hida::perception::pcl_voxel_sor(dense.xyz, float(config.perception.voxel_m)); });
+  std::printf("\nbaseline PCL VoxelGrid + StatisticalOutlierRemoval (k=20) on %zu points: %.3f s; ours %.3f s (%.1fx faster)\n",
+              dense.size(), pcl, dense_row.pre, pcl / dense_row.pre);
+  const Row& real = rows.front();
+  std::printf("paper/ours: PRE %.0fx, CL %.0fx, S&P %.0fx (real room)\n\n", kPaperPre / real.pre, real.cl > 0 ? kPaperCluster / real.cl : 0.0,
+              real.sp > 0 ? kPaperScoreNms / real.sp : 0.0);
+
+  auto goal = [](const char* name, double v, double target) {
+    if (v < 0) std::printf("goal %s: not measured (target <= %.2f s) short\n", name, target);
+    else std::printf("goal %s: %.3f s (target <= %.2f) %s\n", name, v, target, v <= target ? "ok" : "short");
+  };
+  goal("pre_800k", dense_row.pre, 0.10);
+  goal("cluster", real.cl, 0.05);
+  goal("score_nms", real.sp, 0.10);
+  const double total = real.bb < 0 ? -1 : real.pre + real.bb + real.cl + real.sp;
+  goal("total", total, 0.70);
+  return 0;
+}
+
+}  // namespace
+
+extern const hida::cli::Command hida_bench_segment;
+const hida::cli::Command hida_bench_segment = {"segment", "perception stages: PRE / BB / CL / S&P", &run};

@@ -1,0 +1,231 @@
+// PointGroup's clustering (network.md sec. 4) and test-time selection (sec. 5).
+#include <algorithm>
+#include <cmath>
+#include <thread>
+
+#include "hida/core/error.hpp"
+#include "hida/core/labels.hpp"
+#include "hida/perception/perception.hpp"
+#include "voxel_hash.hpp"
+
+namespace hida::perception {
+namespace {
+
+// Ball query + same-class BFS on one coordinate set. Candidates are the points whose class is
+// not wall/floor, in ascending index order. Each candidate's neighbours are the candidates
+// within radius (strict), the first max_neighbours of them in index order (PointGroup's cap,
+// which matters on the shifted set where points pile up at the centres).
+std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f>& pts, const std::vector<int8_t>& cls,
+                                               const ClusterOptions& opt) {
+  std::vector<uint32_t> cand;  // candidate k -> point index
+  for (size_t i = 0; i < pts.size(); ++i)
+    if (cls[i] >= 0 && is_instance_class(cls[i])) cand.push_back(uint32_t(i));
+  std::vector<std::vector<uint32_t>> clusters;
+  if (cand.empty()) return clusters;
+
+  // Cells of twice the radius: a ball of the radius meets at most 2 cells per axis, picked by
+  // which half of its cell the point lies in, so 8 cells are searched instead of 27.
+  const float r = opt.radius_m, r2 = r * r, cell = 2 * r, inv = 1.0f / cell;
+  std::vector<Eigen::Vector3f> cp(cand.size());
+  for (size_t k = 0; k < cand.size(); ++k) cp[k] = pts[cand[k]];
+  std::vector<uint32_t> local(cand.size());
+  for (size_t k = 0; k < local.size(); ++k) local[k] = uint32_t(k);
+  CellBuckets b;
+  b.build(cp, local, cell);
+
+  const size_t cap = size_t(std::max(1, opt.max_neighbours));
+  std::vector<uint32_t> hits;
+  struct Range { const uint32_t* it; const uint32_t* end; };
+  Range ranges[8];
+  auto neighbours = [&](uint32_t k) {
+    hits.clear();
+    const Eigen::Vector3f p = cp[k];
+    const Cell c = cell_of(p, inv);
+    int n_ranges = 0;
+    size_t total = 0;
+    int step[3];
+    for (int a = 0; a < 3; ++a) step[a] = (p[a] * inv - std::floor(p[a] * inv)) < 0.5f ? -1 : 1;
+    for (int m = 0; m < 8; ++m) {
+      const int32_t id = b.map.find(cell_key(c.x + ((m & 1) ? step[0] : 0), c.y + ((m & 2) ? step[1] : 0),
+                                             c.z + ((m & 4) ? step[2] : 0)));
+      if (id < 0) continue;
+      ranges[n_ranges++] = {b.points.data() + b.start[id], b.points.data() + b.start[id + 1]};
+      total += b.start[id + 1] - b.start[id];
+    }
+    auto within = [&](uint32_t j) { return (cp[j] - p).squaredNorm() < r2; };
+    if (total <= 4 * cap) {
+      for (int m = 0; m < n_ranges; ++m)
+        for (const uint32_t* j = ranges[m].it; j != ranges[m].end; ++j)
+          if (within(*j)) hits.push_back(*j);
+      if (hits.size() > cap) {
+        std::nth_element(hits.begin(), hits.begin() + cap, hits.end());
+        hits.resize(cap);
+      }
+      return;
+    }
+    // Dense pile: merge the sorted cell lists in index order and stop at the cap.
+    while (hits.size() < cap) {
+      int best = -1;
+      for (int m = 0; m < n_ranges; ++m)
+        if (ranges[m].it != ranges[m].end && (best < 0 || *ranges[m].it < *ranges[best].it)) best = m;
+      if (best < 0) break;
+      const uint32_t j = *ranges[best].it++;
+      if (within(j)) hits.push_back(j);
+    }
+  };
+
+  std::vector<uint8_t> visited(cand.size(), 0);
+  std::vector<uint32_t> queue;
+  for (uint32_t start = 0; start < cand.size(); ++start) {
+    if (visited[start]) continue;
+    visited[start] = 1;
+    queue.assign(1, start);
+    for (size_t head = 0; head < queue.size(); ++head) {
+      const uint32_t k = queue[head];
+      const int8_t label = cls[cand[k]];
+      neighbours(k);
+      for (uint32_t j : hits)
+        if (!visited[j] && cls[cand[j]] == label) {
+          visited[j] = 1;
+          queue.push_back(j);
+        }
+    }
+    if (queue.size() >= size_t(opt.min_points)) {
+      std::vector<uint32_t> cluster(queue.size());
+      for (size_t q = 0; q < queue.size(); ++q) cluster[q] = cand[queue[q]];
+      clusters.push_back(std::move(cluster));
+    }
+  }
+  return clusters;
+}
+
+void check_predictions(size_t n, const PointPredictions& pred) {
+  if (pred.class_index.size() != n || pred.offsets.size() != n)
+    fail("perception: %zu classes and %zu offsets for %zu points", pred.class_index.size(), pred.offsets.size(), n);
+  for (size_t i = 0; i < n; ++i) {
+    if (pred.class_index[i] >= kNumClasses) fail("perception: class %d at point %zu is out of range", pred.class_index[i], i);
+    if (!pred.offsets[i].allFinite()) fail("perception: non-finite offset at point %zu", i);
+  }
+}
+
+}  // namespace
+
+std::vector<std::vector<uint32_t>> cluster_proposals(const std::vector<Eigen::Vector3f>& xyz, const PointPredictions& pred,
+                                                     const ClusterOptions& opt) {
+  check_predictions(xyz.size(), pred);
+  for (const auto& p : xyz)
+    if (!p.allFinite()) fail("perception: non-finite coordinate in the clustering input");
+  std::vector<Eigen::Vector3f> shifted(xyz.size());
+  for (size_t i = 0; i < xyz.size(); ++i) shifted[i] = xyz[i] + pred.offsets[i];
+
+  std::vector<std::vector<uint32_t>> original, moved;
+  const bool parallel = opt.threads != 1 && std::thread::hardware_concurrency() > 1;
+  if (parallel) {
+    std::thread worker([&] { moved = cluster_set(shifted, pred.class_index, opt); });
+    original = cluster_set(xyz, pred.class_index, opt);
+    worker.join();
+  } else {
+    original = cluster_set(xyz, pred.class_index, opt);
+    moved = cluster_set(shifted, pred.class_index, opt);
+  }
+  for (auto& c : moved) original.push_back(std::move(c));
+  return original;
+}
+
+std::vector<float> geometric_scores(const std::vector<Eigen::Vector3f>& xyz, const PointPredictions& pred,
+                                    const std::vector<std::vector<uint32_t>>& proposals) {
+  check_predictions(xyz.size(), pred);
+  std::vector<float> scores;
+  scores.reserve(proposals.size());
+  for (const auto& prop : proposals) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    double sq = 0;
+    for (uint32_t i : prop) {
+      const Eigen::Vector3d q = (xyz[i] + pred.offsets[i]).cast<double>();
+      sum += q;
+      sq += q.squaredNorm();
+    }
+    const double n = double(std::max<size_t>(prop.size(), 1));
+    const double var = std::max(0.0, sq / n - (sum / n).squaredNorm());
+    scores.push_back(float(1.0 / (1.0 + std::sqrt(var) / 0.05)));
+  }
+  return scores;
+}
+
+std::vector<Instance> select_instances(const std::vector<std::vector<uint32_t>>& proposals, const std::vector<float>& scores,
+                                       const PointPredictions& pred, const SelectOptions& opt) {
+  if (scores.size() != proposals.size()) fail("perception: %zu scores for %zu proposals", scores.size(), proposals.size());
+  std::vector<uint32_t> order;
+  for (size_t p = 0; p < proposals.size(); ++p) {
+    if (proposals[p].empty()) continue;
+    if (proposals[p].front() >= pred.class_index.size()) fail("perception: proposal %zu points past the cloud", p);
+    if (!(scores[p] > opt.score_threshold)) continue;  // NaN scores fail too
+    if (!(proposals[p].size() > size_t(opt.min_points))) continue;
+    order.push_back(uint32_t(p));
+  }
+  std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return scores[a] > scores[b]; });
+
+  // Intersections of every overlapping pair, from the point side: proposals of one coordinate
+  // set are disjoint, so a point lies in few proposals and this is linear in the points.
+  const size_t n = pred.class_index.size();
+  std::vector<int32_t> head(n, -1), next;   // per point: linked list of (entry -> proposal)
+  std::vector<uint32_t> entry_proposal;
+  std::vector<uint64_t> pairs;              // (lower proposal << 32 | higher), once per shared point
+  for (uint32_t p : order)
+    for (uint32_t i : proposals[p]) {
+      if (i >= n) fail("perception: proposal %u holds point %u of a %zu-point cloud", p, i, n);
+      for (int32_t e = head[i]; e >= 0; e = next[size_t(e)]) {
+        const uint32_t q = entry_proposal[size_t(e)];
+        pairs.push_back((uint64_t(std::min(p, q)) << 32) | std::max(p, q));
+      }
+      entry_proposal.push_back(p);
+      next.push_back(head[i]);
+      head[i] = int32_t(next.size() - 1);
+    }
+  std::sort(pairs.begin(), pairs.end());
+  std::vector<std::vector<std::pair<uint32_t, uint32_t>>> partners(proposals.size());  // (other, intersection)
+  for (size_t a = 0; a < pairs.size();) {
+    size_t b = a;
+    while (b < pairs.size() && pairs[b] == pairs[a]) ++b;
+    const uint32_t x = uint32_t(pairs[a] >> 32), y = uint32_t(pairs[a]), count = uint32_t(b - a);
+    partners[x].push_back({y, count});
+    partners[y].push_back({x, count});
+    a = b;
+  }
+
+  std::vector<uint8_t> removed(proposals.size(), 0);
+  std::vector<Instance> out;
+  for (uint32_t p : order) {
+    if (removed[p]) continue;
+    Instance inst;
+    inst.class_index = pred.class_index[proposals[p].front()];
+    inst.score = scores[p];
+    inst.points = proposals[p];
+    std::sort(inst.points.begin(), inst.points.end());
+    out.push_back(std::move(inst));
+    for (const auto& [q, shared] : partners[p]) {
+      if (removed[q]) continue;
+      const double in = shared;
+      const double iou = in / (double(proposals[p].size()) + double(proposals[q].size()) - in);
+      if (iou > opt.nms_iou) removed[q] = 1;
+    }
+    removed[p] = 1;
+  }
+  return out;
+}
+
+void label_cloud(PointCloud& cloud, const PointPredictions& pred, const std::vector<Instance>& instances) {
+  const size_t n = cloud.size();
+  if (pred.class_index.size() != n) fail("perception: %zu classes for %zu points", pred.class_index.size(), n);
+  cloud.semantic.assign(n, 0);
+  cloud.instance.assign(n, 0);
+  for (size_t i = 0; i < n; ++i) {
+    const int c = pred.class_index[i];
+    cloud.semantic[i] = c >= 0 && c < kNumClasses ? kClasses[c].nyu40_id : 0;
+  }
+  for (size_t k = instances.size(); k-- > 0;)  // lowest score first, so the highest wins
+    for (uint32_t i : instances[k].points)
+      if (i < n) cloud.instance[i] = int32_t(k + 1);
+}
+
+}  // namespace hida::perception
