@@ -1,0 +1,7 @@
+hida_add_module(tracking
+  SOURCES pyramid.cpp icp.cpp pose_graph.cpp voxel_map.cpp tracker.cpp evaluate.cpp
+  PUBLIC_LIBS hida::core Eigen3::Eigen)
+
+if(TARGET hida_sensor)
+  hida_add_command(track SOURCES track_command.cpp LIBS hida::tracking hida::sensor)
+endif()

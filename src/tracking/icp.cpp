@@ -1,0 +1,118 @@
+#include "icp.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
+namespace hida::tracking {
+
+namespace {
+
+using Vector6d = Eigen::Matrix<double, 6, 1>;
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+
+struct NormalEquations {
+  Matrix6d H = Matrix6d::Zero();
+  Vector6d g = Vector6d::Zero();
+  double sum_wr2 = 0, sum_w = 0;
+  int inliers = 0, tested = 0;
+};
+
+// One Gauss-Newton linearisation of the robust point-to-plane cost
+//   E(T) = sum_i rho( n_i . (T p_i - q_i) )                      (Chen & Medioni 1991)
+// with q_i, n_i the target point and normal at the pixel T p_i projects to (projective
+// association, Blais & Levine 1995), rho the Huber kernel handled by iterative reweighting
+// w_i = min(1, delta / |r_i|). For a left perturbation T <- exp(xi) T, xi = (omega, v),
+//   d r_i / d xi = [ (T p_i) x n_i ; n_i ]                     (Low 2004, eq. 7 linearised)
+NormalEquations linearise(const PyramidLevel& src, const PyramidLevel& tgt, const Eigen::Isometry3d& T,
+                          int stride, float gate, float huber, float min_cos) {
+  NormalEquations ne;
+  const Eigen::Matrix3f R = T.linear().cast<float>();
+  const Eigen::Vector3f t = T.translation().cast<float>();
+  const float gate2 = gate * gate;
+  for (int v = 0; v < src.height; v += stride)
+    for (int u = 0; u < src.width; u += stride) {
+      const size_t i = size_t(v) * src.width + u;
+      if (!src.valid(i)) continue;
+      ++ne.tested;
+      const Eigen::Vector3f p = R * src.points[i] + t;
+      if (!(p.z() > 0)) continue;
+      const float uf = tgt.fx * p.x() / p.z() + tgt.cx + 0.5f;
+      const float vf = tgt.fy * p.y() / p.z() + tgt.cy + 0.5f;
+      if (!(uf >= 0 && vf >= 0 && uf < float(tgt.width) && vf < float(tgt.height))) continue;
+      const size_t j = size_t(int(vf)) * tgt.width + size_t(int(uf));
+      if (!tgt.valid(j)) continue;
+      const Eigen::Vector3f& q = tgt.points[j];
+      const Eigen::Vector3f& n = tgt.normals[j];
+      const Eigen::Vector3f d = p - q;
+      if (d.squaredNorm() > gate2) continue;
+      if ((R * src.normals[i]).dot(n) < min_cos) continue;
+      const float r = n.dot(d);
+      const float w = std::abs(r) <= huber ? 1.f : huber / std::abs(r);
+      Vector6d J;
+      J << p.cross(n).cast<double>(), n.cast<double>();
+      ne.H.selfadjointView<Eigen::Upper>().rankUpdate(J, w);
+      ne.g += J * double(w * r);
+      ne.sum_wr2 += double(w) * r * r;
+      ne.sum_w += w;
+      ++ne.inliers;
+    }
+  ne.H = ne.H.selfadjointView<Eigen::Upper>();
+  return ne;
+}
+
+// exp(xi) for xi = (omega, v): rotation by the angle-axis omega, then translation v (the
+// first-order SE(3) exponential; exact enough for ICP's small steps).
+Eigen::Isometry3d increment(const Vector6d& xi) {
+  Eigen::Isometry3d inc = Eigen::Isometry3d::Identity();
+  const Eigen::Vector3d w = xi.head<3>();
+  const double angle = w.norm();
+  if (angle > 0) inc.linear() = Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
+  inc.translation() = xi.tail<3>();
+  return inc;
+}
+
+}  // namespace
+
+IcpResult align(const Pyramid& source, const Pyramid& target, const Eigen::Isometry3d& guess,
+                const IcpOptions& o) {
+  IcpResult res;
+  res.target_from_source = guess;
+  const int levels = int(std::min(source.levels.size(), target.levels.size()));
+  if (levels == 0) return res;
+  const int coarsest = std::clamp(o.coarsest_level, 0, levels - 1);
+  const int finest = std::clamp(o.finest_level, 0, coarsest);
+  Eigen::Isometry3d T = guess;
+  for (int level = coarsest; level >= finest; --level) {
+    const PyramidLevel& src = source.levels[size_t(level)];
+    const PyramidLevel& tgt = target.levels[size_t(level)];
+    const float scale = float(1 << level);
+    const int stride = level == 0 ? std::max(1, o.finest_stride) : 1;
+    for (int it = 0; it < o.iterations; ++it) {
+      const NormalEquations ne =
+          linearise(src, tgt, T, stride, o.gate_m * scale, o.huber_m * scale, o.min_normal_cos);
+      if (ne.inliers < 60) return res;  // too little overlap to constrain six unknowns
+      const Eigen::LDLT<Matrix6d> ldlt(ne.H);
+      const Vector6d xi = ldlt.solve(-ne.g);
+      if (ldlt.info() != Eigen::Success || !xi.allFinite()) return res;
+      T = increment(xi) * T;
+      if (level == finest) {
+        res.inliers = ne.inliers;
+        res.tested = ne.tested;
+        res.inlier_share = ne.tested ? float(ne.inliers) / float(ne.tested) : 0.f;
+        res.residual_m = float(std::sqrt(ne.sum_wr2 / ne.sum_w));
+        const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(ne.H, Eigen::EigenvaluesOnly);
+        const auto& ev = eig.eigenvalues();
+        res.degeneracy = ev(5) > 0 ? float(std::max(0.0, ev(0)) / ev(5)) : 0.f;
+      }
+      // Converged: the step moves a point 2 m away by less than 0.05 mm.
+      if (xi.head<3>().norm() * 2.0 + xi.tail<3>().norm() < 5e-5) break;
+    }
+  }
+  res.target_from_source = T;
+  res.solved = true;
+  return res;
+}
+
+}  // namespace hida::tracking

@@ -1,0 +1,33 @@
+// Point-to-plane ICP between two pyramids with projective data association.
+#pragma once
+
+#include <Eigen/Geometry>
+
+#include "pyramid.hpp"
+
+namespace hida::tracking {
+
+struct IcpOptions {
+  int coarsest_level = 2;      // clamped to the levels both pyramids have
+  int finest_level = 0;
+  int iterations = 12;         // at most, per level
+  int finest_stride = 2;       // every n-th source pixel (each way) at level 0
+  float gate_m = 0.04f;        // correspondence distance at level 0, doubled per level
+  float huber_m = 0.01f;       // Huber kernel width at level 0, doubled per level
+  float min_normal_cos = 0.8f; // source and target normals must agree this well
+};
+
+struct IcpResult {
+  Eigen::Isometry3d target_from_source = Eigen::Isometry3d::Identity();
+  bool solved = false;    // every level had a well-posed, finite linear system
+  int inliers = 0;        // of the last iteration at the finest level
+  int tested = 0;         // valid source points tried there
+  float inlier_share = 0;
+  float residual_m = 0;   // sqrt(sum w r^2 / sum w) over the inliers
+  float degeneracy = 0;   // lambda_min / lambda_max of the 6x6 Hessian
+};
+
+IcpResult align(const Pyramid& source, const Pyramid& target, const Eigen::Isometry3d& guess,
+                const IcpOptions& options);
+
+}  // namespace hida::tracking

@@ -1,0 +1,459 @@
+// The tracking loop: prediction (gyro or constant velocity), ICP against the reference keyframe,
+// keyframe selection and revisits (loop edges), loss and relocalisation, coverage.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "hida/core/log.hpp"
+#include "hida/tracking/tracking.hpp"
+#include "icp.hpp"
+#include "pose_graph.hpp"
+#include "pyramid.hpp"
+#include "voxel_map.hpp"
+
+namespace hida::tracking {
+
+TrackingConfig TrackingConfig::from(const Config::Tracking& c) {
+  TrackingConfig t;
+  t.pyramid_levels = c.pyramid_levels;
+  t.icp_iterations = c.icp_iterations;
+  t.max_depth_m = c.max_depth_m;
+  t.keyframe_translation_m = c.keyframe_translation_m;
+  t.keyframe_rotation_deg = c.keyframe_rotation_deg;
+  t.map_voxel_m = c.map_voxel_m;
+  t.loss_timeout_s = c.loss_timeout_s;
+  return t;
+}
+
+int Coverage::count() const { return int(std::count(seen.begin(), seen.end(), true)); }
+
+std::vector<int> Coverage::missing() const {
+  std::vector<int> m;
+  for (int s = 0; s < 12; ++s)
+    if (!seen[size_t(s)]) m.push_back(s);
+  return m;
+}
+
+namespace {
+
+constexpr double kDeg = M_PI / 180;
+
+double angle_of(const Eigen::Matrix3d& R) { return Eigen::AngleAxisd(R).angle(); }
+
+Eigen::Matrix3d rotation_from_vector(const Eigen::Vector3d& w) {
+  const double a = w.norm();
+  return a > 0 ? Eigen::AngleAxisd(a, w / a).toRotationMatrix() : Eigen::Matrix3d::Identity();
+}
+
+struct Keyframe {
+  DepthFrame frame;  // as received: a few hundred kB, while its pyramid is ~10 MB
+  Eigen::Isometry3d world_from_camera = Eigen::Isometry3d::Identity();
+  std::shared_ptr<const Pyramid> pyramid;  // null while evicted from the cache
+  uint64_t last_used = 0;
+};
+
+struct FrameRecord {
+  double timestamp = 0;
+  int keyframe = -1;  // pose = keyframe pose * relative, or `relative` alone when -1
+  Eigen::Isometry3d relative = Eigen::Isometry3d::Identity();
+  bool lost = false;
+};
+
+}  // namespace
+
+struct Tracker::Impl {
+  explicit Impl(const TrackingConfig& c)
+      : cfg(c), builder(c.min_depth_m, c.max_depth_m), map(c.map_voxel_m) {}
+
+  TrackingConfig cfg;
+  mutable PyramidBuilder builder;  // map() rebuilds pyramids of evicted keyframes
+  std::vector<Keyframe> keyframes;
+  std::vector<PoseGraphEdge> edges;
+  int loop_edges = 0;
+  mutable VoxelMap map;
+  mutable bool map_stale = false;  // keyframe poses moved since the map was fused
+  std::vector<FrameRecord> frames;
+  int reference = -1;
+  uint64_t clock = 0;
+
+  // World and motion state.
+  bool started = false, gravity = false, lost_mode = false;
+  Eigen::Vector3d up = -Eigen::Vector3d::UnitY();  // world up (first camera frame: -y)
+  Eigen::Vector3d heading0 = Eigen::Vector3d::UnitZ();
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  int64_t last_time_ns = 0, last_good_ns = 0;
+  Eigen::Vector3d velocity_t = Eigen::Vector3d::Zero();  // m/s, camera frame
+  Eigen::Vector3d velocity_r = Eigen::Vector3d::Zero();  // rad/s, camera frame
+  bool gyro_seen = false;
+  Eigen::Vector3d gyro_hold = Eigen::Vector3d::Zero();
+  int64_t gyro_time_ns = 0;
+
+  Quality quality;
+  Coverage coverage;
+
+  IcpOptions icp_options() const {
+    IcpOptions o;
+    o.coarsest_level = cfg.pyramid_levels - 1;
+    o.iterations = cfg.icp_iterations;
+    return o;
+  }
+
+  bool good(const IcpResult& r) const {
+    return r.solved && r.inlier_share >= cfg.lost_inlier_share && r.residual_m <= cfg.lost_residual_m;
+  }
+
+  const Pyramid& pyramid_of(int k) {
+    Keyframe& kf = keyframes[size_t(k)];
+    kf.last_used = ++clock;
+    if (!kf.pyramid) {
+      kf.pyramid = std::make_shared<const Pyramid>(builder.build(kf.frame, cfg.pyramid_levels));
+      // Evict the least recently used pyramids beyond the budget (never the reference or the
+      // first keyframe, which loop closure keeps coming back to).
+      for (;;) {
+        int cached = 0, oldest = -1;
+        for (size_t i = 0; i < keyframes.size(); ++i) {
+          if (!keyframes[i].pyramid) continue;
+          ++cached;
+          if (int(i) == k || int(i) == reference || i == 0) continue;
+          if (oldest < 0 || keyframes[i].last_used < keyframes[size_t(oldest)].last_used) oldest = int(i);
+        }
+        if (cached <= cfg.max_cached_keyframes || oldest < 0) break;
+        keyframes[size_t(oldest)].pyramid.reset();
+      }
+    }
+    return *kf.pyramid;
+  }
+
+  // Rotation of the camera from the previous frame to `t_ns` (previous_from_current), from the
+  // gyro: R <- R exp(omega dt) per sample interval, trapezoidal omega (the body-frame rate
+  // integrates on the right). False when no sample arrived in this interval.
+  bool integrate_gyro(std::span<const ImuSample> imu, int64_t t_ns, Eigen::Matrix3d& R) {
+    R.setIdentity();
+    bool any = false;
+    for (const ImuSample& s : imu) {
+      if (!s.gyro.allFinite()) continue;
+      const Eigen::Vector3d w = s.gyro.cast<double>();
+      if (!gyro_seen || s.timestamp_ns - gyro_time_ns > 500'000'000) {  // first sample or a gap
+        gyro_seen = true;
+        gyro_hold = w;
+        gyro_time_ns = std::max(s.timestamp_ns, gyro_time_ns);
+        continue;
+      }
+      if (s.timestamp_ns <= gyro_time_ns) continue;
+      const double dt = double(s.timestamp_ns - gyro_time_ns) * 1e-9;
+      R = R * rotation_from_vector(0.5 * (gyro_hold + w) * dt);
+      gyro_hold = w;
+      gyro_time_ns = s.timestamp_ns;
+      any = true;
+    }
+    if (any && t_ns > gyro_time_ns && t_ns - gyro_time_ns < 100'000'000) {
+      R = R * rotation_from_vector(gyro_hold * (double(t_ns - gyro_time_ns) * 1e-9));
+      gyro_time_ns = t_ns;
+    }
+    return any;
+  }
+
+  // World = the first camera's gravity-aligned frame: rows of world_from_camera are the heading
+  // (optical axis on the floor), up x heading (left) and up, all in camera coordinates.
+  Eigen::Isometry3d start_world(std::span<const ImuSample> imu) {
+    Eigen::Vector3d accel = Eigen::Vector3d::Zero();
+    int n = 0;
+    for (const ImuSample& s : imu)
+      if (s.accel.allFinite()) accel += s.accel.cast<double>(), ++n;
+    Eigen::Isometry3d world_from_camera = Eigen::Isometry3d::Identity();
+    if (n == 0) return world_from_camera;
+    accel /= n;
+    if (accel.norm() < 7 || accel.norm() > 12.5) return world_from_camera;  // not at rest
+    const Eigen::Vector3d up_cam = accel.normalized();  // specific force at rest points up
+    Eigen::Vector3d fwd = Eigen::Vector3d::UnitZ() - up_cam.z() * up_cam;
+    if (fwd.norm() < 0.1) return world_from_camera;  // looking straight up or down
+    fwd.normalize();
+    world_from_camera.linear().row(0) = fwd.transpose();
+    world_from_camera.linear().row(1) = up_cam.cross(fwd).transpose();
+    world_from_camera.linear().row(2) = up_cam.transpose();
+    gravity = true;
+    up = Eigen::Vector3d::UnitZ();
+    heading0 = Eigen::Vector3d::UnitX();
+    return world_from_camera;
+  }
+
+  void update_coverage(bool tracked) {
+    Eigen::Vector3d f = pose.linear().col(2);
+    f -= f.dot(up) * up;
+    if (f.norm() < 1e-3) return;
+    const double ccw = std::atan2(up.dot(heading0.cross(f)), heading0.dot(f));
+    const double clockwise_deg = -ccw / kDeg;
+    const int sector = ((int(std::floor((clockwise_deg + 15) / 30)) % 12) + 12) % 12;
+    coverage.current = sector;
+    if (tracked) coverage.seen[size_t(sector)] = true;
+  }
+
+  void add_keyframe(const DepthFrame& frame, Pyramid&& pyr, const Eigen::Isometry3d& world_from_camera) {
+    Keyframe kf;
+    kf.frame = frame;
+    kf.world_from_camera = world_from_camera;
+    kf.pyramid = std::make_shared<const Pyramid>(std::move(pyr));
+    if (!map_stale) map.integrate(*kf.pyramid, world_from_camera);
+    if (reference >= 0) {
+      PoseGraphEdge e;
+      e.from = reference;
+      e.to = int(keyframes.size());
+      e.from_T_to = keyframes[size_t(reference)].world_from_camera.inverse() * world_from_camera;
+      edges.push_back(e);
+    }
+    keyframes.push_back(std::move(kf));
+    reference = int(keyframes.size()) - 1;
+    pyramid_of(reference);  // stamps it and applies the cache budget
+  }
+
+  bool connected(int a, int b) const {
+    for (const PoseGraphEdge& e : edges)
+      if ((e.from == a && e.to == b) || (e.from == b && e.to == a)) return true;
+    return false;
+  }
+
+  // Keyframe seeing most like `world_from_camera`: the smallest angle between the optical
+  // axes, a metre of offset counting like 30 degrees. -1 if none within the limits.
+  int nearest_keyframe(const Eigen::Isometry3d& world_from_camera, int exclude, double max_angle,
+                       double max_dist) const {
+    int best = -1;
+    double best_cost = std::numeric_limits<double>::infinity();
+    const Eigen::Vector3d axis = world_from_camera.linear().col(2);
+    for (size_t k = 0; k < keyframes.size(); ++k) {
+      if (int(k) == exclude) continue;
+      const Eigen::Isometry3d& T = keyframes[k].world_from_camera;
+      const double angle = std::acos(std::clamp(axis.dot(T.linear().col(2)), -1.0, 1.0));
+      const double dist = (T.translation() - world_from_camera.translation()).norm();
+      if (angle > max_angle || dist > max_dist) continue;
+      const double cost = angle + dist * 30 * kDeg;
+      if (cost < best_cost) best_cost = cost, best = int(k);
+    }
+    return best;
+  }
+
+  void optimise() {
+    std::vector<Eigen::Isometry3d> nodes;
+    for (const Keyframe& kf : keyframes) nodes.push_back(kf.world_from_camera);
+    const double rms = optimise_pose_graph(nodes, edges);
+    for (size_t k = 0; k < keyframes.size(); ++k) keyframes[k].world_from_camera = nodes[k];
+    map_stale = true;
+    log::info("tracking: pose graph of %zu keyframes, %zu edges (%d loops), rms %.3f sigma",
+              keyframes.size(), edges.size(), loop_edges, rms);
+  }
+
+  // After a good frame: a new keyframe when it has moved or overlaps too little -- unless a
+  // stored keyframe (not the reference) sees the same, which then becomes the reference; when
+  // it is not the reference's neighbour that closes a loop.
+  void manage_keyframes(const DepthFrame& frame, Pyramid& src, const IcpResult& r) {
+    const Eigen::Isometry3d& rel = r.target_from_source;
+    if (rel.translation().norm() < cfg.keyframe_translation_m &&
+        angle_of(rel.linear()) < cfg.keyframe_rotation_deg * kDeg &&
+        r.inlier_share >= cfg.keyframe_min_inlier_share)
+      return;
+    const int other = nearest_keyframe(pose, reference, cfg.keyframe_rotation_deg * kDeg,
+                                       cfg.keyframe_translation_m);
+    if (other >= 0) {
+      const Keyframe& kf = keyframes[size_t(other)];
+      const IcpResult r2 = align(src, pyramid_of(other), kf.world_from_camera.inverse() * pose, icp_options());
+      if (good(r2) && r2.inlier_share >= std::max(r.inlier_share, float(cfg.keyframe_min_inlier_share))) {
+        if (!connected(reference, other)) {
+          edges.push_back({reference, other, rel * r2.target_from_source.inverse()});
+          if (std::abs(other - reference) > 1) {
+            ++loop_edges;
+            log::info("tracking: loop closed between keyframes %d and %d", reference, other);
+            optimise();
+          }
+        }
+        reference = other;
+        pose = keyframes[size_t(other)].world_from_camera * r2.target_from_source;
+        return;
+      }
+    }
+    add_keyframe(frame, std::move(src), pose);
+  }
+
+  // The frame against the stored keyframes, from where the wearer stands: the predicted pose
+  // turned about the vertical by 0, +-15, +-30, ... degrees, each tried coarsely against the
+  // keyframe looking most that way; the best few are refined over the whole pyramid.
+  // A jump beyond walking speed is a wrong minimum, not motion.
+  bool plausible(const Eigen::Isometry3d& measured, const Eigen::Isometry3d& predicted, double lost_s) const {
+    return (measured.translation() - predicted.translation()).norm() < 0.25 + 1.5 * lost_s;
+  }
+
+  bool relocalise(const Pyramid& src, const Eigen::Isometry3d& predicted, int64_t t_ns, IcpResult& out) {
+    struct Hypothesis { int keyframe; IcpResult coarse; };
+    std::vector<Hypothesis> hyps;
+    IcpOptions coarse = icp_options();
+    coarse.finest_level = coarse.coarsest_level;
+    coarse.iterations = 8;
+    const int steps = int(cfg.relocalise_yaw_range_deg / 15);
+    for (int s = 0; s <= 2 * steps; ++s) {
+      const double yaw = (s % 2 ? 1 : -1) * ((s + 1) / 2) * 15 * kDeg;  // 0, +15, -15, +30, ...
+      Eigen::Isometry3d guess = predicted;
+      guess.linear() = Eigen::AngleAxisd(yaw, up).toRotationMatrix() * predicted.linear();
+      const int k = nearest_keyframe(guess, -1, 40 * kDeg, 1.0);
+      if (k < 0) continue;
+      const IcpResult r = align(src, pyramid_of(k), keyframes[size_t(k)].world_from_camera.inverse() * guess, coarse);
+      if (r.solved) hyps.push_back({k, r});
+    }
+    std::sort(hyps.begin(), hyps.end(),
+              [](const Hypothesis& a, const Hypothesis& b) { return a.coarse.inlier_share > b.coarse.inlier_share; });
+    bool found = false;
+    for (size_t i = 0; i < std::min<size_t>(3, hyps.size()); ++i) {
+      const IcpResult r = align(src, pyramid_of(hyps[i].keyframe), hyps[i].coarse.target_from_source, icp_options());
+      if (!good(r) || r.inlier_share < cfg.relocalise_inlier_share) continue;
+      if (!plausible(keyframes[size_t(hyps[i].keyframe)].world_from_camera * r.target_from_source, predicted,
+                     double(t_ns - last_good_ns) * 1e-9))
+        continue;
+      if (found && r.inlier_share <= out.inlier_share) continue;
+      out = r;
+      reference = hyps[i].keyframe;
+      found = true;
+    }
+    return found;
+  }
+
+  // Constant velocity for the translation; the gyro's rotation when it has one.
+  Eigen::Isometry3d predict(double dt, bool have_gyro, const Eigen::Matrix3d& gyro_R) const {
+    Eigen::Isometry3d delta = Eigen::Isometry3d::Identity();
+    delta.linear() = have_gyro ? gyro_R : rotation_from_vector(velocity_r * dt);
+    delta.translation() = velocity_t * dt;
+    return pose * delta;
+  }
+
+  Pose track(const DepthFrame& frame, std::span<const ImuSample> imu) {
+    const int64_t t_ns = frame.timestamp_ns;
+    const double dt = started ? std::clamp(double(t_ns - last_time_ns) * 1e-9, 0.0, 1.0) : 0.0;
+    Eigen::Matrix3d gyro_R;
+    const bool have_gyro = integrate_gyro(imu, t_ns, gyro_R);
+    if (!started) gyro_time_ns = std::max(gyro_time_ns, t_ns);
+    Pyramid src = builder.build(frame, cfg.pyramid_levels);
+    const bool usable = src.valid_points >= 500;
+
+    IcpResult r;
+    bool ok = false;
+    if (!started) {
+      pose = start_world(imu);
+      heading0 = gravity ? heading0 : Eigen::Vector3d(pose.linear().col(2));
+      started = true;
+    } else {
+      const Eigen::Isometry3d predicted = predict(dt, have_gyro, gyro_R);
+      if (usable && reference >= 0 && !lost_mode) {
+        const Keyframe& kf = keyframes[size_t(reference)];
+        r = align(src, pyramid_of(reference), kf.world_from_camera.inverse() * predicted, icp_options());
+        const Eigen::Isometry3d measured = kf.world_from_camera * r.target_from_source;
+        ok = good(r) && plausible(measured, predicted, 0);
+      }
+      bool relocalised = false;
+      if (usable && reference >= 0 && !ok) ok = relocalised = relocalise(src, predicted, t_ns, r);
+      if (ok) {
+        const Eigen::Isometry3d measured = keyframes[size_t(reference)].world_from_camera * r.target_from_source;
+        if (!relocalised && dt > 0) {
+          const Eigen::Isometry3d delta = pose.inverse() * measured;
+          const Eigen::AngleAxisd aa(delta.linear());
+          velocity_t = delta.translation() / dt;
+          velocity_r = aa.angle() * aa.axis() / dt;
+        } else {
+          velocity_t.setZero(), velocity_r.setZero();
+        }
+        pose = measured;
+      } else {
+        pose = predicted;  // held from now on, or turned by the gyro
+        velocity_t.setZero(), velocity_r.setZero();
+      }
+    }
+
+    if (reference < 0 && usable) {  // the first frame with depth founds the map
+      add_keyframe(frame, std::move(src), pose);
+      quality = {1.f, 0.f, 1.f, false};
+      lost_mode = false;
+    } else if (ok) {
+      quality = {r.inlier_share, r.residual_m, r.degeneracy, false};
+      manage_keyframes(frame, src, r);
+      lost_mode = false;
+    } else {
+      quality = {r.inlier_share, r.residual_m, r.degeneracy, true};
+      if (!lost_mode) log::info("tracking: lost at t = %.3f s", double(t_ns) * 1e-9);
+      lost_mode = true;
+    }
+    if (!quality.lost) last_good_ns = t_ns;
+    update_coverage(!quality.lost);
+    log::debug("tracking: t %.3f  inliers %.2f  residual %.4f m  degeneracy %.2e  %s  keyframe %d/%zu",
+               double(t_ns) * 1e-9, double(quality.inlier_share), double(quality.residual_m),
+               double(quality.degeneracy), quality.lost ? "LOST" : "ok", reference, keyframes.size());
+
+    FrameRecord rec;
+    rec.timestamp = double(t_ns) * 1e-9;
+    rec.keyframe = reference;
+    rec.relative = reference >= 0 ? keyframes[size_t(reference)].world_from_camera.inverse() * pose : pose;
+    rec.lost = quality.lost;
+    frames.push_back(rec);
+    last_time_ns = t_ns;
+    return {rec.timestamp, pose};
+  }
+
+  void close_loop() {
+    const int last = int(keyframes.size()) - 1;
+    if (loop_edges == 0 && last >= 3) {
+      // The last keyframe against the first ones, from the tracked estimate.
+      for (int j = 0; j <= std::min(2, last - 2); ++j) {
+        const Eigen::Isometry3d guess = keyframes[size_t(j)].world_from_camera.inverse() *
+                                        keyframes[size_t(last)].world_from_camera;
+        if (angle_of(guess.linear()) > 2 * cfg.keyframe_rotation_deg * kDeg) continue;
+        const Pyramid& first = pyramid_of(j);
+        const IcpResult r = align(pyramid_of(last), first, guess, icp_options());
+        if (!good(r) || r.inlier_share < cfg.relocalise_inlier_share) continue;
+        edges.push_back({j, last, r.target_from_source});
+        ++loop_edges;
+        break;
+      }
+    }
+    if (loop_edges > 0) {
+      optimise();
+      if (reference >= 0) pose = keyframes[size_t(reference)].world_from_camera * frames.back().relative;
+    }
+  }
+
+  PointCloud fused_map() const {
+    if (map_stale) {
+      map.clear();
+      for (const Keyframe& kf : keyframes) {
+        if (kf.pyramid) map.integrate(*kf.pyramid, kf.world_from_camera);
+        else map.integrate(builder.build(kf.frame, 1), kf.world_from_camera);
+      }
+      map_stale = false;
+    }
+    return map.cloud();
+  }
+};
+
+Tracker::Tracker(const TrackingConfig& config) : impl_(std::make_unique<Impl>(config)) {}
+Tracker::~Tracker() = default;
+Pose Tracker::track(const DepthFrame& frame, std::span<const ImuSample> imu) { return impl_->track(frame, imu); }
+Quality Tracker::quality() const { return impl_->quality; }
+Coverage Tracker::coverage() const { return impl_->coverage; }
+void Tracker::close_loop() { impl_->close_loop(); }
+PointCloud Tracker::map() const { return impl_->fused_map(); }
+bool Tracker::gravity_aligned() const { return impl_->gravity; }
+int Tracker::keyframe_count() const { return int(impl_->keyframes.size()); }
+int Tracker::loop_closures() const { return impl_->loop_edges; }
+
+std::vector<Pose> Tracker::trajectory() const {
+  std::vector<Pose> out;
+  out.reserve(impl_->frames.size());
+  for (const FrameRecord& f : impl_->frames)
+    out.push_back({f.timestamp, f.keyframe >= 0 ? impl_->keyframes[size_t(f.keyframe)].world_from_camera * f.relative
+                                                : f.relative});
+  return out;
+}
+
+size_t Tracker::memory_bytes() const {
+  size_t b = impl_->map.memory_bytes() + impl_->frames.capacity() * sizeof(FrameRecord);
+  for (const Keyframe& kf : impl_->keyframes) {
+    b += kf.frame.depth.capacity() * 2 + kf.frame.rgb.capacity();
+    if (kf.pyramid) b += kf.pyramid->memory_bytes();
+  }
+  return b;
+}
+
+}  // namespace hida::tracking

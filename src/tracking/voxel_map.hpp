@@ -1,0 +1,35 @@
+// The fused map: a voxel hash of running means (position, normal, colour).
+#pragma once
+
+#include <cstdint>
+#include <unordered_map>
+#include <Eigen/Geometry>
+
+#include "hida/core/point_cloud.hpp"
+#include "pyramid.hpp"
+
+namespace hida::tracking {
+
+class VoxelMap {
+ public:
+  explicit VoxelMap(double voxel_m) : inv_voxel_(1.0 / voxel_m) {}
+  // Adds the level-0 points of a keyframe seen from world_from_camera.
+  void integrate(const Pyramid& keyframe, const Eigen::Isometry3d& world_from_camera);
+  void clear() { voxels_.clear(); }
+  PointCloud cloud() const;  // one point per voxel: mean position, mean normal, mean colour
+  size_t size() const { return voxels_.size(); }
+  size_t memory_bytes() const;
+
+ private:
+  struct Voxel {
+    Eigen::Vector3f position_sum = Eigen::Vector3f::Zero();
+    Eigen::Vector3f normal_sum = Eigen::Vector3f::Zero();
+    std::array<uint32_t, 3> rgb_sum{};
+    uint32_t count = 0;
+  };
+  double inv_voxel_;
+  bool has_rgb_ = false;
+  std::unordered_map<uint64_t, Voxel> voxels_;
+};
+
+}  // namespace hida::tracking
