@@ -1,6 +1,10 @@
+# The bag fixture writer compresses with liblz4 / libbz2 itself.
+pkg_check_modules(HIDA_SENSOR_TEST_DEPS REQUIRED IMPORTED_TARGET liblz4)
+find_package(BZip2 REQUIRED)
+
 hida_add_test(test_sensor
-  SOURCES test_ring.cpp test_tum.cpp
-  LIBS hida::sensor
+  SOURCES test_ring.cpp test_tum.cpp test_bag.cpp test_sens.cpp
+  LIBS hida::sensor PkgConfig::HIDA_SENSOR_TEST_DEPS BZip2::BZip2
   LABELS sensor)
 
 # The ring stress test alone, so CI can run the `threads` label under ThreadSanitizer.

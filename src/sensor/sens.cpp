@@ -1,0 +1,278 @@
+#include "sens.hpp"
+
+#include <cmath>
+#include <cstring>
+
+#include <zlib.h>
+
+#include "bytes.hpp"
+#include "hida/core/error.hpp"
+#include "hida/core/files.hpp"
+#include "image_codec.hpp"
+#include "sources.hpp"
+
+namespace hida::sensor {
+
+static_assert(sizeof(SensImu) == 128, "a .sens IMU frame is 15 doubles and a u64");
+
+namespace {
+
+Eigen::Matrix4f read_matrix(ByteCursor& c, const char* what) {
+  Eigen::Matrix4f m;
+  for (int r = 0; r < 4; ++r)
+    for (int k = 0; k < 4; ++k) m(r, k) = c.f32(what);
+  return m;
+}
+
+template <typename T>
+void put(std::vector<uint8_t>& out, const T& v) {
+  const size_t at = out.size();
+  out.resize(at + sizeof(T));
+  std::memcpy(out.data() + at, &v, sizeof(T));
+}
+
+void put_matrix(std::vector<uint8_t>& out, const Eigen::Matrix4f& m) {
+  for (int r = 0; r < 4; ++r)
+    for (int k = 0; k < 4; ++k) put(out, m(r, k));
+}
+
+}  // namespace
+
+SensReader::SensReader(std::span<const uint8_t> bytes, std::string name) : name_(std::move(name)) {
+  ByteCursor c(bytes, name_);
+  const uint32_t version = c.u32("version");
+  if (version != 4)
+    fail("%s: not a ScanNet .sens version 4 file (version field %u at byte offset 0)", name_.c_str(), version);
+  const uint64_t name_len = c.u64("sensor name length");
+  if (name_len > 4096) c.fail_at("implausible sensor name length " + std::to_string(name_len));
+  auto sn = c.take(size_t(name_len), "sensor name");
+  header_.sensor_name.assign(sn.begin(), sn.end());
+  header_.color_intrinsic = read_matrix(c, "color intrinsic");
+  header_.color_extrinsic = read_matrix(c, "color extrinsic");
+  header_.depth_intrinsic = read_matrix(c, "depth intrinsic");
+  header_.depth_extrinsic = read_matrix(c, "depth extrinsic");
+  const uint64_t codes_at = c.file_offset();
+  header_.color_compression = SensColor(c.i32("color compression"));
+  header_.depth_compression = SensDepth(c.i32("depth compression"));
+  if (int(header_.color_compression) < -1 || int(header_.color_compression) > 2 ||
+      int(header_.depth_compression) < -1 || int(header_.depth_compression) > 2)
+    fail("%s: unknown compression code at byte offset %llu", name_.c_str(), (unsigned long long)codes_at);
+  header_.color_width = c.u32("color width");
+  header_.color_height = c.u32("color height");
+  header_.depth_width = c.u32("depth width");
+  header_.depth_height = c.u32("depth height");
+  header_.depth_shift = c.f32("depth shift");
+  if (header_.depth_width == 0 || header_.depth_height == 0 || header_.depth_width > 8192 ||
+      header_.depth_height > 8192 || !(header_.depth_shift > 0))
+    c.fail_at("implausible depth size or depth shift");
+  const uint64_t count = c.u64("frame count");
+  // Each frame record is at least 96 bytes: a count the file cannot hold is damage.
+  if (count > c.left() / 96) c.fail_at("frame count " + std::to_string(count) + " exceeds the file");
+  frames_.reserve(size_t(count));
+  for (uint64_t i = 0; i < count; ++i) {
+    SensFrame f;
+    f.offset = c.file_offset();
+    f.camera_to_world = read_matrix(c, "frame pose");
+    f.color_timestamp = c.u64("color timestamp");
+    f.depth_timestamp = c.u64("depth timestamp");
+    const uint64_t color_size = c.u64("color size");
+    const uint64_t depth_size = c.u64("depth size");
+    if (color_size > c.left()) c.need(size_t(-1), "color bytes");
+    f.color = c.take(size_t(color_size), "color bytes");
+    if (depth_size > c.left()) c.need(size_t(-1), "depth bytes");
+    f.depth = c.take(size_t(depth_size), "depth bytes");
+    frames_.push_back(f);
+  }
+  // IMU block (absent in files that stop after the frames, as the Python writer's do).
+  if (!c.done()) {
+    const uint64_t n = c.u64("imu count");
+    if (n > c.left() / 128) c.fail_at("imu count " + std::to_string(n) + " exceeds the file");
+    imu_.resize(size_t(n));
+    for (auto& s : imu_) std::memcpy(&s, c.take(128, "imu frame").data(), 128);
+  }
+}
+
+void SensReader::decode_depth(const SensFrame& f, std::vector<uint16_t>& out) const {
+  const size_t n = size_t(header_.depth_width) * header_.depth_height;
+  out.resize(n);
+  switch (header_.depth_compression) {
+    case SensDepth::raw_ushort:
+      if (f.depth.size() != n * 2)
+        fail("%s: frame at byte offset %llu has %zu raw depth bytes, expected %zu", name_.c_str(),
+             (unsigned long long)f.offset, f.depth.size(), n * 2);
+      std::memcpy(out.data(), f.depth.data(), n * 2);
+      return;
+    case SensDepth::zlib_ushort: {
+      uLongf len = uLongf(n * 2);
+      const int rc = uncompress(reinterpret_cast<Bytef*>(out.data()), &len, f.depth.data(), uLong(f.depth.size()));
+      if (rc != Z_OK || len != n * 2)
+        fail("%s: frame at byte offset %llu: zlib depth is corrupt or the wrong size (zlib %d, %lu of %zu bytes)",
+             name_.c_str(), (unsigned long long)f.offset, rc, (unsigned long)len, n * 2);
+      return;
+    }
+    case SensDepth::occi_ushort:
+      fail("%s: depth uses occi_ushort, which needs the proprietary uplink codec", name_.c_str());
+    default:
+      fail("%s: depth compression unknown (-1)", name_.c_str());
+  }
+}
+
+void write_sens(const std::string& path, const SensHeader& h, const std::vector<SensFrameInput>& frames,
+                const std::vector<SensImu>& imu) {
+  std::vector<uint8_t> out;
+  out.reserve(4096 + frames.size() * (size_t(h.depth_width) * h.depth_height * 2 +
+                                      size_t(h.color_width) * h.color_height * 3 + 128));
+  put(out, uint32_t(4));
+  put(out, uint64_t(h.sensor_name.size()));
+  out.insert(out.end(), h.sensor_name.begin(), h.sensor_name.end());
+  put_matrix(out, h.color_intrinsic);
+  put_matrix(out, h.color_extrinsic);
+  put_matrix(out, h.depth_intrinsic);
+  put_matrix(out, h.depth_extrinsic);
+  put(out, int32_t(h.color_compression));
+  put(out, int32_t(h.depth_compression));
+  for (uint32_t v : {h.color_width, h.color_height, h.depth_width, h.depth_height}) put(out, v);
+  put(out, h.depth_shift);
+  put(out, uint64_t(frames.size()));
+  for (const auto& f : frames) {
+    std::vector<uint8_t> color, depth;
+    if (!f.rgb.empty()) {
+      if (h.color_compression == SensColor::raw) color = f.rgb;
+      else if (h.color_compression == SensColor::png)
+        color = encode_png_rgb8(f.rgb.data(), int(h.color_width), int(h.color_height));
+      else fail("%s: cannot write colour compression %d", path.c_str(), int(h.color_compression));
+    }
+    const auto* raw = reinterpret_cast<const uint8_t*>(f.depth.data());
+    if (h.depth_compression == SensDepth::raw_ushort) {
+      depth.assign(raw, raw + f.depth.size() * 2);
+    } else if (h.depth_compression == SensDepth::zlib_ushort) {
+      uLongf len = compressBound(uLong(f.depth.size() * 2));
+      depth.resize(len);
+      if (compress2(depth.data(), &len, raw, uLong(f.depth.size() * 2), 6) != Z_OK)
+        fail("%s: zlib compression failed", path.c_str());
+      depth.resize(len);
+    } else {
+      fail("%s: cannot write depth compression %d", path.c_str(), int(h.depth_compression));
+    }
+    put_matrix(out, f.camera_to_world);
+    put(out, f.color_timestamp);
+    put(out, f.depth_timestamp);
+    put(out, uint64_t(color.size()));
+    put(out, uint64_t(depth.size()));
+    out.insert(out.end(), color.begin(), color.end());
+    out.insert(out.end(), depth.begin(), depth.end());
+  }
+  put(out, uint64_t(imu.size()));
+  for (const auto& s : imu) {
+    const auto* p = reinterpret_cast<const uint8_t*>(&s);
+    out.insert(out.end(), p, p + sizeof(SensImu));
+  }
+  write_file_atomically(path, [&](std::FILE* file) {
+    if (std::fwrite(out.data(), 1, out.size(), file) != out.size()) fail("%s: write failed", path.c_str());
+  });
+}
+
+namespace {
+
+class SensSource final : public FrameSource {
+ public:
+  explicit SensSource(const std::string& path) : file_(path), sens_(file_.bytes(), path) {
+    const SensHeader& h = sens_.header();
+    k_.width = int(h.depth_width);
+    k_.height = int(h.depth_height);
+    k_.fx = h.depth_intrinsic(0, 0);
+    k_.fy = h.depth_intrinsic(1, 1);
+    k_.cx = h.depth_intrinsic(0, 2);
+    k_.cy = h.depth_intrinsic(1, 2);
+    if (!k_.valid()) fail("%s: depth intrinsic matrix has no focal length", path.c_str());
+    unit_ = 1.0f / h.depth_shift;
+    const auto& fr = sens_.frames();
+    if (fr.empty()) fail("%s: holds no frames", path.c_str());
+    stamped_ = fr.back().depth_timestamp > fr.front().depth_timestamp;
+    const double span = stamped_ ? (fr.back().depth_timestamp - fr.front().depth_timestamp) * 1e-6 : 0;
+    fps_ = stamped_ && fr.size() > 1 ? (fr.size() - 1) / span : 30.0;
+    rgb_ = h.color_width == h.depth_width && h.color_height == h.depth_height &&
+           (h.color_compression == SensColor::raw || h.color_compression == SensColor::png ||
+            h.color_compression == SensColor::jpeg);
+    static const char* color_names[] = {"unknown", "raw", "png", "jpeg"};
+    static const char* depth_names[] = {"unknown", "raw_ushort", "zlib_ushort", "occi_ushort"};
+    info_.kind = "sens";
+    info_.frame_count = int64_t(fr.size());
+    info_.fps = fps_;
+    info_.duration_s = (fr.size() - 1) / fps_ + 1.0 / fps_;
+    info_.intrinsics = k_;
+    info_.depth_unit = unit_;
+    info_.has_rgb = rgb_;
+    info_.has_imu = !sens_.imu().empty();
+    info_.streams.push_back(strprintf("depth %ux%u %s, %zu frames (%s)", h.depth_width, h.depth_height,
+                                      depth_names[int(h.depth_compression) + 1], fr.size(),
+                                      h.sensor_name.c_str()));
+    info_.streams.push_back(strprintf("color %ux%u %s%s", h.color_width, h.color_height,
+                                      color_names[int(h.color_compression) + 1],
+                                      rgb_ ? "" : " (not registered to depth; not delivered)"));
+    if (info_.has_imu) info_.streams.push_back(strprintf("imu %zu samples", sens_.imu().size()));
+  }
+
+  SourceInfo info() const override { return info_; }
+  std::string last_fault() const override { return ""; }
+
+  ReadStatus read(DepthFrame& frame, std::vector<ImuSample>& imu, std::chrono::milliseconds) override {
+    const auto& fr = sens_.frames();
+    if (next_ >= fr.size()) return ReadStatus::end;
+    const size_t i = next_++;
+    const SensFrame& f = fr[i];
+    sens_.decode_depth(f, frame.depth);
+    frame.width = k_.width;
+    frame.height = k_.height;
+    frame.timestamp_ns = stamped_ ? int64_t(f.depth_timestamp) * 1000 : int64_t(std::llround(i * 1e9 / fps_));
+    frame.sequence = i;
+    frame.depth_unit = unit_;
+    frame.intrinsics = k_;
+    frame.rgb.clear();
+    if (rgb_ && !f.color.empty()) {
+      const SensHeader& h = sens_.header();
+      const std::string what = strprintf("%s (colour of frame %zu)", sens_.name().c_str(), i);
+      if (h.color_compression == SensColor::raw) {
+        if (f.color.size() != size_t(k_.width) * k_.height * 3)
+          fail("%s: %zu bytes, expected %d", what.c_str(), f.color.size(), k_.width * k_.height * 3);
+        frame.rgb.assign(f.color.begin(), f.color.end());
+      } else {
+        decode_image(f.color, what, image_);
+        if (image_.width != k_.width || image_.height != k_.height || image_.channels != 3 || image_.bit_depth != 8)
+          fail("%s: decoded image is not %dx%d RGB", what.c_str(), k_.width, k_.height);
+        frame.rgb.swap(image_.pixels8);
+      }
+    }
+    // ScanNet's IMU block (iOS CoreMotion): user acceleration and gravity in g, rates in rad/s.
+    while (stamped_ && next_imu_ < sens_.imu().size() &&
+           int64_t(sens_.imu()[next_imu_].timestamp) * 1000 <= frame.timestamp_ns) {
+      const SensImu& s = sens_.imu()[next_imu_++];
+      ImuSample out;
+      out.timestamp_ns = int64_t(s.timestamp) * 1000;
+      out.gyro = Eigen::Vector3d(s.rotation_rate[0], s.rotation_rate[1], s.rotation_rate[2]).cast<float>();
+      out.accel = (9.80665 * Eigen::Vector3d(s.acceleration[0] + s.gravity[0], s.acceleration[1] + s.gravity[1],
+                                             s.acceleration[2] + s.gravity[2])).cast<float>();
+      imu.push_back(out);
+    }
+    return ReadStatus::frame;
+  }
+
+ private:
+  MappedFile file_;
+  SensReader sens_;
+  CameraIntrinsics k_;
+  float unit_ = 0;
+  double fps_ = 30;
+  bool stamped_ = false, rgb_ = false;
+  SourceInfo info_;
+  size_t next_ = 0, next_imu_ = 0;
+  Image image_;
+};
+
+}  // namespace
+
+std::unique_ptr<FrameSource> open_sens_file(const std::string& path) {
+  return std::make_unique<SensSource>(path);
+}
+
+}  // namespace hida::sensor
