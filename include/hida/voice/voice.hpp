@@ -1,0 +1,340 @@
+// HIDA's voice: audio in (ALSA capture or a file), wake word + command grammar (pocketsphinx),
+// speech out (espeak-ng + earcons, interruptible, on ALSA or into a WAV file), and the dialogue
+// state machine that turns events into actions. The state machine is pure logic (no threads, no
+// clocks: every event carries its time), so the daemon's main thread owns it and tests drive it
+// directly; the audio threads (Listener, Speaker, ButtonWatcher) only produce events and execute
+// actions.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace hida::voice {
+
+inline constexpr int kCaptureRate = 16000;  // what the recogniser's acoustic model expects
+
+// ---------------------------------------------------------------------------------------------
+// Audio buffers and files
+
+struct Audio {
+  int rate = kCaptureRate;
+  std::vector<int16_t> samples;  // mono
+  double duration_s() const { return rate > 0 ? double(samples.size()) / rate : 0.0; }
+};
+
+// `.raw` = headerless 16 kHz mono s16le (the CMU Sphinx convention); anything else is read with
+// libsndfile (WAV, FLAC, ...), mixed to mono. Throws hida::Error naming the file.
+Audio read_audio(const std::string& path);
+void write_wav(const std::string& path, const Audio& audio);
+// Band-limited (windowed-sinc) resampling.
+Audio resample(const Audio& audio, int rate);
+// RMS level in dB relative to full scale; -inf for silence.
+double rms_dbfs(std::span<const int16_t> samples);
+// Adds white Gaussian noise at `snr_db` below the signal's RMS (measured over its non-silent
+// part), deterministic per seed. Used by the benchmark and tests to make synthetic speech harder.
+void add_noise(Audio& audio, double snr_db, uint64_t seed);
+
+// ---------------------------------------------------------------------------------------------
+// Commands: one vocabulary, two doors. The JSGF grammar the recogniser uses and the text parser
+// `hidactl` uses are generated from the same tables, so a spoken command and its typed twin
+// become the same UserCommand.
+
+enum class CommandKind {
+  unknown, start_scan, stop, find, obstacles, set_range, repeat, more, brief, detailed,
+  louder, quieter, help,
+};
+const char* command_name(CommandKind kind);
+
+struct UserCommand {
+  CommandKind kind = CommandKind::unknown;
+  int class_index = -1;   // find: index into hida::kClasses
+  double range_m = 0.0;   // set_range
+  bool operator==(const UserCommand&) const = default;
+};
+
+// Case, punctuation and digits are forgiven ("Find the Couch!", "set range 3 m"); anything the
+// grammar cannot say gives CommandKind::unknown.
+UserCommand parse_command(std::string_view text);
+// JSGF text of the command grammar (public rule <command>).
+std::string command_grammar();
+// One phrase per distinct way the grammar can be said, modulo optional words (the benchmark
+// synthesises each): every simple command, find + every object word, set range + every number.
+std::vector<std::string> command_phrases();
+
+// ---------------------------------------------------------------------------------------------
+// Recognition (pocketsphinx 5prealpha): keyword spotting for the wake phrase, a JSGF search for
+// the command that follows it. Not thread-safe: one Recognizer per audio-in thread.
+
+struct RecognizerConfig {
+  std::string model_dir = "/usr/share/pocketsphinx/model/en-us";
+  std::string wake_phrase = "hida";
+  double wake_threshold = 1e-20;
+  std::string grammar;              // JSGF text; empty = command_grammar()
+  double command_timeout_s = 5.0;   // no speech after the wake word for this long = no command
+};
+
+struct Recognition {
+  enum class Kind { wake, command, no_command } kind;
+  double time_s = 0;   // stream time of the end of what was heard
+  std::string words;   // command: the grammar's words
+  double score = 0;    // wake / command: the decoder's path score (natural log, higher = better)
+};
+
+class Recognizer {
+ public:
+  enum class Mode { wake, command };
+  explicit Recognizer(const RecognizerConfig& config);
+  ~Recognizer();
+  Recognizer(const Recognizer&) = delete;
+  Recognizer& operator=(const Recognizer&) = delete;
+
+  // Feeds 16 kHz mono samples; returns what was recognised in them, in order. After a wake the
+  // recogniser listens for a command by itself; after a command (or its timeout) for the wake.
+  std::vector<Recognition> feed(std::span<const int16_t> samples);
+  // End of stream: decodes what is pending (a command still being spoken).
+  std::vector<Recognition> finish();
+  // ListenForCommand (headset button) / ListenForWake (dialogue timeout).
+  void set_mode(Mode mode);
+  Mode mode() const;
+  double stream_time_s() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Speech synthesis and earcons
+
+struct SpeechStyle {
+  std::string voice = "en-us";  // espeak-ng voice, optionally "+variant" (e.g. "en-us+f3")
+  int rate_wpm = 175;
+  int pitch = 50;               // 0..100
+};
+// espeak-ng to memory at its native 22050 Hz. Thread-safe (espeak-ng itself is a singleton).
+Audio synthesize(std::string_view text, const SpeechStyle& style = {});
+
+enum class Earcon { listening, scan_start, scan_done, error };
+const char* earcon_name(Earcon earcon);
+Audio make_earcon(Earcon earcon, int rate);
+
+// ---------------------------------------------------------------------------------------------
+// Audio out: a sink (ALSA or a WAV file) and the speaker thread that plays a priority queue on it.
+
+class AudioSink {
+ public:
+  virtual ~AudioSink() = default;
+  virtual int rate() const = 0;
+  // Blocks until the device has taken the samples (ALSA paces playback this way).
+  virtual void write(std::span<const int16_t> samples) = 0;
+  // Barge-in: discard whatever the device still has buffered.
+  virtual void drop() = 0;
+  // Let buffered audio play out (end of an utterance).
+  virtual void drain() = 0;
+};
+// ALSA playback, mono s16, at the rate the device accepts nearest to `rate`. Throws hida::Error.
+std::unique_ptr<AudioSink> open_alsa_playback(const std::string& device, int rate = kCaptureRate);
+// Collects everything written and writes it as one WAV file when destroyed (or at flush()).
+class WavFileSink : public AudioSink {
+ public:
+  WavFileSink(std::string path, int rate);
+  ~WavFileSink() override;
+  int rate() const override { return audio_.rate; }
+  void write(std::span<const int16_t> samples) override;
+  void drop() override {}
+  void drain() override {}
+  void flush();
+  const Audio& audio() const { return audio_; }
+
+ private:
+  std::string path_;
+  Audio audio_;
+};
+
+enum class Priority { normal, urgent };  // urgent (obstacle warnings, earcons) cut the queue
+
+class Speaker {
+ public:
+  Speaker(std::unique_ptr<AudioSink> sink, SpeechStyle style, double volume = 1.0);
+  ~Speaker();
+  Speaker(const Speaker&) = delete;
+  Speaker& operator=(const Speaker&) = delete;
+
+  void say(std::string text, Priority priority = Priority::normal);
+  void play(Earcon earcon, Priority priority = Priority::urgent);
+  // Barge-in: the current sound stops within one period (~20 ms) and the queue is emptied.
+  void stop_all();
+  // Gain on every sample, clamped to [0.05, 2]; louder/quieter scale it.
+  void set_volume(double volume);
+  double volume() const;
+  // Called on the audio-out thread each time the queue runs empty after playing something
+  // (the dialogue's "speech done"). Set it before the first say().
+  void set_on_idle(std::function<void()> on_idle);
+  // True when nothing is queued or playing.
+  bool idle() const;
+  bool wait_idle(std::chrono::milliseconds timeout) const;
+  // Items dropped because the queue was full (it holds at most 16).
+  uint64_t dropped() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Audio in: a source (ALSA capture or a file) and the listener thread that feeds the recogniser.
+
+class AudioSource {
+ public:
+  enum class Status { ok, timeout, end, fault };
+  virtual ~AudioSource() = default;
+  // Reads up to out.size() 16 kHz mono samples; `n` says how many came.
+  virtual Status read(std::span<int16_t> out, size_t& n, std::chrono::milliseconds timeout) = 0;
+  virtual std::string last_fault() const = 0;
+};
+// ALSA capture at 16 kHz mono; recovers overruns itself (snd_pcm_recover) and reports device
+// loss as Status::fault. Throws hida::Error when the device cannot be opened.
+std::unique_ptr<AudioSource> open_alsa_capture(const std::string& device);
+// A file as a source; `realtime` paces it like a microphone (replay), else as fast as read.
+std::unique_ptr<AudioSource> open_file_capture(const std::string& path, bool realtime);
+
+struct ListenerStatus {
+  enum class Kind { fault, reconnected, end } kind;
+  std::string detail;
+};
+
+class Listener {
+ public:
+  using Opener = std::function<std::unique_ptr<AudioSource>()>;  // may throw hida::Error
+  // Starts the audio-in thread. On a fault it reopens the source with back-off (0.2 s doubling
+  // up to `reconnect_max_s`). Callbacks run on the audio-in thread and must not block.
+  Listener(Opener open, const RecognizerConfig& config,
+           std::function<void(const Recognition&)> on_recognition,
+           std::function<void(const ListenerStatus&)> on_status, double reconnect_max_s = 5.0);
+  ~Listener();
+  Listener(const Listener&) = delete;
+  Listener& operator=(const Listener&) = delete;
+  void listen_for_command();
+  void listen_for_wake();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// The headset's play/pause key (KEY_PLAYPAUSE, KEY_PLAYCD, KEY_MEDIA from a Linux input event
+// device) as a second wake trigger. Reopens the device with back-off when it disappears.
+class ButtonWatcher {
+ public:
+  ButtonWatcher(std::string device, std::function<void()> on_press, double reconnect_max_s = 5.0);
+  ~ButtonWatcher();
+  ButtonWatcher(const ButtonWatcher&) = delete;
+  ButtonWatcher& operator=(const ButtonWatcher&) = delete;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// The dialogue state machine (see the transition table in src/voice/dialogue.cpp).
+
+enum class State { idle, listening, scanning, processing, ready, answering, error };
+const char* state_name(State state);
+
+struct Event {
+  enum class Kind {
+    wake,          // wake phrase heard or headset button (`button` = true)
+    command,       // a command: spoken (after a wake) or typed (hidactl, any state)
+    coverage,      // scan coverage from tracking: `value` = share of the 12 sectors seen
+    scan_result,   // perception finished: `ok`, `text` = spoken summary (or the failure)
+    answer,        // a query's answer: `text`, `priority`
+    speech_done,   // the speaker's queue ran empty
+    fault,         // a component failed: `text` says what, for the wearer
+    tick,          // time passes (the daemon ticks at least every 100 ms)
+  } kind;
+  double t = 0;                 // seconds, any monotonic origin
+  UserCommand command{};
+  bool spoken = false;          // command: came from the recogniser
+  bool button = false;          // wake: from the headset button
+  double value = 0;
+  bool ok = true;
+  std::string text{};
+  Priority priority = Priority::normal;
+};
+
+struct Action {
+  enum class Kind {
+    speak,               // text, priority
+    earcon,              // earcon
+    stop_speech,         // barge-in
+    listen_for_command,  // recogniser: switch to the command grammar now (button wake)
+    listen_for_wake,     // recogniser: back to the wake phrase
+    start_scan,
+    stop_scan,           // value = 1: keep the map and process it; 0: discard
+    run_query,           // command (find / obstacles / more)
+    set_range,           // value (metres)
+    set_verbosity,       // text: "brief" | "detailed"
+    change_volume,       // value: gain factor
+  } kind;
+  std::string text{};
+  Priority priority = Priority::normal;
+  Earcon earcon = Earcon::listening;
+  UserCommand command{};
+  double value = 0;
+  bool operator==(const Action&) const = default;
+};
+const char* action_name(Action::Kind kind);
+
+struct DialogueConfig {
+  double listen_timeout_s = 5.0;      // listening: no command after the wake
+  double scan_max_s = 20.0;           // scanning: stop and process what was seen
+  double keep_turning_s = 4.0;        // scanning: no new sector for this long = "keep turning"
+  double processing_timeout_s = 30.0; // processing: perception never answered = error
+  double answer_timeout_s = 20.0;     // answering: no answer / speech done = back to ready
+  double ready_timeout_s = 300.0;     // ready: quiet for this long = idle (the scene is kept)
+  double error_timeout_s = 3.0;       // error: then idle
+  std::string wake_phrase = "hida";   // named by the help text
+};
+
+class Dialogue {
+ public:
+  explicit Dialogue(DialogueConfig config = {});
+  std::vector<Action> handle(const Event& event);
+  State state() const { return state_; }
+  // The state a listening dialogue returns to.
+  State resume_state() const { return resume_; }
+  bool has_scene() const { return has_scene_; }
+  // When the next tick can change something (infinity when nothing waits).
+  double deadline() const;
+
+ private:
+  State step(State s, const Event& e, std::vector<Action>& out);  // the transition table
+  State on_command(State s, const Event& e, std::vector<Action>& out);
+  State enter(State s, double t);
+  void speak(std::vector<Action>& out, std::string text, Priority p = Priority::normal);
+
+  DialogueConfig config_;
+  State state_ = State::idle;
+  State resume_ = State::idle;
+  double deadline_ = std::numeric_limits<double>::infinity();         // of state_
+  double resume_deadline_ = std::numeric_limits<double>::infinity();  // of resume_ while listening
+  bool has_scene_ = false;
+  double coverage_ = 0;
+  double coverage_progress_t_ = 0;  // when coverage last grew (or the scan started)
+  double scan_end_t_ = 0;           // scanning: when scan_max_s runs out
+  bool said_half_way_ = false;
+  std::string last_spoken_;
+};
+
+// What "help" speaks.
+std::string help_text(std::string_view wake_phrase);
+
+}  // namespace hida::voice

@@ -1,0 +1,326 @@
+// The dialogue state machine. Events in, actions out; time comes with the events.
+//
+//  state       event                 next        actions
+//  ----------  --------------------  ----------  -------------------------------------------------
+//  any         fault                 error       stop_scan(0) if scanning, earcon error, speak
+//  any         wake (voice/button)   listening   stop_speech, earcon listening,
+//                                                button: listen_for_command; remembers `resume`
+//  listening   command (spoken)      per cmd     as a typed command in `resume` (below)
+//  listening   timeout               resume      listen_for_wake
+//  listening   coverage/result/answer/speech_done/resume timeout
+//                                    listening   handled as in `resume`; `resume` takes the result
+//  any other   command (typed)       per cmd     start: earcon scan_start, start_scan -> scanning
+//                                                stop: scanning/processing: stop_scan(0) -> idle|ready
+//                                                      answering: stop_speech -> ready
+//                                                find/obstacles/more: with a scene run_query ->
+//                                                      answering; scanning/processing: "still
+//                                                      scanning"; no scene: "say start"
+//                                                set range / brief / detailed / louder / quieter /
+//                                                repeat / help / unknown: act + speak, stay
+//  scanning    coverage              scanning    "half way" once; all 12 sectors: stop_scan(1),
+//                                    processing  earcon scan_done, speak "done"
+//  scanning    timeout               scanning    no new sector for keep_turning_s: "keep turning"
+//                                    processing  scan_max_s reached: stop_scan(1), earcon scan_done
+//  processing  scan_result ok        ready       speak summary
+//  processing  scan_result failed    error       earcon error, speak failure
+//  processing  timeout               error       earcon error, speak
+//  answering   answer                answering   speak text with its priority
+//  answering   speech_done           ready
+//  answering   timeout               ready
+//  ready       timeout               idle        (scene kept)
+//  error       timeout               ready|idle
+#include <cmath>
+#include <limits>
+
+#include "hida/core/error.hpp"
+#include "hida/voice/voice.hpp"
+
+namespace hida::voice {
+namespace {
+
+constexpr double kNever = std::numeric_limits<double>::infinity();
+
+Action act(Action::Kind kind) { return Action{kind}; }
+Action earcon(Earcon e) {
+  Action a{Action::Kind::earcon};
+  a.earcon = e;
+  return a;
+}
+Action value_action(Action::Kind kind, double v) {
+  Action a{kind};
+  a.value = v;
+  return a;
+}
+
+// "2" not "2.000000"; "2.5" stays.
+std::string metres(double v) {
+  return std::fabs(v - std::round(v)) < 1e-9 ? strprintf("%d", int(std::lround(v))) : strprintf("%.1f", v);
+}
+
+}  // namespace
+
+const char* state_name(State s) {
+  switch (s) {
+    case State::idle: return "idle";
+    case State::listening: return "listening";
+    case State::scanning: return "scanning";
+    case State::processing: return "processing";
+    case State::ready: return "ready";
+    case State::answering: return "answering";
+    case State::error: return "error";
+  }
+  return "?";
+}
+
+const char* action_name(Action::Kind k) {
+  switch (k) {
+    case Action::Kind::speak: return "speak";
+    case Action::Kind::earcon: return "earcon";
+    case Action::Kind::stop_speech: return "stop_speech";
+    case Action::Kind::listen_for_command: return "listen_for_command";
+    case Action::Kind::listen_for_wake: return "listen_for_wake";
+    case Action::Kind::start_scan: return "start_scan";
+    case Action::Kind::stop_scan: return "stop_scan";
+    case Action::Kind::run_query: return "run_query";
+    case Action::Kind::set_range: return "set_range";
+    case Action::Kind::set_verbosity: return "set_verbosity";
+    case Action::Kind::change_volume: return "change_volume";
+  }
+  return "?";
+}
+
+Dialogue::Dialogue(DialogueConfig config) : config_(config) {}
+
+double Dialogue::deadline() const {
+  if (state_ == State::listening) return std::min(deadline_, resume_deadline_);
+  return deadline_;
+}
+
+void Dialogue::speak(std::vector<Action>& out, std::string text, Priority p) {
+  Action a{Action::Kind::speak};
+  a.text = text;
+  a.priority = p;
+  out.push_back(std::move(a));
+  last_spoken_ = std::move(text);
+}
+
+// Sets the deadline of entering state s at time t.
+State Dialogue::enter(State s, double t) {
+  switch (s) {
+    case State::idle: deadline_ = kNever; break;
+    case State::listening: deadline_ = t + config_.listen_timeout_s; break;
+    case State::scanning:
+      coverage_ = 0;
+      coverage_progress_t_ = t;
+      said_half_way_ = false;
+      deadline_ = std::min(t + config_.keep_turning_s, t + config_.scan_max_s);
+      scan_end_t_ = t + config_.scan_max_s;
+      break;
+    case State::processing: deadline_ = t + config_.processing_timeout_s; break;
+    case State::ready: deadline_ = t + config_.ready_timeout_s; break;
+    case State::answering: deadline_ = t + config_.answer_timeout_s; break;
+    case State::error: deadline_ = t + config_.error_timeout_s; break;
+  }
+  return s;
+}
+
+std::vector<Action> Dialogue::handle(const Event& e) {
+  std::vector<Action> out;
+  using K = Event::Kind;
+  if (e.kind == K::fault) {
+    if (state_ == State::scanning || (state_ == State::listening && resume_ == State::scanning))
+      out.push_back(value_action(Action::Kind::stop_scan, 0));
+    out.push_back(earcon(Earcon::error));
+    speak(out, e.text.empty() ? "Something went wrong." : e.text);
+    state_ = enter(State::error, e.t);
+    return out;
+  }
+  if (e.kind == K::wake) {
+    out.push_back(act(Action::Kind::stop_speech));
+    out.push_back(earcon(Earcon::listening));
+    if (e.button) out.push_back(act(Action::Kind::listen_for_command));
+    if (state_ != State::listening) {
+      resume_ = state_;
+      resume_deadline_ = deadline_;
+    }
+    state_ = enter(State::listening, e.t);
+    return out;
+  }
+  if (state_ != State::listening) {
+    state_ = step(state_, e, out);
+    return out;
+  }
+  // Listening: commands and our own timeout end it; everything else belongs to `resume_`.
+  if (e.kind == K::command) {
+    state_ = on_command(resume_, e, out);
+    return out;
+  }
+  if (e.kind == K::tick && e.t >= deadline_) {
+    out.push_back(act(Action::Kind::listen_for_wake));
+    state_ = resume_;
+    deadline_ = resume_deadline_;
+    state_ = step(state_, e, out);  // the resumed state may be due too
+    return out;
+  }
+  // Background event: run the resumed state's row with its own deadline, stay listening.
+  const double listen_deadline = deadline_;
+  deadline_ = resume_deadline_;
+  resume_ = step(resume_, e, out);
+  resume_deadline_ = deadline_;
+  deadline_ = listen_deadline;
+  if (resume_ == State::error) {  // a failure ends listening: the wearer hears the error
+    state_ = State::error;
+    deadline_ = resume_deadline_;
+  }
+  return out;
+}
+
+// The table for every state but listening (which handle() resolves first).
+State Dialogue::step(State s, const Event& e, std::vector<Action>& out) {
+  using K = Event::Kind;
+  if (e.kind == K::command) return on_command(s, e, out);
+  const bool due = e.kind == K::tick && e.t >= deadline_;
+  switch (s) {
+    case State::idle:
+      return s;
+    case State::scanning:
+      if (e.kind == K::coverage) {
+        if (e.value > coverage_ + 1e-9) {
+          coverage_ = e.value;
+          coverage_progress_t_ = e.t;
+        }
+        if (coverage_ >= 1.0 - 1e-9) {
+          out.push_back(value_action(Action::Kind::stop_scan, 1));
+          out.push_back(earcon(Earcon::scan_done));
+          speak(out, "Done. Thinking.");
+          return enter(State::processing, e.t);
+        }
+        if (coverage_ >= 0.5 && !said_half_way_) {
+          said_half_way_ = true;
+          speak(out, "Half way.");
+        }
+        deadline_ = std::min(coverage_progress_t_ + config_.keep_turning_s, scan_end_t_);
+        return s;
+      }
+      if (!due) return s;
+      if (e.t >= scan_end_t_) {
+        out.push_back(value_action(Action::Kind::stop_scan, 1));
+        out.push_back(earcon(Earcon::scan_done));
+        return enter(State::processing, e.t);
+      }
+      speak(out, "Keep turning.");
+      coverage_progress_t_ = e.t;  // the next reminder after another keep_turning_s
+      deadline_ = std::min(e.t + config_.keep_turning_s, scan_end_t_);
+      return s;
+    case State::processing:
+      if (e.kind == K::scan_result) {
+        if (e.ok) {
+          has_scene_ = true;
+          speak(out, e.text.empty() ? "Ready." : e.text);
+          return enter(State::ready, e.t);
+        }
+        out.push_back(earcon(Earcon::error));
+        speak(out, e.text.empty() ? "The scan failed. Say start to try again." : e.text);
+        return enter(State::error, e.t);
+      }
+      if (due) {
+        out.push_back(earcon(Earcon::error));
+        speak(out, "Processing took too long. Say start to scan again.");
+        return enter(State::error, e.t);
+      }
+      return s;
+    case State::answering:
+      if (e.kind == K::answer) {
+        speak(out, e.text, e.priority);
+        return s;
+      }
+      if (e.kind == K::speech_done || due) return enter(State::ready, e.t);
+      return s;
+    case State::ready:
+      return due ? enter(State::idle, e.t) : s;
+    case State::error:
+      return due ? enter(has_scene_ ? State::ready : State::idle, e.t) : s;
+    case State::listening:
+      break;  // resolved in handle()
+  }
+  return s;
+}
+
+// A command in state s (never listening): what a spoken command does after its wake, and what a
+// typed one does directly.
+State Dialogue::on_command(State s, const Event& e, std::vector<Action>& out) {
+  const UserCommand& c = e.command;
+  const bool busy = s == State::scanning || s == State::processing;
+  switch (c.kind) {
+    case CommandKind::start_scan:
+      if (s == State::scanning) {
+        speak(out, "Already scanning.");
+        return s;
+      }
+      if (s == State::processing) out.push_back(value_action(Action::Kind::stop_scan, 0));
+      out.push_back(earcon(Earcon::scan_start));
+      out.push_back(act(Action::Kind::start_scan));
+      speak(out, "Scanning. Turn slowly all the way round.");
+      return enter(State::scanning, e.t);
+    case CommandKind::stop:
+      if (busy) {
+        out.push_back(value_action(Action::Kind::stop_scan, 0));
+        speak(out, "Scan cancelled.");
+        return enter(has_scene_ ? State::ready : State::idle, e.t);
+      }
+      out.push_back(act(Action::Kind::stop_speech));
+      return s == State::answering ? enter(State::ready, e.t) : s;
+    case CommandKind::find:
+    case CommandKind::obstacles:
+    case CommandKind::more:
+      if (busy) {
+        speak(out, "Still scanning. Ask again when I say ready.");
+        return s;
+      }
+      if (!has_scene_) {
+        speak(out, "No scan yet. Say start.");
+        return s;
+      }
+      {
+        Action a{Action::Kind::run_query};
+        a.command = c;
+        out.push_back(a);
+      }
+      return enter(State::answering, e.t);
+    case CommandKind::set_range:
+      out.push_back(value_action(Action::Kind::set_range, c.range_m));
+      speak(out, "Range " + metres(c.range_m) + (c.range_m == 1 ? " meter." : " meters."));
+      return s;
+    case CommandKind::brief:
+    case CommandKind::detailed: {
+      Action a{Action::Kind::set_verbosity};
+      a.text = c.kind == CommandKind::brief ? "brief" : "detailed";
+      out.push_back(a);
+      speak(out, c.kind == CommandKind::brief ? "Brief." : "Detailed.");
+      return s;
+    }
+    case CommandKind::louder:
+    case CommandKind::quieter:
+      out.push_back(value_action(Action::Kind::change_volume, c.kind == CommandKind::louder ? 1.25 : 0.8));
+      speak(out, c.kind == CommandKind::louder ? "Louder." : "Quieter.");
+      return s;
+    case CommandKind::repeat:
+      if (last_spoken_.empty()) {
+        speak(out, "Nothing to repeat.");
+      } else {
+        Action a{Action::Kind::speak};
+        a.text = last_spoken_;
+        out.push_back(a);
+      }
+      return s;
+    case CommandKind::help:
+      speak(out, help_text(config_.wake_phrase));
+      return s;
+    case CommandKind::unknown:
+      speak(out, "Say help.");
+      return s;
+  }
+  return s;
+}
+
+}  // namespace hida::voice

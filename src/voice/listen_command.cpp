@@ -1,0 +1,74 @@
+// `hida listen FILE.wav|FILE.raw`: runs the recogniser over a recording and prints one line per
+// event, "<seconds> wake <score>" or "<seconds> command <words> <score>" (and
+// "<seconds> nomatch" when the wake was followed by nothing the grammar knows), so scripts can
+// count them.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "hida/core/cli.hpp"
+#include "hida/core/config.hpp"
+#include "hida/core/error.hpp"
+#include "hida/voice/voice.hpp"
+
+namespace {
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) hida::fail("%s: cannot open", path.c_str());
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+int run(int argc, char** argv) {
+  CLI::App app{"Print the wake words and commands heard in a recording"};
+  std::string file, config_path, grammar_path;
+  bool commands_only = false;
+  hida::voice::RecognizerConfig rc;
+  app.add_option("file", file, "16 kHz mono .raw, or any WAV")->required();
+  app.add_option("--config", config_path, "hida.yaml to take voice.* from");
+  app.add_option("--grammar", grammar_path, "JSGF file instead of HIDA's command grammar");
+  app.add_flag("--commands", commands_only, "no wake word: every utterance is a command");
+  auto* phrase = app.add_option("--wake-phrase", rc.wake_phrase, "keyword to spot");
+  auto* threshold = app.add_option("--threshold", rc.wake_threshold, "keyword spotting threshold");
+  CLI11_PARSE(app, argc, argv);
+
+  if (!config_path.empty()) {
+    const hida::Config cfg = hida::load_config(config_path);
+    if (!phrase->count()) rc.wake_phrase = cfg.voice.wake_phrase;
+    if (!threshold->count()) rc.wake_threshold = cfg.voice.wake_threshold;
+    rc.command_timeout_s = cfg.voice.listen_timeout_s;
+  } else {
+    const hida::Config defaults;
+    if (!phrase->count()) rc.wake_phrase = defaults.voice.wake_phrase;
+    if (!threshold->count()) rc.wake_threshold = defaults.voice.wake_threshold;
+  }
+  if (!grammar_path.empty()) rc.grammar = read_text(grammar_path);
+
+  const hida::voice::Audio audio = hida::voice::resample(hida::voice::read_audio(file), hida::voice::kCaptureRate);
+  hida::voice::Recognizer rec(rc);
+  using Mode = hida::voice::Recognizer::Mode;
+  if (commands_only) rec.set_mode(Mode::command);
+  auto print = [&](const std::vector<hida::voice::Recognition>& events) {
+    for (const auto& r : events) {
+      using K = hida::voice::Recognition::Kind;
+      if (r.kind == K::wake) std::printf("%.2f wake %.1f\n", r.time_s, r.score);
+      if (r.kind == K::command) std::printf("%.2f command %s %.1f\n", r.time_s, r.words.c_str(), r.score);
+      if (r.kind == K::no_command) std::printf("%.2f nomatch\n", r.time_s);
+      if (commands_only) rec.set_mode(Mode::command);
+    }
+  };
+  // 20 ms chunks, as the live listener feeds it.
+  const size_t chunk = hida::voice::kCaptureRate / 50;
+  for (size_t i = 0; i < audio.samples.size(); i += chunk)
+    print(rec.feed({audio.samples.data() + i, std::min(chunk, audio.samples.size() - i)}));
+  print(rec.finish());
+  return 0;
+}
+
+}  // namespace
+
+extern const hida::cli::Command hida_command_listen;
+const hida::cli::Command hida_command_listen = {"listen", "print wake words and commands heard in a recording", &run};

@@ -1,0 +1,208 @@
+// pocketsphinx 5prealpha behind hida::voice::Recognizer. This is the only translation unit that
+// sees sphinxbase: its prim_type.h typedefs int64 differently from OpenCV (platform-notes.md).
+#include <pocketsphinx.h>
+#include <sphinxbase/err.h>
+
+#include <cmath>
+#include <map>
+#include <sstream>
+
+#include "hida/core/error.hpp"
+#include "hida/core/log.hpp"
+#include "hida/voice/voice.hpp"
+
+namespace hida::voice {
+namespace {
+
+constexpr int kFramesPerSecond = 100;  // pocketsphinx's default -frate
+// A command is short: force a decision when someone keeps talking.
+constexpr double kMaxCommandSeconds = 6.0;
+
+// Words HIDA needs that the CMU dictionary lacks (ARPAbet, as ps_add_word wants them).
+const std::map<std::string, std::string>& extra_words() {
+  static const std::map<std::string, std::string> words{
+      {"hida", "HH IY D AH"},
+  };
+  return words;
+}
+
+std::vector<std::string> split_words(const std::string& s) {
+  std::istringstream in(s);
+  std::vector<std::string> out;
+  for (std::string w; in >> w;) out.push_back(w);
+  return out;
+}
+
+}  // namespace
+
+struct Recognizer::Impl {
+  ps_decoder_t* ps = nullptr;
+  cmd_ln_t* cfg = nullptr;
+  double command_timeout_s = 5;
+  Mode mode = Mode::wake;
+  int64_t samples_fed = 0;        // stream position
+  int64_t utt_start_sample = 0;   // stream position of the current utterance's first sample
+  int64_t command_start_sample = 0;  // when command mode began
+  bool heard_speech = false;      // command mode: the VAD has opened since the utterance began
+  bool in_speech = false;
+
+  double now() const { return double(samples_fed) / kCaptureRate; }
+  double utt_time() const { return double(samples_fed - utt_start_sample) / kCaptureRate; }
+  double command_time() const { return double(samples_fed - command_start_sample) / kCaptureRate; }
+
+  // Starts an utterance in mode m; `fresh` = a new wait for a command begins now.
+  void start(Mode m, bool fresh = true) {
+    if (m == Mode::command && fresh) command_start_sample = samples_fed;
+    mode = m;
+    if (ps_set_search(ps, m == Mode::wake ? "wake" : "command") < 0) fail("pocketsphinx: cannot switch search");
+    ps_start_utt(ps);
+    utt_start_sample = samples_fed;
+    heard_speech = false;
+    in_speech = false;
+  }
+
+  // End time (stream seconds) of the decoder's current best hypothesis.
+  double hyp_end_time() {
+    int last_ef = -1;
+    for (ps_seg_t* seg = ps_seg_iter(ps); seg; seg = ps_seg_next(seg)) {
+      int sf = 0, ef = 0;
+      ps_seg_frames(seg, &sf, &ef);
+      last_ef = ef;
+    }
+    if (last_ef < 0) return now();
+    return double(utt_start_sample) / kCaptureRate + double(last_ef + 1) / kFramesPerSecond;
+  }
+
+  double to_ln(int32 score) { return logmath_log_to_ln(ps_get_logmath(ps), score); }
+
+  // Closes the command utterance and reports it (empty hypothesis = no command).
+  void finish_command(std::vector<Recognition>& out) {
+    ps_end_utt(ps);
+    int32 score = 0;
+    const char* hyp = ps_get_hyp(ps, &score);
+    if (hyp && *hyp) {
+      out.push_back({Recognition::Kind::command, hyp_end_time(), hyp, to_ln(score)});
+    } else if (command_time() < command_timeout_s) {
+      // A cough or the tail of the wake word: keep waiting for the command itself.
+      start(Mode::command, false);
+      return;
+    } else {
+      out.push_back({Recognition::Kind::no_command, now(), "", 0});
+    }
+    start(Mode::wake);
+  }
+
+  void after_chunk(std::vector<Recognition>& out) {
+    const bool speech = ps_get_in_speech(ps);
+    const bool speech_ended = in_speech && !speech;
+    in_speech = speech;
+    if (mode == Mode::wake) {
+      int32 score = 0;
+      const char* hyp = ps_get_hyp(ps, &score);
+      if (hyp && *hyp) {
+        const double t = hyp_end_time();
+        const double s = to_ln(score);
+        ps_end_utt(ps);
+        out.push_back({Recognition::Kind::wake, t, "", s});
+        start(Mode::command);
+      } else if (speech_ended) {
+        // Restart at each pause so state (and memory) stays bounded over hours of listening.
+        ps_end_utt(ps);
+        start(Mode::wake);
+      }
+      return;
+    }
+    if (speech) heard_speech = true;
+    if ((heard_speech && speech_ended) || utt_time() > kMaxCommandSeconds) {
+      finish_command(out);
+    } else if (!heard_speech && command_time() > command_timeout_s) {
+      ps_end_utt(ps);
+      out.push_back({Recognition::Kind::no_command, now(), "", 0});
+      start(Mode::wake);
+    }
+  }
+};
+
+Recognizer::Recognizer(const RecognizerConfig& config) : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  m.command_timeout_s = config.command_timeout_s;
+  const std::string hmm = config.model_dir + "/en-us";
+  const std::string dict = config.model_dir + "/cmudict-en-us.dict";
+  m.cfg = cmd_ln_init(nullptr, ps_args(), TRUE, "-hmm", hmm.c_str(), "-dict", dict.c_str(),
+                      "-logfn", "/dev/null", nullptr);
+  if (!m.cfg) fail("pocketsphinx: bad configuration (model %s)", config.model_dir.c_str());
+  m.ps = ps_init(m.cfg);
+  if (!m.ps) {
+    cmd_ln_free_r(m.cfg);
+    fail("pocketsphinx: cannot load the acoustic model in %s", hmm.c_str());
+  }
+  try {
+    const std::vector<std::string> wake_words = split_words(config.wake_phrase);
+    if (wake_words.empty()) fail("voice.wake_phrase: empty");
+    for (const std::string& w : wake_words) {
+      if (char* p = ps_lookup_word(m.ps, w.c_str())) {
+        ckd_free(p);
+        continue;
+      }
+      auto it = extra_words().find(w);
+      if (it == extra_words().end())
+        fail("voice.wake_phrase: '%s' is not in the pronunciation dictionary", w.c_str());
+      ps_add_word(m.ps, w.c_str(), it->second.c_str(), TRUE);
+    }
+    cmd_ln_set_float_r(m.cfg, "-kws_threshold", config.wake_threshold);
+    if (ps_set_keyphrase(m.ps, "wake", config.wake_phrase.c_str()) < 0)
+      fail("voice.wake_phrase: pocketsphinx rejected '%s'", config.wake_phrase.c_str());
+    const std::string grammar = config.grammar.empty() ? command_grammar() : config.grammar;
+    if (ps_set_jsgf_string(m.ps, "command", grammar.c_str()) < 0)
+      fail("voice: the command grammar does not compile (a word outside the dictionary?)");
+    m.start(Mode::wake);
+  } catch (...) {
+    ps_free(m.ps);
+    cmd_ln_free_r(m.cfg);
+    throw;
+  }
+}
+
+Recognizer::~Recognizer() {
+  ps_end_utt(impl_->ps);
+  ps_free(impl_->ps);
+  cmd_ln_free_r(impl_->cfg);
+}
+
+std::vector<Recognition> Recognizer::feed(std::span<const int16_t> samples) {
+  std::vector<Recognition> out;
+  Impl& m = *impl_;
+  // 10 ms steps: a wake is acted on within one frame of being detected, and the VAD state is
+  // seen at frame resolution.
+  constexpr size_t kStep = kCaptureRate / kFramesPerSecond;
+  for (size_t i = 0; i < samples.size(); i += kStep) {
+    const size_t n = std::min(kStep, samples.size() - i);
+    ps_process_raw(m.ps, samples.data() + i, n, FALSE, FALSE);
+    m.samples_fed += int64_t(n);
+    m.after_chunk(out);
+  }
+  return out;
+}
+
+std::vector<Recognition> Recognizer::finish() {
+  std::vector<Recognition> out;
+  Impl& m = *impl_;
+  if (m.mode == Mode::command && m.heard_speech) {
+    m.finish_command(out);
+  } else {
+    ps_end_utt(m.ps);
+    m.start(m.mode);
+  }
+  return out;
+}
+
+void Recognizer::set_mode(Mode mode) {
+  if (mode == impl_->mode) return;
+  ps_end_utt(impl_->ps);
+  impl_->start(mode);
+}
+
+Recognizer::Mode Recognizer::mode() const { return impl_->mode; }
+double Recognizer::stream_time_s() const { return impl_->now(); }
+
+}  // namespace hida::voice

@@ -1,0 +1,442 @@
+// `hida bench voice`: recognition rates, false accepts, latency and speed of the voice path.
+//
+// Speech comes from espeak-ng in several voices and speeds with white noise at --snr dB, so the
+// figures are for synthetic voices (a floor check, not field accuracy); the real CMU Sphinx
+// recordings in shared/data/speech_cmusphinx are the real-voice checks. `--sweep` measures
+// candidate wake phrases x thresholds (how the default in config/hida.yaml was chosen).
+#include <CLI/CLI.hpp>
+#include <time.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <numeric>
+#include <optional>
+#include <random>
+#include <thread>
+
+#include "hida/core/cli.hpp"
+#include "hida/core/config.hpp"
+#include "hida/core/error.hpp"
+#include "hida/voice/voice.hpp"
+
+namespace {
+
+using namespace hida::voice;
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+const std::string kSpeechDir = std::string(HIDA_SHARED_DIR) + "/data/speech_cmusphinx";
+
+struct Variant {
+  SpeechStyle style;
+  uint64_t seed;
+};
+
+// voices x speeds x noise seeds, in a fixed order so runs are comparable.
+std::vector<Variant> make_variants(int n) {
+  const std::vector<std::string> voices{"en-us", "en-us+m3", "en-us+f2", "en", "en-us+f4"};
+  const std::vector<int> speeds{150, 190};
+  std::vector<Variant> out;
+  for (uint64_t seed = 1; int(out.size()) < n; ++seed)
+    for (int wpm : speeds)
+      for (const std::string& v : voices)
+        if (int(out.size()) < n) out.push_back({{v, wpm, 50}, seed * 7919 + out.size()});
+  return out;
+}
+
+// Speech of `text` at 16 kHz with `lead_s` / `tail_s` of pause around it and noise on all of it.
+// `speech_end` receives the sample where the speech (not the pause) ends.
+Audio render(const std::string& text, const Variant& v, double snr_db, double lead_s, double tail_s,
+             size_t* speech_end = nullptr) {
+  Audio speech = resample(synthesize(text, v.style), kCaptureRate);
+  // espeak pads with silence: trim to the audible part so lead/tail mean what they say.
+  auto loud = [](int16_t s) { return std::abs(int(s)) > 300; };
+  auto first = std::find_if(speech.samples.begin(), speech.samples.end(), loud);
+  auto last = std::find_if(speech.samples.rbegin(), speech.samples.rend(), loud).base();
+  Audio a;
+  a.samples.assign(size_t(lead_s * kCaptureRate), 0);
+  if (first < last) a.samples.insert(a.samples.end(), first, last);
+  if (speech_end) *speech_end = a.samples.size();
+  a.samples.resize(a.samples.size() + size_t(tail_s * kCaptureRate), 0);
+  add_noise(a, snr_db, v.seed);
+  return a;
+}
+
+double thread_cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+
+// Runs fn(i) for i in [0, n) on `threads` workers; fn gets its worker index too.
+template <typename F>
+void parallel_for(int n, int threads, F fn) {
+  std::atomic<int> next{0};
+  std::vector<std::thread> pool;
+  for (int w = 0; w < threads; ++w)
+    pool.emplace_back([&, w] {
+      for (int i; (i = next.fetch_add(1)) < n;) fn(i, w);
+    });
+  for (auto& t : pool) t.join();
+}
+
+void feed_all(Recognizer& rec, const Audio& a, std::vector<Recognition>& out) {
+  const size_t chunk = kCaptureRate / 50;
+  for (size_t i = 0; i < a.samples.size(); i += chunk) {
+    auto r = rec.feed({a.samples.data() + i, std::min(chunk, a.samples.size() - i)});
+    out.insert(out.end(), r.begin(), r.end());
+  }
+}
+
+// First command the recogniser hears in `a` when told to listen for one.
+std::string recognise_command(Recognizer& rec, const Audio& a) {
+  rec.set_mode(Recognizer::Mode::command);
+  std::vector<Recognition> events;
+  feed_all(rec, a, events);
+  auto tail = rec.finish();
+  events.insert(events.end(), tail.begin(), tail.end());
+  rec.set_mode(Recognizer::Mode::wake);
+  for (const auto& e : events)
+    if (e.kind == Recognition::Kind::command) return e.words;
+  return "";
+}
+
+// Everything that is not the wake phrase: everyday talk, near-misses of "hida" and the commands
+// themselves (said without the wake word, they must not wake the headset).
+std::vector<std::string> conversation_sentences() {
+  std::vector<std::string> s{
+      "good morning, did you sleep well", "could you pass me the salt please",
+      "I think it is going to rain later today", "the bus was late again this morning",
+      "what time does the shop close on sunday", "he did a great job with the garden",
+      "we should hide a present for her birthday", "the cheetah is the fastest animal on land",
+      "Heather is coming over for dinner tonight", "the leader of the team spoke first",
+      "I need to feed the cat before we leave", "here is the letter you were waiting for",
+      "she said it would be ready by noon", "let me know when you get home",
+      "the kettle is boiling, do you want tea", "turn left at the end of the corridor",
+      "my phone battery is almost empty", "can you hear the music from next door",
+      "the meeting has been moved to thursday", "I left my keys on the kitchen table",
+      "the doctor said to rest for a few days", "put the books back on the shelf",
+      "it is colder than it was yesterday", "do you remember where we parked the car",
+      "the train to the city leaves at eight", "I will call you back in five minutes",
+      "have you seen my glasses anywhere", "the children are playing in the park",
+      "he hid a coin under the cup", "a hidden door led to the cellar",
+      "heed the warning on the sign", "the idea came to her in the shower",
+      "media coverage of the event was huge", "India and China are large countries",
+      "I would like a cup of coffee with milk", "the window in the bedroom is stuck",
+      "we are out of bread and eggs", "she reads a book every week",
+      "the weather forecast says sunshine", "please close the door behind you",
+  };
+  s.insert(s.end(), {"start", "stop", "find the chair", "where can i go", "what is around", "help", "repeat"});
+  std::ifstream tr(kSpeechDir + "/librivox/transcription");
+  for (std::string line; std::getline(tr, line);) {
+    // "text (file-id)" -> text
+    if (auto p = line.rfind(" ("); p != std::string::npos) line.resize(p);
+    if (!line.empty()) s.push_back(line);
+  }
+  return s;
+}
+
+Audio synthetic_conversation(double seconds, double snr_db, uint64_t seed) {
+  const auto sentences = conversation_sentences();
+  const auto variants = make_variants(10);
+  std::mt19937_64 rng(seed);
+  Audio a;
+  while (a.duration_s() < seconds) {
+    const std::string& text = sentences[rng() % sentences.size()];
+    Variant v = variants[rng() % variants.size()];
+    v.seed = rng();
+    const double pause = 0.3 + double(rng() % 1700) / 1000.0;
+    Audio s = render(text, v, snr_db, pause, 0.0);
+    a.samples.insert(a.samples.end(), s.samples.begin(), s.samples.end());
+  }
+  return a;
+}
+
+// Every real recording, at speeds 0.9 / 1.0 / 1.1 (resampling changes tempo and pitch, a cheap
+// way to get more speakers out of few), clean and with noise.
+Audio real_speech(double snr_db) {
+  std::vector<std::string> files{kSpeechDir + "/numbers.raw", kSpeechDir + "/something.raw",
+                                 kSpeechDir + "/goforward.raw"};
+  for (const auto& e : fs::directory_iterator(kSpeechDir + "/librivox"))
+    if (e.path().extension() == ".wav") files.push_back(e.path().string());
+  std::sort(files.begin(), files.end());
+  Audio all;
+  uint64_t seed = 11;
+  for (double speed : {1.0, 0.9, 1.1})
+    for (bool noisy : {false, true})
+      for (const std::string& f : files) {
+        Audio a = resample(read_audio(f), kCaptureRate);
+        Audio s = resample(Audio{int(std::lround(kCaptureRate * speed)), a.samples}, kCaptureRate);
+        s.rate = kCaptureRate;
+        if (noisy) add_noise(s, snr_db, ++seed);
+        all.samples.insert(all.samples.end(), s.samples.begin(), s.samples.end());
+        all.samples.insert(all.samples.end(), kCaptureRate / 2, 0);
+      }
+  return all;
+}
+
+int count_wakes(const Audio& a, RecognizerConfig rc, double* cpu_s = nullptr) {
+  Recognizer rec(rc);
+  const double c0 = thread_cpu_s();
+  int wakes = 0;
+  const size_t chunk = kCaptureRate / 50;
+  for (size_t i = 0; i < a.samples.size(); i += chunk)
+    for (const auto& r : rec.feed({a.samples.data() + i, std::min(chunk, a.samples.size() - i)}))
+      if (r.kind == Recognition::Kind::wake) {
+        ++wakes;
+        rec.set_mode(Recognizer::Mode::wake);  // count every false accept, none hidden by a command wait
+      }
+  if (cpu_s) *cpu_s = thread_cpu_s() - c0;
+  return wakes;
+}
+
+struct WakeClip {
+  Audio audio;
+  size_t speech_end;
+};
+
+std::vector<WakeClip> wake_clips(const std::string& phrase, int n, double snr_db) {
+  std::vector<WakeClip> clips;
+  for (const Variant& v : make_variants(n)) {
+    // Alone, and run on into a command as people say it.
+    const std::string text = clips.size() % 2 ? phrase + ", find the chair" : phrase;
+    size_t end = 0;
+    Audio a = render(text, v, snr_db, 1.0, 1.0, &end);
+    clips.push_back({std::move(a), end});
+  }
+  return clips;
+}
+
+// Clips detected (a wake inside the clip), on one recogniser in stream order.
+int detect_wakes(const std::vector<WakeClip>& clips, const RecognizerConfig& rc) {
+  Recognizer rec(rc);
+  int hits = 0;
+  for (const WakeClip& c : clips) {
+    rec.set_mode(Recognizer::Mode::wake);
+    std::vector<Recognition> ev;
+    feed_all(rec, c.audio, ev);
+    hits += std::any_of(ev.begin(), ev.end(), [](auto& r) { return r.kind == Recognition::Kind::wake; });
+  }
+  return hits;
+}
+
+// A sink that notes when its first samples arrive (the earcon reaching the device).
+class TimingSink final : public AudioSink {
+ public:
+  int rate() const override { return kCaptureRate; }
+  void write(std::span<const int16_t>) override {
+    std::lock_guard lock(mu);
+    if (!first) first = Clock::now();
+  }
+  void drop() override {}
+  void drain() override {}
+  std::optional<Clock::time_point> take() {
+    std::lock_guard lock(mu);
+    auto f = first;
+    first.reset();
+    return f;
+  }
+
+ private:
+  std::mutex mu;
+  std::optional<Clock::time_point> first;
+};
+
+void goal(const char* name, double value, const char* unit, const char* op, double target) {
+  const bool ok = std::string(op) == ">=" ? value >= target : value <= target;
+  std::printf("goal %s: %.3g %s (target %s %g) %s\n", name, value, unit, op, target, ok ? "ok" : "short");
+}
+
+void sweep(const std::vector<std::string>& phrases, const std::vector<double>& thresholds,
+           double minutes, double snr, int n_variants, int threads) {
+  std::printf("sweep: %zu phrases x %zu thresholds, %d wake variants, %.0f min conversation, real speech\n",
+              phrases.size(), thresholds.size(), n_variants, minutes);
+  const Audio conv = synthetic_conversation(minutes * 60, snr, 99);
+  const Audio real = real_speech(snr);
+  struct Job { std::string phrase; double threshold; int hits = 0, fa_conv = 0, fa_real = 0; };
+  std::vector<Job> jobs;
+  for (const auto& p : phrases)
+    for (double t : thresholds) jobs.push_back({p, t});
+  std::vector<std::vector<WakeClip>> clips;
+  for (const auto& p : phrases) clips.push_back(wake_clips(p, n_variants, snr));
+  parallel_for(int(jobs.size()), threads, [&](int i, int) {
+    Job& j = jobs[size_t(i)];
+    RecognizerConfig rc;
+    rc.wake_phrase = j.phrase;
+    rc.wake_threshold = j.threshold;
+    const size_t pi = size_t(std::find(phrases.begin(), phrases.end(), j.phrase) - phrases.begin());
+    j.hits = detect_wakes(clips[pi], rc);
+    j.fa_conv = count_wakes(conv, rc);
+    j.fa_real = count_wakes(real, rc);
+  });
+  std::printf("%-14s %9s %8s %12s %12s\n", "phrase", "threshold", "detect%", "fa/h synth", "fa/h real");
+  for (const Job& j : jobs)
+    std::printf("%-14s %9.0e %8.1f %12.2f %12.2f\n", j.phrase.c_str(), j.threshold,
+                100.0 * j.hits / n_variants, j.fa_conv * 3600 / conv.duration_s(),
+                j.fa_real * 3600 / real.duration_s());
+}
+
+int run(int argc, char** argv) {
+  CLI::App app{"Voice: command and wake recognition, false accepts, latency, speed"};
+  std::string config_path;
+  double snr = 10, minutes = 60;
+  int n_variants = 20, threads = 2;
+  bool do_sweep = false;
+  std::vector<std::string> sweep_phrases{"hida", "okay hida", "hello hida", "hey hida"};
+  std::vector<double> sweep_thresholds{1e-10, 1e-15, 1e-20, 1e-25, 1e-30};
+  app.add_option("--config", config_path, "hida.yaml to take voice.* from");
+  app.add_option("--snr", snr, "noise level, dB below speech")->capture_default_str();
+  app.add_option("--variants", n_variants, "voice x speed x noise variants per phrase")->capture_default_str();
+  app.add_option("--minutes", minutes, "synthetic conversation for false accepts")->capture_default_str();
+  app.add_option("--threads", threads, "recognisers run in parallel")->capture_default_str();
+  app.add_flag("--sweep", do_sweep, "measure wake phrase x threshold candidates instead");
+  app.add_option("--phrases", sweep_phrases, "sweep: wake phrases");
+  app.add_option("--thresholds", sweep_thresholds, "sweep: thresholds");
+  CLI11_PARSE(app, argc, argv);
+  if (do_sweep) {
+    sweep(sweep_phrases, sweep_thresholds, minutes, snr, n_variants, threads);
+    return 0;
+  }
+
+  const hida::Config cfg = config_path.empty() ? hida::Config{} : hida::load_config(config_path);
+  RecognizerConfig rc;
+  rc.wake_phrase = cfg.voice.wake_phrase;
+  rc.wake_threshold = cfg.voice.wake_threshold;
+  rc.command_timeout_s = cfg.voice.listen_timeout_s;
+  std::printf("voice bench: wake '%s' at %g, %d variants (voices x 150/190 wpm), white noise at %.0f dB SNR\n",
+              rc.wake_phrase.c_str(), rc.wake_threshold, n_variants, snr);
+  const auto variants = make_variants(n_variants);
+
+  // 1. Every grammar command, every variant, through the command search.
+  const auto phrases = command_phrases();
+  std::vector<int> correct(phrases.size(), 0);
+  std::vector<double> cpu(size_t(threads), 0), audio_s(size_t(threads), 0);
+  {
+    std::vector<std::unique_ptr<Recognizer>> recs;
+    for (int w = 0; w < threads; ++w) recs.push_back(std::make_unique<Recognizer>(rc));
+    std::mutex mu;
+    std::vector<std::string> misses;
+    parallel_for(int(phrases.size() * variants.size()), threads, [&](int i, int w) {
+      const size_t p = size_t(i) / variants.size(), v = size_t(i) % variants.size();
+      const Audio a = render(phrases[p], variants[v], snr, 0.5, 0.8);
+      const double c0 = thread_cpu_s();
+      const std::string heard = recognise_command(*recs[size_t(w)], a);
+      cpu[size_t(w)] += thread_cpu_s() - c0;
+      audio_s[size_t(w)] += a.duration_s();
+      std::lock_guard lock(mu);
+      if (parse_command(heard) == parse_command(phrases[p])) {
+        ++correct[p];
+      } else if (misses.size() < 12) {
+        misses.push_back(phrases[p] + " [" + variants[v].style.voice + " " +
+                         std::to_string(variants[v].style.rate_wpm) + "] -> '" + heard + "'");
+      }
+    });
+    for (const auto& m : misses) std::printf("  miss: %s\n", m.c_str());
+  }
+  size_t worst = 0, total = 0;
+  for (size_t p = 0; p < phrases.size(); ++p) {
+    total += size_t(correct[p]);
+    if (correct[p] < correct[worst]) worst = p;
+  }
+  const double cmd_rt = std::accumulate(cpu.begin(), cpu.end(), 0.0) / std::accumulate(audio_s.begin(), audio_s.end(), 0.0);
+  std::printf("commands: %zu phrases x %zu variants: %.1f %% overall; worst '%s' %d/%zu\n",
+              phrases.size(), variants.size(), 100.0 * double(total) / double(phrases.size() * variants.size()),
+              phrases[worst].c_str(), correct[worst], variants.size());
+
+  // 2. The real recording through the same path, with the grammar it belongs to.
+  bool goforward_ok = false;
+  {
+    std::ifstream g(kSpeechDir + "/goforward.gram");
+    RecognizerConfig grc = rc;
+    grc.grammar.assign(std::istreambuf_iterator<char>(g), {});
+    Recognizer rec(grc);
+    const std::string heard = recognise_command(rec, read_audio(kSpeechDir + "/goforward.raw"));
+    goforward_ok = heard == "go forward ten meters";
+    std::printf("goforward.raw: heard '%s'\n", heard.c_str());
+  }
+
+  // 3. Wake detection on synthetic variants.
+  const auto clips = wake_clips(rc.wake_phrase, n_variants, snr);
+  const int hits = detect_wakes(clips, rc);
+  std::printf("wake: %d/%d synthetic variants detected\n", hits, n_variants);
+
+  // 4. False accepts: real speech, and synthetic conversation with noise.
+  const Audio real = real_speech(snr);
+  const int fa_real = count_wakes(real, rc);
+  const Audio conv = synthetic_conversation(minutes * 60, snr, 42);
+  std::vector<int> fa_parts(size_t(threads), 0);
+  std::vector<double> kws_cpu(size_t(threads), 0);
+  {
+    // Split the hour across workers; each part is an independent stream.
+    const size_t part = conv.samples.size() / size_t(threads) + 1;
+    parallel_for(threads, threads, [&](int i, int) {
+      const size_t b = size_t(i) * part, e = std::min(conv.samples.size(), b + part);
+      Audio piece{kCaptureRate, std::vector<int16_t>(conv.samples.begin() + long(b), conv.samples.begin() + long(e))};
+      fa_parts[size_t(i)] = count_wakes(piece, rc, &kws_cpu[size_t(i)]);
+    });
+  }
+  const int fa_conv = std::accumulate(fa_parts.begin(), fa_parts.end(), 0);
+  const double kws_rt = std::accumulate(kws_cpu.begin(), kws_cpu.end(), 0.0) / conv.duration_s();
+  std::printf("false accepts: real speech %d in %.1f s; synthetic conversation %d in %.1f min\n", fa_real,
+              real.duration_s(), fa_conv, conv.duration_s() / 60);
+
+  // 5. Latency: wake phrase end -> first earcon sample at the sink, streaming 20 ms chunks as
+  // the microphone delivers them (a chunk exists only once its last sample is captured).
+  std::vector<double> latencies;
+  {
+    auto sink_owner = std::make_unique<TimingSink>();
+    TimingSink* sink = sink_owner.get();
+    Speaker speaker(std::move(sink_owner), {});
+    Recognizer rec(rc);
+    Dialogue dialogue;
+    const size_t chunk = kCaptureRate / 50;
+    for (const WakeClip& c : clips) {
+      rec.set_mode(Recognizer::Mode::wake);
+      for (size_t i = 0; i < c.audio.samples.size(); i += chunk) {
+        const size_t n = std::min(chunk, c.audio.samples.size() - i);
+        const auto t0 = Clock::now();
+        bool woke = false;
+        for (const auto& r : rec.feed({c.audio.samples.data() + i, n}))
+          if (r.kind == Recognition::Kind::wake)
+            for (const Action& a : dialogue.handle({Event::Kind::wake, double(i) / kCaptureRate}))
+              if (a.kind == Action::Kind::earcon) speaker.play(a.earcon), woke = true;
+        if (!woke) continue;
+        std::optional<Clock::time_point> first;
+        for (int k = 0; k < 200 && !(first = sink->take()); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        const double audio_wait = double(long(i + n) - long(c.speech_end)) / kCaptureRate;
+        if (first) latencies.push_back(audio_wait + std::chrono::duration<double>(*first - t0).count());
+        speaker.wait_idle(std::chrono::seconds(1));
+        dialogue.handle({Event::Kind::tick, 1e9});  // back to idle
+        break;
+      }
+    }
+  }
+  std::sort(latencies.begin(), latencies.end());
+  const double lat_med = latencies.empty() ? NAN : latencies[latencies.size() / 2];
+  const double lat_max = latencies.empty() ? NAN : latencies.back();
+  std::printf("latency wake end -> earcon: median %.0f ms, max %.0f ms over %zu wakes\n", lat_med * 1e3,
+              lat_max * 1e3, latencies.size());
+  std::printf("recogniser cost: commands %.3f x real time, keyword spotting %.3f x real time (one core each)\n",
+              cmd_rt, kws_rt);
+
+  double worst_rate = 100.0 * correct[worst] / double(variants.size());
+  goal("command_recognition_worst", worst_rate, "%", ">=", 95);
+  goal("goforward_real", goforward_ok ? 1 : 0, "recognised", ">=", 1);
+  goal("wake_detection", 100.0 * hits / n_variants, "%", ">=", 95);
+  goal("false_accepts_real", fa_real * 3600 / real.duration_s(), "per hour", "<=", 1);
+  goal("false_accepts_synthetic", fa_conv * 3600 / conv.duration_s(), "per hour", "<=", 1);
+  goal("wake_to_earcon_latency_max", lat_max * 1e3, "ms", "<=", 300);
+  goal("recogniser_real_time_factor", std::max(cmd_rt, kws_rt), "x", "<=", 0.2);
+  return 0;
+}
+
+}  // namespace
+
+extern const hida::cli::Command hida_bench_voice;
+const hida::cli::Command hida_bench_voice = {"voice", "voice: recognition, false accepts, latency, speed", &run};

@@ -1,0 +1,5 @@
+hida_add_test(voice_commands_test SOURCES commands_test.cpp LIBS hida::voice LABELS voice)
+hida_add_test(voice_dialogue_test SOURCES dialogue_test.cpp LIBS hida::voice LABELS voice)
+hida_add_test(voice_audio_test SOURCES audio_test.cpp LIBS hida::voice LABELS voice)
+hida_add_test(voice_recognizer_test SOURCES recognizer_test.cpp LIBS hida::voice LABELS voice TIMEOUT 120)
+hida_add_test(voice_threads_test SOURCES threads_test.cpp LIBS hida::voice LABELS voice threads TIMEOUT 120)

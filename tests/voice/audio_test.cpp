@@ -1,0 +1,122 @@
+// Audio files, resampling, synthesis and earcons.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "hida/core/error.hpp"
+#include "hida/voice/voice.hpp"
+
+using namespace hida::voice;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string tmp(const std::string& name) {
+  fs::create_directories(HIDA_TEST_TMP);
+  return std::string(HIDA_TEST_TMP) + "/" + name;
+}
+
+Audio tone(double hz, double seconds, int rate) {
+  Audio a;
+  a.rate = rate;
+  for (int i = 0; i < int(seconds * rate); ++i)
+    a.samples.push_back(int16_t(10000 * std::sin(2 * M_PI * hz * i / rate)));
+  return a;
+}
+
+// Dominant frequency by zero crossings (enough for a pure tone).
+double zero_crossing_hz(const Audio& a) {
+  int crossings = 0;
+  for (size_t i = 1; i < a.samples.size(); ++i)
+    crossings += (a.samples[i - 1] < 0) != (a.samples[i] < 0);
+  return crossings / 2.0 / a.duration_s();
+}
+
+}  // namespace
+
+TEST(Audio, WavRoundTrip) {
+  const Audio a = tone(440, 0.5, 22050);
+  write_wav(tmp("tone.wav"), a);
+  const Audio b = read_audio(tmp("tone.wav"));
+  EXPECT_EQ(b.rate, 22050);
+  EXPECT_EQ(b.samples, a.samples);
+}
+
+TEST(Audio, RealRawRecordingReads) {
+  const Audio a = read_audio(std::string(HIDA_SHARED_DIR) + "/data/speech_cmusphinx/goforward.raw");
+  EXPECT_EQ(a.rate, 16000);
+  EXPECT_NEAR(a.duration_s(), 2.8, 0.1);  // PROVENANCE.md
+  EXPECT_GT(rms_dbfs(a.samples), -40);
+}
+
+TEST(Audio, BadFilesNameTheFile) {
+  EXPECT_THROW(read_audio(tmp("missing.wav")), hida::Error);
+  {
+    std::ofstream f(tmp("junk.wav"));
+    f << "RIFF\x10\0\0\0WAVEfmt garbage";
+  }
+  try {
+    read_audio(tmp("junk.wav"));
+    FAIL() << "no error";
+  } catch (const hida::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("junk.wav"), std::string::npos);
+  }
+  // A WAV cut mid-data reads what is there, no crash.
+  write_wav(tmp("full.wav"), tone(440, 1.0, 16000));
+  fs::resize_file(tmp("full.wav"), 44 + 3000);
+  EXPECT_LE(read_audio(tmp("full.wav")).samples.size(), 1500u);
+}
+
+TEST(Audio, ResampleKeepsPitchAndLength) {
+  const Audio a = tone(440, 1.0, 22050);
+  const Audio b = resample(a, 16000);
+  EXPECT_EQ(b.rate, 16000);
+  EXPECT_NEAR(b.duration_s(), 1.0, 0.001);
+  EXPECT_NEAR(zero_crossing_hz(b), 440, 3);
+  EXPECT_NEAR(rms_dbfs(b.samples), rms_dbfs(a.samples), 0.2);
+  // Above the new Nyquist: filtered out, not aliased down.
+  const Audio high = resample(tone(10000, 1.0, 22050), 16000);
+  EXPECT_LT(rms_dbfs(high.samples), rms_dbfs(a.samples) - 30);
+}
+
+TEST(Audio, NoiseHitsTheRequestedSnr) {
+  Audio a = tone(300, 2.0, 16000);
+  const double before = rms_dbfs(a.samples);
+  Audio noisy = a;
+  add_noise(noisy, 10, 1);
+  std::vector<int16_t> diff(a.samples.size());
+  for (size_t i = 0; i < diff.size(); ++i) diff[i] = int16_t(noisy.samples[i] - a.samples[i]);
+  EXPECT_NEAR(before - rms_dbfs(diff), 10, 0.3);
+}
+
+TEST(Speech, SynthesisIsNonSilentAndAsLongAsExpected) {
+  const std::string text = "The chair is at two o'clock, three meters away.";  // 9 words
+  SpeechStyle style;
+  style.rate_wpm = 175;
+  const Audio a = synthesize(text, style);
+  EXPECT_EQ(a.rate, 22050);
+  EXPECT_GT(rms_dbfs(a.samples), -30);
+  // 9 words at 175 wpm = 3.1 s of words; espeak adds pauses at commas and ends.
+  EXPECT_GT(a.duration_s(), 2.0);
+  EXPECT_LT(a.duration_s(), 5.0);
+  style.rate_wpm = 350;
+  EXPECT_LT(synthesize(text, style).duration_s(), a.duration_s() * 0.75);  // the rate matters
+  style.voice = "no-such-voice";
+  EXPECT_THROW(synthesize(text, style), hida::Error);
+}
+
+TEST(Speech, EarconsAreShortDistinctAndClickFree) {
+  std::vector<Audio> all;
+  for (Earcon e : {Earcon::listening, Earcon::scan_start, Earcon::scan_done, Earcon::error}) {
+    const Audio a = make_earcon(e, 16000);
+    EXPECT_GT(a.duration_s(), 0.1) << earcon_name(e);
+    EXPECT_LT(a.duration_s(), 0.5) << earcon_name(e);
+    EXPECT_GT(rms_dbfs(a.samples), -20);
+    EXPECT_LT(std::abs(a.samples.front()), 200);  // ramps in and out
+    EXPECT_LT(std::abs(a.samples.back()), 200);
+    for (const Audio& b : all) EXPECT_NE(a.samples, b.samples);
+    all.push_back(a);
+  }
+}

@@ -1,0 +1,394 @@
+// The dialogue state machine: every row of the transition table in src/voice/dialogue.cpp and
+// every timeout, driven by events with explicit times.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "hida/voice/voice.hpp"
+
+using namespace hida::voice;
+using K = Action::Kind;
+
+namespace {
+
+Event ev(Event::Kind k, double t) { return Event{k, t}; }
+Event wake(double t, bool button = false) {
+  Event e{Event::Kind::wake, t};
+  e.button = button;
+  return e;
+}
+Event cmd(const char* text, double t, bool spoken = false) {
+  Event e{Event::Kind::command, t};
+  e.command = parse_command(text);
+  e.spoken = spoken;
+  return e;
+}
+Event coverage(double v, double t) {
+  Event e{Event::Kind::coverage, t};
+  e.value = v;
+  return e;
+}
+Event result(bool ok, double t, std::string text = "") {
+  Event e{Event::Kind::scan_result, t};
+  e.ok = ok;
+  e.text = std::move(text);
+  return e;
+}
+Event answer(std::string text, double t, Priority p = Priority::normal) {
+  Event e{Event::Kind::answer, t};
+  e.text = std::move(text);
+  e.priority = p;
+  return e;
+}
+Event tick(double t) { return ev(Event::Kind::tick, t); }
+
+bool has(const std::vector<Action>& a, K k) {
+  return std::any_of(a.begin(), a.end(), [&](const Action& x) { return x.kind == k; });
+}
+const Action* find(const std::vector<Action>& a, K k) {
+  auto it = std::find_if(a.begin(), a.end(), [&](const Action& x) { return x.kind == k; });
+  return it == a.end() ? nullptr : &*it;
+}
+std::string spoken(const std::vector<Action>& a) {
+  const Action* s = find(a, K::speak);
+  return s ? s->text : "";
+}
+
+// A dialogue with a finished scan, in ready at t = 10.
+Dialogue ready_dialogue() {
+  Dialogue d;
+  d.handle(cmd("start", 0));
+  d.handle(coverage(1.0, 5));
+  d.handle(result(true, 10, "Three chairs and a table."));
+  EXPECT_EQ(d.state(), State::ready);
+  return d;
+}
+
+}  // namespace
+
+TEST(Dialogue, StartsIdleAndWaitsForNothing) {
+  Dialogue d;
+  EXPECT_EQ(d.state(), State::idle);
+  EXPECT_TRUE(std::isinf(d.deadline()));
+  EXPECT_TRUE(d.handle(tick(1e6)).empty());
+  EXPECT_EQ(d.state(), State::idle);
+}
+
+TEST(Dialogue, WakeStopsSpeechPlaysEarconAndListens) {
+  Dialogue d;
+  auto a = d.handle(wake(1));
+  EXPECT_EQ(d.state(), State::listening);
+  ASSERT_GE(a.size(), 2u);
+  EXPECT_EQ(a[0].kind, K::stop_speech);  // barge-in first
+  EXPECT_EQ(a[1].kind, K::earcon);
+  EXPECT_EQ(a[1].earcon, Earcon::listening);
+  EXPECT_FALSE(has(a, K::listen_for_command));  // the recogniser switched by itself
+}
+
+TEST(Dialogue, ButtonWakeTellsTheRecogniserToListen) {
+  Dialogue d;
+  auto a = d.handle(wake(1, true));
+  EXPECT_EQ(d.state(), State::listening);
+  EXPECT_TRUE(has(a, K::listen_for_command));
+}
+
+TEST(Dialogue, ListeningTimesOutBackToWhereItWas) {
+  DialogueConfig c;
+  c.listen_timeout_s = 5;
+  Dialogue d(c);
+  d.handle(wake(1));
+  EXPECT_DOUBLE_EQ(d.deadline(), 6);
+  EXPECT_TRUE(d.handle(tick(5.9)).empty());
+  EXPECT_EQ(d.state(), State::listening);
+  auto a = d.handle(tick(6.0));
+  EXPECT_EQ(d.state(), State::idle);
+  EXPECT_TRUE(has(a, K::listen_for_wake));
+}
+
+TEST(Dialogue, StartScansWithEarconAndGuidance) {
+  Dialogue d;
+  d.handle(wake(0));
+  auto a = d.handle(cmd("start", 1, true));
+  EXPECT_EQ(d.state(), State::scanning);
+  ASSERT_NE(find(a, K::earcon), nullptr);
+  EXPECT_EQ(find(a, K::earcon)->earcon, Earcon::scan_start);
+  EXPECT_TRUE(has(a, K::start_scan));
+  EXPECT_NE(spoken(a).find("Turn"), std::string::npos);
+  // Again while scanning: nothing restarts.
+  auto b = d.handle(cmd("scan", 2));
+  EXPECT_FALSE(has(b, K::start_scan));
+  EXPECT_EQ(d.state(), State::scanning);
+}
+
+TEST(Dialogue, CoverageGuidanceHalfWayOnceThenDone) {
+  Dialogue d;
+  d.handle(cmd("start", 0));
+  EXPECT_TRUE(d.handle(coverage(0.25, 1)).empty());
+  EXPECT_EQ(spoken(d.handle(coverage(0.5, 2))), "Half way.");
+  EXPECT_TRUE(d.handle(coverage(0.6, 3)).empty());  // said once only
+  auto a = d.handle(coverage(1.0, 4));
+  EXPECT_EQ(d.state(), State::processing);
+  ASSERT_NE(find(a, K::stop_scan), nullptr);
+  EXPECT_EQ(find(a, K::stop_scan)->value, 1);  // keep and process the map
+  EXPECT_EQ(find(a, K::earcon)->earcon, Earcon::scan_done);
+  EXPECT_NE(spoken(a).find("Done"), std::string::npos);
+}
+
+TEST(Dialogue, ScanningSaysKeepTurningWhenCoverageStalls) {
+  DialogueConfig c;
+  c.keep_turning_s = 4;
+  c.scan_max_s = 20;
+  Dialogue d(c);
+  d.handle(cmd("start", 0));
+  d.handle(coverage(0.2, 1));
+  EXPECT_TRUE(d.handle(tick(4.9)).empty());  // progress at 1 s: due at 5 s
+  EXPECT_EQ(spoken(d.handle(tick(5))), "Keep turning.");
+  EXPECT_TRUE(d.handle(tick(8.9)).empty());
+  EXPECT_EQ(spoken(d.handle(tick(9))), "Keep turning.");  // every keep_turning_s
+  EXPECT_EQ(d.state(), State::scanning);
+}
+
+TEST(Dialogue, ScanningTimesOutIntoProcessing) {
+  DialogueConfig c;
+  c.keep_turning_s = 100;
+  c.scan_max_s = 20;
+  Dialogue d(c);
+  d.handle(cmd("start", 0));
+  EXPECT_DOUBLE_EQ(d.deadline(), 20);
+  auto a = d.handle(tick(20));
+  EXPECT_EQ(d.state(), State::processing);
+  EXPECT_EQ(find(a, K::stop_scan)->value, 1);
+}
+
+TEST(Dialogue, ProcessingResultLeadsToReadyWithSummary) {
+  Dialogue d;
+  d.handle(cmd("start", 0));
+  d.handle(coverage(1.0, 5));
+  auto a = d.handle(result(true, 8, "Three chairs and a table."));
+  EXPECT_EQ(d.state(), State::ready);
+  EXPECT_EQ(spoken(a), "Three chairs and a table.");
+  EXPECT_TRUE(d.has_scene());
+}
+
+TEST(Dialogue, ProcessingFailureAndTimeoutAreErrors) {
+  DialogueConfig c;
+  c.processing_timeout_s = 30;
+  c.error_timeout_s = 3;
+  Dialogue d(c);
+  d.handle(cmd("start", 0));
+  d.handle(coverage(1.0, 5));
+  auto a = d.handle(result(false, 6));
+  EXPECT_EQ(d.state(), State::error);
+  EXPECT_EQ(find(a, K::earcon)->earcon, Earcon::error);
+  EXPECT_FALSE(spoken(a).empty());
+  d.handle(tick(9));
+  EXPECT_EQ(d.state(), State::idle);  // no scene: error times out to idle
+
+  Dialogue e(c);
+  e.handle(cmd("start", 0));
+  e.handle(coverage(1.0, 5));
+  EXPECT_TRUE(e.handle(tick(34.9)).empty());
+  auto b = e.handle(tick(35));
+  EXPECT_EQ(e.state(), State::error);
+  EXPECT_EQ(find(b, K::earcon)->earcon, Earcon::error);
+}
+
+TEST(Dialogue, ErrorTimesOutToReadyWhenAScanExists) {
+  Dialogue d = ready_dialogue();
+  d.handle(Event{Event::Kind::fault, 11, {}, false, false, 0, true, "Camera lost."});
+  EXPECT_EQ(d.state(), State::error);
+  d.handle(tick(11 + DialogueConfig{}.error_timeout_s));
+  EXPECT_EQ(d.state(), State::ready);
+}
+
+TEST(Dialogue, FaultWhileScanningDiscardsTheScan) {
+  Dialogue d;
+  d.handle(cmd("start", 0));
+  Event f{Event::Kind::fault, 2};
+  f.text = "The camera stopped.";
+  auto a = d.handle(f);
+  EXPECT_EQ(d.state(), State::error);
+  ASSERT_NE(find(a, K::stop_scan), nullptr);
+  EXPECT_EQ(find(a, K::stop_scan)->value, 0);
+  EXPECT_EQ(spoken(a), "The camera stopped.");
+}
+
+TEST(Dialogue, QueriesNeedAScene) {
+  Dialogue d;
+  for (const char* q : {"find the chair", "obstacles", "more"}) {
+    auto a = d.handle(cmd(q, 1));
+    EXPECT_FALSE(has(a, K::run_query)) << q;
+    EXPECT_NE(spoken(a).find("start"), std::string::npos) << q;
+    EXPECT_EQ(d.state(), State::idle);
+  }
+  d.handle(cmd("start", 2));
+  auto a = d.handle(cmd("find the chair", 3));
+  EXPECT_FALSE(has(a, K::run_query));
+  EXPECT_EQ(d.state(), State::scanning);
+}
+
+TEST(Dialogue, QueryAnswerSpeechDoneBackToReady) {
+  Dialogue d = ready_dialogue();
+  auto a = d.handle(cmd("find the couch", 11));
+  EXPECT_EQ(d.state(), State::answering);
+  ASSERT_NE(find(a, K::run_query), nullptr);
+  EXPECT_EQ(find(a, K::run_query)->command, parse_command("find the sofa"));
+  auto b = d.handle(answer("The sofa is at two o'clock, three meters.", 11.1, Priority::urgent));
+  EXPECT_EQ(spoken(b), "The sofa is at two o'clock, three meters.");
+  EXPECT_EQ(find(b, K::speak)->priority, Priority::urgent);
+  d.handle(ev(Event::Kind::speech_done, 13));
+  EXPECT_EQ(d.state(), State::ready);
+  // repeat says the last thing again
+  EXPECT_EQ(spoken(d.handle(cmd("repeat", 14))), "The sofa is at two o'clock, three meters.");
+}
+
+TEST(Dialogue, AnsweringTimesOut) {
+  DialogueConfig c;
+  c.answer_timeout_s = 20;
+  Dialogue d = ready_dialogue();
+  d.handle(cmd("obstacles", 11));
+  EXPECT_EQ(d.state(), State::answering);
+  d.handle(tick(30.9));
+  EXPECT_EQ(d.state(), State::answering);
+  d.handle(tick(31));
+  EXPECT_EQ(d.state(), State::ready);
+}
+
+TEST(Dialogue, ReadyTimesOutToIdleKeepingTheScene) {
+  Dialogue d = ready_dialogue();
+  d.handle(tick(10 + DialogueConfig{}.ready_timeout_s));
+  EXPECT_EQ(d.state(), State::idle);
+  EXPECT_TRUE(d.has_scene());
+  EXPECT_TRUE(has(d.handle(cmd("obstacles", 1000)), K::run_query));
+}
+
+TEST(Dialogue, StopCancelsScanProcessingAndSpeech) {
+  Dialogue d;
+  d.handle(cmd("start", 0));
+  auto a = d.handle(cmd("stop", 1));
+  EXPECT_EQ(d.state(), State::idle);
+  EXPECT_EQ(find(a, K::stop_scan)->value, 0);
+
+  d.handle(cmd("start", 2));
+  d.handle(coverage(1.0, 3));
+  EXPECT_EQ(d.state(), State::processing);
+  d.handle(cmd("cancel", 4));
+  EXPECT_EQ(d.state(), State::idle);
+
+  Dialogue r = ready_dialogue();
+  r.handle(cmd("obstacles", 11));
+  auto b = r.handle(cmd("stop", 12));
+  EXPECT_TRUE(has(b, K::stop_speech));
+  EXPECT_EQ(r.state(), State::ready);
+}
+
+TEST(Dialogue, SettingsActAndConfirm) {
+  Dialogue d;
+  auto r = d.handle(cmd("set range three meters", 1));
+  EXPECT_EQ(find(r, K::set_range)->value, 3);
+  EXPECT_EQ(spoken(r), "Range 3 meters.");
+  EXPECT_EQ(find(d.handle(cmd("brief", 2)), K::set_verbosity)->text, "brief");
+  EXPECT_EQ(find(d.handle(cmd("detailed", 3)), K::set_verbosity)->text, "detailed");
+  EXPECT_GT(find(d.handle(cmd("louder", 4)), K::change_volume)->value, 1);
+  EXPECT_LT(find(d.handle(cmd("quieter", 5)), K::change_volume)->value, 1);
+  EXPECT_NE(spoken(d.handle(cmd("help", 6))).find("find"), std::string::npos);
+  EXPECT_EQ(spoken(d.handle(cmd("sing a song", 7))), "Say help.");
+  EXPECT_EQ(d.state(), State::idle);  // none of these changes the state
+}
+
+TEST(Dialogue, RepeatWithNothingSaid) {
+  Dialogue d;
+  EXPECT_EQ(spoken(d.handle(cmd("repeat", 1))), "Nothing to repeat.");
+}
+
+TEST(Dialogue, SpokenAndTypedTwinsGiveIdenticalActions) {
+  for (const auto& phrase : command_phrases()) {
+    for (bool with_scene : {false, true}) {
+      Dialogue typed = with_scene ? ready_dialogue() : Dialogue{};
+      Dialogue voice = with_scene ? ready_dialogue() : Dialogue{};
+      auto wake_actions = voice.handle(wake(20));
+      EXPECT_FALSE(wake_actions.empty());
+      auto a = typed.handle(cmd(phrase.c_str(), 21, false));
+      auto b = voice.handle(cmd(phrase.c_str(), 21, true));
+      EXPECT_EQ(a, b) << phrase;
+      EXPECT_EQ(typed.state(), voice.state()) << phrase;
+    }
+  }
+}
+
+TEST(Dialogue, BargeInDuringAnswerResumesToReady) {
+  Dialogue d = ready_dialogue();
+  d.handle(cmd("obstacles", 11));
+  d.handle(answer("A chair at twelve o'clock.", 11.2));
+  auto a = d.handle(wake(12));
+  EXPECT_EQ(a[0].kind, K::stop_speech);
+  EXPECT_EQ(d.state(), State::listening);
+  EXPECT_EQ(d.resume_state(), State::answering);
+  d.handle(ev(Event::Kind::speech_done, 12.05));  // the cut speech reports done
+  EXPECT_EQ(d.state(), State::listening);
+  EXPECT_EQ(d.resume_state(), State::ready);
+  EXPECT_TRUE(has(d.handle(cmd("find the door", 13, true)), K::run_query));
+  EXPECT_EQ(d.state(), State::answering);
+}
+
+TEST(Dialogue, ScanKeepsRunningWhileListening) {
+  DialogueConfig c;
+  c.listen_timeout_s = 5;
+  c.keep_turning_s = 100;
+  c.scan_max_s = 20;
+  Dialogue d(c);
+  d.handle(cmd("start", 0));
+  d.handle(wake(1));
+  EXPECT_EQ(d.resume_state(), State::scanning);
+  auto h = d.handle(coverage(0.5, 2));
+  EXPECT_EQ(spoken(h), "Half way.");
+  d.handle(coverage(1.0, 3));  // completes underneath
+  EXPECT_EQ(d.state(), State::listening);
+  EXPECT_EQ(d.resume_state(), State::processing);
+  d.handle(result(true, 4));
+  EXPECT_EQ(d.resume_state(), State::ready);
+  d.handle(tick(6));  // listening times out
+  EXPECT_EQ(d.state(), State::ready);
+  EXPECT_TRUE(d.has_scene());
+}
+
+TEST(Dialogue, ResumedDeadlineFiresWhileListening) {
+  DialogueConfig c;
+  c.listen_timeout_s = 5;
+  c.keep_turning_s = 100;
+  c.scan_max_s = 3;
+  Dialogue d(c);
+  d.handle(cmd("start", 0));
+  d.handle(wake(1));
+  EXPECT_DOUBLE_EQ(d.deadline(), 3);
+  auto a = d.handle(tick(3));
+  EXPECT_TRUE(has(a, K::stop_scan));
+  EXPECT_EQ(d.state(), State::listening);
+  EXPECT_EQ(d.resume_state(), State::processing);
+  d.handle(Event{Event::Kind::fault, 4});  // a fault ends listening
+  EXPECT_EQ(d.state(), State::error);
+}
+
+TEST(Dialogue, StartDuringProcessingRestarts) {
+  Dialogue d;
+  d.handle(cmd("start", 0));
+  d.handle(coverage(1.0, 1));
+  auto a = d.handle(cmd("start", 2));
+  EXPECT_EQ(find(a, K::stop_scan)->value, 0);
+  EXPECT_TRUE(has(a, K::start_scan));
+  EXPECT_EQ(d.state(), State::scanning);
+}
+
+TEST(Dialogue, EveryStateHasANameAndEveryWaitingStateATimeout) {
+  DialogueConfig c;
+  for (State s : {State::idle, State::listening, State::scanning, State::processing, State::ready,
+                  State::answering, State::error})
+    EXPECT_STRNE(state_name(s), "?");
+  Dialogue d = ready_dialogue();
+  EXPECT_FALSE(std::isinf(d.deadline()));  // ready
+  d.handle(cmd("obstacles", 11));
+  EXPECT_FALSE(std::isinf(d.deadline()));  // answering
+  d.handle(wake(12));
+  EXPECT_FALSE(std::isinf(d.deadline()));  // listening
+}

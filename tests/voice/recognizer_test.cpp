@@ -1,0 +1,129 @@
+// Recognition through the real decoder: the real recording with its own grammar, synthesised
+// commands with HIDA's grammar, and the wake phrase in a stream.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "hida/core/config.hpp"
+#include "hida/core/error.hpp"
+#include "hida/voice/voice.hpp"
+
+using namespace hida::voice;
+
+namespace {
+
+const std::string kDir = std::string(HIDA_SHARED_DIR) + "/data/speech_cmusphinx";
+
+RecognizerConfig defaults() {
+  const hida::Config c;
+  RecognizerConfig rc;
+  rc.wake_phrase = c.voice.wake_phrase;
+  rc.wake_threshold = c.voice.wake_threshold;
+  return rc;
+}
+
+std::vector<Recognition> run(Recognizer& rec, const Audio& a) {
+  std::vector<Recognition> out;
+  for (size_t i = 0; i < a.samples.size(); i += 320) {
+    auto r = rec.feed({a.samples.data() + i, std::min<size_t>(320, a.samples.size() - i)});
+    out.insert(out.end(), r.begin(), r.end());
+  }
+  auto r = rec.finish();
+  out.insert(out.end(), r.begin(), r.end());
+  return out;
+}
+
+// Speech at 16 kHz with pauses and a 25 dB noise floor (digital silence hurts the decoder).
+Audio speech(const std::string& text, SpeechStyle style = {}) {
+  Audio s = resample(synthesize(text, style), kCaptureRate);
+  Audio a;
+  a.samples.assign(8000, 0);
+  a.samples.insert(a.samples.end(), s.samples.begin(), s.samples.end());
+  a.samples.resize(a.samples.size() + 12000, 0);
+  add_noise(a, 25, 3);
+  return a;
+}
+
+}  // namespace
+
+TEST(Recognizer, RealRecordingWithItsGrammar) {
+  std::ifstream g(kDir + "/goforward.gram");
+  std::stringstream ss;
+  ss << g.rdbuf();
+  RecognizerConfig rc = defaults();
+  rc.grammar = ss.str();
+  Recognizer rec(rc);
+  rec.set_mode(Recognizer::Mode::command);
+  auto ev = run(rec, read_audio(kDir + "/goforward.raw"));
+  ASSERT_EQ(ev.size(), 1u);
+  EXPECT_EQ(ev[0].kind, Recognition::Kind::command);
+  EXPECT_EQ(ev[0].words, "go forward ten meters");
+  EXPECT_GT(ev[0].time_s, 1.5);
+  EXPECT_LT(ev[0].time_s, 2.9);
+}
+
+TEST(Recognizer, SynthesisedCommandsThroughTheGrammar) {
+  Recognizer rec(defaults());
+  const std::vector<std::pair<std::string, SpeechStyle>> cases{
+      {"find the couch", {"en-us", 175, 50}}, {"set range three meters", {"en-us+f2", 160, 50}},
+      {"where can i go", {"en", 190, 50}},    {"start", {"en-us+m3", 175, 50}},
+      {"quieter", {"en-us", 150, 50}},
+  };
+  for (const auto& [text, style] : cases) {
+    rec.set_mode(Recognizer::Mode::command);
+    auto ev = run(rec, speech(text, style));
+    ASSERT_FALSE(ev.empty()) << text;
+    EXPECT_EQ(ev[0].kind, Recognition::Kind::command) << text;
+    EXPECT_EQ(parse_command(ev[0].words), parse_command(text)) << text << " heard as " << ev[0].words;
+    EXPECT_EQ(rec.mode(), Recognizer::Mode::wake);  // back to the wake phrase after a command
+  }
+}
+
+TEST(Recognizer, WakeThenCommandInOneStream) {
+  Recognizer rec(defaults());
+  const std::string wake = defaults().wake_phrase;
+  Audio a = speech(wake);
+  const Audio b = speech("find the chair");
+  a.samples.insert(a.samples.end(), b.samples.begin(), b.samples.end());
+  auto ev = run(rec, a);
+  ASSERT_GE(ev.size(), 2u);
+  EXPECT_EQ(ev[0].kind, Recognition::Kind::wake);
+  EXPECT_LT(ev[0].time_s, 2.0);
+  EXPECT_EQ(ev[1].kind, Recognition::Kind::command);
+  EXPECT_EQ(parse_command(ev[1].words), parse_command("find the chair"));
+  EXPECT_GT(ev[1].time_s, ev[0].time_s);
+}
+
+TEST(Recognizer, NoWakeInRealSpeech) {
+  Recognizer rec(defaults());
+  for (const char* f : {"/numbers.raw", "/something.raw", "/goforward.raw"})
+    for (const auto& r : run(rec, read_audio(kDir + f))) EXPECT_NE(r.kind, Recognition::Kind::wake) << f;
+}
+
+TEST(Recognizer, WakeWithoutCommandTimesOut) {
+  RecognizerConfig rc = defaults();
+  rc.command_timeout_s = 1.0;
+  Recognizer rec(rc);
+  Audio a = speech(rc.wake_phrase);
+  a.samples.resize(a.samples.size() + 3 * kCaptureRate, 0);
+  add_noise(a, 40, 9);
+  auto ev = run(rec, a);
+  ASSERT_EQ(ev.size(), 2u);
+  EXPECT_EQ(ev[0].kind, Recognition::Kind::wake);
+  EXPECT_EQ(ev[1].kind, Recognition::Kind::no_command);
+  EXPECT_NEAR(ev[1].time_s - ev[0].time_s, 1.0, 0.3);
+  EXPECT_EQ(rec.mode(), Recognizer::Mode::wake);
+}
+
+TEST(Recognizer, BadConfigurationIsAnError) {
+  RecognizerConfig rc = defaults();
+  rc.wake_phrase = "zxqv";
+  EXPECT_THROW(Recognizer{rc}, hida::Error);
+  rc = defaults();
+  rc.grammar = "#JSGF V1.0;\ngrammar x;\npublic <a> = blorptastic;\n";
+  EXPECT_THROW(Recognizer{rc}, hida::Error);
+  rc = defaults();
+  rc.model_dir = "/nonexistent";
+  EXPECT_THROW(Recognizer{rc}, hida::Error);
+}
