@@ -3,7 +3,7 @@ pkg_check_modules(HIDA_SENSOR_TEST_DEPS REQUIRED IMPORTED_TARGET liblz4)
 find_package(BZip2 REQUIRED)
 
 hida_add_test(test_sensor
-  SOURCES test_ring.cpp test_tum.cpp test_bag.cpp test_sens.cpp
+  SOURCES test_ring.cpp test_tum.cpp test_bag.cpp test_sens.cpp test_live.cpp
   LIBS hida::sensor PkgConfig::HIDA_SENSOR_TEST_DEPS BZip2::BZip2
   LABELS sensor)
 

@@ -1,0 +1,292 @@
+// The V4L2 driver against the scripted fake camera (tests/sensor/fake_v4l2.hpp).
+#include <gtest/gtest.h>
+
+#include "fake_v4l2.hpp"
+#include "fixtures.hpp"
+#include "hida/core/error.hpp"
+#include "sensor/v4l2.hpp"
+
+using namespace hida;
+using namespace hida::sensor;
+using namespace hida::sensor::test;
+using namespace std::chrono_literals;
+
+namespace {
+
+LiveOptions small(const FakeCamera& cam) {
+  LiveOptions o;
+  o.width = cam.width;
+  o.height = cam.height;
+  return o;
+}
+
+std::unique_ptr<FrameSource> open_fake(FakeCamera& cam) {
+  return open_live_camera(cam, find_camera(cam, "live"), small(cam));
+}
+
+}  // namespace
+
+TEST(LiveDiscovery, FindsTheL515PinsBySysfsIdAndFourcc) {
+  FakeCamera cam;
+  const CameraNodes n = find_camera(cam, "auto");
+  EXPECT_EQ(n.family, CameraFamily::l500);
+  EXPECT_EQ(n.pid, 0x0B64);
+  EXPECT_EQ(n.depth, "/dev/video0");  // Z16
+  EXPECT_EQ(n.ir, "/dev/video2");     // GREY; video1 is a metadata node
+  EXPECT_EQ(n.usb, "2-1.4");
+  EXPECT_EQ(cam.open_fds(), 0);
+  EXPECT_NE(error_of([&] { find_camera(cam, "d400"); }).find("no RealSense camera found"), std::string::npos);
+  FakeCamera other;
+  other.pid = 0x1234;
+  EXPECT_NE(error_of([&] { find_camera(other, "live"); }).find("no RealSense camera found"), std::string::npos);
+}
+
+TEST(LiveCamera, L515StreamsRemappedFramesWithCalibrationFromHwm) {
+  FakeCamera cam;
+  {
+    auto src = open_fake(cam);
+    const SourceInfo info = src->info();
+    EXPECT_EQ(info.kind, "l515");
+    EXPECT_EQ(info.frame_count, -1);
+    EXPECT_FLOAT_EQ(info.depth_unit, 0.00025f);  // 0.001 / znorm 4
+    EXPECT_FLOAT_EQ(float(info.intrinsics.fx), 6.3f);  // the landscape (world) model matched by size
+    EXPECT_FLOAT_EQ(float(info.intrinsics.cx), 3.4f);
+    // GVD, depth intrinsics, free-fall off (p1 = 0), each a 1024-byte packet with magic 0xCDAB.
+    EXPECT_EQ(cam.opcodes(), (std::vector<uint32_t>{kHwmGvd, kHwmDepthIntrinsics, kHwmFallDetect}));
+    const auto ff = cam.last_request(kHwmFallDetect);
+    ASSERT_EQ(ff.size(), 1024u);
+    EXPECT_EQ(ff[0] | ff[1] << 8, 20);
+    EXPECT_EQ(ff[2] | ff[3] << 8, 0xCDAB);
+    EXPECT_EQ(ff[8], 0);
+    // Depth asked portrait (6 wide, 8 tall), IR too.
+    const auto log = cam.log();
+    EXPECT_EQ(log.front(), "S_FMT /dev/video0 Z16  6x8");
+
+    cam.push(FakeCamera::Step::frame, 6);
+    DepthFrame f;
+    std::vector<ImuSample> imu;
+    for (uint32_t seq = 0; seq < 6; ++seq) {
+      ASSERT_EQ(src->read(f, imu, 100ms), ReadStatus::frame);
+      EXPECT_EQ(f.sequence, seq);
+      ASSERT_EQ(f.width, 8);
+      ASSERT_EQ(f.height, 6);
+      for (int y = 0; y < 6; ++y)
+        for (int x = 0; x < 8; ++x)  // output(y, x) = raw(W-1-x, H-1-y)
+          ASSERT_EQ(f.depth[y * 8 + x], FakeCamera::raw_value(7 - x, 5 - y, seq)) << x << "," << y;
+    }
+    // Buffers come back in queue order and each is requeued right after it was read.
+    std::vector<std::string> dq;
+    for (const auto& l : cam.log())
+      if (l.rfind("DQBUF", 0) == 0) dq.push_back(l);
+    EXPECT_EQ(dq, (std::vector<std::string>{"DQBUF 0", "DQBUF 1", "DQBUF 2", "DQBUF 3", "DQBUF 0", "DQBUF 1"}));
+    EXPECT_EQ(src->read(f, imu, 20ms), ReadStatus::timeout);  // nothing scripted: stalled
+    EXPECT_GT(cam.open_fds(), 0);
+    EXPECT_EQ(cam.mapped(), 8);  // 4 depth + 4 IR buffers
+  }
+  EXPECT_EQ(cam.open_fds(), 0);
+  EXPECT_EQ(cam.mapped(), 0);
+}
+
+TEST(LiveCamera, EagainAndShortPayloadsAreSkippedNotFatal) {
+  FakeCamera cam;
+  auto src = open_fake(cam);
+  cam.push(FakeCamera::Step::eagain);
+  cam.push(FakeCamera::Step::short_frame);
+  cam.push(FakeCamera::Step::eagain);
+  cam.push(FakeCamera::Step::frame);
+  DepthFrame f;
+  std::vector<ImuSample> imu;
+  ASSERT_EQ(src->read(f, imu, 200ms), ReadStatus::frame);
+  EXPECT_EQ(f.sequence, 1u);  // sequence 0 was the short one
+}
+
+TEST(LiveCamera, EnodevMidStreamIsAFaultThatReleasesEverything) {
+  FakeCamera cam;
+  auto src = open_fake(cam);
+  cam.push(FakeCamera::Step::frame, 2);
+  cam.push(FakeCamera::Step::enodev);
+  DepthFrame f;
+  std::vector<ImuSample> imu;
+  ASSERT_EQ(src->read(f, imu, 100ms), ReadStatus::frame);
+  ASSERT_EQ(src->read(f, imu, 100ms), ReadStatus::frame);
+  EXPECT_EQ(src->read(f, imu, 100ms), ReadStatus::fault);
+  EXPECT_EQ(src->last_fault(), "camera unplugged");
+  EXPECT_EQ(cam.open_fds(), 0);  // released at the fault, before the source is destroyed
+  EXPECT_EQ(cam.mapped(), 0);
+  EXPECT_EQ(src->read(f, imu, 10ms), ReadStatus::fault);
+}
+
+TEST(LiveCamera, RefusedFormatIsANamedErrorWithoutLeaks) {
+  for (bool adjust : {false, true}) {
+    FakeCamera cam;
+    cam.adjust_format = adjust;
+    LiveOptions o = small(cam);
+    o.width = 16;  // not offered
+    const std::string e = error_of([&] { open_live_camera(cam, find_camera(cam, "live"), o); });
+    EXPECT_NE(e.find("format refused"), std::string::npos) << e;
+    EXPECT_EQ(cam.open_fds(), 0);
+    EXPECT_EQ(cam.mapped(), 0);
+  }
+}
+
+TEST(LiveCamera, TruncatedOrErrorHwmRepliesAreRejected) {
+  struct Case { const char* what; std::function<std::vector<uint8_t>(FakeCamera&, uint32_t, const std::vector<uint8_t>&)> reply; };
+  const std::vector<Case> cases = {
+      {"outside 0..1016", [](FakeCamera& c, uint32_t op, const std::vector<uint8_t>& r) {
+         auto good = c.good_reply(op, r);
+         if (op == kHwmDepthIntrinsics) { const uint32_t bad = 2000; std::memcpy(good.data() + 1020, &bad, 4); }
+         return good;
+       }},
+      {"need 128", [](FakeCamera& c, uint32_t op, const std::vector<uint8_t>& r) {
+         // The length field says only 40 bytes of the table came back.
+         return op == kHwmDepthIntrinsics ? FakeCamera::reply(op, std::vector<uint8_t>(128, 1), 40) : c.good_reply(op, r);
+       }},
+      {"-25 (TableIsEmpty)", [](FakeCamera& c, uint32_t op, const std::vector<uint8_t>& r) {
+         return op == kHwmDepthIntrinsics ? FakeCamera::reply(uint32_t(-25), {}) : c.good_reply(op, r);
+       }},
+      {"-38 (IllegalHwState)", [](FakeCamera& c, uint32_t op, const std::vector<uint8_t>& r) {
+         return op == kHwmFallDetect ? FakeCamera::reply(uint32_t(-38), {}) : c.good_reply(op, r);
+       }},
+  };
+  for (const auto& c : cases) {
+    FakeCamera cam;
+    cam.hwm = [&](uint32_t op, const std::vector<uint8_t>& r) { return c.reply(cam, op, r); };
+    const std::string e = error_of([&] { open_fake(cam); });
+    EXPECT_NE(e.find(c.what), std::string::npos) << e;
+    EXPECT_EQ(cam.open_fds(), 0);
+    EXPECT_EQ(cam.mapped(), 0);
+  }
+}
+
+TEST(LiveCamera, D400ZNodeStreamsLandscapeWithoutHwm) {
+  FakeCamera cam;
+  cam.pid = 0x0B07;  // D435
+  cam.l500 = false;
+  auto src = open_fake(cam);
+  EXPECT_EQ(src->info().kind, "d400");
+  EXPECT_FLOAT_EQ(src->info().depth_unit, 0.001f);
+  EXPECT_TRUE(cam.opcodes().empty());
+  cam.push(FakeCamera::Step::frame);
+  DepthFrame f;
+  std::vector<ImuSample> imu;
+  ASSERT_EQ(src->read(f, imu, 100ms), ReadStatus::frame);
+  EXPECT_EQ(f.depth[2 * 8 + 5], FakeCamera::raw_value(2, 5, 0));
+}
+
+TEST(LiveCamera, ImuFromIioIsScaledFlippedAndStamped) {
+  FakeCamera cam;
+  cam.with_imu = true;
+  auto src = open_fake(cam);
+  EXPECT_TRUE(src->info().has_imu);
+  const auto w = cam.written();
+  EXPECT_EQ(w.at("/sys/bus/iio/devices/iio:device0/in_accel_sampling_frequency"), "2");  // 200 Hz selector
+  EXPECT_EQ(w.at("/sys/bus/iio/devices/iio:device1/buffer/enable"), "1");
+  EXPECT_EQ(w.at("/sys/bus/iio/devices/iio:device0/current_timestamp_clock"), "monotonic");
+  cam.push_imu(99'000'000'000, 100, 1000);  // gyro 10 deg/s, accel 1 g on x
+  cam.push(FakeCamera::Step::frame);
+  DepthFrame f;
+  std::vector<ImuSample> imu;
+  ASSERT_EQ(src->read(f, imu, 100ms), ReadStatus::frame);
+  ASSERT_EQ(imu.size(), 1u);
+  EXPECT_EQ(imu[0].timestamp_ns, 99'000'000'000);
+  EXPECT_NEAR(imu[0].gyro.x(), -10 * M_PI / 180, 1e-5);   // x flipped
+  EXPECT_NEAR(imu[0].gyro.y(), 20 * M_PI / 180, 1e-5);
+  EXPECT_NEAR(imu[0].gyro.z(), -30 * M_PI / 180, 1e-5);   // z flipped
+  EXPECT_NEAR(imu[0].accel.x(), -9.80665, 1e-4);
+  src.reset();
+  EXPECT_EQ(cam.open_fds(), 0);
+}
+
+TEST(HwmPacket, LayoutAndReplyChecks) {
+  const std::vector<uint8_t> data = {1, 2, 3};
+  const auto p = hwm_request(0x43, 0x243, 2, 3, 4, data);
+  ASSERT_EQ(p.size(), 1024u);
+  EXPECT_EQ(p[0] | p[1] << 8, 24 + 3 - 4);
+  EXPECT_EQ(p[4], 0x43);
+  EXPECT_EQ(p[8] | p[9] << 8, 0x243);
+  EXPECT_EQ(p[24], 1);
+  EXPECT_EQ(p[27], 0);
+  EXPECT_NE(error_of([] { hwm_payload(std::vector<uint8_t>(100), 0x10); }).find("expected exactly 1024"), std::string::npos);
+  EXPECT_NE(error_of([] { hwm_payload(FakeCamera::reply(0x11, {}), 0x10); }).find("device answered 17"), std::string::npos);
+  EXPECT_EQ(hwm_payload(FakeCamera::reply(0x10, {9, 8}), 0x10).size(), 2u);
+}
+
+TEST(PortraitRemap, MatchesTheAntiTransposeOnALabelledGrid) {
+  // 1024x768 output from a 768-wide, 1024-tall raw frame.
+  const int W = 1024, H = 768;
+  std::vector<uint16_t> raw(size_t(W) * H), out(size_t(W) * H);
+  for (int r = 0; r < W; ++r)
+    for (int c = 0; c < H; ++c) raw[size_t(r) * H + c] = uint16_t(r * 37 + c * 11);
+  remap_portrait(raw.data(), H, W, H, out.data());
+  for (int y = 0; y < H; y += 7)
+    for (int x = 0; x < W; x += 5) ASSERT_EQ(out[size_t(y) * W + x], raw[size_t(W - 1 - x) * H + (H - 1 - y)]);
+}
+
+TEST(SensorThread, UnplugStallAndReplugBecomeEventsAndReconnect) {
+  FakeCamera cam;
+  SensorThreadOptions o;
+  o.width = cam.width;
+  o.height = cam.height;
+  o.read_timeout = 20ms;
+  o.stall_timeout = 150ms;
+  o.reconnect_initial = 10ms;
+  o.reconnect_max = 40ms;
+  SensorThread t([&] { return open_fake(cam); }, o);
+  cam.push(FakeCamera::Step::frame, 3);
+  t.start();
+  DepthFrame f;
+  std::vector<ImuSample> imu;
+  for (int i = 0; i < 3; ++i) ASSERT_EQ(t.ring().pop(f, imu, 2000ms), ReadStatus::frame);
+
+  // No frames: "stream stalled", then it reconnects to the (still present) camera.
+  auto e = t.next_event(3000ms);
+  ASSERT_TRUE(e);
+  EXPECT_EQ(e->message, "stream stalled");
+  e = t.next_event(3000ms);
+  ASSERT_TRUE(e);
+  EXPECT_EQ(e->kind, SensorEvent::Kind::reconnected);
+
+  // Unplugged mid-stream: one event, quiet retries while it is gone, reconnect on replug.
+  cam.push(FakeCamera::Step::frame);
+  ASSERT_EQ(t.ring().pop(f, imu, 2000ms), ReadStatus::frame);
+  cam.unplug();
+  e = t.next_event(3000ms);
+  ASSERT_TRUE(e);
+  EXPECT_EQ(e->message, "camera unplugged");
+  std::this_thread::sleep_for(150ms);
+  EXPECT_EQ(cam.open_fds(), 0);
+  EXPECT_FALSE(t.next_event(0ms));  // retries while unplugged stay quiet
+  cam.replug();
+  e = t.next_event(3000ms);
+  ASSERT_TRUE(e);
+  EXPECT_EQ(e->kind, SensorEvent::Kind::reconnected);
+  cam.push(FakeCamera::Step::frame);
+  ASSERT_EQ(t.ring().pop(f, imu, 2000ms), ReadStatus::frame);
+  t.stop();
+  EXPECT_EQ(cam.open_fds(), 0);
+  EXPECT_EQ(cam.mapped(), 0);
+  EXPECT_GE(t.reconnects(), 2u);
+}
+
+TEST(SensorThread, RecordingEndsTheRingAndStopIsPrompt) {
+  SensorThread t([] { return open_source(HIDA_SHARED_DIR "/data/tum_rgbd/fr1_xyz"); });
+  t.start();
+  DepthFrame f;
+  std::vector<ImuSample> imu;
+  int n = 0;
+  while (t.ring().pop(f, imu, 2000ms) == ReadStatus::frame) ++n;
+  EXPECT_EQ(n, 2);
+  auto e = t.next_event(1000ms);
+  ASSERT_TRUE(e);
+  EXPECT_EQ(e->kind, SensorEvent::Kind::end);
+
+  // A camera that never appears: stop() still returns at once.
+  SensorThread idle([]() -> std::unique_ptr<FrameSource> { hida::fail("no RealSense camera found"); });
+  idle.start();
+  e = idle.next_event(1000ms);
+  ASSERT_TRUE(e);
+  EXPECT_EQ(e->message, "no RealSense camera found");
+  const auto t0 = std::chrono::steady_clock::now();
+  idle.stop();
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 1000ms);
+}
