@@ -25,11 +25,14 @@ Conventions follow spconv 1.x exactly (see /work/shared/design/network.md sectio
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Sequence, Tuple
 
 import torch
 from torch import nn
+
+warnings.filterwarnings("ignore", message="scatter_reduce\(\) is in beta")
 
 
 @dataclass

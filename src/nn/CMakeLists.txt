@@ -1,0 +1,7 @@
+hida_add_module(nn
+  SOURCES kernels.cpp engine.cpp safetensors.cpp network.cpp model.cpp npz.cpp
+  PUBLIC_LIBS hida::core Eigen3::Eigen
+  PRIVATE_LIBS nlohmann_json::nlohmann_json Threads::Threads)
+
+hida_add_command(net SOURCES net_command.cpp LIBS hida::nn)
+hida_add_bench(engine SOURCES bench_engine.cpp LIBS hida::nn ${CMAKE_DL_LIBS})
