@@ -38,29 +38,6 @@ double best_of(int reps, const std::function<void()>& f) {
   return best;
 }
 
-// Ground truth in place of the network: class from the NYU40 label, offset to the centre of the
-// point's instance (zero for points in none).
-PointPredictions oracle(const hida::PointCloud& c) {
-  PointPredictions p;
-  p.class_index.resize(c.size());
-  p.offsets.assign(c.size(), Eigen::Vector3f::Zero());
-  std::unordered_map<int32_t, std::pair<Eigen::Vector3d, int>> centre;
-  for (size_t i = 0; i < c.size(); ++i) {
-    p.class_index[i] = int8_t(hida::class_from_nyu40(c.semantic[i]));
-    if (c.instance[i] > 0) {
-      auto& e = centre.try_emplace(c.instance[i], Eigen::Vector3d::Zero(), 0).first->second;
-      e.first += c.xyz[i].cast<double>();
-      ++e.second;
-    }
-  }
-  for (size_t i = 0; i < c.size(); ++i)
-    if (c.instance[i] > 0) {
-      const auto& e = centre[c.instance[i]];
-      p.offsets[i] = (e.first / e.second).cast<float>() - c.xyz[i];
-    }
-  return p;
-}
-
 struct Row {
   std::string name;
   size_t points = 0;
@@ -98,7 +75,7 @@ Row measure(const std::string& name, const hida::PointCloud& map, const hida::Co
 #endif
   if (!model) {
     if (!pre.cloud.has_labels()) return row;
-    pred = oracle(pre.cloud);
+    pred = hida::perception::predictions_from_labels(pre.cloud);
   }
   hida::perception::ClusterOptions copt;
   copt.threads = cfg.threads;

@@ -1,4 +1,7 @@
 // Cloud files in (PLY, PCD, the shared .npy layout) and the ScanNet submission out.
+#include <algorithm>
+#include <cmath>
+#include <cstring>
 #include <filesystem>
 
 #include "hida/core/error.hpp"
@@ -90,27 +93,34 @@ std::string scene_name(const std::string& path) {
   return name.empty() ? "scene" : name;
 }
 
+std::vector<std::vector<uint32_t>> instance_vertices(const Segmentation& seg) {
+  std::vector<std::vector<uint32_t>> out(seg.instances.size());
+  std::vector<uint8_t> member(seg.cloud.size());
+  for (size_t k = 0; k < seg.instances.size(); ++k) {
+    std::fill(member.begin(), member.end(), 0);
+    for (uint32_t i : seg.instances[k].points)
+      if (i < member.size()) member[i] = 1;
+    for (size_t v = 0; v < seg.cloud_index_of_map_point.size(); ++v) {
+      const int32_t c = seg.cloud_index_of_map_point[v];
+      if (c >= 0 && size_t(c) < member.size() && member[size_t(c)]) out[k].push_back(uint32_t(v));
+    }
+  }
+  return out;
+}
+
 void write_submission(const std::string& dir, const std::string& scene, const Segmentation& seg, size_t map_vertex_count) {
   if (seg.cloud_index_of_map_point.size() != map_vertex_count)
     fail("write_submission: the segmentation maps %zu points, the map has %zu", seg.cloud_index_of_map_point.size(), map_vertex_count);
   fs::create_directories(fs::path(dir) / "pred_mask");
-  // Per cloud point: the instances holding it (overlaps after NMS are allowed).
-  std::vector<std::vector<uint8_t>> member(seg.instances.size());
+  const auto masks = instance_vertices(seg);
   std::string list;
-  for (size_t k = 0; k < seg.instances.size(); ++k) {
-    const Instance& inst = seg.instances[k];
-    std::vector<uint8_t>& m = member[k];
-    m.assign(seg.cloud.size(), 0);
-    for (uint32_t i : inst.points) m[i] = 1;
-    std::string mask;
-    mask.reserve(map_vertex_count * 2);
-    for (size_t v = 0; v < map_vertex_count; ++v) {
-      const int32_t c = seg.cloud_index_of_map_point[v];
-      mask += c >= 0 && m[size_t(c)] ? "1\n" : "0\n";
-    }
+  for (size_t k = 0; k < masks.size(); ++k) {
+    std::string mask(map_vertex_count * 2, '0');
+    for (size_t v = 0; v < map_vertex_count; ++v) mask[2 * v + 1] = '\n';
+    for (uint32_t v : masks[k]) mask[2 * size_t(v)] = '1';
     const std::string rel = "pred_mask/" + scene + "_" + std::to_string(k) + ".txt";
     write_text_file_atomically((fs::path(dir) / rel).string(), mask);
-    list += strprintf("%s %d %.6f\n", rel.c_str(), kClasses[inst.class_index].nyu40_id, inst.score);
+    list += strprintf("%s %d %.6f\n", rel.c_str(), kClasses[seg.instances[k].class_index].nyu40_id, seg.instances[k].score);
   }
   write_text_file_atomically((fs::path(dir) / (scene + ".txt")).string(), list);
 }

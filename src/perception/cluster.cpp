@@ -1,7 +1,9 @@
 // PointGroup's clustering (network.md sec. 4) and test-time selection (sec. 5).
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <thread>
+#include <unordered_map>
 
 #include "hida/core/error.hpp"
 #include "hida/core/labels.hpp"
@@ -135,9 +137,17 @@ std::vector<std::vector<uint32_t>> cluster_proposals(const std::vector<Eigen::Ve
 std::vector<float> geometric_scores(const std::vector<Eigen::Vector3f>& xyz, const PointPredictions& pred,
                                     const std::vector<std::vector<uint32_t>>& proposals) {
   check_predictions(xyz.size(), pred);
+  // Shifted points per class, to count how many of a proposal's class pile up where it does.
+  std::array<std::vector<Eigen::Vector3f>, kNumClasses> shifted_by_class;
+  for (size_t i = 0; i < xyz.size(); ++i)
+    if (pred.class_index[i] >= 0) shifted_by_class[size_t(pred.class_index[i])].push_back(xyz[i] + pred.offsets[i]);
   std::vector<float> scores;
   scores.reserve(proposals.size());
   for (const auto& prop : proposals) {
+    if (prop.empty() || prop.front() >= xyz.size()) {
+      scores.push_back(0.f);
+      continue;
+    }
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     double sq = 0;
     for (uint32_t i : prop) {
@@ -145,9 +155,19 @@ std::vector<float> geometric_scores(const std::vector<Eigen::Vector3f>& xyz, con
       sum += q;
       sq += q.squaredNorm();
     }
-    const double n = double(std::max<size_t>(prop.size(), 1));
-    const double var = std::max(0.0, sq / n - (sum / n).squaredNorm());
-    scores.push_back(float(1.0 / (1.0 + std::sqrt(var) / 0.05)));
+    const double n = double(prop.size());
+    const Eigen::Vector3d mean = sum / n;
+    const double rms = std::sqrt(std::max(0.0, sq / n - mean.squaredNorm()));
+    const double compactness = 1.0 / (1.0 + rms / 0.05);
+    // Completeness: the proposal's share of its class's points that shifted into its pile.
+    const float r = float(std::max(0.05, 2 * rms)), r2 = r * r;
+    const Eigen::Vector3f m = mean.cast<float>();
+    size_t in_pile = 0;
+    const int8_t c = pred.class_index[prop.front()];
+    if (c >= 0)
+      for (const auto& q : shifted_by_class[size_t(c)]) in_pile += (q - m).squaredNorm() < r2;
+    const double completeness = std::min(1.0, n / double(std::max<size_t>(in_pile, 1)));
+    scores.push_back(float(compactness * completeness));
   }
   return scores;
 }
@@ -205,13 +225,36 @@ std::vector<Instance> select_instances(const std::vector<std::vector<uint32_t>>&
     out.push_back(std::move(inst));
     for (const auto& [q, shared] : partners[p]) {
       if (removed[q]) continue;
-      const double in = shared;
-      const double iou = in / (double(proposals[p].size()) + double(proposals[q].size()) - in);
+      // float32, as PointGroup's torch tensors compute it.
+      const float in = float(shared);
+      const float iou = in / (float(proposals[p].size()) + float(proposals[q].size()) - in);
       if (iou > opt.nms_iou) removed[q] = 1;
     }
     removed[p] = 1;
   }
   return out;
+}
+
+PointPredictions predictions_from_labels(const PointCloud& c) {
+  if (!c.has_labels()) fail("perception: the oracle needs a cloud with semantic and instance labels");
+  PointPredictions p;
+  p.class_index.resize(c.size());
+  p.offsets.assign(c.size(), Eigen::Vector3f::Zero());
+  std::unordered_map<int32_t, std::pair<Eigen::Vector3d, size_t>> centre;
+  for (size_t i = 0; i < c.size(); ++i) {
+    p.class_index[i] = int8_t(class_from_nyu40(c.semantic[i]));
+    if (c.instance[i] > 0) {
+      auto& e = centre.try_emplace(c.instance[i], Eigen::Vector3d::Zero(), 0).first->second;
+      e.first += c.xyz[i].cast<double>();
+      ++e.second;
+    }
+  }
+  for (size_t i = 0; i < c.size(); ++i)
+    if (c.instance[i] > 0) {
+      const auto& e = centre[c.instance[i]];
+      p.offsets[i] = (e.first / double(e.second)).cast<float>() - c.xyz[i];
+    }
+  return p;
 }
 
 void label_cloud(PointCloud& cloud, const PointPredictions& pred, const std::vector<Instance>& instances) {

@@ -1,5 +1,6 @@
 #include "pcl_stages.hpp"
 
+#include <pcl/console/print.h>
 #include <pcl/filters/statistical_outlier_removal.h>
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/point_types.h>
@@ -11,6 +12,8 @@ namespace hida::perception {
 namespace {
 
 pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl(const std::vector<Eigen::Vector3f>& points) {
+  // PCL prints RANSAC's give-ups on stderr; "no floor" is reported by the caller instead.
+  pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
   auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
   cloud->resize(points.size());
   for (size_t i = 0; i < points.size(); ++i) (*cloud)[i] = pcl::PointXYZ(points[i].x(), points[i].y(), points[i].z());

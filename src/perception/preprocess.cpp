@@ -149,9 +149,11 @@ Floor find_floor(const std::vector<Eigen::Vector3f>& xyz, const PreprocessOption
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
     size_t n = 0;
+    // The refit takes a wider band than RANSAC's: reconstructed floors are warped by a few
+    // centimetres, and the whole floor, not its flattest patch, should come out at z = 0.
     for (const auto& p : xyz) {
       const Eigen::Vector3d q = p.cast<double>();
-      if (std::abs(plane.normal.dot(q) + plane.d) > opt.floor_inlier_m) continue;
+      if (std::abs(plane.normal.dot(q) + plane.d) > 3 * opt.floor_inlier_m) continue;
       sum += q;
       outer += q * q.transpose();
       ++n;

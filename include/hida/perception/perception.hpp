@@ -84,6 +84,10 @@ struct PointPredictions {
   std::vector<Eigen::Vector3f> offsets;     // metres, point -> its instance's centre
 };
 
+// Ground truth in place of the network (the oracle): each point's class from its NYU40 label
+// (-1 outside the 20), its offset to the mean of its instance's points (zero without one).
+PointPredictions predictions_from_labels(const PointCloud& cloud);
+
 // ---- Stage 3: PointGroup clustering (network.md sec. 4) --------------------------------------
 
 struct ClusterOptions {
@@ -98,9 +102,11 @@ std::vector<std::vector<uint32_t>> cluster_proposals(const std::vector<Eigen::Ve
                                                      const PointPredictions& predictions,
                                                      const ClusterOptions& options = {});
 
-// A score for proposals when no ScoreNet is at hand: 1 / (1 + rms / 0.05 m), rms being the
-// spread of the proposal's shifted points around their mean. One tight pile (a single object
-// with good offsets) scores near 1; a proposal that merges two objects scores low.
+// A score for proposals when no ScoreNet is at hand: compactness x completeness. Compactness is
+// 1 / (1 + rms / 0.05 m), rms the spread of the proposal's shifted points around their mean:
+// a proposal that merges two objects is spread over two piles and scores low. Completeness is
+// the proposal's share of the same-class points shifted to within max(0.05 m, 2 rms) of that
+// mean: a fragment of an object scores low. A whole object with good offsets scores near 1.
 std::vector<float> geometric_scores(const std::vector<Eigen::Vector3f>& xyz,
                                     const PointPredictions& predictions,
                                     const std::vector<std::vector<uint32_t>>& proposals);
@@ -134,6 +140,9 @@ PointCloud read_cloud(const std::string& path);
 // The scene name of a cloud path: file name without extension and without ScanNet's
 // "_vh_clean_2" / the npy layout's "_vert_all" suffix ("scene0000_00").
 std::string scene_name(const std::string& path);
+
+// Each instance's mask over the map's vertices (through cloud_index_of_map_point), ascending.
+std::vector<std::vector<uint32_t>> instance_vertices(const Segmentation& segmentation);
 
 // ScanNet benchmark submission: DIR/<scene>.txt with lines "pred_mask/<scene>_<k>.txt <nyu40>
 // <score>" and DIR/pred_mask/<scene>_<k>.txt holding one 0/1 line per map vertex.

@@ -1,0 +1,154 @@
+// PointGroup clustering and test-time selection on point sets built to exercise each rule of
+// network.md sec. 4 and 5.
+#include <gtest/gtest.h>
+
+#include "hida/core/error.hpp"
+#include "hida/perception/perception.hpp"
+
+using namespace hida::perception;
+
+namespace {
+
+constexpr int8_t kWall = 0, kCabinet = 2, kChair = 4;
+
+struct Scene {
+  std::vector<Eigen::Vector3f> xyz;
+  PointPredictions pred;
+  void add(const Eigen::Vector3f& p, int8_t cls, const Eigen::Vector3f& offset = Eigen::Vector3f::Zero()) {
+    xyz.push_back(p);
+    pred.class_index.push_back(cls);
+    pred.offsets.push_back(offset);
+  }
+  // An n x n grid of points 2 cm apart in the z = 0 plane, offsets to its centre.
+  void grid(const Eigen::Vector3f& corner, int n, int8_t cls, bool offsets_to_centre = true) {
+    const Eigen::Vector3f centre = corner + Eigen::Vector3f(0.01f * (n - 1), 0.01f * (n - 1), 0);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) {
+        const Eigen::Vector3f p = corner + Eigen::Vector3f(0.02f * i, 0.02f * j, 0);
+        add(p, cls, offsets_to_centre ? Eigen::Vector3f(centre - p) : Eigen::Vector3f::Zero());
+      }
+  }
+};
+
+}  // namespace
+
+TEST(Cluster, SeparateObjectsGiveOneProposalPerSetAndWallsNone) {
+  Scene s;
+  s.grid({0, 0, 0}, 10, kCabinet);   // 100 points
+  s.grid({1, 0, 0}, 10, kChair);
+  s.grid({0, 1, 0}, 10, kWall);
+  const auto props = cluster_proposals(s.xyz, s.pred);
+  ASSERT_EQ(props.size(), 4u);  // cabinet, chair (original), cabinet, chair (shifted)
+  for (const auto& p : props) EXPECT_EQ(p.size(), 100u);
+  EXPECT_EQ(s.pred.class_index[props[0][0]], kCabinet);
+  EXPECT_EQ(s.pred.class_index[props[1][0]], kChair);
+}
+
+TEST(Cluster, TouchingObjectsOfDifferentClassesStaySeparateSmallOnesDrop) {
+  Scene s;
+  s.grid({0, 0, 0}, 10, kCabinet, false);
+  s.grid({0.2f, 0, 0}, 10, kChair, false);  // 2 cm from the cabinet's last column
+  s.grid({3, 0, 0}, 7, kChair, false);      // 49 points: below the 50-point minimum
+  ClusterOptions opt;
+  const auto props = cluster_proposals(s.xyz, s.pred, opt);
+  ASSERT_EQ(props.size(), 4u);
+  for (const auto& p : props) EXPECT_EQ(p.size(), 100u);
+}
+
+TEST(Cluster, RadiusIsStrict) {
+  for (float spacing : {0.0299f, 0.0301f}) {
+    Scene s;
+    for (int i = 0; i < 60; ++i) s.add({spacing * i, 0, 0}, kCabinet);
+    ClusterOptions opt;
+    opt.threads = 1;
+    const auto props = cluster_proposals(s.xyz, s.pred, opt);
+    EXPECT_EQ(props.size(), spacing < 0.03f ? 2u : 0u) << spacing;
+  }
+}
+
+TEST(Cluster, NeighbourCapKeepsTheFirstThousandInIndexOrder) {
+  // Points 0..n-1: chairs piled at the origin; then 60 cabinets 2 cm away. Every cabinet's
+  // first 1000 neighbours are chairs, so no cabinet reaches another: no cabinet proposal.
+  // Without the cap the 60 cabinets would form one. Both neighbour-search paths (plain scan,
+  // and merge for piles much larger than the cap).
+  for (int chairs : {1000, 6000}) {
+    Scene s;
+    for (int i = 0; i < chairs; ++i) s.add({0, 0, 0}, kChair);
+    for (int i = 0; i < 60; ++i) s.add({0.02f, 0, 0}, kCabinet);
+    auto props = cluster_proposals(s.xyz, s.pred);
+    ASSERT_EQ(props.size(), 2u) << chairs;
+    EXPECT_EQ(props[0].size(), 1000u);  // later chairs see only the first 1000: never reached
+    ClusterOptions uncapped;
+    uncapped.max_neighbours = 1 << 30;
+    props = cluster_proposals(s.xyz, s.pred, uncapped);
+    EXPECT_EQ(props.size(), 4u) << chairs;
+  }
+}
+
+TEST(Cluster, ShiftedSetSeparatesTouchingObjectsOfOneClass) {
+  Scene s;
+  s.grid({0, 0, 0}, 12, kCabinet);
+  s.grid({0.24f, 0, 0}, 12, kCabinet);  // touches the first
+  const auto props = cluster_proposals(s.xyz, s.pred);
+  ASSERT_EQ(props.size(), 3u);       // one merged (original), two piles (shifted)
+  EXPECT_EQ(props[0].size(), 288u);
+  const auto scores = geometric_scores(s.xyz, s.pred, props);
+  EXPECT_NEAR(scores[1], 1.0f, 1e-4f);
+  EXPECT_LT(scores[0], scores[1]);   // the merge is spread over two piles
+  const auto inst = select_instances(props, scores, s.pred);
+  ASSERT_EQ(inst.size(), 2u);        // the piles win; the merge overlaps each by IoU 0.5
+  EXPECT_EQ(inst[0].points.size(), 144u);
+  EXPECT_EQ(inst[0].class_index, kCabinet);
+}
+
+TEST(Select, ThresholdsAreStrictAndNmsKeepsTheBest) {
+  Scene s;
+  for (int i = 0; i < 400; ++i) s.add({0.01f * i, 0, 0}, kCabinet);
+  auto ids = [](uint32_t b, uint32_t e) {
+    std::vector<uint32_t> v;
+    for (uint32_t i = b; i < e; ++i) v.push_back(i);
+    return v;
+  };
+  // 0: 101 points, score 0.5; 1: 100 points (too small); 2: score exactly 0.09 (too low);
+  // 3: IoU with 4 = 150 / 250 > 0.3 (suppressed by the better 4).
+  const std::vector<std::vector<uint32_t>> props = {ids(0, 101), ids(101, 201), ids(201, 400), ids(150, 350),
+                                                   ids(200, 400), ids(137, 267)};
+  // 5: [137, 267) vs 4: [200, 400): 67 / (130 + 200 - 67) = 0.25 (kept).
+  const std::vector<float> scores = {0.5f, 0.9f, 0.09f, 0.7f, 0.8f, 0.6f};
+  const auto inst = select_instances(props, scores, s.pred);
+  ASSERT_EQ(inst.size(), 3u);
+  EXPECT_FLOAT_EQ(inst[0].score, 0.8f);
+  EXPECT_FLOAT_EQ(inst[1].score, 0.6f);
+  EXPECT_FLOAT_EQ(inst[2].score, 0.5f);
+  // An IoU of exactly 0.3 is not above the threshold.
+  Scene t;
+  for (int i = 0; i < 400; ++i) t.add({0.01f * i, 0, 0}, kCabinet);
+  const std::vector<std::vector<uint32_t>> p2 = {ids(0, 130), ids(70, 200)};   // 60 / 200
+  EXPECT_EQ(select_instances(p2, {0.9f, 0.8f}, t.pred).size(), 2u);
+  const std::vector<std::vector<uint32_t>> p3 = {ids(0, 200), ids(0, 130)};    // 130 / 200
+  EXPECT_EQ(select_instances(p3, {0.9f, 0.8f}, t.pred).size(), 1u);
+}
+
+TEST(Select, LabelCloudWritesNyu40AndInstanceIds) {
+  hida::PointCloud cloud;
+  PointPredictions pred;
+  for (int i = 0; i < 4; ++i) {
+    cloud.xyz.push_back(Eigen::Vector3f::Zero());
+    pred.class_index.push_back(i < 2 ? kWall : kChair);
+    pred.offsets.push_back(Eigen::Vector3f::Zero());
+  }
+  hida::Instance a{kChair, 0.9f, {2, 3}}, b{kChair, 0.5f, {3}};
+  label_cloud(cloud, pred, {a, b});
+  EXPECT_EQ(cloud.semantic, (std::vector<int32_t>{1, 1, 5, 5}));
+  EXPECT_EQ(cloud.instance, (std::vector<int32_t>{0, 0, 1, 1}));  // the better instance wins
+}
+
+TEST(Cluster, BadPredictionsAreRefused) {
+  Scene s;
+  s.grid({0, 0, 0}, 10, kCabinet);
+  s.pred.offsets[5] = Eigen::Vector3f(NAN, 0, 0);
+  EXPECT_THROW(cluster_proposals(s.xyz, s.pred), hida::Error);
+  s.pred.offsets.pop_back();
+  EXPECT_THROW(cluster_proposals(s.xyz, s.pred), hida::Error);
+  EXPECT_TRUE(cluster_proposals({}, {}).empty());
+}
