@@ -3,45 +3,42 @@
 #
 #   scripts/make_training_data.sh FIRST LAST [OUT_DIR]       e.g. 1000 1999 (training)
 #                                                                 5000 5019 (held out)
-# For each seed, `hida sim --seed N` simulates an L515 doorway spin (640x480, noise on) in the
-# room of that seed and fuses the frames with the ground-truth poses into the labelled 2 cm map
-# scan.ply (noise, holes and partial views included: what perception sees). Only scan.ply and
-# objects.json are kept (the frames are deleted); then the room is cached as scan.npz.
-# Already finished rooms are skipped, so the script can be stopped and rerun.
+# For each seed: the room of that seed, an L515 doorway spin (640x480, noise on, SIM_DURATION
+# seconds, default 8) and the labelled 2 cm map fused from it with the ground-truth poses
+# (hida::sim::fuse_ground_truth, the scan.ply of `hida sim`: noise, holes and partial views
+# included -- what perception sees), made by models/tools/sim_scan.cpp, which renders only the
+# frames the fusion uses and writes no frames. Each room is cached as scan.npz for training.
+# Finished rooms are skipped, so the script can be stopped and rerun.
 #
-# Environment: HIDA (the hida binary; default build-model/src/apps/hida/hida, built here if
-# missing), SIM_ARGS (extra `hida sim` options, default "--duration 12"), NICE (default 10).
 # Seeds 5000-5019 are the held-out evaluation rooms and seed 1 is the demo room: models/train.py
-# refuses to train on them; keep them in a separate OUT_DIR (default models/train-data/heldout/ for
-# seeds >= 5000, else models/train-data/).
+# refuses to train on them. OUT_DIR defaults to models/train-data/heldout/ for seeds >= 5000,
+# else models/train-data/ (both git-ignored). Environment: BUILD (build tree with hida_sim,
+# default build-model), SIM_DURATION, NICE (default 10).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 first=${1:?usage: make_training_data.sh FIRST LAST [OUT_DIR]}
 last=${2:?usage: make_training_data.sh FIRST LAST [OUT_DIR]}
 if [ "$first" -ge 5000 ]; then default_out="$root/models/train-data/heldout"; else default_out="$root/models/train-data"; fi
 out=${3:-$default_out}
-hida=${HIDA:-$root/build-model/src/apps/hida/hida}
-sim_args=${SIM_ARGS:---duration 12}
+build=${BUILD:-$root/build-model}
+duration=${SIM_DURATION:-8}
 nice_level=${NICE:-10}
 
-if [ ! -x "$hida" ]; then
-  cmake -S "$root" -B "$root/build-model" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
-  nice -n "$nice_level" cmake --build "$root/build-model" --target hida -j2
+tool="$build/sim_scan"
+if [ ! -x "$tool" ] || [ "$root/models/tools/sim_scan.cpp" -nt "$tool" ]; then
+  [ -f "$build/build.ninja" ] || cmake -S "$root" -B "$build" -G Ninja -DHIDA_BUILD_TESTS=OFF >/dev/null
+  nice -n "$nice_level" cmake --build "$build" --target hida_sim hida_core -j2
+  nice -n "$nice_level" g++ -std=c++20 -O2 -Wall -Wextra -I"$root/include" -I/usr/include/eigen3 \
+    "$root/models/tools/sim_scan.cpp" "$build/src/sim/libhida_sim.a" "$build/src/core/libhida_core.a" \
+    -lpng -lpthread -o "$tool"
 fi
 mkdir -p "$out"
 for seed in $(seq "$first" "$last"); do
   dir="$out/room$(printf %05d "$seed")"
   [ -f "$dir/scan.npz" ] && continue
   start=$(date +%s)
-  rm -rf "$dir.tmp"
-  # shellcheck disable=SC2086
-  nice -n "$nice_level" "$hida" sim --seed "$seed" --out "$dir.tmp" $sim_args >"$out/sim.log" 2>&1 \
-    || { echo "seed $seed: hida sim failed (see $out/sim.log)" >&2; cat "$out/sim.log" >&2; exit 1; }
-  mkdir -p "$dir"
-  mv "$dir.tmp/scan.ply" "$dir.tmp/objects.json" "$dir/"
-  rm -rf "$dir.tmp"
-  nice -n "$nice_level" /usr/bin/python3 -c "import sys; sys.path.insert(0, '$root'); \
-from models import dataset; r = dataset.load_room('$dir'); print(len(r['xyz']), 'points')" \
-    >"$dir/points.txt"
-  echo "seed $seed: $(cat "$dir/points.txt"), $(( $(date +%s) - start )) s"
+  nice -n "$nice_level" "$tool" "$seed" "$dir" "$duration"
+  nice -n "$nice_level" /usr/bin/python3 -c "import sys; sys.path.insert(0, '$root')
+from models import dataset; dataset.load_room('$dir')"
+  echo "  $(( $(date +%s) - start )) s"
 done
