@@ -8,6 +8,8 @@
 #include <optional>
 #include <regex>
 
+#include <Eigen/Geometry>
+
 #include "bytes.hpp"
 #include "hida/core/error.hpp"
 #include "hida/core/log.hpp"
@@ -81,6 +83,49 @@ CameraIntrinsics read_camera_info(ByteCursor& c) {
   return k;
 }
 
+// geometry_msgs/Transform: translation (3 f64) then rotation quaternion x y z w (4 f64).
+// RealSense writes depth -> stream extrinsics: p_stream = R p_depth + t (sensor.md 6.3).
+Eigen::Isometry3d read_transform(ByteCursor& c) {
+  double v[7];
+  for (double& x : v) x = c.f64("transform");
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(v[0], v[1], v[2]);
+  const Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);
+  if (std::abs(q.norm() - 1.0) > 1e-3) c.fail_at("transform rotation is not a unit quaternion");
+  T.linear() = q.normalized().toRotationMatrix();
+  return T;
+}
+
+// A colour Image as packed RGB (rgb8, bgr8, rgba8, bgra8, yuv422 = UYVY).
+bool to_rgb(const RosImage& img, std::vector<uint8_t>& out) {
+  const size_t w = img.width, h = img.height;
+  const std::string& e = img.encoding;
+  const int bpp = (e == "rgb8" || e == "bgr8") ? 3 : (e == "rgba8" || e == "bgra8") ? 4 : e == "yuv422" ? 2 : 0;
+  if (!bpp || img.step < w * bpp || uint64_t(img.step) * h > img.data.size()) return false;
+  out.resize(w * h * 3);
+  for (size_t y = 0; y < h; ++y) {
+    const uint8_t* row = img.data.data() + y * img.step;
+    uint8_t* o = out.data() + y * w * 3;
+    for (size_t x = 0; x < w; ++x, o += 3) {
+      if (bpp == 2) {  // UYVY: U Y0 V Y1 per pixel pair
+        const uint8_t* q = row + (x & ~size_t(1)) * 2;
+        const double Y = q[(x & 1) ? 3 : 1], U = q[0] - 128.0, V = q[2] - 128.0;
+        auto clamp = [](double v) { return uint8_t(std::min(255.0, std::max(0.0, std::round(v)))); };
+        o[0] = clamp(Y + 1.402 * V);
+        o[1] = clamp(Y - 0.344136 * U - 0.714136 * V);
+        o[2] = clamp(Y + 1.772 * U);
+        continue;
+      }
+      const uint8_t* p = row + x * bpp;
+      const bool bgr = e[0] == 'b';
+      o[0] = p[bgr ? 2 : 0];
+      o[1] = p[1];
+      o[2] = p[bgr ? 0 : 2];
+    }
+  }
+  return true;
+}
+
 struct Topic {
   int sensor = -1;
   std::string stream;  // "Depth", "Color", "Accel", ...
@@ -103,7 +148,7 @@ class BagSource final : public FrameSource {
   explicit BagSource(const std::string& path) : file_(path), bag_(file_.bytes(), path) {
     // Classify connections by topic.
     std::map<uint32_t, Topic> topics;
-    std::optional<uint32_t> depth_conn, depth_info, depth_stream_info, units_conn, device_info;
+    std::optional<uint32_t> depth_conn, depth_info, depth_stream_info, units_conn, device_info, color_info, color_tf;
     int depth_sensor = -1;
     std::vector<std::string> other_streams;
     for (const auto& [id, c] : bag_.connections()) {
@@ -127,6 +172,11 @@ class BagSource final : public FrameSource {
       if (t.stream.empty() && t.sensor == depth_sensor &&
           (t.rest == "option/Depth Units/value" || t.rest == "option/Depth_Units/value"))
         units_conn = id;
+      if (t.stream == "Color" && t.index == 0) {
+        if (t.rest == "image/data") color_conn_ = id;
+        if (t.rest == "info/camera_info") color_info = id;
+        if (t.rest.rfind("tf/", 0) == 0) color_tf = id;
+      }
       if (t.rest == "imu/data" && t.stream == "Accel") accel_conn_ = id;
       if (t.rest == "imu/data" && t.stream == "Gyro") gyro_conn_ = id;
     }
@@ -168,6 +218,21 @@ class BagSource final : public FrameSource {
         ByteCursor c(*b, path);
         unit_ = c.f32("Depth Units value");
       }
+    // Colour is delivered registered to the depth pixels, which needs its intrinsics and the
+    // depth -> colour extrinsics; without them the colour stream is listed but not delivered.
+    if (color_conn_ && color_info && color_tf) {
+      if (auto b = first_of(*color_info)) {
+        ByteCursor c(*b, path);
+        color_k_ = read_camera_info(c);
+      }
+      if (auto b = first_of(*color_tf)) {
+        ByteCursor c(*b, path);
+        depth_to_color_ = read_transform(c);
+      }
+      if (!color_k_.valid()) color_conn_.reset();
+    } else {
+      color_conn_.reset();
+    }
     // The first frame settles what the file does not say elsewhere.
     {
       ByteCursor c(bag_.read(bag_.messages()[depth_messages_.front()]), path);
@@ -196,15 +261,18 @@ class BagSource final : public FrameSource {
     info_.intrinsics = intrinsics_;
     info_.depth_unit = unit_;
     info_.has_imu = accel_conn_ || gyro_conn_;
-    info_.has_rgb = false;
+    info_.has_rgb = color_conn_.has_value();
     info_.streams.push_back(strprintf("depth %dx%d %s, %zu frames (%s%s)", intrinsics_.width,
                                       intrinsics_.height, encoding_.c_str(), depth_messages_.size(),
                                       device_name.empty() ? "unknown device" : device_name.c_str(),
                                       units_conn ? ", Depth Units option" : ""));
     for (const auto& [id, t] : topics) {
       if (id == depth_conn_ || t.rest != "image/data") continue;
-      info_.streams.push_back(strprintf("%s_%d %zu frames (not registered to depth; not delivered)",
-                                        t.stream.c_str(), t.index, per_conn[id]));
+      if (id == color_conn_)
+        info_.streams.push_back(strprintf("%s_%d %dx%d, %zu frames, registered to depth through its extrinsics",
+                                          t.stream.c_str(), t.index, color_k_.width, color_k_.height, per_conn[id]));
+      else
+        info_.streams.push_back(strprintf("%s_%d %zu frames (not delivered)", t.stream.c_str(), t.index, per_conn[id]));
     }
     if (accel_conn_) info_.streams.push_back(strprintf("accel %zu samples", per_conn[*accel_conn_]));
     if (gyro_conn_) info_.streams.push_back(strprintf("gyro %zu samples", per_conn[*gyro_conn_]));
@@ -219,6 +287,13 @@ class BagSource final : public FrameSource {
       const BagMessage& m = msgs[next_++];
       if (m.conn == accel_conn_ || m.conn == gyro_conn_) {
         take_imu(m, imu);
+        continue;
+      }
+      if (m.conn == color_conn_) {
+        ByteCursor c(bag_.read(m), bag_.name());
+        const RosImage img = read_image(c);
+        if (int(img.width) == color_k_.width && int(img.height) == color_k_.height && to_rgb(img, color_))
+          have_color_ = true;
         continue;
       }
       if (m.conn != depth_conn_) continue;
@@ -241,9 +316,10 @@ class BagSource final : public FrameSource {
       if (img.big_endian)
         for (auto& d : frame.depth) d = uint16_t((d >> 8) | (d << 8));
       frame.rgb.clear();
+      frame.depth_unit = img.depth_units > 0 ? img.depth_units : unit_;
+      if (have_color_) register_color(frame);
       frame.timestamp_ns = img.header.stamp_ns;
       frame.sequence = img.header.seq;
-      frame.depth_unit = img.depth_units > 0 ? img.depth_units : unit_;
       frame.intrinsics = intrinsics_;
       return ReadStatus::frame;
     }
@@ -275,8 +351,37 @@ class BagSource final : public FrameSource {
     out.push_back(s);
   }
 
+  // The latest colour frame sampled at each depth pixel's 3-D point (nearest colour pixel);
+  // pixels without depth or outside the colour image stay black.
+  void register_color(DepthFrame& frame) {
+    const int w = frame.width, h = frame.height;
+    if (rays_.size() != size_t(w) * h) {
+      rays_.resize(size_t(w) * h);
+      for (int v = 0; v < h; ++v)
+        for (int u = 0; u < w; ++u) rays_[size_t(v) * w + u] = intrinsics_.back_project(u, v, 1.0);
+    }
+    frame.rgb.assign(size_t(w) * h * 3, 0);
+    const Eigen::Matrix3d R = depth_to_color_.linear();
+    const Eigen::Vector3d t = depth_to_color_.translation();
+    for (size_t i = 0; i < rays_.size(); ++i) {
+      if (!frame.depth[i]) continue;
+      const Eigen::Vector3d q = R * (rays_[i] * (frame.depth[i] * double(frame.depth_unit))) + t;
+      if (q.z() <= 0) continue;
+      const Eigen::Vector2d px = color_k_.project(q);
+      const long cu = std::lround(px.x()), cv = std::lround(px.y());
+      if (cu < 0 || cv < 0 || cu >= color_k_.width || cv >= color_k_.height) continue;
+      std::memcpy(&frame.rgb[3 * i], &color_[3 * (size_t(cv) * color_k_.width + size_t(cu))], 3);
+    }
+  }
+
   MappedFile file_;
   BagReader bag_;
+  std::optional<uint32_t> color_conn_;
+  CameraIntrinsics color_k_;
+  Eigen::Isometry3d depth_to_color_ = Eigen::Isometry3d::Identity();
+  std::vector<uint8_t> color_;
+  bool have_color_ = false;
+  std::vector<Eigen::Vector3d> rays_;
   uint32_t depth_conn_ = 0;
   std::optional<uint32_t> accel_conn_, gyro_conn_;
   std::vector<size_t> depth_messages_;

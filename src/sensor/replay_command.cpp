@@ -26,10 +26,16 @@ int run(int argc, char** argv) {
   app.add_option("SOURCE", uri, "folder, .bag, .sens, or live|l515|d400")->required();
   app.add_flag("--realtime", realtime, "pace frames at the recorded rate");
   app.add_option("--frames", max_frames, "stop after N frames");
+  std::string resolution = "640x480";
+  app.add_option("--resolution", resolution, "live camera depth size: 1024x768, 640x480 or 320x240");
   CLI11_PARSE(app, argc, argv);
 
   using namespace hida::sensor;
-  auto source = open_source(uri, realtime);
+  CameraOptions camera;
+  if (std::sscanf(resolution.c_str(), "%dx%d", &camera.width, &camera.height) != 2 || camera.width <= 0 ||
+      camera.height <= 0)
+    hida::fail("--resolution: expected WIDTHxHEIGHT, got '%s'", resolution.c_str());
+  auto source = open_source(uri, realtime, camera);
   const SourceInfo info = source->info();
   const auto& k = info.intrinsics;
   std::printf("source:      %s\nkind:        %s\n", uri.c_str(), info.kind.c_str());
@@ -52,7 +58,7 @@ int run(int argc, char** argv) {
   options.height = k.height;
   bool opened = false;
   SensorThread thread([&]() -> std::unique_ptr<FrameSource> {
-    if (opened) return open_source(uri, realtime);  // reconnect after a live fault
+    if (opened) return open_source(uri, realtime, camera);  // reconnect after a live fault
     opened = true;
     return std::move(source);
   }, options);

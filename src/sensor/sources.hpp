@@ -14,7 +14,7 @@ std::unique_ptr<FrameSource> open_tum_folder(const std::string& dir);
 std::unique_ptr<FrameSource> open_bag_file(const std::string& path);
 std::unique_ptr<FrameSource> open_sens_file(const std::string& path);
 // "live"/"auto" (first RealSense found), "l515" or "d400".
-std::unique_ptr<FrameSource> open_camera(const std::string& which);
+std::unique_ptr<FrameSource> open_camera(const std::string& which, const CameraOptions& options);
 
 // Plays `source` at its recorded rate: a frame is returned when its time (relative to the
 // first frame) has come on the steady clock; earlier reads wait up to their timeout.

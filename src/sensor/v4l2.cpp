@@ -621,8 +621,9 @@ std::unique_ptr<FrameSource> open_live_camera(Sys& sys, const CameraNodes& nodes
   return std::make_unique<LiveCamera>(sys, nodes, options);
 }
 
-std::unique_ptr<FrameSource> open_camera(const std::string& which) {
+std::unique_ptr<FrameSource> open_camera(const std::string& which, const CameraOptions& camera) {
   LiveOptions options;
+  static_cast<CameraOptions&>(options) = camera;
   return open_live_camera(real_sys(), find_camera(real_sys(), which), options);
 }
 

@@ -76,10 +76,8 @@ DepthCalibration parse_depth_intrinsics(std::span<const uint8_t> payload, int wi
 // pixels per row) into a `width`x`height` landscape frame.
 void remap_portrait(const uint16_t* raw, size_t raw_stride, int width, int height, uint16_t* out);
 
-struct LiveOptions {
-  int width = 640, height = 480, fps = 30;
-  bool disable_free_fall = true;
-  int buffers = 4;
+struct LiveOptions : CameraOptions {
+  int buffers = 4;  // mmap'd V4L2 buffers per pin
 };
 
 // Opens and starts streaming; throws hida::Error ("format refused: ...", "camera unplugged")

@@ -188,6 +188,8 @@ struct L515Fixture {
     const uint32_t ir = w.connection(s0 + "Infrared_0/image/data", "sensor_msgs/Image");
     const uint32_t conf = w.connection(s0 + "Confidence_0/image/data", "sensor_msgs/Image");
     const uint32_t color = w.connection("/device_0/sensor_1/Color_0/image/data", "sensor_msgs/Image");
+    const uint32_t color_info = w.connection("/device_0/sensor_1/Color_0/info/camera_info", "sensor_msgs/CameraInfo");
+    const uint32_t color_tf = w.connection("/device_0/sensor_1/Color_0/tf/0", "geometry_msgs/Transform");
     const uint32_t accel = w.connection(s2 + "Accel_0/imu/data", "sensor_msgs/Imu");
     const uint32_t gyro = w.connection(s2 + "Gyro_0/imu/data", "sensor_msgs/Imu");
     w.message(version, 1, Bytes().put(uint32_t(new_units ? 4 : 3)).b);
@@ -202,7 +204,10 @@ struct L515Fixture {
       for (int k = 0; k < 9 + 12; ++k) ci.put(0.0);
       ci.put(uint32_t(0)).put(uint32_t(0)).put(uint32_t(0)).put(uint32_t(0)).put(uint32_t(0)).put(uint32_t(0)).put(uint8_t(0));
       w.message(cinfo, 1, ci.b);
+      w.message(color_info, 1, ci.b);  // colour shares the depth intrinsics ...
     }
+    // ... and sits 1 mm to the right: identity rotation (quaternion x y z w = 0 0 0 1).
+    w.message(color_tf, 1, Bytes().put(0.001).put(0.0).put(0.0).put(0.0).put(0.0).put(0.0).put(1.0).b);
     w.message(unit, 1, Bytes().put(depth_unit).b);
     const int64_t t0 = 5'000'000'000;   // device clock
     const int64_t kBase = 100'000'000;  // record time of the first frame (host clock)
@@ -236,8 +241,8 @@ struct L515Fixture {
       }));
       w.message(ir, t - t0 + kBase + 2100, image("8UC1", 1, [&](Bytes& m, int x, int) { m.put(uint8_t(x)); }));
       w.message(conf, t - t0 + kBase + 2200, image("mono8", 1, [&](Bytes& m, int, int) { m.put(uint8_t(240)); }));
-      w.message(color, t - t0 + kBase + 2300, image("rgb8", 3, [&](Bytes& m, int, int) {
-        m.put(uint8_t(1)).put(uint8_t(2)).put(uint8_t(3));
+      w.message(color, t - t0 + kBase - 100, image("rgb8", 3, [&](Bytes& m, int x, int y) {
+        m.put(uint8_t(10 * x)).put(uint8_t(10 * y)).put(uint8_t(i));
       }));
     }
     return w.finish();

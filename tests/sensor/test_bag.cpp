@@ -72,6 +72,29 @@ TEST(BagSource, RealD435RecordingMatchesProvenance) {
     EXPECT_NEAR(hi * f.depth_unit, maxes[i], 0.001);
   }
   EXPECT_LT(p.frames[0].timestamp_ns, p.frames[1].timestamp_ns);
+
+  // The single colour frame (mean RGB 122, 115, 102) is registered into the depth frames that
+  // follow it. The colour camera is narrower (fx 613 vs 390 px over the same 640x480), so it
+  // sees about (390/613)^2 = 40 % of the depth image.
+  EXPECT_TRUE(info.has_rgb);
+  const auto& f = p.frames.back();
+  ASSERT_EQ(f.rgb.size(), 640u * 480 * 3);
+  double sum[3] = {0, 0, 0};
+  size_t coloured = 0, valid = 0;
+  for (size_t i = 0; i < f.depth.size(); ++i) {
+    if (!f.depth[i]) continue;
+    ++valid;
+    const uint8_t* c = &f.rgb[3 * i];
+    if (!c[0] && !c[1] && !c[2]) continue;
+    ++coloured;
+    for (int k = 0; k < 3; ++k) sum[k] += c[k];
+  }
+  EXPECT_NEAR(double(coloured) / valid, 0.40, 0.05);
+  EXPECT_NEAR(sum[0] / coloured, 122, 25);
+  EXPECT_NEAR(sum[1] / coloured, 115, 25);
+  EXPECT_NEAR(sum[2] / coloured, 102, 25);
+  std::printf("D435 registered colour: %.1f %% of valid depth, mean RGB %.1f %.1f %.1f\n",
+              100.0 * coloured / valid, sum[0] / coloured, sum[1] / coloured, sum[2] / coloured);
 }
 
 TEST(BagSource, L515LayoutWithDepthUnitsTrailer) {
@@ -100,6 +123,19 @@ TEST(BagSource, L515LayoutWithDepthUnitsTrailer) {
   EXPECT_NEAR(p.imu[3].gyro.x(), 0.03f, 1e-6);
   EXPECT_NEAR(p.imu[3].accel.y(), -9.8f, 1e-6);
   for (size_t k = 1; k < p.imu.size(); ++k) EXPECT_LT(p.imu[k - 1].timestamp_ns, p.imu[k].timestamp_ns);
+
+  // Colour registered through intrinsics + extrinsics: a 1 mm shift at ~0.5 m moves by
+  // fx * 0.001 / z = 0.015 px, so each depth pixel picks its own colour pixel.
+  EXPECT_TRUE(info.has_rgb);
+  const auto& f = p.frames[2];
+  ASSERT_EQ(f.rgb.size(), 8u * 6 * 3);
+  for (int y = 0; y < 6; ++y)
+    for (int x = 0; x < 8; ++x) {
+      const uint8_t* c = &f.rgb[3 * (y * 8 + x)];
+      EXPECT_EQ(c[0], 10 * x);
+      EXPECT_EQ(c[1], 10 * y);
+      EXPECT_EQ(c[2], 2);  // the colour frame recorded just before depth frame 2
+    }
 }
 
 TEST(BagSource, OlderBagTakesUnitsFromTheOptionTopic) {

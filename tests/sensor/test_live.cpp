@@ -87,6 +87,14 @@ TEST(LiveCamera, L515StreamsRemappedFramesWithCalibrationFromHwm) {
   EXPECT_EQ(cam.mapped(), 0);
 }
 
+TEST(LiveCamera, FreeFallDetectionIsLeftAloneWhenAsked) {
+  FakeCamera cam;
+  LiveOptions o = small(cam);
+  o.disable_free_fall = false;
+  auto src = open_live_camera(cam, find_camera(cam, "l515"), o);
+  EXPECT_EQ(cam.opcodes(), (std::vector<uint32_t>{kHwmGvd, kHwmDepthIntrinsics}));
+}
+
 TEST(LiveCamera, EagainAndShortPayloadsAreSkippedNotFatal) {
   FakeCamera cam;
   auto src = open_fake(cam);

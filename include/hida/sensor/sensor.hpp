@@ -51,10 +51,18 @@ class FrameSource {
   virtual std::string last_fault() const = 0;
 };
 
+// What a live camera is asked for (Config::Sensor carries the same fields).
+struct CameraOptions {
+  int width = 640, height = 480, fps = 30;  // L515: 1024x768, 640x480 or 320x240 at 30 Hz
+  bool disable_free_fall = true;            // belt-worn: walking jolts must not shut the laser
+};
+
 // uri: a TUM/sim/ICL folder, a .bag, a .sens, or "live" / "auto" / "l515" / "d400" for a camera.
 // `realtime` paces a recording at its own frame rate; otherwise it plays as fast as read.
-// Throws hida::Error naming the file (and byte offset) when a recording cannot be opened.
-std::unique_ptr<FrameSource> open_source(const std::string& uri, bool realtime = false);
+// Throws hida::Error naming the file (and byte offset) when a recording cannot be opened, and
+// "no RealSense camera found" / "format refused: ..." when a camera cannot be brought up.
+std::unique_ptr<FrameSource> open_source(const std::string& uri, bool realtime = false,
+                                         const CameraOptions& camera = {});
 
 // Fixed-capacity SPSC ring of preallocated frames. When the consumer falls behind, the producer
 // drops the oldest queued frame and counts it; it never blocks and never allocates per frame
