@@ -1,5 +1,5 @@
 hida_add_test(perception_tests
-  SOURCES test_eval.cpp test_cluster.cpp test_preprocess.cpp test_readers.cpp test_oracle.cpp
+  SOURCES test_eval.cpp test_cluster.cpp test_preprocess.cpp test_readers.cpp test_oracle.cpp test_network.cpp
   LIBS hida::perception
   LABELS perception
   TIMEOUT 120)

@@ -1,0 +1,43 @@
+// segment() with the engine: a small random-weight DD-UNet (the nn module's test fixture) runs
+// every stage on the real room; weights that are not a network are refused by name.
+#include <gtest/gtest.h>
+
+#include "hida/core/error.hpp"
+#include "hida/core/labels.hpp"
+#include "hida/perception/perception.hpp"
+#if HIDA_PERCEPTION_HAVE_NN
+#include "hida/nn/nn.hpp"
+#endif
+
+using namespace hida::perception;
+
+#if HIDA_PERCEPTION_HAVE_NN
+namespace {
+std::string fixture(const std::string& name) { return std::string(HIDA_SOURCE_DIR) + "/tests/nn/fixtures/" + name; }
+}  // namespace
+
+TEST(Network, EveryStageRunsOnTheRealRoom) {
+  const hida::nn::Model model = hida::nn::Model::load(fixture("ddunet_tiny.safetensors"), 0);
+  const hida::PointCloud room = read_cloud(std::string(HIDA_SHARED_DIR) + "/data/scannet_scene0000/scene0000_00");
+  const Segmentation seg = segment(room, &model, hida::Config::Perception{});
+  ASSERT_EQ(seg.cloud.semantic.size(), seg.cloud.size());
+  for (int32_t id : seg.cloud.semantic) ASSERT_GE(hida::class_from_nyu40(id), 0);
+  float last = 2.f;
+  for (const hida::Instance& inst : seg.instances) {
+    EXPECT_TRUE(hida::is_instance_class(inst.class_index));
+    EXPECT_GT(inst.score, 0.09f);
+    EXPECT_LE(inst.score, last);
+    EXPECT_GT(inst.points.size(), 100u);
+    last = inst.score;
+  }
+  EXPECT_GT(seg.timing.backbone_s, 0.0);
+  std::printf("tiny random DD-UNet on scene0000_00: %zu instances; PRE %.3f BB %.3f CL %.3f S&P %.3f s\n",
+              seg.instances.size(), seg.timing.pre_s, seg.timing.backbone_s, seg.timing.cluster_s, seg.timing.score_nms_s);
+  // An empty map gives an empty result, model or not.
+  EXPECT_TRUE(segment(hida::PointCloud{}, &model, hida::Config::Perception{}).instances.empty());
+}
+
+TEST(Network, WeightsThatAreNotANetworkAreRefused) {
+  EXPECT_THROW(hida::nn::Model::load(fixture("ops.safetensors"), 1), hida::Error);
+}
+#endif
