@@ -1,0 +1,8 @@
+find_package(PNG REQUIRED)
+
+hida_add_module(sim
+  SOURCES geometry.cpp room.cpp render.cpp trajectory.cpp sim.cpp
+  PUBLIC_LIBS hida::core Eigen3::Eigen
+  PRIVATE_LIBS PNG::PNG nlohmann_json::nlohmann_json Threads::Threads)
+
+hida_add_command(sim SOURCES sim_command.cpp LIBS hida::sim)

@@ -1,0 +1,1000 @@
+// Procedural furnished rooms. A room is a footprint polygon (rectangle or L) with walls, floor,
+// ceiling, a door (with a short corridor behind it), windows, and furniture of the ScanNet
+// classes assembled from primitives at realistic sizes. Furniture is placed in groups (a table
+// with its chairs tucked in, a bed with its night stands, a kitchen run) and a group is only
+// accepted if no member's oriented box overlaps anything already placed.
+#include <algorithm>
+#include <cmath>
+#include <functional>
+
+#include "hida/core/error.hpp"
+#include "sim/geometry.hpp"
+#include "sim/random.hpp"
+
+namespace hida::sim {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kWallThickness = 0.12;
+
+struct Material {
+  std::array<uint8_t, 3> albedo{180, 180, 180};
+  float ir = 0.7f;
+  bool specular = false;
+};
+
+Material mat(int r, int g, int b, float ir = 0.7f, bool specular = false) {
+  return {{uint8_t(r), uint8_t(g), uint8_t(b)}, ir, specular};
+}
+
+const Material kWhite = mat(236, 234, 230, 0.85f), kBlack = mat(28, 28, 30, 0.05f),
+               kChrome = mat(205, 205, 210, 0.6f, true), kSteel = mat(150, 150, 155, 0.5f),
+               kCeramic = mat(242, 242, 240, 0.8f), kGlass = mat(160, 185, 200, 0.05f, true),
+               kCardboard = mat(176, 136, 92, 0.65f);
+
+Material wood(Rng& rng) {
+  switch (rng.integer(0, 3)) {
+    case 0: return mat(196, 156, 106, 0.65f);
+    case 1: return mat(146, 98, 62, 0.5f);
+    case 2: return mat(86, 58, 40, 0.25f);
+    default: return mat(225, 215, 195, 0.75f);  // painted / laminate
+  }
+}
+
+Material fabric(Rng& rng) {
+  static const int kColours[][3] = {{122, 34, 38}, {44, 62, 112}, {92, 92, 98},  {152, 140, 118},
+                                    {62, 102, 72}, {204, 184, 152}, {30, 30, 34}, {170, 90, 40}};
+  const auto& c = kColours[rng.integer(0, 7)];
+  const bool black = c[0] < 40;
+  return mat(c[0], c[1], c[2], black ? 0.05f : float(rng.uniform(0.4, 0.7)));
+}
+
+// One solid of an object, in the object's frame (origin on the floor under the footprint
+// centre, +x the object's front, z up).
+struct Part {
+  Primitive::Shape shape;
+  Eigen::Vector3d center, half;
+  Material material;
+};
+
+Part box(double cx, double cy, double z0, double sx, double sy, double sz, const Material& m) {
+  return {Primitive::Shape::box, {cx, cy, z0 + sz / 2}, {sx / 2, sy / 2, sz / 2}, m};
+}
+Part cylinder(double cx, double cy, double z0, double radius, double height, const Material& m) {
+  return {Primitive::Shape::cylinder, {cx, cy, z0 + height / 2}, {radius, radius, height / 2}, m};
+}
+
+struct Design {
+  std::string class_name;
+  int32_t nyu40 = 0;
+  std::vector<Part> parts;
+  bool solid = true;  // false: a keep-clear volume only (space in front of a door, a window)
+
+  Eigen::AlignedBox3d bounds() const {
+    Eigen::AlignedBox3d b;
+    for (const Part& p : parts) b.extend(p.center - p.half), b.extend(p.center + p.half);
+    return b;
+  }
+};
+
+// ---- furniture -------------------------------------------------------------------------------
+
+Design chair(Rng& rng) {
+  Design d{"chair", 5, {}};
+  const int style = rng.integer(0, 2);
+  const double w = rng.uniform(0.42, 0.5), depth = rng.uniform(0.42, 0.5), seat = rng.uniform(0.43, 0.48);
+  if (style == 0) {  // four legs, wooden or metal
+    const Material frame = rng.chance(0.5) ? wood(rng) : (rng.chance(0.5) ? kChrome : kBlack);
+    const Material seat_m = rng.chance(0.5) ? frame : fabric(rng);
+    const double t = 0.04, leg = rng.uniform(0.015, 0.022);
+    d.parts.push_back(box(0, 0, seat - t, depth, w, t, seat_m));
+    for (int sx : {-1, 1})
+      for (int sy : {-1, 1})
+        d.parts.push_back(cylinder(sx * (depth / 2 - 0.03), sy * (w / 2 - 0.03), 0, leg, seat - t, frame));
+    d.parts.push_back(box(-depth / 2 + 0.02, 0, seat, 0.04, w, rng.uniform(0.35, 0.48), seat_m));
+  } else if (style == 1) {  // office chair: star base, column, seat, back
+    const Material m = rng.chance(0.6) ? kBlack : fabric(rng);
+    d.parts.push_back(cylinder(0, 0, 0, 0.3, 0.06, kBlack));
+    d.parts.push_back(cylinder(0, 0, 0.06, 0.03, seat - 0.14, kSteel));
+    d.parts.push_back(box(0, 0, seat - 0.08, depth, w, 0.08, m));
+    d.parts.push_back(box(-depth / 2 + 0.03, 0, seat + 0.08, 0.06, w * 0.95, rng.uniform(0.4, 0.55), m));
+    d.parts.push_back(box(-depth / 2 + 0.03, 0, seat, 0.04, 0.06, 0.08, kBlack));
+  } else {  // armchair
+    const Material m = fabric(rng);
+    const double aw = w + 0.3, ad = depth + 0.25;
+    d.parts.push_back(box(0, 0, 0.1, ad, aw, seat - 0.1, m));
+    d.parts.push_back(box(-ad / 2 + 0.1, 0, seat, 0.2, aw, rng.uniform(0.35, 0.45), m));
+    for (int s : {-1, 1}) d.parts.push_back(box(0.02, s * (aw / 2 - 0.08), seat, ad - 0.04, 0.16, 0.18, m));
+    for (int sx : {-1, 1})
+      for (int sy : {-1, 1}) d.parts.push_back(box(sx * (ad / 2 - 0.05), sy * (aw / 2 - 0.05), 0, 0.05, 0.05, 0.1, kBlack));
+  }
+  return d;
+}
+
+Design table(Rng& rng, double length, double width, double height) {
+  Design d{"table", 7, {}};
+  const Material top = wood(rng), leg_m = rng.chance(0.6) ? top : kSteel;
+  const double t = rng.uniform(0.03, 0.05), leg = rng.uniform(0.045, 0.07);
+  d.parts.push_back(box(0, 0, height - t, length, width, t, top));
+  for (int sx : {-1, 1})
+    for (int sy : {-1, 1})
+      d.parts.push_back(box(sx * (length / 2 - 0.04 - leg / 2), sy * (width / 2 - 0.04 - leg / 2), 0, leg, leg,
+                            height - t, leg_m));
+  return d;
+}
+
+Design round_table(Rng& rng, double radius) {
+  Design d{"table", 7, {}};
+  const Material top = wood(rng);
+  d.parts.push_back(cylinder(0, 0, 0.72, radius, 0.03, top));
+  d.parts.push_back(cylinder(0, 0, 0.02, 0.05, 0.7, top));
+  d.parts.push_back(cylinder(0, 0, 0, 0.25, 0.02, kBlack));
+  return d;
+}
+
+struct DeskSize {
+  double depth, knee_y, knee_width;  // the free space under the top, where a chair tucks in
+};
+
+Design desk(Rng& rng, DeskSize& size) {
+  Design d{"desk", 14, {}};
+  const Material m = wood(rng);
+  const double w = rng.uniform(1.0, 1.6), depth = rng.uniform(0.6, 0.8), h = rng.uniform(0.72, 0.76);
+  d.parts.push_back(box(0, 0, h - 0.03, depth, w, 0.03, m));
+  d.parts.push_back(box(0, -w / 2 + 0.01, 0, depth, 0.02, h - 0.03, m));  // side panel
+  const double ped = rng.uniform(0.35, 0.45);                             // drawer pedestal
+  size = {depth, (0.02 - ped) / 2, w - ped - 0.02};
+  d.parts.push_back(box(0, w / 2 - ped / 2, 0, depth, ped, h - 0.03, m));
+  for (int i = 0; i < 3; ++i)
+    d.parts.push_back(box(depth / 2 + 0.01, w / 2 - ped / 2, 0.12 + i * 0.2, 0.02, 0.12, 0.02, kSteel));
+  d.parts.push_back(box(-depth / 2 + 0.01, 0, h - 0.4, 0.02, w - ped, 0.35, m));  // modesty panel
+  return d;
+}
+
+Design bed(Rng& rng, double& width_out) {
+  Design d{"bed", 4, {}};
+  const Material frame = wood(rng), sheet = rng.chance(0.5) ? kWhite : fabric(rng);
+  const double w = rng.chance(0.5) ? rng.uniform(0.9, 1.0) : rng.uniform(1.4, 1.8), len = rng.uniform(1.95, 2.15);
+  width_out = w;
+  const double base = rng.uniform(0.25, 0.35), mattress = rng.uniform(0.18, 0.25);
+  d.parts.push_back(box(0.03, 0, 0.05, len - 0.06, w, base - 0.05, frame));
+  for (int sx : {-1, 1})
+    for (int sy : {-1, 1})
+      d.parts.push_back(box(0.03 + sx * (len / 2 - 0.08), sy * (w / 2 - 0.05), 0, 0.06, 0.06, 0.05, frame));
+  d.parts.push_back(box(0.04, 0, base, len - 0.1, w - 0.04, mattress, sheet));
+  d.parts.push_back(box(-len / 2 + 0.03, 0, 0, 0.06, w + 0.04, rng.uniform(0.9, 1.15), frame));  // headboard
+  const int pillows = w > 1.2 ? 2 : 1;
+  for (int i = 0; i < pillows; ++i) {
+    const double y = pillows == 1 ? 0 : (i ? 1 : -1) * w / 4;
+    d.parts.push_back(box(-len / 2 + 0.3, y, base + mattress, 0.35, std::min(0.6, w / pillows - 0.1), 0.12, kWhite));
+  }
+  return d;
+}
+
+Design sofa(Rng& rng, double& depth_out) {
+  Design d{"sofa", 6, {}};
+  const Material m = fabric(rng);
+  const double w = rng.uniform(1.6, 2.4), depth = rng.uniform(0.8, 0.95), seat = rng.uniform(0.4, 0.45);
+  depth_out = depth;
+  const double arm = rng.uniform(0.14, 0.22), back = rng.uniform(0.75, 0.9);
+  d.parts.push_back(box(0.05, 0, 0.1, depth - 0.1, w - 2 * arm, seat - 0.1, m));     // seat
+  d.parts.push_back(box(-depth / 2 + 0.1, 0, 0.1, 0.2, w, back - 0.1, m));           // back
+  for (int s : {-1, 1}) d.parts.push_back(box(0, s * (w / 2 - arm / 2), 0.1, depth, arm, 0.5, m));
+  for (int sx : {-1, 1})
+    for (int sy : {-1, 1})
+      d.parts.push_back(cylinder(sx * (depth / 2 - 0.06), sy * (w / 2 - 0.06), 0, 0.025, 0.1, kBlack));
+  const int cushions = w > 2.0 ? 3 : 2;
+  const double cw = (w - 2 * arm) / cushions;
+  for (int i = 0; i < cushions; ++i)
+    d.parts.push_back(box(-depth / 2 + 0.28, -w / 2 + arm + cw * (i + 0.5), seat, 0.16, cw - 0.04, 0.35, m));
+  return d;
+}
+
+Design bookshelf(Rng& rng, double max_height) {
+  Design d{"bookshelf", 10, {}};
+  const Material m = wood(rng);
+  const double w = rng.uniform(0.6, 1.2), depth = rng.uniform(0.28, 0.38),
+               h = std::min(max_height, rng.uniform(1.2, 2.0)), t = 0.02;
+  for (int s : {-1, 1}) d.parts.push_back(box(0, s * (w / 2 - t / 2), 0, depth, t, h, m));
+  d.parts.push_back(box(-depth / 2 + 0.005, 0, 0, 0.01, w - 2 * t, h, m));  // back
+  const int shelves = std::max(3, int(h / 0.35));
+  const double pitch = (h - t) / shelves;
+  for (int i = 0; i <= shelves; ++i) d.parts.push_back(box(0, 0, i * pitch, depth, w - 2 * t, t, m));
+  for (int i = 0; i < shelves; ++i) {  // rows of books, some shelves part-filled
+    double y = -w / 2 + t;
+    const double end = w / 2 - t - rng.uniform(0.0, w * 0.5);
+    while (y < end - 0.1) {
+      const double run = std::min(end - y, rng.uniform(0.1, 0.35));
+      const double bh = std::min(pitch - t - 0.02, rng.uniform(0.16, 0.3));
+      d.parts.push_back(box(0.01, y + run / 2, i * pitch + t, depth - 0.06, run, bh, fabric(rng)));
+      y += run + rng.uniform(0.0, 0.08);
+    }
+  }
+  return d;
+}
+
+Design cabinet(Rng& rng, double w, double depth, double h) {
+  Design d{"cabinet", 3, {}};
+  const Material m = rng.chance(0.5) ? wood(rng) : kWhite;
+  d.parts.push_back(box(0.01, 0, 0, depth - 0.04, w - 0.04, 0.08, kBlack));  // plinth
+  d.parts.push_back(box(0, 0, 0.08, depth, w, h - 0.08, m));
+  const int doors = w > 0.7 ? 2 : 1;
+  for (int i = 0; i < doors; ++i) {
+    const double y = doors == 1 ? w / 2 - 0.08 : (i ? 0.05 : -0.05);
+    d.parts.push_back(box(depth / 2 + 0.01, y, std::min(h - 0.2, 0.9), 0.02, 0.02, 0.12, kSteel));
+  }
+  return d;
+}
+
+Design otherfurniture(Rng& rng) {
+  Design d{"otherfurniture", 39, {}};
+  switch (rng.integer(0, 3)) {
+    case 0: {  // cardboard box(es)
+      const double s = rng.uniform(0.3, 0.6);
+      d.parts.push_back(box(0, 0, 0, s, s * rng.uniform(0.7, 1.2), s * rng.uniform(0.6, 1.0), kCardboard));
+      if (rng.chance(0.4)) d.parts.push_back(box(0, 0, d.parts[0].half.z() * 2, s * 0.7, s * 0.7, s * 0.5, kCardboard));
+      break;
+    }
+    case 1: d.parts.push_back(cylinder(0, 0, 0, rng.uniform(0.15, 0.2), rng.uniform(0.35, 0.5), fabric(rng))); break;  // stool / basket
+    case 2: {  // ottoman
+      d.parts.push_back(box(0, 0, 0, rng.uniform(0.45, 0.7), rng.uniform(0.45, 0.7), rng.uniform(0.38, 0.45), fabric(rng)));
+      break;
+    }
+    default: d.parts.push_back(cylinder(0, 0, 0, rng.uniform(0.12, 0.18), rng.uniform(0.3, 0.45), kSteel)); break;  // bin
+  }
+  return d;
+}
+
+Design nightstand(Rng& rng) {
+  Design d{"otherfurniture", 39, {}};
+  const Material m = wood(rng);
+  const double s = rng.uniform(0.38, 0.5), h = rng.uniform(0.45, 0.6);
+  d.parts.push_back(box(0, 0, 0, s, s, h, m));
+  d.parts.push_back(box(s / 2 + 0.01, 0, h - 0.12, 0.02, 0.12, 0.02, kSteel));
+  return d;
+}
+
+Design refrigerator(Rng& rng) {
+  Design d{"refrigerator", 24, {}};
+  const Material m = rng.chance(0.5) ? kWhite : kChrome;
+  const double w = rng.uniform(0.6, 0.75), depth = rng.uniform(0.65, 0.75), h = rng.uniform(1.7, 1.9);
+  d.parts.push_back(box(0, 0, 0, depth, w, h, m));
+  d.parts.push_back(box(depth / 2 + 0.015, -w / 2 + 0.06, h * 0.4, 0.03, 0.03, 0.5, kSteel));
+  d.parts.push_back(box(depth / 2 + 0.015, -w / 2 + 0.06, h * 0.72, 0.03, 0.03, 0.25, kSteel));
+  return d;
+}
+
+Design toilet(Rng& rng) {
+  Design d{"toilet", 33, {}};
+  const double r = rng.uniform(0.18, 0.2);
+  d.parts.push_back(box(-0.3, 0, 0.4, 0.18, rng.uniform(0.38, 0.45), 0.38, kCeramic));  // tank
+  d.parts.push_back(cylinder(-0.02, 0, 0, 0.13, 0.3, kCeramic));                         // foot
+  d.parts.push_back(cylinder(0.0, 0, 0.3, r, 0.1, kCeramic));                            // bowl rim
+  d.parts.push_back(cylinder(0.0, 0, 0.4, r, 0.02, kWhite));                             // seat
+  d.parts.push_back(box(-0.15, 0, 0.3, 0.14, 0.24, 0.1, kCeramic));
+  return d;
+}
+
+Design pedestal_sink(Rng& rng) {
+  Design d{"sink", 34, {}};
+  const double w = rng.uniform(0.5, 0.6), depth = rng.uniform(0.4, 0.48), top = rng.uniform(0.82, 0.88);
+  d.parts.push_back(cylinder(-depth / 2 + 0.15, 0, 0, 0.09, top - 0.17, kCeramic));
+  d.parts.push_back(box(0, 0, top - 0.17, depth, w, 0.17, kCeramic));
+  d.parts.push_back(cylinder(-depth / 2 + 0.05, 0, top, 0.02, 0.15, kChrome));  // tap
+  return d;
+}
+
+Design kitchen_sink(Rng& rng, double counter_top) {
+  Design d{"sink", 34, {}};
+  const double w = rng.uniform(0.5, 0.7);
+  d.parts.push_back(box(0.02, 0, counter_top, 0.45, w, 0.03, kChrome));
+  d.parts.push_back(cylinder(-0.2, 0, counter_top, 0.02, 0.3, kChrome));
+  d.parts.push_back(box(-0.12, 0, counter_top + 0.26, 0.16, 0.03, 0.03, kChrome));
+  return d;
+}
+
+Design bathtub(Rng& rng, double& length_out, double& depth_out) {
+  Design d{"bathtub", 36, {}};
+  const double len = rng.uniform(1.5, 1.8), depth = rng.uniform(0.7, 0.8), h = rng.uniform(0.5, 0.6), t = 0.08;
+  length_out = len, depth_out = depth;
+  d.parts.push_back(box(0, 0, 0, depth, len, 0.12, kCeramic));  // bottom
+  for (int s : {-1, 1}) {
+    d.parts.push_back(box(s * (depth / 2 - t / 2), 0, 0.12, t, len, h - 0.12, kCeramic));
+    d.parts.push_back(box(0, s * (len / 2 - t / 2), 0.12, depth - 2 * t, t, h - 0.12, kCeramic));
+  }
+  return d;
+}
+
+Design shower_curtain(Rng& rng, double length) {
+  Design d{"shower curtain", 28, {}};
+  const Material m = rng.chance(0.5) ? kWhite : fabric(rng);
+  const double covered = length * rng.uniform(0.35, 0.8);
+  d.parts.push_back(box(0, -length / 2 + covered / 2, 0.65, 0.02, covered, 1.35, m));
+  d.parts.push_back(box(0, 0, 2.0, 0.02, length, 0.02, kChrome));  // rod
+  return d;
+}
+
+Design curtain(double width, double height, const Material& m) {
+  Design d{"curtain", 16, {}};
+  // Folds: alternating slabs give the wavy surface a real curtain has.
+  const int folds = std::max(2, int(width / 0.1));
+  for (int i = 0; i < folds; ++i)
+    d.parts.push_back(box((i % 2) * 0.04, -width / 2 + width * (i + 0.5) / folds, 0.02, 0.04, width / folds + 0.01,
+                          height - 0.02, m));
+  return d;
+}
+
+Design picture(Rng& rng) {
+  Design d{"picture", 11, {}};
+  const double w = rng.uniform(0.3, 1.0), h = rng.uniform(0.3, 0.8);
+  d.parts.push_back(box(0, 0, 0, 0.025, w, h, wood(rng)));
+  d.parts.push_back(box(0.0125, 0, 0.04, 0.005, w - 0.08, h - 0.08, fabric(rng)));
+  return d;
+}
+
+Design counter_top(Rng& rng, double length, double depth, double height) {
+  Design d{"counter", 12, {}};
+  d.parts.push_back(box(0.02, 0, height - 0.04, depth + 0.04, length, 0.04, rng.chance(0.5) ? kSteel : wood(rng)));
+  return d;
+}
+
+Design door_leaf(Rng& rng, double width, double height) {
+  Design d{"door", 8, {}};
+  const Material m = rng.chance(0.6) ? kWhite : wood(rng);
+  d.parts.push_back(box(0, 0, 0, 0.04, width, height, m));
+  d.parts.push_back(box(0.03, width / 2 - 0.08, 1.0, 0.02, 0.12, 0.02, kChrome));  // handle
+  return d;
+}
+
+Design keep_clear(double sx, double sy, double z0, double sz, double cx = 0) {
+  Design d{"", 0, {box(cx, 0, z0, sx, sy, sz, {})}, false};
+  return d;
+}
+
+// ---- placement ---------------------------------------------------------------------------------
+
+// A member of a group, posed in the group's frame (+x away from the wall for wall groups).
+struct Member {
+  Design design;
+  double x = 0, y = 0, yaw = 0, z = 0;
+};
+using Group = std::vector<Member>;
+
+// An object with free floor in front of it (one sits on a toilet, opens a fridge).
+Group with_clearance(const Design& d, double depth) {
+  const Eigen::AlignedBox3d b = d.bounds();
+  return {{d, 0, 0, 0, 0}, {keep_clear(depth, b.sizes().y(), 0, 1.0, b.max().x() + depth / 2), 0, 0, 0, 0}};
+}
+
+// An upright oriented box: what collision checks compare.
+struct Volume {
+  Eigen::Vector2d center, half;
+  double yaw = 0, z0 = 0, z1 = 0;
+};
+
+bool overlap(const Volume& a, const Volume& b, double margin) {
+  if (a.z1 <= b.z0 || b.z1 <= a.z0) return false;
+  const Eigen::Vector2d axes[4] = {{std::cos(a.yaw), std::sin(a.yaw)}, {-std::sin(a.yaw), std::cos(a.yaw)},
+                                   {std::cos(b.yaw), std::sin(b.yaw)}, {-std::sin(b.yaw), std::cos(b.yaw)}};
+  const Eigen::Vector2d d = b.center - a.center;
+  for (const Eigen::Vector2d& axis : axes) {  // separating axis theorem
+    const double ra = a.half.x() * std::abs(axis.dot(axes[0])) + a.half.y() * std::abs(axis.dot(axes[1]));
+    const double rb = b.half.x() * std::abs(axis.dot(axes[2])) + b.half.y() * std::abs(axis.dot(axes[3]));
+    if (std::abs(d.dot(axis)) >= ra + rb + margin) return false;
+  }
+  return true;
+}
+
+struct Edge {
+  Eigen::Vector2d a, b, dir, inward;
+  double length;
+  bool convex_a, convex_b;
+  struct Opening { double s0, s1, z0, z1; };
+  std::vector<Opening> openings;
+};
+
+class RoomBuilder {
+ public:
+  explicit RoomBuilder(uint64_t seed) : rng_(mix(seed, 0x524f4f4d /* ROOM */)) {}
+  Room build();
+
+ private:
+  int new_instance(const std::string& class_name, int32_t nyu40, const Eigen::Vector3d& center,
+                   const Eigen::Vector3d& half, double yaw);
+  void add_primitive(Primitive::Shape shape, const Eigen::Vector3d& c, const Eigen::Vector3d& h, double yaw,
+                     int instance, int32_t nyu40, const Material& m);
+  // World volumes of a group's members at pose (x, y, yaw).
+  std::vector<Volume> volumes(const Group& g, double x, double y, double yaw) const;
+  bool fits(const std::vector<Volume>& vs, double margin) const;
+  void commit(const Group& g, double x, double y, double yaw);
+  bool place(const Group& g, double x, double y, double yaw, double margin);
+  bool place_against_wall(const Group& g, int tries, bool corner_first = false, double margin = 0.03,
+                          double gap = 0.01);
+  bool place_free(const Group& g, int tries, double margin);
+
+  void make_shell();
+  void make_corridor(const Edge& e, double s0, double s1);
+  void furnish();
+  void furnish_bathroom();
+  void furnish_bedroom();
+  void furnish_kitchen();
+  void furnish_living_room();
+  void furnish_office();
+  void add_clutter(int n);
+  void add_pictures(int n);
+  Group desk_with_chair();
+  Group table_with_chairs(double length, double width, bool round);
+
+  Rng rng_;
+  Room room_;
+  std::vector<Edge> edges_;
+  std::vector<Volume> occupied_;
+  int next_instance_ = 1;
+  Material wall_m_, floor_m_;
+};
+
+int RoomBuilder::new_instance(const std::string& class_name, int32_t nyu40, const Eigen::Vector3d& center,
+                              const Eigen::Vector3d& half, double yaw) {
+  const int id = next_instance_++;
+  room_.objects.push_back({id, nyu40, class_name, center, half, yaw});
+  return id;
+}
+
+void RoomBuilder::add_primitive(Primitive::Shape shape, const Eigen::Vector3d& c, const Eigen::Vector3d& h,
+                                double yaw, int instance, int32_t nyu40, const Material& m) {
+  Primitive p;
+  p.shape = shape;
+  p.center = c;
+  p.half_extents = h;
+  p.yaw = yaw;
+  p.instance_id = instance;
+  p.nyu40_id = nyu40;
+  p.albedo = m.albedo;
+  p.ir_reflectivity = m.ir;
+  p.specular = m.specular;
+  room_.primitives.push_back(p);
+}
+
+std::vector<Volume> RoomBuilder::volumes(const Group& g, double x, double y, double yaw) const {
+  std::vector<Volume> out;
+  const double c = std::cos(yaw), s = std::sin(yaw);
+  for (const Member& m : g) {
+    const Eigen::AlignedBox3d b = m.design.bounds();
+    const Eigen::Vector3d bc = b.center(), bh = b.sizes() / 2;
+    const double mc = std::cos(m.yaw), ms = std::sin(m.yaw);
+    const double gx = m.x + mc * bc.x() - ms * bc.y(), gy = m.y + ms * bc.x() + mc * bc.y();
+    Volume v;
+    v.center = {x + c * gx - s * gy, y + s * gx + c * gy};
+    v.half = bh.head<2>();
+    v.yaw = yaw + m.yaw;
+    v.z0 = m.z + b.min().z();
+    v.z1 = m.z + b.max().z();
+    out.push_back(v);
+  }
+  return out;
+}
+
+bool RoomBuilder::fits(const std::vector<Volume>& vs, double margin) const {
+  for (const Volume& v : vs) {
+    if (v.z1 > room_.ceiling_height - 0.02) return false;
+    const Eigen::Vector2d ax(std::cos(v.yaw), std::sin(v.yaw)), ay(-std::sin(v.yaw), std::cos(v.yaw));
+    for (int sx : {-1, 1})
+      for (int sy : {-1, 1})
+        if (!room_.contains_xy(v.center + sx * v.half.x() * ax + sy * v.half.y() * ay)) return false;
+    for (const Eigen::Vector2d& corner : room_.footprint) {  // the L's inner corner
+      const Eigen::Vector2d d = corner - v.center;
+      if (std::abs(d.dot(ax)) < v.half.x() && std::abs(d.dot(ay)) < v.half.y()) return false;
+    }
+    for (const Volume& o : occupied_)
+      if (overlap(v, o, margin)) return false;
+  }
+  return true;
+}
+
+void RoomBuilder::commit(const Group& g, double x, double y, double yaw) {
+  const std::vector<Volume> vs = volumes(g, x, y, yaw);
+  const double c = std::cos(yaw), s = std::sin(yaw);
+  for (size_t i = 0; i < g.size(); ++i) {
+    const Member& m = g[i];
+    occupied_.push_back(vs[i]);
+    if (!m.design.solid) continue;
+    const int id = new_instance(m.design.class_name, m.design.nyu40,
+                                {vs[i].center.x(), vs[i].center.y(), (vs[i].z0 + vs[i].z1) / 2},
+                                {vs[i].half.x(), vs[i].half.y(), (vs[i].z1 - vs[i].z0) / 2}, vs[i].yaw);
+    const double mc = std::cos(m.yaw), ms = std::sin(m.yaw);
+    for (const Part& p : m.design.parts) {
+      const double gx = m.x + mc * p.center.x() - ms * p.center.y(), gy = m.y + ms * p.center.x() + mc * p.center.y();
+      add_primitive(p.shape, {x + c * gx - s * gy, y + s * gx + c * gy, m.z + p.center.z()}, p.half, yaw + m.yaw, id,
+                    m.design.nyu40, p.material);
+    }
+  }
+}
+
+bool RoomBuilder::place(const Group& g, double x, double y, double yaw, double margin) {
+  if (!fits(volumes(g, x, y, yaw), margin)) return false;
+  commit(g, x, y, yaw);
+  return true;
+}
+
+bool RoomBuilder::place_against_wall(const Group& g, int tries, bool corner_first, double margin, double gap) {
+  Eigen::AlignedBox2d gb;  // group extent in its own frame
+  for (const Volume& v : volumes(g, 0, 0, 0)) {
+    const Eigen::Vector2d ax(std::cos(v.yaw), std::sin(v.yaw)), ay(-std::sin(v.yaw), std::cos(v.yaw));
+    for (int sx : {-1, 1})
+      for (int sy : {-1, 1}) gb.extend(v.center + sx * v.half.x() * ax + sy * v.half.y() * ay);
+  }
+  double total = 0;
+  for (const Edge& e : edges_) total += e.length;
+  for (int t = 0; t < tries; ++t) {
+    double pick = rng_.uniform(0, total);
+    size_t ei = 0;
+    while (ei + 1 < edges_.size() && pick > edges_[ei].length) pick -= edges_[ei++].length;
+    const Edge& e = edges_[ei];
+    const double need = gb.max().y() - gb.min().y();
+    if (need > e.length) continue;
+    // Along the wall the group's +y runs against the wall direction (its +x points inward).
+    double s;
+    if (corner_first && t < 4) s = (t % 2 == 0) ? gb.max().y() + 0.005 : e.length - (-gb.min().y()) - 0.005;
+    else s = rng_.uniform(gb.max().y(), e.length + gb.min().y());
+    const double yaw = std::atan2(e.inward.y(), e.inward.x());
+    const Eigen::Vector2d p = e.a + e.dir * s + e.inward * (gap - gb.min().x());
+    if (place(g, p.x(), p.y(), yaw, margin)) return true;
+  }
+  return false;
+}
+
+bool RoomBuilder::place_free(const Group& g, int tries, double margin) {
+  const Eigen::AlignedBox3d b = room_.bounds();
+  for (int t = 0; t < tries; ++t) {
+    const double x = rng_.uniform(b.min().x(), b.max().x()), y = rng_.uniform(b.min().y(), b.max().y());
+    const double yaw = rng_.integer(0, 3) * kPi / 2 + rng_.uniform(-0.08, 0.08);
+    if (place(g, x, y, yaw, margin)) return true;
+  }
+  return false;
+}
+
+// ---- shell ---------------------------------------------------------------------------------
+
+void RoomBuilder::make_shell() {
+  static const char* kKinds[] = {"bathroom", "bedroom", "kitchen", "living room", "office"};
+  room_.kind = kKinds[rng_.integer(0, 4)];
+  double lo = 3.0, hi = 5.5;
+  if (room_.kind == "bathroom") lo = 2.5, hi = 3.8;
+  if (room_.kind == "living room" || room_.kind == "office") lo = 4.0, hi = 9.0;
+  const double W = rng_.uniform(lo, hi), D = rng_.uniform(lo, hi);
+  room_.ceiling_height = rng_.uniform(2.4, 3.0);
+  const double H = room_.ceiling_height;
+  auto& fp = room_.footprint;
+  if (room_.kind != "bathroom" && std::min(W, D) >= 4.0 && rng_.chance(0.4)) {
+    const double cw = W * rng_.uniform(0.3, 0.45), cd = D * rng_.uniform(0.3, 0.45);
+    if (rng_.chance(0.5))
+      fp = {{0, 0}, {W, 0}, {W, D - cd}, {W - cw, D - cd}, {W - cw, D}, {0, D}};
+    else
+      fp = {{0, 0}, {W, 0}, {W, D}, {cw, D}, {cw, D - cd}, {0, D - cd}};
+  } else {
+    fp = {{0, 0}, {W, 0}, {W, D}, {0, D}};
+  }
+  const size_t n = fp.size();
+  for (size_t i = 0; i < n; ++i) {
+    Edge e;
+    e.a = fp[i];
+    e.b = fp[(i + 1) % n];
+    e.length = (e.b - e.a).norm();
+    e.dir = (e.b - e.a) / e.length;
+    e.inward = {-e.dir.y(), e.dir.x()};
+    auto convex = [&](size_t v) {  // left turn at vertex v of a counter-clockwise polygon
+      const Eigen::Vector2d d0 = fp[v] - fp[(v + n - 1) % n], d1 = fp[(v + 1) % n] - fp[v];
+      return d0.x() * d1.y() - d0.y() * d1.x() > 0;
+    };
+    e.convex_a = convex(i);
+    e.convex_b = convex((i + 1) % n);
+    edges_.push_back(e);
+  }
+
+  static const int kPaints[][3] = {{238, 236, 228}, {226, 218, 200}, {205, 218, 226}, {222, 206, 200}, {210, 224, 205}};
+  const auto& pc = kPaints[rng_.integer(0, 4)];
+  wall_m_ = mat(pc[0], pc[1], pc[2], 0.8f);
+  const bool wet = room_.kind == "bathroom" || room_.kind == "kitchen";
+  floor_m_ = wet ? mat(206, 204, 196, 0.7f) : (rng_.chance(0.3) ? fabric(rng_) : wood(rng_));
+  if (floor_m_.ir < 0.2f) floor_m_.ir = 0.2f;  // a black carpet would leave no floor at all
+
+  // Door in edge 0; the wearer stands just inside it.
+  Edge& door_edge = edges_[0];
+  const double door_w = rng_.uniform(0.8, 0.95), door_h = 2.05;
+  const double ds0 = rng_.uniform(0.25, door_edge.length - door_w - 0.25);
+  door_edge.openings.push_back({ds0, ds0 + door_w, 0, door_h});
+  const Eigen::Vector2d stand = door_edge.a + door_edge.dir * (ds0 + door_w / 2) + door_edge.inward * 0.4;
+  const double face = std::atan2(door_edge.inward.y(), door_edge.inward.x());
+  room_.doorway = Eigen::Translation3d(stand.x(), stand.y(), 0) * Eigen::AngleAxisd(face, Eigen::Vector3d::UnitZ());
+
+  // Windows on other walls.
+  const int windows = room_.kind == "bathroom" ? rng_.integer(0, 1) : rng_.integer(1, 3);
+  std::vector<std::pair<size_t, Edge::Opening>> window_list;
+  for (int w = 0, tries = 0; w < windows && tries < 40; ++tries) {
+    const size_t ei = size_t(rng_.integer(1, int(n) - 1));
+    Edge& e = edges_[ei];
+    if (e.length < 1.6) continue;
+    const double width = rng_.uniform(0.8, std::min(2.0, e.length - 0.8));
+    const double s0 = rng_.uniform(0.4, e.length - width - 0.4);
+    const double sill = room_.kind == "bathroom" ? rng_.uniform(1.3, 1.5) : rng_.uniform(0.75, 1.0);
+    const double top = std::min(H - 0.25, rng_.uniform(2.0, 2.3));
+    bool clash = false;
+    for (const auto& o : e.openings) clash |= s0 < o.s1 + 0.4 && o.s0 < s0 + width + 0.4;
+    if (clash) continue;
+    e.openings.push_back({s0, s0 + width, sill, top});
+    window_list.push_back({ei, e.openings.back()});
+    ++w;
+  }
+
+  // Floor and ceiling slabs over the bounding rectangle (walls hide what lies outside).
+  Eigen::AlignedBox2d fb;
+  for (const auto& p : fp) fb.extend(p);
+  const double T = kWallThickness;
+  const Eigen::Vector2d fc = fb.center(), fh = fb.sizes() / 2 + Eigen::Vector2d(T, T);
+  const int floor_id = new_instance("floor", kNyuFloor, {fc.x(), fc.y(), -0.05}, {fh.x(), fh.y(), 0.05}, 0);
+  add_primitive(Primitive::Shape::box, {fc.x(), fc.y(), -0.05}, {fh.x(), fh.y(), 0.05}, 0, floor_id, kNyuFloor, floor_m_);
+  const int ceil_id = new_instance("ceiling", kNyuCeiling, {fc.x(), fc.y(), H + 0.05}, {fh.x(), fh.y(), 0.05}, 0);
+  add_primitive(Primitive::Shape::box, {fc.x(), fc.y(), H + 0.05}, {fh.x(), fh.y(), 0.05}, 0, ceil_id, kNyuCeiling,
+                kWhite);
+
+  // Walls: one instance per edge, pieces around the openings, no two overlapping. A wall runs
+  // on past its end vertex when that corner is convex (closing the corner), and starts one
+  // thickness late at the L's inner corner (where the previous wall already fills the corner).
+  for (Edge& e : edges_) {
+    const double ext_a = e.convex_a ? 0 : -T, ext_b = e.convex_b ? T : 0;
+    const double yaw = std::atan2(e.dir.y(), e.dir.x());
+    const double s_lo = -ext_a, s_hi = e.length + ext_b;
+    const Eigen::Vector2d mid = e.a + e.dir * ((s_lo + s_hi) / 2) - e.inward * (T / 2);
+    const int id = new_instance("wall", kNyuWall, {mid.x(), mid.y(), H / 2}, {(s_hi - s_lo) / 2, T / 2, H / 2}, yaw);
+    auto piece = [&](double s0, double s1, double z0, double z1) {
+      if (s1 - s0 < 1e-6 || z1 - z0 < 1e-6) return;
+      const Eigen::Vector2d c = e.a + e.dir * ((s0 + s1) / 2) - e.inward * (T / 2);
+      add_primitive(Primitive::Shape::box, {c.x(), c.y(), (z0 + z1) / 2}, {(s1 - s0) / 2, T / 2, (z1 - z0) / 2}, yaw, id,
+                    kNyuWall, wall_m_);
+    };
+    std::sort(e.openings.begin(), e.openings.end(), [](const auto& x, const auto& y) { return x.s0 < y.s0; });
+    double s = s_lo;
+    for (const auto& o : e.openings) {
+      piece(s, o.s0, 0, H);
+      piece(o.s0, o.s1, 0, o.z0);
+      piece(o.s0, o.s1, o.z1, H);
+      s = o.s1;
+    }
+    piece(s, s_hi, 0, H);
+  }
+
+  // Window panes (recessed in the wall) with frames, and a keep-clear zone in front.
+  for (const auto& [ei, o] : window_list) {
+    const Edge& e = edges_[ei];
+    const double yaw = std::atan2(e.inward.y(), e.inward.x());
+    const double w = o.s1 - o.s0, h = o.z1 - o.z0;
+    const Eigen::Vector2d c = e.a + e.dir * ((o.s0 + o.s1) / 2) - e.inward * 0.04;
+    const int id = new_instance("window", 9, {c.x(), c.y(), (o.z0 + o.z1) / 2}, {0.03, w / 2, h / 2}, yaw);
+    const double cy = std::cos(yaw), sy = std::sin(yaw);
+    auto local = [&](double lx, double ly, double z, double sx, double sy_, double sz, const Material& m) {
+      const Eigen::Vector2d p = c + Eigen::Vector2d(cy * lx - sy * ly, sy * lx + cy * ly);
+      add_primitive(Primitive::Shape::box, {p.x(), p.y(), z}, {sx / 2, sy_ / 2, sz / 2}, yaw, id, 9, m);
+    };
+    local(0, 0, (o.z0 + o.z1) / 2, 0.01, w - 0.1, h - 0.1, kGlass);
+    local(0, 0, o.z0 + 0.025, 0.06, w, 0.05, kWhite);
+    local(0, 0, o.z1 - 0.025, 0.06, w, 0.05, kWhite);
+    for (int sgn : {-1, 1}) local(0, sgn * (w / 2 - 0.025), (o.z0 + o.z1) / 2, 0.06, 0.05, h - 0.1, kWhite);
+    if (rng_.chance(0.5)) room_.sunlit_windows.push_back(id);
+    if (room_.kind != "bathroom" && room_.kind != "kitchen" && rng_.chance(0.7)) {  // curtains either side
+      const Material cm = fabric(rng_);
+      const double cwid = rng_.uniform(0.3, 0.5), ch = std::min(H - 0.05, o.z1 + 0.2);
+      for (int sgn : {-1, 1}) {
+        const double s = sgn < 0 ? o.s0 - cwid / 2 + 0.1 : o.s1 + cwid / 2 - 0.1;
+        if (s - cwid / 2 < 0.05 || s + cwid / 2 > e.length - 0.05) continue;
+        const Eigen::Vector2d p = e.a + e.dir * s + e.inward * 0.1;
+        const Group g{{curtain(cwid, ch, cm), 0, 0, 0, 0}};
+        if (fits(volumes(g, p.x(), p.y(), yaw), 0.0)) commit(g, p.x(), p.y(), yaw);
+      }
+    }
+    occupied_.push_back({e.a + e.dir * ((o.s0 + o.s1) / 2) + e.inward * 0.2, {0.2, w / 2}, yaw, o.z0, o.z1});
+  }
+
+  // The door leaf stands open against the room side, hinged at one jamb.
+  const bool hinge_low = rng_.chance(0.5);
+  const double hinge_s = hinge_low ? ds0 - 0.02 : ds0 + door_w + 0.02;
+  const Eigen::Vector2d hinge = door_edge.a + door_edge.dir * hinge_s + door_edge.inward * (door_w / 2);
+  const double leaf_yaw = std::atan2(door_edge.dir.y(), door_edge.dir.x()) * 1.0 + (hinge_low ? 0 : kPi);
+  commit({{door_leaf(rng_, door_w, door_h - 0.02), 0, 0, 0, 0}}, hinge.x(), hinge.y(), leaf_yaw);
+  make_corridor(door_edge, ds0, ds0 + door_w);
+  // Keep the wearer's spot and the way in clear.
+  const Eigen::Vector2d zone = door_edge.a + door_edge.dir * (ds0 + door_w / 2) + door_edge.inward * 0.85;
+  occupied_.push_back({zone, {0.85, std::max(0.85, door_w / 2 + 0.35)}, face, 0, H});
+}
+
+// A short corridor behind the door, so that turning round shows walls instead of nothing.
+void RoomBuilder::make_corridor(const Edge& e, double s0, double s1) {
+  const double T = kWallThickness, H = room_.ceiling_height, depth = 1.5;
+  const double yaw = std::atan2(e.dir.y(), e.dir.x());
+  const double lo = s0 - 1.6, hi = s1 + 1.6;
+  auto slab = [&](const char* name, int32_t nyu, double a0, double a1, double n0, double n1, double z0, double z1,
+                  const Material& m) {
+    // a: along the edge, n: along the inward normal (negative = outside the room).
+    const Eigen::Vector2d c = e.a + e.dir * ((a0 + a1) / 2) + e.inward * ((n0 + n1) / 2);
+    const Eigen::Vector3d center(c.x(), c.y(), (z0 + z1) / 2), half((a1 - a0) / 2, (n1 - n0) / 2, (z1 - z0) / 2);
+    const int id = new_instance(name, nyu, center, half, yaw);
+    add_primitive(Primitive::Shape::box, center, half, yaw, id, nyu, m);
+  };
+  slab("floor", kNyuFloor, lo - T, hi + T, -T - depth - T, -T, -0.1, 0, floor_m_);
+  slab("ceiling", kNyuCeiling, lo - T, hi + T, -T - depth - T, -T, H, H + 0.1, kWhite);
+  slab("wall", kNyuWall, lo - T, hi + T, -T - depth - T, -T - depth, 0, H, wall_m_);
+  slab("wall", kNyuWall, lo - T, lo, -T - depth, -T, 0, H, wall_m_);
+  slab("wall", kNyuWall, hi, hi + T, -T - depth, -T, 0, H, wall_m_);
+}
+
+// ---- furnishing ----------------------------------------------------------------------------
+
+Group RoomBuilder::desk_with_chair() {
+  DeskSize ds;
+  Group g{{desk(rng_, ds), 0, 0, 0, 0}};
+  Design c = chair(rng_);
+  const Eigen::Vector3d cs = c.bounds().sizes();
+  // Tucked into the knee space if it fits there (turned a little), else pulled out.
+  const double slack = ds.knee_width - cs.y() - 0.04;
+  const double tuck = slack > 0 ? rng_.uniform(0.08, 0.16) : -0.03;
+  const double turn = slack > 0 ? rng_.uniform(-1, 1) * std::min(0.15, slack / cs.x()) : rng_.uniform(-0.3, 0.3);
+  const double y = ds.knee_y + (slack > 0 ? rng_.uniform(-0.5, 0.5) * slack : 0);
+  g.push_back({c, ds.depth / 2 + cs.x() / 2 - tuck, y, kPi + turn, 0});
+  return g;
+}
+
+Group RoomBuilder::table_with_chairs(double length, double width, bool round) {
+  Group g{{round ? round_table(rng_, length / 2) : table(rng_, length, width, rng_.uniform(0.72, 0.76)), 0, 0, 0, 0}};
+  const uint64_t chair_seed = rng_.next();
+  auto add_chair = [&](double x, double y, double yaw) {
+    Rng r(chair_seed);
+    Design c = chair(r);
+    const double cd = c.bounds().sizes().x();
+    const Eigen::Vector2d out(std::cos(yaw + kPi), std::sin(yaw + kPi));  // from the table to the chair
+    const double tuck = rng_.uniform(0.08, 0.18);
+    g.push_back({c, x + out.x() * (cd / 2 - tuck), y + out.y() * (cd / 2 - tuck), yaw + rng_.uniform(-0.12, 0.12), 0});
+  };
+  if (round) {
+    const int n = rng_.integer(3, 4);
+    for (int i = 0; i < n; ++i) {
+      const double a = 2 * kPi * i / n;
+      add_chair(std::cos(a) * length / 2, std::sin(a) * length / 2, a + kPi);
+    }
+  } else {
+    const int per_side = std::max(1, int(length / 0.65));
+    for (int side : {-1, 1})
+      for (int i = 0; i < per_side; ++i) {
+        if (rng_.chance(0.2)) continue;  // an empty place
+        const double x = -length / 2 + length * (i + 0.5) / per_side;
+        add_chair(x, side * width / 2, side > 0 ? -kPi / 2 : kPi / 2);
+      }
+    if (length > 1.5 && rng_.chance(0.5)) add_chair(length / 2, 0, kPi);
+  }
+  return g;
+}
+
+void RoomBuilder::add_clutter(int n) {
+  for (int i = 0; i < n; ++i) {
+    const Group g{{otherfurniture(rng_), 0, 0, 0, 0}};
+    if (!place_against_wall(g, 10, false, 0.05, 0.02)) place_free(g, 20, 0.4);
+  }
+}
+
+void RoomBuilder::add_pictures(int n) {
+  for (int i = 0; i < n; ++i) {
+    Design p = picture(rng_);
+    const double h = p.bounds().sizes().z();
+    place_against_wall({{p, 0, 0, 0, rng_.uniform(1.5, 1.75) - h / 2}}, 20, false, 0.05, 0.0);
+  }
+}
+
+void RoomBuilder::furnish_bathroom() {
+  double len = 0, depth = 0;
+  Design tub = bathtub(rng_, len, depth);
+  place_against_wall({{tub, 0, 0, 0, 0}, {shower_curtain(rng_, len), depth / 2 + 0.02, 0, 0, 0}}, 30, true);
+  place_against_wall(with_clearance(toilet(rng_), 0.6), 30);
+  place_against_wall(with_clearance(pedestal_sink(rng_), 0.5), 30);
+  if (rng_.chance(0.6)) place_against_wall({{cabinet(rng_, rng_.uniform(0.4, 0.8), 0.4, rng_.uniform(0.6, 0.9)), 0, 0, 0, 0}}, 20);
+  add_clutter(rng_.integer(0, 2));
+}
+
+void RoomBuilder::furnish_bedroom() {
+  double bw = 0;
+  Design b = bed(rng_, bw);
+  Group g{{b, 0, 0, 0, 0}};
+  const int stands = rng_.integer(0, 2);
+  for (int i = 0; i < stands; ++i) {
+    Design ns = nightstand(rng_);
+    const double s = ns.bounds().sizes().y();
+    g.push_back({ns, -b.bounds().sizes().x() / 2 + ns.bounds().sizes().x() / 2, (i ? 1 : -1) * (bw / 2 + 0.05 + s / 2), 0, 0});
+  }
+  if (!place_against_wall(g, 40)) place_against_wall({g[0]}, 40);
+  place_against_wall({{cabinet(rng_, rng_.uniform(0.8, 1.6), 0.6, rng_.uniform(1.8, 2.1)), 0, 0, 0, 0}}, 30);
+  if (rng_.chance(0.6)) place_against_wall(desk_with_chair(), 30);
+  if (rng_.chance(0.5)) place_against_wall({{bookshelf(rng_, room_.ceiling_height - 0.1), 0, 0, 0, 0}}, 20);
+  if (rng_.chance(0.3)) place_against_wall({{chair(rng_), 0, 0, 0, 0}}, 20);
+  add_clutter(rng_.integer(1, 3));
+  add_pictures(rng_.integer(1, 3));
+}
+
+void RoomBuilder::furnish_kitchen() {
+  // A run of base cabinets under a counter top, a sink in it, wall cabinets above.
+  const int units = rng_.integer(2, 5);
+  const double unit_w = rng_.uniform(0.5, 0.7), depth = 0.6, top = rng_.uniform(0.88, 0.92);
+  const double len = units * unit_w;
+  Group run;
+  for (int i = 0; i < units; ++i)
+    run.push_back({cabinet(rng_, unit_w - 0.005, depth - 0.02, top - 0.04), -0.01, -len / 2 + unit_w * (i + 0.5), 0, 0});
+  run.push_back({counter_top(rng_, len, depth, top), 0, 0, 0, 0});
+  run.push_back({kitchen_sink(rng_, top), 0, -len / 2 + unit_w * (rng_.integer(0, units - 1) + 0.5), 0, 0});
+  const bool wall_units = rng_.chance(0.6);
+  if (wall_units)
+    for (int i = 0; i < units; ++i)
+      run.push_back({cabinet(rng_, unit_w - 0.01, 0.35, 0.7), -depth / 2 + 0.175, -len / 2 + unit_w * (i + 0.5), 0, 1.45});
+  run.push_back({keep_clear(0.7, len, 0, 1.2, depth / 2 + 0.35), 0, 0, 0, 0});
+  place_against_wall(run, 40, true);
+  place_against_wall(with_clearance(refrigerator(rng_), 0.6), 40, true);
+  if (rng_.chance(0.8)) {
+    const bool round = rng_.chance(0.3);
+    place_free(table_with_chairs(round ? rng_.uniform(0.9, 1.2) : rng_.uniform(1.0, 1.6), rng_.uniform(0.7, 0.9), round), 60, 0.45);
+  }
+  add_clutter(rng_.integer(0, 2));
+}
+
+void RoomBuilder::furnish_living_room() {
+  double sd = 0;
+  Design s = sofa(rng_, sd);
+  const double sw = s.bounds().sizes().y();
+  Group g{{s, 0, 0, 0, 0}};
+  Design ct = table(rng_, std::min(1.2, sw * 0.6), rng_.uniform(0.5, 0.65), rng_.uniform(0.4, 0.46));
+  g.push_back({ct, sd / 2 + 0.4 + ct.bounds().sizes().y() / 2, 0, kPi / 2, 0});
+  if (!place_against_wall(g, 40)) place_against_wall({g[0]}, 40);
+  const int armchairs = rng_.integer(0, 2);
+  for (int i = 0; i < armchairs; ++i) place_free({{chair(rng_), 0, 0, 0, 0}}, 30, 0.4);
+  for (int i = rng_.integer(1, 2); i > 0; --i)
+    place_against_wall({{bookshelf(rng_, room_.ceiling_height - 0.1), 0, 0, 0, 0}}, 20);
+  place_against_wall({{cabinet(rng_, rng_.uniform(1.0, 1.8), 0.45, rng_.uniform(0.45, 0.6)), 0, 0, 0, 0}}, 20);
+  if (rng_.chance(0.5)) place_free(table_with_chairs(rng_.uniform(1.0, 1.8), rng_.uniform(0.75, 0.95), false), 60, 0.45);
+  add_clutter(rng_.integer(1, 4));
+  add_pictures(rng_.integer(2, 4));
+}
+
+void RoomBuilder::furnish_office() {
+  for (int i = rng_.integer(2, 5); i > 0; --i) place_against_wall(desk_with_chair(), 30);
+  for (int i = rng_.integer(1, 3); i > 0; --i)
+    place_against_wall({{bookshelf(rng_, room_.ceiling_height - 0.1), 0, 0, 0, 0}}, 20);
+  for (int i = rng_.integer(1, 3); i > 0; --i)
+    place_against_wall({{cabinet(rng_, rng_.uniform(0.4, 1.0), 0.5, rng_.uniform(0.7, 1.3)), 0, 0, 0, 0}}, 20);
+  if (rng_.chance(0.6)) place_free(table_with_chairs(rng_.uniform(1.4, 2.4), rng_.uniform(0.8, 1.0), false), 60, 0.45);
+  add_clutter(rng_.integer(1, 4));
+  add_pictures(rng_.integer(1, 2));
+}
+
+void RoomBuilder::furnish() {
+  // A closed closet / side door on some wall.
+  if ((room_.kind == "bedroom" || room_.kind == "office") && rng_.chance(0.5)) {
+    const double w = rng_.uniform(0.7, 0.9);
+    place_against_wall({{door_leaf(rng_, w, 2.0), 0, 0, 0, 0}, {keep_clear(0.8, w, 0, 2.0, 0.42), 0, 0, 0, 0}}, 30, false,
+                       0.03, 0.0);
+  }
+  if (room_.kind == "bathroom") furnish_bathroom();
+  else if (room_.kind == "bedroom") furnish_bedroom();
+  else if (room_.kind == "kitchen") furnish_kitchen();
+  else if (room_.kind == "living room") furnish_living_room();
+  else furnish_office();
+}
+
+Room RoomBuilder::build() {
+  make_shell();
+  furnish();
+  return std::move(room_);
+}
+
+}  // namespace
+
+// ---- Room ----------------------------------------------------------------------------------
+
+bool Room::contains_xy(const Eigen::Vector2d& p) const {
+  bool inside = false;  // even-odd rule
+  for (size_t i = 0, j = footprint.size() - 1; i < footprint.size(); j = i++) {
+    const Eigen::Vector2d &a = footprint[i], &b = footprint[j];
+    if ((a.y() > p.y()) != (b.y() > p.y()) && p.x() < (b.x() - a.x()) * (p.y() - a.y()) / (b.y() - a.y()) + a.x())
+      inside = !inside;
+  }
+  return inside;
+}
+
+const RoomObject* Room::object(int instance_id) const {
+  auto it = std::lower_bound(objects.begin(), objects.end(), instance_id,
+                             [](const RoomObject& o, int id) { return o.instance_id < id; });
+  return it != objects.end() && it->instance_id == instance_id ? &*it : nullptr;
+}
+
+Eigen::AlignedBox3d Room::bounds() const {
+  Eigen::AlignedBox3d b;
+  for (const Primitive& p : primitives) {
+    const Eigen::AlignedBox3f pb = primitive_bounds(p);
+    b.extend(pb.min().cast<double>());
+    b.extend(pb.max().cast<double>());
+  }
+  return b;
+}
+
+namespace {
+
+// Distance from p to the footprint polygon's outline when p lies outside it, else 0.
+double distance_outside(const Room& room, const Eigen::Vector2d& p) {
+  if (room.contains_xy(p)) return 0;
+  double best = 1e9;
+  const auto& fp = room.footprint;
+  for (size_t i = 0; i < fp.size(); ++i) {
+    const Eigen::Vector2d a = fp[i], b = fp[(i + 1) % fp.size()];
+    const double t = std::clamp((p - a).dot(b - a) / (b - a).squaredNorm(), 0.0, 1.0);
+    best = std::min(best, (a + t * (b - a) - p).norm());
+  }
+  return best;
+}
+
+}  // namespace
+
+PointCloud Room::surface_samples(double spacing) const {
+  if (!(spacing > 0)) fail("surface_samples: spacing must be positive, got %g", spacing);
+  const Bvh bvh(primitives);
+  PointCloud out;
+  auto emit = [&](const Primitive& p, const Eigen::Vector3d& x, const Eigen::Vector3d& n) {
+    const Eigen::Vector3d probe = x + n * 0.002;  // just in front of the face
+    if (probe.z() <= 0 && p.nyu40_id != kNyuFloor) return;
+    if (probe.z() < 0 || probe.z() > ceiling_height) return;
+    if (distance_outside(*this, probe.head<2>()) > kWallThickness / 2) return;
+    if (bvh.contains(probe.cast<float>(), 0.0f)) return;
+    out.xyz.push_back(x.cast<float>());
+    out.normals.push_back(n.cast<float>());
+    out.rgb.push_back(p.albedo);
+    out.semantic.push_back(p.nyu40_id);
+    out.instance.push_back(p.instance_id);
+  };
+  for (const Primitive& p : primitives) {
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(p.yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Eigen::Vector3d& h = p.half_extents;
+    if (p.shape == Primitive::Shape::box) {
+      for (int axis = 0; axis < 3; ++axis)
+        for (int sign : {-1, 1}) {
+          const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+          const int nu = std::max(1, int(std::ceil(2 * h[u] / spacing))), nv = std::max(1, int(std::ceil(2 * h[v] / spacing)));
+          Eigen::Vector3d ln = Eigen::Vector3d::Zero();
+          ln[axis] = sign;
+          const Eigen::Vector3d n = R * ln;
+          for (int i = 0; i < nu; ++i)
+            for (int j = 0; j < nv; ++j) {
+              Eigen::Vector3d l;
+              l[axis] = sign * h[axis];
+              l[u] = -h[u] + 2 * h[u] * (i + 0.5) / nu;
+              l[v] = -h[v] + 2 * h[v] * (j + 0.5) / nv;
+              emit(p, p.center + R * l, n);
+            }
+        }
+    } else {
+      const double r = h.x();
+      const int na = std::max(6, int(std::ceil(2 * kPi * r / spacing))), nz = std::max(1, int(std::ceil(2 * h.z() / spacing)));
+      for (int i = 0; i < na; ++i) {
+        const double a = 2 * kPi * (i + 0.5) / na;
+        const Eigen::Vector3d n(std::cos(a), std::sin(a), 0);
+        for (int j = 0; j < nz; ++j)
+          emit(p, p.center + Eigen::Vector3d(r * n.x(), r * n.y(), -h.z() + 2 * h.z() * (j + 0.5) / nz), n);
+      }
+      const int nc = std::max(1, int(std::ceil(2 * r / spacing)));
+      for (int sign : {-1, 1})
+        for (int i = 0; i < nc; ++i)
+          for (int j = 0; j < nc; ++j) {
+            const double x = -r + 2 * r * (i + 0.5) / nc, y = -r + 2 * r * (j + 0.5) / nc;
+            if (x * x + y * y > r * r) continue;
+            emit(p, p.center + Eigen::Vector3d(x, y, sign * h.z()), Eigen::Vector3d(0, 0, sign));
+          }
+    }
+  }
+  return out;
+}
+
+Room generate_room(uint64_t seed) { return RoomBuilder(seed).build(); }
+
+}  // namespace hida::sim
