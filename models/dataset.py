@@ -10,8 +10,8 @@ Labels follow PointGroup's ScanNet preparation (network.md section 7):
 
 A training sample is PointGroup's trainMerge recipe (data/scannetv2_inst.py), sized for a CPU:
 centre, random flip of x, rotation about z, a random linear jitter (3x3 matrix + N(0, 0.1)),
-a random scale, a random crop (a box of `crop_m` metres in x/y, at most `max_points` points;
-a CPU cannot afford whole rooms), elastic distortion of the voxel coordinates (PointGroup's two
+a random scale, a random crop (a box of at most `crop_m` metres in x/y around a random point,
+shrunk until it holds at most `max_points` points; a CPU cannot afford whole rooms), elastic distortion of the voxel coordinates (PointGroup's two
 passes: granularity 6 and 20 voxels, magnitude 40 and 160), colour augmentation (contrast and
 brightness per crop, N(0, 0.1) per point), and offset targets = instance centroid (of the
 cropped points, in the augmented metric frame) minus point. The network's input features are [r, g, b, x, y, z] with xyz the augmented
@@ -175,11 +175,16 @@ def augment(room: Dict[str, np.ndarray], rng: np.random.Generator, crop_m: float
                     [0, 0, 1]])
     m = m @ rot * rng.uniform(*scale_range)
     xyz_middle = xyz @ m                                     # row vectors, as PointGroup
-    # crop: a crop_m x crop_m box (x, y) around a random point, at most max_points points
+    # crop: a box (x, y) around a random point, shrunk until it holds at most max_points points
+    # (as PointGroup's crop: the 2 cm density the network sees at test time is kept)
     centre = xyz_middle[rng.integers(len(xyz)), :2]
-    idx = np.nonzero(np.all(np.abs(xyz_middle[:, :2] - centre) <= crop_m / 2, axis=1))[0]
-    if len(idx) > max_points:
-        idx = np.sort(rng.choice(idx, max_points, replace=False))
+    dist = np.abs(xyz_middle[:, :2] - centre).max(1)
+    half = crop_m / 2
+    while True:
+        idx = np.nonzero(dist <= half)[0]
+        if len(idx) <= max_points:
+            break
+        half *= 0.9
     sem = room["sem"][idx].astype(np.int64)
     if len(idx) < min_points or (sem != IGNORE).sum() < min_points // 2:
         return None

@@ -186,7 +186,7 @@ class Trainer:
         hist = []
         while self.elapsed < budget:
             scoring = self.elapsed >= budget - a.score_minutes * 60
-            if self.step % 200 == 0:
+            if self.step % 25 == 0:
                 dirs = self.rooms()              # the generator may still be adding rooms
             vin = make_batch([self.sample(dirs) for _ in range(a.batch)])
             lr = a.lr * (0.5 * (1 + math.cos(math.pi * min(1.0, self.elapsed / budget)))
@@ -250,16 +250,17 @@ def main():
     p.add_argument("--train-seeds", default="1000-1999")
     p.add_argument("--out", default=os.path.join(ROOT, "models", "checkpoints"))
     p.add_argument("--export", default=os.path.join(ROOT, "models", "hida-ddunet-s.safetensors"))
-    p.add_argument("--minutes", type=float, default=70, help="total training budget")
+    p.add_argument("--minutes", type=float, default=65, help="total training budget")
     p.add_argument("--score-minutes", type=float, default=10,
                    help="last part of the budget spent on ScoreNet (0: none)")
     p.add_argument("--m", type=int, default=16)
-    p.add_argument("--batch", type=int, default=4)
-    p.add_argument("--crop", type=float, default=3.0, help="crop box edge, metres")
-    p.add_argument("--max-points", type=int, default=15000, help="per crop")
+    p.add_argument("--batch", type=int, default=1)
+    p.add_argument("--crop", type=float, default=4.0, help="largest crop box edge, metres")
+    p.add_argument("--max-points", type=int, default=16000, help="per crop")
     p.add_argument("--lr", type=float, default=1e-3)
     p.add_argument("--cosine", action="store_true", help="cosine learning-rate decay")
-    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--threads", type=int, default=1,
+                   help="1 is fastest on a shared, oversubscribed 2-core machine")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--save-minutes", type=float, default=5)
     p.add_argument("--export-minutes", type=float, default=15)
