@@ -80,4 +80,28 @@ void notify_stopping();
 // The watchdog period systemd asked for (WATCHDOG_USEC), or 0 when there is none.
 double watchdog_interval_s();
 
+// ---------------------------------------------------------------------------------------------
+// The daemon itself: the threads of ARCHITECTURE.md around the dialogue state machine.
+
+struct DaemonOptions {
+  std::string config_path;      // "" = built-in defaults
+  std::string replay;           // a recording to scan from instead of sensor.source
+  std::string audio_in;         // a WAV/raw file to listen to instead of the microphone
+  std::string audio_out;        // a folder for speech.wav + transcript.txt instead of the headset
+  std::string state_dir;        // overrides daemon.state_dir
+  std::string control_socket;   // overrides daemon.control_socket
+  bool exit_when_done = false;  // replay: exit once the audio has ended and all is quiet
+};
+
+// Set from signal handlers; the daemon polls them at every tick (<= 100 ms).
+struct DaemonSignals {
+  std::atomic<bool> terminate{false};
+  std::atomic<bool> reload{false};
+};
+
+// Runs until `signals.terminate` (or, with exit_when_done, the end of the replay). Returns the
+// process exit code. Throws hida::Error only for what makes starting impossible (bad config,
+// socket path taken by another daemon).
+int run_daemon(const DaemonOptions& options, DaemonSignals& signals);
+
 }  // namespace hida::daemon

@@ -1,0 +1,767 @@
+// hidad's wiring: the threads of ARCHITECTURE.md around the dialogue state machine.
+//
+//   sensor thread (SensorThread) --FrameRing--> tracking thread --coverage, pose--> main
+//   tracking thread --map snapshot (queue of 1)--> perception worker --scene--> main
+//   audio-in thread (Listener) --wake/command--> main;  main --speech--> audio-out (Speaker)
+//   control socket thread --text commands--> main (entering where spoken commands do)
+//
+// The main thread owns the Dialogue; every other thread talks to it through one bounded inbox
+// and reads shared state only through small mutex-protected snapshots.
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <filesystem>
+#include <future>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "hida/core/bounded_queue.hpp"
+#include "hida/core/config.hpp"
+#include "hida/core/error.hpp"
+#include "hida/core/files.hpp"
+#include "hida/core/labels.hpp"
+#include "hida/core/log.hpp"
+#include "hida/daemon/daemon.hpp"
+#include "hida/guidance/guidance.hpp"
+#include "hida/nn/nn.hpp"
+#include "hida/perception/perception.hpp"
+#include "hida/sensor/sensor.hpp"
+#include "hida/tracking/tracking.hpp"
+#include "hida/voice/voice.hpp"
+
+namespace hida::daemon {
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+// Where a relative model path is looked for: the working directory, then the install's data.
+std::string resolve_model_path(const std::string& path) {
+  if (path.empty() || fs::path(path).is_absolute() || fs::exists(path)) return path;
+  const fs::path installed = fs::path(HIDA_DATA_DIR) / path;
+  return fs::exists(installed) ? installed.string() : path;
+}
+
+// Heartbeats of the threads the daemon owns; the watchdog is fed only while all are fresh.
+struct Heartbeat {
+  std::atomic<int64_t> ns{0};
+  void beat() { ns = Clock::now().time_since_epoch().count(); }
+  double age_s() const { return double(Clock::now().time_since_epoch().count() - ns.load()) * 1e-9; }
+};
+
+// What the tracking thread publishes for everybody else.
+struct TrackingSnapshot {
+  bool active = false;
+  Pose pose;
+  tracking::Quality quality;
+  tracking::Coverage coverage;
+  uint64_t frames = 0;
+  double fps = 0;
+  uint64_t dropped = 0;
+};
+
+// A finished scan as the main thread uses it.
+struct Scene {
+  perception::Segmentation segmentation;
+  guidance::SceneModel model;
+  bool recognised = false;  // a model ran (else geometry only)
+  int saved_id = 0;
+};
+
+// A map handed from tracking to perception.
+struct MapJob {
+  PointCloud map;
+  bool gravity_aligned = false;
+  Eigen::Vector3d scan_origin = Eigen::Vector3d::Zero();  // map frame
+  std::vector<Pose> trajectory;
+  Clock::time_point scan_end;
+};
+
+// One item of the main thread's inbox: an event for the dialogue, optionally with a reply
+// channel (hidactl waits for what its command made the daemon say).
+struct InboxItem {
+  voice::Event event;
+  std::shared_ptr<std::promise<std::string>> reply;
+};
+
+std::string class_list(const std::vector<Instance>& instances) {
+  std::map<int, int> counts;
+  for (const Instance& i : instances) ++counts[i.class_index];
+  std::vector<std::pair<int, int>> sorted(counts.begin(), counts.end());
+  std::sort(sorted.begin(), sorted.end(), [](auto a, auto b) { return a.second > b.second; });
+  std::string out;
+  const size_t shown = std::min<size_t>(sorted.size(), 4);
+  for (size_t k = 0; k < shown; ++k) {
+    auto [c, n] = sorted[k];
+    std::string name(kClasses[size_t(c)].name);
+    if (name == "otherfurniture") name = "other furniture";
+    std::string item = n == 1 ? "a " + name : std::to_string(n) + " " + name + (name.back() == 's' ? "es" : "s");
+    if (!out.empty()) out += k + 1 == shown ? " and " : ", ";
+    out += item;
+  }
+  return out;
+}
+
+class Daemon {
+ public:
+  Daemon(const DaemonOptions& options, DaemonSignals& signals) : options_(options), signals_(signals) {
+    load_config();
+    start_ = Clock::now();
+  }
+
+  int run();
+
+ private:
+  // --- setup ---
+  void load_config();
+  void load_model();
+  void start_voice();
+  // --- main thread ---
+  void handle(InboxItem item);
+  void execute(const voice::Action& a, std::string* reply);
+  void speak(const std::string& text, voice::Priority priority, std::string* reply);
+  voice::Event event(voice::Event::Kind kind) const {
+    voice::Event e{kind};
+    e.t = now_s();
+    return e;
+  }
+  double now_s() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
+  std::string control(const std::string& line);
+  std::string status_text();
+  void feed_watchdog();
+  bool replay_finished();
+  // --- tracking thread ---
+  void tracking_loop(std::stop_token stop);
+  void begin_scan();
+  // --- perception worker ---
+  void perception_loop(std::stop_token stop);
+  void save_scan(Scene& scene, const MapJob& job, const Config& config);
+
+  const DaemonOptions options_;
+  DaemonSignals& signals_;
+  Config config_;
+  Clock::time_point start_;
+
+  BoundedQueue<InboxItem> inbox_{64};
+  voice::Dialogue dialogue_;
+  std::unique_ptr<voice::Speaker> speaker_;
+  std::unique_ptr<voice::Listener> listener_;
+  std::unique_ptr<voice::ButtonWatcher> button_;
+  std::atomic<bool> audio_in_ended_{false};
+  std::FILE* transcript_ = nullptr;
+  guidance::Speech speech_;
+  std::optional<Clock::time_point> awaiting_first_word_;  // scan end, until the result is spoken
+
+  // The model and the config are replaced on SIGHUP by main while other threads use them:
+  // they take copies under `shared_mutex_`.
+  mutable std::mutex shared_mutex_;
+  std::shared_ptr<const nn::Model> model_;
+  std::string model_description_;  // architecture, or why objects cannot be recognised
+  Config shared_config() const {
+    std::lock_guard lock(shared_mutex_);
+    return config_;
+  }
+  std::shared_ptr<const nn::Model> model() const {
+    std::lock_guard lock(shared_mutex_);
+    return model_;
+  }
+  std::atomic<voice::State> state_{voice::State::idle};  // dialogue_.state() for other threads
+  BoundedQueue<std::string> notices_{8};  // camera notices from the tracking thread, spoken by main
+  std::unique_ptr<ScanStore> store_;
+  std::unique_ptr<ControlServer> control_;
+
+  // Tracking thread state and its commands from main.
+  std::mutex tracking_mutex_;
+  std::condition_variable tracking_cv_;
+  enum class ScanCommand { none, start, stop_keep, stop_discard } scan_command_ = ScanCommand::none;
+  TrackingSnapshot snapshot_;  // guarded by tracking_mutex_
+  std::jthread tracking_thread_;
+  Heartbeat tracking_beat_;
+
+  BoundedQueue<MapJob> perception_jobs_{1, BoundedQueue<MapJob>::WhenFull::refuse};
+  std::jthread perception_thread_;
+  Heartbeat perception_beat_;
+  std::atomic<bool> perception_busy_{false};
+
+  std::mutex scene_mutex_;
+  std::shared_ptr<const Scene> scene_;  // guarded by scene_mutex_
+  Clock::time_point last_watchdog_{};
+};
+
+void Daemon::load_config() {
+  Config c = options_.config_path.empty() ? Config{} : hida::load_config(options_.config_path);
+  if (!options_.state_dir.empty()) c.daemon.state_dir = options_.state_dir;
+  if (!options_.control_socket.empty()) c.daemon.control_socket = options_.control_socket;
+  if (!options_.replay.empty()) c.sensor.source = options_.replay;
+  log::set_level(log::parse_level(c.daemon.log_level));
+  speech_.set_verbosity(guidance::parse_verbosity(c.guidance.verbosity));
+  std::lock_guard lock(shared_mutex_);
+  config_ = c;
+}
+
+void Daemon::load_model() {
+  const std::string path = resolve_model_path(config_.perception.model);
+  std::shared_ptr<const nn::Model> model;
+  std::string description;
+  try {
+    model = std::make_shared<const nn::Model>(nn::Model::load(path, config_.perception.threads));
+    description = model->architecture();
+    log::notice("perception: model %s (%s)", path.c_str(), description.c_str());
+  } catch (const std::exception& e) {
+    description = std::string("none: ") + e.what();
+    log::error("perception: cannot load the model, obstacles only: %s", e.what());
+  }
+  std::lock_guard lock(shared_mutex_);
+  model_ = std::move(model);
+  model_description_ = description;
+}
+
+void Daemon::start_voice() {
+  // Audio out: the headset, or speech.wav + transcript.txt in replay.
+  std::unique_ptr<voice::AudioSink> sink;
+  if (!options_.audio_out.empty()) {
+    fs::create_directories(options_.audio_out);
+    sink = std::make_unique<voice::WavFileSink>(options_.audio_out + "/speech.wav", voice::kCaptureRate);
+    transcript_ = std::fopen((options_.audio_out + "/transcript.txt").c_str(), "w");
+    if (!transcript_) fail("%s: cannot write transcript.txt", options_.audio_out.c_str());
+  } else {
+    try {
+      sink = voice::open_alsa_playback(config_.voice.playback_device);
+    } catch (const std::exception& e) {
+      // No headset: keep running (hidactl still answers, the log still tells the story).
+      log::error("audio out: %s; speech goes to the log only", e.what());
+      sink = std::make_unique<voice::WavFileSink>("/dev/null", voice::kCaptureRate);
+    }
+  }
+  voice::SpeechStyle style;
+  style.rate_wpm = config_.voice.speech_rate_wpm;
+  speaker_ = std::make_unique<voice::Speaker>(std::move(sink), style, config_.voice.volume);
+  speaker_->set_on_idle([this] { inbox_.push({event(voice::Event::Kind::speech_done), nullptr}); });
+
+  // Audio in: the microphone, or the scripted WAV paced like one.
+  voice::RecognizerConfig rc;
+  rc.wake_phrase = config_.voice.wake_phrase;
+  rc.wake_threshold = config_.voice.wake_threshold;
+  rc.command_timeout_s = config_.voice.listen_timeout_s;
+  const std::string file = options_.audio_in;
+  const std::string device = config_.voice.capture_device;
+  voice::Listener::Opener open = [file, device]() -> std::unique_ptr<voice::AudioSource> {
+    return file.empty() ? voice::open_alsa_capture(device) : voice::open_file_capture(file, true);
+  };
+  listener_ = std::make_unique<voice::Listener>(
+      open, rc,
+      [this](const voice::Recognition& r) {
+        if (r.kind == voice::Recognition::Kind::wake) {
+          log::notice("voice: wake word (score %.1f)", r.score);
+          inbox_.push({event(voice::Event::Kind::wake), nullptr});
+        } else if (r.kind == voice::Recognition::Kind::command) {
+          log::notice("voice: command '%s' (score %.1f)", r.words.c_str(), r.score);
+          voice::Event e = event(voice::Event::Kind::command);
+          e.command = voice::parse_command(r.words);
+          e.spoken = true;
+          inbox_.push({e, nullptr});
+        }
+      },
+      [this](const voice::ListenerStatus& s) {
+        if (s.kind == voice::ListenerStatus::Kind::end) {
+          audio_in_ended_ = true;
+          log::info("audio in: end of %s", options_.audio_in.c_str());
+        } else if (s.kind == voice::ListenerStatus::Kind::fault) {
+          log::warn("audio in: %s (reconnecting)", s.detail.c_str());
+        } else {
+          log::notice("audio in: back (%s)", s.detail.c_str());
+        }
+      },
+      config_.sensor.reconnect_max_s);
+  if (!config_.voice.button_device.empty())
+    button_ = std::make_unique<voice::ButtonWatcher>(config_.voice.button_device, [this] {
+      voice::Event e = event(voice::Event::Kind::wake);
+      e.button = true;
+      inbox_.push({e, nullptr});
+    });
+}
+
+int Daemon::run() {
+  store_ = std::make_unique<ScanStore>(config_.daemon.state_dir + "/scans", config_.daemon.max_saved_scans,
+                                       uint64_t(config_.daemon.max_saved_scans_mb) << 20);
+  load_model();
+  tracking_beat_.beat();
+  perception_beat_.beat();
+  tracking_thread_ = std::jthread([this](std::stop_token s) { tracking_loop(s); });
+  perception_thread_ = std::jthread([this](std::stop_token s) { perception_loop(s); });
+  start_voice();
+  fs::create_directories(fs::path(config_.daemon.control_socket).parent_path());
+  control_ = std::make_unique<ControlServer>(config_.daemon.control_socket,
+                                             [this](const std::string& l) { return control(l); });
+  log::notice("hidad: ready (model: %s, state: %s, socket: %s)", model_description_.c_str(),
+              config_.daemon.state_dir.c_str(), config_.daemon.control_socket.c_str());
+  if (!model_)
+    speak("I cannot recognise objects: the model file is missing or damaged. Obstacle warnings still work.",
+          voice::Priority::normal, nullptr);
+  notify_ready();
+  notify_status("idle");
+
+  voice::State last_state = dialogue_.state();
+  while (!signals_.terminate) {
+    if (signals_.reload.exchange(false)) {
+      try {
+        load_config();
+        load_model();
+        log::notice("hidad: configuration reloaded");
+      } catch (const std::exception& e) {
+        log::error("hidad: reload failed, keeping the old configuration: %s", e.what());
+      }
+    }
+    const double wait = std::clamp(dialogue_.deadline() - now_s(), 0.0, 0.1);
+    if (auto item = inbox_.pop(std::chrono::milliseconds(int(wait * 1000) + 1))) handle(std::move(*item));
+    handle({event(voice::Event::Kind::tick), nullptr});
+    while (auto notice = notices_.try_pop()) speak(*notice, voice::Priority::urgent, nullptr);
+    state_ = dialogue_.state();
+    if (dialogue_.state() != last_state) {
+      log::notice("dialogue: %s -> %s", voice::state_name(last_state), voice::state_name(dialogue_.state()));
+      notify_status(voice::state_name(dialogue_.state()));
+      last_state = dialogue_.state();
+    }
+    feed_watchdog();
+    if (options_.exit_when_done && replay_finished()) {
+      log::notice("hidad: replay finished");
+      break;
+    }
+  }
+  notify_stopping();
+  log::notice("hidad: stopping");
+  control_.reset();
+  listener_.reset();
+  button_.reset();
+  inbox_.close();
+  perception_jobs_.close();
+  tracking_thread_.request_stop();
+  tracking_cv_.notify_all();
+  perception_thread_.request_stop();
+  tracking_thread_ = {};
+  perception_thread_ = {};
+  if (speaker_) speaker_->wait_idle(1500ms);
+  speaker_.reset();  // flushes speech.wav
+  if (transcript_) std::fclose(transcript_);
+  return 0;
+}
+
+bool Daemon::replay_finished() {
+  using voice::State;
+  const State s = dialogue_.state();
+  return audio_in_ended_ && (s == State::idle || s == State::ready) && !perception_busy_ &&
+         perception_jobs_.size() == 0 && speaker_->idle() && inbox_.size() == 0;
+}
+
+void Daemon::feed_watchdog() {
+  const double interval = watchdog_interval_s();
+  if (interval <= 0 || Clock::now() - last_watchdog_ < std::chrono::duration<double>(interval / 2)) return;
+  // A thread that stopped beating (stuck, or died) starves the watchdog and systemd restarts us.
+  // The perception worker may be busy for seconds on a big map; allow it more.
+  if (tracking_beat_.age_s() > 2.0 || perception_beat_.age_s() > 30.0) {
+    log::error("watchdog: a thread is stuck (tracking %.1f s, perception %.1f s)", tracking_beat_.age_s(),
+               perception_beat_.age_s());
+    return;
+  }
+  notify_watchdog();
+  last_watchdog_ = Clock::now();
+}
+
+void Daemon::handle(InboxItem item) {
+  std::string reply_text;
+  std::string* reply = item.reply ? &reply_text : nullptr;
+  for (const voice::Action& a : dialogue_.handle(item.event)) execute(a, reply);
+  if (item.reply) {
+    if (reply_text.empty()) reply_text = std::string("ok: ") + voice::state_name(dialogue_.state());
+    item.reply->set_value(reply_text);
+  }
+}
+
+void Daemon::speak(const std::string& text, voice::Priority priority, std::string* reply) {
+  if (text.empty()) return;
+  if (awaiting_first_word_) {
+    const double s = std::chrono::duration<double>(Clock::now() - *awaiting_first_word_).count();
+    log::notice("timing: scan end to first word %.2f s", s);
+    awaiting_first_word_.reset();
+  }
+  log::notice("say: %s", text.c_str());
+  if (transcript_) {
+    std::fprintf(transcript_, "%.2f %s\n", now_s(), text.c_str());
+    std::fflush(transcript_);
+  }
+  speaker_->say(text, priority);
+  if (reply) *reply += (reply->empty() ? "" : "\n") + text;
+}
+
+void Daemon::execute(const voice::Action& a, std::string* reply) {
+  using K = voice::Action::Kind;
+  switch (a.kind) {
+    case K::speak: speak(a.text, a.priority, reply); break;
+    case K::earcon: speaker_->play(a.earcon); break;
+    case K::stop_speech: speaker_->stop_all(); break;
+    case K::listen_for_command: listener_->listen_for_command(); break;
+    case K::listen_for_wake: listener_->listen_for_wake(); break;
+    case K::start_scan:
+    case K::stop_scan: {
+      std::lock_guard lock(tracking_mutex_);
+      scan_command_ = a.kind == K::start_scan ? ScanCommand::start
+                      : a.value > 0           ? ScanCommand::stop_keep
+                                              : ScanCommand::stop_discard;
+      if (scan_command_ == ScanCommand::stop_keep) awaiting_first_word_ = Clock::now();
+      tracking_cv_.notify_all();
+      break;
+    }
+    case K::run_query: {
+      std::shared_ptr<const Scene> scene;
+      TrackingSnapshot snap;
+      {
+        std::lock_guard lock(scene_mutex_);
+        scene = scene_;
+      }
+      {
+        std::lock_guard lock(tracking_mutex_);
+        snap = snapshot_;
+      }
+      voice::Event answer = event(voice::Event::Kind::answer);
+      if (!scene) {
+        answer.text = "No scan yet. Say start to scan.";
+      } else if (a.command.kind == voice::CommandKind::more) {
+        answer.text = speech_.more();
+      } else if (a.command.kind == voice::CommandKind::repeat) {
+        answer.text = speech_.repeat();
+      } else {
+        // Directions for where the wearer stands and looks now, not where the scan began.
+        const Eigen::Isometry3d floor_from_camera =
+            scene->segmentation.floor_from_map * snap.pose.world_from_sensor;
+        const guidance::WearerPose pose = guidance::wearer_pose_from_camera(floor_from_camera);
+        const auto wording = guidance::parse_wording(config_.guidance.wording);
+        if (a.command.kind == voice::CommandKind::find) {
+          if (!scene->recognised) {
+            answer.text = "I cannot recognise objects now. Say obstacles for what is around you.";
+          } else {
+            const auto found = guidance::find_object(scene->model, pose, kClasses[size_t(a.command.class_index)].name);
+            answer.text = speech_.say(guidance::describe(scene->model, found, wording));
+            log::info("find %s: %s", std::string(kClasses[size_t(a.command.class_index)].name).c_str(),
+                      guidance::to_json(scene->model, found).c_str());
+          }
+        } else {
+          const auto report = guidance::avoid_obstacles(scene->model, pose, config_.guidance.range_m);
+          answer.text = speech_.say(guidance::describe(scene->model, report, wording));
+        }
+      }
+      for (const voice::Action& b : dialogue_.handle(answer)) execute(b, reply);
+      break;
+    }
+    case K::set_range: {
+      std::lock_guard lock(shared_mutex_);
+      config_.guidance.range_m = std::clamp(a.value, 0.3, 10.0);
+      log::notice("guidance: range %.1f m", config_.guidance.range_m);
+      break;
+    }
+    case K::set_verbosity: {
+      std::lock_guard lock(shared_mutex_);
+      config_.guidance.verbosity = a.text;
+      speech_.set_verbosity(guidance::parse_verbosity(a.text));
+      break;
+    }
+    case K::change_volume: speaker_->set_volume(speaker_->volume() * a.value); break;
+  }
+}
+
+// --- tracking thread ---------------------------------------------------------------------------
+
+void Daemon::tracking_loop(std::stop_token stop) {
+  std::unique_ptr<sensor::SensorThread> sensor;
+  std::unique_ptr<tracking::Tracker> tracker;
+  bool scanning = false;
+  int coverage_count = 0;
+  bool was_lost = false;
+  DepthFrame frame;
+  std::vector<ImuSample> imu;
+  Eigen::Vector3d scan_origin = Eigen::Vector3d::Zero();
+  auto fps_window_start = Clock::now();
+  uint64_t fps_window_frames = 0;
+
+  Config config = shared_config();
+  auto open_sensor = [&] {
+    const std::string uri = config.sensor.source;
+    sensor::SensorThreadOptions so;
+    so.ring_capacity = size_t(config.sensor.ring_capacity);
+    so.width = config.sensor.width;
+    so.height = config.sensor.height;
+    so.stall_timeout = std::chrono::milliseconds(int(config.sensor.stall_timeout_s * 1000));
+    so.reconnect_max = std::chrono::milliseconds(int(config.sensor.reconnect_max_s * 1000));
+    const bool realtime = !options_.replay.empty();
+    sensor = std::make_unique<sensor::SensorThread>([uri, realtime] { return sensor::open_source(uri, realtime); }, so);
+    sensor->start();
+  };
+
+  while (!stop.stop_requested()) {
+    tracking_beat_.beat();
+    ScanCommand command;
+    {
+      std::unique_lock lock(tracking_mutex_);
+      if (!sensor) tracking_cv_.wait_for(lock, 100ms, [&] { return scan_command_ != ScanCommand::none || stop.stop_requested(); });
+      command = std::exchange(scan_command_, ScanCommand::none);
+    }
+    if (command == ScanCommand::start) {
+      config = shared_config();
+      // A replayed recording plays again from its start; a live camera keeps streaming.
+      if (!options_.replay.empty() || !sensor) {
+        sensor.reset();
+        open_sensor();
+      }
+      tracker = std::make_unique<tracking::Tracker>(tracking::TrackingConfig::from(config.tracking));
+      scanning = true;
+      coverage_count = 0;
+      log::notice("scan: started (source %s)", config.sensor.source.c_str());
+    } else if ((command == ScanCommand::stop_keep || command == ScanCommand::stop_discard) && scanning) {
+      scanning = false;
+      if (command == ScanCommand::stop_keep && tracker) {
+        const auto t0 = Clock::now();
+        tracker->close_loop();
+        MapJob job;
+        job.map = tracker->map();
+        job.gravity_aligned = tracker->gravity_aligned();
+        job.trajectory = tracker->trajectory();
+        job.scan_origin = job.trajectory.empty() ? Eigen::Vector3d::Zero()
+                                                 : Eigen::Vector3d(job.trajectory.front().world_from_sensor.translation());
+        job.scan_end = Clock::now();
+        log::notice("scan: done, %zu frames, %d keyframes, %d loop closures, map %zu points (%.0f ms to close)",
+                    job.trajectory.size(), tracker->keyframe_count(), tracker->loop_closures(), job.map.size(),
+                    std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+        scan_origin = job.scan_origin;
+        if (!perception_jobs_.push(std::move(job))) log::warn("perception: busy, scan dropped");
+      } else {
+        log::notice("scan: cancelled");
+      }
+    }
+    if (!sensor) continue;
+
+    while (auto ev = sensor->next_event(0ms)) {
+      if (ev->kind == sensor::SensorEvent::Kind::end) {
+        if (scanning) {
+          // The recording holds nothing more: the scan is as complete as it will get.
+          log::notice("scan: end of recording");
+          voice::Event e = event(voice::Event::Kind::coverage);
+          e.value = 1.0;
+          inbox_.push({e, nullptr});
+        }
+      } else if (ev->kind == sensor::SensorEvent::Kind::fault) {
+        log::error("camera: %s", ev->message.c_str());
+        notices_.push("Camera problem: " + ev->message + ". Reconnecting.");
+      } else {
+        log::notice("camera: back");
+        notices_.push("Camera is back.");
+      }
+    }
+
+    const sensor::ReadStatus st = sensor->ring().pop(frame, imu, 100ms);
+    if (st == sensor::ReadStatus::end) {
+      if (!scanning) {
+        sensor.reset();  // the recording is over and nothing is being scanned
+      } else {
+        // Drained: wait for main's stop (the coverage event above asked for it), not spin.
+        std::unique_lock lock(tracking_mutex_);
+        tracking_cv_.wait_for(lock, 100ms, [&] { return scan_command_ != ScanCommand::none; });
+      }
+      continue;
+    }
+    if (st != sensor::ReadStatus::frame || !tracker) continue;
+    const Pose pose = tracker->track(frame, imu);
+    imu.clear();
+    const tracking::Quality q = tracker->quality();
+    const tracking::Coverage cov = tracker->coverage();
+    ++fps_window_frames;
+    const double window_s = std::chrono::duration<double>(Clock::now() - fps_window_start).count();
+    {
+      std::lock_guard lock(tracking_mutex_);
+      snapshot_.active = true;
+      snapshot_.pose = pose;
+      snapshot_.quality = q;
+      snapshot_.coverage = cov;
+      ++snapshot_.frames;
+      snapshot_.dropped = sensor->ring().stats().dropped;
+      if (window_s >= 1.0) {
+        snapshot_.fps = double(fps_window_frames) / window_s;
+        fps_window_frames = 0;
+        fps_window_start = Clock::now();
+      }
+    }
+    if (q.lost != was_lost) {
+      if (q.lost) log::warn("tracking: lost (inliers %.0f %%)", 100.0 * q.inlier_share);
+      else log::notice("tracking: recovered");
+      was_lost = q.lost;
+    }
+    if (scanning && cov.count() != coverage_count) {
+      coverage_count = cov.count();
+      voice::Event e = event(voice::Event::Kind::coverage);
+      e.value = coverage_count / 12.0;
+      inbox_.push({e, nullptr});
+    }
+  }
+}
+
+// --- perception worker ---------------------------------------------------------------------------
+
+void Daemon::perception_loop(std::stop_token stop) {
+  while (!stop.stop_requested()) {
+    perception_beat_.beat();
+    auto job = perception_jobs_.pop(100ms);
+    if (!job) continue;
+    perception_busy_ = true;
+    voice::Event result = event(voice::Event::Kind::scan_result);
+    try {
+      auto scene = std::make_shared<Scene>();
+      const Config config = shared_config();
+      const auto model = this->model();
+      const Eigen::Vector3d down(0, 0, -1);
+      scene->segmentation = perception::segment(job->map, model.get(), config.perception,
+                                                job->gravity_aligned ? &down : nullptr);
+      scene->recognised = model != nullptr;
+      const auto& seg = scene->segmentation;
+      const auto t0 = Clock::now();
+      scene->model = guidance::build_scene(seg.cloud, seg.instances, seg.floor_from_map * job->scan_origin,
+                                           config.guidance);
+      const double scene_s = std::chrono::duration<double>(Clock::now() - t0).count();
+      log::notice("perception: PRE %.3f s, BB %.3f s, CL %.3f s, S&P %.3f s, scene %.3f s; %zu instances",
+                  seg.timing.pre_s, seg.timing.backbone_s, seg.timing.cluster_s, seg.timing.score_nms_s, scene_s,
+                  seg.instances.size());
+      for (const Instance& i : seg.instances)
+        log::info("perception: %s score %.2f, %zu points", std::string(kClasses[size_t(i.class_index)].name).c_str(),
+                  i.score, i.points.size());
+      if (scene->recognised)
+        result.text = seg.instances.empty() ? "Scan done. No objects recognised."
+                                            : "Scan done. I found " + class_list(seg.instances) + ".";
+      else
+        result.text = "Scan done. Say obstacles for what is around you.";
+      {
+        std::lock_guard lock(scene_mutex_);
+        scene_ = scene;
+      }
+      // Speak first, save after: the wearer should not wait for the disk.
+      inbox_.push({result, nullptr});
+      save_scan(*scene, *job, config);
+    } catch (const std::exception& e) {
+      log::error("perception: %s", e.what());
+      result.ok = false;
+      result.text = "Sorry, I could not process the scan.";
+      inbox_.push({result, nullptr});
+    }
+    perception_busy_ = false;
+  }
+}
+
+void Daemon::save_scan(Scene& scene, const MapJob& job, const Config& config) {
+  try {
+    const auto& seg = scene.segmentation;
+    const SavedScan saved = store_->save([&](const std::string& dir) {
+      write_ply(dir + "/cloud.ply", seg.cloud);
+      write_tum_trajectory(dir + "/trajectory.txt", job.trajectory);
+      const Eigen::Isometry3d floor_from_start =
+          seg.floor_from_map * (job.trajectory.empty() ? Eigen::Isometry3d::Identity()
+                                                       : job.trajectory.front().world_from_sensor);
+      const guidance::WearerPose start = guidance::wearer_pose_from_camera(floor_from_start);
+      const auto report = guidance::avoid_obstacles(scene.model, start, config.guidance.range_m);
+      guidance::write_top_view(dir + "/topview.png", scene.model, start, &report, nullptr);
+      nlohmann::json j;
+      j["instances"] = nlohmann::json::array();
+      for (const Instance& i : seg.instances)
+        j["instances"].push_back({{"class", kClasses[size_t(i.class_index)].name}, {"score", i.score},
+                                  {"points", i.points.size()}});
+      j["points"] = seg.cloud.size();
+      j["frames"] = job.trajectory.size();
+      j["timing_s"] = {{"pre", seg.timing.pre_s}, {"backbone", seg.timing.backbone_s},
+                       {"cluster", seg.timing.cluster_s}, {"score_nms", seg.timing.score_nms_s}};
+      j["recognised"] = scene.recognised;
+      j["obstacles"] = nlohmann::json::parse(guidance::to_json(scene.model, report));
+      write_text_file_atomically(dir + "/summary.json", j.dump(2) + "\n");
+    });
+    scene.saved_id = saved.id;
+    log::notice("scans: saved scan %d (%llu bytes) in %s", saved.id, (unsigned long long)saved.bytes, saved.dir.c_str());
+  } catch (const std::exception& e) {
+    log::error("scans: %s", e.what());
+  }
+}
+
+// --- control socket ------------------------------------------------------------------------------
+
+std::string Daemon::status_text() {
+  TrackingSnapshot s;
+  {
+    std::lock_guard lock(tracking_mutex_);
+    s = snapshot_;
+  }
+  std::shared_ptr<const Scene> scene;
+  {
+    std::lock_guard lock(scene_mutex_);
+    scene = scene_;
+  }
+  nlohmann::json j;
+  j["state"] = voice::state_name(state_.load());
+  j["frames"] = s.frames;
+  j["fps"] = s.fps;
+  j["dropped_frames"] = s.dropped;
+  j["tracking"] = {{"lost", s.quality.lost}, {"inlier_share", s.quality.inlier_share},
+                   {"residual_m", s.quality.residual_m}, {"coverage_sectors", s.coverage.count()}};
+  {
+    std::lock_guard lock(shared_mutex_);
+    j["model"] = model_description_;
+  }
+  if (scene) {
+    j["last_scene"] = {{"instances", scene->segmentation.instances.size()},
+                       {"objects", class_list(scene->segmentation.instances)},
+                       {"saved_scan", scene->saved_id}};
+  }
+  return j.dump() + "\n";
+}
+
+std::string Daemon::control(const std::string& line) {
+  std::string cmd = line;
+  const auto space = cmd.find(' ');
+  const std::string verb = cmd.substr(0, space);
+  const std::string rest = space == std::string::npos ? "" : cmd.substr(space + 1);
+  if (verb == "status") return status_text();
+  if (verb == "scans") {
+    std::string out;
+    for (const SavedScan& s : store_->list()) out += strprintf("%d %s %llu\n", s.id, s.dir.c_str(), (unsigned long long)s.bytes);
+    return out.empty() ? "no saved scans\n" : out;
+  }
+  if (verb == "export") {
+    int id = 0;
+    if (std::sscanf(rest.c_str(), "%d", &id) != 1) return "error: usage: export N\n";
+    const auto s = store_->find(id);
+    if (!s) return strprintf("error: no saved scan %d\n", id);
+    std::string out;
+    for (const auto& e : fs::directory_iterator(s->dir)) out += e.path().string() + "\n";
+    return out;
+  }
+  // Everything else is a command for the dialogue, exactly as if it had been spoken.
+  // "set verbosity brief" is the typed twin of saying "brief".
+  std::string words = verb == "say" ? rest : line;
+  if (verb == "set" && rest.rfind("verbosity ", 0) == 0) words = rest.substr(10);
+  voice::Event e = event(voice::Event::Kind::command);
+  e.command = voice::parse_command(words);
+  if (e.command.kind == voice::CommandKind::unknown)
+    return "error: unknown command '" + line + "' (try: status, scans, export N, say help)\n";
+  auto reply = std::make_shared<std::promise<std::string>>();
+  auto answer = reply->get_future();
+  if (!inbox_.push({e, reply})) return "error: the daemon is busy\n";
+  if (answer.wait_for(10s) != std::future_status::ready) return "error: no answer within 10 s\n";
+  return answer.get() + "\n";
+}
+
+}  // namespace
+
+int run_daemon(const DaemonOptions& options, DaemonSignals& signals) {
+  Daemon d(options, signals);
+  return d.run();
+}
+
+}  // namespace hida::daemon

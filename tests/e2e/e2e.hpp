@@ -1,0 +1,88 @@
+// Shared fixtures of the end-to-end tests: the bundled simulated recording and spoken script,
+// made once per build tree, and helpers to run the binaries.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <sys/wait.h>
+#include <vector>
+
+#include "hida/core/config.hpp"
+
+namespace e2e {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  int code = -1;
+  std::string output;  // stdout + stderr
+};
+
+inline Result run(const std::string& command) {
+  Result r;
+  std::FILE* p = popen((command + " 2>&1").c_str(), "r");
+  char buf[4096];
+  while (std::fgets(buf, sizeof buf, p)) r.output += buf;
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+inline std::string tmp(const std::string& name) {
+  fs::create_directories(HIDA_TEST_TMP);
+  return std::string(HIDA_TEST_TMP) + "/" + name;
+}
+
+// The default wear cycle's inputs: seed-5 living-room doorway spin and the spoken script (as in README).
+inline const std::string& recording() {
+  static const std::string dir = [] {
+    const std::string d = tmp("seed5");
+    if (!fs::exists(d + "/objects.json")) {
+      const Result r = run(std::string(HIDA_EXE) + " sim --seed 5 --out " + d);
+      if (r.code != 0) ADD_FAILURE() << r.output;
+    }
+    return d;
+  }();
+  return dir;
+}
+
+inline const std::string& spoken_script() {
+  static const std::string wav = [] {
+    const std::string w = tmp("script.wav");
+    if (!fs::exists(w)) {
+      const Result r = run("bash " HIDA_SOURCE_DIR "/scripts/make_spoken_script.sh " + w + " '" +
+                           hida::Config{}.voice.wake_phrase + "'");
+      if (r.code != 0) ADD_FAILURE() << r.output;
+    }
+    return w;
+  }();
+  return wav;
+}
+
+struct Utterance {
+  double t = 0;
+  std::string text;
+};
+
+inline std::vector<Utterance> read_transcript(const std::string& path) {
+  std::vector<Utterance> out;
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) {
+    std::istringstream ss(line);
+    Utterance u;
+    ss >> u.t;
+    std::getline(ss >> std::ws, u.text);
+    out.push_back(u);
+  }
+  return out;
+}
+
+inline bool contains(const std::string& s, const std::string& what) { return s.find(what) != std::string::npos; }
+
+}  // namespace e2e

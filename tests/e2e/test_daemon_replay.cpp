@@ -1,0 +1,132 @@
+// The README's main job as a test: hidad replays the bundled simulated doorway spin with the
+// bundled spoken script (wake, "start", spin, "find a chair", "obstacles") and must scan, answer
+// and save the scan, writing what it says as speech.wav and transcript.txt.
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "e2e.hpp"
+#include "hida/core/pose.hpp"
+#include "hida/guidance/guidance.hpp"
+
+using namespace e2e;
+
+namespace {
+
+struct Cycle {
+  Result result;
+  std::string dir;
+  std::vector<Utterance> transcript;
+};
+
+std::string write_config(const std::string& path, const std::string& model) {
+  std::ofstream(path) << "perception:\n  model: " << model << "\ndaemon:\n  log_level: info\n";
+  return path;
+}
+
+const Cycle& default_cycle() {
+  static const Cycle c = [] {
+    Cycle c;
+    c.dir = tmp("cycle");
+    fs::remove_all(c.dir);
+    fs::create_directories(c.dir);
+    const std::string config =
+        write_config(c.dir + "/hida.yaml", HIDA_SOURCE_DIR "/models/hida-ddunet-s.safetensors");
+    c.result = run("timeout 300 " HIDAD_EXE " --config " + config + " --replay " + recording() +
+                   " --audio-in " + spoken_script() + " --audio-out " + c.dir + "/out --state-dir " + c.dir +
+                   "/state --socket " + c.dir + "/control.sock --exit-when-done");
+    c.transcript = read_transcript(c.dir + "/out/transcript.txt");
+    return c;
+  }();
+  return c;
+}
+
+// The first utterance after `after` that contains `what`, or null.
+const Utterance* said(const std::vector<Utterance>& t, const std::string& what, double after = -1) {
+  for (const Utterance& u : t)
+    if (u.t > after && contains(u.text, what)) return &u;
+  return nullptr;
+}
+
+std::string transcript_text(const std::vector<Utterance>& t) {
+  std::string s;
+  for (const Utterance& u : t) s += std::to_string(u.t) + " " + u.text + "\n";
+  return s;
+}
+
+}  // namespace
+
+TEST(DaemonReplay, RunsTheWholeWearCycle) {
+  const Cycle& c = default_cycle();
+  ASSERT_EQ(c.result.code, 0) << c.result.output;
+  const std::string log = c.result.output;
+  for (const char* line : {"dialogue: idle -> listening", "scan: started", "scan: done", "perception: PRE",
+                           "scans: saved scan 1", "hidad: replay finished"})
+    EXPECT_TRUE(contains(log, line)) << "log lacks '" << line << "'\n" << log;
+
+  const Utterance* done = said(c.transcript, "Scan done");
+  ASSERT_TRUE(done) << transcript_text(c.transcript);
+  // After the result: the answer to "find a chair" and to "obstacles", in that order.
+  const Utterance* find = said(c.transcript, "hair", done->t);
+  ASSERT_TRUE(find) << transcript_text(c.transcript);
+  bool answered_obstacles = false;
+  for (const Utterance& u : c.transcript)
+    answered_obstacles |= u.t > find->t && (contains(u.text, "ree") || contains(u.text, "locked") ||
+                                            contains(u.text, "nscanned") || contains(u.text, "bstacle"));
+  EXPECT_TRUE(answered_obstacles) << transcript_text(c.transcript);
+
+  // What it said is audible, and the scan is saved whole.
+  EXPECT_GT(fs::file_size(c.dir + "/out/speech.wav"), 16000u * 2 * 2);
+  for (const char* f : {"cloud.ply", "topview.png", "summary.json", "trajectory.txt"})
+    EXPECT_TRUE(fs::exists(c.dir + "/state/scans/1/" + f)) << f;
+  const auto summary = nlohmann::json::parse(std::ifstream(c.dir + "/state/scans/1/summary.json"));
+  EXPECT_GT(summary["points"].get<int>(), 10000);
+  EXPECT_GT(summary["frames"].get<int>(), 300);
+}
+
+TEST(DaemonReplay, FindsTheChairTheSimulatorPlacedInTheRightDirection) {
+  const Cycle& c = default_cycle();
+  ASSERT_EQ(c.result.code, 0);
+  const Utterance* done = said(c.transcript, "Scan done");
+  ASSERT_TRUE(done);
+  const Utterance* find = said(c.transcript, "hair", done->t);
+  ASSERT_TRUE(find);
+  ASSERT_FALSE(contains(find->text, "No chair")) << find->text;
+
+  // Ground truth: the wearer at the end of the spin, and the nearest chair the simulator placed.
+  const auto gt = hida::read_tum_trajectory(recording() + "/groundtruth.txt");
+  const hida::guidance::WearerPose wearer = hida::guidance::wearer_pose_from_camera(gt.back().world_from_sensor);
+  const auto objects = nlohmann::json::parse(std::ifstream(recording() + "/objects.json"));
+  double best = 1e9;
+  int best_sector = -1;
+  for (const auto& o : objects["objects"]) {
+    if (o["class"] != "chair") continue;
+    // Nearest point of the chair's footprint (oriented box) to the wearer.
+    const double cx = o["center"][0], cy = o["center"][1], hx = o["half_extents"][0], hy = o["half_extents"][1];
+    const double yaw = o["yaw"];
+    const double dx = wearer.x - cx, dy = wearer.y - cy;
+    const double lx = std::cos(yaw) * dx + std::sin(yaw) * dy, ly = -std::sin(yaw) * dx + std::cos(yaw) * dy;
+    const double nx = std::clamp(lx, -hx, hx), ny = std::clamp(ly, -hy, hy);
+    const double px = cx + std::cos(yaw) * nx - std::sin(yaw) * ny, py = cy + std::sin(yaw) * nx + std::cos(yaw) * ny;
+    const double d = std::hypot(px - wearer.x, py - wearer.y);
+    if (d < best) {
+      best = d;
+      const double bearing = std::atan2(py - wearer.y, px - wearer.x) - wearer.yaw;
+      best_sector = hida::guidance::sector_of_bearing(std::atan2(std::sin(bearing), std::cos(bearing)));
+    }
+  }
+  ASSERT_GE(best_sector, 0) << "the simulator placed no chair in room 1";
+  bool direction_ok = false;
+  for (int k : {-1, 0, 1})
+    direction_ok |= contains(find->text, hida::guidance::direction_words((best_sector + k + 12) % 12,
+                                                                        hida::guidance::Wording::clock));
+  EXPECT_TRUE(direction_ok) << "said '" << find->text << "', nearest chair at sector " << best_sector << ", "
+                            << best << " m";
+  // Distance: the first "N.N" figure in the answer.
+  double metres = -1;
+  for (size_t i = 0; i + 2 < find->text.size(); ++i)
+    if (std::isdigit(static_cast<unsigned char>(find->text[i])) && find->text[i + 1] == '.') {
+      metres = std::atof(find->text.c_str() + i);
+      break;
+    }
+  EXPECT_NEAR(metres, best, 0.5) << find->text;
+}
