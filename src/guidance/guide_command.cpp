@@ -83,4 +83,6 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
+// A namespace-scope const has internal linkage: the extern declaration exports it.
+extern const hida::cli::Command hida_command_guide;
 const hida::cli::Command hida_command_guide = {"guide", "what guidance says at a pose in a labelled scan", &run};

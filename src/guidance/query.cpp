@@ -18,7 +18,7 @@ constexpr double kBinRad = 2 * kPi / kBins;
 constexpr int kRaysPerSector = 10;      // scan-coverage rays
 constexpr double kNearBlindM = 0.5;     // a belt camera never sees the floor at its feet
 constexpr double kCoverageReachM = 3.0; // how far out "unscanned" is judged (at least)
-constexpr double kGapMarginRad = 10 * kPi / 180;  // keep off a gap's edges by up to this
+constexpr double kGapMarginRad = 5 * kPi / 180;  // keep off a gap's edges by up to this
 constexpr int kMinGapBins = 3;          // narrower free slivers are discretisation noise
 constexpr int kBridge = 2;              // cells: gaps this small do not split an obstacle
 
@@ -155,15 +155,17 @@ void sort_nearest_first(std::vector<Obstacle>& obstacles) {
             [](const Obstacle& a, const Obstacle& b) { return a.distance_m < b.distance_m; });
 }
 
-// Where to walk inside a free gap [a, a + width] (bearings, unwrapped): straight ahead if the gap
-// holds it with margin, else the point nearest ahead that keeps the margin.
+// Where to walk inside a free gap [a, a + width] (bearings, unwrapped). The wearer will walk
+// the centre of the sector we name, so prefer a sector centre inside the gap (with a margin),
+// the one nearest straight ahead; a gap too narrow to hold one is named by its middle.
 double pick_in_gap(double a, double width) {
   const double m = std::min(kGapMarginRad, width / 2);
-  const double lo = a + m, hi = a + width - m;
-  double best = lo, best_cost = std::abs(wrap_angle(lo));
-  for (double ahead : {-2 * kPi, 0.0, 2 * kPi})
-    if (ahead >= lo && ahead <= hi) return 0.0;
-  if (std::abs(wrap_angle(hi)) < best_cost) best = hi;
+  double best = a + width / 2, best_cost = std::numeric_limits<double>::max();
+  for (int s = -2 * kSectors; s <= 2 * kSectors; ++s) {  // sector centres over two turns
+    const double c = s * kSectorRad;
+    if (c >= a + m && c <= a + width - m && std::abs(wrap_angle(c)) < best_cost)
+      best = c, best_cost = std::abs(wrap_angle(c));
+  }
   return wrap_angle(best);
 }
 
@@ -217,7 +219,8 @@ bool segment_clear(const OccupancyGrid& g, const std::vector<uint8_t>& inflated,
 }
 
 // The body-wide corridor of a straight walk a -> b: points ahead of the wearer (not beside or
-// behind), up to b, within `half_width` of the line.
+// behind), up to a cell past b (a table top over the chair it ends at is in the way), within
+// `half_width` of the line.
 bool in_corridor(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
                  double half_width) {
   const Eigen::Vector2d ab = b - a;
@@ -225,7 +228,7 @@ bool in_corridor(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const Eigen
   if (len <= 0) return false;
   const Eigen::Vector2d u = ab / len, ap = p - a;
   const double along = ap.dot(u);
-  return along > 0 && along <= len && std::abs(u.x() * ap.y() - u.y() * ap.x()) <= half_width;
+  return along > 0 && along <= len + kCellM && std::abs(u.x() * ap.y() - u.y() * ap.x()) <= half_width;
 }
 
 }  // namespace

@@ -16,6 +16,29 @@ namespace {
 // far from the scan origin (the L515 sees 9 m).
 constexpr double kMaxReachM = 20.0;
 constexpr double kMarginM = 0.5;  // free border so paths can pass the outermost objects
+// Andrew's monotone chain; `pts` are distinct.
+std::vector<Eigen::Vector2f> convex_hull(std::vector<Eigen::Vector2f> pts) {
+  if (pts.size() < 3) return pts;
+  std::sort(pts.begin(), pts.end(), [](const Eigen::Vector2f& a, const Eigen::Vector2f& b) {
+    return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
+  });
+  auto cross = [](const Eigen::Vector2f& o, const Eigen::Vector2f& a, const Eigen::Vector2f& b) {
+    return (a.x() - o.x()) * (b.y() - o.y()) - (a.y() - o.y()) * (b.x() - o.x());
+  };
+  std::vector<Eigen::Vector2f> hull(2 * pts.size());
+  size_t k = 0;
+  for (size_t i = 0; i < pts.size(); ++i) {  // lower chain
+    while (k >= 2 && cross(hull[k - 2], hull[k - 1], pts[i]) <= 0) --k;
+    hull[k++] = pts[i];
+  }
+  for (size_t i = pts.size() - 1, lower = k + 1; i-- > 0;) {  // upper chain
+    while (k >= lower && cross(hull[k - 2], hull[k - 1], pts[i]) <= 0) --k;
+    hull[k++] = pts[i];
+  }
+  hull.resize(k - 1);
+  return hull;
+}
+
 }  // namespace
 
 WearerPose wearer_pose_from_camera(const Eigen::Isometry3d& floor_from_camera) {
@@ -63,15 +86,20 @@ SceneModel build_scene(const PointCloud& cloud, const std::vector<Instance>& ins
       owner[i] = static_cast<int32_t>(k);
     }
 
-  // Grid bounds: the cloud's extent, clipped to kMaxReachM around the scan origin.
-  Eigen::Vector2d lo(scan_origin.x(), scan_origin.y()), hi = lo;
-  const Eigen::Vector2d reach_lo = lo.array() - kMaxReachM, reach_hi = lo.array() + kMaxReachM;
+  // Grid bounds: the cloud's extent, clipped to kMaxReachM around the scan origin. (Plain
+  // float min/max with no branch but the finiteness test, so the loop vectorises.)
+  float lox = static_cast<float>(scan_origin.x()), hix = lox;
+  float loy = static_cast<float>(scan_origin.y()), hiy = loy;
   for (const Eigen::Vector3f& p : cloud.xyz) {
-    if (!p.allFinite()) continue;
-    const Eigen::Vector2d q = p.head<2>().cast<double>().cwiseMax(reach_lo).cwiseMin(reach_hi);
-    lo = lo.cwiseMin(q);
-    hi = hi.cwiseMax(q);
+    const bool finite = std::abs(p.x()) < 1e30f && std::abs(p.y()) < 1e30f && std::abs(p.z()) < 1e30f;
+    lox = std::min(lox, finite ? p.x() : lox);
+    hix = std::max(hix, finite ? p.x() : hix);
+    loy = std::min(loy, finite ? p.y() : loy);
+    hiy = std::max(hiy, finite ? p.y() : hiy);
   }
+  const Eigen::Vector2d origin_xy(scan_origin.x(), scan_origin.y());
+  const Eigen::Vector2d lo = Eigen::Vector2d(lox, loy).cwiseMax((origin_xy.array() - kMaxReachM).matrix());
+  const Eigen::Vector2d hi = Eigen::Vector2d(hix, hiy).cwiseMin((origin_xy.array() + kMaxReachM).matrix());
   OccupancyGrid& grid = scene.grid;
   grid.origin = lo.array() - kMarginM;
   grid.width = static_cast<int>(std::ceil((hi.x() - lo.x() + 2 * kMarginM) / kCellM)) + 1;
@@ -94,19 +122,20 @@ SceneModel build_scene(const PointCloud& cloud, const std::vector<Instance>& ins
       scene.objects[k].instance_id = cloud.instance[instances[k].points.front()];
   }
   // Last instance that touched each cell: drops the repeats of spatially ordered points cheaply;
-  // the few left when instances interleave in a cell are removed by the sort below.
+  // the few left when instances interleave in a cell are removed below.
   std::vector<int32_t> last_owner(cells, -1);
 
   const float ankle = static_cast<float>(config.ankle_height_m);
   const float head = static_cast<float>(config.head_height_m);
   const bool labelled = !cloud.semantic.empty();
-  const double inv = 1.0 / kCellM;
+  const float inv = static_cast<float>(1.0 / kCellM);
+  const float ox = static_cast<float>(grid.origin.x()), oy = static_cast<float>(grid.origin.y());
   for (size_t i = 0; i < n; ++i) {
     const Eigen::Vector3f& p = cloud.xyz[i];
-    if (!p.allFinite()) continue;
-    const int cx = static_cast<int>(std::floor((p.x() - grid.origin.x()) * inv));
-    const int cy = static_cast<int>(std::floor((p.y() - grid.origin.y()) * inv));
-    if (!grid.contains(cx, cy)) continue;
+    // Cell coordinates; NaN fails both tests, points beyond the reach fall outside.
+    const float fx = (p.x() - ox) * inv, fy = (p.y() - oy) * inv;
+    if (!(fx >= 0 && fy >= 0 && fx < grid.width && fy < grid.height) || !std::isfinite(p.z())) continue;
+    const int cx = static_cast<int>(fx), cy = static_cast<int>(fy);
     const int32_t c = grid.index(cx, cy);
     const int32_t k = owner[i];
     if (p.z() <= head) {
@@ -133,14 +162,17 @@ SceneModel build_scene(const PointCloud& cloud, const std::vector<Instance>& ins
     }
   }
 
+  // Instance by instance, the stamp now removes every repeat exactly (no sort needed).
+  std::fill(last_owner.begin(), last_owner.end(), -1);
   for (size_t k = 0; k < instances.size(); ++k) {
     SceneObject& o = scene.objects[k];
-    std::vector<int32_t>& fc = footprint_cells[k];
-    std::sort(fc.begin(), fc.end());
-    fc.erase(std::unique(fc.begin(), fc.end()), fc.end());
-    o.footprint.reserve(fc.size());
-    for (int32_t c : fc)
+    o.footprint.reserve(footprint_cells[k].size());
+    for (int32_t c : footprint_cells[k]) {
+      if (last_owner[c] == static_cast<int32_t>(k)) continue;
+      last_owner[c] = static_cast<int32_t>(k);
       o.footprint.push_back(grid.center_of(c % grid.width, c / grid.width).cast<float>());
+    }
+    o.hull = convex_hull(o.footprint);
     if (count[k] > 0) {
       o.centroid = (centroid_sum[k].head<2>() / static_cast<double>(count[k])).cast<float>();
     } else {
@@ -156,12 +188,17 @@ ObjectView view_object(const SceneModel& scene, const WearerPose& pose, int obje
   ObjectView v;
   v.object = object;
   if (o.footprint.empty()) return v;
+  // The nearest point needs every cell (footprints are not convex); extremes and the angular
+  // span only the hull's vertices.
   double best = std::numeric_limits<double>::max();
-  Eigen::Vector2d lo(best, best), hi(-best, -best);
   for (const Eigen::Vector2f& f : o.footprint) {
     const Eigen::Vector2d q = frame.to_wearer(f.cast<double>());
     const double d = q.squaredNorm();
     if (d < best) best = d, v.nearest = q;
+  }
+  Eigen::Vector2d lo(1e300, 1e300), hi(-1e300, -1e300);
+  for (const Eigen::Vector2f& f : o.hull) {
+    const Eigen::Vector2d q = frame.to_wearer(f.cast<double>());
     if (q.x() < lo.x()) lo.x() = q.x(), v.extremes[0] = q;
     if (q.x() > hi.x()) hi.x() = q.x(), v.extremes[1] = q;
     if (q.y() < lo.y()) lo.y() = q.y(), v.extremes[2] = q;
@@ -174,10 +211,17 @@ ObjectView view_object(const SceneModel& scene, const WearerPose& pose, int obje
     v.span_first = 0, v.span_last = kSectors - 1;
     return v;
   }
-  // Angular extent about the nearest point's bearing (footprints seen from outside span less
-  // than a half turn, so offsets from that bearing never wrap).
+  // Angular extent about the nearest point's bearing. Seen from outside its hull an object spans
+  // less than a half turn, so offsets from that bearing never wrap and the hull's vertices hold
+  // the extremes; from inside the hull (the crook of an L-shaped sofa) every cell must be asked.
+  const Eigen::Vector2f at(static_cast<float>(pose.x), static_cast<float>(pose.y));
+  bool inside_hull = o.hull.size() >= 3;
+  for (size_t i = 0; inside_hull && i < o.hull.size(); ++i) {
+    const Eigen::Vector2f a = o.hull[i], b = o.hull[(i + 1) % o.hull.size()];
+    inside_hull = (b.x() - a.x()) * (at.y() - a.y()) - (b.y() - a.y()) * (at.x() - a.x()) >= 0;
+  }
   double left = 0, right = 0;
-  for (const Eigen::Vector2f& f : o.footprint) {
+  for (const Eigen::Vector2f& f : inside_hull ? o.footprint : o.hull) {
     const Eigen::Vector2d q = frame.to_wearer(f.cast<double>());
     const double off = wrap_angle(std::atan2(q.y(), q.x()) - centre);
     left = std::max(left, off);

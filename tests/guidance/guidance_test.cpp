@@ -221,9 +221,12 @@ TEST(Obstacles, ChairAheadSendsTheWearerAroundIt) {
   EXPECT_TRUE(rep.blocked[0]);
   ASSERT_FALSE(rep.free.empty());
   // The chair's front face is 0.75 m away, 0.25 m either side: it blocks
-  // atan(0.25 / 0.75) + asin(0.325 / 0.79) = 42.7 degrees each side; plus the 10 degree margin.
-  EXPECT_NEAR(std::abs(rep.free[0].bearing_rad), 52.7 * kDeg, 3 * kDeg);
+  // atan(0.25 / 0.75) + asin(0.325 / 0.79) = 42.7 degrees each side. The nearest sector centre
+  // clear of that is two (or ten) o'clock, 60 degrees: the wearer walks what is named.
+  EXPECT_NEAR(std::abs(rep.free[0].bearing_rad), 60 * kDeg, 1e-9);
   EXPECT_TRUE(rep.free[0].sector == 2 || rep.free[0].sector == 10);
+  EXPECT_FALSE(rep.blocked[1]);  // 42.7 .. 45 degrees of one o'clock are passable
+  EXPECT_FALSE(rep.blocked[11]);
   ASSERT_EQ(rep.obstacles.size(), 1u);
   EXPECT_EQ(rep.obstacles[0].class_index, cls("chair"));
   EXPECT_EQ(rep.obstacles[0].sector, 0);
@@ -264,7 +267,8 @@ TEST(Obstacles, UnrecognisedGeometryAndWallsAreObstaclesToo) {
   EXPECT_TRUE(rep.blocked[0]);
   const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
   bool named_obstacle = false;
-  for (const Sentence& s : said) named_obstacle |= s.brief.rfind("Obstacle, 0.9 metres", 0) == 0;
+  for (const Sentence& s : said)
+    named_obstacle |= s.brief == "Obstacle, " + metres_words(rep.obstacles[1].distance_m) + ", twelve o'clock.";
   EXPECT_TRUE(named_obstacle);
   expect_brief_fits(said);
 }

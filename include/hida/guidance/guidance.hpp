@@ -63,6 +63,8 @@ struct SceneObject {
   float score = 0;
   int instance_id = 0;    // the cloud's per-point instance id where it has one, else index + 1
   std::vector<Eigen::Vector2f> footprint;  // floor-frame centres of the cells its points cover
+  std::vector<Eigen::Vector2f> hull;       // their convex hull, counter-clockwise: extreme
+                                           // points and angular spans lie on it
   Eigen::Vector2f centroid = Eigen::Vector2f::Zero();
   float min_z = 0, max_z = 0;
   bool in_band = false;   // has points between ankle and head height (something to walk into)
