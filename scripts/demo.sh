@@ -1,36 +1,37 @@
 #!/usr/bin/env bash
-# The main job on the bundled default: simulate a 20 s doorway spin in a furnished room
-# (seed 1), then run each pipeline stage the build has on it and print what it produced.
+# The main job on the bundled default: the whole wear cycle, replayed. A simulated L515 doorway
+# spin in a furnished living room (seed 5, deterministic) and a spoken script (wake word,
+# "start", the spin, "find a chair", "obstacles") go through hidad exactly as a camera and a
+# microphone would; what HIDA says is written as speech.wav and transcript.txt.
 # Usage: scripts/demo.sh BUILD_DIR OUT_DIR
 set -euo pipefail
 build=$1
 out=$2
 hida="$build/src/apps/hida"
-have() { "$hida" --help | grep -q "^  $1 "; }
+hidad="$build/src/apps/hidad/hidad"
 mkdir -p "$out"
 
-echo "== hida sim: a furnished room, a 20 s doorway spin (seed 1) -> $out/scan"
-"$hida" sim --seed 1 --out "$out/scan"
-if have replay; then
-  echo "== hida replay: what the recording holds"
-  "$hida" replay "$out/scan"
+if [ ! -f "$out/recording/objects.json" ]; then
+  echo "== hida sim: a furnished room and a 20 s doorway spin (seed 5) -> $out/recording"
+  "$hida" sim --seed 5 --out "$out/recording"
 fi
-map="$out/scan/scan.ply"
-if have track; then
-  echo "== hida track: in-house odometry + mapping"
-  "$hida" track "$out/scan" --out "$out/trajectory.txt" --map "$out/map.ply"
-  map="$out/map.ply"
-fi
-scene="$out/scan/scan.ply"
-if have segment && [ -f models/hida-ddunet-s.safetensors ]; then
-  echo "== hida segment: instances from the map"
-  "$hida" segment "$map" --model models/hida-ddunet-s.safetensors --out "$out/segment" --timing
-  scene="$out/segment/$(basename "${map%.ply}")_labelled.ply"
-  [ -f "$scene" ] || scene="$out/scan/scan.ply"
-fi
-if have guide; then
-  echo "== hida guide: what the wearer would hear (ground-truth labels where no model ran)"
-  "$hida" guide "$scene" --pose 0,0,0 --ask "obstacles" --png "$out/topview.png"
-  "$hida" guide "$scene" --pose 0,0,0 --ask "find a chair"
-fi
-echo "== outputs in $out"
+echo "== the recording:"
+"$hida" replay "$out/recording" | sed 's/^/   /'
+bash scripts/make_spoken_script.sh "$out/script.wav" "$(sed -n 's/^  wake_phrase: *\([^ #]*\).*/\1/p' config/hida.yaml)"
+
+cat > "$out/hida.yaml" <<YAML
+perception:
+  model: $PWD/models/hida-ddunet-s.safetensors
+daemon:
+  log_level: info
+YAML
+rm -rf "$out/state" "$out/speech"
+echo "== hidad: replaying the wear cycle (about 50 s, in real time)"
+"$hidad" --config "$out/hida.yaml" --replay "$out/recording" --audio-in "$out/script.wav" \
+  --audio-out "$out/speech" --state-dir "$out/state" --socket "$out/control.sock" --exit-when-done \
+  2> "$out/hidad.log"
+grep -E 'scan: |perception: PRE|timing:|voice: (wake|command)' "$out/hidad.log" | sed 's/^/   /'
+echo "== what HIDA said (seconds since start, words): $out/speech/transcript.txt, speech.wav"
+sed 's/^/   /' "$out/speech/transcript.txt"
+echo "== the saved scan: labelled cloud, top view, summary, trajectory"
+ls -l "$out"/state/scans/*/ | sed 's/^/   /'

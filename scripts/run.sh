@@ -6,5 +6,5 @@ cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 build=${HIDA_BUILD_DIR:-build}
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
-cmake --build "$build" -j"$(nproc)" --target hida
+cmake --build "$build" -j"$(nproc)" --target hida hidad hidactl
 exec bash scripts/demo.sh "$build" "${1:-out/demo}"
