@@ -60,6 +60,7 @@ class Daemon {
     }
     return -1;
   }
+  void signal(int sig) const { ::kill(pid_, sig); }
   std::string log() const {
     std::ifstream in(dir_ + "/log.txt");
     return std::string(std::istreambuf_iterator<char>(in), {});
@@ -165,5 +166,25 @@ TEST(DaemonFaults, ACameraUnpluggedMidScanIsSpokenAndRecovered) {
   fs::rename(rec + "/depth-unplugged", rec + "/depth");
   EXPECT_TRUE(eventually([&] { return transcript_has(d.transcript(), "Camera is back"); }, 10s)) << d.log();
   EXPECT_TRUE(d.answers());
+  EXPECT_EQ(d.terminate(2s), 0) << d.log();
+}
+
+TEST(DaemonFaults, SighupReloadsTheConfigAndABadOneIsRefused) {
+  const std::string dir = tmp("sighup");
+  fs::remove_all(dir);
+  const std::string config = config_file(dir, "voice:\n  capture_device: null\ndaemon:\n  log_level: info\n");
+  Daemon d(dir, "--config " + config + " --audio-out " + dir + "/out");
+  ASSERT_TRUE(d.answers()) << d.log();
+  std::ofstream(config) << "voice:\n  capture_device: null\ndaemon:\n  log_level: info\nguidance:\n  range_m: 3.5\n";
+  d.signal(SIGHUP);
+  EXPECT_TRUE(eventually([&] { return contains(d.log(), "configuration reloaded"); }, 5s)) << d.log();
+  std::ofstream(config) << "guidance:\n  range_m: lots\n";
+  d.signal(SIGHUP);
+  EXPECT_TRUE(eventually([&] { return contains(d.log(), "reload failed, keeping the old configuration"); }, 5s))
+      << d.log();
+  EXPECT_TRUE(contains(d.log(), "guidance.range_m")) << d.log();
+  // Typed settings enter like spoken ones.
+  d.ask("set range 3 meters");
+  EXPECT_TRUE(eventually([&] { return contains(d.log(), "guidance: range 3.0 m"); }, 5s)) << d.log();
   EXPECT_EQ(d.terminate(2s), 0) << d.log();
 }
