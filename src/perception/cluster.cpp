@@ -55,7 +55,7 @@ std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f
       total += b.start[id + 1] - b.start[id];
     }
     auto within = [&](uint32_t j) { return (cp[j] - p).squaredNorm() < r2; };
-    if (total <= 4 * cap) {
+    if (total <= cap + cap / 2) {
       for (int m = 0; m < n_ranges; ++m)
         for (const uint32_t* j = ranges[m].it; j != ranges[m].end; ++j)
           if (within(*j)) hits.push_back(*j);
@@ -65,14 +65,39 @@ std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f
       }
       return;
     }
-    // Dense pile: merge the sorted cell lists in index order and stop at the cap.
-    while (hits.size() < cap) {
-      int best = -1;
+    // Dense pile (shifted points crowd at instance centres): only the lowest indices can be
+    // among the first `cap` hits. Each cell list is sorted, so find the index bound T below
+    // which the lists hold `want` points, test just those, and widen T if too few were within
+    // the radius. Every hit below T precedes every hit above it, so the first `cap` hits below
+    // T are the answer.
+    size_t want = cap + cap / 8;
+    uint32_t lo_all = UINT32_MAX, hi_all = 0;
+    for (int m = 0; m < n_ranges; ++m) {
+      lo_all = std::min(lo_all, ranges[m].it[0]);
+      hi_all = std::max(hi_all, ranges[m].end[-1]);
+    }
+    auto count_below = [&](uint32_t t) {
+      size_t n = 0;
+      for (int m = 0; m < n_ranges; ++m) n += size_t(std::lower_bound(ranges[m].it, ranges[m].end, t) - ranges[m].it);
+      return n;
+    };
+    while (true) {
+      uint32_t lo = lo_all, hi = hi_all + 1;  // smallest t in (lo, hi] with count_below(t) >= want
+      while (lo + 1 < hi) {
+        const uint32_t mid = lo + (hi - lo) / 2;
+        if (count_below(mid) >= want) hi = mid;
+        else lo = mid;
+      }
+      hits.clear();
       for (int m = 0; m < n_ranges; ++m)
-        if (ranges[m].it != ranges[m].end && (best < 0 || *ranges[m].it < *ranges[best].it)) best = m;
-      if (best < 0) break;
-      const uint32_t j = *ranges[best].it++;
-      if (within(j)) hits.push_back(j);
+        for (const uint32_t* j = ranges[m].it; j != ranges[m].end && *j < hi; ++j)
+          if (within(*j)) hits.push_back(*j);
+      if (hits.size() >= cap || hi > hi_all) break;
+      want *= 2;
+    }
+    if (hits.size() > cap) {
+      std::nth_element(hits.begin(), hits.begin() + cap, hits.end());
+      hits.resize(cap);
     }
   };
 

@@ -22,45 +22,97 @@ bool usable(const Eigen::Vector3f& p) {
   return p.allFinite() && p.cwiseAbs().maxCoeff() < kMaxCoordinate;
 }
 
-// One point per occupied cell: centroid xyz, mean colour / intensity / normal, labels of the
-// cell's first point. `rep` maps each input index to its cell (output point).
-PointCloud voxel_downsample(const PointCloud& in, const std::vector<uint32_t>& idx, float cell,
+// Sums of the points that fell into one cell.
+struct CellSums {
+  Eigen::Vector3d xyz = Eigen::Vector3d::Zero();
+  Eigen::Vector3f rgb = Eigen::Vector3f::Zero(), normal = Eigen::Vector3f::Zero();
+  float intensity = 0;
+  uint32_t count = 0;
+  uint32_t first = 0;  // input index of the first point: its labels stand for the cell
+  void add(const CellSums& o) {
+    xyz += o.xyz;
+    rgb += o.rgb;
+    normal += o.normal;
+    intensity += o.intensity;
+    count += o.count;
+  }
+};
+
+// Cell id per key (first-appearance order); `cells` gets one entry per new cell.
+std::vector<int32_t> assign_cells(const std::vector<Eigen::Vector3f>& pts, float cell, size_t& cells) {
+  const float inv = 1.0f / cell;
+  CellMap map(pts.size() / 4 + 16);
+  std::vector<int32_t> id(pts.size());
+  for (size_t k = 0; k < pts.size(); ++k) {
+    const Cell c = cell_of(pts[k], inv);
+    id[k] = map.find_or_insert(cell_key(c.x, c.y, c.z));
+  }
+  cells = map.size();
+  return id;
+}
+
+// Even downsampling: one point per occupied cell of the smallest grid (from voxel_m up) that
+// leaves at most max_points cells, at the mean of the cell's points (colour, intensity, normal
+// averaged; labels of its first point). The points are binned once at voxel_m; coarser grids
+// bin those cells' centroids (hundreds of thousands, not millions). `rep`: input index -> cell.
+PointCloud voxel_downsample(const PointCloud& in, const std::vector<uint32_t>& idx, double voxel_m, size_t max_points,
                             std::vector<int32_t>& rep) {
-  CellBuckets b;
-  b.build(in.xyz, idx, cell);
-  const size_t m = b.cells.size();
-  PointCloud out;
-  out.xyz.assign(m, Eigen::Vector3f::Zero());
-  std::vector<Eigen::Vector3f> rgb_sum(in.has_rgb() ? m : 0, Eigen::Vector3f::Zero());
-  if (!in.intensity.empty()) out.intensity.assign(m, 0.f);
-  if (!in.normals.empty()) out.normals.assign(m, Eigen::Vector3f::Zero());
-  if (!in.semantic.empty()) out.semantic.resize(m);
-  if (!in.instance.empty()) out.instance.resize(m);
-  std::vector<uint32_t> count(m, 0);
+  std::vector<Eigen::Vector3f> pts(idx.size());
+  for (size_t k = 0; k < idx.size(); ++k) pts[k] = in.xyz[idx[k]];
+  size_t m = 0;
+  std::vector<int32_t> cell_of_point = assign_cells(pts, float(voxel_m), m);
+  std::vector<CellSums> sums(m);
   for (size_t k = 0; k < idx.size(); ++k) {
     const uint32_t i = idx[k];
-    const int32_t c = b.cell_of_point[k];
-    rep[i] = c;
-    out.xyz[c] += in.xyz[i];
-    if (!rgb_sum.empty()) rgb_sum[c] += Eigen::Vector3f(in.rgb[i][0], in.rgb[i][1], in.rgb[i][2]);
-    if (!out.intensity.empty()) out.intensity[c] += in.intensity[i];
-    if (!out.normals.empty() && in.normals[i].allFinite()) out.normals[c] += in.normals[i];
-    if (count[c]++ == 0) {
-      if (!out.semantic.empty()) out.semantic[c] = in.semantic[i];
-      if (!out.instance.empty()) out.instance[c] = in.instance[i];
-    }
+    CellSums& s = sums[size_t(cell_of_point[k])];
+    if (s.count == 0) s.first = i;
+    ++s.count;
+    s.xyz += in.xyz[i].cast<double>();
+    if (in.has_rgb()) s.rgb += Eigen::Vector3f(in.rgb[i][0], in.rgb[i][1], in.rgb[i][2]);
+    if (!in.intensity.empty()) s.intensity += in.intensity[i];
+    if (!in.normals.empty() && in.normals[i].allFinite()) s.normal += in.normals[i];
   }
-  if (!rgb_sum.empty()) out.rgb.resize(m);
-  for (size_t c = 0; c < m; ++c) {
-    const float inv = 1.0f / float(count[c]);
-    out.xyz[c] *= inv;
-    if (!rgb_sum.empty())
-      for (int j = 0; j < 3; ++j) out.rgb[c][j] = uint8_t(std::lround(rgb_sum[c][j] * inv));
-    if (!out.intensity.empty()) out.intensity[c] *= inv;
-    if (!out.normals.empty()) {
-      const float n = out.normals[c].norm();
-      out.normals[c] = n > 0 ? Eigen::Vector3f(out.normals[c] / n) : Eigen::Vector3f::Zero();
+  double cell = voxel_m;
+  for (int attempt = 0; sums.size() > max_points; ++attempt) {
+    if (attempt >= 30) fail("perception: could not downsample %zu points to %zu", idx.size(), max_points);
+    cell *= std::sqrt(double(sums.size()) / double(max_points)) * 1.02;  // occupied area ~ 1 / cell^2
+    std::vector<Eigen::Vector3f> centroids(sums.size());
+    for (size_t c = 0; c < sums.size(); ++c) centroids[c] = (sums[c].xyz / double(sums[c].count)).cast<float>();
+    size_t coarse_n = 0;
+    const std::vector<int32_t> coarse = assign_cells(centroids, float(cell), coarse_n);
+    std::vector<CellSums> merged(coarse_n);
+    for (size_t c = 0; c < sums.size(); ++c) {
+      CellSums& t = merged[size_t(coarse[c])];
+      if (t.count == 0) t.first = sums[c].first;
+      t.add(sums[c]);
     }
+    for (int32_t& c : cell_of_point) c = coarse[size_t(c)];
+    sums = std::move(merged);
+  }
+  for (size_t k = 0; k < idx.size(); ++k) rep[idx[k]] = cell_of_point[k];
+  log::info("perception: %zu points downsampled to %zu (%.3f m grid)", idx.size(), sums.size(), cell);
+
+  PointCloud out;
+  m = sums.size();
+  out.xyz.resize(m);
+  if (in.has_rgb()) out.rgb.resize(m);
+  if (!in.intensity.empty()) out.intensity.resize(m);
+  if (!in.normals.empty()) out.normals.resize(m);
+  if (!in.semantic.empty()) out.semantic.resize(m);
+  if (!in.instance.empty()) out.instance.resize(m);
+  for (size_t c = 0; c < m; ++c) {
+    const CellSums& s = sums[c];
+    const float inv = 1.0f / float(s.count);
+    out.xyz[c] = (s.xyz / double(s.count)).cast<float>();
+    if (!out.rgb.empty())
+      for (int j = 0; j < 3; ++j) out.rgb[c][j] = uint8_t(std::lround(s.rgb[j] * inv));
+    if (!out.intensity.empty()) out.intensity[c] = s.intensity * inv;
+    if (!out.normals.empty()) {
+      const float n = s.normal.norm();
+      out.normals[c] = n > 0 ? Eigen::Vector3f(s.normal / n) : Eigen::Vector3f::Zero();
+    }
+    if (!out.semantic.empty()) out.semantic[c] = in.semantic[s.first];
+    if (!out.instance.empty()) out.instance[c] = in.instance[s.first];
   }
   return out;
 }
@@ -204,14 +256,7 @@ Preprocessed preprocess(const PointCloud& map, const PreprocessOptions& opt, con
   PointCloud cloud;
   std::vector<int32_t> rep(map.size(), -1);
   if (valid.size() > size_t(opt.max_points)) {
-    double cell = opt.voxel_m;
-    for (int attempt = 0;; ++attempt) {
-      cloud = voxel_downsample(map, valid, float(cell), rep);
-      if (cloud.size() <= size_t(opt.max_points)) break;
-      if (attempt >= 20) fail("perception: could not downsample %zu points to %d", valid.size(), opt.max_points);
-      cell *= std::sqrt(double(cloud.size()) / opt.max_points) * 1.02;
-    }
-    log::info("perception: %zu points downsampled to %zu (%.3f m grid)", valid.size(), cloud.size(), cell);
+    cloud = voxel_downsample(map, valid, opt.voxel_m, size_t(opt.max_points), rep);
   } else {
     cloud = subset(map, valid);
     for (size_t k = 0; k < valid.size(); ++k) rep[valid[k]] = int32_t(k);

@@ -38,54 +38,55 @@ class CellMap {
   void reserve(size_t n) {
     size_t cap = 16;
     while (cap < n * 2) cap <<= 1;
-    if (cap <= keys_.size()) return;
-    std::vector<uint64_t> old_keys = std::move(keys_);
-    std::vector<int32_t> old_vals = std::move(vals_);
-    keys_.assign(cap, kEmpty);
-    vals_.assign(cap, -1);
-    mask_ = cap - 1;
-    for (size_t i = 0; i < old_keys.size(); ++i)
-      if (old_keys[i] != kEmpty) insert_new(old_keys[i], old_vals[i]);
+    if (cap <= slots_.size()) return;
+    std::vector<Slot> old = std::move(slots_);
+    slots_.assign(cap, Slot{kEmpty, -1});
+    shift_ = 64 - __builtin_ctzll(cap);
+    for (const Slot& s : old)
+      if (s.key != kEmpty) slots_[probe_free(s.key)] = s;
   }
 
   // Id of the cell (dense, in first-insertion order); inserts it with id size() if absent.
   int32_t find_or_insert(uint64_t key) {
-    if ((size_ + 1) * 2 > keys_.size()) reserve(size_ + 1);
-    size_t slot = hash(key) & mask_;
-    while (true) {
-      if (keys_[slot] == key) return vals_[slot];
-      if (keys_[slot] == kEmpty) {
-        keys_[slot] = key;
-        vals_[slot] = int32_t(size_);
+    if ((size_ + 1) * 2 > slots_.size()) reserve(size_ + 1);
+    const size_t mask = slots_.size() - 1;
+    for (size_t i = hash(key);; i = (i + 1) & mask) {
+      Slot& s = slots_[i];
+      if (s.key == key) return s.id;
+      if (s.key == kEmpty) {
+        s = Slot{key, int32_t(size_)};
         return int32_t(size_++);
       }
-      slot = (slot + 1) & mask_;
     }
   }
 
   int32_t find(uint64_t key) const {
-    size_t slot = hash(key) & mask_;
-    while (true) {
-      if (keys_[slot] == key) return vals_[slot];
-      if (keys_[slot] == kEmpty) return -1;
-      slot = (slot + 1) & mask_;
+    const size_t mask = slots_.size() - 1;
+    for (size_t i = hash(key);; i = (i + 1) & mask) {
+      const Slot& s = slots_[i];
+      if (s.key == key) return s.id;
+      if (s.key == kEmpty) return -1;
     }
   }
 
   size_t size() const { return size_; }
 
  private:
+  struct Slot {  // key and id side by side: one cache line per probe
+    uint64_t key;
+    int32_t id;
+  };
   static constexpr uint64_t kEmpty = ~uint64_t(0);  // cell_key never produces it
-  static size_t hash(uint64_t k) { return size_t((k * 0x9E3779B97F4A7C15ull) >> 20); }
-  void insert_new(uint64_t key, int32_t val) {
-    size_t slot = hash(key) & mask_;
-    while (keys_[slot] != kEmpty) slot = (slot + 1) & mask_;
-    keys_[slot] = key;
-    vals_[slot] = val;
+  size_t hash(uint64_t k) const { return size_t((k * 0x9E3779B97F4A7C15ull) >> shift_); }
+  size_t probe_free(uint64_t key) const {
+    const size_t mask = slots_.size() - 1;
+    size_t i = hash(key);
+    while (slots_[i].key != kEmpty) i = (i + 1) & mask;
+    return i;
   }
-  std::vector<uint64_t> keys_;
-  std::vector<int32_t> vals_;
-  size_t mask_ = 0, size_ = 0;
+  std::vector<Slot> slots_;
+  int shift_ = 60;
+  size_t size_ = 0;
 };
 
 // Points bucketed by cell: cell id per point, and per cell its points in ascending index order.
