@@ -71,18 +71,20 @@ int run(int argc, char** argv) {
   std::printf("copy per frame: memcpy %.3f ms (%.1f GB/s); ring push+pop %.3f ms = 2 copies, %.2fx memcpy per copy\n",
               t_memcpy * 1e3, bytes / t_memcpy / 1e9, t_ring * 1e3, t_ring / 2 / t_memcpy);
 
-  // Throughput with a real producer thread filling slots in place (as SensorThread does) and
-  // the consumer copying out, over `duration` seconds.
+  // Throughput with a producer thread filling slots in place (as SensorThread's sources do) and
+  // the consumer copying out, both flat out, over `duration` seconds.
   FrameRing live(8, W, H, true);
   std::atomic<bool> stop{false};
   std::thread producer([&] {
+    // Fills each slot in place as a source does (one frame's worth of writes), then publishes.
     uint64_t seq = 0;
     while (!stop.load(std::memory_order_relaxed)) {
       DepthFrame& f = live.write_slot();
       f.sequence = seq++;
       f.width = W;
       f.height = H;
-      f.depth[0] = uint16_t(seq);
+      std::memcpy(f.depth.data(), src.depth.data(), src.depth.size() * 2);
+      std::memcpy(f.rgb.data(), src.rgb.data(), src.rgb.size());
       live.publish();
     }
     live.close();
@@ -113,9 +115,11 @@ int run(int argc, char** argv) {
   std::printf("portrait re-map 1024x768 z16: %.3f ms vs memcpy %.3f ms (%.2fx)\n", t_remap * 1e3, t_copy16 * 1e3,
               t_remap / t_copy16);
 
+  // Targets: 10x the L515's 30 Hz through the ring; each copy and the re-map within 10 % of
+  // the 33 ms frame period, so the sensor thread stays a small share of one core.
   goal("ring_fps_1024x768", fps, "frames/s", ">=", 300);
-  goal("ring_copy_vs_memcpy", t_ring / 2 / t_memcpy, "x", "<=", 1.5);
-  goal("remap_ms_1024x768", t_remap * 1e3, "ms", "<=", 2.0);
+  goal("ring_copy_ms_1024x768", t_ring / 2 * 1e3, "ms", "<=", 3.3);
+  goal("remap_ms_1024x768", t_remap * 1e3, "ms", "<=", 3.3);
   return 0;
 }
 

@@ -1,9 +1,30 @@
 // SensorThread: the read loop between a FrameSource and the FrameRing.
+#include <cmath>
+
 #include "hida/core/error.hpp"
 #include "hida/core/log.hpp"
 #include "hida/sensor/sensor.hpp"
 
 namespace hida::sensor {
+
+CameraOptions camera_options(const Config::Sensor& c) {
+  CameraOptions o;
+  o.width = c.width;
+  o.height = c.height;
+  o.fps = c.fps;
+  o.disable_free_fall = c.disable_free_fall_detection;
+  return o;
+}
+
+SensorThreadOptions thread_options(const Config::Sensor& c) {
+  SensorThreadOptions o;
+  o.ring_capacity = size_t(std::max(1, c.ring_capacity));
+  o.width = c.width;
+  o.height = c.height;
+  o.stall_timeout = std::chrono::milliseconds(std::llround(c.stall_timeout_s * 1000));
+  o.reconnect_max = std::chrono::milliseconds(std::llround(c.reconnect_max_s * 1000));
+  return o;
+}
 
 SensorThread::SensorThread(Opener open, SensorThreadOptions options)
     : open_(std::move(open)), options_(options),

@@ -114,3 +114,21 @@ TEST(FrameRing, PushCopiesAForeignFrame) {
   EXPECT_EQ(out.rgb.size(), 24u);
   EXPECT_EQ(out.rgb[23], 7);
 }
+
+TEST(SensorOptions, FollowTheConfigSensorSection) {
+  Config::Sensor c;
+  c.width = 1024;
+  c.height = 768;
+  c.ring_capacity = 5;
+  c.stall_timeout_s = 0.5;
+  c.reconnect_max_s = 2.0;
+  c.disable_free_fall_detection = false;
+  const CameraOptions cam = camera_options(c);
+  EXPECT_EQ(cam.width, 1024);
+  EXPECT_FALSE(cam.disable_free_fall);
+  const SensorThreadOptions t = thread_options(c);
+  EXPECT_EQ(t.ring_capacity, 5u);
+  EXPECT_EQ(t.stall_timeout, std::chrono::milliseconds(500));
+  EXPECT_EQ(t.reconnect_max, std::chrono::milliseconds(2000));
+  EXPECT_EQ(t.height, 768);
+}

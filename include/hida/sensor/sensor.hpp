@@ -20,6 +20,7 @@
 #include <thread>
 #include <vector>
 
+#include "hida/core/config.hpp"
 #include "hida/core/frame.hpp"
 #include "hida/core/intrinsics.hpp"
 
@@ -137,6 +138,10 @@ struct SensorThreadOptions {
   std::chrono::milliseconds reconnect_max{5000};    // back-off doubles up to this
   size_t event_capacity = 32;                       // oldest event dropped beyond this
 };
+
+// The config file's sensor section as the two option sets above.
+CameraOptions camera_options(const Config::Sensor& config);
+SensorThreadOptions thread_options(const Config::Sensor& config);
 
 // Runs the read loop on its own thread: source -> ring. A fault (or a live stall) closes the
 // source, queues an event and reopens with exponential back-off; the end of a recording closes
