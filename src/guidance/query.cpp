@@ -399,26 +399,10 @@ FindReport find_object(const SceneModel& scene, const WearerPose& pose, std::str
     }
   }
   rep.view = view_object(scene, pose, rep.object);
-  // From here on only the chosen object is not an obstacle (another chair may be in the way).
-  const std::vector<uint8_t> around_target = inflated_grid(scene, {rep.object}, clearance);
   const WearerFrame frame(pose);
   const Eigen::Vector2d target = frame.to_floor(rep.view.nearest);
-  rep.straight = segment_clear(g, around_target, at, target, clearance);
   rep.first_leg_bearing = std::atan2(rep.view.nearest.y(), rep.view.nearest.x());
   rep.first_leg_m = rep.view.distance_m;
-  if (!rep.straight && rep.path.size() > 1) {
-    // Head for the farthest point of the route that a straight body-wide walk reaches.
-    size_t far = 1;
-    for (size_t i = rep.path.size() - 1; i > 1; --i)
-      if (segment_clear(g, around_target, at, rep.path[i], clearance)) {
-        far = i;
-        break;
-      }
-    const Eigen::Vector2d q = frame.to_wearer(rep.path[far]);
-    rep.first_leg_bearing = std::atan2(q.y(), q.x());
-    rep.first_leg_m = q.norm();
-  }
-  rep.first_leg_sector = sector_of_bearing(rep.first_leg_bearing);
 
   // What stands in the body-wide corridor of the straight line (the paper's "Attention, a chair
   // in this direction"): objects and unclaimed blobs with a cell within half a body of it.
@@ -437,6 +421,24 @@ FindReport find_object(const SceneModel& scene, const WearerPose& pose, std::str
        }))
     rep.on_the_way.push_back(o);
   sort_nearest_first(rep.on_the_way);
+
+  // The straight walk is what we say unless something stands in it; then the route's first leg.
+  rep.straight = rep.on_the_way.empty();
+  if (!rep.straight && rep.path.size() > 1) {
+    // Head for the farthest point of the route that a straight body-wide walk reaches (only the
+    // chosen object is not an obstacle now: another chair may be in the way).
+    const std::vector<uint8_t> around_target = inflated_grid(scene, {rep.object}, clearance);
+    size_t far = 1;
+    for (size_t i = rep.path.size() - 1; i > 1; --i)
+      if (segment_clear(g, around_target, at, rep.path[i], clearance)) {
+        far = i;
+        break;
+      }
+    const Eigen::Vector2d q = frame.to_wearer(rep.path[far]);
+    rep.first_leg_bearing = std::atan2(q.y(), q.x());
+    rep.first_leg_m = q.norm();
+  }
+  rep.first_leg_sector = sector_of_bearing(rep.first_leg_bearing);
   return rep;
 }
 

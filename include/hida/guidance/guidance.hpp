@@ -132,7 +132,7 @@ struct FindReport {
   int object = -1;              // index into SceneModel::objects; -1: none in the scan
   ObjectView view;              // of the found object
   double walking_m = -1;        // along the planned path; -1 when no path was found
-  bool straight = true;         // the body-wide straight line to it is clear
+  bool straight = true;         // nothing stands in the body-wide straight corridor to it
   double first_leg_bearing = 0; // where to head first (== view's bearing when straight)
   int first_leg_sector = 0;
   double first_leg_m = 0;
@@ -140,6 +140,8 @@ struct FindReport {
   std::vector<Eigen::Vector2d> path; // floor frame, wearer to object
   std::array<bool, kSectors> unscanned{};
 };
+// Finds the nearest object of the named class by walking distance (milliseconds: one Dijkstra).
+// To follow it as the wearer moves, call view_object(scene, pose, report.object) per pose.
 FindReport find_object(const SceneModel& scene, const WearerPose& pose, std::string_view name);
 
 // ---- What to say ----
