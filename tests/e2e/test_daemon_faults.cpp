@@ -100,7 +100,7 @@ bool eventually(P pred, std::chrono::seconds limit) {
 TEST(DaemonFaults, GarbageOnTheControlSocketGetsAnErrorAndSigtermStopsWithinTwoSeconds) {
   const std::string dir = tmp("garbage");
   fs::remove_all(dir);
-  Daemon d(dir, "--config " + config_file(dir, "voice:\n  capture_device: null\n") + " --audio-out " + dir + "/out");
+  Daemon d(dir, "--config " + config_file(dir, "voice:\n  capture_device: \"null\"\n") + " --audio-out " + dir + "/out");
   ASSERT_TRUE(d.answers()) << d.log();
   EXPECT_EQ(d.ask("frobnicate the widget").rfind("error:", 0), 0u);
   EXPECT_EQ(d.ask(std::string("\x01\x02\x03", 3)).rfind("error:", 0), 0u);
@@ -156,7 +156,7 @@ TEST(DaemonFaults, ACameraUnpluggedMidScanIsSpokenAndRecovered) {
   // A private copy of the recording whose depth folder disappears mid-scan and comes back.
   const std::string rec = dir + "/recording";
   fs::copy(recording(), rec, fs::copy_options::recursive);
-  Daemon d(dir, "--config " + config_file(dir, "voice:\n  capture_device: null\nsensor:\n  reconnect_max_s: 0.5\n") +
+  Daemon d(dir, "--config " + config_file(dir, "voice:\n  capture_device: \"null\"\nsensor:\n  reconnect_max_s: 0.5\n") +
                     " --replay " + rec + " --audio-out " + dir + "/out");
   ASSERT_TRUE(d.answers()) << d.log();
   d.ask("say start");
@@ -172,10 +172,10 @@ TEST(DaemonFaults, ACameraUnpluggedMidScanIsSpokenAndRecovered) {
 TEST(DaemonFaults, SighupReloadsTheConfigAndABadOneIsRefused) {
   const std::string dir = tmp("sighup");
   fs::remove_all(dir);
-  const std::string config = config_file(dir, "voice:\n  capture_device: null\ndaemon:\n  log_level: info\n");
+  const std::string config = config_file(dir, "voice:\n  capture_device: \"null\"\ndaemon:\n  log_level: info\n");
   Daemon d(dir, "--config " + config + " --audio-out " + dir + "/out");
   ASSERT_TRUE(d.answers()) << d.log();
-  std::ofstream(config) << "voice:\n  capture_device: null\ndaemon:\n  log_level: info\nguidance:\n  range_m: 3.5\n";
+  std::ofstream(config) << "voice:\n  capture_device: \"null\"\ndaemon:\n  log_level: info\nguidance:\n  range_m: 3.5\n";
   d.signal(SIGHUP);
   EXPECT_TRUE(eventually([&] { return contains(d.log(), "configuration reloaded"); }, 5s)) << d.log();
   std::ofstream(config) << "guidance:\n  range_m: lots\n";
