@@ -214,6 +214,7 @@ class Trainer:
                 n_props = 0
                 self.opt.zero_grad()
                 loss.backward()
+                torch.nn.utils.clip_grad_norm_(self.model.parameters(), a.clip)
                 self.opt.step()
             now = time.time()
             self.elapsed += now - t_prev
@@ -257,8 +258,10 @@ def main():
     p.add_argument("--batch", type=int, default=1)
     p.add_argument("--crop", type=float, default=4.0, help="largest crop box edge, metres")
     p.add_argument("--max-points", type=int, default=16000, help="per crop")
-    p.add_argument("--lr", type=float, default=1e-3)
-    p.add_argument("--cosine", action="store_true", help="cosine learning-rate decay")
+    p.add_argument("--lr", type=float, default=1e-2,
+                   help="Adam; the paper's 0.001 is for ~100k steps, a CPU budget gives ~200")
+    p.add_argument("--cosine", type=int, default=1, help="cosine learning-rate decay (0: off)")
+    p.add_argument("--clip", type=float, default=10.0, help="gradient-norm clip")
     p.add_argument("--threads", type=int, default=1,
                    help="1 is fastest on a shared, oversubscribed 2-core machine")
     p.add_argument("--seed", type=int, default=0)
