@@ -120,9 +120,9 @@ double rms_dbfs(std::span<const int16_t> s) {
   return rms > 0 ? 20 * std::log10(rms) : -std::numeric_limits<double>::infinity();
 }
 
-void add_noise(Audio& audio, double snr_db, uint64_t seed) {
-  // Signal power over the 20 ms blocks that are within 30 dB of the loudest: pauses between
-  // words would otherwise make the SNR look better than what the recogniser hears.
+void add_noise(Audio& audio, double snr_db, uint64_t seed, NoiseColor color) {
+  // Pauses between words would make the SNR look better than what the recogniser hears, so the
+  // signal level counts only the 20 ms blocks within 30 dB of the loudest.
   const size_t block = size_t(std::max(1, audio.rate / 50));
   std::vector<double> powers;
   for (size_t i = 0; i + block <= audio.samples.size(); i += block) {
@@ -136,10 +136,27 @@ void add_noise(Audio& audio, double snr_db, uint64_t seed) {
   for (double p : powers)
     if (p > peak * 1e-3) sum += p, ++n;
   const double signal = n ? sum / n : 100.0;  // silence: a faint floor (~-50 dBFS)
-  const double sigma = std::sqrt(signal / std::pow(10.0, snr_db / 10));
+
   std::mt19937_64 rng(seed);
-  std::normal_distribution<double> noise(0.0, sigma);
-  for (int16_t& v : audio.samples) v = clip16(v + noise(rng));
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  std::vector<double> noise(audio.samples.size());
+  double b0 = 0, b1 = 0, b2 = 0;  // Kellet's three-pole pink filter (within 0.5 dB of 1/f)
+  for (double& v : noise) {
+    const double w = gauss(rng);
+    if (color == NoiseColor::white) {
+      v = w;
+    } else {
+      b0 = 0.99765 * b0 + w * 0.0990460;
+      b1 = 0.96300 * b1 + w * 0.2965164;
+      b2 = 0.57000 * b2 + w * 1.0526913;
+      v = b0 + b1 + b2 + w * 0.1848;
+    }
+  }
+  double noise_power = 0;
+  for (double v : noise) noise_power += v * v;
+  noise_power = noise.empty() ? 1 : noise_power / double(noise.size());
+  const double scale = std::sqrt(signal / std::pow(10.0, snr_db / 10) / std::max(noise_power, 1e-12));
+  for (size_t i = 0; i < noise.size(); ++i) audio.samples[i] = clip16(audio.samples[i] + scale * noise[i]);
 }
 
 }  // namespace hida::voice

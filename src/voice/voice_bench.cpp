@@ -1,6 +1,6 @@
 // `hida bench voice`: recognition rates, false accepts, latency and speed of the voice path.
 //
-// Speech comes from espeak-ng in several voices and speeds with white noise at --snr dB, so the
+// Speech comes from espeak-ng in several voices and speeds with white (or pink) noise at --snr dB, so the
 // figures are for synthetic voices (a floor check, not field accuracy); the real CMU Sphinx
 // recordings in shared/data/speech_cmusphinx are the real-voice checks. `--sweep` measures
 // candidate wake phrases x thresholds (how the default in config/hida.yaml was chosen).
@@ -38,6 +38,11 @@ struct Variant {
   uint64_t seed;
 };
 
+struct Noise {
+  double snr_db;
+  NoiseColor color;
+};
+
 // voices x speeds x noise seeds, in a fixed order so runs are comparable.
 std::vector<Variant> make_variants(int n) {
   const std::vector<std::string> voices{"en-us", "en-us+m3", "en-us+f2", "en", "en-us+f4"};
@@ -52,7 +57,7 @@ std::vector<Variant> make_variants(int n) {
 
 // Speech of `text` at 16 kHz with `lead_s` / `tail_s` of pause around it and noise on all of it.
 // `speech_end` receives the sample where the speech (not the pause) ends.
-Audio render(const std::string& text, const Variant& v, double snr_db, double lead_s, double tail_s,
+Audio render(const std::string& text, const Variant& v, const Noise& noise, double lead_s, double tail_s,
              size_t* speech_end = nullptr) {
   Audio speech = resample(synthesize(text, v.style), kCaptureRate);
   // espeak pads with silence: trim to the audible part so lead/tail mean what they say.
@@ -64,7 +69,7 @@ Audio render(const std::string& text, const Variant& v, double snr_db, double le
   if (first < last) a.samples.insert(a.samples.end(), first, last);
   if (speech_end) *speech_end = a.samples.size();
   a.samples.resize(a.samples.size() + size_t(tail_s * kCaptureRate), 0);
-  add_noise(a, snr_db, v.seed);
+  add_noise(a, noise.snr_db, v.seed, noise.color);
   return a;
 }
 
@@ -142,7 +147,7 @@ std::vector<std::string> conversation_sentences() {
   return s;
 }
 
-Audio synthetic_conversation(double seconds, double snr_db, uint64_t seed) {
+Audio synthetic_conversation(double seconds, const Noise& noise, uint64_t seed) {
   const auto sentences = conversation_sentences();
   const auto variants = make_variants(10);
   std::mt19937_64 rng(seed);
@@ -152,7 +157,7 @@ Audio synthetic_conversation(double seconds, double snr_db, uint64_t seed) {
     Variant v = variants[rng() % variants.size()];
     v.seed = rng();
     const double pause = 0.3 + double(rng() % 1700) / 1000.0;
-    Audio s = render(text, v, snr_db, pause, 0.0);
+    Audio s = render(text, v, noise, pause, 0.0);
     a.samples.insert(a.samples.end(), s.samples.begin(), s.samples.end());
   }
   return a;
@@ -160,7 +165,7 @@ Audio synthetic_conversation(double seconds, double snr_db, uint64_t seed) {
 
 // Every real recording, at speeds 0.9 / 1.0 / 1.1 (resampling changes tempo and pitch, a cheap
 // way to get more speakers out of few), clean and with noise.
-Audio real_speech(double snr_db) {
+Audio real_speech(const Noise& noise) {
   std::vector<std::string> files{kSpeechDir + "/numbers.raw", kSpeechDir + "/something.raw",
                                  kSpeechDir + "/goforward.raw"};
   for (const auto& e : fs::directory_iterator(kSpeechDir + "/librivox"))
@@ -174,7 +179,7 @@ Audio real_speech(double snr_db) {
         Audio a = resample(read_audio(f), kCaptureRate);
         Audio s = resample(Audio{int(std::lround(kCaptureRate * speed)), a.samples}, kCaptureRate);
         s.rate = kCaptureRate;
-        if (noisy) add_noise(s, snr_db, ++seed);
+        if (noisy) add_noise(s, noise.snr_db, ++seed, noise.color);
         all.samples.insert(all.samples.end(), s.samples.begin(), s.samples.end());
         all.samples.insert(all.samples.end(), kCaptureRate / 2, 0);
       }
@@ -201,13 +206,13 @@ struct WakeClip {
   size_t speech_end;
 };
 
-std::vector<WakeClip> wake_clips(const std::string& phrase, int n, double snr_db) {
+std::vector<WakeClip> wake_clips(const std::string& phrase, int n, const Noise& noise) {
   std::vector<WakeClip> clips;
   for (const Variant& v : make_variants(n)) {
     // Alone, and run on into a command as people say it.
     const std::string text = clips.size() % 2 ? phrase + ", find the chair" : phrase;
     size_t end = 0;
-    Audio a = render(text, v, snr_db, 1.0, 1.0, &end);
+    Audio a = render(text, v, noise, 1.0, 1.0, &end);
     clips.push_back({std::move(a), end});
   }
   return clips;
@@ -254,7 +259,7 @@ void goal(const char* name, double value, const char* unit, const char* op, doub
 }
 
 void sweep(const std::vector<std::string>& phrases, const std::vector<double>& thresholds,
-           double minutes, double snr, int n_variants, int threads) {
+           double minutes, const Noise& snr, int n_variants, int threads) {
   std::printf("sweep: %zu phrases x %zu thresholds, %d wake variants, %.0f min conversation, real speech\n",
               phrases.size(), thresholds.size(), n_variants, minutes);
   const Audio conv = synthetic_conversation(minutes * 60, snr, 99);
@@ -283,15 +288,18 @@ void sweep(const std::vector<std::string>& phrases, const std::vector<double>& t
 }
 
 int run(int argc, char** argv) {
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress lines appear as they are measured
   CLI::App app{"Voice: command and wake recognition, false accepts, latency, speed"};
   std::string config_path;
-  double snr = 10, minutes = 60;
+  double snr_db = 10, minutes = 60;
+  std::string color = "white";
   int n_variants = 20, threads = 2;
   bool do_sweep = false;
   std::vector<std::string> sweep_phrases{"hida", "okay hida", "hello hida", "hey hida"};
   std::vector<double> sweep_thresholds{1e-10, 1e-15, 1e-20, 1e-25, 1e-30};
   app.add_option("--config", config_path, "hida.yaml to take voice.* from");
-  app.add_option("--snr", snr, "noise level, dB below speech")->capture_default_str();
+  app.add_option("--snr", snr_db, "noise level, dB below speech")->capture_default_str();
+  app.add_option("--noise", color, "white | pink")->check(CLI::IsMember({"white", "pink"}))->capture_default_str();
   app.add_option("--variants", n_variants, "voice x speed x noise variants per phrase")->capture_default_str();
   app.add_option("--minutes", minutes, "synthetic conversation for false accepts")->capture_default_str();
   app.add_option("--threads", threads, "recognisers run in parallel")->capture_default_str();
@@ -299,6 +307,7 @@ int run(int argc, char** argv) {
   app.add_option("--phrases", sweep_phrases, "sweep: wake phrases");
   app.add_option("--thresholds", sweep_thresholds, "sweep: thresholds");
   CLI11_PARSE(app, argc, argv);
+  const Noise snr{snr_db, color == "pink" ? NoiseColor::pink : NoiseColor::white};
   if (do_sweep) {
     sweep(sweep_phrases, sweep_thresholds, minutes, snr, n_variants, threads);
     return 0;
@@ -309,8 +318,8 @@ int run(int argc, char** argv) {
   rc.wake_phrase = cfg.voice.wake_phrase;
   rc.wake_threshold = cfg.voice.wake_threshold;
   rc.command_timeout_s = cfg.voice.listen_timeout_s;
-  std::printf("voice bench: wake '%s' at %g, %d variants (voices x 150/190 wpm), white noise at %.0f dB SNR\n",
-              rc.wake_phrase.c_str(), rc.wake_threshold, n_variants, snr);
+  std::printf("voice bench: wake '%s' at %g, %d variants (voices x 150/190 wpm), %s noise at %.0f dB SNR\n",
+              rc.wake_phrase.c_str(), rc.wake_threshold, n_variants, color.c_str(), snr_db);
   const auto variants = make_variants(n_variants);
 
   // 1. Every grammar command, every variant, through the command search.

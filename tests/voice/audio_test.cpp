@@ -89,6 +89,18 @@ TEST(Audio, NoiseHitsTheRequestedSnr) {
   std::vector<int16_t> diff(a.samples.size());
   for (size_t i = 0; i < diff.size(); ++i) diff[i] = int16_t(noisy.samples[i] - a.samples[i]);
   EXPECT_NEAR(before - rms_dbfs(diff), 10, 0.3);
+  // Pink: same level, more energy low than high (first difference = high-pass).
+  Audio silence{16000, std::vector<int16_t>(32000, 0)};
+  Audio white = silence, pink = silence;
+  add_noise(white, -50, 2, NoiseColor::white);  // relative to the faint floor used for silence
+  add_noise(pink, -50, 2, NoiseColor::pink);
+  EXPECT_NEAR(rms_dbfs(white.samples), rms_dbfs(pink.samples), 0.3);
+  auto hf = [](const Audio& a) {
+    std::vector<int16_t> d(a.samples.size() - 1);
+    for (size_t i = 0; i + 1 < a.samples.size(); ++i) d[i] = int16_t((a.samples[i + 1] - a.samples[i]) / 2);
+    return rms_dbfs(d);
+  };
+  EXPECT_LT(hf(pink) - rms_dbfs(pink.samples), hf(white) - rms_dbfs(white.samples) - 6);
 }
 
 TEST(Speech, SynthesisIsNonSilentAndAsLongAsExpected) {

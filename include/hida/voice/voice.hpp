@@ -37,9 +37,11 @@ void write_wav(const std::string& path, const Audio& audio);
 Audio resample(const Audio& audio, int rate);
 // RMS level in dB relative to full scale; -inf for silence.
 double rms_dbfs(std::span<const int16_t> samples);
-// Adds white Gaussian noise at `snr_db` below the signal's RMS (measured over its non-silent
-// part), deterministic per seed. Used by the benchmark and tests to make synthetic speech harder.
-void add_noise(Audio& audio, double snr_db, uint64_t seed);
+// Adds Gaussian noise at `snr_db` below the signal's active speech level (its RMS over the 20 ms
+// blocks within 30 dB of the loudest), deterministic per seed: white (flat, the harshest for a
+// recogniser) or pink (-3 dB/octave, closer to room noise). Used by the benchmark and tests.
+enum class NoiseColor { white, pink };
+void add_noise(Audio& audio, double snr_db, uint64_t seed, NoiseColor color = NoiseColor::white);
 
 // ---------------------------------------------------------------------------------------------
 // Commands: one vocabulary, two doors. The JSGF grammar the recogniser uses and the text parser
