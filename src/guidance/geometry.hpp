@@ -1,7 +1,10 @@
 // Small geometry shared by the guidance sources: angle wrapping and the floor <-> wearer frame.
 #pragma once
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <utility>
 #include <Eigen/Core>
 
 #include "hida/guidance/guidance.hpp"
@@ -31,5 +34,37 @@ struct WearerFrame {
   Eigen::Vector2d at;
   double c, s;
 };
+
+// Clockwise sector span (first, last) of points around the wearer; `to_wearer` maps an element
+// to wearer-frame xy. The points' bearings go into 1-degree bins and the widest empty stretch is
+// the way the points are not: the span is the rest (so it may cover more than a half turn). With
+// only the vertices of a convex hull, the wearer must stand outside it.
+template <typename Points, typename ToWearer>
+std::pair<int, int> sector_span(const Points& points, ToWearer to_wearer) {
+  constexpr int kBins = 360;
+  std::array<bool, kBins> hit{};
+  int any = -1;
+  for (const auto& p : points) {
+    const Eigen::Vector2d q = to_wearer(p);
+    const int b = static_cast<int>(std::floor((std::atan2(q.y(), q.x()) + kPi) / (2 * kPi) * kBins));
+    any = std::clamp(b, 0, kBins - 1);
+    hit[any] = true;
+  }
+  if (any < 0) return {0, 0};
+  int best_len = 0, best_start = 0, run = 0, run_start = 0;
+  for (int i = 1; i <= kBins; ++i) {  // circular runs, starting just after a hit bin
+    const int b = (any + i) % kBins;
+    if (hit[b]) {
+      run = 0;
+      continue;
+    }
+    if (run++ == 0) run_start = b;
+    if (run > best_len) best_len = run, best_start = run_start;
+  }
+  if (best_len == 0) return {0, kSectors - 1};  // all around
+  auto bearing = [](int b) { return (b + 0.5) * (2 * kPi / kBins) - kPi; };
+  const int leftmost = (best_start + kBins - 1) % kBins, rightmost = (best_start + best_len) % kBins;
+  return {sector_of_bearing(bearing(leftmost)), sector_of_bearing(bearing(rightmost))};
+}
 
 }  // namespace hida::guidance

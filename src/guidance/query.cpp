@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <queue>
+#include <tuple>
 
 #include "hida/core/labels.hpp"
 #include "hida/guidance/guidance.hpp"
@@ -79,16 +80,8 @@ Obstacle obstacle_from_points(const std::vector<Eigen::Vector2d>& pts, int objec
   for (const auto& q : pts)
     if (q.squaredNorm() < best) best = q.squaredNorm(), o.nearest = q;
   o.distance_m = std::sqrt(best);
-  const double centre = std::atan2(o.nearest.y(), o.nearest.x());
-  o.sector = sector_of_bearing(centre);
-  double left = 0, right = 0;
-  for (const auto& q : pts) {
-    const double off = wrap_angle(std::atan2(q.y(), q.x()) - centre);
-    left = std::max(left, off);
-    right = std::min(right, off);
-  }
-  o.span_first = sector_of_bearing(centre + left);
-  o.span_last = sector_of_bearing(centre + right);
+  o.sector = sector_of_bearing(std::atan2(o.nearest.y(), o.nearest.x()));
+  std::tie(o.span_first, o.span_last) = sector_span(pts, [](const Eigen::Vector2d& q) { return q; });
   return o;
 }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <tuple>
 
 #include "hida/core/error.hpp"
 #include "hida/core/labels.hpp"
@@ -211,24 +212,17 @@ ObjectView view_object(const SceneModel& scene, const WearerPose& pose, int obje
     v.span_first = 0, v.span_last = kSectors - 1;
     return v;
   }
-  // Angular extent about the nearest point's bearing. Seen from outside its hull an object spans
-  // less than a half turn, so offsets from that bearing never wrap and the hull's vertices hold
-  // the extremes; from inside the hull (the crook of an L-shaped sofa) every cell must be asked.
+  // Seen from outside its hull, the hull's vertices hold an object's angular extremes; from
+  // inside it (the crook of an L-shaped sofa) every cell must be asked.
   const Eigen::Vector2f at(static_cast<float>(pose.x), static_cast<float>(pose.y));
   bool inside_hull = o.hull.size() >= 3;
   for (size_t i = 0; inside_hull && i < o.hull.size(); ++i) {
     const Eigen::Vector2f a = o.hull[i], b = o.hull[(i + 1) % o.hull.size()];
     inside_hull = (b.x() - a.x()) * (at.y() - a.y()) - (b.y() - a.y()) * (at.x() - a.x()) >= 0;
   }
-  double left = 0, right = 0;
-  for (const Eigen::Vector2f& f : inside_hull ? o.footprint : o.hull) {
-    const Eigen::Vector2d q = frame.to_wearer(f.cast<double>());
-    const double off = wrap_angle(std::atan2(q.y(), q.x()) - centre);
-    left = std::max(left, off);
-    right = std::min(right, off);
-  }
-  v.span_first = sector_of_bearing(centre + left);
-  v.span_last = sector_of_bearing(centre + right);
+  std::tie(v.span_first, v.span_last) =
+      sector_span(inside_hull ? o.footprint : o.hull,
+                  [&](const Eigen::Vector2f& f) { return frame.to_wearer(f.cast<double>()); });
   return v;
 }
 

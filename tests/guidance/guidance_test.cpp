@@ -273,6 +273,33 @@ TEST(Obstacles, UnrecognisedGeometryAndWallsAreObstaclesToo) {
   expect_brief_fits(said);
 }
 
+TEST(Obstacles, AWallAroundTheWearerSpansMoreThanAHalfTurn) {
+  // A dead end: walls left, right and ahead, open behind. One connected unclaimed blob.
+  SceneBuilder b;
+  b.floor();
+  for (double y : {-0.6, 0.6}) {
+    Box side = chair_at(0.5, y, 0);
+    side.half = {1.0, 0.05};
+    side.z1 = 2.0;
+    side.nyu40 = kWall;
+    b.box(side);
+  }
+  Box end = chair_at(1.5, 0, 0);
+  end.half = {0.05, 0.65};
+  end.z1 = 2.0;
+  end.nyu40 = kWall;
+  const SceneModel scene = b.box(end).build();
+  const ObstacleReport rep = avoid_obstacles(scene, {0, 0, 0}, 2.0);
+  ASSERT_EQ(rep.obstacles.size(), 1u);
+  EXPECT_EQ(rep.obstacles[0].class_index, 0);
+  // From the back end of the left wall (bearing 130 degrees) clockwise to that of the right one.
+  EXPECT_EQ(rep.obstacles[0].span_first, 8);
+  EXPECT_EQ(rep.obstacles[0].span_last, 4);
+  ASSERT_FALSE(rep.free.empty());
+  EXPECT_EQ(rep.free[0].sector, 6);  // the only way out is back
+  expect_brief_fits(describe(scene, rep, Wording::clock));
+}
+
 TEST(Obstacles, NoFreeWayFallsBackToUnscannedDirections) {
   // Chairs close around the front half and sides; the floor was only scanned ahead (x > -0.2).
   SceneBuilder b;
