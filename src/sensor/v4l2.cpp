@@ -13,6 +13,7 @@
 #include <cerrno>
 #include <cstring>
 #include <fstream>
+#include <mutex>
 #include <sstream>
 #include <thread>
 
@@ -476,12 +477,24 @@ std::vector<uint8_t> hwm_transfer(Sys& sys, int fd, const std::string& dev, cons
   return reply;
 }
 
+// L515 firmware bug RS5-5453: consecutive depth start/stop actions need >= 2 s between them
+// (LRS's action_delayer). One clock for the process: there is one camera.
+void wait_for_action_gap(std::chrono::milliseconds gap) {
+  static std::mutex m;
+  static std::chrono::steady_clock::time_point last{};
+  std::lock_guard lock(m);
+  const auto due = last + gap;
+  if (std::chrono::steady_clock::now() < due) std::this_thread::sleep_until(due);
+  last = std::chrono::steady_clock::now();
+}
+
 class LiveCamera final : public FrameSource {
  public:
   LiveCamera(Sys& sys, const CameraNodes& nodes, const LiveOptions& opt) : sys_(sys), nodes_(nodes), opt_(opt) {
     const bool l500 = nodes.family == CameraFamily::l500;
     // L515 depth pins are portrait: ask for H wide x W tall.
     const int raw_w = l500 ? opt.height : opt.width, raw_h = l500 ? opt.width : opt.height;
+    if (l500) wait_for_action_gap(opt.action_gap);
     depth_ = std::make_unique<Pin>(sys, nodes.depth, V4L2_PIX_FMT_Z16, raw_w, raw_h, opt.fps, opt.buffers);
     if (l500) {
       configure_l500();
@@ -547,16 +560,21 @@ class LiveCamera final : public FrameSource {
       }
     } catch (const LiveFault& f) {
       fault_ = f.what;
-      ir_.reset();
-      depth_.reset();  // unmaps and closes now; the sensor thread reconnects
-      imu_.reset();
+      release();  // unmaps and closes now; the sensor thread reconnects
       return ReadStatus::fault;
     }
   }
 
-  uint64_t short_frames() const { return short_frames_; }
+  ~LiveCamera() override { release(); }
 
  private:
+  void release() {
+    if (depth_ && nodes_.family == CameraFamily::l500) wait_for_action_gap(opt_.action_gap);
+    ir_.reset();
+    depth_.reset();
+    imu_.reset();
+  }
+
   void configure_l500() {
     const int fd = depth_->fd();
     const std::string& dev = nodes_.depth;
@@ -581,7 +599,8 @@ class LiveCamera final : public FrameSource {
     const size_t need = size_t(f.bytesperline) * f.height;
     if (b.bytesused < need || depth_->length(b) < need || (b.flags & V4L2_BUF_FLAG_ERROR)) {
       ++short_frames_;
-      log::debug("%s: frame %u has %u of %zu bytes; dropped", nodes_.depth.c_str(), b.sequence, b.bytesused, need);
+      log::debug("%s: frame %u has %u of %zu bytes; dropped (%llu so far)", nodes_.depth.c_str(), b.sequence,
+                 b.bytesused, need, (unsigned long long)short_frames_);
       return false;
     }
     const auto* raw = reinterpret_cast<const uint16_t*>(depth_->data(b));

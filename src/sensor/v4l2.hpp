@@ -13,6 +13,7 @@
 #include <poll.h>
 #include <sys/types.h>
 
+#include <chrono>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -78,6 +79,7 @@ void remap_portrait(const uint16_t* raw, size_t raw_stride, int width, int heigh
 
 struct LiveOptions : CameraOptions {
   int buffers = 4;  // mmap'd V4L2 buffers per pin
+  std::chrono::milliseconds action_gap{2000};  // L515: least time between stream start and stop
 };
 
 // Opens and starts streaming; throws hida::Error ("format refused: ...", "camera unplugged")

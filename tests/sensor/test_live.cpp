@@ -17,6 +17,7 @@ LiveOptions small(const FakeCamera& cam) {
   LiveOptions o;
   o.width = cam.width;
   o.height = cam.height;
+  o.action_gap = std::chrono::milliseconds(0);  // tested on its own below
   return o;
 }
 
@@ -93,6 +94,17 @@ TEST(LiveCamera, FreeFallDetectionIsLeftAloneWhenAsked) {
   o.disable_free_fall = false;
   auto src = open_live_camera(cam, find_camera(cam, "l515"), o);
   EXPECT_EQ(cam.opcodes(), (std::vector<uint32_t>{kHwmGvd, kHwmDepthIntrinsics}));
+}
+
+TEST(LiveCamera, L515StartAndStopKeepTheFirmwareActionGap) {
+  FakeCamera cam;
+  LiveOptions o = small(cam);
+  o.action_gap = std::chrono::milliseconds(150);
+  const auto t0 = std::chrono::steady_clock::now();
+  { auto a = open_live_camera(cam, find_camera(cam, "l515"), o); }  // start + stop
+  { auto b = open_live_camera(cam, find_camera(cam, "l515"), o); }  // start + stop
+  // Four actions, each at least 150 ms after the previous one.
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(3 * 150));
 }
 
 TEST(LiveCamera, EagainAndShortPayloadsAreSkippedNotFatal) {

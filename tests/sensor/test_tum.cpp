@@ -139,17 +139,27 @@ TEST(TumSource, SimulatorFolderWithIntrinsicsAndImu) {
 }
 
 TEST(TumSource, RealtimePacingFollowsTimestamps) {
-  auto src = open_source(kShared + "/tum_rgbd/fr1_xyz", /*realtime=*/true);
+  // Two tiny frames 0.4 s apart: decoding takes microseconds, so only pacing can delay them.
+  const auto dir = scratch_dir();
+  std::filesystem::create_directories(dir / "depth");
+  const std::vector<uint16_t> depth(4 * 3, 1000);
+  for (const char* t : {"1.000000", "1.400000"})
+    write_bytes(dir / "depth" / (std::string(t) + ".png"), encode_png_gray16(depth.data(), 4, 3));
+  write_text(dir / "depth.txt", "1.000000 depth/1.000000.png\n1.400000 depth/1.400000.png\n");
+  write_text(dir / "intrinsics.json", R"({"width": 4, "height": 3, "fx": 4, "fy": 4, "cx": 2, "cy": 1.5})");
+  auto src = open_source(dir.string(), /*realtime=*/true);
   DepthFrame f;
   std::vector<ImuSample> imu;
   ASSERT_EQ(src->read(f, imu, 1000ms), ReadStatus::frame);
   const auto t0 = std::chrono::steady_clock::now();
-  // The second frame is due 102.5 ms later: a 10 ms read times out, a long one delivers it.
-  EXPECT_EQ(src->read(f, imu, 10ms), ReadStatus::timeout);
-  ASSERT_EQ(src->read(f, imu, 1000ms), ReadStatus::frame);
-  const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  EXPECT_GT(dt, 0.095);
-  EXPECT_LT(dt, 0.6);
+  EXPECT_EQ(src->read(f, imu, 10ms), ReadStatus::timeout);  // not due for another ~390 ms
+  ReadStatus s;
+  while ((s = src->read(f, imu, 100ms)) == ReadStatus::timeout) {
+  }
+  ASSERT_EQ(s, ReadStatus::frame);
+  EXPECT_EQ(f.sequence, 1u);
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, 380ms);
+  EXPECT_EQ(src->read(f, imu, 100ms), ReadStatus::end);
 }
 
 TEST(TumSource, CorruptPngNamesFileAndOffset) {
