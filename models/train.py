@@ -12,7 +12,9 @@ Losses (PointGroup, network.md section 3): semantic cross-entropy over the 20 cl
 -100), offset L1 (sum over axes, mean over instance points) + direction loss (negative cosine),
 then, in the last --score-minutes, ScoreNet on clusters of the shifted points (models/
 clusters.py) with PointGroup's soft IoU target (BCE, fg 0.75 / bg 0.25), backbone frozen.
-Optimiser: Adam, lr 0.001 (the paper's), a batch of --batch crops.
+Optimiser: Adam, lr 0.01 with cosine decay over the point phase (the paper's 0.001 is for
+~100k steps; a CPU budget gives a few hundred), then a constant --score-lr for ScoreNet;
+--batch crops per step.
 
 Resumable: the latest state (model, optimiser, step, elapsed time, RNG) is saved to
 --out/last.pt every --save-minutes and at the end; a rerun continues from it. The shipped weights
@@ -189,8 +191,12 @@ class Trainer:
             if self.step % 25 == 0:
                 dirs = self.rooms()              # the generator may still be adding rooms
             vin = make_batch([self.sample(dirs) for _ in range(a.batch)])
-            lr = a.lr * (0.5 * (1 + math.cos(math.pi * min(1.0, self.elapsed / budget)))
-                         if a.cosine else 1.0)
+            point_budget = budget - a.score_minutes * 60
+            if scoring:
+                lr = a.score_lr
+            else:
+                lr = a.lr * (0.5 * (1 + math.cos(math.pi * min(1.0, self.elapsed / point_budget)))
+                             if a.cosine else 1.0)
             for g in self.opt.param_groups:
                 g["lr"] = lr
             self.model.train()
@@ -204,7 +210,9 @@ class Trainer:
                 loss, n_props = score_loss(self.model, out, vin)
                 sem_l = l1 = dirl = torch.tensor(0.0)
                 if loss is not None:
-                    self.opt.zero_grad()
+                    # set_to_none: Adam must skip the frozen parameters, not step them on
+                    # their momentum with a zero gradient
+                    self.opt.zero_grad(set_to_none=True)
                     loss.backward()
                     self.opt.step()
             else:
@@ -262,6 +270,7 @@ def main():
                    help="Adam; the paper's 0.001 is for ~100k steps, a CPU budget gives ~200")
     p.add_argument("--cosine", type=int, default=1, help="cosine learning-rate decay (0: off)")
     p.add_argument("--clip", type=float, default=10.0, help="gradient-norm clip")
+    p.add_argument("--score-lr", type=float, default=5e-3, help="ScoreNet phase (constant)")
     p.add_argument("--threads", type=int, default=1,
                    help="1 is fastest on a shared, oversubscribed 2-core machine")
     p.add_argument("--seed", type=int, default=0)
