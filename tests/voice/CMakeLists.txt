@@ -3,3 +3,5 @@ hida_add_test(voice_dialogue_test SOURCES dialogue_test.cpp LIBS hida::voice LAB
 hida_add_test(voice_audio_test SOURCES audio_test.cpp LIBS hida::voice LABELS voice)
 hida_add_test(voice_recognizer_test SOURCES recognizer_test.cpp LIBS hida::voice LABELS voice TIMEOUT 120)
 hida_add_test(voice_threads_test SOURCES threads_test.cpp LIBS hida::voice LABELS voice threads TIMEOUT 120)
+hida_add_fuzzer(voice_command SOURCES ${HIDA_SOURCE_DIR}/tests/fuzz/voice_command.cpp LIBS hida::voice)
+hida_add_fuzzer(voice_audio SOURCES ${HIDA_SOURCE_DIR}/tests/fuzz/voice_audio.cpp LIBS hida::voice)
