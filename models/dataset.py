@@ -10,7 +10,8 @@ Labels follow PointGroup's ScanNet preparation (network.md section 7):
 
 A training sample is PointGroup's trainMerge recipe (data/scannetv2_inst.py), sized for a CPU:
 centre, random flip of x, rotation about z, a random linear jitter (3x3 matrix + N(0, 0.1)),
-a random scale, a random crop (a box of at most `crop_m` metres in x/y around a random point,
+a random scale, a random crop (a box of at most `crop_m` metres in x/y around a random point --
+an object point with probability `object_centre` --
 shrunk until it holds at most `max_points` points; a CPU cannot afford whole rooms), elastic distortion of the voxel coordinates (PointGroup's two
 passes: granularity 6 and 20 voxels, magnitude 40 and 160), colour augmentation (contrast and
 brightness per crop, N(0, 0.1) per point), and offset targets = instance centroid (of the
@@ -31,6 +32,7 @@ CLASS_NAMES = ["wall", "floor", "cabinet", "bed", "chair", "sofa", "table", "doo
                "bookshelf", "picture", "counter", "desk", "curtain", "refrigerator",
                "shower curtain", "toilet", "sink", "bathtub", "otherfurniture"]
 IGNORE = -100
+NUM_CLASSES = 20
 _CLASS_OF_NYU40 = np.full(256, IGNORE, np.int64)
 _CLASS_OF_NYU40[NYU40_OF_CLASS] = np.arange(20)
 
@@ -163,7 +165,7 @@ def elastic(x: np.ndarray, gran: float, mag: float, rng: np.random.Generator) ->
 
 def augment(room: Dict[str, np.ndarray], rng: np.random.Generator, crop_m: float = 4.0,
             max_points: int = 40000, scale_range=(0.9, 1.1), elastic_on: bool = True,
-            min_points: int = 2000) -> Optional[Dict[str, np.ndarray]]:
+            min_points: int = 2000, object_centre: float = 0.8) -> Optional[Dict[str, np.ndarray]]:
     """One augmented, cropped training sample (see the module docstring), or None when the crop
     holds too few labelled points."""
     xyz = room["xyz"].astype(np.float64)
@@ -177,7 +179,11 @@ def augment(room: Dict[str, np.ndarray], rng: np.random.Generator, crop_m: float
     xyz_middle = xyz @ m                                     # row vectors, as PointGroup
     # crop: a box (x, y) around a random point, shrunk until it holds at most max_points points
     # (as PointGroup's crop: the 2 cm density the network sees at test time is kept)
-    centre = xyz_middle[rng.integers(len(xyz)), :2]
+    # centred on an object point with probability `object_centre` (rooms are mostly wall and
+    # floor; a CPU budget cannot wait for the network to find the furniture by chance)
+    objects = np.nonzero(room["inst"] >= 0)[0]
+    pick = objects if len(objects) and rng.random() < object_centre else np.arange(len(xyz))
+    centre = xyz_middle[pick[rng.integers(len(pick))], :2]
     dist = np.abs(xyz_middle[:, :2] - centre).max(1)
     half = crop_m / 2
     while True:

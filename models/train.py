@@ -9,7 +9,7 @@ models/train-data/roomNNNNN/; the training seeds are --train-seeds (default 1000
 seeds (5000-5019) and the demo room (seed 1) are refused.
 
 Losses (PointGroup, network.md section 3): semantic cross-entropy over the 20 classes (ignore
--100), offset L1 (sum over axes, mean over instance points) + direction loss (negative cosine),
+-100; wall and floor weighted --stuff-weight), offset L1 (sum over axes, mean over instance points) + direction loss (negative cosine),
 then, in the last --score-minutes, ScoreNet on clusters of the shifted points (models/
 clusters.py) with PointGroup's soft IoU target (BCE, fg 0.75 / bg 0.25), backbone frozen.
 Optimiser: Adam, lr 0.01 with cosine decay over the point phase (the paper's 0.001 is for
@@ -77,9 +77,12 @@ def make_batch(samples):
     return vin
 
 
-def point_losses(out, vin):
+def point_losses(out, vin, stuff_weight=1.0):
     sem, inst, gt = vin.extra["sem"], vin.extra["inst"], vin.extra["offsets"]
-    semantic = F.cross_entropy(out["semantic_logits"], sem, ignore_index=dataset.IGNORE)
+    weight = torch.ones(dataset.NUM_CLASSES)
+    weight[:2] = stuff_weight                      # wall, floor
+    semantic = F.cross_entropy(out["semantic_logits"], sem, weight=weight,
+                               ignore_index=dataset.IGNORE)
     valid = (inst >= 0).float()
     n = valid.sum() + 1e-6
     pred = out["offsets"]
@@ -155,7 +158,8 @@ class Trainer:
         while True:
             room = dataset.load_room(dirs[self.rng.integers(len(dirs))])
             s = dataset.augment(room, self.rng, crop_m=self.args.crop,
-                                max_points=self.args.max_points)
+                                max_points=self.args.max_points,
+                                object_centre=self.args.object_centre)
             if s is not None:
                 return s
 
@@ -217,7 +221,7 @@ class Trainer:
                     self.opt.step()
             else:
                 out = self.model(vin)
-                sem_l, l1, dirl = point_losses(out, vin)
+                sem_l, l1, dirl = point_losses(out, vin, a.stuff_weight)
                 loss = sem_l + l1 + dirl
                 n_props = 0
                 self.opt.zero_grad()
@@ -270,6 +274,10 @@ def main():
                    help="Adam; the paper's 0.001 is for ~100k steps, a CPU budget gives ~200")
     p.add_argument("--cosine", type=int, default=1, help="cosine learning-rate decay (0: off)")
     p.add_argument("--clip", type=float, default=10.0, help="gradient-norm clip")
+    p.add_argument("--stuff-weight", type=float, default=0.3,
+                   help="cross-entropy weight of wall and floor (the other 18 classes: 1)")
+    p.add_argument("--object-centre", type=float, default=0.8,
+                   help="share of crops centred on an object point")
     p.add_argument("--score-lr", type=float, default=5e-3, help="ScoreNet phase (constant)")
     p.add_argument("--threads", type=int, default=1,
                    help="1 is fastest on a shared, oversubscribed 2-core machine")
