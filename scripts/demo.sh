@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The main job on the bundled default: the whole wear cycle, replayed. A simulated L515 doorway
-# spin in a furnished living room (seed 5, deterministic) and a spoken script (wake word,
+# spin in a furnished office (seed 7, deterministic) and a spoken script (wake word,
 # "start", the spin, "find a chair", "obstacles") go through hidad exactly as a camera and a
 # microphone would; what HIDA says is written as speech.wav and transcript.txt.
 # Usage: scripts/demo.sh BUILD_DIR OUT_DIR
@@ -12,8 +12,8 @@ hidad="$build/src/apps/hidad/hidad"
 mkdir -p "$out"
 
 if [ ! -f "$out/recording/objects.json" ]; then
-  echo "== hida sim: a furnished room and a 20 s doorway spin (seed 5) -> $out/recording"
-  "$hida" sim --seed 5 --out "$out/recording"
+  echo "== hida sim: a furnished room and a 20 s doorway spin (seed 7) -> $out/recording"
+  "$hida" sim --seed 7 --out "$out/recording"
 fi
 echo "== the recording:"
 "$hida" replay "$out/recording" | sed 's/^/   /'

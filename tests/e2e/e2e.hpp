@@ -38,12 +38,12 @@ inline std::string tmp(const std::string& name) {
   return std::string(HIDA_TEST_TMP) + "/" + name;
 }
 
-// The default wear cycle's inputs: seed-5 living-room doorway spin and the spoken script (as in README).
+// The default wear cycle's inputs: seed-7 office doorway spin and the spoken script (as in README).
 inline const std::string& recording() {
   static const std::string dir = [] {
-    const std::string d = tmp("seed5");
+    const std::string d = tmp("seed7");
     if (!fs::exists(d + "/objects.json")) {
-      const Result r = run(std::string(HIDA_EXE) + " sim --seed 5 --out " + d);
+      const Result r = run(std::string(HIDA_EXE) + " sim --seed 7 --out " + d);
       if (r.code != 0) ADD_FAILURE() << r.output;
     }
     return d;
