@@ -6,13 +6,16 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <ctime>
 #include <functional>
+#include <thread>
 #include <random>
 
 #include "hida/core/cli.hpp"
 #include "hida/core/config.hpp"
 #include "hida/core/error.hpp"
 #include "hida/core/labels.hpp"
+#include "hida/core/log.hpp"
 #include "hida/perception/perception.hpp"
 #include "pcl_stages.hpp"
 #if HIDA_PERCEPTION_HAVE_NN
@@ -27,13 +30,28 @@ namespace {
 using hida::perception::PointPredictions;
 constexpr double kPaperPre = 2.48, kPaperBackbone = 1.50, kPaperCluster = 0.29, kPaperScoreNms = 0.37;
 
-// Best of `reps` wall-clock runs (the least disturbed by the other engineers' builds).
+// Seconds of process CPU time (all threads), best of `reps` runs. CPU time, not wall time: the
+// 2-core machines this runs on are shared (load averages of 10-20 while others build), which
+// inflates wall time several-fold but not the work done. For the single-threaded stages it is
+// the wall time of an idle machine; for two-threaded clustering it is an upper bound of it.
+// The wall time of the best run is printed beside it for reference.
+double g_last_wall = 0;
+double cpu_now() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
 double best_of(int reps, const std::function<void()>& f) {
   double best = 1e30;
   for (int r = 0; r < reps; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = cpu_now();
     f();
-    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    const double cpu = cpu_now() - c0;
+    if (cpu < best) {
+      best = cpu;
+      g_last_wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
   }
   return best;
 }
@@ -41,12 +59,14 @@ double best_of(int reps, const std::function<void()>& f) {
 struct Row {
   std::string name;
   size_t points = 0;
-  double pre = -1, bb = -1, cl = -1, sp = -1;
+  double pre = -1, bb = -1, cl = -1, sp = -1;   // CPU seconds
+  double wall = 0;                                // wall seconds of the four stages' best runs
 };
 
 void print_row(const Row& r) {
   auto f = [](double v) { return v < 0 ? std::string("      -") : hida::strprintf("%7.3f", v); };
-  std::printf("%-34s %8zu %s %s %s %s\n", r.name.c_str(), r.points, f(r.pre).c_str(), f(r.bb).c_str(), f(r.cl).c_str(), f(r.sp).c_str());
+  std::printf("%-34s %8zu %s %s %s %s   %7.3f\n", r.name.c_str(), r.points, f(r.pre).c_str(), f(r.bb).c_str(), f(r.cl).c_str(),
+              f(r.sp).c_str(), r.wall);
 }
 
 // PRE, then CL and S&P with the given predictions (oracle or network) on the levelled cloud.
@@ -57,6 +77,7 @@ Row measure(const std::string& name, const hida::PointCloud& map, const hida::Co
   row.points = map.size();
   hida::perception::Preprocessed pre;
   row.pre = best_of(reps, [&] { pre = hida::perception::preprocess(map, hida::perception::preprocess_options(cfg)); });
+  row.wall += g_last_wall;
   PointPredictions pred;
   std::vector<float> scores;
   std::vector<std::vector<uint32_t>> proposals;
@@ -64,6 +85,7 @@ Row measure(const std::string& name, const hida::PointCloud& map, const hida::Co
   hida::nn::PointOutputs out;
   if (model) {
     row.bb = best_of(1, [&] { out = model->forward(pre.cloud.xyz, pre.cloud.rgb); });
+    row.wall += g_last_wall;
     pred.class_index.resize(pre.cloud.size());
     pred.offsets.resize(pre.cloud.size());
     for (size_t i = 0; i < pre.cloud.size(); ++i) {
@@ -80,6 +102,7 @@ Row measure(const std::string& name, const hida::PointCloud& map, const hida::Co
   hida::perception::ClusterOptions copt;
   copt.threads = cfg.threads;
   row.cl = best_of(reps, [&] { proposals = hida::perception::cluster_proposals(pre.cloud.xyz, pred, copt); });
+  row.wall += g_last_wall;
   std::vector<hida::Instance> inst;
   row.sp = best_of(reps, [&] {
 #if HIDA_PERCEPTION_HAVE_NN
@@ -88,6 +111,7 @@ Row measure(const std::string& name, const hida::PointCloud& map, const hida::Co
     if (!model) scores = hida::perception::geometric_scores(pre.cloud.xyz, pred, proposals);
     inst = hida::perception::select_instances(proposals, scores, pred);
   });
+  row.wall += g_last_wall;
   std::printf("  %s: %zu levelled points, %zu proposals, %zu instances\n", name.c_str(), pre.cloud.size(), proposals.size(), inst.size());
   return row;
 }
@@ -110,9 +134,12 @@ int run(int argc, char** argv) {
   CLI::App app{"Time perception's stages (PRE / BB / CL / S&P) against the HIDA paper and PCL", "hida bench segment"};
   std::string model_path = std::string(HIDA_SOURCE_DIR) + "/models/hida-ddunet-s.safetensors";
   int reps = 3;
+  bool verbose = false;
   app.add_option("--model", model_path, "weights for the BB column (skipped when the file is missing)");
   app.add_option("--reps", reps, "repetitions per stage (best is reported)");
+  app.add_flag("--verbose", verbose, "log each pre-processing step's time");
   CLI11_PARSE(app, argc, argv);
+  if (verbose) hida::log::set_level(hida::log::Level::debug);
   const hida::Config config;
   const std::string room_dir = std::string(HIDA_SHARED_DIR) + "/data/scannet_scene0000/scene0000_00";
   const hida::PointCloud room = hida::perception::read_cloud(room_dir);
@@ -131,7 +158,11 @@ int run(int argc, char** argv) {
   std::printf("this build has no network engine; BB not measured, CL and S&P on ground-truth (oracle) predictions\n");
 #endif
 
-  std::printf("\n%-34s %8s %7s %7s %7s %7s   (seconds, best of %d)\n", "input", "points", "PRE", "BB", "CL", "S&P", reps);
+  double load[3] = {0, 0, 0};
+  if (getloadavg(load, 3) < 0) load[0] = -1;
+  std::printf("\nCPU seconds per stage, best of %d (load average %.1f on %u cores; wall = the same runs' wall time)\n", reps,
+              load[0], std::thread::hardware_concurrency());
+  std::printf("%-34s %8s %7s %7s %7s %7s   %7s\n", "input", "points", "PRE", "BB", "CL", "S&P", "wall");
   std::vector<Row> rows;
   rows.push_back(measure("scene0000_00 (real, ScanNet)", room, config.perception, model, reps));
   if (model) rows.push_back(measure("scene0000_00 oracle", room, config.perception, nullptr, reps));
@@ -152,16 +183,19 @@ int run(int argc, char** argv) {
   dense_row.name = "scene0000_00 x10 jittered";
   dense_row.points = dense.size();
   dense_row.pre = best_of(reps, [&] { hida::perception::preprocess(dense, hida::perception::preprocess_options(config.perception)); });
+  dense_row.wall = g_last_wall;
   rows.push_back(dense_row);
   for (const Row& r : rows) print_row(r);
   std::printf("%-34s %8s %7.2f %7.2f %7.2f %7.2f\n", "HIDA paper (GPU laptop)", "?", kPaperPre, kPaperBackbone, kPaperCluster, kPaperScoreNms);
 
   const double pcl = best_of(1, [&] { hida::perception::pcl_voxel_sor(dense.xyz, float(config.perception.voxel_m)); });
-  std::printf("\nbaseline PCL VoxelGrid + StatisticalOutlierRemoval (k=20) on %zu points: %.3f s; ours %.3f s (%.1fx faster)\n",
+  std::printf("\nbaseline PCL VoxelGrid + StatisticalOutlierRemoval (k=20) on the same %zu points: %.3f s; ours %.3f s (%.1fx faster)\n",
               dense.size(), pcl, dense_row.pre, pcl / dense_row.pre);
   const Row& real = rows.front();
-  std::printf("paper/ours: PRE %.0fx, CL %.0fx, S&P %.0fx (real room)\n\n", kPaperPre / real.pre, real.cl > 0 ? kPaperCluster / real.cl : 0.0,
-              real.sp > 0 ? kPaperScoreNms / real.sp : 0.0);
+  auto ratio = [](double paper, double ours) { return ours > 1e-4 ? hida::strprintf("%.0fx", paper / ours) : std::string("-"); };
+  std::printf("paper / here on the real room: PRE %s, BB %s, CL %s, S&P %s\n", ratio(kPaperPre, real.pre).c_str(),
+              ratio(kPaperBackbone, real.bb).c_str(), ratio(kPaperCluster, real.cl).c_str(), ratio(kPaperScoreNms, real.sp).c_str());
+  std::printf("goals below: CPU seconds; CL / S&P on the first row (%s)\n\n", model ? "the network" : "ground-truth predictions");
 
   auto goal = [](const char* name, double v, double target) {
     if (v < 0) std::printf("goal %s: not measured (target <= %.2f s) short\n", name, target);

@@ -2,6 +2,7 @@
 // max_points), remove isolated points (neighbour count on a voxel hash), find the floor and
 // level the cloud so that z is up and the floor is z = 0.
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 #include <Eigen/Eigenvalues>
@@ -38,16 +39,51 @@ struct CellSums {
   }
 };
 
-// Cell id per key (first-appearance order); `cells` gets one entry per new cell.
+// Cell id per point (ids dense from 0; `cells` gets their number). One hash table over a
+// million cells misses the cache on nearly every insert, so points are first counting-sorted
+// into blocks of 32^3 cells (a few thousand blocks: that table stays in cache), then each
+// block's cells are numbered with a table of the block's size. Ids come out block by block,
+// so cells that are near in space are near in memory for the passes that follow.
 std::vector<int32_t> assign_cells(const std::vector<Eigen::Vector3f>& pts, float cell, size_t& cells) {
   const float inv = 1.0f / cell;
-  CellMap map(pts.size() / 4 + 16);
-  std::vector<int32_t> id(pts.size());
+  constexpr int kBlockShift = 5;
+  std::vector<Cell> cell_of(pts.size());
+  std::vector<int32_t> block_of(pts.size());
+  CellMap blocks(1024);
+  std::vector<uint32_t> block_start;
   for (size_t k = 0; k < pts.size(); ++k) {
-    const Cell c = cell_of(pts[k], inv);
-    id[k] = map.find_or_insert(cell_key(c.x, c.y, c.z));
+    const Cell c = perception::cell_of(pts[k], inv);
+    cell_of[k] = c;
+    const int32_t b = blocks.find_or_insert(cell_key(c.x >> kBlockShift, c.y >> kBlockShift, c.z >> kBlockShift));
+    if (size_t(b) == block_start.size()) block_start.push_back(0);
+    block_of[k] = b;
+    ++block_start[size_t(b)];
   }
-  cells = map.size();
+  uint32_t acc = 0;
+  for (uint32_t& n : block_start) {
+    const uint32_t c = n;
+    n = acc;
+    acc += c;
+  }
+  block_start.push_back(acc);
+  std::vector<uint32_t> order(pts.size());
+  {
+    std::vector<uint32_t> fill(block_start.begin(), block_start.end() - 1);
+    for (size_t k = 0; k < pts.size(); ++k) order[fill[size_t(block_of[k])]++] = uint32_t(k);
+  }
+  std::vector<int32_t> id(pts.size());
+  int32_t next = 0;
+  for (size_t b = 0; b + 1 < block_start.size(); ++b) {
+    CellMap local(block_start[b + 1] - block_start[b]);
+    for (uint32_t o = block_start[b]; o < block_start[b + 1]; ++o) {
+      const uint32_t k = order[o];
+      const Cell c = cell_of[k];
+      const int32_t l = local.find_or_insert(cell_key(c.x, c.y, c.z));
+      id[k] = next + l;
+    }
+    next += int32_t(local.size());
+  }
+  cells = size_t(next);
   return id;
 }
 
@@ -244,6 +280,10 @@ Preprocessed preprocess(const PointCloud& map, const PreprocessOptions& opt, con
   if (!(opt.voxel_m > 0)) fail("perception: voxel_m must be positive (got %g)", opt.voxel_m);
   Preprocessed out;
   out.cloud_index_of_map_point.assign(map.size(), -1);
+  const auto t0 = std::chrono::steady_clock::now();
+  auto ms_since = [](std::chrono::steady_clock::time_point t) {
+    return 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  };
 
   std::vector<uint32_t> valid;
   valid.reserve(map.size());
@@ -262,6 +302,9 @@ Preprocessed preprocess(const PointCloud& map, const PreprocessOptions& opt, con
     for (size_t k = 0; k < valid.size(); ++k) rep[valid[k]] = int32_t(k);
   }
 
+  const double downsample_ms = ms_since(t0);
+  const auto t1 = std::chrono::steady_clock::now();
+
   // 2. Isolated points (flying pixels, stray returns) out.
   const std::vector<uint8_t> isolated = isolated_points(cloud.xyz, float(opt.outlier_cell_m), opt.outlier_min_neighbours);
   std::vector<uint32_t> keep;
@@ -277,6 +320,9 @@ Preprocessed preprocess(const PointCloud& map, const PreprocessOptions& opt, con
   for (size_t i = 0; i < map.size(); ++i)
     out.cloud_index_of_map_point[i] = rep[i] >= 0 ? new_index[size_t(rep[i])] : -1;
 
+  const double outlier_ms = ms_since(t1);
+  const auto t2 = std::chrono::steady_clock::now();
+
   // 3. Floor and levelling.
   const Floor floor = find_floor(cloud.xyz, opt, gravity);
   out.floor_from_map = floor.floor_from_map;
@@ -285,6 +331,8 @@ Preprocessed preprocess(const PointCloud& map, const PreprocessOptions& opt, con
   const Eigen::Vector3f t = floor.floor_from_map.translation().cast<float>();
   for (auto& p : cloud.xyz) p = R * p + t;
   for (auto& n : cloud.normals) n = R * n;
+  log::debug("perception: pre-processing %zu -> %zu points: downsample %.1f ms, outliers %.1f ms, floor + level %.1f ms",
+             map.size(), cloud.size(), downsample_ms, outlier_ms, ms_since(t2));
   out.cloud = std::move(cloud);
   return out;
 }
