@@ -121,12 +121,13 @@ uint64_t pack_key(int b, int x, int y, int z, const std::array<int, 3>& s) {
 }
 
 int chunk_rows(int n, int threads) {
-  return std::clamp(n / std::max(1, threads * 4), 128, 1024);
+  static const int cap = getenv("HIDA_NN_CHUNK") ? atoi(getenv("HIDA_NN_CHUNK")) : 1024;
+  return std::clamp(n / std::max(1, threads * 4), std::min(128, cap), cap);
 }
 
 size_t Rulebook::pairs() const {
   size_t total = centre >= 0 ? static_cast<size_t>(n_out) : 0;
-  for (const auto& s : src) total += s.size();
+  for (size_t i = 0; i < static_cast<size_t>(n_chunks) * kvol; ++i) total += src[i].size();
   return total;
 }
 

@@ -86,7 +86,8 @@ struct Rulebook {
   int kvol = 0;              // 27 subm, 8 strided / inverse
   int centre = -1;           // subm: K of the (o, o) pairs, handled as a dense GEMM
   int n_out = 0, chunk = 0, n_chunks = 0;
-  std::vector<std::vector<int32_t>> src, dst;  // [chunk * kvol + K]
+  // [chunk * kvol + K]; entries past n_chunks * kvol are spare capacity from earlier passes
+  std::vector<std::vector<int32_t>> src, dst;
   size_t pairs() const;      // including the implicit centre pairs
 };
 

@@ -73,5 +73,6 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
+extern const hida::cli::Command hida_command_net;
 const hida::cli::Command hida_command_net = {
     "net", "run the sparse-conv network on a cloud, write per-point outputs (.npz)", &run};

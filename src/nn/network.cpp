@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <ctime>
 
 #include "hida/core/error.hpp"
 #include "nn/kernels.hpp"
@@ -14,6 +15,12 @@ using Shape = std::vector<int64_t>;
 double now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
       .count();
+}
+
+double cpu_now() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
 }
 
 int meta_int(const SafeTensors& st, const std::string& key, int lo, int hi) {
@@ -217,19 +224,19 @@ class Runner {
 
   void conv(int level, const char* kind, const Rulebook& rb, const Matrix& in,
             const ConvWeights& w, const Matrix& out, const Epilogue& ep) {
-    const double t0 = ws_.profile ? now() : 0;
+    const double t0 = ws_.profile ? now() : 0, c0 = ws_.profile ? cpu_now() : 0;
     nn::conv(rb, in, w, out, ep, pool_);
     if (ws_.profile) {
-      const double dt = now() - t0;
-      ws_.profile->convs.push_back({level + 1, kind, w.cin, w.cout, rb.pairs(), dt});
-      add_level_time(level, dt);
+      const double dt = now() - t0, dc = cpu_now() - c0;
+      ws_.profile->convs.push_back({level + 1, kind, w.cin, w.cout, rb.pairs(), dt, dc});
+      add_level_time(level, dt, dc);
     }
   }
 
   void affine(int level, const Matrix& in, const AffineRef& a, const Matrix& out) {
-    const double t0 = ws_.profile ? now() : 0;
+    const double t0 = ws_.profile ? now() : 0, c0 = ws_.profile ? cpu_now() : 0;
     nn::affine(in, a, true, out, pool_);
-    if (ws_.profile) add_level_time(level, now() - t0);
+    if (ws_.profile) add_level_time(level, now() - t0, cpu_now() - c0);
   }
 
   // A residual block over the column concatenation of `parts` (one part, or [skip, upsampled]).
@@ -333,10 +340,15 @@ class Runner {
   }
 
  private:
-  void add_level_time(int level, double dt) {
+  void add_level_time(int level, double dt, double dc) {
     auto& v = ws_.profile->level_s;
-    if (static_cast<int>(v.size()) <= level) v.resize(level + 1, 0.0);
+    auto& c = ws_.profile->level_cpu_s;
+    if (static_cast<int>(v.size()) <= level) {
+      v.resize(level + 1, 0.0);
+      c.resize(level + 1, 0.0);
+    }
     v[level] += dt;
+    c[level] += dc;
   }
 
   Workspace& ws_;

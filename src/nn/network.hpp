@@ -65,13 +65,14 @@ struct ConvRecord {
   const char* kind = "";        // "subm", "down", "up", "input"
   int cin = 0, cout = 0;
   size_t pairs = 0;
-  double seconds = 0;
+  double seconds = 0;           // wall
+  double cpu_seconds = 0;       // CPU time of all threads (the work, on a shared machine)
 };
 
 struct Profile {
   std::vector<ConvRecord> convs;
   double voxelise_s = 0, rulebook_s = 0, heads_s = 0, total_s = 0;
-  std::vector<double> level_s;  // wall time spent in convs/passes per level
+  std::vector<double> level_s, level_cpu_s;  // wall / CPU time in convs and passes per level
 };
 
 // Everything a forward pass reuses between calls: levels, rulebooks, arena, scratch.
