@@ -71,7 +71,8 @@ int run(int argc, char** argv) {
   while (max_frames < 0 || frames < max_frames) {
     const ReadStatus s = thread.ring().pop(frame, imu, std::chrono::milliseconds(500));
     while (auto e = thread.next_event(std::chrono::milliseconds(0)))
-      if (e->kind != SensorEvent::Kind::end) std::fprintf(stderr, "event: %s\n", e->message.c_str());
+      if (e->kind != SensorEvent::Kind::end)
+        std::fprintf(stderr, "event: %s (%s)\n", e->message.c_str(), e->detail.c_str());
     if (s == ReadStatus::end) break;
     if (s != ReadStatus::frame) continue;
     if (frames == 0) first_ns = frame.timestamp_ns;

@@ -44,14 +44,27 @@ void SensorThread::stop() {
   thread_.join();
 }
 
-void SensorThread::emit(SensorEvent::Kind kind, std::string message) {
+void SensorThread::emit(SensorEvent::Kind kind, std::string message, std::string detail) {
+  if (detail.empty()) detail = message;
   {
     std::lock_guard lock(event_mutex_);
     if (events_.size() >= options_.event_capacity) events_.pop_front();
-    events_.push_back({kind, std::move(message)});
+    events_.push_back({kind, std::move(message), std::move(detail)});
   }
   event_cv_.notify_all();
 }
+
+namespace {
+
+// The speakable gist of a driver error (the drivers put these phrases in their messages).
+std::string gist(const std::string& what) {
+  for (const char* phrase : {"camera unplugged", "stream stalled", "format refused"})
+    if (what.find(phrase) != std::string::npos) return phrase;
+  if (what.find("no RealSense camera found") != std::string::npos) return "camera not found";
+  return "camera error";
+}
+
+}  // namespace
 
 std::optional<SensorEvent> SensorThread::next_event(std::chrono::milliseconds timeout) {
   std::unique_lock lock(event_mutex_);
@@ -81,7 +94,7 @@ void SensorThread::run(std::stop_token stop) {
   // Closes the source, reports why, and waits out the back-off; false when stopping.
   auto drop_source = [&](std::string why) {
     log::warn("sensor: %s", why.c_str());
-    emit(SensorEvent::Kind::fault, std::move(why));
+    emit(SensorEvent::Kind::fault, gist(why), why);
     source.reset();
     const bool go_on = sleep_for(stop, backoff);
     backoff = std::min(backoff * 2, options_.reconnect_max);
@@ -93,7 +106,10 @@ void SensorThread::run(std::stop_token stop) {
       try {
         source = open_();
       } catch (const Error& e) {
-        if (!had_source) emit(SensorEvent::Kind::fault, e.what());
+        if (!had_source) {
+          log::warn("sensor: %s", e.what());
+          emit(SensorEvent::Kind::fault, gist(e.what()), e.what());
+        }
         had_source = true;  // one "not found" event, then retry quietly
         if (!sleep_for(stop, backoff)) break;
         backoff = std::min(backoff * 2, options_.reconnect_max);
@@ -113,7 +129,8 @@ void SensorThread::run(std::stop_token stop) {
       status = source->read(ring_.write_slot(), imu, options_.read_timeout);
     } catch (const Error& e) {
       // A recording that cannot be read further: report it and end the stream.
-      emit(SensorEvent::Kind::fault, e.what());
+      log::error("sensor: %s", e.what());
+      emit(SensorEvent::Kind::fault, "recording unreadable", e.what());
       status = ReadStatus::end;
     }
     switch (status) {

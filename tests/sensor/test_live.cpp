@@ -288,6 +288,25 @@ TEST(SensorThread, UnplugStallAndReplugBecomeEventsAndReconnect) {
   EXPECT_GE(t.reconnects(), 2u);
 }
 
+TEST(SensorThread, RefusedFormatIsASpeakableEvent) {
+  FakeCamera cam;
+  SensorThreadOptions o;
+  o.reconnect_initial = 10ms;
+  SensorThread t([&] {
+    LiveOptions lo = small(cam);
+    lo.width = 1024;  // the fake offers 8x6 only
+    lo.height = 768;
+    return open_live_camera(cam, find_camera(cam, "l515"), lo);
+  }, o);
+  t.start();
+  auto e = t.next_event(3000ms);
+  ASSERT_TRUE(e);
+  EXPECT_EQ(e->message, "format refused");
+  EXPECT_NE(e->detail.find("/dev/video0: format refused: Z16  768x1024"), std::string::npos) << e->detail;
+  t.stop();
+  EXPECT_EQ(cam.open_fds(), 0);
+}
+
 TEST(SensorThread, RecordingEndsTheRingAndStopIsPrompt) {
   SensorThread t([] { return open_source(HIDA_SHARED_DIR "/data/tum_rgbd/fr1_xyz"); });
   t.start();
@@ -305,7 +324,8 @@ TEST(SensorThread, RecordingEndsTheRingAndStopIsPrompt) {
   idle.start();
   e = idle.next_event(1000ms);
   ASSERT_TRUE(e);
-  EXPECT_EQ(e->message, "no RealSense camera found");
+  EXPECT_EQ(e->message, "camera not found");
+  EXPECT_EQ(e->detail, "no RealSense camera found");
   const auto t0 = std::chrono::steady_clock::now();
   idle.stop();
   EXPECT_LT(std::chrono::steady_clock::now() - t0, 1000ms);

@@ -125,7 +125,11 @@ class FrameRing {
 struct SensorEvent {
   enum class Kind { fault, reconnected, end };
   Kind kind = Kind::fault;
-  std::string message;  // speakable: "camera unplugged", "stream stalled", "format refused", ...
+  // Short enough to speak: "camera unplugged", "stream stalled", "format refused",
+  // "camera not found", "camera error", "recording unreadable", "camera reconnected",
+  // "end of recording".
+  std::string message;
+  std::string detail;   // the full error for the log ("/dev/video2: format refused: asked ...")
 };
 
 struct SensorThreadOptions {
@@ -161,7 +165,7 @@ class SensorThread {
 
  private:
   void run(std::stop_token stop);
-  void emit(SensorEvent::Kind kind, std::string message);
+  void emit(SensorEvent::Kind kind, std::string message, std::string detail = "");
   bool sleep_for(std::stop_token& stop, std::chrono::milliseconds d);
 
   Opener open_;
