@@ -327,7 +327,7 @@ std::vector<Sentence> describe(const SceneModel&, const FindReport& rep, Wording
     out.push_back({"Attention, " + obstacle_name(o) + " on the way, " + metres_words(o.distance_m) + ".",
                    "Attention, a " + obstacle_name(o) + " in this direction, " + metres_words(o.distance_m) +
                        (o.sector != rep.view.sector ? ", at " + direction_words(o.sector, wording) : "") + "."});
-  if (!rep.straight) {
+  if (!rep.straight && rep.first_leg_sector != rep.view.sector) {  // a detour worth naming
     const std::string leg = direction_words(rep.first_leg_sector, wording);
     out.push_back({"Go " + leg + " first, " + metres_words(rep.first_leg_m) + ".",
                    "Go around: head " + leg + " first for " + metres_words(rep.first_leg_m) + ", then ask again."});

@@ -252,11 +252,13 @@ ObstacleReport avoid_obstacles(const SceneModel& scene, const WearerPose& pose, 
       for (int i = 0; i < span; ++i) blocked[(b0 + i) % kBins] = true;
     }
 
-  // Coverage along each bearing to the range (free means seen free, not merely not seen).
+  // Coverage along each bearing (free means seen free, not merely not seen). Judged out to at
+  // least kCoverageReachM whatever the range: a belt camera sees the floor only from a metre or
+  // two out, so a short range alone would find nothing scanned.
+  const double reach = std::max(range_m, kCoverageReachM);
   std::array<bool, kBins / 3> seen{};
-  for (int r = 0; r < kBins / 3; ++r)
-    seen[r] = ray_seen(g, frame, bearing_of_bin(3 * r + 1), std::max(range_m, kNearBlindM + kCellM));
-  rep.unscanned = unscanned_sectors(scene, pose, std::max(range_m, kCoverageReachM));
+  for (int r = 0; r < kBins / 3; ++r) seen[r] = ray_seen(g, frame, bearing_of_bin(3 * r + 1), reach);
+  rep.unscanned = unscanned_sectors(scene, pose, reach);
 
   std::array<bool, kBins> passable{};
   for (int b = 0; b < kBins; ++b) passable[b] = !blocked[b] && seen[b / 3];

@@ -392,6 +392,8 @@ TEST(Find, TableInTheWayIsNamedAndWalkedAround) {
   ASSERT_GE(said.size(), 3u);
   EXPECT_EQ(said[1].brief, "Attention, table on the way, 1.2 metres.");
   EXPECT_EQ(said[1].full, "Attention, a table in this direction, 1.2 metres.");
+  EXPECT_EQ(said[2].brief.rfind("Go " + direction_words(rep.first_leg_sector, Wording::clock) + " first, ", 0), 0u)
+      << said[2].brief;
   expect_brief_fits(said);
 }
 

@@ -156,7 +156,9 @@ int count_words(std::string_view text);
 std::string direction_words(int sector, Wording);   // "two o'clock" | "half right"
 std::string metres_words(double metres);            // "2.3 metres"
 
-// One thing worth saying, in a short form (brief, at most 8 words) and a long one (detailed).
+// One thing worth saying, in a short form (at most the brief budget of 8 words) and a long one.
+// Brief and normal answers speak the short forms (normal fits more of them into its budget);
+// detailed answers the long ones. An empty form is skipped (said within another sentence).
 struct Sentence {
   std::string brief;
   std::string full;
