@@ -33,8 +33,15 @@ TEST(Network, EveryStageRunsOnTheRealRoom) {
   EXPECT_GT(seg.timing.backbone_s, 0.0);
   std::printf("tiny random DD-UNet on scene0000_00: %zu instances; PRE %.3f BB %.3f CL %.3f S&P %.3f s\n",
               seg.instances.size(), seg.timing.pre_s, seg.timing.backbone_s, seg.timing.cluster_s, seg.timing.score_nms_s);
-  // An empty map gives an empty result, model or not.
+  // An empty map gives an empty result; one voxel's worth of points, or NaNs among them, run
+  // through every stage without a crash.
   EXPECT_TRUE(segment(hida::PointCloud{}, &model, hida::Config::Perception{}).instances.empty());
+  hida::PointCloud one;
+  for (int i = 0; i < 500; ++i) one.xyz.push_back({0.5f, 0.5f, 0.5f});
+  one.xyz.push_back({NAN, 0, 0});
+  const Segmentation tiny = segment(one, &model, hida::Config::Perception{});
+  EXPECT_EQ(tiny.cloud.size(), 500u);
+  EXPECT_EQ(tiny.cloud_index_of_map_point[500], -1);
 }
 
 TEST(Network, WeightsThatAreNotANetworkAreRefused) {
