@@ -24,7 +24,8 @@
 //  processing  scan_result ok        ready       speak summary
 //  processing  scan_result failed    error       earcon error, speak failure
 //  processing  timeout               error       earcon error, speak
-//  answering   answer                answering   speak text with its priority
+//  answering   answer                answering   speak text with its priority (elsewhere: stale,
+//                                                dropped; proactive warnings go to the Speaker)
 //  answering   speech_done           ready
 //  answering   timeout               ready
 //  ready       timeout               idle        (scene kept)

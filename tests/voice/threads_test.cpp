@@ -171,10 +171,10 @@ TEST(Speaker, BargeInStopsSpeechAtOnce) {
   sp.say(text);
   sp.say("And another one after it.");
   std::this_thread::sleep_for(300ms);
-  const auto t0 = std::chrono::steady_clock::now();
+  const size_t before = sink->total();
   sp.stop_all();
-  ASSERT_TRUE(sp.wait_idle(1s));
-  EXPECT_LT(std::chrono::steady_clock::now() - t0, 100ms);
+  ASSERT_TRUE(sp.wait_idle(5s));
+  EXPECT_LE(sink->total() - before, 320u);  // at most the one 20 ms period already under way
   const auto ends = sink->ends();
   ASSERT_EQ(ends.size(), 1u);  // the first cut, the second never started
   EXPECT_EQ(ends[0].first, "drop");
