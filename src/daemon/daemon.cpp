@@ -497,7 +497,7 @@ void Daemon::tracking_loop(std::stop_token stop) {
     so.height = config.sensor.height;
     so.stall_timeout = std::chrono::milliseconds(int(config.sensor.stall_timeout_s * 1000));
     so.reconnect_max = std::chrono::milliseconds(int(config.sensor.reconnect_max_s * 1000));
-    const bool realtime = !options_.replay.empty();
+    const bool realtime = !options_.replay.empty() && options_.replay_realtime;
     sensor = std::make_unique<sensor::SensorThread>([uri, realtime] { return sensor::open_source(uri, realtime); }, so);
     sensor->start();
   };

@@ -91,6 +91,7 @@ struct DaemonOptions {
   std::string state_dir;        // overrides daemon.state_dir
   std::string control_socket;   // overrides daemon.control_socket
   bool exit_when_done = false;  // replay: exit once the audio has ended and all is quiet
+  bool replay_realtime = true;  // false: replay frames as fast as tracking takes them (soak)
 };
 
 // Set from signal handlers; the daemon polls them at every tick (<= 100 ms).

@@ -26,7 +26,10 @@ int main(int argc, char** argv) {
   app.add_option("--state-dir", o.state_dir, "where scans are saved (overrides daemon.state_dir)");
   app.add_option("--socket", o.control_socket, "control socket for hidactl (overrides daemon.control_socket)");
   app.add_flag("--exit-when-done", o.exit_when_done, "exit once the audio file has ended and all is quiet");
+  bool fast = false;
+  app.add_flag("--replay-fast", fast, "replay frames as fast as they are tracked, not in real time (soak tests)");
   CLI11_PARSE(app, argc, argv);
+  o.replay_realtime = !fast;
 
   struct sigaction sa {};
   sa.sa_handler = on_signal;

@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Soak: N scan cycles (default 200) in one hidad process, driven through hidactl, replaying a
+# short simulated spin as fast as it is tracked. Prints RSS per cycle and ends with goal lines:
+# peak RSS <= 600 MB, growth from cycle 10 to the last <= 5 %.
+# Usage: scripts/soak.sh [CYCLES] [BUILD_DIR]   (a build with -DHIDA_SANITIZE=address runs
+# LeakSanitizer over the whole soak when hidad exits)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cycles=${1:-200}
+build=${2:-build}
+work=$(mktemp -d /tmp/hida-soak.XXXXXX)
+trap 'kill $pid 2>/dev/null || true; rm -rf "$work"' EXIT
+"$build/src/apps/hida" sim --seed 7 --duration 4 --out "$work/rec" >/dev/null
+printf 'voice:\n  capture_device: "null"\ndaemon:\n  max_saved_scans: 5\nperception:\n  model: %s\n' \
+  "$PWD/models/hida-ddunet-s.safetensors" > "$work/hida.yaml"
+"$build/src/apps/hidad/hidad" --config "$work/hida.yaml" --replay "$work/rec" --replay-fast \
+  --audio-out "$work/out" --state-dir "$work/state" --socket "$work/ctl.sock" 2> "$work/log" &
+pid=$!
+ctl() { "$build/src/apps/hidactl/hidactl" --socket "$work/ctl.sock" "$@"; }
+for _ in $(seq 100); do ctl status >/dev/null 2>&1 && break; sleep 0.1; done
+rss() { awk '/VmRSS/ {print $2}' /proc/$pid/status; }
+rss10=0
+for i in $(seq "$cycles"); do
+  ctl say start >/dev/null
+  for _ in $(seq 600); do
+    state=$(ctl status | sed -n 's/.*"state":"\([a-z]*\)".*/\1/p')
+    [ "$state" = ready ] && break
+    sleep 0.1
+  done
+  [ "$state" = ready ] || { echo "cycle $i did not finish (state $state)"; tail -20 "$work/log"; exit 1; }
+  r=$(rss)
+  [ "$i" -eq 10 ] && rss10=$r
+  printf 'cycle %3d  rss %6.1f MB\n' "$i" "$(echo "$r / 1024" | bc -l)"
+done
+peak=$(awk '/VmHWM/ {print $2}' /proc/$pid/status)
+last=$(rss)
+kill -TERM $pid
+wait $pid || { echo "hidad exited with an error (LeakSanitizer?)"; tail -40 "$work/log"; exit 1; }
+peak_mb=$(echo "$peak / 1024" | bc -l)
+printf 'goal soak_peak_rss: %.0f MB (target <= 600) %s\n' "$peak_mb" "$(echo "$peak_mb <= 600" | bc -l | sed 's/1/ok/;s/0/short/')"
+if [ "$rss10" -gt 0 ]; then
+  growth=$(echo "100 * ($last - $rss10) / $rss10" | bc -l)
+  printf 'goal soak_rss_growth_10_to_%d: %.1f %% (target <= 5) %s\n' "$cycles" "$growth" "$(echo "$growth <= 5" | bc -l | sed 's/1/ok/;s/0/short/')"
+fi
