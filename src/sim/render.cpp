@@ -40,10 +40,14 @@ constexpr float kSignalThreshold = 0.011f;
 // Per-pixel random numbers that depend only on (key, pixel, draw).
 struct PixelRandom {
   uint64_t key;
-  double uniform(int draw) const { return to_unit(splitmix64(key + uint64_t(draw) * 0x632be59bd9b4e019ull)); }
-  double normal(int draw) const {
-    const double u1 = 1.0 - uniform(draw), u2 = uniform(draw + 1);
-    return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+  uint64_t bits(int draw) const { return splitmix64(key + uint64_t(draw) * 0x632be59bd9b4e019ull); }
+  float uniform(int draw) const { return float(bits(draw) >> 40) * 0x1.0p-24f; }
+  // Zero mean, unit variance, bell-shaped: the sum of four 16-bit uniforms (Irwin–Hall), one
+  // hash per draw instead of Box–Muller's log and cos — rendering draws several per pixel.
+  float normal(int draw) const {
+    const uint64_t b = bits(draw);
+    const float sum = float((b & 0xffff) + ((b >> 16) & 0xffff) + ((b >> 32) & 0xffff) + (b >> 48));
+    return (sum * (1.0f / 65536.0f) - 2.0f) * 1.7320508f;
   }
 };
 
@@ -147,8 +151,8 @@ void Renderer::render(const Eigen::Isometry3d& world_from_camera, bool noise, ui
     instance[i] = uint16_t(prim.instance_id);
     exact[i] = hit.t;
     const Eigen::Vector3f p = o + d * hit.t;
-    const float range = hit.t * d.norm();
-    const float cos_inc = std::abs(hit.normal.dot(d)) / d.norm();
+    const float len = d.norm(), range = hit.t * len;
+    const float cos_inc = std::abs(hit.normal.dot(d)) / len;
     const PixelRandom rnd{mix(noise_key, i)};
 
     // Colour: albedo with a faint cell texture, a ceiling lamp, ambient light, sun patches.
@@ -161,10 +165,10 @@ void Renderer::render(const Eigen::Isometry3d& world_from_camera, bool noise, ui
       if (sun >= 0) shade += 0.9f * std::max(0.0f, -hit.normal.dot(m.sun[size_t(sun)].to_room));
       const uint64_t cell = mix(uint64_t(int64_t(std::floor(p.x() * 10)) + 100000), uint64_t(int64_t(std::floor(p.y() * 10)) + 100000),
                                 uint64_t(int64_t(std::floor(p.z() * 10)) + 100000) ^ (uint64_t(prim.instance_id) << 40));
-      shade *= 0.93f + 0.14f * float(to_unit(cell));
+      shade *= 0.95f + 0.1f * float(to_unit(cell));
       for (int c = 0; c < 3; ++c) {
         float v = prim.albedo[size_t(c)] * shade;
-        if (noise) v += 2.0f * float(rnd.normal(10 + 2 * c));
+        if (noise) v += 2.0f * rnd.normal(10 + c);
         rgb[c] = uint8_t(std::clamp(v + 0.5f, 0.0f, 255.0f));
       }
     }
@@ -174,17 +178,17 @@ void Renderer::render(const Eigen::Isometry3d& world_from_camera, bool noise, ui
       continue;
     }
     // Depth: does enough light come back, and how noisy is it?
-    if (cos_inc < 0.08f) continue;                                            // grazing
-    if (cos_inc < 0.2f && rnd.uniform(0) < (0.2f - cos_inc) / 0.12f) continue;
-    if (prim.specular && !(cos_inc > 0.97f && rnd.uniform(1) < 0.7)) continue;  // mirror-like: only head-on
+    if (cos_inc < 0.06f) continue;                                            // grazing
+    if (cos_inc < 0.16f && rnd.uniform(0) < (0.16f - cos_inc) / 0.1f) continue;
+    if (prim.specular && !(cos_inc > 0.97f && rnd.uniform(1) < 0.7f)) continue;  // mirror-like: only head-on
     const float q = prim.ir_reflectivity * cos_inc / (range * range) / kSignalThreshold;
     if (q < 1.25f && rnd.uniform(2) < (1.25f - q) / 0.5f) continue;           // too little light back
     float sigma = float(l515_noise_sigma(hit.t)) * std::max(1.0f, 1.0f / std::sqrt(q));
     if (sun >= 0) {
-      if (rnd.uniform(3) < 0.55) continue;  // ambient IR swamps the receiver
+      if (rnd.uniform(3) < 0.55f) continue;  // ambient IR swamps the receiver
       sigma *= 3;
     }
-    measured[i] = hit.t + sigma * float(rnd.normal(4));
+    measured[i] = hit.t + sigma * rnd.normal(4);
   }
 
   // Flying pixels: the laser spot straddles a depth edge and the L515 reports a depth between
@@ -200,13 +204,13 @@ void Renderer::render(const Eigen::Isometry3d& world_from_camera, bool noise, ui
           if (exact[j] != kNoHit && exact[j] > far) far = exact[j];
         if (far - z < 0.05f + 0.03f * z) continue;
         const PixelRandom rnd{mix(noise_key ^ 0xf1f1f1f1ull, i)};
-        if (rnd.uniform(0) < 0.35) measured[i] = z + float(rnd.uniform(1)) * 0.9f * (far - z);
+        if (rnd.uniform(0) < 0.35f) measured[i] = z + rnd.uniform(1) * 0.9f * (far - z);
       }
   }
 
   for (size_t i = 0; i < n; ++i) {
     const float z = measured[i];
-    frame.depth[i] = (z >= kL515MinRange && z <= kL515MaxRange) ? uint16_t(std::lround(z / kL515DepthUnit)) : 0;
+    frame.depth[i] = (z >= float(kL515MinRange) && z <= float(kL515MaxRange)) ? uint16_t(z * (1.0f / kL515DepthUnit) + 0.5f) : 0;
   }
 }
 

@@ -80,9 +80,10 @@ struct Design {
 
 // ---- furniture -------------------------------------------------------------------------------
 
-Design chair(Rng& rng) {
+// Styles: 0 four legs, 1 office chair, 2 armchair (not for tables and desks).
+Design chair(Rng& rng, bool armchair_ok = true) {
   Design d{"chair", 5, {}};
-  const int style = rng.integer(0, 2);
+  const int style = rng.integer(0, armchair_ok ? 2 : 1);
   const double w = rng.uniform(0.42, 0.5), depth = rng.uniform(0.42, 0.5), seat = rng.uniform(0.43, 0.48);
   if (style == 0) {  // four legs, wooden or metal
     const Material frame = rng.chance(0.5) ? wood(rng) : (rng.chance(0.5) ? kChrome : kBlack);
@@ -421,6 +422,8 @@ class RoomBuilder {
   void furnish_kitchen();
   void furnish_living_room();
   void furnish_office();
+  // More furniture in bigger rooms: n plus one per `per_m2` square metres of floor.
+  int by_area(int n, double per_m2) const { return n + int(area_ / per_m2); }
   void add_clutter(int n);
   void add_pictures(int n);
   Group desk_with_chair();
@@ -432,6 +435,7 @@ class RoomBuilder {
   std::vector<Volume> occupied_;
   int next_instance_ = 1;
   Material wall_m_, floor_m_;
+  double area_ = 0;
 };
 
 int RoomBuilder::new_instance(const std::string& class_name, int32_t nyu40, const Eigen::Vector3d& center,
@@ -576,6 +580,7 @@ void RoomBuilder::make_shell() {
     fp = {{0, 0}, {W, 0}, {W, D}, {0, D}};
   }
   const size_t n = fp.size();
+  for (size_t i = 0; i < n; ++i) area_ += 0.5 * (fp[i].x() * fp[(i + 1) % n].y() - fp[(i + 1) % n].x() * fp[i].y());
   for (size_t i = 0; i < n; ++i) {
     Edge e;
     e.a = fp[i];
@@ -617,7 +622,8 @@ void RoomBuilder::make_shell() {
     if (e.length < 1.6) continue;
     const double width = rng_.uniform(0.8, std::min(2.0, e.length - 0.8));
     const double s0 = rng_.uniform(0.4, e.length - width - 0.4);
-    const double sill = room_.kind == "bathroom" ? rng_.uniform(1.3, 1.5) : rng_.uniform(0.75, 1.0);
+    const double sill = room_.kind == "bathroom" ? rng_.uniform(1.3, 1.5)
+                        : room_.kind == "kitchen" ? rng_.uniform(1.0, 1.15) : rng_.uniform(0.75, 1.0);
     const double top = std::min(H - 0.25, rng_.uniform(2.0, 2.3));
     bool clash = false;
     for (const auto& o : e.openings) clash |= s0 < o.s1 + 0.4 && o.s0 < s0 + width + 0.4;
@@ -732,44 +738,46 @@ void RoomBuilder::make_corridor(const Edge& e, double s0, double s1) {
 Group RoomBuilder::desk_with_chair() {
   DeskSize ds;
   Group g{{desk(rng_, ds), 0, 0, 0, 0}};
-  Design c = chair(rng_);
+  Design c = chair(rng_, false);
   const Eigen::Vector3d cs = c.bounds().sizes();
   // Tucked into the knee space if it fits there (turned a little), else pulled out.
   const double slack = ds.knee_width - cs.y() - 0.04;
   const double tuck = slack > 0 ? rng_.uniform(0.08, 0.16) : -0.03;
-  const double turn = slack > 0 ? rng_.uniform(-1, 1) * std::min(0.15, slack / cs.x()) : rng_.uniform(-0.3, 0.3);
-  const double y = ds.knee_y + (slack > 0 ? rng_.uniform(-0.5, 0.5) * slack : 0);
+  const double turn = slack > 0 ? rng_.uniform(-1, 1) * std::min(0.15, 0.4 * slack / cs.x()) : rng_.uniform(-0.3, 0.3);
+  const double y = ds.knee_y + (slack > 0 ? rng_.uniform(-0.25, 0.25) * slack : 0);
   g.push_back({c, ds.depth / 2 + cs.x() / 2 - tuck, y, kPi + turn, 0});
   return g;
 }
 
 Group RoomBuilder::table_with_chairs(double length, double width, bool round) {
   Group g{{round ? round_table(rng_, length / 2) : table(rng_, length, width, rng_.uniform(0.72, 0.76)), 0, 0, 0, 0}};
-  const uint64_t chair_seed = rng_.next();
-  auto add_chair = [&](double x, double y, double yaw) {
-    Rng r(chair_seed);
-    Design c = chair(r);
-    const double cd = c.bounds().sizes().x();
+  Rng chair_rng(rng_.next());  // the chairs at one table match
+  const Design c = chair(chair_rng, false);
+  const Eigen::Vector3d cs = c.bounds().sizes();
+  // Chairs tuck in between the legs when there is room there, else stand pulled out.
+  auto add_chair = [&](double x, double y, double yaw, double max_tuck) {
     const Eigen::Vector2d out(std::cos(yaw + kPi), std::sin(yaw + kPi));  // from the table to the chair
-    const double tuck = rng_.uniform(0.08, 0.18);
-    g.push_back({c, x + out.x() * (cd / 2 - tuck), y + out.y() * (cd / 2 - tuck), yaw + rng_.uniform(-0.12, 0.12), 0});
+    const double tuck = std::min(max_tuck, rng_.uniform(0.08, 0.18));
+    g.push_back({c, x + out.x() * (cs.x() / 2 - tuck), y + out.y() * (cs.x() / 2 - tuck), yaw + rng_.uniform(-0.05, 0.05), 0});
   };
   if (round) {
     const int n = rng_.integer(3, 4);
     for (int i = 0; i < n; ++i) {
       const double a = 2 * kPi * i / n;
-      add_chair(std::cos(a) * length / 2, std::sin(a) * length / 2, a + kPi);
+      // The chair's legs stay clear of the pedestal's foot (radius 0.25).
+      add_chair(std::cos(a) * length / 2, std::sin(a) * length / 2, a + kPi, std::max(-0.03, length / 2 - 0.29));
     }
-  } else {
-    const int per_side = std::max(1, int(length / 0.65));
-    for (int side : {-1, 1})
-      for (int i = 0; i < per_side; ++i) {
-        if (rng_.chance(0.2)) continue;  // an empty place
-        const double x = -length / 2 + length * (i + 0.5) / per_side;
-        add_chair(x, side * width / 2, side > 0 ? -kPi / 2 : kPi / 2);
-      }
-    if (length > 1.5 && rng_.chance(0.5)) add_chair(length / 2, 0, kPi);
+    return g;
   }
+  const double between_legs = length - 0.24, pitch = cs.y() + 0.1;
+  const int per_side = std::max(1, int(between_legs / pitch));
+  const double max_tuck = per_side * pitch <= between_legs ? 1.0 : -0.03;
+  for (int side : {-1, 1})
+    for (int i = 0; i < per_side; ++i) {
+      if (rng_.chance(0.2)) continue;  // an empty place
+      add_chair(-between_legs / 2 + between_legs * (i + 0.5) / per_side, side * width / 2, side > 0 ? -kPi / 2 : kPi / 2, max_tuck);
+    }
+  if (length > 1.5 && rng_.chance(0.5)) add_chair(length / 2, 0, kPi, width - 0.24 >= pitch ? 1.0 : -0.03);
   return g;
 }
 
@@ -813,30 +821,34 @@ void RoomBuilder::furnish_bedroom() {
   if (rng_.chance(0.6)) place_against_wall(desk_with_chair(), 30);
   if (rng_.chance(0.5)) place_against_wall({{bookshelf(rng_, room_.ceiling_height - 0.1), 0, 0, 0, 0}}, 20);
   if (rng_.chance(0.3)) place_against_wall({{chair(rng_), 0, 0, 0, 0}}, 20);
-  add_clutter(rng_.integer(1, 3));
+  add_clutter(by_area(rng_.integer(1, 2), 12));
   add_pictures(rng_.integer(1, 3));
 }
 
 void RoomBuilder::furnish_kitchen() {
-  // A run of base cabinets under a counter top, a sink in it, wall cabinets above.
-  const int units = rng_.integer(2, 5);
+  // A run of base cabinets under a counter top, a sink in it, wall cabinets above; shorter
+  // runs, then none above, until one fits.
   const double unit_w = rng_.uniform(0.5, 0.7), depth = 0.6, top = rng_.uniform(0.88, 0.92);
-  const double len = units * unit_w;
-  Group run;
-  for (int i = 0; i < units; ++i)
-    run.push_back({cabinet(rng_, unit_w - 0.005, depth - 0.02, top - 0.04), -0.01, -len / 2 + unit_w * (i + 0.5), 0, 0});
-  run.push_back({counter_top(rng_, len, depth, top), 0, 0, 0, 0});
-  run.push_back({kitchen_sink(rng_, top), 0, -len / 2 + unit_w * (rng_.integer(0, units - 1) + 0.5), 0, 0});
-  const bool wall_units = rng_.chance(0.6);
-  if (wall_units)
+  bool wall_units = rng_.chance(0.6);
+  for (int units = rng_.integer(3, 5); units >= 1; --units) {
+    const double len = units * unit_w;
+    Group run;
     for (int i = 0; i < units; ++i)
-      run.push_back({cabinet(rng_, unit_w - 0.01, 0.35, 0.7), -depth / 2 + 0.175, -len / 2 + unit_w * (i + 0.5), 0, 1.45});
-  run.push_back({keep_clear(0.7, len, 0, 1.2, depth / 2 + 0.35), 0, 0, 0, 0});
-  place_against_wall(run, 40, true);
+      run.push_back({cabinet(rng_, unit_w - 0.005, depth - 0.02, top - 0.04), -0.01, -len / 2 + unit_w * (i + 0.5), 0, 0});
+    run.push_back({counter_top(rng_, len, depth, top), 0, 0, 0, 0});
+    run.push_back({kitchen_sink(rng_, top), 0, -len / 2 + unit_w * (rng_.integer(0, units - 1) + 0.5), 0, 0});
+    if (wall_units)
+      for (int i = 0; i < units; ++i)
+        run.push_back({cabinet(rng_, unit_w - 0.01, 0.35, 0.7), -depth / 2 + 0.175, -len / 2 + unit_w * (i + 0.5), 0, 1.45});
+    run.push_back({keep_clear(0.7, len, 0, 1.2, depth / 2 + 0.35), 0, 0, 0, 0});
+    if (place_against_wall(run, 40, true)) break;
+    wall_units = false;
+  }
   place_against_wall(with_clearance(refrigerator(rng_), 0.6), 40, true);
-  if (rng_.chance(0.8)) {
-    const bool round = rng_.chance(0.3);
-    place_free(table_with_chairs(round ? rng_.uniform(0.9, 1.2) : rng_.uniform(1.0, 1.6), rng_.uniform(0.7, 0.9), round), 60, 0.45);
+  const bool round = rng_.chance(0.3);
+  for (double scale : {1.0, 0.8, 0.65}) {
+    const double len = scale * (round ? rng_.uniform(0.9, 1.2) : rng_.uniform(1.1, 1.6));
+    if (place_free(table_with_chairs(len, std::max(0.6, scale * rng_.uniform(0.7, 0.9)), round), 40, 0.45)) break;
   }
   add_clutter(rng_.integer(0, 2));
 }
@@ -850,24 +862,37 @@ void RoomBuilder::furnish_living_room() {
   g.push_back({ct, sd / 2 + 0.4 + ct.bounds().sizes().y() / 2, 0, kPi / 2, 0});
   if (!place_against_wall(g, 40)) place_against_wall({g[0]}, 40);
   const int armchairs = rng_.integer(0, 2);
-  for (int i = 0; i < armchairs; ++i) place_free({{chair(rng_), 0, 0, 0, 0}}, 30, 0.4);
+  for (int i = by_area(armchairs, 25); i > 0; --i) place_free({{chair(rng_), 0, 0, 0, 0}}, 30, 0.4);
   for (int i = rng_.integer(1, 2); i > 0; --i)
     place_against_wall({{bookshelf(rng_, room_.ceiling_height - 0.1), 0, 0, 0, 0}}, 20);
   place_against_wall({{cabinet(rng_, rng_.uniform(1.0, 1.8), 0.45, rng_.uniform(0.45, 0.6)), 0, 0, 0, 0}}, 20);
-  if (rng_.chance(0.5)) place_free(table_with_chairs(rng_.uniform(1.0, 1.8), rng_.uniform(0.75, 0.95), false), 60, 0.45);
-  add_clutter(rng_.integer(1, 4));
+  if (rng_.chance(area_ > 25 ? 0.9 : 0.4))
+    place_free(table_with_chairs(rng_.uniform(1.0, 1.8), rng_.uniform(0.75, 0.95), false), 60, 0.45);
+  add_clutter(by_area(rng_.integer(1, 3), 15));
   add_pictures(rng_.integer(2, 4));
 }
 
 void RoomBuilder::furnish_office() {
-  for (int i = rng_.integer(2, 5); i > 0; --i) place_against_wall(desk_with_chair(), 30);
+  for (int i = by_area(rng_.integer(2, 3), 12); i > 0; --i) place_against_wall(desk_with_chair(), 30);
+  // Back-to-back desk pairs in the middle of big offices.
+  for (int i = by_area(0, 22); i > 0; --i) {
+    Group pair = desk_with_chair(), other = desk_with_chair();
+    const double d0 = pair[0].design.bounds().sizes().x(), d1 = other[0].design.bounds().sizes().x();
+    for (Member m : other) {
+      m.x = -m.x - (d0 + d1) / 2 - 0.02;
+      m.y = -m.y;
+      m.yaw += kPi;
+      pair.push_back(m);
+    }
+    place_free(pair, 40, 0.5);
+  }
   for (int i = rng_.integer(1, 3); i > 0; --i)
     place_against_wall({{bookshelf(rng_, room_.ceiling_height - 0.1), 0, 0, 0, 0}}, 20);
   for (int i = rng_.integer(1, 3); i > 0; --i)
     place_against_wall({{cabinet(rng_, rng_.uniform(0.4, 1.0), 0.5, rng_.uniform(0.7, 1.3)), 0, 0, 0, 0}}, 20);
-  if (rng_.chance(0.6)) place_free(table_with_chairs(rng_.uniform(1.4, 2.4), rng_.uniform(0.8, 1.0), false), 60, 0.45);
-  add_clutter(rng_.integer(1, 4));
-  add_pictures(rng_.integer(1, 2));
+  if (rng_.chance(0.7)) place_free(table_with_chairs(rng_.uniform(1.4, 2.4), rng_.uniform(0.8, 1.0), false), 60, 0.45);
+  add_clutter(by_area(rng_.integer(1, 2), 12));
+  add_pictures(rng_.integer(1, 3));
 }
 
 void RoomBuilder::furnish() {

@@ -151,7 +151,7 @@ TEST(SimCamera, DarkDistantAndGrazingSurfacesGiveNoReturn) {
 TEST(SimRoom, RoomsAreValidFurnishedAndFreeOfInterpenetration) {
   std::set<std::string> classes;
   int l_shaped = 0;
-  for (uint64_t seed = 1; seed <= 40; ++seed) {
+  for (uint64_t seed = 1; seed <= 100; ++seed) {
     const Room room = generate_room(seed);
     SCOPED_TRACE("seed " + std::to_string(seed) + " " + room.kind);
     if (room.footprint.size() == 6) ++l_shaped;
@@ -194,7 +194,7 @@ TEST(SimRoom, RoomsAreValidFurnishedAndFreeOfInterpenetration) {
                                << room.object(b.instance_id)->class_name << " #" << b.instance_id;
       }
   }
-  EXPECT_GE(l_shaped, 3);
+  EXPECT_GE(l_shaped, 8);
   for (const char* c : {"chair", "table", "desk", "bed", "sofa", "bookshelf", "cabinet", "door", "refrigerator", "toilet",
                         "sink", "bathtub", "counter", "curtain", "picture", "window", "shower curtain", "otherfurniture",
                         "wall", "floor", "ceiling"})
