@@ -8,7 +8,8 @@
 //
 // Cost model: build_scene() is one pass over the points (milliseconds for 200k points). Every
 // per-pose query works on the top-view model only, so it can be rerun at tracking rate as the
-// wearer moves; find_object() additionally runs one Dijkstra over the occupancy grid.
+// wearer moves; find_object() additionally runs one Dijkstra over the occupancy grid. Queries
+// only read the model, so any number of threads may ask at once.
 #pragma once
 
 #include <array>
