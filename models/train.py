@@ -135,7 +135,7 @@ class Trainer:
         self.seeds = [s for s in parse_seeds(args.train_seeds) if s not in HELD_OUT]
         self.model = DDUNet(m=args.m)
         self.opt = torch.optim.Adam(self.model.parameters(), lr=args.lr)
-        self.step, self.elapsed, self.score_elapsed = 0, 0.0, 0.0
+        self.step, self.elapsed, self.score_elapsed, self.schedule_start = 0, 0.0, 0.0, 0.0
         self.rng = np.random.default_rng(args.seed)
         self.last = os.path.join(args.out, "last.pt")
         if os.path.exists(self.last):
@@ -145,8 +145,17 @@ class Trainer:
             self.step, self.elapsed = ck["step"], ck["elapsed"]
             self.score_elapsed = ck.get("score_elapsed", 0.0)
             self.rng.bit_generator.state = ck["rng"]
+            self.schedule_start = ck.get("schedule_start", 0.0)
             print(f"resumed from {self.last}: step {self.step}, {self.elapsed / 60:.1f} min",
                   flush=True)
+            if args.reset_head:
+                # The wall/floor-dominated first phase drives the classifier's furniture logits
+                # so far down that it recovers only slowly; the backbone is kept.
+                self.model.linear.reset_parameters()
+                self.opt = torch.optim.Adam(self.model.parameters(), lr=args.lr)
+                self.schedule_start = self.elapsed
+                print("semantic head and optimiser reset; learning-rate schedule restarted",
+                      flush=True)
 
     def rooms(self):
         dirs = dataset.room_dirs(self.args.data, self.seeds)
@@ -166,6 +175,7 @@ class Trainer:
     def save(self):
         ck = {"model": self.model.state_dict(), "optimizer": self.opt.state_dict(),
               "step": self.step, "elapsed": self.elapsed, "score_elapsed": self.score_elapsed,
+              "schedule_start": self.schedule_start,
               "rng": self.rng.bit_generator.state, "args": vars(self.args)}
         torch.save(ck, self.last + ".tmp")
         os.replace(self.last + ".tmp", self.last)
@@ -199,8 +209,8 @@ class Trainer:
             if scoring:
                 lr = a.score_lr
             else:
-                lr = a.lr * (0.5 * (1 + math.cos(math.pi * min(1.0, self.elapsed / point_budget)))
-                             if a.cosine else 1.0)
+                t = (self.elapsed - self.schedule_start) / max(point_budget - self.schedule_start, 1)
+                lr = a.lr * (0.5 * (1 + math.cos(math.pi * min(1.0, t))) if a.cosine else 1.0)
             for g in self.opt.param_groups:
                 g["lr"] = lr
             self.model.train()
@@ -278,6 +288,8 @@ def main():
                    help="cross-entropy weight of wall and floor (the other 18 classes: 1)")
     p.add_argument("--object-centre", type=float, default=0.8,
                    help="share of crops centred on an object point")
+    p.add_argument("--reset-head", action="store_true",
+                   help="on resume: re-initialise the semantic head and Adam, restart the schedule")
     p.add_argument("--score-lr", type=float, default=5e-3, help="ScoreNet phase (constant)")
     p.add_argument("--threads", type=int, default=1,
                    help="1 is fastest on a shared, oversubscribed 2-core machine")
