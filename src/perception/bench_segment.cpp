@@ -5,11 +5,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <filesystem>
 #include <ctime>
+#include <filesystem>
 #include <functional>
-#include <thread>
+#include <optional>
 #include <random>
+#include <thread>
 
 #include "hida/core/cli.hpp"
 #include "hida/core/config.hpp"
