@@ -1,5 +1,6 @@
 #include "sens.hpp"
 
+#include <climits>
 #include <cmath>
 #include <cstring>
 
@@ -75,6 +76,9 @@ SensReader::SensReader(std::span<const uint8_t> bytes, std::string name) : name_
     f.camera_to_world = read_matrix(c, "frame pose");
     f.color_timestamp = c.u64("color timestamp");
     f.depth_timestamp = c.u64("depth timestamp");
+    if (f.depth_timestamp > uint64_t(INT64_MAX / 1000))  // microseconds that overflow nanoseconds
+      fail("%s: frame at byte offset %llu has an implausible depth timestamp %llu", name_.c_str(),
+           (unsigned long long)f.offset, (unsigned long long)f.depth_timestamp);
     const uint64_t color_size = c.u64("color size");
     const uint64_t depth_size = c.u64("depth size");
     if (color_size > c.left()) c.need(size_t(-1), "color bytes");
@@ -88,7 +92,12 @@ SensReader::SensReader(std::span<const uint8_t> bytes, std::string name) : name_
     const uint64_t n = c.u64("imu count");
     if (n > c.left() / 128) c.fail_at("imu count " + std::to_string(n) + " exceeds the file");
     imu_.resize(size_t(n));
-    for (auto& s : imu_) std::memcpy(&s, c.take(128, "imu frame").data(), 128);
+    for (auto& s : imu_) {
+      const uint64_t at = c.file_offset();
+      std::memcpy(&s, c.take(128, "imu frame").data(), 128);
+      if (s.timestamp > uint64_t(INT64_MAX / 1000))
+        fail("%s: IMU frame at byte offset %llu has an implausible timestamp", name_.c_str(), (unsigned long long)at);
+    }
   }
 }
 

@@ -63,7 +63,9 @@ bool parse_stamp_ns(const std::string& text, int64_t& ns) {
       frac.find_first_not_of("0123456789") != std::string::npos)
     return false;
   frac.resize(9, '0');
-  ns = std::stoll(whole) * 1000000000 + std::stoll(frac);
+  const long long seconds = std::stoll(whole);
+  if (seconds > 9'000'000'000LL) return false;  // would overflow int64 nanoseconds
+  ns = seconds * 1000000000 + std::stoll(frac);
   return true;
 }
 
