@@ -173,7 +173,7 @@ double conv_flops(const ConvRecord& r) { return 2.0 * double(r.pairs) * r.cin * 
 double run_pytorch_once(const std::string& weights, const Cloud& c, int threads, int blas_threads) {
   const std::string cmd = hida::strprintf(
       "OMP_NUM_THREADS=%d OPENBLAS_NUM_THREADS=%d /usr/bin/python3 %s/models/reference/bench.py time %s %s "
-      "--threads %d --repeats 2 2>/dev/null", threads, blas_threads, HIDA_SOURCE_DIR, weights.c_str(),
+      "--threads %d --repeats 1 2>/dev/null", threads, blas_threads, HIDA_SOURCE_DIR, weights.c_str(),
       c.npy.c_str(), threads);
   FILE* p = popen(cmd.c_str(), "r");
   std::string out;
@@ -223,6 +223,7 @@ int run(int argc, char** argv) {
   app.add_option("--tmp", tmp, "scratch folder");
   app.add_flag("--no-pytorch", skip_pytorch, "skip the PyTorch baseline");
   CLI11_PARSE(app, argc, argv);
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress shows when piped
   std::filesystem::create_directories(tmp);
   if (weights.empty()) {
     weights = tmp + "/ddunet-s-random.safetensors";
@@ -291,8 +292,16 @@ int run(int argc, char** argv) {
     if (!skip_pytorch) {
       torch_s = run_pytorch(weights, *c, threads);
       if (torch_s > 0)
-        std::printf("  engine is %.1fx faster than PyTorch (%.3f s vs %.3f s, %d threads)\n",
+        std::printf("  engine is %.1fx faster than PyTorch (%.3f s vs %.3f s wall, %d threads)\n",
                     torch_s / p.total_s, p.total_s, torch_s, threads);
+      if (threads != 1) {  // one thread: the comparison least disturbed by a loaded machine
+        const double torch1 = run_pytorch_once(weights, *c, 1, 1);
+        Model one = Model::load(weights, 1);
+        const double engine1 = time_forward(one, *c, repeats).total_s;
+        if (torch1 > 0)
+          std::printf("  one thread each: engine %.3f s, PyTorch %.3f s: %.1fx\n", engine1, torch1,
+                      torch1 / engine1);
+      }
     }
     if (c == &large) {
       large_s = p.total_s;

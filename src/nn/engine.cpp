@@ -120,9 +120,10 @@ uint64_t pack_key(int b, int x, int y, int z, const std::array<int, 3>& s) {
              static_cast<uint64_t>(s[2] + 2) + (z + 1);
 }
 
+// At least 4 chunks per thread for balance; 128..1024 rows keeps a chunk's outputs in L2 and
+// the per-(chunk, K) pair lists long enough to fill the micro-kernel's row tiles.
 int chunk_rows(int n, int threads) {
-  static const int cap = getenv("HIDA_NN_CHUNK") ? atoi(getenv("HIDA_NN_CHUNK")) : 1024;
-  return std::clamp(n / std::max(1, threads * 4), std::min(128, cap), cap);
+  return std::clamp(n / std::max(1, threads * 4), 128, 1024);
 }
 
 size_t Rulebook::pairs() const {

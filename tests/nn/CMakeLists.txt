@@ -21,3 +21,5 @@ add_test(NAME nn_full_scene_vs_reference
           ${CMAKE_BINARY_DIR}/test-tmp/nn_full_scene
           ${HIDA_SHARED_DIR}/data/scannet_scene0000/scene0000_00/scene0000_00_vert_all.npy)
 set_tests_properties(nn_full_scene_vs_reference PROPERTIES LABELS nn TIMEOUT 240 SKIP_RETURN_CODE 77)
+
+hida_add_fuzzer(nn_weights SOURCES ${HIDA_SOURCE_DIR}/tests/fuzz/nn_weights.cpp LIBS hida::nn)

@@ -17,6 +17,11 @@ import subprocess
 import sys
 import time
 
+# One thread for torch and OpenBLAS: on a shared 2-core machine, OpenMP's spinning threads
+# make a 2-thread reference many times slower than a 1-thread one.
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 try:
     import numpy as np
     import torch
@@ -50,7 +55,7 @@ def main():
         print(f"skipped: {scene} not found")
         return 77
     os.makedirs(work, exist_ok=True)
-    torch.set_num_threads(2)
+    torch.set_num_threads(1)
     v = np.load(scene)
     xyz, rgb = v[:, :3].astype(np.float32), v[:, 3:6].round().astype(np.uint8)
     g = torch.Generator().manual_seed(0)
