@@ -8,6 +8,4 @@ if(TARGET hidad)
   target_compile_definitions(test_e2e_daemon PRIVATE
     HIDA_EXE="$<TARGET_FILE:hida>" HIDAD_EXE="$<TARGET_FILE:hidad>" HIDACTL_EXE="$<TARGET_FILE:hidactl>")
   add_dependencies(test_e2e_daemon hida hidad hidactl)
-  # One simulated recording and spoken script for all cases (made once, then reused).
-  set_tests_properties(${test_e2e_daemon_TESTS} PROPERTIES RUN_SERIAL TRUE)
 endif()

@@ -9,7 +9,10 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <fcntl.h>
+#include <sys/file.h>
 #include <sys/wait.h>
+#include <unistd.h>
 #include <vector>
 
 #include "hida/core/config.hpp"
@@ -38,14 +41,28 @@ inline std::string tmp(const std::string& name) {
   return std::string(HIDA_TEST_TMP) + "/" + name;
 }
 
+// Runs `make` under an exclusive lock on `path`.lock: CTest runs the cases of this executable
+// as parallel processes, and the first one makes the shared fixture while the others wait.
+template <typename F>
+void locked(const std::string& path, F make) {
+  const int fd = ::open((path + ".lock").c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
+  ::flock(fd, LOCK_EX);
+  make();
+  ::flock(fd, LOCK_UN);
+  ::close(fd);
+}
+
 // The default wear cycle's inputs: seed-7 office doorway spin and the spoken script (as in README).
 inline const std::string& recording() {
   static const std::string dir = [] {
     const std::string d = tmp("seed7");
-    if (!fs::exists(d + "/objects.json")) {
-      const Result r = run(std::string(HIDA_EXE) + " sim --seed 7 --out " + d);
+    locked(d, [&] {
+      if (fs::exists(d)) return;
+      fs::remove_all(d + ".partial");
+      const Result r = run(std::string(HIDA_EXE) + " sim --seed 7 --out " + d + ".partial");
       if (r.code != 0) ADD_FAILURE() << r.output;
-    }
+      else fs::rename(d + ".partial", d);
+    });
     return d;
   }();
   return dir;
@@ -54,11 +71,12 @@ inline const std::string& recording() {
 inline const std::string& spoken_script() {
   static const std::string wav = [] {
     const std::string w = tmp("script.wav");
-    if (!fs::exists(w)) {
-      const Result r = run("bash " HIDA_SOURCE_DIR "/scripts/make_spoken_script.sh " + w + " '" +
-                           hida::Config{}.voice.wake_phrase + "'");
+    locked(w, [&] {
+      if (fs::exists(w)) return;
+      const Result r = run("bash " HIDA_SOURCE_DIR "/scripts/make_spoken_script.sh " + w + ".tmp.wav '" +
+                           hida::Config{}.voice.wake_phrase + "' && mv " + w + ".tmp.wav " + w);
       if (r.code != 0) ADD_FAILURE() << r.output;
-    }
+    });
     return w;
   }();
   return wav;
