@@ -5,3 +5,6 @@ hida_add_module(tracking
 if(TARGET hida_sensor)
   hida_add_command(track SOURCES track_command.cpp LIBS hida::tracking hida::sensor)
 endif()
+if(TARGET hida_sensor AND TARGET hida_sim)
+  hida_add_bench(track SOURCES bench_track.cpp LIBS hida::tracking hida::sensor hida::sim)
+endif()

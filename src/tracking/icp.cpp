@@ -93,18 +93,39 @@ IcpResult align(const Pyramid& source, const Pyramid& target, const Eigen::Isome
       const NormalEquations ne =
           linearise(src, tgt, T, stride, o.gate_m * scale, o.huber_m * scale, o.min_normal_cos);
       if (ne.inliers < 60) return res;  // too little overlap to constrain six unknowns
-      const Eigen::LDLT<Matrix6d> ldlt(ne.H);
-      const Vector6d xi = ldlt.solve(-ne.g);
-      if (ldlt.info() != Eigen::Success || !xi.allFinite()) return res;
+      // Directions of translation the geometry does not fix are held at the guess. A bare wall
+      // and floor leave a slide along their edge free; noisy normals give that direction a
+      // little spurious information, enough for noise to decide a slide of centimetres. The
+      // test is on the translation block with the rotation marginalised out (its Schur
+      // complement S), whose eigenvalues compare like with like: a direction with less than
+      // `free_translation_ratio` of the largest is pinned by a stiff prior on the offset d
+      // from the guess, a constraint that holds across iterations and levels ("solution
+      // remapping", Zhang, Kaess & Singh, ICRA 2016, anchored to the prediction).
+      const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(ne.H, Eigen::EigenvaluesOnly);
+      const auto& ev = eig.eigenvalues();
+      if (eig.info() != Eigen::Success || !(ev(5) > 0)) return res;
+      const Eigen::Matrix3d Hrr = ne.H.topLeftCorner<3, 3>(), Hrt = ne.H.topRightCorner<3, 3>();
+      const Eigen::Matrix3d S = ne.H.bottomRightCorner<3, 3>() - Hrt.transpose() * Hrr.ldlt().solve(Hrt);
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(S);
+      Matrix6d H = ne.H;
+      Vector6d g = ne.g;
+      const Eigen::Vector3d d = (T * guess.inverse()).translation();
+      for (int k = 0; k < 3; ++k) {
+        if (es.eigenvalues()(k) >= o.free_translation_ratio * es.eigenvalues()(2)) continue;
+        const Eigen::Vector3d v = es.eigenvectors().col(k);
+        const double stiff = ev(5);
+        H.bottomRightCorner<3, 3>() += stiff * v * v.transpose();
+        g.tail<3>() += stiff * v * v.dot(d);
+      }
+      const Vector6d xi = H.ldlt().solve(-g);
+      if (!xi.allFinite()) return res;
       T = increment(xi) * T;
       if (level == finest) {
         res.inliers = ne.inliers;
         res.tested = ne.tested;
         res.inlier_share = ne.tested ? float(ne.inliers) / float(ne.tested) : 0.f;
         res.residual_m = float(std::sqrt(ne.sum_wr2 / ne.sum_w));
-        const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(ne.H, Eigen::EigenvaluesOnly);
-        const auto& ev = eig.eigenvalues();
-        res.degeneracy = ev(5) > 0 ? float(std::max(0.0, ev(0)) / ev(5)) : 0.f;
+        res.degeneracy = float(std::max(0.0, ev(0)) / ev(5));
       }
       // Converged: the step moves a point 2 m away by less than 0.05 mm.
       if (xi.head<3>().norm() * 2.0 + xi.tail<3>().norm() < 5e-5) break;

@@ -15,6 +15,7 @@ struct IcpOptions {
   float gate_m = 0.04f;        // correspondence distance at level 0, doubled per level
   float huber_m = 0.01f;       // Huber kernel width at level 0, doubled per level
   float min_normal_cos = 0.8f; // source and target normals must agree this well
+  double free_translation_ratio = 0.03;  // weaker translation directions stay at the guess
 };
 
 struct IcpResult {

@@ -37,36 +37,56 @@ std::vector<float> halve(const std::vector<float>& depth, int w, int h) {
   return out;
 }
 
-// Points by back-projection, normals by central differences on the organised image:
-// n = (P(u+1,v) - P(u-1,v)) x (P(u,v+1) - P(u,v-1)), turned to face the camera. Neighbours
-// farther than `jump` (relative depth) from the centre mean an occlusion edge: no normal.
-void fill_level(PyramidLevel& l, const std::vector<float>& depth, float jump) {
+// Points by back-projection.
+void fill_points(PyramidLevel& l, const std::vector<float>& depth) {
   const int w = l.width, h = l.height;
   l.points.assign(size_t(w) * h, Eigen::Vector3f::Constant(kNaN));
-  l.normals.assign(size_t(w) * h, Eigen::Vector3f::Constant(kNaN));
   for (int v = 0; v < h; ++v)
     for (int u = 0; u < w; ++u) {
       const float d = depth[size_t(v) * w + u];
-      if (!(d > 0)) continue;
-      l.points[size_t(v) * w + u] = {(u - l.cx) / l.fx * d, (v - l.cy) / l.fy * d, d};
+      if (d > 0) l.points[size_t(v) * w + u] = {(u - l.cx) / l.fx * d, (v - l.cy) / l.fy * d, d};
     }
-  for (int v = 1; v + 1 < h; ++v)
-    for (int u = 1; u + 1 < w; ++u) {
+}
+
+// Normals by central differences over `r` pixels on the organised image:
+// n = (P(u+r,v) - P(u-r,v)) x (P(u,v+r) - P(u,v-r)), turned to face the camera. The baseline
+// matters: at 3 m the L515's ~6 mm range noise equals the pixel pitch at 640x480, so one-pixel
+// differences give random normals. Neighbours farther than `jump` (relative depth) from the
+// centre mean an occlusion edge: no normal.
+void fill_normals(PyramidLevel& l, const std::vector<float>& depth, int r, float jump) {
+  const int w = l.width, h = l.height;
+  l.normals.assign(size_t(w) * h, Eigen::Vector3f::Constant(kNaN));
+  const size_t dv = size_t(r) * w;
+  for (int v = r; v + r < h; ++v)
+    for (int u = r; u + r < w; ++u) {
       const size_t i = size_t(v) * w + u;
       const float d = depth[i];
       if (!(d > 0)) continue;
-      const float dl = depth[i - 1], dr = depth[i + 1], du = depth[i - w], dd = depth[i + w];
+      const float dl = depth[i - r], dr = depth[i + r], du = depth[i - dv], dd = depth[i + dv];
       const float tol = jump * d;
       // Written so that a NaN neighbour fails the test.
       if (!(std::abs(dl - d) < tol && std::abs(dr - d) < tol && std::abs(du - d) < tol &&
             std::abs(dd - d) < tol))
         continue;
-      Eigen::Vector3f n = (l.points[i + 1] - l.points[i - 1]).cross(l.points[i + w] - l.points[i - w]);
+      Eigen::Vector3f n = (l.points[i + r] - l.points[i - r]).cross(l.points[i + dv] - l.points[i - dv]);
       const float norm = n.norm();
       if (!(norm > 0)) continue;
       n /= norm;
       if (n.dot(l.points[i]) > 0) n = -n;
       l.normals[i] = n;
+    }
+}
+
+// Level 0 takes the normal of its parent pixel at level 1 (averaged depth, wider baseline)
+// where the two depths agree.
+void normals_from_parent(PyramidLevel& fine, const PyramidLevel& coarse) {
+  fine.normals.assign(fine.points.size(), Eigen::Vector3f::Constant(kNaN));
+  for (int v = 0; v < fine.height; ++v)
+    for (int u = 0; u < fine.width; ++u) {
+      const int cu = std::min(u / 2, coarse.width - 1), cv = std::min(v / 2, coarse.height - 1);
+      const size_t i = size_t(v) * fine.width + u, j = size_t(cv) * coarse.width + cu;
+      const float z = fine.points[i].z(), zc = coarse.points[j].z();
+      if (std::abs(z - zc) < 0.03f * z) fine.normals[i] = coarse.normals[j];  // NaN fails
     }
 }
 
@@ -120,19 +140,23 @@ Pyramid PyramidBuilder::build(const DepthFrame& frame, int levels) {
   PyramidLevel l;
   l.width = w, l.height = h;
   l.fx = float(k.fx), l.fy = float(k.fy), l.cx = float(k.cx), l.cy = float(k.cy);
+  std::vector<float> level_depth = std::move(depth);
   for (int level = 0; level < levels && l.width >= 8 && l.height >= 8; ++level) {
     if (level > 0) {
-      depth = halve(depth, l.width, l.height);
+      level_depth = halve(level_depth, l.width, l.height);
       l.width /= 2, l.height /= 2;
       l.fx *= 0.5f, l.fy *= 0.5f;
       l.cx = (l.cx + 0.5f) * 0.5f - 0.5f;  // pixel centres: u' + 0.5 = (u + 0.5) / 2
       l.cy = (l.cy + 0.5f) * 0.5f - 0.5f;
     }
-    fill_level(l, depth, 0.03f * float(1 << level));
+    fill_points(l, level_depth);
+    const int baseline = level == 1 ? 2 : 1;
+    if (level > 0 || levels == 1) fill_normals(l, level_depth, baseline, 0.03f * float(baseline << level));
     pyr.levels.push_back(std::move(l));
-    l = PyramidLevel{pyr.levels.back().width, pyr.levels.back().height, pyr.levels.back().fx,
-                     pyr.levels.back().fy, pyr.levels.back().cx, pyr.levels.back().cy, {}, {}};
+    const PyramidLevel& last = pyr.levels.back();
+    l = PyramidLevel{last.width, last.height, last.fx, last.fy, last.cx, last.cy, {}, {}};
   }
+  if (pyr.levels.size() > 1) normals_from_parent(pyr.levels[0], pyr.levels[1]);
   if (!pyr.levels.empty()) {
     const PyramidLevel& l0 = pyr.levels[0];
     for (size_t i = 0; i < l0.points.size(); ++i) pyr.valid_points += l0.valid(i);

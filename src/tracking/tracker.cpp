@@ -81,19 +81,31 @@ struct Tracker::Impl {
   Eigen::Vector3d up = -Eigen::Vector3d::UnitY();  // world up (first camera frame: -y)
   Eigen::Vector3d heading0 = Eigen::Vector3d::UnitZ();
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-  int64_t last_time_ns = 0, last_good_ns = 0;
-  Eigen::Vector3d velocity_t = Eigen::Vector3d::Zero();  // m/s, camera frame
+  int64_t first_time_ns = 0, last_time_ns = 0, last_good_ns = 0;
+  // Motion model. A belt-worn camera turns about the wearer's body: the point `pivot` (camera
+  // frame) stays put, so a turn R moves the camera by t = (I - R) pivot. The pivot is the least-
+  // squares fit of the recent good frames (exponentially forgotten); what that leaves is walking,
+  // a smoothed velocity. Depth-only ICP cannot see a slide along a bare wall and floor, and
+  // there the model, not a noisy velocity, is what the prediction keeps.
+  Eigen::Matrix3d pivot_A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d pivot_b = Eigen::Vector3d::Zero(), pivot = Eigen::Vector3d::Zero();
+  Eigen::Vector3d velocity_t = Eigen::Vector3d::Zero();  // m/s beyond the turn, camera frame
   Eigen::Vector3d velocity_r = Eigen::Vector3d::Zero();  // rad/s, camera frame
-  bool gyro_seen = false;
+  bool gyro_seen = false, have_gyro_now = false;
   Eigen::Vector3d gyro_hold = Eigen::Vector3d::Zero();
   int64_t gyro_time_ns = 0;
 
   Quality quality;
   Coverage coverage;
 
-  IcpOptions icp_options() const {
+  // Pyramids carry one level more than ICP uses: 640x480 and up is tracked from half
+  // resolution (its 2x2-averaged depth halves the range noise, and it is 4x cheaper), while the
+  // full-resolution points go into the map.
+  int pyramid_depth() const { return cfg.pyramid_levels + 1; }
+  IcpOptions icp_options(const Pyramid& src) const {
     IcpOptions o;
-    o.coarsest_level = cfg.pyramid_levels - 1;
+    o.finest_level = !src.levels.empty() && src.levels[0].width >= 480 ? 1 : 0;
+    o.coarsest_level = o.finest_level + cfg.pyramid_levels - 1;
     o.iterations = cfg.icp_iterations;
     return o;
   }
@@ -102,11 +114,12 @@ struct Tracker::Impl {
     return r.solved && r.inlier_share >= cfg.lost_inlier_share && r.residual_m <= cfg.lost_residual_m;
   }
 
-  const Pyramid& pyramid_of(int k) {
+  // Shared, so that an eviction while it is in use cannot pull it away.
+  std::shared_ptr<const Pyramid> pyramid_of(int k) {
     Keyframe& kf = keyframes[size_t(k)];
     kf.last_used = ++clock;
     if (!kf.pyramid) {
-      kf.pyramid = std::make_shared<const Pyramid>(builder.build(kf.frame, cfg.pyramid_levels));
+      kf.pyramid = std::make_shared<const Pyramid>(builder.build(kf.frame, pyramid_depth()));
       // Evict the least recently used pyramids beyond the budget (never the reference or the
       // first keyframe, which loop closure keeps coming back to).
       for (;;) {
@@ -121,7 +134,7 @@ struct Tracker::Impl {
         keyframes[size_t(oldest)].pyramid.reset();
       }
     }
-    return *kf.pyramid;
+    return kf.pyramid;
   }
 
   // Rotation of the camera from the previous frame to `t_ns` (previous_from_current), from the
@@ -153,28 +166,35 @@ struct Tracker::Impl {
     return any;
   }
 
-  // World = the first camera's gravity-aligned frame: rows of world_from_camera are the heading
-  // (optical axis on the floor), up x heading (left) and up, all in camera coordinates.
-  Eigen::Isometry3d start_world(std::span<const ImuSample> imu) {
+  // World = the first camera's gravity-aligned frame: rows of its rotation are the first
+  // heading (optical axis on the floor), up x heading (left) and up. The accelerometer's mean
+  // over the samples of one frame interval (at rest or walking, the specific force is gravity
+  // plus a little) gives up; as samples may start after the first frame, the first second of
+  // frames may bring it, and everything tracked so far is turned into the new world.
+  void adopt_gravity(std::span<const ImuSample> imu) {
     Eigen::Vector3d accel = Eigen::Vector3d::Zero();
     int n = 0;
     for (const ImuSample& s : imu)
       if (s.accel.allFinite()) accel += s.accel.cast<double>(), ++n;
-    Eigen::Isometry3d world_from_camera = Eigen::Isometry3d::Identity();
-    if (n == 0) return world_from_camera;
+    if (n == 0) return;
     accel /= n;
-    if (accel.norm() < 7 || accel.norm() > 12.5) return world_from_camera;  // not at rest
-    const Eigen::Vector3d up_cam = accel.normalized();  // specific force at rest points up
-    Eigen::Vector3d fwd = Eigen::Vector3d::UnitZ() - up_cam.z() * up_cam;
-    if (fwd.norm() < 0.1) return world_from_camera;  // looking straight up or down
+    if (accel.norm() < 7 || accel.norm() > 12.5) return;  // far from rest: no clean gravity
+    const Eigen::Vector3d up_w = pose.linear() * accel.normalized();
+    Eigen::Vector3d fwd = heading0 - heading0.dot(up_w) * up_w;  // first optical axis
+    if (fwd.norm() < 0.1) return;  // looking straight up or down
     fwd.normalize();
-    world_from_camera.linear().row(0) = fwd.transpose();
-    world_from_camera.linear().row(1) = up_cam.cross(fwd).transpose();
-    world_from_camera.linear().row(2) = up_cam.transpose();
+    Eigen::Isometry3d G = Eigen::Isometry3d::Identity();  // about the first camera centre
+    G.linear().row(0) = fwd.transpose();
+    G.linear().row(1) = up_w.cross(fwd).transpose();
+    G.linear().row(2) = up_w.transpose();
+    for (Keyframe& kf : keyframes) kf.world_from_camera = G * kf.world_from_camera;
+    for (FrameRecord& f : frames)
+      if (f.keyframe < 0) f.relative = G * f.relative;
+    pose = G * pose;
+    map_stale = map_stale || !keyframes.empty();
     gravity = true;
     up = Eigen::Vector3d::UnitZ();
     heading0 = Eigen::Vector3d::UnitX();
-    return world_from_camera;
   }
 
   void update_coverage(bool tracked) {
@@ -254,7 +274,7 @@ struct Tracker::Impl {
                                        cfg.keyframe_translation_m);
     if (other >= 0) {
       const Keyframe& kf = keyframes[size_t(other)];
-      const IcpResult r2 = align(src, pyramid_of(other), kf.world_from_camera.inverse() * pose, icp_options());
+      const IcpResult r2 = align(src, *pyramid_of(other), kf.world_from_camera.inverse() * pose, icp_options(src));
       if (good(r2) && r2.inlier_share >= std::max(r.inlier_share, float(cfg.keyframe_min_inlier_share))) {
         if (!connected(reference, other)) {
           edges.push_back({reference, other, rel * r2.target_from_source.inverse()});
@@ -275,15 +295,19 @@ struct Tracker::Impl {
   // The frame against the stored keyframes, from where the wearer stands: the predicted pose
   // turned about the vertical by 0, +-15, +-30, ... degrees, each tried coarsely against the
   // keyframe looking most that way; the best few are refined over the whole pyramid.
-  // A jump beyond walking speed is a wrong minimum, not motion.
-  bool plausible(const Eigen::Isometry3d& measured, const Eigen::Isometry3d& predicted, double lost_s) const {
-    return (measured.translation() - predicted.translation()).norm() < 0.25 + 1.5 * lost_s;
+  // A jump beyond walking speed, or a turn the gyro did not feel, is a wrong minimum (a slide
+  // along a bare wall), not motion. `elapsed_s`: since the last good frame.
+  bool plausible(const Eigen::Isometry3d& measured, const Eigen::Isometry3d& predicted, double elapsed_s) const {
+    const Eigen::Isometry3d c = predicted.inverse() * measured;
+    const double max_turn_deg = have_gyro_now ? 1.5 + 2.0 * elapsed_s : 360;
+    const double max_move_m = have_gyro_now ? 0.015 + 0.25 * elapsed_s : 0.10 + 1.0 * elapsed_s;
+    return c.translation().norm() < max_move_m && angle_of(c.linear()) < max_turn_deg * kDeg;
   }
 
   bool relocalise(const Pyramid& src, const Eigen::Isometry3d& predicted, int64_t t_ns, IcpResult& out) {
     struct Hypothesis { int keyframe; IcpResult coarse; };
     std::vector<Hypothesis> hyps;
-    IcpOptions coarse = icp_options();
+    IcpOptions coarse = icp_options(src);
     coarse.finest_level = coarse.coarsest_level;
     coarse.iterations = 8;
     const int steps = int(cfg.relocalise_yaw_range_deg / 15);
@@ -293,14 +317,14 @@ struct Tracker::Impl {
       guess.linear() = Eigen::AngleAxisd(yaw, up).toRotationMatrix() * predicted.linear();
       const int k = nearest_keyframe(guess, -1, 40 * kDeg, 1.0);
       if (k < 0) continue;
-      const IcpResult r = align(src, pyramid_of(k), keyframes[size_t(k)].world_from_camera.inverse() * guess, coarse);
+      const IcpResult r = align(src, *pyramid_of(k), keyframes[size_t(k)].world_from_camera.inverse() * guess, coarse);
       if (r.solved) hyps.push_back({k, r});
     }
     std::sort(hyps.begin(), hyps.end(),
               [](const Hypothesis& a, const Hypothesis& b) { return a.coarse.inlier_share > b.coarse.inlier_share; });
     bool found = false;
     for (size_t i = 0; i < std::min<size_t>(3, hyps.size()); ++i) {
-      const IcpResult r = align(src, pyramid_of(hyps[i].keyframe), hyps[i].coarse.target_from_source, icp_options());
+      const IcpResult r = align(src, *pyramid_of(hyps[i].keyframe), hyps[i].coarse.target_from_source, icp_options(src));
       if (!good(r) || r.inlier_share < cfg.relocalise_inlier_share) continue;
       if (!plausible(keyframes[size_t(hyps[i].keyframe)].world_from_camera * r.target_from_source, predicted,
                      double(t_ns - last_good_ns) * 1e-9))
@@ -317,7 +341,7 @@ struct Tracker::Impl {
   Eigen::Isometry3d predict(double dt, bool have_gyro, const Eigen::Matrix3d& gyro_R) const {
     Eigen::Isometry3d delta = Eigen::Isometry3d::Identity();
     delta.linear() = have_gyro ? gyro_R : rotation_from_vector(velocity_r * dt);
-    delta.translation() = velocity_t * dt;
+    delta.translation() = (Eigen::Matrix3d::Identity() - delta.linear()) * pivot + velocity_t * dt;
     return pose * delta;
   }
 
@@ -326,23 +350,23 @@ struct Tracker::Impl {
     const double dt = started ? std::clamp(double(t_ns - last_time_ns) * 1e-9, 0.0, 1.0) : 0.0;
     Eigen::Matrix3d gyro_R;
     const bool have_gyro = integrate_gyro(imu, t_ns, gyro_R);
+    have_gyro_now = have_gyro;
     if (!started) gyro_time_ns = std::max(gyro_time_ns, t_ns);
-    Pyramid src = builder.build(frame, cfg.pyramid_levels);
+    Pyramid src = builder.build(frame, pyramid_depth());
     const bool usable = src.valid_points >= 500;
 
     IcpResult r;
     bool ok = false;
     if (!started) {
-      pose = start_world(imu);
-      heading0 = gravity ? heading0 : Eigen::Vector3d(pose.linear().col(2));
       started = true;
+      first_time_ns = t_ns;
     } else {
       const Eigen::Isometry3d predicted = predict(dt, have_gyro, gyro_R);
       if (usable && reference >= 0 && !lost_mode) {
         const Keyframe& kf = keyframes[size_t(reference)];
-        r = align(src, pyramid_of(reference), kf.world_from_camera.inverse() * predicted, icp_options());
+        r = align(src, *pyramid_of(reference), kf.world_from_camera.inverse() * predicted, icp_options(src));
         const Eigen::Isometry3d measured = kf.world_from_camera * r.target_from_source;
-        ok = good(r) && plausible(measured, predicted, 0);
+        ok = good(r) && plausible(measured, predicted, dt);
       }
       bool relocalised = false;
       if (usable && reference >= 0 && !ok) ok = relocalised = relocalise(src, predicted, t_ns, r);
@@ -351,7 +375,15 @@ struct Tracker::Impl {
         if (!relocalised && dt > 0) {
           const Eigen::Isometry3d delta = pose.inverse() * measured;
           const Eigen::AngleAxisd aa(delta.linear());
-          velocity_t = delta.translation() / dt;
+          const Eigen::Matrix3d M = Eigen::Matrix3d::Identity() - delta.linear();
+          if (aa.angle() > 0.2 * kDeg) {
+            pivot_A = 0.95 * pivot_A + M.transpose() * M;
+            pivot_b = 0.95 * pivot_b + M.transpose() * delta.translation();
+            // Regularised towards the camera centre along the turn axis, which (I - R) cannot see.
+            pivot = (pivot_A + 1e-5 * Eigen::Matrix3d::Identity()).ldlt().solve(pivot_b);
+            if (!pivot.allFinite() || pivot.norm() > 1.0) pivot.setZero();
+          }
+          velocity_t = 0.5 * velocity_t + 0.5 * (delta.translation() - M * pivot) / dt;
           velocity_r = aa.angle() * aa.axis() / dt;
         } else {
           velocity_t.setZero(), velocity_r.setZero();
@@ -363,6 +395,7 @@ struct Tracker::Impl {
       }
     }
 
+    if (!gravity && t_ns - first_time_ns < 1'000'000'000) adopt_gravity(imu);
     if (reference < 0 && usable) {  // the first frame with depth founds the map
       add_keyframe(frame, std::move(src), pose);
       quality = {1.f, 0.f, 1.f, false};
@@ -375,8 +408,19 @@ struct Tracker::Impl {
       quality = {r.inlier_share, r.residual_m, r.degeneracy, true};
       if (!lost_mode) log::info("tracking: lost at t = %.3f s", double(t_ns) * 1e-9);
       lost_mode = true;
+      // Turned on into a part of the room no keyframe has seen, nothing can relocalise the
+      // frame. With a gyro the predicted pose is still good (rotation from the gyro, the turn's
+      // translation from the pivot model): after the loss timeout, anchor a new keyframe there,
+      // linked to the last one by the prediction, and let the loop closure at the end of the
+      // spin absorb the error.
+      if (usable && have_gyro && reference >= 0 && double(t_ns - last_good_ns) * 1e-9 >= cfg.loss_timeout_s) {
+        log::info("tracking: new keyframe from the gyro's prediction at t = %.3f s", double(t_ns) * 1e-9);
+        add_keyframe(frame, std::move(src), pose);
+        lost_mode = false;
+        last_good_ns = t_ns;
+      }
     }
-    if (!quality.lost) last_good_ns = t_ns;
+    if (!quality.lost) last_good_ns = t_ns;  // (also set when a keyframe is anchored above)
     update_coverage(!quality.lost);
     log::debug("tracking: t %.3f  inliers %.2f  residual %.4f m  degeneracy %.2e  %s  keyframe %d/%zu",
                double(t_ns) * 1e-9, double(quality.inlier_share), double(quality.residual_m),
@@ -400,8 +444,8 @@ struct Tracker::Impl {
         const Eigen::Isometry3d guess = keyframes[size_t(j)].world_from_camera.inverse() *
                                         keyframes[size_t(last)].world_from_camera;
         if (angle_of(guess.linear()) > 2 * cfg.keyframe_rotation_deg * kDeg) continue;
-        const Pyramid& first = pyramid_of(j);
-        const IcpResult r = align(pyramid_of(last), first, guess, icp_options());
+        const auto first = pyramid_of(j), latest = pyramid_of(last);
+        const IcpResult r = align(*latest, *first, guess, icp_options(*latest));
         if (!good(r) || r.inlier_share < cfg.relocalise_inlier_share) continue;
         edges.push_back({j, last, r.target_from_source});
         ++loop_edges;
@@ -419,7 +463,7 @@ struct Tracker::Impl {
       map.clear();
       for (const Keyframe& kf : keyframes) {
         if (kf.pyramid) map.integrate(*kf.pyramid, kf.world_from_camera);
-        else map.integrate(builder.build(kf.frame, 1), kf.world_from_camera);
+        else map.integrate(builder.build(kf.frame, 2), kf.world_from_camera);
       }
       map_stale = false;
     }

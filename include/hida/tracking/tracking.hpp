@@ -34,9 +34,9 @@ struct TrackingConfig {
   double keyframe_min_inlier_share = 0.65;  // less overlap than this with the keyframe: new one
   double map_voxel_m = 0.02;
   double loss_timeout_s = 0.5;         // loss is reported on the first failed frame, well within
-  double lost_inlier_share = 0.30;     // a frame with fewer inliers than this has failed
+  double lost_inlier_share = 0.25;     // a frame with fewer inliers than this has failed
   double lost_residual_m = 0.02;       // ... or a larger robust RMS point-to-plane residual
-  double relocalise_inlier_share = 0.45;  // a relocalisation must reach this to be trusted
+  double relocalise_inlier_share = 0.35;  // a relocalisation must reach this to be trusted
   double relocalise_yaw_range_deg = 90;   // yaw hypotheses around the prior, each side
   int max_cached_keyframes = 6;        // keyframe pyramids kept in memory (others rebuilt)
 
