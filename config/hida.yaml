@@ -35,7 +35,8 @@ guidance:
   verbosity: normal            # brief | normal | detailed
 
 voice:
-  wake_phrase: hida            # keyword that starts listening for a command
+  wake_phrase: okay hida       # keyword that starts listening for a command (measured: a lone
+                               # "hida" false-accepts hundreds of times an hour; see hida bench voice)
   wake_threshold: 1.0e-20      # keyword-spotting threshold (lower = more sensitive)
   capture_device: default      # ALSA device of the headset microphone
   playback_device: default     # ALSA device of the bone-conduction headset

@@ -61,18 +61,6 @@ struct Recognizer::Impl {
     in_speech = false;
   }
 
-  // End time (stream seconds) of the decoder's current best hypothesis.
-  double hyp_end_time() {
-    int last_ef = -1;
-    for (ps_seg_t* seg = ps_seg_iter(ps); seg; seg = ps_seg_next(seg)) {
-      int sf = 0, ef = 0;
-      ps_seg_frames(seg, &sf, &ef);
-      last_ef = ef;
-    }
-    if (last_ef < 0) return now();
-    return double(utt_start_sample) / kCaptureRate + double(last_ef + 1) / kFramesPerSecond;
-  }
-
   double to_ln(int32 score) { return logmath_log_to_ln(ps_get_logmath(ps), score); }
 
   // Closes the command utterance and reports it (empty hypothesis = no command).
@@ -81,7 +69,7 @@ struct Recognizer::Impl {
     int32 score = 0;
     const char* hyp = ps_get_hyp(ps, &score);
     if (hyp && *hyp) {
-      out.push_back({Recognition::Kind::command, hyp_end_time(), hyp, to_ln(score)});
+      out.push_back({Recognition::Kind::command, now(), hyp, to_ln(score)});
     } else if (command_time() < command_timeout_s) {
       // A cough or the tail of the wake word: keep waiting for the command itself.
       start(Mode::command, false);
@@ -100,7 +88,7 @@ struct Recognizer::Impl {
       int32 score = 0;
       const char* hyp = ps_get_hyp(ps, &score);
       if (hyp && *hyp) {
-        const double t = hyp_end_time();
+        const double t = now();
         const double s = to_ln(score);
         ps_end_utt(ps);
         out.push_back({Recognition::Kind::wake, t, "", s});

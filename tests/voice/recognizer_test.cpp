@@ -45,6 +45,10 @@ Audio speech(const std::string& text, SpeechStyle style = {}) {
   return a;
 }
 
+// The wake phrase said clearly: these tests check the pipeline; detection rates over voices and
+// speeds are what `hida bench voice` measures.
+const SpeechStyle kClear{"en-us", 150, 50};
+
 }  // namespace
 
 TEST(Recognizer, RealRecordingWithItsGrammar) {
@@ -83,13 +87,15 @@ TEST(Recognizer, SynthesisedCommandsThroughTheGrammar) {
 TEST(Recognizer, WakeThenCommandInOneStream) {
   Recognizer rec(defaults());
   const std::string wake = defaults().wake_phrase;
-  Audio a = speech(wake);
+  Audio a = speech("good morning");  // warms the decoder's cepstral mean, as live audio does
+  const Audio w = speech(wake, kClear);
+  a.samples.insert(a.samples.end(), w.samples.begin(), w.samples.end());
   const Audio b = speech("find the chair");
   a.samples.insert(a.samples.end(), b.samples.begin(), b.samples.end());
   auto ev = run(rec, a);
   ASSERT_GE(ev.size(), 2u);
   EXPECT_EQ(ev[0].kind, Recognition::Kind::wake);
-  EXPECT_LT(ev[0].time_s, 2.0);
+  EXPECT_GT(ev[0].time_s, 1.5);
   EXPECT_EQ(ev[1].kind, Recognition::Kind::command);
   EXPECT_EQ(parse_command(ev[1].words), parse_command("find the chair"));
   EXPECT_GT(ev[1].time_s, ev[0].time_s);
@@ -105,7 +111,9 @@ TEST(Recognizer, WakeWithoutCommandTimesOut) {
   RecognizerConfig rc = defaults();
   rc.command_timeout_s = 1.0;
   Recognizer rec(rc);
-  Audio a = speech(rc.wake_phrase);
+  Audio a = speech("good morning");
+  const Audio w = speech(rc.wake_phrase, kClear);
+  a.samples.insert(a.samples.end(), w.samples.begin(), w.samples.end());
   a.samples.resize(a.samples.size() + 3 * kCaptureRate, 0);
   add_noise(a, 40, 9);
   auto ev = run(rec, a);

@@ -44,9 +44,12 @@ RecognizerConfig defaults() {
 // Wake phrase, pause, command, pause: what a wearer says, with a faint noise floor.
 Audio wake_and_command() {
   Audio a;
-  for (const std::string& t : {defaults().wake_phrase, std::string("find the chair")}) {
-    a.samples.resize(a.samples.size() + 8000, 0);
-    const Audio s = resample(synthesize(t), kCaptureRate);
+  // A sentence first: a cold decoder's cepstral mean is off until it has heard some speech (a
+  // live listener has, long before the wearer's first wake).
+  for (const std::string& t : {std::string("good morning"), defaults().wake_phrase, std::string("find the chair")}) {
+    a.samples.resize(a.samples.size() + 16000, 0);
+    // the wake phrase said clearly (detection rates are the benchmark's business)
+    const Audio s = resample(synthesize(t, {"en-us", 150, 50}), kCaptureRate);
     a.samples.insert(a.samples.end(), s.samples.begin(), s.samples.end());
   }
   a.samples.resize(a.samples.size() + 16000, 0);

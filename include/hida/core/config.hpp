@@ -47,7 +47,7 @@ struct Config {
   } guidance;
 
   struct Voice {
-    std::string wake_phrase = "hida";
+    std::string wake_phrase = "okay hida";  // chosen by `hida bench voice --sweep`
     double wake_threshold = 1e-20;
     std::string capture_device = "default";
     std::string playback_device = "default";

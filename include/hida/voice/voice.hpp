@@ -84,7 +84,8 @@ struct RecognizerConfig {
 
 struct Recognition {
   enum class Kind { wake, command, no_command } kind;
-  double time_s = 0;   // stream time of the end of what was heard
+  double time_s = 0;   // stream time of the decision (wake: ~0.1 s after the phrase; command:
+                       // when the pause after it closed the utterance)
   std::string words;   // command: the grammar's words
   double score = 0;    // wake / command: the decoder's path score (natural log, higher = better)
 };
