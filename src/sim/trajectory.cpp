@@ -164,13 +164,20 @@ std::vector<Eigen::Vector2d> grid_path(const FreeGrid& g, std::pair<int, int> fr
 
 // Walking through the room: to the far end, then to other free spots, pausing at each.
 std::vector<BodyState> plan_walk(const Room& room, double duration, Rng& rng) {
-  const FreeGrid g = free_grid(room, 0.32);
+  const FreeGrid g = free_grid(room, 0.36);
   const Eigen::Vector3d start = room.doorway.translation();
   double yaw = std::atan2(room.doorway.rotation()(1, 0), room.doorway.rotation()(0, 0));
+  // Plan from the free cell nearest the doorway (the wearer may stand closer to the door leaf
+  // than the body clearance the planner keeps).
   auto cell = g.index(start.head<2>());
+  double nearest = 1e18;
+  for (int y = 0; y < g.ny; ++y)
+    for (int x = 0; x < g.nx; ++x)
+      if (g.ok(x, y) && (g.center(x, y) - start.head<2>()).squaredNorm() < nearest)
+        nearest = (g.center(x, y) - start.head<2>()).squaredNorm(), cell = {x, y};
+  if (nearest > 1.0) fail("sim walk: no free floor within 1 m of the doorway");
   std::vector<double> dist;
   grid_path(g, cell, {-1, -1}, &dist);
-  if (!g.ok(cell.first, cell.second)) fail("sim walk: the doorway of this room is blocked");
   // First goal: the reachable cell farthest from the door.
   int best = -1;
   for (size_t i = 0; i < dist.size(); ++i)
@@ -202,15 +209,15 @@ std::vector<BodyState> plan_walk(const Room& room, double duration, Rng& rng) {
       path = next;
       along = 0;
     } else {
-      while (along + 1 < path.size() && (path[along] - p).norm() < 0.5) ++along;  // look-ahead point
+      while (along + 1 < path.size() && (path[along] - p).norm() < 0.35) ++along;  // look-ahead point
       const Eigen::Vector2d d = path[along] - p;
       double err = std::atan2(d.y(), d.x()) - yaw;
       err = std::remainder(err, 2 * kPi);
       w_cmd = std::clamp(2.5 * err, -1.6, 1.6);
       const double to_end = (path.back() - p).norm();
-      v_cmd = v_max * std::pow(std::max(0.0, std::cos(err)), 2) * std::min(1.0, to_end / 0.6 + 0.15);
+      v_cmd = v_max * std::pow(std::max(0.0, std::cos(err)), 2) * std::min(1.0, to_end / 1.0 + 0.1);
     }
-    v += (v_cmd - v) * dt / 0.5;
+    v += (v_cmd - v) * dt / 0.25;
     w += (w_cmd - w) * dt / 0.2;
     yaw += w * dt;
     p += v * dt * Eigen::Vector2d(std::cos(yaw), std::sin(yaw));

@@ -41,19 +41,20 @@ Primitive box(Eigen::Vector3d c, Eigen::Vector3d h, int id, int32_t nyu) {
   return p;
 }
 
-// Distance from p to the surface of a primitive (an independent check of the ray caster).
+// Signed distance from p to the surface of a primitive, negative inside (an independent check
+// of the ray caster).
 double surface_distance(const Primitive& s, const Eigen::Vector3d& p) {
   const Eigen::Vector3d d = p - s.center;
   if (s.shape == Primitive::Shape::cylinder) {
     const double radial = std::hypot(d.x(), d.y()) - s.half_extents.x(), axial = std::abs(d.z()) - s.half_extents.z();
     if (radial > 0 || axial > 0) return std::hypot(std::max(radial, 0.0), std::max(axial, 0.0));
-    return -std::max(radial, axial);
+    return std::max(radial, axial);
   }
   const double c = std::cos(s.yaw), sn = std::sin(s.yaw);
   const Eigen::Vector3d l(c * d.x() + sn * d.y(), -sn * d.x() + c * d.y(), d.z());
   const Eigen::Vector3d q = l.cwiseAbs() - s.half_extents;
   if ((q.array() > 0).any()) return q.cwiseMax(0.0).norm();
-  return -q.maxCoeff();
+  return q.maxCoeff();
 }
 
 std::string read_all(const std::string& path) {
@@ -369,5 +370,26 @@ TEST(SimCommand, BadInputGivesClearErrorAndNonZeroExit) {
     EXPECT_NE(rc, 0) << c.args;
     EXPECT_NE(text.find(c.says), std::string::npos) << c.args << " -> " << text;
     EXPECT_EQ(text.find("terminate"), std::string::npos) << text;
+  }
+}
+
+TEST(SimMotion, WalksStayInFreeSpaceAndCoverTheRoom) {
+  for (uint64_t seed = 1; seed <= 30; ++seed) {
+    SimOptions o;
+    o.seed = seed;
+    o.path = "walk";
+    const Room room = generate_room(seed);
+    SCOPED_TRACE("seed " + std::to_string(seed) + " " + room.kind);
+    const Motion m = make_motion(room, o);
+    ASSERT_EQ(m.camera.size(), 600u);
+    double travelled = 0;
+    for (size_t i = 0; i < m.camera.size(); ++i) {
+      const Eigen::Vector3d p = m.camera[i].world_from_sensor.translation();
+      ASSERT_TRUE(room.contains_xy(p.head<2>())) << "frame " << i;
+      if (i) travelled += (p - m.camera[i - 1].world_from_sensor.translation()).norm();
+      // The camera never enters furniture or walls (it may brush past within a few cm).
+      for (const Primitive& s : room.primitives) ASSERT_GT(surface_distance(s, p), 0.02) << "frame " << i << " in " << room.object(s.instance_id)->class_name;
+    }
+    EXPECT_GT(travelled, 3.0);
   }
 }
