@@ -9,7 +9,7 @@ packages=(
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libgtest-dev libgmock-dev
   libsystemd-dev libasound2-dev libpocketsphinx-dev libsphinxbase-dev pocketsphinx-en-us
   libespeak-ng-dev espeak-ng libsndfile1-dev sox
-  liblz4-dev libbz2-dev zlib1g-dev libpng-dev
+  liblz4-dev libbz2-dev zlib1g-dev libpng-dev libjpeg-dev
   clang libclang-rt-14-dev
   python3-torch python3-numpy libopenblas0-pthread python3-open3d
   systemd bc

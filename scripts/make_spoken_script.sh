@@ -11,7 +11,7 @@ scan_pause=${3:-26}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 say() {  # text file
-  espeak-ng -v en-us -s 150 -w "$tmp/raw.wav" "$1"
+  espeak-ng -v en-us -s 175 -w "$tmp/raw.wav" "$1"
   sox -q -R -D "$tmp/raw.wav" -r 16000 -c 1 -b 16 "$2"
 }
 gap() {  # seconds file
@@ -28,7 +28,7 @@ gap "$scan_pause" "$tmp/gscan.wav"
 sox -q -R -D "$tmp/g08.wav" "$tmp/wake.wav" "$tmp/g10.wav" "$tmp/start.wav" "$tmp/gscan.wav" \
        "$tmp/wake.wav" "$tmp/g10.wav" "$tmp/find.wav" "$tmp/g7.wav" \
        "$tmp/wake.wav" "$tmp/g10.wav" "$tmp/obstacles.wav" "$tmp/g7.wav" "$tmp/speech.wav"
-# Noise floor about 50 dB below full scale, from a fixed seed.
+# Noise floor about 34 dB below full scale (a headset microphone's), from a fixed seed.
 len=$(soxi -D "$tmp/speech.wav")
-sox -q -R -D -n -r 16000 -c 1 -b 16 "$tmp/noise.wav" synth "$len" whitenoise vol 0.003
+sox -q -R -D -n -r 16000 -c 1 -b 16 "$tmp/noise.wav" synth "$len" whitenoise vol 0.02
 sox -q -R -D -m "$tmp/speech.wav" "$tmp/noise.wav" -b 16 "$out"

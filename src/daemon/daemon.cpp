@@ -491,14 +491,11 @@ void Daemon::tracking_loop(std::stop_token stop) {
   Config config = shared_config();
   auto open_sensor = [&] {
     const std::string uri = config.sensor.source;
-    sensor::SensorThreadOptions so;
-    so.ring_capacity = size_t(config.sensor.ring_capacity);
-    so.width = config.sensor.width;
-    so.height = config.sensor.height;
-    so.stall_timeout = std::chrono::milliseconds(int(config.sensor.stall_timeout_s * 1000));
-    so.reconnect_max = std::chrono::milliseconds(int(config.sensor.reconnect_max_s * 1000));
     const bool realtime = !options_.replay.empty() && options_.replay_realtime;
-    sensor = std::make_unique<sensor::SensorThread>([uri, realtime] { return sensor::open_source(uri, realtime); }, so);
+    const sensor::CameraOptions camera = sensor::camera_options(config.sensor);
+    sensor = std::make_unique<sensor::SensorThread>(
+        [uri, realtime, camera] { return sensor::open_source(uri, realtime, camera); },
+        sensor::thread_options(config.sensor));
     sensor->start();
   };
 
@@ -621,9 +618,13 @@ void Daemon::perception_loop(std::stop_token stop) {
       auto scene = std::make_shared<Scene>();
       const Config config = shared_config();
       const auto model = this->model();
-      const Eigen::Vector3d down(0, 0, -1);
-      scene->segmentation = perception::segment(job->map, model.get(), config.perception,
-                                                job->gravity_aligned ? &down : nullptr);
+      // Gravity in the map frame: -z when the tracker aligned the map with the accelerometer,
+      // else the first camera's +y (optical frames point y down; the wearer starts upright).
+      const Eigen::Vector3d down =
+          job->gravity_aligned || job->trajectory.empty()
+              ? Eigen::Vector3d(0, 0, -1)
+              : Eigen::Vector3d(job->trajectory.front().world_from_sensor.linear() * Eigen::Vector3d::UnitY());
+      scene->segmentation = perception::segment(job->map, model.get(), config.perception, &down);
       scene->recognised = model != nullptr;
       const auto& seg = scene->segmentation;
       const auto t0 = Clock::now();
