@@ -17,7 +17,7 @@ if [ ! -f "$out/recording/objects.json" ]; then
 fi
 echo "== the recording:"
 "$hida" replay "$out/recording" | sed 's/^/   /'
-bash scripts/make_spoken_script.sh "$out/script.wav" "$(sed -n 's/^  wake_phrase: *\([^ #]*\).*/\1/p' config/hida.yaml)"
+bash scripts/make_spoken_script.sh "$out/script.wav" "$(sed -n 's/^  wake_phrase: *\([^#]*[^ #]\) *#.*/\1/p' config/hida.yaml)"
 
 cat > "$out/hida.yaml" <<YAML
 perception:
