@@ -271,6 +271,13 @@ class FolderSource final : public FrameSource {
 
   ReadStatus read(DepthFrame& frame, std::vector<ImuSample>& imu, std::chrono::milliseconds) override {
     if (next_ >= depth_.size()) return ReadStatus::end;
+    // A frame that vanished (the drive holding the recording was unplugged) is a fault the
+    // sensor thread recovers from by reopening, like an unplugged camera; a frame that is
+    // there but damaged is an error.
+    if (!fs::exists(depth_[next_].path)) {
+      fault_ = "recording unavailable";
+      return ReadStatus::fault;
+    }
     const size_t i = next_++;
     const std::string& path = depth_[i].path;
     {
