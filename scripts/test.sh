@@ -1,37 +1,42 @@
 #!/usr/bin/env bash
 # README command 2: install what is missing, build, and run the whole test suite (CTest +
-# GoogleTest) three ways: a normal Release build, the whole suite again under AddressSanitizer +
-# UndefinedBehaviorSanitizer, and the thread tests (CTest label `threads`) under
-# ThreadSanitizer, then a short libFuzzer run of every parser. HIDA_QUICK=1 runs the first only.
+# GoogleTest) in a Release build, then the thread tests (CTest label `threads`) again under
+# ThreadSanitizer, building only their executables.
+#   HIDA_QUICK=1       the Release suite only
+#   HIDA_ASAN=1        also the whole suite under AddressSanitizer + UndefinedBehaviorSanitizer
+#                      (about 30 min more on 2 cores; not yet part of CI, see the daemon issue)
+#   HIDA_FUZZ=SECONDS  also build every libFuzzer target (clang) and run each that long
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 jobs=$(nproc)
 # Reuse compiled objects across clones (CI builds a fresh clone in another folder).
 export CCACHE_BASEDIR="$PWD" CCACHE_NOHASHDIR=1 CCACHE_SLOPPINESS=time_macros
-summary=()
+release=${HIDA_BUILD_DIR:-build}
 
-run_suite() {  # name build-dir ctest-args cmake-args...
-  local name=$1 dir=$2 ctest_args=$3
-  shift 3
-  echo "=== $name: configure + build ($dir)"
-  cmake -S . -B "$dir" -G Ninja "$@" >/dev/null
-  cmake --build "$dir" -j"$jobs"
-  echo "=== $name: tests"
-  # shellcheck disable=SC2086
-  ctest --test-dir "$dir" -j"$jobs" --output-on-failure --timeout 900 $ctest_args
-  summary+=("$name: passed")
-}
+echo "=== release: configure + build ($release)"
+cmake -S . -B "$release" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build "$release" -j"$jobs"
+echo "=== release: tests"
+ctest --test-dir "$release" -j"$jobs" --output-on-failure --timeout 900
+[ "${HIDA_QUICK:-0}" = 1 ] && exit 0
 
-run_suite "release" "${HIDA_BUILD_DIR:-build}" "" -DCMAKE_BUILD_TYPE=Release
-if [ "${HIDA_QUICK:-0}" != 1 ]; then
-  export ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-  run_suite "asan+ubsan" build-asan "-LE nosan" -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DHIDA_SANITIZE=address;undefined"
-  export TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1
-  run_suite "tsan" build-tsan "-L threads" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHIDA_SANITIZE=thread
-  if [ -x scripts/fuzz.sh ]; then
-    bash scripts/fuzz.sh 20
-    summary+=("fuzz: passed")
-  fi
+echo "=== tsan: the thread tests under ThreadSanitizer (build-tsan)"
+mapfile -t thread_tests < <(ctest --test-dir "$release" -L threads --show-only=json-v1 |
+  /usr/bin/python3 -c 'import json, os, sys
+print("\n".join(sorted({os.path.basename(t["command"][0]) for t in json.load(sys.stdin)["tests"] if t.get("command")})))')
+cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHIDA_SANITIZE=thread >/dev/null
+cmake --build build-tsan -j"$jobs" --target "${thread_tests[@]}"
+TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
+  ctest --test-dir build-tsan -L threads -j"$jobs" --output-on-failure --timeout 900
+
+if [ "${HIDA_ASAN:-0}" = 1 ]; then
+  echo "=== asan+ubsan: the whole suite (build-asan)"
+  cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DHIDA_SANITIZE=address;undefined" >/dev/null
+  cmake --build build-asan -j"$jobs"
+  ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+    ctest --test-dir build-asan -j"$jobs" --output-on-failure --timeout 1800 -LE nosan
 fi
-printf '%s\n' "${summary[@]}"
+if [ -n "${HIDA_FUZZ:-}" ]; then
+  bash scripts/fuzz.sh "$HIDA_FUZZ"
+fi

@@ -1,7 +1,13 @@
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+# The daemon's own parts (scan store, control socket, systemd notification) stand alone, so their
+# tests and hidactl do not pull in every module; run_daemon() lives in hida_daemon_runtime, which
+# wires all of them.
 hida_add_module(daemon
-  SOURCES scan_store.cpp control_socket.cpp notify.cpp daemon.cpp
+  SOURCES scan_store.cpp control_socket.cpp notify.cpp
   PUBLIC_LIBS hida::core
-  PRIVATE_LIBS PkgConfig::SYSTEMD nlohmann_json::nlohmann_json
-               hida::sensor hida::tracking hida::nn hida::perception hida::guidance hida::voice)
-target_compile_definitions(hida_daemon PRIVATE HIDA_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/hida")
+  PRIVATE_LIBS PkgConfig::SYSTEMD)
+add_library(hida_daemon_runtime STATIC daemon.cpp)
+target_include_directories(hida_daemon_runtime PRIVATE ${HIDA_SOURCE_DIR}/src)
+target_link_libraries(hida_daemon_runtime PUBLIC hida_daemon
+  PRIVATE nlohmann_json::nlohmann_json hida::sensor hida::tracking hida::nn hida::perception hida::guidance hida::voice)
+target_compile_definitions(hida_daemon_runtime PRIVATE HIDA_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/hida")

@@ -1,3 +1,3 @@
 add_executable(hidad main.cpp)
-target_link_libraries(hidad PRIVATE hida::daemon CLI11::CLI11)
+target_link_libraries(hidad PRIVATE hida_daemon_runtime CLI11::CLI11)
 install(TARGETS hidad RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
