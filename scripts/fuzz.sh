@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 seconds=${1:-20}
 export CCACHE_BASEDIR="$PWD" CCACHE_NOHASHDIR=1
 CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DHIDA_BUILD_FUZZERS=ON >/dev/null
+  -DHIDA_BUILD_FUZZERS=ON -DHIDA_BUILD_TESTS=ON >/dev/null
 mapfile -t targets < <(ninja -C build-fuzz -t targets all | sed -n 's/^\(fuzz_[a-z0-9_]*\): phony$/\1/p' | sort -u)
 [ ${#targets[@]} -gt 0 ] || { echo "no fuzz targets"; exit 1; }
 cmake --build build-fuzz -j"$(nproc)" --target "${targets[@]}"
