@@ -1,5 +1,6 @@
 // The weight loader: good files load; each kind of damage is refused with a message that names
 // what is wrong (header length, JSON, offsets, dtype, shape, missing or extra tensors).
+#include <algorithm>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -12,11 +13,12 @@ namespace hida::nn {
 namespace {
 
 std::vector<uint8_t> file_bytes(const std::string& header, size_t data_bytes) {
-  std::vector<uint8_t> b(8);
+  // Sized once and filled in place (growing an 8-byte vector trips a GCC 12 -Warray-bounds
+  // false positive inside std::vector::insert).
+  std::vector<uint8_t> b(8 + header.size() + data_bytes, 0);
   const uint64_t n = header.size();
   for (int i = 0; i < 8; ++i) b[i] = static_cast<uint8_t>(n >> (8 * i));
-  b.insert(b.end(), header.begin(), header.end());
-  b.resize(b.size() + data_bytes, 0);
+  std::copy(header.begin(), header.end(), b.begin() + 8);
   return b;
 }
 
