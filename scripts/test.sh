@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # README command 2: install what is missing, build, and run the whole test suite (CTest +
 # GoogleTest) in a Release build, then the thread tests (CTest label `threads`) again under
-# ThreadSanitizer, building only their executables.
-#   HIDA_QUICK=1       the Release suite only
-#   HIDA_ASAN=1        also the whole suite under AddressSanitizer + UndefinedBehaviorSanitizer
-#                      (about 30 min more on 2 cores; not yet part of CI, see the daemon issue)
-#   HIDA_FUZZ=SECONDS  also build every libFuzzer target (clang) and run each that long
+# ThreadSanitizer, building only their executables, then a reproducible libFuzzer run of every
+# parser (seed 1, HIDA_FUZZ_RUNS inputs each, default 20000).
+#   HIDA_QUICK=1   the Release suite only
+#   HIDA_ASAN=1    also the whole suite under AddressSanitizer + UndefinedBehaviorSanitizer
+#                  (about 30 min more on 2 cores; not yet part of CI, see the daemon issue)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
@@ -37,6 +37,5 @@ if [ "${HIDA_ASAN:-0}" = 1 ]; then
   ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     ctest --test-dir build-asan -j"$jobs" --output-on-failure --timeout 1800 -LE nosan
 fi
-if [ -n "${HIDA_FUZZ:-}" ]; then
-  bash scripts/fuzz.sh "$HIDA_FUZZ"
-fi
+echo "=== fuzz: every parser, ${HIDA_FUZZ_RUNS:-20000} inputs each (build-fuzz)"
+bash scripts/fuzz.sh "${HIDA_FUZZ_RUNS:-20000}"

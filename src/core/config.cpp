@@ -108,7 +108,10 @@ std::string assign(std::string& out, const YAML::Node& n, const Choices& choices
 
 }  // namespace
 
-Config parse_config(const std::string& text, const std::string& origin) {
+// A mapping key as text; YAML allows keys that are mappings or sequences, which no HIDA key is.
+static std::string key_text(const YAML::Node& key) { return key.IsScalar() ? key.Scalar() : "(not a name)"; }
+
+static Config parse_config_checked(const std::string& text, const std::string& origin) {
   YAML::Node root;
   try {
     root = YAML::Load(text);
@@ -126,7 +129,7 @@ Config parse_config(const std::string& text, const std::string& origin) {
     known_sections.insert(key.substr(0, key.find('.')));
   });
   for (const auto& section : root) {
-    const std::string name = section.first.as<std::string>();
+    const std::string name = key_text(section.first);
     if (!known_sections.count(name)) {
       problems.push_back(strprintf("unknown section '%s'", name.c_str()));
       continue;
@@ -137,7 +140,7 @@ Config parse_config(const std::string& text, const std::string& origin) {
       continue;
     }
     for (const auto& kv : section.second) {
-      const std::string key = name + "." + kv.first.as<std::string>();
+      const std::string key = name + "." + key_text(kv.first);
       if (!known_keys.count(key)) problems.push_back(strprintf("unknown key '%s'", key.c_str()));
     }
   }
@@ -156,6 +159,15 @@ Config parse_config(const std::string& text, const std::string& origin) {
     throw Error(msg);
   }
   return c;
+}
+
+Config parse_config(const std::string& text, const std::string& origin) {
+  try {
+    return parse_config_checked(text, origin);
+  } catch (const YAML::Exception& e) {
+    // Whatever yaml-cpp still objects to reaches the user as a config error, not a crash.
+    fail("%s: %s", origin.c_str(), e.what());
+  }
 }
 
 Config load_config(const std::string& path) { return parse_config(read_text_file(path), path); }

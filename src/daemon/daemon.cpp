@@ -156,7 +156,10 @@ class Daemon {
   std::atomic<bool> audio_in_ended_{false};
   std::FILE* transcript_ = nullptr;
   guidance::Speech speech_;
-  std::optional<Clock::time_point> awaiting_first_word_;  // scan end, until the result is spoken
+  // When the last scan ended: the wearer's wait is measured to the first word after it (the
+  // acknowledgement) and to the spoken result.
+  std::optional<Clock::time_point> scan_end_;
+  bool first_word_logged_ = false;
 
   // The model and the config are replaced on SIGHUP by main while other threads use them:
   // they take copies under `shared_mutex_`.
@@ -377,6 +380,11 @@ void Daemon::handle(InboxItem item) {
   std::string reply_text;
   std::string* reply = item.reply ? &reply_text : nullptr;
   for (const voice::Action& a : dialogue_.handle(item.event)) execute(a, reply);
+  if (item.event.kind == voice::Event::Kind::scan_result && scan_end_) {
+    log::notice("timing: scan end to result spoken %.2f s",
+                std::chrono::duration<double>(Clock::now() - *scan_end_).count());
+    scan_end_.reset();
+  }
   if (item.reply) {
     if (reply_text.empty()) reply_text = std::string("ok: ") + voice::state_name(dialogue_.state());
     item.reply->set_value(reply_text);
@@ -385,10 +393,10 @@ void Daemon::handle(InboxItem item) {
 
 void Daemon::speak(const std::string& text, voice::Priority priority, std::string* reply) {
   if (text.empty()) return;
-  if (awaiting_first_word_) {
-    const double s = std::chrono::duration<double>(Clock::now() - *awaiting_first_word_).count();
-    log::notice("timing: scan end to first word %.2f s", s);
-    awaiting_first_word_.reset();
+  if (scan_end_ && !first_word_logged_) {
+    log::notice("timing: scan end to first word %.2f s",
+                std::chrono::duration<double>(Clock::now() - *scan_end_).count());
+    first_word_logged_ = true;
   }
   log::notice("say: %s", text.c_str());
   if (transcript_) {
@@ -413,7 +421,10 @@ void Daemon::execute(const voice::Action& a, std::string* reply) {
       scan_command_ = a.kind == K::start_scan ? ScanCommand::start
                       : a.value > 0           ? ScanCommand::stop_keep
                                               : ScanCommand::stop_discard;
-      if (scan_command_ == ScanCommand::stop_keep) awaiting_first_word_ = Clock::now();
+      if (scan_command_ == ScanCommand::stop_keep) {
+        scan_end_ = Clock::now();
+        first_word_logged_ = false;
+      }
       tracking_cv_.notify_all();
       break;
     }

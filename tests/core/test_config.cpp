@@ -71,6 +71,9 @@ TEST(Config, BadValuesAreNamedWithTheRange) {
   EXPECT_NE(error_of("sensor: [1, 2]\n").find("section 'sensor' must be a mapping"), std::string::npos);
   EXPECT_NE(error_of("sensor:\n  fps: [30]\n").find("sensor.fps"), std::string::npos);
   EXPECT_NE(error_of("{{{").find("not valid YAML"), std::string::npos);
+  // Found by fuzz_config: a key that is itself a mapping.
+  EXPECT_NE(error_of("dd:\n{}:\n.-: -\n").find("my.yaml"), std::string::npos);
+  EXPECT_NE(error_of("sensor:\n  [1]: 2\n").find("unknown key 'sensor.(not a name)'"), std::string::npos);
 }
 
 TEST(Config, MissingFileIsAClearError) {
