@@ -7,22 +7,14 @@
 #include <filesystem>
 #include <fstream>
 #include <regex>
-#include <sys/wait.h>
+
+#include "run_command.hpp"
 
 #include "hida/core/files.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
-std::pair<int, std::string> run(const std::string& cmd) {
-  std::FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  std::string out;
-  char buf[4096];
-  while (std::fgets(buf, sizeof buf, p)) out += buf;
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
-
 // The unit as shipped, with ExecStart at the built binary (verify needs it to exist).
 std::string unit_for_test() {
   std::string unit = hida::read_text_file(HIDA_SOURCE_DIR "/systemd/hida.service");
@@ -35,15 +27,15 @@ std::string unit_for_test() {
 }  // namespace
 
 TEST(SystemdUnit, VerifiesCleanly) {
-  if (run("command -v systemd-analyze").first != 0) GTEST_SKIP() << "systemd-analyze not installed";
-  const auto [code, out] = run("systemd-analyze verify " + unit_for_test());
+  if (run_command("command -v systemd-analyze").code != 0) GTEST_SKIP() << "systemd-analyze not installed";
+  const auto [code, out] = run_command("systemd-analyze verify " + unit_for_test());
   EXPECT_EQ(code, 0) << out;
   EXPECT_EQ(out.find("hida.service:"), std::string::npos) << out;  // no warnings about the unit
 }
 
 TEST(SystemdUnit, ExposureIsAtMostThree) {
-  if (run("command -v systemd-analyze").first != 0) GTEST_SKIP() << "systemd-analyze not installed";
-  const auto [code, out] = run("systemd-analyze security --offline=yes --no-pager " + unit_for_test());
+  if (run_command("command -v systemd-analyze").code != 0) GTEST_SKIP() << "systemd-analyze not installed";
+  const auto [code, out] = run_command("systemd-analyze security --offline=yes --no-pager " + unit_for_test());
   std::smatch m;
   ASSERT_TRUE(std::regex_search(out, m, std::regex("Overall exposure level for hida.service: ([0-9.]+)"))) << out;
   EXPECT_LE(std::stod(m[1]), 3.0) << out;

@@ -16,25 +16,12 @@
 #include <vector>
 
 #include "hida/core/config.hpp"
+#include "run_command.hpp"
 
 namespace e2e {
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int code = -1;
-  std::string output;  // stdout + stderr
-};
-
-inline Result run(const std::string& command) {
-  Result r;
-  std::FILE* p = popen((command + " 2>&1").c_str(), "r");
-  char buf[4096];
-  while (std::fgets(buf, sizeof buf, p)) r.output += buf;
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
 
 inline std::string tmp(const std::string& name) {
   fs::create_directories(HIDA_TEST_TMP);
@@ -59,7 +46,7 @@ inline const std::string& recording() {
     locked(d, [&] {
       if (fs::exists(d)) return;
       fs::remove_all(d + ".partial");
-      const Result r = run(std::string(HIDA_EXE) + " sim --seed 7 --out " + d + ".partial");
+      const CommandResult r = run_command(std::string(HIDA_EXE) + " sim --seed 7 --out " + d + ".partial");
       if (r.code != 0) ADD_FAILURE() << r.output;
       else fs::rename(d + ".partial", d);
     });
@@ -73,7 +60,7 @@ inline const std::string& spoken_script() {
     const std::string w = tmp("script.wav");
     locked(w, [&] {
       if (fs::exists(w)) return;
-      const Result r = run("bash " HIDA_SOURCE_DIR "/scripts/make_spoken_script.sh " + w + ".tmp.wav '" +
+      const CommandResult r = run_command("bash " HIDA_SOURCE_DIR "/scripts/make_spoken_script.sh " + w + ".tmp.wav '" +
                            hida::Config{}.voice.wake_phrase + "' && mv " + w + ".tmp.wav " + w);
       if (r.code != 0) ADD_FAILURE() << r.output;
     });

@@ -13,7 +13,7 @@ using namespace e2e;
 namespace {
 
 struct Cycle {
-  Result result;
+  CommandResult result;
   std::string dir;
   std::vector<Utterance> transcript;
 };
@@ -31,7 +31,7 @@ const Cycle& default_cycle() {
     fs::create_directories(c.dir);
     const std::string config =
         write_config(c.dir + "/hida.yaml", HIDA_SOURCE_DIR "/models/hida-ddunet-s.safetensors");
-    c.result = run("timeout 300 " HIDAD_EXE " --config " + config + " --replay " + recording() +
+    c.result = run_command("timeout 300 " HIDAD_EXE " --config " + config + " --replay " + recording() +
                    " --audio-in " + spoken_script() + " --audio-out " + c.dir + "/out --state-dir " + c.dir +
                    "/state --socket " + c.dir + "/control.sock --exit-when-done");
     c.transcript = read_transcript(c.dir + "/out/transcript.txt");
