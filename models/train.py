@@ -9,11 +9,12 @@ models/train-data/roomNNNNN/; the training seeds are --train-seeds (default 1000
 seeds (5000-5019) and the demo room (seed 1) are refused.
 
 Losses (PointGroup, network.md section 3): semantic cross-entropy over the 20 classes (ignore
--100; wall and floor weighted --stuff-weight), offset L1 (sum over axes, mean over instance points) + direction loss (negative cosine),
+-100; class c weighted (median frequency / frequency of c)^--balance, frequencies counted over
+the training rooms, so wall and floor -- 86 % of the points -- do not drown the furniture), offset L1 (sum over axes, mean over instance points) + direction loss (negative cosine),
 then, in the last --score-minutes, ScoreNet on clusters of the shifted points (models/
 clusters.py) with PointGroup's soft IoU target (BCE, fg 0.75 / bg 0.25), backbone frozen.
-Optimiser: Adam, lr 0.01 with cosine decay over the point phase (the paper's 0.001 is for
-~100k steps; a CPU budget gives a few hundred), then a constant --score-lr for ScoreNet;
+Optimiser: Adam, --lr after a linear --warmup, cosine decay over the point phase, then a
+constant --score-lr for ScoreNet;
 --batch crops per step.
 
 Resumable: the latest state (model, optimiser, step, elapsed time, RNG) is saved to
@@ -77,10 +78,24 @@ def make_batch(samples):
     return vin
 
 
-def point_losses(out, vin, stuff_weight=1.0):
+def class_weights(dirs, power):
+    """(median frequency / frequency)^power per class over the rooms' labelled points, clipped
+    to [0.05, 10]; classes absent from the rooms get the largest weight present."""
+    counts = np.zeros(dataset.NUM_CLASSES)
+    for d in dirs:
+        sem = dataset.load_room(d)["sem"]
+        counts += np.bincount(sem[sem >= 0], minlength=dataset.NUM_CLASSES)
+    freq = counts / max(counts.sum(), 1)
+    present = freq > 0
+    w = np.ones(dataset.NUM_CLASSES)
+    if power > 0 and present.any():
+        w[present] = (np.median(freq[present]) / freq[present]) ** power
+        w[~present] = w[present].max()
+    return torch.tensor(np.clip(w, 0.05, 10.0), dtype=torch.float32)
+
+
+def point_losses(out, vin, weight):
     sem, inst, gt = vin.extra["sem"], vin.extra["inst"], vin.extra["offsets"]
-    weight = torch.ones(dataset.NUM_CLASSES)
-    weight[:2] = stuff_weight                      # wall, floor
     semantic = F.cross_entropy(out["semantic_logits"], sem, weight=weight,
                                ignore_index=dataset.IGNORE)
     valid = (inst >= 0).float()
@@ -194,8 +209,11 @@ class Trainer:
         fastconv.enable()
         torch.set_num_threads(a.threads)
         dirs = self.rooms()
+        weight = class_weights(dirs, a.balance)
         print(f"{len(dirs)} training rooms; budget {a.minutes} min "
               f"({a.score_minutes} min ScoreNet)", flush=True)
+        print("class weights: " + ", ".join(f"{n} {w:.2f}" for n, w in
+                                            zip(dataset.CLASS_NAMES, weight.tolist())), flush=True)
         budget = a.minutes * 60
         last_save = last_export = time.time()
         t_prev = time.time()
@@ -211,6 +229,7 @@ class Trainer:
             else:
                 t = (self.elapsed - self.schedule_start) / max(point_budget - self.schedule_start, 1)
                 lr = a.lr * (0.5 * (1 + math.cos(math.pi * min(1.0, t))) if a.cosine else 1.0)
+                lr *= min(1.0, (self.step + 1) / max(a.warmup, 1))
             for g in self.opt.param_groups:
                 g["lr"] = lr
             self.model.train()
@@ -231,7 +250,7 @@ class Trainer:
                     self.opt.step()
             else:
                 out = self.model(vin)
-                sem_l, l1, dirl = point_losses(out, vin, a.stuff_weight)
+                sem_l, l1, dirl = point_losses(out, vin, weight)
                 loss = sem_l + l1 + dirl
                 n_props = 0
                 self.opt.zero_grad()
@@ -280,12 +299,13 @@ def main():
     p.add_argument("--batch", type=int, default=1)
     p.add_argument("--crop", type=float, default=4.0, help="largest crop box edge, metres")
     p.add_argument("--max-points", type=int, default=16000, help="per crop")
-    p.add_argument("--lr", type=float, default=1e-2,
-                   help="Adam; the paper's 0.001 is for ~100k steps, a CPU budget gives ~200")
+    p.add_argument("--lr", type=float, default=3e-3,
+                   help="Adam peak; the paper's 0.001 is for ~100k steps at batch 8")
+    p.add_argument("--warmup", type=int, default=100, help="steps of linear learning-rate warm-up")
     p.add_argument("--cosine", type=int, default=1, help="cosine learning-rate decay (0: off)")
     p.add_argument("--clip", type=float, default=10.0, help="gradient-norm clip")
-    p.add_argument("--stuff-weight", type=float, default=0.3,
-                   help="cross-entropy weight of wall and floor (the other 18 classes: 1)")
+    p.add_argument("--balance", type=float, default=0.5,
+                   help="class weight (median frequency / frequency)^balance (0: unweighted)")
     p.add_argument("--object-centre", type=float, default=0.8,
                    help="share of crops centred on an object point")
     p.add_argument("--reset-head", action="store_true",
