@@ -3,3 +3,6 @@ hida_add_module(core
           labels.cpp instance.cpp files.cpp config.cpp
   PUBLIC_LIBS Eigen3::Eigen Threads::Threads
   PRIVATE_LIBS yaml-cpp)
+# Where an installed hida finds its model (resolve_data_path).
+include(GNUInstallDirs)
+target_compile_definitions(hida_core PRIVATE HIDA_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/hida")

@@ -1,6 +1,7 @@
 #include "hida/core/config.hpp"
 
 #include <cmath>
+#include <filesystem>
 #include <set>
 #include <yaml-cpp/yaml.h>
 
@@ -171,6 +172,13 @@ Config parse_config(const std::string& text, const std::string& origin) {
 }
 
 Config load_config(const std::string& path) { return parse_config(read_text_file(path), path); }
+
+std::string resolve_data_path(const std::string& path) {
+  namespace fs = std::filesystem;
+  if (path.empty() || fs::path(path).is_absolute() || fs::exists(path)) return path;
+  const fs::path installed = fs::path(HIDA_DATA_DIR) / path;
+  return fs::exists(installed) ? installed.string() : path;
+}
 
 std::vector<std::string> config_keys() {
   Config c;

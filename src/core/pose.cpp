@@ -38,7 +38,9 @@ std::vector<Pose> read_tum_trajectory(const std::string& path) {
 }
 
 std::string format_tum_line(const Pose& p) {
-  const Eigen::Quaterniond q(p.world_from_sensor.linear());
+  // The nearest unit quaternion: a rotation composed over thousands of frames drifts off
+  // orthonormal, and the file must always read back.
+  const Eigen::Quaterniond q = Eigen::Quaterniond(p.world_from_sensor.linear()).normalized();
   const Eigen::Vector3d t = p.world_from_sensor.translation();
   return strprintf("%.6f %.6f %.6f %.6f %.7f %.7f %.7f %.7f", p.timestamp, t.x(), t.y(), t.z(),
                    q.x(), q.y(), q.z(), q.w());

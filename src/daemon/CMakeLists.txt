@@ -10,4 +10,3 @@ add_library(hida_daemon_runtime STATIC daemon.cpp)
 target_include_directories(hida_daemon_runtime PRIVATE ${HIDA_SOURCE_DIR}/src)
 target_link_libraries(hida_daemon_runtime PUBLIC hida_daemon
   PRIVATE nlohmann_json::nlohmann_json hida::sensor hida::tracking hida::nn hida::perception hida::guidance hida::voice)
-target_compile_definitions(hida_daemon_runtime PRIVATE HIDA_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/hida")

@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <future>
+#include <malloc.h>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -40,13 +41,6 @@ using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
 namespace {
-
-// Where a relative model path is looked for: the working directory, then the install's data.
-std::string resolve_model_path(const std::string& path) {
-  if (path.empty() || fs::path(path).is_absolute() || fs::exists(path)) return path;
-  const fs::path installed = fs::path(HIDA_DATA_DIR) / path;
-  return fs::exists(installed) ? installed.string() : path;
-}
 
 // Heartbeats of the threads the daemon owns; the watchdog is fed only while all are fresh.
 struct Heartbeat {
@@ -82,6 +76,17 @@ struct MapJob {
   std::vector<Pose> trajectory;
   Clock::time_point scan_end;
 };
+
+MapJob map_job(const tracking::Tracker& tracker) {
+  MapJob job;
+  job.map = tracker.map();
+  job.gravity_aligned = tracker.gravity_aligned();
+  job.trajectory = tracker.trajectory();
+  job.scan_origin = job.trajectory.empty() ? Eigen::Vector3d::Zero()
+                                           : Eigen::Vector3d(job.trajectory.front().world_from_sensor.translation());
+  job.scan_end = Clock::now();
+  return job;
+}
 
 // One item of the main thread's inbox: an event for the dialogue, optionally with a reply
 // channel (hidactl waits for what its command made the daemon say).
@@ -142,6 +147,7 @@ class Daemon {
   // --- perception worker ---
   void perception_loop(std::stop_token stop);
   void save_scan(Scene& scene, const MapJob& job, const Config& config);
+  void save_unprocessed(const MapJob& job, const char* why);
 
   const DaemonOptions options_;
   DaemonSignals& signals_;
@@ -209,7 +215,7 @@ void Daemon::load_config() {
 }
 
 void Daemon::load_model() {
-  const std::string path = resolve_model_path(config_.perception.model);
+  const std::string path = resolve_data_path(config_.perception.model);
   std::shared_ptr<const nn::Model> model;
   std::string description;
   try {
@@ -534,13 +540,7 @@ void Daemon::tracking_loop(std::stop_token stop) {
       if (command == ScanCommand::stop_keep && tracker) {
         const auto t0 = Clock::now();
         tracker->close_loop();
-        MapJob job;
-        job.map = tracker->map();
-        job.gravity_aligned = tracker->gravity_aligned();
-        job.trajectory = tracker->trajectory();
-        job.scan_origin = job.trajectory.empty() ? Eigen::Vector3d::Zero()
-                                                 : Eigen::Vector3d(job.trajectory.front().world_from_sensor.translation());
-        job.scan_end = Clock::now();
+        MapJob job = map_job(*tracker);
         log::notice("scan: done, %zu frames, %d keyframes, %d loop closures, map %zu points (%.0f ms to close)",
                     job.trajectory.size(), tracker->keyframe_count(), tracker->loop_closures(), job.map.size(),
                     std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
@@ -614,6 +614,8 @@ void Daemon::tracking_loop(std::stop_token stop) {
       inbox_.push({e, nullptr});
     }
   }
+  // Stopped mid-scan (SIGTERM, shutdown): what the wearer scanned so far is kept, unsegmented.
+  if (scanning && tracker) save_unprocessed(map_job(*tracker), "the daemon stopped during the scan");
 }
 
 // --- perception worker ---------------------------------------------------------------------------
@@ -666,8 +668,13 @@ void Daemon::perception_loop(std::stop_token stop) {
       result.text = "Sorry, I could not process the scan.";
       inbox_.push({result, nullptr});
     }
+    // A scan's maps and network activations are hundreds of MB freed at once: hand them back
+    // to the kernel now, or glibc keeps them as the process's resident high-water mark.
+    ::malloc_trim(0);
     perception_busy_ = false;
   }
+  // A scan still queued at shutdown is saved as it is; the next start can segment it offline.
+  while (auto job = perception_jobs_.try_pop()) save_unprocessed(*job, "the daemon stopped before segmenting it");
 }
 
 void Daemon::save_scan(Scene& scene, const MapJob& job, const Config& config) {
@@ -691,12 +698,31 @@ void Daemon::save_scan(Scene& scene, const MapJob& job, const Config& config) {
       j["frames"] = job.trajectory.size();
       j["timing_s"] = {{"pre", seg.timing.pre_s}, {"backbone", seg.timing.backbone_s},
                        {"cluster", seg.timing.cluster_s}, {"score_nms", seg.timing.score_nms_s}};
+      j["segmented"] = true;
       j["recognised"] = scene.recognised;
       j["obstacles"] = nlohmann::json::parse(guidance::to_json(scene.model, report));
       write_text_file_atomically(dir + "/summary.json", j.dump(2) + "\n");
     });
     scene.saved_id = saved.id;
     log::notice("scans: saved scan %d (%llu bytes) in %s", saved.id, (unsigned long long)saved.bytes, saved.dir.c_str());
+  } catch (const std::exception& e) {
+    log::error("scans: %s", e.what());
+  }
+}
+
+void Daemon::save_unprocessed(const MapJob& job, const char* why) {
+  try {
+    const SavedScan saved = store_->save([&](const std::string& dir) {
+      write_ply(dir + "/cloud.ply", job.map);
+      write_tum_trajectory(dir + "/trajectory.txt", job.trajectory);
+      nlohmann::json j;
+      j["segmented"] = false;
+      j["why"] = why;
+      j["points"] = job.map.size();
+      j["frames"] = job.trajectory.size();
+      write_text_file_atomically(dir + "/summary.json", j.dump(2) + "\n");
+    });
+    log::notice("scans: saved unsegmented scan %d (%zu points): %s", saved.id, job.map.size(), why);
   } catch (const std::exception& e) {
     log::error("scans: %s", e.what());
   }
@@ -772,6 +798,9 @@ std::string Daemon::control(const std::string& line) {
 }  // namespace
 
 int run_daemon(const DaemonOptions& options, DaemonSignals& signals) {
+  // glibc gives each thread that allocates its own arena, which keeps its peak; the daemon's
+  // big allocations come from two threads (tracking, perception), so two arenas are enough.
+  ::mallopt(M_ARENA_MAX, 2);
   Daemon d(options, signals);
   return d.run();
 }

@@ -74,9 +74,10 @@ int run(int argc, char** argv) {
   CLI::App app{"Segment a scanned map into scored 3D instances (PointGroup pipeline)", "hida segment"};
   std::string cloud_path, model_path, out_dir, config_path;
   std::vector<double> gravity;
-  bool timing = false;
+  bool timing = false, no_model = false;
   app.add_option("cloud", cloud_path, "map: .ply (ScanNet / simulator), .pcd, or a <scene>_vert_all.npy (or its folder)")->required();
-  app.add_option("--model", model_path, "network weights (.safetensors); without it: geometry only (levelled cloud)");
+  app.add_option("--model", model_path, "network weights (.safetensors); default: perception.model of the config (the bundled model)");
+  app.add_flag("--no-model", no_model, "geometry only: pre-process and level the cloud, no network");
   app.add_option("--out", out_dir, "output folder: <scene>.txt + pred_mask/ (ScanNet submission), <scene>_labelled.ply, <scene>.json")->required();
   app.add_option("--gravity", gravity, "gravity direction in the map frame (3 numbers), e.g. from the IMU")->expected(3)->delimiter(',');
   app.add_option("--config", config_path, "hida.yaml to take the perception section from");
@@ -84,6 +85,8 @@ int run(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   const hida::Config config = config_path.empty() ? hida::Config{} : hida::load_config(config_path);
+  if (no_model) model_path.clear();
+  else if (model_path.empty()) model_path = hida::resolve_data_path(config.perception.model);
   const hida::PointCloud map = hida::perception::read_cloud(cloud_path);
   std::optional<Eigen::Vector3d> g;
   if (!gravity.empty()) g = Eigen::Vector3d(gravity[0], gravity[1], gravity[2]);

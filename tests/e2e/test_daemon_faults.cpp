@@ -188,3 +188,22 @@ TEST(DaemonFaults, SighupReloadsTheConfigAndABadOneIsRefused) {
   EXPECT_TRUE(eventually([&] { return contains(d.log(), "guidance: range 3.0 m"); }, 5s)) << d.log();
   EXPECT_EQ(d.terminate(2s), 0) << d.log();
 }
+
+TEST(DaemonFaults, SigtermMidScanStopsWithinTwoSecondsAndKeepsWhatWasScanned) {
+  const std::string dir = tmp("sigterm-scan");
+  fs::remove_all(dir);
+  Daemon d(dir, "--config " + config_file(dir, "voice:\n  capture_device: \"null\"\n") + " --replay " + recording() +
+                    " --audio-out " + dir + "/out");
+  ASSERT_TRUE(d.answers()) << d.log();
+  d.ask("say start");
+  ASSERT_TRUE(eventually([&] { return contains(d.ask("status"), "\"state\":\"scanning\""); }, 5s)) << d.log();
+  std::this_thread::sleep_for(3s);  // a few seconds of the spin, far from its end
+  EXPECT_EQ(d.terminate(2s), 0) << d.log();
+  const std::string saved = dir + "/state/scans/1";
+  ASSERT_TRUE(fs::exists(saved + "/summary.json")) << d.log();
+  std::ifstream in(saved + "/summary.json");
+  const std::string summary((std::istreambuf_iterator<char>(in)), {});
+  EXPECT_TRUE(contains(summary, "\"segmented\": false")) << summary;
+  EXPECT_GT(fs::file_size(saved + "/cloud.ply"), 100000u);  // thousands of fused points
+  EXPECT_GT(fs::file_size(saved + "/trajectory.txt"), 0u);
+}

@@ -80,7 +80,11 @@ TEST(DaemonReplay, RunsTheWholeWearCycle) {
     EXPECT_TRUE(fs::exists(c.dir + "/state/scans/1/" + f)) << f;
   const auto summary = nlohmann::json::parse(std::ifstream(c.dir + "/state/scans/1/summary.json"));
   EXPECT_GT(summary["points"].get<int>(), 10000);
-  EXPECT_GT(summary["frames"].get<int>(), 300);
+  // The scan spans the whole 20 s spin (frames the tracker could not keep up with are dropped
+  // by the ring, so the count depends on the machine's load; the span does not).
+  const auto trajectory = hida::read_tum_trajectory(c.dir + "/state/scans/1/trajectory.txt");
+  ASSERT_GT(trajectory.size(), 50u);
+  EXPECT_GT(trajectory.back().timestamp - trajectory.front().timestamp, 18.0);
 }
 
 // Disabled until the shipped model recognises chairs: the weights trained here so far (see

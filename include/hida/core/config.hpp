@@ -71,6 +71,9 @@ struct Config {
 // their defaults. Throws hida::Error naming every unknown key or bad value.
 Config parse_config(const std::string& yaml_text, const std::string& origin);
 Config load_config(const std::string& path);
+// A data file named in the config (the model): a relative path is looked for in the working
+// directory (a source checkout), then in the install's data directory (/usr/share/hida).
+std::string resolve_data_path(const std::string& path);
 // Every key as "section.key", in file order (what config/hida.yaml must document).
 std::vector<std::string> config_keys();
 
