@@ -196,16 +196,22 @@ int run(int argc, char** argv) {
   auto ratio = [](double paper, double ours) { return ours > 1e-4 ? hida::strprintf("%.0fx", paper / ours) : std::string("-"); };
   std::printf("paper / here on the real room: PRE %s, BB %s, CL %s, S&P %s\n", ratio(kPaperPre, real.pre).c_str(),
               ratio(kPaperBackbone, real.bb).c_str(), ratio(kPaperCluster, real.cl).c_str(), ratio(kPaperScoreNms, real.sp).c_str());
-  std::printf("goals below: CPU seconds; CL / S&P on the first row (%s)\n\n", model ? "the network" : "ground-truth predictions");
+  // CL and S&P cost what the predictions make them cost: a network that finds little is cheap to
+  // cluster. The goals take the worse of the network's row and the oracle's (every real
+  // instance found, shifted points piled exactly at the centres: the 1000-neighbour cap's case).
+  const Row& cl_row = model && rows[1].cl > real.cl ? rows[1] : real;
+  const Row& sp_row = model && rows[1].sp > real.sp ? rows[1] : real;
+  std::printf("goals below: CPU seconds; CL from the %s row, S&P from the %s row\n\n", cl_row.name.c_str(),
+              sp_row.name.c_str());
 
   auto goal = [](const char* name, double v, double target) {
     if (v < 0) std::printf("goal %s: not measured (target <= %.2f s) short\n", name, target);
     else std::printf("goal %s: %.3f s (target <= %.2f) %s\n", name, v, target, v <= target ? "ok" : "short");
   };
   goal("pre_800k", dense_row.pre, 0.10);
-  goal("cluster", real.cl, 0.05);
-  goal("score_nms", real.sp, 0.10);
-  const double total = real.bb < 0 ? -1 : real.pre + real.bb + real.cl + real.sp;
+  goal("cluster", cl_row.cl, 0.05);
+  goal("score_nms", sp_row.sp, 0.10);
+  const double total = real.bb < 0 ? -1 : real.pre + real.bb + cl_row.cl + sp_row.sp;
   goal("total", total, 0.70);
   return 0;
 }
