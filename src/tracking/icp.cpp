@@ -131,7 +131,7 @@ IcpResult align(const Pyramid& source, const Pyramid& target, const Eigen::Isome
       if (xi.head<3>().norm() * 2.0 + xi.tail<3>().norm() < 5e-5) break;
     }
   }
-  res.target_from_source = T;
+  res.target_from_source = rigid(T);
   res.solved = true;
   return res;
 }

@@ -7,6 +7,16 @@
 
 namespace hida::tracking {
 
+// `T` with its rotation re-orthonormalised. Poses here are chained (keyframe * relative,
+// Isometry3d::inverse() transposes the rotation), so a rounding error in a rotation is fed
+// back by every frame and grows geometrically from 1e-16 to a visible shear within seconds;
+// every stored pose passes through this.
+inline Eigen::Isometry3d rigid(const Eigen::Isometry3d& T) {
+  Eigen::Isometry3d out = T;
+  out.linear() = Eigen::Quaterniond(T.linear()).normalized().toRotationMatrix();
+  return out;
+}
+
 struct IcpOptions {
   int coarsest_level = 2;      // clamped to the levels both pyramids have
   int finest_level = 0;

@@ -211,7 +211,7 @@ struct Tracker::Impl {
   void add_keyframe(const DepthFrame& frame, Pyramid&& pyr, const Eigen::Isometry3d& world_from_camera) {
     Keyframe kf;
     kf.frame = frame;
-    kf.world_from_camera = world_from_camera;
+    kf.world_from_camera = rigid(world_from_camera);
     kf.pyramid = std::make_shared<const Pyramid>(std::move(pyr));
     if (!map_stale) map.integrate(*kf.pyramid, world_from_camera);
     if (reference >= 0) {
@@ -255,7 +255,7 @@ struct Tracker::Impl {
     std::vector<Eigen::Isometry3d> nodes;
     for (const Keyframe& kf : keyframes) nodes.push_back(kf.world_from_camera);
     const double rms = optimise_pose_graph(nodes, edges);
-    for (size_t k = 0; k < keyframes.size(); ++k) keyframes[k].world_from_camera = nodes[k];
+    for (size_t k = 0; k < keyframes.size(); ++k) keyframes[k].world_from_camera = rigid(nodes[k]);
     map_stale = true;
     log::info("tracking: pose graph of %zu keyframes, %zu edges (%d loops), rms %.3f sigma",
               keyframes.size(), edges.size(), loop_edges, rms);
@@ -388,9 +388,9 @@ struct Tracker::Impl {
         } else {
           velocity_t.setZero(), velocity_r.setZero();
         }
-        pose = measured;
+        pose = rigid(measured);
       } else {
-        pose = predicted;  // held from now on, or turned by the gyro
+        pose = rigid(predicted);  // held from now on, or turned by the gyro
         velocity_t.setZero(), velocity_r.setZero();
       }
     }
