@@ -18,7 +18,7 @@ target_link_libraries(hida_pocketsphinx INTERFACE ${POCKETSPHINX_LIBRARY} ${SPHI
 find_library(ESPEAK_NG_LIBRARY espeak-ng REQUIRED)
 
 hida_add_module(voice
-  SOURCES audio.cpp commands.cpp recognizer.cpp speech.cpp alsa.cpp input.cpp dialogue.cpp
+  SOURCES audio.cpp commands.cpp denoise.cpp recognizer.cpp speech.cpp alsa.cpp input.cpp dialogue.cpp
   PUBLIC_LIBS hida::core Threads::Threads
   PRIVATE_LIBS hida_pocketsphinx PkgConfig::ALSA PkgConfig::SNDFILE ${ESPEAK_NG_LIBRARY})
 

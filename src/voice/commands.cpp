@@ -29,7 +29,9 @@ constexpr std::array kPhrases{
     Phrase{"more", CommandKind::more},             Phrase{"tell me more", CommandKind::more},
     Phrase{"brief", CommandKind::brief},           Phrase{"detailed", CommandKind::detailed},
     Phrase{"louder", CommandKind::louder},         Phrase{"quieter", CommandKind::quieter},
-    Phrase{"help", CommandKind::help},
+    // "help" alone is short for a recogniser in noise; the longer forms are what it hears best.
+    Phrase{"help", CommandKind::help},             Phrase{"help me", CommandKind::help},
+    Phrase{"what can i say", CommandKind::help},
 };
 
 struct ObjectWord {

@@ -43,15 +43,25 @@ struct Noise {
   NoiseColor color;
 };
 
+// Which voices, speeds and noise seeds: `test` is what the goals are measured on; `tune` has
+// other voices, speeds and seeds, for choosing thresholds and parameters without fitting them to
+// the test utterances.
+enum class Split { test, tune };
+Split g_split = Split::test;
+
 // voices x speeds x noise seeds, in a fixed order so runs are comparable.
 std::vector<Variant> make_variants(int n) {
-  const std::vector<std::string> voices{"en-us", "en-us+m3", "en-us+f2", "en", "en-us+f4"};
-  const std::vector<int> speeds{150, 190};
+  const bool test = g_split == Split::test;
+  const std::vector<std::string> voices =
+      test ? std::vector<std::string>{"en-us", "en-us+m3", "en-us+f2", "en", "en-us+f4"}
+           : std::vector<std::string>{"en-us+m1", "en-us+f1", "en-gb-x-rp", "en-us+m5", "en-us+f3"};
+  const std::vector<int> speeds = test ? std::vector<int>{150, 190} : std::vector<int>{160, 200};
+  const uint64_t prime = test ? 7919 : 104729;
   std::vector<Variant> out;
   for (uint64_t seed = 1; int(out.size()) < n; ++seed)
     for (int wpm : speeds)
       for (const std::string& v : voices)
-        if (int(out.size()) < n) out.push_back({{v, wpm, 50}, seed * 7919 + out.size()});
+        if (int(out.size()) < n) out.push_back({{v, wpm, 50}, seed * prime + out.size()});
   return out;
 }
 
@@ -303,11 +313,17 @@ int run(int argc, char** argv) {
   app.add_option("--variants", n_variants, "voice x speed x noise variants per phrase")->capture_default_str();
   app.add_option("--minutes", minutes, "synthetic conversation for false accepts")->capture_default_str();
   app.add_option("--threads", threads, "recognisers run in parallel")->capture_default_str();
+  std::string split = "test";
+  bool no_suppression = false;
+  app.add_flag("--no-suppression", no_suppression, "decode commands without the noise suppressor (the baseline)");
+  app.add_option("--split", split, "test: the voices the goals are measured on; tune: other voices, speeds "
+                 "and noise seeds, for choosing parameters")->check(CLI::IsMember({"test", "tune"}))->capture_default_str();
   app.add_flag("--sweep", do_sweep, "measure wake phrase x threshold candidates instead");
   app.add_option("--phrases", sweep_phrases, "sweep: wake phrases");
   app.add_option("--thresholds", sweep_thresholds, "sweep: thresholds");
   CLI11_PARSE(app, argc, argv);
   const Noise snr{snr_db, color == "pink" ? NoiseColor::pink : NoiseColor::white};
+  g_split = split == "tune" ? Split::tune : Split::test;
   if (do_sweep) {
     sweep(sweep_phrases, sweep_thresholds, minutes, snr, n_variants, threads);
     return 0;
@@ -318,8 +334,9 @@ int run(int argc, char** argv) {
   rc.wake_phrase = cfg.voice.wake_phrase;
   rc.wake_threshold = cfg.voice.wake_threshold;
   rc.command_timeout_s = cfg.voice.listen_timeout_s;
-  std::printf("voice bench: wake '%s' at %g, %d variants (voices x 150/190 wpm), %s noise at %.0f dB SNR\n",
-              rc.wake_phrase.c_str(), rc.wake_threshold, n_variants, color.c_str(), snr_db);
+  rc.suppress_noise = !no_suppression;
+  std::printf("voice bench: wake '%s' at %g, %d %s variants (voices x speeds), %s noise at %.0f dB SNR\n",
+              rc.wake_phrase.c_str(), rc.wake_threshold, n_variants, split.c_str(), color.c_str(), snr_db);
   const auto variants = make_variants(n_variants);
 
   // 1. Every grammar command, every variant, through the command search.
@@ -357,6 +374,11 @@ int run(int argc, char** argv) {
   std::printf("commands: %zu phrases x %zu variants: %.1f %% overall; worst '%s' %d/%zu\n",
               phrases.size(), variants.size(), 100.0 * double(total) / double(phrases.size() * variants.size()),
               phrases[worst].c_str(), correct[worst], variants.size());
+  std::string below;
+  for (size_t p = 0; p < phrases.size(); ++p)
+    if (correct[p] < 0.95 * double(variants.size()))
+      below += hida::strprintf(" '%s' %d,", phrases[p].c_str(), correct[p]);
+  if (!below.empty()) std::printf("commands under 95 %% (of %zu):%s\n", variants.size(), below.c_str());
 
   // 2. The real recording through the same path, with the grammar it belongs to.
   bool goforward_ok = false;

@@ -132,3 +132,58 @@ TEST(Speech, EarconsAreShortDistinctAndClickFree) {
     all.push_back(a);
   }
 }
+
+namespace {
+
+// SNR of `out` against `clean`, sample for sample.
+double snr_db(const Audio& clean, const std::vector<int16_t>& out) {
+  double s = 0, e = 0;
+  for (size_t i = 0; i < std::min(clean.samples.size(), out.size()); ++i) {
+    const double c = clean.samples[i], d = out[i];
+    s += c * c;
+    e += (d - c) * (d - c);
+  }
+  return 10 * std::log10(s / std::max(e, 1e-9));
+}
+
+Audio spoken_sentence() {
+  const Audio s = resample(synthesize("find the door and then tell me what is around", {"en-us", 160, 50}), kCaptureRate);
+  Audio a;
+  a.samples.assign(2 * kCaptureRate, 0);  // the noise estimate needs a pause first
+  a.samples.insert(a.samples.end(), s.samples.begin(), s.samples.end());
+  a.samples.resize(a.samples.size() + kCaptureRate / 2, 0);
+  return a;
+}
+
+}  // namespace
+
+TEST(NoiseSuppressor, RaisesTheSnrOfSpeechInSteadyNoise) {
+  const Audio clean = spoken_sentence();
+  for (NoiseColor color : {NoiseColor::white, NoiseColor::pink}) {
+    Audio noisy = clean;
+    add_noise(noisy, 10, 21, color);
+    std::vector<int16_t> out;
+    NoiseSuppressor ns;
+    ns.process(noisy.samples, out);
+    // Same stream, less noise: output sample i is input sample i, delay_samples() later.
+    const size_t held_back = noisy.samples.size() - out.size();
+    EXPECT_GE(held_back, NoiseSuppressor::delay_samples());
+    EXPECT_LT(held_back, 2 * NoiseSuppressor::delay_samples());
+    const double before = snr_db(clean, noisy.samples), after = snr_db(clean, out);
+    EXPECT_GT(after, before + 2.5) << "colour " << int(color);
+  }
+}
+
+TEST(NoiseSuppressor, LeavesQuietSpeechAlone) {
+  const Audio clean = spoken_sentence();
+  Audio noisy = clean;
+  add_noise(noisy, 40, 22);
+  std::vector<int16_t> out, part;
+  NoiseSuppressor ns;
+  // Fed in uneven chunks, as audio arrives.
+  for (size_t i = 0; i < noisy.samples.size(); i += 333) {
+    ns.process({noisy.samples.data() + i, std::min<size_t>(333, noisy.samples.size() - i)}, part);
+    out.insert(out.end(), part.begin(), part.end());
+  }
+  EXPECT_GT(snr_db(clean, out), 33);  // speech is not mistaken for noise
+}

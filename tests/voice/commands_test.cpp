@@ -44,6 +44,8 @@ TEST(Commands, TypedFormsForgiveCaseDigitsAndUnits) {
   EXPECT_EQ(parse_command("where can I go").kind, CommandKind::obstacles);
   EXPECT_EQ(parse_command("cancel").kind, CommandKind::stop);
   EXPECT_EQ(parse_command("tell me more").kind, CommandKind::more);
+  EXPECT_EQ(parse_command("Help me!").kind, CommandKind::help);
+  EXPECT_EQ(parse_command("what can I say?").kind, CommandKind::help);
 }
 
 TEST(Commands, AnythingElseIsUnknown) {

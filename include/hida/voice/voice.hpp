@@ -7,6 +7,7 @@
 #pragma once
 
 #include <chrono>
+#include <complex>
 #include <cstdint>
 #include <functional>
 #include <limits>
@@ -42,6 +43,26 @@ double rms_dbfs(std::span<const int16_t> samples);
 // recogniser) or pink (-3 dB/octave, closer to room noise). Used by the benchmark and tests.
 enum class NoiseColor { white, pink };
 void add_noise(Audio& audio, double snr_db, uint64_t seed, NoiseColor color = NoiseColor::white);
+
+// Streaming noise suppression for 16 kHz speech (short-time Wiener filter, minimum-statistics
+// noise estimate): steady noise is lowered, speech kept. Output sample i is input sample i,
+// given once the input is delay_samples() past it (in 16 ms steps).
+class NoiseSuppressor {
+ public:
+  // gain_floor: the least a frequency bin is scaled by (a higher floor distorts speech less).
+  explicit NoiseSuppressor(double gain_floor = 0.2);
+  // Appends to `out` (cleared first) every sample that is complete after `in`.
+  void process(std::span<const int16_t> in, std::vector<int16_t>& out);
+  static size_t delay_samples();
+
+ private:
+  void process_frame(std::vector<int16_t>& out);
+  double gain_floor_;
+  std::vector<double> window_, input_, overlap_, smoothed_, window_min_, sub_mins_, prev_clean_;
+  std::vector<std::complex<double>> spectrum_;
+  size_t filled_ = 0;
+  int64_t frames_ = 0;
+};
 
 // ---------------------------------------------------------------------------------------------
 // Commands: one vocabulary, two doors. The JSGF grammar the recogniser uses and the text parser
@@ -80,6 +101,7 @@ struct RecognizerConfig {
   double wake_threshold = 1e-20;
   std::string grammar;              // JSGF text; empty = command_grammar()
   double command_timeout_s = 5.0;   // no speech after the wake word for this long = no command
+  bool suppress_noise = true;       // commands: decode again on noise-suppressed audio
 };
 
 struct Recognition {
