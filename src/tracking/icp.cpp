@@ -76,7 +76,7 @@ Eigen::Isometry3d increment(const Vector6d& xi) {
 }  // namespace
 
 IcpResult align(const Pyramid& source, const Pyramid& target, const Eigen::Isometry3d& guess,
-                const IcpOptions& o) {
+                const Eigen::Isometry3d& anchor, const IcpOptions& o) {
   IcpResult res;
   res.target_from_source = guess;
   const int levels = int(std::min(source.levels.size(), target.levels.size()));
@@ -93,29 +93,36 @@ IcpResult align(const Pyramid& source, const Pyramid& target, const Eigen::Isome
       const NormalEquations ne =
           linearise(src, tgt, T, stride, o.gate_m * scale, o.huber_m * scale, o.min_normal_cos);
       if (ne.inliers < 60) return res;  // too little overlap to constrain six unknowns
-      // Directions of translation the geometry does not fix are held at the guess. A bare wall
-      // and floor leave a slide along their edge free; noisy normals give that direction a
-      // little spurious information, enough for noise to decide a slide of centimetres. The
-      // test is on the translation block with the rotation marginalised out (its Schur
-      // complement S), whose eigenvalues compare like with like: a direction with less than
-      // `free_translation_ratio` of the largest is pinned by a stiff prior on the offset d
-      // from the guess, a constraint that holds across iterations and levels ("solution
-      // remapping", Zhang, Kaess & Singh, ICRA 2016, anchored to the prediction).
+      // Directions the geometry does not fix are held at the anchor (the motion model's
+      // prediction): a bare wall and floor leave a slide along their edge free, a lone wall a
+      // turn about its normal as well, and noisy normals give such a direction a little
+      // spurious information, enough for noise to decide a slide of centimetres. Each block is
+      // tested with the other marginalised out (its Schur complement, e.g. S_t = H_tt -
+      // H_tr H_rr^-1 H_rt), whose eigenvalues compare like with like: a direction v with less
+      // than `weak_ratio` of its block's largest is pinned by a stiff prior on the offset
+      // d = log(T anchor^-1) along v, a constraint that holds across iterations and levels
+      // ("solution remapping", Zhang, Kaess & Singh, ICRA 2016, anchored to the prediction).
       const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(ne.H, Eigen::EigenvaluesOnly);
       const auto& ev = eig.eigenvalues();
       if (eig.info() != Eigen::Success || !(ev(5) > 0)) return res;
-      const Eigen::Matrix3d Hrr = ne.H.topLeftCorner<3, 3>(), Hrt = ne.H.topRightCorner<3, 3>();
-      const Eigen::Matrix3d S = ne.H.bottomRightCorner<3, 3>() - Hrt.transpose() * Hrr.ldlt().solve(Hrt);
-      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(S);
       Matrix6d H = ne.H;
       Vector6d g = ne.g;
-      const Eigen::Vector3d d = (T * guess.inverse()).translation();
-      for (int k = 0; k < 3; ++k) {
-        if (es.eigenvalues()(k) >= o.free_translation_ratio * es.eigenvalues()(2)) continue;
-        const Eigen::Vector3d v = es.eigenvectors().col(k);
-        const double stiff = ev(5);
-        H.bottomRightCorner<3, 3>() += stiff * v * v.transpose();
-        g.tail<3>() += stiff * v * v.dot(d);
+      const Eigen::Isometry3d D = T * anchor.inverse();
+      const Eigen::AngleAxisd D_rot(D.linear());
+      Vector6d d;
+      d << D_rot.angle() * D_rot.axis(), D.translation();
+      for (int block : {0, 3}) {
+        const int other = 3 - block;
+        const Eigen::Matrix3d Hbo = ne.H.block<3, 3>(block, other);
+        const Eigen::Matrix3d S =
+            ne.H.block<3, 3>(block, block) - Hbo * ne.H.block<3, 3>(other, other).ldlt().solve(Hbo.transpose());
+        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(S);
+        for (int k = 0; k < 3; ++k) {
+          if (es.eigenvalues()(k) >= o.weak_ratio * es.eigenvalues()(2)) continue;
+          const Eigen::Vector3d v = es.eigenvectors().col(k);
+          H.block<3, 3>(block, block) += ev(5) * v * v.transpose();
+          g.segment<3>(block) += ev(5) * v * v.dot(d.segment<3>(block));
+        }
       }
       const Vector6d xi = H.ldlt().solve(-g);
       if (!xi.allFinite()) return res;

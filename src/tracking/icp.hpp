@@ -25,7 +25,7 @@ struct IcpOptions {
   float gate_m = 0.04f;        // correspondence distance at level 0, doubled per level
   float huber_m = 0.01f;       // Huber kernel width at level 0, doubled per level
   float min_normal_cos = 0.8f; // source and target normals must agree this well
-  double free_translation_ratio = 0.03;  // weaker translation directions stay at the guess
+  double weak_ratio = 0.03;    // weaker rotation / translation directions stay at the anchor
 };
 
 struct IcpResult {
@@ -38,7 +38,13 @@ struct IcpResult {
   float degeneracy = 0;   // lambda_min / lambda_max of the 6x6 Hessian
 };
 
+// `guess`: where the iterations start; `anchor`: where directions the geometry leaves free
+// are held (the motion model's prediction; by default the guess itself).
 IcpResult align(const Pyramid& source, const Pyramid& target, const Eigen::Isometry3d& guess,
-                const IcpOptions& options);
+                const Eigen::Isometry3d& anchor, const IcpOptions& options);
+inline IcpResult align(const Pyramid& source, const Pyramid& target, const Eigen::Isometry3d& guess,
+                       const IcpOptions& options) {
+  return align(source, target, guess, guess, options);
+}
 
 }  // namespace hida::tracking

@@ -337,11 +337,15 @@ struct Tracker::Impl {
     return found;
   }
 
-  // Constant velocity for the translation; the gyro's rotation when it has one.
-  Eigen::Isometry3d predict(double dt, bool have_gyro, const Eigen::Matrix3d& gyro_R) const {
+  // The gyro's rotation when it has one, else constant angular velocity; the turn's
+  // translation (I - R) pivot, plus the smoothed walking velocity when `walking`. ICP starts
+  // from the walking prediction but holds directions the geometry leaves free at the standing
+  // one: a velocity kept there would be measured back by the next frame and slide on for ever.
+  Eigen::Isometry3d predict(double dt, bool have_gyro, const Eigen::Matrix3d& gyro_R, bool walking) const {
     Eigen::Isometry3d delta = Eigen::Isometry3d::Identity();
     delta.linear() = have_gyro ? gyro_R : rotation_from_vector(velocity_r * dt);
-    delta.translation() = (Eigen::Matrix3d::Identity() - delta.linear()) * pivot + velocity_t * dt;
+    delta.translation() = (Eigen::Matrix3d::Identity() - delta.linear()) * pivot;
+    if (walking) delta.translation() += velocity_t * dt;
     return pose * delta;
   }
 
@@ -361,10 +365,12 @@ struct Tracker::Impl {
       started = true;
       first_time_ns = t_ns;
     } else {
-      const Eigen::Isometry3d predicted = predict(dt, have_gyro, gyro_R);
+      const Eigen::Isometry3d predicted = predict(dt, have_gyro, gyro_R, true);
       if (usable && reference >= 0 && !lost_mode) {
         const Keyframe& kf = keyframes[size_t(reference)];
-        r = align(src, *pyramid_of(reference), kf.world_from_camera.inverse() * predicted, icp_options(src));
+        const Eigen::Isometry3d standing = predict(dt, have_gyro, gyro_R, false);
+        r = align(src, *pyramid_of(reference), kf.world_from_camera.inverse() * predicted,
+                  kf.world_from_camera.inverse() * standing, icp_options(src));
         const Eigen::Isometry3d measured = kf.world_from_camera * r.target_from_source;
         ok = good(r) && plausible(measured, predicted, dt);
       }
