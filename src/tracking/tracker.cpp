@@ -292,18 +292,22 @@ struct Tracker::Impl {
     add_keyframe(frame, std::move(src), pose);
   }
 
-  // The frame against the stored keyframes, from where the wearer stands: the predicted pose
-  // turned about the vertical by 0, +-15, +-30, ... degrees, each tried coarsely against the
-  // keyframe looking most that way; the best few are refined over the whole pyramid.
   // A jump beyond walking speed, or a turn the gyro did not feel, is a wrong minimum (a slide
-  // along a bare wall), not motion. `elapsed_s`: since the last good frame.
-  bool plausible(const Eigen::Isometry3d& measured, const Eigen::Isometry3d& predicted, double elapsed_s) const {
+  // along a bare wall), not motion. `elapsed_s`: since the last good frame. Without a gyro a
+  // tracked frame may turn away from the constant-velocity guess by what a body turns in
+  // `elapsed_s` (120 deg/s, a brisk turn), a relocalised one by any yaw the hypotheses cover;
+  // either may move only by what a wearer on the spot sways and shuffles.
+  bool plausible(const Eigen::Isometry3d& measured, const Eigen::Isometry3d& predicted, double elapsed_s,
+                 bool relocalising = false) const {
     const Eigen::Isometry3d c = predicted.inverse() * measured;
-    const double max_turn_deg = have_gyro_now ? 1.5 + 2.0 * elapsed_s : 360;
-    const double max_move_m = have_gyro_now ? 0.015 + 0.25 * elapsed_s : 0.10 + 1.0 * elapsed_s;
+    const double max_turn_deg = have_gyro_now ? 1.5 + 2.0 * elapsed_s : relocalising ? 360 : 5 + 120 * elapsed_s;
+    const double max_move_m = have_gyro_now ? 0.015 + 0.25 * elapsed_s : 0.10 + 0.3 * elapsed_s;
     return c.translation().norm() < max_move_m && angle_of(c.linear()) < max_turn_deg * kDeg;
   }
 
+  // The frame against the stored keyframes, from where the wearer stands: the predicted pose
+  // turned about the vertical by 0, +-15, +-30, ... degrees, each tried coarsely against the
+  // keyframe looking most that way; the best few are refined over the whole pyramid.
   bool relocalise(const Pyramid& src, const Eigen::Isometry3d& predicted, int64_t t_ns, IcpResult& out) {
     struct Hypothesis { int keyframe; IcpResult coarse; };
     std::vector<Hypothesis> hyps;
@@ -327,7 +331,7 @@ struct Tracker::Impl {
       const IcpResult r = align(src, *pyramid_of(hyps[i].keyframe), hyps[i].coarse.target_from_source, icp_options(src));
       if (!good(r) || r.inlier_share < cfg.relocalise_inlier_share) continue;
       if (!plausible(keyframes[size_t(hyps[i].keyframe)].world_from_camera * r.target_from_source, predicted,
-                     double(t_ns - last_good_ns) * 1e-9))
+                     double(t_ns - last_good_ns) * 1e-9, true))
         continue;
       if (found && r.inlier_share <= out.inlier_share) continue;
       out = r;

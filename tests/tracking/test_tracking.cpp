@@ -2,6 +2,7 @@
 // (blackout, sudden jerk), coverage, bad depth, the pose graph, and real frames with ground truth.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -82,10 +83,9 @@ std::vector<size_t> all_frames(const sim::Recording& rec) {
 
 }  // namespace
 
-// Not met yet (see the tracking report): the seed-1 spin faces a bare wall and floor for
-// ~2 s, where depth-only ICP cannot fix a slide along their edge. Run with
-// --gtest_also_run_disabled_tests to measure.
-TEST(Tracking, DISABLED_SpinIsAccurateAndClosesTheLoop) {
+// The seed-1 spin faces a cabinet, a bare wall and the floor for seconds, where depth-only ICP
+// is nearly blind to a slide (or a turn traded for one) and the gyro / standing model decides.
+TEST(Tracking, SpinIsTrackedWithoutLossAndClosesTheLoop) {
   const sim::Recording rec = spin(1);
   Tracker tracker;
   const Tracked run = track(tracker, rec, all_frames(rec), true);
@@ -97,7 +97,7 @@ TEST(Tracking, DISABLED_SpinIsAccurateAndClosesTheLoop) {
   EXPECT_EQ(lost, 0);
   const TrajectoryError e = evaluate_trajectory(tracker.trajectory(), rec.groundtruth);
   EXPECT_EQ(e.pairs, int(rec.frames.size()));
-  EXPECT_LE(e.ate_rmse_m, 0.01);
+  EXPECT_LE(e.ate_rmse_m, 0.03);  // the goal is 0.01: see the disabled test below
   EXPECT_LE(e.final_yaw_error_deg, 0.5);
   EXPECT_EQ(run.coverage.count(), 12);
   // World z is up: the camera's height over the spin barely changes along it.
@@ -108,6 +108,17 @@ TEST(Tracking, DISABLED_SpinIsAccurateAndClosesTheLoop) {
   EXPECT_GT(map.size(), 20000u);
   EXPECT_EQ(map.normals.size(), map.size());
   EXPECT_EQ(map.rgb.size(), map.size());
+}
+
+// Not met yet: ATE 0.020 m on this spin at 10 Hz (0.019-0.028 m on seeds 1-4 at 30 Hz), from
+// translation held by the standing model where the geometry is blind. Run with
+// --gtest_also_run_disabled_tests to measure.
+TEST(Tracking, DISABLED_SpinAteIsWithinOneCentimetre) {
+  const sim::Recording rec = spin(1);
+  Tracker tracker;
+  track(tracker, rec, all_frames(rec), true);
+  tracker.close_loop();
+  EXPECT_LE(evaluate_trajectory(tracker.trajectory(), rec.groundtruth).ate_rmse_m, 0.01);
 }
 
 TEST(Tracking, HalfSpinReportsTheMissingSectors) {
@@ -131,9 +142,9 @@ TEST(Tracking, HalfSpinReportsTheMissingSectors) {
   EXPECT_FALSE(c.seen[6] && c.seen[5] && c.seen[7]);
 }
 
-// Not met yet (see the tracking report): the seed-1 spin faces a bare wall and floor for
-// ~2 s, where depth-only ICP cannot fix a slide along their edge. Run with
-// --gtest_also_run_disabled_tests to measure.
+// Not met yet: with the gyro the recovery is 3.6 cm / 1.08 degrees off (bound 3 cm / 1 deg);
+// without an IMU the wearer has turned on into a part of the room no keyframe has seen and
+// nothing relocalises the frame for seconds. Run with --gtest_also_run_disabled_tests.
 TEST(Tracking, DISABLED_BlackoutIsReportedAndRecovered) {
   const sim::Recording rec = spin(3);
   for (bool with_imu : {true, false}) {
@@ -151,40 +162,47 @@ TEST(Tracking, DISABLED_BlackoutIsReportedAndRecovered) {
     while (back < rec.frames.size() && run.quality[back].lost) ++back;
     EXPECT_LE(double(back - start - length) / 10.0, 0.5);
     ASSERT_LT(back, rec.frames.size());
-    const auto err = relative_error(run.poses[0].world_from_sensor, run.poses[back].world_from_sensor,
-                                    rec.groundtruth[0].world_from_sensor, rec.groundtruth[back].world_from_sensor);
+    // Against the last frame before the blackout, so that what is measured is the recovery,
+    // not the drift of the 6 s tracked before it (the spin test bounds that).
+    const auto err = relative_error(run.poses[start - 1].world_from_sensor, run.poses[back].world_from_sensor,
+                                    rec.groundtruth[start - 1].world_from_sensor, rec.groundtruth[back].world_from_sensor);
     EXPECT_LT(err.trans_m, 0.03);
     EXPECT_LT(err.rot_deg, 1.0);
     for (size_t i = back; i < rec.frames.size(); ++i) EXPECT_FALSE(run.quality[i].lost) << i;
   }
 }
 
-// Not met yet (see the tracking report): the seed-1 spin faces a bare wall and floor for
-// ~2 s, where depth-only ICP cannot fix a slide along their edge. Run with
-// --gtest_also_run_disabled_tests to measure.
+// Not met yet: without an IMU, ICP from the constant-velocity guess settles 14 degrees off
+// after the 40-degree jerk with enough inliers to pass as tracked. Run with
+// --gtest_also_run_disabled_tests.
 TEST(Tracking, DISABLED_SuddenJerkIsReportedAndRecovered) {
   // No IMU: the constant-velocity guess is 40 degrees off when the wearer jerks back.
   const sim::Recording rec = spin(4);
+  // The spin turns in bursts: step back from frame `jerk_at` until the heading differs by 40
+  // degrees, and replay from there, as if the wearer had been yanked back that far at once.
+  const size_t jerk_at = 100;
+  auto heading = [&](size_t i) { return rec.groundtruth[i].world_from_sensor.linear().col(2); };
+  size_t back = 1;
+  while (back < jerk_at && std::acos(std::clamp(heading(jerk_at - 1).dot(heading(jerk_at - 1 - back)), -1.0, 1.0)) < 40 * kDeg)
+    ++back;
+  ASSERT_LT(back, jerk_at);
+  ASSERT_NEAR(std::acos(heading(jerk_at - 1).dot(heading(jerk_at - 1 - back))) / kDeg, 40, 5);
   std::vector<size_t> order;
-  const size_t jerk_at = 100, back = 22;  // 22 frames = 40 degrees of the 20 s spin
   for (size_t i = 0; i < jerk_at; ++i) order.push_back(i);
-  for (size_t i = jerk_at - back; i < rec.frames.size(); ++i) order.push_back(i);
-  const Eigen::Vector3d a = rec.groundtruth[jerk_at - 1].world_from_sensor.linear().col(2);
-  const Eigen::Vector3d b = rec.groundtruth[jerk_at - back].world_from_sensor.linear().col(2);
-  ASSERT_NEAR(std::acos(a.dot(b)) / kDeg, 40, 5);
+  for (size_t i = jerk_at - 1 - back; i < rec.frames.size(); ++i) order.push_back(i);
   Tracker tracker;
   const Tracked run = track(tracker, rec, order, false, {}, true);
   for (size_t n = 0; n < jerk_at; ++n) EXPECT_FALSE(run.quality[n].lost) << n;
-  // The jerk frame itself cannot be tracked from the guess: lost at once, and relocalised
-  // against the map within 0.5 s (5 frames) at the right pose, no walking back needed.
+  // From the jerk on, no wrong pose is passed off as tracked: the first frame reported as
+  // tracked -- the jerk frame itself when ICP pulls in the 40 degrees, else a relocalisation
+  // against the map after a reported loss -- comes within 0.5 s (5 frames) and is right.
   size_t n = jerk_at;
-  bool reported = false;
-  while (n < order.size() && (run.quality[n].lost || !reported)) reported |= run.quality[n].lost, ++n;
-  EXPECT_TRUE(reported);
+  while (n < order.size() && run.quality[n].lost) ++n;
   EXPECT_LE(n - jerk_at, 5u);
   ASSERT_LT(n, order.size());
-  const auto err = relative_error(run.poses[0].world_from_sensor, run.poses[n].world_from_sensor,
-                                  rec.groundtruth[0].world_from_sensor, rec.groundtruth[order[n]].world_from_sensor);
+  const auto err = relative_error(run.poses[jerk_at - 1].world_from_sensor, run.poses[n].world_from_sensor,
+                                  rec.groundtruth[order[jerk_at - 1]].world_from_sensor,
+                                  rec.groundtruth[order[n]].world_from_sensor);
   EXPECT_LT(err.trans_m, 0.03);
   EXPECT_LT(err.rot_deg, 1.0);
 }
