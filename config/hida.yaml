@@ -37,7 +37,8 @@ guidance:
 voice:
   wake_phrase: okay hida       # keyword that starts listening for a command (measured: a lone
                                # "hida" false-accepts hundreds of times an hour; see hida bench voice)
-  wake_threshold: 1.0e-20      # keyword-spotting threshold (lower = more sensitive)
+  wake_threshold: 1.0e-20      # keyword-spotting threshold (lower = more sensitive; 1e-24 false-
+                               # accepts 4/h on the bench's synthetic hour, 1e-25 15/h on real speech)
   capture_device: default      # ALSA device of the headset microphone
   playback_device: default     # ALSA device of the bone-conduction headset
   button_device: ""            # /dev/input/event* of the headset's play/pause key; "" = none

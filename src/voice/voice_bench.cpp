@@ -263,6 +263,45 @@ class TimingSink final : public AudioSink {
   std::optional<Clock::time_point> first;
 };
 
+struct CommandRates {
+  std::vector<int> correct;  // per phrase, of the variants
+  size_t variants = 0;
+  double cpu_s = 0, audio_s = 0;
+  size_t worst() const { return size_t(std::min_element(correct.begin(), correct.end()) - correct.begin()); }
+  double overall_percent() const {
+    return 100.0 * std::accumulate(correct.begin(), correct.end(), 0.0) / double(correct.size() * variants);
+  }
+};
+
+// Every phrase in every variant through recognise_command, on `threads` recognisers.
+CommandRates measure_commands(const std::vector<std::string>& phrases, const std::vector<Variant>& variants,
+                              const RecognizerConfig& rc, const Noise& snr, int threads, bool print_misses) {
+  CommandRates r{std::vector<int>(phrases.size(), 0), variants.size()};
+  std::vector<std::unique_ptr<Recognizer>> recs;
+  for (int w = 0; w < threads; ++w) recs.push_back(std::make_unique<Recognizer>(rc));
+  std::mutex mu;
+  std::vector<std::string> misses;
+  parallel_for(int(phrases.size() * variants.size()), threads, [&](int i, int w) {
+    const size_t p = size_t(i) / variants.size(), v = size_t(i) % variants.size();
+    const Audio a = render(phrases[p], variants[v], snr, 0.5, 0.8);
+    const double c0 = thread_cpu_s();
+    const std::string heard = recognise_command(*recs[size_t(w)], a);
+    const double cpu = thread_cpu_s() - c0;
+    std::lock_guard lock(mu);
+    r.cpu_s += cpu;
+    r.audio_s += a.duration_s();
+    if (parse_command(heard) == parse_command(phrases[p])) {
+      ++r.correct[p];
+    } else if (misses.size() < 12) {
+      misses.push_back(phrases[p] + " [" + variants[v].style.voice + " " +
+                       std::to_string(variants[v].style.rate_wpm) + "] -> '" + heard + "'");
+    }
+  });
+  if (print_misses)
+    for (const auto& m : misses) std::printf("  miss: %s\n", m.c_str());
+  return r;
+}
+
 void goal(const char* name, double value, const char* unit, const char* op, double target) {
   const bool ok = std::string(op) == ">=" ? value >= target : value <= target;
   std::printf("goal %s: %.3g %s (target %s %g) %s\n", name, value, unit, op, target, ok ? "ok" : "short");
@@ -314,8 +353,6 @@ int run(int argc, char** argv) {
   app.add_option("--minutes", minutes, "synthetic conversation for false accepts")->capture_default_str();
   app.add_option("--threads", threads, "recognisers run in parallel")->capture_default_str();
   std::string split = "test";
-  bool no_suppression = false;
-  app.add_flag("--no-suppression", no_suppression, "decode commands without the noise suppressor (the baseline)");
   app.add_option("--split", split, "test: the voices the goals are measured on; tune: other voices, speeds "
                  "and noise seeds, for choosing parameters")->check(CLI::IsMember({"test", "tune"}))->capture_default_str();
   app.add_flag("--sweep", do_sweep, "measure wake phrase x threshold candidates instead");
@@ -334,51 +371,30 @@ int run(int argc, char** argv) {
   rc.wake_phrase = cfg.voice.wake_phrase;
   rc.wake_threshold = cfg.voice.wake_threshold;
   rc.command_timeout_s = cfg.voice.listen_timeout_s;
-  rc.suppress_noise = !no_suppression;
   std::printf("voice bench: wake '%s' at %g, %d %s variants (voices x speeds), %s noise at %.0f dB SNR\n",
               rc.wake_phrase.c_str(), rc.wake_threshold, n_variants, split.c_str(), color.c_str(), snr_db);
   const auto variants = make_variants(n_variants);
 
-  // 1. Every grammar command, every variant, through the command search.
+  // 1. Every grammar command, every variant, through the command search; the same without the
+  // noise suppressor as the baseline.
   const auto phrases = command_phrases();
-  std::vector<int> correct(phrases.size(), 0);
-  std::vector<double> cpu(size_t(threads), 0), audio_s(size_t(threads), 0);
-  {
-    std::vector<std::unique_ptr<Recognizer>> recs;
-    for (int w = 0; w < threads; ++w) recs.push_back(std::make_unique<Recognizer>(rc));
-    std::mutex mu;
-    std::vector<std::string> misses;
-    parallel_for(int(phrases.size() * variants.size()), threads, [&](int i, int w) {
-      const size_t p = size_t(i) / variants.size(), v = size_t(i) % variants.size();
-      const Audio a = render(phrases[p], variants[v], snr, 0.5, 0.8);
-      const double c0 = thread_cpu_s();
-      const std::string heard = recognise_command(*recs[size_t(w)], a);
-      cpu[size_t(w)] += thread_cpu_s() - c0;
-      audio_s[size_t(w)] += a.duration_s();
-      std::lock_guard lock(mu);
-      if (parse_command(heard) == parse_command(phrases[p])) {
-        ++correct[p];
-      } else if (misses.size() < 12) {
-        misses.push_back(phrases[p] + " [" + variants[v].style.voice + " " +
-                         std::to_string(variants[v].style.rate_wpm) + "] -> '" + heard + "'");
-      }
-    });
-    for (const auto& m : misses) std::printf("  miss: %s\n", m.c_str());
-  }
-  size_t worst = 0, total = 0;
-  for (size_t p = 0; p < phrases.size(); ++p) {
-    total += size_t(correct[p]);
-    if (correct[p] < correct[worst]) worst = p;
-  }
-  const double cmd_rt = std::accumulate(cpu.begin(), cpu.end(), 0.0) / std::accumulate(audio_s.begin(), audio_s.end(), 0.0);
-  std::printf("commands: %zu phrases x %zu variants: %.1f %% overall; worst '%s' %d/%zu\n",
-              phrases.size(), variants.size(), 100.0 * double(total) / double(phrases.size() * variants.size()),
-              phrases[worst].c_str(), correct[worst], variants.size());
+  RecognizerConfig raw = rc;
+  raw.suppress_noise = false;
+  const CommandRates base = measure_commands(phrases, variants, raw, snr, threads, false);
+  std::printf("commands without the noise suppressor (baseline): %.1f %% overall; worst '%s' %d/%zu\n",
+              base.overall_percent(), phrases[base.worst()].c_str(), base.correct[base.worst()], variants.size());
+  const CommandRates cmd = measure_commands(phrases, variants, rc, snr, threads, true);
+  const size_t worst = cmd.worst();
+  std::printf("commands: %zu phrases x %zu variants: %.1f %% overall (%.2fx the baseline's errors); worst '%s' %d/%zu\n",
+              phrases.size(), variants.size(), cmd.overall_percent(),
+              (100 - cmd.overall_percent()) / std::max(1e-9, 100 - base.overall_percent()), phrases[worst].c_str(),
+              cmd.correct[worst], variants.size());
   std::string below;
   for (size_t p = 0; p < phrases.size(); ++p)
-    if (correct[p] < 0.95 * double(variants.size()))
-      below += hida::strprintf(" '%s' %d,", phrases[p].c_str(), correct[p]);
+    if (cmd.correct[p] < 0.95 * double(variants.size()))
+      below += hida::strprintf(" '%s' %d,", phrases[p].c_str(), cmd.correct[p]);
   if (!below.empty()) std::printf("commands under 95 %% (of %zu):%s\n", variants.size(), below.c_str());
+  const double cmd_rt = cmd.cpu_s / cmd.audio_s;
 
   // 2. The real recording through the same path, with the grammar it belongs to.
   bool goforward_ok = false;
@@ -456,7 +472,7 @@ int run(int argc, char** argv) {
   std::printf("recogniser cost: commands %.3f x real time, keyword spotting %.3f x real time (one core each)\n",
               cmd_rt, kws_rt);
 
-  double worst_rate = 100.0 * correct[worst] / double(variants.size());
+  const double worst_rate = 100.0 * cmd.correct[worst] / double(variants.size());
   goal("command_recognition_worst", worst_rate, "%", ">=", 95);
   goal("goforward_real", goforward_ok ? 1 : 0, "recognised", ">=", 1);
   goal("wake_detection", 100.0 * hits / n_variants, "%", ">=", 95);
