@@ -39,7 +39,19 @@ std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f
   std::vector<uint32_t> hits;
   struct Range { const uint32_t* it; const uint32_t* end; };
   Range ranges[8];
-  auto neighbours = [&](uint32_t k) {
+  // A dense query's hits, remembered when every point it tested lay within the radius: the next
+  // query of the same class that selects the same cells, and whose ball holds the box of those
+  // points, gets exactly the same hits -- all visited already, so it can add nothing. This is
+  // what makes a pile (thousands of shifted points at one centre) linear instead of
+  // cap x pile size, without changing PointGroup's result.
+  struct DenseMemo {
+    bool valid = false;
+    int8_t label = -1;
+    int n_ranges = 0;
+    const uint32_t* begins[8];
+    Eigen::Vector3f lo, hi;
+  } memo;
+  auto neighbours = [&](uint32_t k, int8_t label) {
     hits.clear();
     const Eigen::Vector3f p = cp[k];
     const Cell c = cell_of(p, inv);
@@ -70,6 +82,13 @@ std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f
     // which the lists hold `want` points, test just those, and widen T if too few were within
     // the radius. Every hit below T precedes every hit above it, so the first `cap` hits below
     // T are the answer.
+    if (memo.valid && memo.label == label && memo.n_ranges == n_ranges) {
+      bool same = true;
+      for (int m = 0; m < n_ranges && same; ++m) same = memo.begins[m] == ranges[m].it;
+      // Farthest corner of the box from p, per axis.
+      const Eigen::Vector3f far = (p - memo.lo).cwiseAbs().cwiseMax((p - memo.hi).cwiseAbs());
+      if (same && far.squaredNorm() < r2) return;  // no hits that are new
+    }
     size_t want = cap + cap / 8;
     uint32_t lo_all = UINT32_MAX, hi_all = 0;
     for (int m = 0; m < n_ranges; ++m) {
@@ -81,8 +100,10 @@ std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f
       for (int m = 0; m < n_ranges; ++m) n += size_t(std::lower_bound(ranges[m].it, ranges[m].end, t) - ranges[m].it);
       return n;
     };
+    uint32_t hi = 0;
     while (true) {
-      uint32_t lo = lo_all, hi = hi_all + 1;  // smallest t in (lo, hi] with count_below(t) >= want
+      uint32_t lo = lo_all;  // hi: the smallest t in (lo, hi] with count_below(t) >= want
+      hi = hi_all + 1;
       while (lo + 1 < hi) {
         const uint32_t mid = lo + (hi - lo) / 2;
         if (count_below(mid) >= want) hi = mid;
@@ -94,6 +115,17 @@ std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f
           if (within(*j)) hits.push_back(*j);
       if (hits.size() >= cap || hi > hi_all) break;
       want *= 2;
+    }
+    memo.valid = hits.size() == count_below(hi);  // every tested point within the radius
+    if (memo.valid) {
+      memo.label = label;
+      memo.n_ranges = n_ranges;
+      memo.lo = memo.hi = cp[hits.front()];
+      for (uint32_t j : hits) {
+        memo.lo = memo.lo.cwiseMin(cp[j]);
+        memo.hi = memo.hi.cwiseMax(cp[j]);
+      }
+      for (int m = 0; m < n_ranges; ++m) memo.begins[m] = ranges[m].it;
     }
     if (hits.size() > cap) {
       std::nth_element(hits.begin(), hits.begin() + cap, hits.end());
@@ -110,7 +142,7 @@ std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f
     for (size_t head = 0; head < queue.size(); ++head) {
       const uint32_t k = queue[head];
       const int8_t label = cls[cand[k]];
-      neighbours(k);
+      neighbours(k, label);
       for (uint32_t j : hits)
         if (!visited[j] && cls[cand[j]] == label) {
           visited[j] = 1;

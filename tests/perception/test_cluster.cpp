@@ -2,6 +2,8 @@
 // network.md sec. 4 and 5.
 #include <gtest/gtest.h>
 
+#include <random>
+
 #include "hida/core/error.hpp"
 #include "hida/perception/perception.hpp"
 
@@ -151,4 +153,90 @@ TEST(Cluster, BadPredictionsAreRefused) {
   s.pred.offsets.pop_back();
   EXPECT_THROW(cluster_proposals(s.xyz, s.pred), hida::Error);
   EXPECT_TRUE(cluster_proposals({}, {}).empty());
+}
+
+// PointGroup's ball query + BFS written the obvious way (every pair tested): the reference the
+// fast search (cells, the dense-pile bound, the pile memo) must reproduce exactly.
+std::vector<std::vector<uint32_t>> brute_force_clusters(const std::vector<Eigen::Vector3f>& pts,
+                                                        const std::vector<int8_t>& cls, float r, size_t cap, size_t min_points) {
+  std::vector<uint32_t> cand;
+  for (size_t i = 0; i < pts.size(); ++i)
+    if (cls[i] >= 2) cand.push_back(uint32_t(i));
+  std::vector<std::vector<uint32_t>> nbr(cand.size());
+  for (size_t a = 0; a < cand.size(); ++a)
+    for (size_t b = 0; b < cand.size() && nbr[a].size() < cap; ++b)
+      if ((pts[cand[a]] - pts[cand[b]]).squaredNorm() < r * r) nbr[a].push_back(uint32_t(b));
+  std::vector<std::vector<uint32_t>> out;
+  std::vector<bool> seen(cand.size());
+  for (size_t s = 0; s < cand.size(); ++s) {
+    if (seen[s]) continue;
+    seen[s] = true;
+    std::vector<uint32_t> q{uint32_t(s)};
+    for (size_t h = 0; h < q.size(); ++h)
+      for (uint32_t j : nbr[q[h]])
+        if (!seen[j] && cls[cand[j]] == cls[cand[q[h]]]) {
+          seen[j] = true;
+          q.push_back(j);
+        }
+    if (q.size() >= min_points) {
+      for (uint32_t& k : q) k = cand[k];
+      out.push_back(q);
+    }
+  }
+  return out;
+}
+
+TEST(Cluster, PilesOfShiftedPointsClusterExactlyAsTheBruteForceReference) {
+  // Three classes shifted into piles of different tightness (exact, 3 mm, 2 cm spread), their
+  // points interleaved in index order, as a trained network's offsets leave them.
+  std::mt19937 rng(5);
+  std::normal_distribution<float> noise(0.f, 1.f);
+  Scene s;
+  const Eigen::Vector3f centres[3] = {{0, 0, 0}, {0.02f, 0, 0}, {0.5f, 0.3f, 0}};
+  const float spread[3] = {0.f, 0.003f, 0.02f};
+  const int8_t classes[3] = {kChair, kCabinet, kChair};
+  for (int i = 0; i < 4500; ++i) {
+    const int k = i % 3;
+    const Eigen::Vector3f p(1 + 0.3f * noise(rng), 0.3f * noise(rng), 0.3f * noise(rng));
+    const Eigen::Vector3f shifted = centres[k] + spread[k] * Eigen::Vector3f(noise(rng), noise(rng), noise(rng));
+    s.add(p, classes[k], shifted - p);
+  }
+  std::vector<Eigen::Vector3f> shifted(s.xyz.size());
+  for (size_t i = 0; i < s.xyz.size(); ++i) shifted[i] = s.xyz[i] + s.pred.offsets[i];
+  ClusterOptions opt;
+  opt.threads = 1;
+  auto expected = brute_force_clusters(s.xyz, s.pred.class_index, opt.radius_m, size_t(opt.max_neighbours), size_t(opt.min_points));
+  for (auto& c : brute_force_clusters(shifted, s.pred.class_index, opt.radius_m, size_t(opt.max_neighbours), size_t(opt.min_points)))
+    expected.push_back(c);
+  ASSERT_GE(expected.size(), 3u);  // the piles are found (the sparse originals are not)
+  auto got = cluster_proposals(s.xyz, s.pred, opt);
+  for (auto* set : {&got, &expected})
+    for (auto& c : *set) std::sort(c.begin(), c.end());  // BFS order within a proposal differs
+  ASSERT_EQ(got.size(), expected.size());
+  for (size_t c = 0; c < got.size(); ++c) EXPECT_EQ(got[c], expected[c]) << "proposal " << c;
+}
+
+TEST(Cluster, APileDoesNotHideTheNeighboursOfAPointJustOutsideIt) {
+  // 2000 cabinets piled in a 2 mm box, then chairs: C1 in the pile, C2 2.8-3.9 cm from it (in
+  // the same search cells, outside the radius of most of the pile) and 60 chairs 2.2 cm above
+  // C2. C2's own query must reach those chairs (it sees past the pile's first 1000, which are
+  // out of its radius), even though C1's query just before it saw only the pile.
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  Scene s;
+  for (int i = 0; i < 2000; ++i) s.add(Eigen::Vector3f(0.001f, 0.001f, 0.001f) + 0.002f * Eigen::Vector3f(u(rng), u(rng), u(rng)), kCabinet);
+  s.add({0.002f, 0.002f, 0.002f}, kChair);
+  s.add({0.0295f, 0.02f, 0.02f}, kChair);
+  for (int i = 0; i < 60; ++i)
+    s.add(Eigen::Vector3f(0.0295f, 0.02f, 0.042f) + 0.003f * Eigen::Vector3f(u(rng), u(rng), u(rng)), kChair);
+  ClusterOptions opt;
+  opt.threads = 1;
+  auto expected = brute_force_clusters(s.xyz, s.pred.class_index, opt.radius_m, size_t(opt.max_neighbours), size_t(opt.min_points));
+  auto got = cluster_proposals(s.xyz, s.pred, opt);
+  got.resize(got.size() / 2);  // the shifted set repeats the original (zero offsets)
+  for (auto* set : {&got, &expected})
+    for (auto& c : *set) std::sort(c.begin(), c.end());
+  ASSERT_EQ(expected.size(), 2u);
+  EXPECT_EQ(expected[1].size(), 61u);  // C2 and the chairs above it
+  EXPECT_EQ(got, expected);
 }
