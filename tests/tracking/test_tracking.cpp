@@ -142,7 +142,7 @@ TEST(Tracking, HalfSpinReportsTheMissingSectors) {
   EXPECT_FALSE(c.seen[6] && c.seen[5] && c.seen[7]);
 }
 
-// Not met yet: with the gyro the recovery is 3.6 cm / 1.08 degrees off (bound 3 cm / 1 deg);
+// Not met yet: with the gyro the recovered pose is 3.3 cm off (bound 3 cm; rotation within);
 // without an IMU the wearer has turned on into a part of the room no keyframe has seen and
 // nothing relocalises the frame for seconds. Run with --gtest_also_run_disabled_tests.
 TEST(Tracking, DISABLED_BlackoutIsReportedAndRecovered) {
