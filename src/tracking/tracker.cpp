@@ -118,21 +118,20 @@ struct Tracker::Impl {
   std::shared_ptr<const Pyramid> pyramid_of(int k) {
     Keyframe& kf = keyframes[size_t(k)];
     kf.last_used = ++clock;
-    if (!kf.pyramid) {
-      kf.pyramid = std::make_shared<const Pyramid>(builder.build(kf.frame, pyramid_depth()));
-      // Evict the least recently used pyramids beyond the budget (never the reference or the
-      // first keyframe, which loop closure keeps coming back to).
-      for (;;) {
-        int cached = 0, oldest = -1;
-        for (size_t i = 0; i < keyframes.size(); ++i) {
-          if (!keyframes[i].pyramid) continue;
-          ++cached;
-          if (int(i) == k || int(i) == reference || i == 0) continue;
-          if (oldest < 0 || keyframes[i].last_used < keyframes[size_t(oldest)].last_used) oldest = int(i);
-        }
-        if (cached <= cfg.max_cached_keyframes || oldest < 0) break;
-        keyframes[size_t(oldest)].pyramid.reset();
+    if (!kf.pyramid) kf.pyramid = std::make_shared<const Pyramid>(builder.build(kf.frame, pyramid_depth()));
+    // Evict the least recently used pyramids beyond the budget (never the reference or the
+    // first keyframe, which loop closure keeps coming back to). Also after add_keyframe, which
+    // arrives with its pyramid built: without that, every keyframe's ~10 MB stayed.
+    for (;;) {
+      int cached = 0, oldest = -1;
+      for (size_t i = 0; i < keyframes.size(); ++i) {
+        if (!keyframes[i].pyramid) continue;
+        ++cached;
+        if (int(i) == k || int(i) == reference || i == 0) continue;
+        if (oldest < 0 || keyframes[i].last_used < keyframes[size_t(oldest)].last_used) oldest = int(i);
       }
+      if (cached <= cfg.max_cached_keyframes || oldest < 0) break;
+      keyframes[size_t(oldest)].pyramid.reset();
     }
     return kf.pyramid;
   }
