@@ -24,6 +24,7 @@
 #include "hida/core/config.hpp"
 #include "hida/core/error.hpp"
 #include "hida/core/files.hpp"
+#include "hida/core/heartbeat.hpp"
 #include "hida/core/labels.hpp"
 #include "hida/core/log.hpp"
 #include "hida/daemon/daemon.hpp"
@@ -41,13 +42,6 @@ using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
 namespace {
-
-// Heartbeats of the threads the daemon owns; the watchdog is fed only while all are fresh.
-struct Heartbeat {
-  std::atomic<int64_t> ns{0};
-  void beat() { ns = Clock::now().time_since_epoch().count(); }
-  double age_s() const { return double(Clock::now().time_since_epoch().count() - ns.load()) * 1e-9; }
-};
 
 // What the tracking thread publishes for everybody else.
 struct TrackingSnapshot {
@@ -372,10 +366,15 @@ void Daemon::feed_watchdog() {
   const double interval = watchdog_interval_s();
   if (interval <= 0 || Clock::now() - last_watchdog_ < std::chrono::duration<double>(interval / 2)) return;
   // A thread that stopped beating (stuck, or died) starves the watchdog and systemd restarts us.
-  // The perception worker may be busy for seconds on a big map; allow it more.
-  if (tracking_beat_.age_s() > 2.0 || perception_beat_.age_s() > 30.0) {
-    log::error("watchdog: a thread is stuck (tracking %.1f s, perception %.1f s)", tracking_beat_.age_s(),
-               perception_beat_.age_s());
+  // The perception worker may be busy for seconds on a big map; allow it more. Audio in sleeps
+  // up to its reconnect back-off between attempts; audio out only counts while it plays.
+  const double listener_s = listener_ && !audio_in_ended_ ? listener_->stalled_s() : 0.0;  // a replayed file ends
+  const double speaker_s = speaker_ ? speaker_->stalled_s() : 0.0;
+  const double listener_limit = shared_config().sensor.reconnect_max_s + 5.0;
+  if (tracking_beat_.age_s() > 2.0 || perception_beat_.age_s() > 30.0 || listener_s > listener_limit ||
+      speaker_s > 10.0) {
+    log::error("watchdog: a thread is stuck (tracking %.1f s, perception %.1f s, audio in %.1f s, audio out %.1f s)",
+               tracking_beat_.age_s(), perception_beat_.age_s(), listener_s, speaker_s);
     return;
   }
   notify_watchdog();

@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "hida/core/error.hpp"
+#include "hida/core/heartbeat.hpp"
 #include "hida/core/log.hpp"
 #include "hida/voice/voice.hpp"
 
@@ -93,6 +94,7 @@ struct Listener::Impl {
   StopToken token;
   // Mode requests from the main thread, applied by the audio-in thread before its next chunk.
   std::atomic<int> requested_mode{-1};
+  Heartbeat alive;
   std::thread thread;
 
   Impl(Opener o, const RecognizerConfig& c, std::function<void(const Recognition&)> r,
@@ -110,6 +112,7 @@ struct Listener::Impl {
     double backoff = kFirstBackoffS;
     bool was_lost = false;
     while (!token.stopped()) {
+      alive.beat();
       std::unique_ptr<AudioSource> source;
       try {
         source = open();
@@ -127,6 +130,7 @@ struct Listener::Impl {
       backoff = kFirstBackoffS;
       auto last_audio = Clock::now();
       while (!token.stopped()) {
+        alive.beat();
         if (int m = requested_mode.exchange(-1); m >= 0) recognizer.set_mode(Recognizer::Mode(m));
         size_t n = 0;
         const AudioSource::Status st = source->read(buf, n, std::chrono::milliseconds(200));
@@ -168,6 +172,7 @@ Listener::~Listener() {
 
 void Listener::listen_for_command() { impl_->requested_mode = int(Recognizer::Mode::command); }
 void Listener::listen_for_wake() { impl_->requested_mode = int(Recognizer::Mode::wake); }
+double Listener::stalled_s() const { return impl_->alive.age_s(); }
 
 // ---------------------------------------------------------------------------------------------
 

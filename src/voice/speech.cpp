@@ -12,6 +12,7 @@
 #include <variant>
 
 #include "hida/core/error.hpp"
+#include "hida/core/heartbeat.hpp"
 #include "hida/core/log.hpp"
 #include "hida/voice/voice.hpp"
 
@@ -134,6 +135,7 @@ struct Speaker::Impl {
   std::atomic<double> volume{1.0};
   uint64_t dropped = 0;
   std::function<void()> on_idle;
+  Heartbeat progress;  // beaten per period written while playing
   std::thread thread;
 
   Audio render(const Item& item) {
@@ -154,6 +156,7 @@ struct Speaker::Impl {
       for (size_t k = 0; k < n; ++k)
         buf[k] = static_cast<int16_t>(std::clamp(std::lround(a.samples[i + k] * g), -32768L, 32767L));
       sink->write({buf.data(), n});
+      progress.beat();
     }
     if (!interrupt.load()) sink->drain();
   }
@@ -166,6 +169,7 @@ struct Speaker::Impl {
       Item item = std::move(queue.front());
       queue.pop_front();
       playing = true;
+      progress.beat();
       playing_priority = item.priority;
       interrupt = false;
       lock.unlock();
@@ -254,6 +258,11 @@ bool Speaker::idle() const {
 bool Speaker::wait_idle(std::chrono::milliseconds timeout) const {
   std::unique_lock lock(impl_->mu);
   return impl_->idle_cv.wait_for(lock, timeout, [&] { return !impl_->playing && impl_->queue.empty(); });
+}
+
+double Speaker::stalled_s() const {
+  std::lock_guard lock(impl_->mu);
+  return impl_->playing ? impl_->progress.age_s() : 0.0;
 }
 
 uint64_t Speaker::dropped() const {

@@ -184,6 +184,41 @@ TEST(Speaker, BargeInStopsSpeechAtOnce) {
   EXPECT_LT(double(sink->total()) / 16000, synthesize(text).duration_s() / 2);
 }
 
+// A device that stops taking samples (a hung Bluetooth link) until released.
+class HungSink final : public AudioSink {
+ public:
+  int rate() const override { return 16000; }
+  void write(std::span<const int16_t>) override {
+    std::unique_lock l(mu);
+    cv.wait_for(l, 10s, [&] { return released; });
+  }
+  void drop() override {}
+  void drain() override {}
+  void release() {
+    std::lock_guard l(mu);
+    released = true;
+    cv.notify_all();
+  }
+
+ private:
+  std::mutex mu;
+  std::condition_variable cv;
+  bool released = false;
+};
+
+TEST(Speaker, AHungDeviceShowsAsStalledAndIdleDoesNot) {
+  auto owner = std::make_unique<HungSink>();
+  HungSink* sink = owner.get();
+  Speaker sp(std::move(owner), {});
+  EXPECT_EQ(sp.stalled_s(), 0.0);  // idle is not stuck, however long it lasts
+  sp.play(Earcon::listening);
+  std::this_thread::sleep_for(600ms);
+  EXPECT_GT(sp.stalled_s(), 0.4);
+  sink->release();
+  ASSERT_TRUE(sp.wait_idle(5s));
+  EXPECT_EQ(sp.stalled_s(), 0.0);
+}
+
 TEST(Speaker, UrgentCutsNormalAndGoesFirst) {
   auto owner = std::make_unique<PacedSink>();
   PacedSink* sink = owner.get();
@@ -249,6 +284,43 @@ TEST(Listener, FileSourceGivesWakeThenCommand) {
     ASSERT_TRUE(c.wait_end(30s));
   }
   expect_wake_then_find_chair(c);
+}
+
+TEST(Listener, AStalledCaptureShowsInItsHeartbeatAndALiveOneDoesNot) {
+  // A source whose read() blocks far past its timeout (a wedged driver) until released.
+  std::mutex mu;
+  std::condition_variable cv;
+  bool released = false;
+  struct Wedged final : AudioSource {
+    std::mutex& mu;
+    std::condition_variable& cv;
+    bool& released;
+    Wedged(std::mutex& m, std::condition_variable& c, bool& r) : mu(m), cv(c), released(r) {}
+    Status read(std::span<int16_t>, size_t& n, std::chrono::milliseconds) override {
+      std::unique_lock l(mu);
+      cv.wait_for(l, 10s, [&] { return released; });
+      n = 0;
+      return released ? Status::end : Status::timeout;
+    }
+    std::string last_fault() const override { return ""; }
+  };
+  Collector c;
+  Listener l([&] { return std::make_unique<Wedged>(mu, cv, released); }, defaults(), c.on_event(), c.on_status());
+  std::this_thread::sleep_for(800ms);
+  EXPECT_GT(l.stalled_s(), 0.5);
+  {
+    std::lock_guard g(mu);
+    released = true;
+  }
+  cv.notify_all();
+  ASSERT_TRUE(c.wait_end(5s));
+
+  const std::string dir = tmp_dir("listen_alive");
+  write_wav(dir + "/in.wav", wake_and_command());
+  Collector live;
+  Listener paced([&] { return open_file_capture(dir + "/in.wav", true); }, defaults(), live.on_event(), live.on_status());
+  std::this_thread::sleep_for(800ms);
+  EXPECT_LT(paced.stalled_s(), 0.3);  // a microphone delivering 20 ms chunks
 }
 
 TEST(Listener, ReconnectsWithBackoffAfterTheDeviceFails) {

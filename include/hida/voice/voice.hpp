@@ -207,6 +207,8 @@ class Speaker {
   bool wait_idle(std::chrono::milliseconds timeout) const;
   // Items dropped because the queue was full (it holds at most 16).
   uint64_t dropped() const;
+  // Seconds the sound being played has made no progress (a hung audio device); 0 when idle.
+  double stalled_s() const;
 
  private:
   struct Impl;
@@ -248,6 +250,9 @@ class Listener {
   Listener& operator=(const Listener&) = delete;
   void listen_for_command();
   void listen_for_wake();
+  // Seconds since the audio-in thread last came round its loop (reads time out after 200 ms;
+  // a reconnect back-off sleeps at most reconnect_max_s).
+  double stalled_s() const;
 
  private:
   struct Impl;
