@@ -201,7 +201,7 @@ int run(int argc, char** argv) {
   // instance found, shifted points piled exactly at the centres: the 1000-neighbour cap's case).
   const Row& cl_row = model && rows[1].cl > real.cl ? rows[1] : real;
   const Row& sp_row = model && rows[1].sp > real.sp ? rows[1] : real;
-  std::printf("goals below: CPU seconds; CL from the %s row, S&P from the %s row\n\n", cl_row.name.c_str(),
+  std::printf("goals below: CPU seconds except total_wall; CL from the %s row, S&P from the %s row\n\n", cl_row.name.c_str(),
               sp_row.name.c_str());
 
   auto goal = [](const char* name, double v, double target) {
@@ -211,8 +211,10 @@ int run(int argc, char** argv) {
   goal("pre_800k", dense_row.pre, 0.10);
   goal("cluster", cl_row.cl, 0.05);
   goal("score_nms", sp_row.sp, 0.10);
-  const double total = real.bb < 0 ? -1 : real.pre + real.bb + cl_row.cl + sp_row.sp;
-  goal("total", total, 0.70);
+  // The wearer waits wall time: the network runs on every core, so its CPU seconds overstate
+  // the wait. Total = the real room's wall time, with the oracle's CL / S&P when those are worse.
+  const double total = real.bb < 0 ? -1 : real.wall + std::max(0.0, cl_row.cl - real.cl) + std::max(0.0, sp_row.sp - real.sp);
+  goal("total_wall", total, 0.70);
   return 0;
 }
 
