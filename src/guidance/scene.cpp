@@ -13,6 +13,8 @@
 namespace hida::guidance {
 
 namespace {
+
+constexpr int kFloorClass = 1;  // kClasses[1]
 // A stray point kilometres away must not make a gigabyte grid: the model covers at most this
 // far from the scan origin (the L515 sees 9 m).
 constexpr double kMaxReachM = 20.0;
@@ -146,7 +148,10 @@ SceneModel build_scene(const PointCloud& cloud, const std::vector<Instance>& ins
         grid.flags[c] |= OccupancyGrid::kOccupied;
         if (k < 0) {
           grid.flags[c] |= OccupancyGrid::kUnclaimed;
-          if (labelled) grid.label[c] = static_cast<int8_t>(class_from_nyu40(cloud.semantic[i]));
+          // Floor above the ankle is a mislabel, not a name to speak ("Floor, 0.6 metres"): such
+          // a cell stays an unnamed obstacle.
+          const int cls = labelled ? class_from_nyu40(cloud.semantic[i]) : -1;
+          if (labelled) grid.label[c] = static_cast<int8_t>(cls == kFloorClass ? -1 : cls);
         }
       }
     }

@@ -160,6 +160,24 @@ TEST(Scene, BandKeepsOverhangsAndDropsRugs) {
   EXPECT_FALSE(g.at({1.5, 0}) & OccupancyGrid::kUnclaimed);
 }
 
+TEST(Scene, UnclaimedGeometryKeepsItsWallNameButNeverFloor) {
+  // Points above the ankle that no instance claims: labelled wall, they are a wall; labelled
+  // floor, they are a mislabel and must not be spoken as "Floor, 0.6 metres".
+  Box wall = chair_at(1.5, 0, 0);
+  wall.nyu40 = 1;
+  Box floor_blob = chair_at(-1.5, 0, 0);
+  floor_blob.nyu40 = 2;
+  const SceneModel scene = SceneBuilder().floor().box(wall).box(floor_blob).build();
+  const OccupancyGrid& g = scene.grid;
+  auto label = [&](double x, double y) {
+    const Eigen::Vector2i c = g.cell_of({x, y});
+    return int(g.label[size_t(g.index(c.x(), c.y()))]);
+  };
+  ASSERT_TRUE(g.at({-1.5, 0}) & OccupancyGrid::kUnclaimed);
+  EXPECT_EQ(label(1.5, 0), 0);    // wall
+  EXPECT_EQ(label(-1.5, 0), -1);  // an unnamed obstacle
+}
+
 TEST(Scene, RejectsInstancesOutsideTheCloud) {
   PointCloud cloud;
   synthetic::add_box(cloud, chair_at(1, 0, 1), kSpacing);
