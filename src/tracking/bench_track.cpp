@@ -43,6 +43,17 @@ double thread_cpu_s() {
   return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
 }
 
+// One frame through the tracker, its wall and thread CPU time and its loss counted in `r`.
+void track_timed(Tracker& tracker, const DepthFrame& frame, const std::vector<ImuSample>& imu, bool with_imu, Result& r) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const double c0 = thread_cpu_s();
+  tracker.track(frame, with_imu ? std::span<const ImuSample>(imu) : std::span<const ImuSample>());
+  r.cpu_s += thread_cpu_s() - c0;
+  r.track_s += since(t0);
+  ++r.frames;
+  r.lost += tracker.quality().lost;
+}
+
 Result track_recording(const sim::Recording& rec, bool with_imu, size_t max_frames = SIZE_MAX) {
   Result r;
   Tracker tracker;
@@ -52,13 +63,7 @@ Result track_recording(const sim::Recording& rec, bool with_imu, size_t max_fram
     imu.clear();
     while (next_imu < rec.imu.size() && rec.imu[next_imu].timestamp_ns <= rec.frames[i].timestamp_ns)
       imu.push_back(rec.imu[next_imu++]);
-    const auto t0 = std::chrono::steady_clock::now();
-    const double c0 = thread_cpu_s();
-    tracker.track(rec.frames[i], with_imu ? std::span<const ImuSample>(imu) : std::span<const ImuSample>());
-    r.cpu_s += thread_cpu_s() - c0;
-    r.track_s += since(t0);
-    ++r.frames;
-    r.lost += tracker.quality().lost;
+    track_timed(tracker, rec.frames[i], imu, with_imu, r);
   }
   tracker.close_loop();
   r.trajectory = tracker.trajectory();
@@ -78,13 +83,7 @@ Result track_source(const std::string& uri, bool with_imu, int max_frames) {
   while (max_frames < 0 || r.frames < max_frames) {
     imu.clear();
     if (src->read(f, imu, std::chrono::milliseconds(2000)) != sensor::ReadStatus::frame) break;
-    const auto t0 = std::chrono::steady_clock::now();
-    const double c0 = thread_cpu_s();
-    tracker.track(f, with_imu ? std::span<const ImuSample>(imu) : std::span<const ImuSample>());
-    r.cpu_s += thread_cpu_s() - c0;
-    r.track_s += since(t0);
-    ++r.frames;
-    r.lost += tracker.quality().lost;
+    track_timed(tracker, f, imu, with_imu, r);
   }
   tracker.close_loop();
   r.trajectory = tracker.trajectory();
