@@ -85,8 +85,11 @@ float* Arena::alloc(size_t floats) {
       return p;
     }
   }
+  // Grow by a quarter of what is held, not by doubling the last block: a pass slightly bigger
+  // than the last would otherwise add a block as big as everything held (a 263 MB block beside
+  // a 130 MB one was seen in the daemon's soak).
   Block nb;
-  nb.floats = std::max(floats, blocks_.empty() ? size_t{1} << 20 : blocks_.back().floats * 2);
+  nb.floats = std::max({floats, size_t{1} << 20, capacity_floats() / 4});
   nb.begin = blocks_.empty() ? 0 : std::max(used_, blocks_.back().begin + blocks_.back().floats);
   nb.data.reset(new float[nb.floats + 16]);
   nb.base = reinterpret_cast<float*>((reinterpret_cast<uintptr_t>(nb.data.get()) + 63) &
@@ -103,9 +106,18 @@ void Arena::reset() {
   used_ = 0;
   if (blocks_.size() <= 1) return;
   blocks_.clear();
-  float* p = alloc(high_water_);  // one block big enough for the whole pass
+  // One block for the whole pass, with a quarter headroom so that the next, slightly bigger
+  // scan needs no second block. Pages a pass never reaches are never touched, so the headroom
+  // costs address space, not memory.
+  float* p = alloc(high_water_ + high_water_ / 4);
   (void)p;
   used_ = 0;
+}
+
+size_t Arena::capacity_floats() const {
+  size_t n = 0;
+  for (const Block& b : blocks_) n += b.floats;
+  return n;
 }
 
 Matrix make_matrix(Arena& arena, int rows, int cols) {
@@ -341,11 +353,15 @@ void conv(const Rulebook& rb, const Matrix& in, const ConvWeights& w, const Matr
          in.rows, in.cols, w.kvol, w.cin, w.cout, out.rows, out.cols, rb.n_out);
   pool.run(rb.n_chunks, [&](int c, int) {
     const int r0 = c * rb.chunk, r1 = std::min(rb.n_out, r0 + rb.chunk);
-    if (rb.centre >= 0) {
-      dense_rows(in, r0, r1, w.offset(rb.centre), w.cout, out, false);
-    } else {
+    // Start each output row from the residual (or zero): a chunk writes only its own rows and
+    // reads the residual only there, so the residual may be `out` itself.
+    const Matrix* res = ep.residual;
+    if (res && res->data != out.data) {
+      for (int r = r0; r < r1; ++r) std::copy(res->row(r), res->row(r) + out.cols, out.row(r));
+    } else if (!res && rb.centre < 0) {
       for (int r = r0; r < r1; ++r) std::fill(out.row(r), out.row(r) + out.cols, 0.f);
     }
+    if (rb.centre >= 0) dense_rows(in, r0, r1, w.offset(rb.centre), w.cout, out, res != nullptr);
     for (int part = 0; part < 2; ++part)
       if (ep.shortcut_in[part])
         dense_rows(*ep.shortcut_in[part], r0, r1, ep.shortcut_w[part], w.cout, out, true);
@@ -366,14 +382,12 @@ void conv(const Rulebook& rb, const Matrix& in, const ConvWeights& w, const Matr
     const float* bias = w.bias.empty() ? nullptr : w.bias.data();
     const float* scale = ep.post.channels ? ep.post.scale : nullptr;
     const float* shift = ep.post.shift;
-    if (!bias && !ep.residual && !scale && !ep.relu) return;
+    if (!bias && !scale && !ep.relu) return;
     for (int r = r0; r < r1; ++r) {
       float* o = out.row(r);
-      const float* res = ep.residual ? ep.residual->row(r) : nullptr;
       for (int j = 0; j < out.cols; ++j) {
         float v = o[j];
         if (bias) v += bias[j];
-        if (res) v += res[j];
         if (scale) v = v * scale[j] + shift[j];
         if (ep.relu) v = std::max(v, 0.f);
         o[j] = v;

@@ -57,7 +57,8 @@ class ThreadPool {
 
 // Bump allocator for one forward pass. mark()/release() free temporaries in stack order.
 // When a pass needs more than the current block, extra blocks are taken; the next reset()
-// replaces them by one block of the high-water size, so after warm-up nothing is allocated.
+// replaces them by one block of the high-water size (plus headroom), so after warm-up nothing
+// is allocated.
 class Arena {
  public:
   float* alloc(size_t floats);  // 64-byte aligned
@@ -65,9 +66,11 @@ class Arena {
   void release(size_t mark);
   void reset();
   size_t high_water_bytes() const { return high_water_ * sizeof(float); }
+  size_t capacity_bytes() const { return capacity_floats() * sizeof(float); }
 
  private:
   struct Block { std::unique_ptr<float[]> data; float* base = nullptr; size_t floats = 0, begin = 0; };
+  size_t capacity_floats() const;
   std::vector<Block> blocks_;
   size_t used_ = 0, high_water_ = 0;
 };
@@ -146,10 +149,11 @@ struct Affine {                     // an inference BatchNorm, folded
   }
 };
 
-// What a conv adds to its sum before writing, in this order: bias, residual (an identity
-// shortcut, or a 1x1 conv over up to two column blocks of other inputs), then post affine and
-// ReLU. This lets a residual block's second conv also produce the sum and a following BN-ReLU.
+// What a conv adds to its sum before writing: a residual (an identity shortcut, or a 1x1 conv
+// over up to two column blocks of other inputs) and the bias, then post affine and ReLU. This
+// lets a residual block's second conv also produce the sum and a following BN-ReLU.
 struct Epilogue {
+  // The sum starts from it, row by row, so it may be `out` itself: a block updated in place.
   const Matrix* residual = nullptr;
   const Matrix* shortcut_in[2] = {nullptr, nullptr};
   const float* shortcut_w[2] = {nullptr, nullptr};  // [cin_part][cout]

@@ -52,6 +52,8 @@ void Model::Impl::prepare(const std::vector<Eigen::Vector3f>& xyz,
   }
   if (ws.levels.empty()) ws.levels.resize(1);
   voxelise(ws.point_coords.data(), n, shape, 1, ws.levels[0], ws.point_site, ws.sort_scratch);
+  features = make_matrix(ws.arena, ws.levels[0].n, net.in_channels);
+  const size_t mark = ws.arena.mark();  // the per-point features are gone once averaged
   Matrix pf = make_matrix(ws.arena, n, net.in_channels);
   for (int i = 0; i < n; ++i) {
     float* f = pf.row(i);
@@ -60,8 +62,8 @@ void Model::Impl::prepare(const std::vector<Eigen::Vector3f>& xyz,
     if (net.use_coords)
       for (int a = 0; a < 3; ++a) f[3 + a] = centred[i][a];
   }
-  features = make_matrix(ws.arena, ws.levels[0].n, net.in_channels);
   site_means(pf, ws.point_site, features);
+  ws.arena.release(mark);
 }
 
 PointOutputs Model::forward(const std::vector<Eigen::Vector3f>& xyz,
@@ -90,6 +92,13 @@ PointOutputs Model::forward(const std::vector<Eigen::Vector3f>& xyz,
   return out;
 }
 
+void Model::release_scratch() const {
+  Impl& im = *impl_;
+  std::lock_guard<std::mutex> lock(im.mu);
+  im.ws = Workspace{};
+  im.score_ws = Workspace{};
+}
+
 std::vector<float> Model::score_clusters(const PointOutputs& po,
                                          const std::vector<Eigen::Vector3f>& xyz,
                                          const std::vector<std::vector<uint32_t>>& clusters) const {
@@ -100,7 +109,9 @@ std::vector<float> Model::score_clusters(const PointOutputs& po,
          po.n, po.features.size(), m, xyz.size());
   if (clusters.empty()) return {};
   std::lock_guard<std::mutex> lock(im.mu);
-  im.ws.arena.reset();
+  // Only the score workspace: the backbone's may already have been released.
+  Workspace& ws = im.score_ws;
+  ws.arena.reset();
   // Same centring as forward (float32 xyz_middle), so the cluster geometry matches the reference.
   double mean[3] = {0, 0, 0};
   for (const auto& p : xyz)
@@ -110,8 +121,8 @@ std::vector<float> Model::score_clusters(const PointOutputs& po,
   constexpr float kScale = 50.f;    // score_scale
   size_t total = 0;
   for (const auto& c : clusters) total += c.size();
-  im.ws.point_coords.resize(total * 4);
-  Matrix pf = make_matrix(im.ws.arena, static_cast<int>(total), m);
+  ws.point_coords.resize(total * 4);
+  Matrix pf = make_matrix(ws.arena, static_cast<int>(total), m);
   size_t row = 0;
   for (size_t ci = 0; ci < clusters.size(); ++ci) {
     const auto& idx = clusters[ci];
@@ -135,7 +146,7 @@ std::vector<float> Model::score_clusters(const PointOutputs& po,
     for (int a = 0; a < 3; ++a) ext = std::max(ext, (hi[a] - lo[a]) / kGrid);
     const float s = std::min(1.f / ext - 0.01f, kScale);
     for (uint32_t p : idx) {
-      int32_t* c = &im.ws.point_coords[row * 4];
+      int32_t* c = &ws.point_coords[row * 4];
       c[0] = static_cast<int32_t>(ci);
       for (int a = 0; a < 3; ++a) {
         const float g = (middle(p, a) - cm[a]) * s + -(lo[a] * s);
@@ -146,10 +157,8 @@ std::vector<float> Model::score_clusters(const PointOutputs& po,
       ++row;
     }
   }
-  Workspace& ws = im.score_ws;
-  ws.arena.reset();
   if (ws.levels.empty()) ws.levels.resize(1);
-  voxelise(im.ws.point_coords.data(), static_cast<int>(total), {kGrid, kGrid, kGrid},
+  voxelise(ws.point_coords.data(), static_cast<int>(total), {kGrid, kGrid, kGrid},
            static_cast<int>(clusters.size()), ws.levels[0], ws.point_site, ws.sort_scratch);
   Matrix vf = make_matrix(ws.arena, ws.levels[0].n, m);
   site_means(pf, ws.point_site, vf);

@@ -273,30 +273,31 @@ class Runner {
     ws_.arena.release(mark);
   }
 
-  // A chain of blocks; the last one writes `out` with `post` fused.
-  void blocks(int level, const std::vector<ResBlock>& bs, std::vector<const Matrix*> parts,
+  // A chain of blocks, all written into `out` (which may be the single input part itself): the
+  // first reads `parts`, the others update `out` in place; the last fuses `post`.
+  void blocks(int level, const std::vector<ResBlock>& bs, const std::vector<const Matrix*>& parts,
               const Matrix& out, const AffineRef& post) {
-    const size_t mark = ws_.arena.mark();
-    Matrix cur;
     for (size_t i = 0; i < bs.size(); ++i) {
+      if (i > 0 && !bs[i].shortcut.empty())
+        fail("residual block %zu of a chain changes its width; only the first may", i);
       const bool last = i + 1 == bs.size();
-      Matrix dst = last ? out : alloc(parts[0]->rows, bs[i].cout);
-      block(level, bs[i], parts, dst, last ? post : AffineRef{});
-      cur = dst;
-      parts = {&cur};
+      block(level, bs[i], i == 0 ? parts : std::vector<const Matrix*>{&out}, out,
+            last ? post : AffineRef{});
     }
-    ws_.arena.release(mark);
   }
 
-  // Levels [l, L) of `u` on x (raw level-l features). outs[d] receives decoder d's output at
-  // level l with posts[d] (the consumer's BN-ReLU) applied.
+  // Levels [l, L) of `u` on x (raw level-l features, overwritten: x's rows become the level's
+  // skip features, so the input costs no second buffer). outs[d] receives decoder d's output
+  // at level l with posts[d] (the consumer's BN-ReLU) applied.
   void unet(const UNet& u, int l, const Matrix& x, const std::vector<AffineRef>& posts,
             const std::vector<Matrix>& outs) {
     const UNetLevel& lv = u.levels[l];
     const int lvl = l + level_offset_;
     const size_t mark = ws_.arena.mark();
     const bool deepest = l + 1 == static_cast<int>(u.levels.size());
+    const bool in_place = x.cols == lv.channels && lv.blocks.front().shortcut.empty();
     Matrix skip = deepest && posts.size() == 1 && posts[0].channels == 0 ? outs[0]
+                  : in_place                                              ? x
                                                                           : alloc(x.rows, lv.channels);
     blocks(lvl, lv.blocks, {&x}, skip, {});
     if (deepest) {
@@ -308,10 +309,16 @@ class Runner {
     const Level& fine = ws_.levels[lvl];
     const Level& coarse = ws_.levels[lvl + 1];
     const int c1 = u.levels[l + 1].channels;
-    Matrix a = alloc(x.rows, lv.channels);
-    affine(lvl, skip, lv.down_bn.ref(), a);
     Matrix c = alloc(coarse.n, c1);
-    conv(lvl, "down", fine.down, a, lv.down, c, {});
+    {
+      // BN-ReLU(skip) feeds only the strided conv: free it before descending, so that it
+      // does not stay resident through the coarser levels and both decoders.
+      const size_t amark = ws_.arena.mark();
+      Matrix a = alloc(x.rows, lv.channels);
+      affine(lvl, skip, lv.down_bn.ref(), a);
+      conv(lvl, "down", fine.down, a, lv.down, c, {});
+      ws_.arena.release(amark);
+    }
     std::vector<AffineRef> inner_posts;
     std::vector<Matrix> inner;
     for (const Decoder& d : lv.decoders) {

@@ -204,6 +204,24 @@ TEST(NnOps, ArenaReusesOneBlockAfterWarmUp) {
   EXPECT_GE(arena.high_water_bytes(), ((size_t{1} << 21) + (size_t{1} << 22)) * sizeof(float));
 }
 
+// A pass that outgrows the arena must not double what it holds: the daemon's perception job
+// would otherwise peak at several times the activations it needs.
+TEST(NnOps, ArenaGrowthStaysCloseToWhatThePassUses) {
+  Arena arena;
+  auto pass = [&](int megafloats) {
+    arena.reset();
+    for (int i = 0; i < megafloats; ++i) arena.alloc(size_t{1} << 20);
+    EXPECT_LE(arena.capacity_bytes(), arena.high_water_bytes() * 4 / 3 + (size_t{4} << 20))
+        << megafloats << " M floats";
+  };
+  pass(40);
+  const size_t warm = (arena.reset(), arena.capacity_bytes());
+  EXPECT_LE(warm, arena.high_water_bytes() * 5 / 4 + 64);
+  pass(44);  // a scan 10 % bigger than any before fits the headroom: nothing new is allocated
+  EXPECT_EQ(arena.capacity_bytes(), warm);
+  pass(80);  // twice as big: grows, but by what is needed
+}
+
 TEST(NnOps, ThreadPoolRunsEveryTaskOnceAndPropagatesErrors) {
   ThreadPool pool(3);
   for (int round = 0; round < 50; ++round) {

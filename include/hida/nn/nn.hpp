@@ -43,6 +43,12 @@ class Model {
   std::vector<float> score_clusters(const PointOutputs&, const std::vector<Eigen::Vector3f>& xyz,
                                     const std::vector<std::vector<uint32_t>>& clusters) const;
 
+  // Frees the working memory of the last pass (activations, rulebooks: over 100 MB for a room);
+  // the next pass allocates it again. For a caller that runs one pass per scan and idles in
+  // between. score_clusters needs only forward's outputs, so this may come between the two.
+  // Thread-safe.
+  void release_scratch() const;
+
   struct Impl;
   explicit Model(std::shared_ptr<Impl> impl);
   Impl& impl() const { return *impl_; }
