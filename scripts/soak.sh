@@ -23,8 +23,10 @@ rss10=0
 for i in $(seq "$cycles"); do
   ctl say start >/dev/null
   for _ in $(seq 600); do
-    state=$(ctl status | sed -n 's/.*"state":"\([a-z]*\)".*/\1/p')
-    [ "$state" = ready ] && break
+    st=$(ctl status)
+    state=$(echo "$st" | sed -n 's/.*"state":"\([a-z]*\)".*/\1/p')
+    # sample when the cycle is over: answered, and the perception worker done saving
+    [ "$state" = ready ] && echo "$st" | grep -q '"perception_busy":false' && break
     sleep 0.1
   done
   [ "$state" = ready ] || { echo "cycle $i did not finish (state $state)"; tail -20 "$work/log"; exit 1; }

@@ -8,6 +8,7 @@
 // The main thread owns the Dialogue; every other thread talks to it through one bounded inbox
 // and reads shared state only through small mutex-protected snapshots.
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <cstdio>
 #include <filesystem>
@@ -16,6 +17,8 @@
 #include <map>
 #include <mutex>
 #include <optional>
+#include <sys/resource.h>
+#include <unistd.h>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -540,8 +543,10 @@ void Daemon::tracking_loop(std::stop_token stop) {
         const auto t0 = Clock::now();
         tracker->close_loop();
         MapJob job = map_job(*tracker);
-        log::notice("scan: done, %zu frames, %d keyframes, %d loop closures, map %zu points (%.0f ms to close)",
+        log::notice("scan: done, %zu frames, %d keyframes, %d loop closures, map %zu points, tracker %.0f MB "
+                    "(%.0f ms to close)",
                     job.trajectory.size(), tracker->keyframe_count(), tracker->loop_closures(), job.map.size(),
+                    double(tracker->memory_bytes()) / (1 << 20),
                     std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
         scan_origin = job.scan_origin;
         if (!perception_jobs_.push(std::move(job))) log::warn("perception: busy, scan dropped");
@@ -729,6 +734,22 @@ void Daemon::save_unprocessed(const MapJob& job, const char* why) {
 
 // --- control socket ------------------------------------------------------------------------------
 
+namespace {
+
+// Resident memory now and at its peak, in MB, for `hidactl status` (the soak reads it too).
+std::pair<double, double> resident_mb() {
+  long pages_total = 0, pages_resident = 0;
+  if (FILE* f = std::fopen("/proc/self/statm", "r")) {
+    if (std::fscanf(f, "%ld %ld", &pages_total, &pages_resident) != 2) pages_resident = 0;
+    std::fclose(f);
+  }
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return {double(pages_resident) * double(::sysconf(_SC_PAGESIZE)) / (1 << 20), double(ru.ru_maxrss) / 1024};
+}
+
+}  // namespace
+
 std::string Daemon::status_text() {
   TrackingSnapshot s;
   {
@@ -742,6 +763,9 @@ std::string Daemon::status_text() {
   }
   nlohmann::json j;
   j["state"] = voice::state_name(state_.load());
+  j["perception_busy"] = perception_busy_.load();
+  const auto [rss, peak] = resident_mb();
+  j["memory_mb"] = {{"resident", std::lround(rss)}, {"peak", std::lround(peak)}};
   j["frames"] = s.frames;
   j["fps"] = s.fps;
   j["dropped_frames"] = s.dropped;
@@ -800,6 +824,11 @@ int run_daemon(const DaemonOptions& options, DaemonSignals& signals) {
   // glibc gives each thread that allocates its own arena, which keeps its peak; the daemon's
   // big allocations come from two threads (tracking, perception), so two arenas are enough.
   ::mallopt(M_ARENA_MAX, 2);
+  // Blocks of 1 MB and more (clouds, maps, network outputs) get their own pages and go back to
+  // the kernel when freed. By default glibc raises this threshold to the largest block freed so
+  // far (up to 32 MB), after which such blocks come from the heap, and scan after scan their
+  // freed space stacks up there as resident memory.
+  ::mallopt(M_MMAP_THRESHOLD, 1 << 20);
   Daemon d(options, signals);
   return d.run();
 }
