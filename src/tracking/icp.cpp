@@ -10,7 +10,6 @@ namespace hida::tracking {
 namespace {
 
 using Vector6d = Eigen::Matrix<double, 6, 1>;
-using Matrix6d = Eigen::Matrix<double, 6, 6>;
 
 struct NormalEquations {
   Matrix6d H = Matrix6d::Zero();
@@ -62,6 +61,15 @@ NormalEquations linearise(const PyramidLevel& src, const PyramidLevel& tgt, cons
   return ne;
 }
 
+// The rotation (block 0) or translation (block 3) part of H with the other marginalised out,
+// S = H_bb - H_bo H_oo^-1 H_ob: its eigenvalues compare like with like (rad^-2 or m^-2).
+Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> schur_block(const Matrix6d& H, int block) {
+  const int other = 3 - block;
+  const Eigen::Matrix3d Hbo = H.block<3, 3>(block, other);
+  return Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(
+      H.block<3, 3>(block, block) - Hbo * H.block<3, 3>(other, other).ldlt().solve(Hbo.transpose()));
+}
+
 // exp(xi) for xi = (omega, v): rotation by the angle-axis omega, then translation v (the
 // first-order SE(3) exponential; exact enough for ICP's small steps).
 Eigen::Isometry3d increment(const Vector6d& xi) {
@@ -111,14 +119,12 @@ IcpResult align(const Pyramid& source, const Pyramid& target, const Eigen::Isome
       const Eigen::AngleAxisd D_rot(D.linear());
       Vector6d d;
       d << D_rot.angle() * D_rot.axis(), D.translation();
+      int pinned = 0;
       for (int block : {0, 3}) {
-        const int other = 3 - block;
-        const Eigen::Matrix3d Hbo = ne.H.block<3, 3>(block, other);
-        const Eigen::Matrix3d S =
-            ne.H.block<3, 3>(block, block) - Hbo * ne.H.block<3, 3>(other, other).ldlt().solve(Hbo.transpose());
-        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(S);
+        const auto es = schur_block(ne.H, block);
         for (int k = 0; k < 3; ++k) {
-          if (es.eigenvalues()(k) >= o.weak_ratio * es.eigenvalues()(2)) continue;
+          if (es.eigenvalues()(k) >= o.weak_ratio[size_t(block / 3)] * es.eigenvalues()(2)) continue;
+          ++pinned;
           const Eigen::Vector3d v = es.eigenvectors().col(k);
           H.block<3, 3>(block, block) += ev(5) * v * v.transpose();
           g.segment<3>(block) += ev(5) * v * v.dot(d.segment<3>(block));
@@ -133,6 +139,8 @@ IcpResult align(const Pyramid& source, const Pyramid& target, const Eigen::Isome
         res.inlier_share = ne.tested ? float(ne.inliers) / float(ne.tested) : 0.f;
         res.residual_m = float(std::sqrt(ne.sum_wr2 / ne.sum_w));
         res.degeneracy = float(std::max(0.0, ev(0)) / ev(5));
+        res.hessian = ne.H;
+        res.pinned = pinned;
       }
       // Converged: the step moves a point 2 m away by less than 0.05 mm.
       if (xi.head<3>().norm() * 2.0 + xi.tail<3>().norm() < 5e-5) break;
@@ -141,6 +149,38 @@ IcpResult align(const Pyramid& source, const Pyramid& target, const Eigen::Isome
   res.target_from_source = rigid(T);
   res.solved = true;
   return res;
+}
+
+Matrix6d measurement_information(const IcpResult& r, const std::array<double, 2>& blind_ratio) {
+  using Vector3d = Eigen::Vector3d;
+  Matrix6d info = Matrix6d::Zero();
+  if (!r.solved) return measurement_information_blind();
+  // Strongest direction of each block: what a well-textured view pins between keyframes
+  // (measured on the simulated spins: under 0.1 mm and 0.05 degrees, with margin).
+  constexpr double strong_sigma[2] = {0.05 * M_PI / 180, 0.001};
+  const Matrix6d blind = measurement_information_blind();
+  for (int b = 0; b < 2; ++b) {
+    const auto es = schur_block(r.hessian, 3 * b);
+    const Vector3d ev = es.eigenvalues().cwiseMax(0.0);
+    for (int k = 0; k < 3; ++k) {
+      const Vector3d v = es.eigenvectors().col(k);
+      const double w = ev(k) >= blind_ratio[size_t(b)] * ev(2) && ev(2) > 0
+                           ? ev(k) / (ev(2) * strong_sigma[b] * strong_sigma[b])
+                           : blind(3 * b, 3 * b);
+      info.block<3, 3>(3 * b, 3 * b) += w * v * v.transpose();
+    }
+  }
+  return info;
+}
+
+Matrix6d measurement_information_blind() {
+  // What the motion model holds between keyframes where the geometry says nothing: the gyro's
+  // rotation and the standing model's translation, which a wearer's sway and shuffle beat by
+  // centimetres (measured: up to 3 cm per keyframe in the simulated spins).
+  constexpr double sigma_r = 0.5 * M_PI / 180, sigma_t = 0.02;
+  Eigen::Matrix<double, 6, 1> d;
+  d << Eigen::Vector3d::Constant(1 / (sigma_r * sigma_r)), Eigen::Vector3d::Constant(1 / (sigma_t * sigma_t));
+  return d.asDiagonal();
 }
 
 }  // namespace hida::tracking

@@ -1,8 +1,10 @@
 // Point-to-plane ICP between two pyramids with projective data association.
 #pragma once
 
+#include <array>
 #include <Eigen/Geometry>
 
+#include "pose_graph.hpp"
 #include "pyramid.hpp"
 
 namespace hida::tracking {
@@ -25,7 +27,9 @@ struct IcpOptions {
   float gate_m = 0.04f;        // correspondence distance at level 0, doubled per level
   float huber_m = 0.01f;       // Huber kernel width at level 0, doubled per level
   float min_normal_cos = 0.8f; // source and target normals must agree this well
-  double weak_ratio = 0.03;    // weaker rotation / translation directions stay at the anchor
+  // Rotation / translation directions weaker than this share of their block's strongest stay
+  // at the anchor.
+  std::array<double, 2> weak_ratio = {0.03, 0.03};
 };
 
 struct IcpResult {
@@ -36,6 +40,8 @@ struct IcpResult {
   float inlier_share = 0;
   float residual_m = 0;   // sqrt(sum w r^2 / sum w) over the inliers
   float degeneracy = 0;   // lambda_min / lambda_max of the 6x6 Hessian
+  Matrix6d hessian = Matrix6d::Zero();  // of the last iteration, xi = (omega, v), target frame
+  int pinned = 0;         // directions held at the anchor there
 };
 
 // `guess`: where the iterations start; `anchor`: where directions the geometry leaves free
@@ -46,5 +52,14 @@ inline IcpResult align(const Pyramid& source, const Pyramid& target, const Eigen
                        const IcpOptions& options) {
   return align(source, target, guess, guess, options);
 }
+
+// The pose graph's information of the relative pose `r` measured (PoseGraphEdge coordinates,
+// which are ICP's own): per rotation / translation block (the other marginalised out), each
+// eigen-direction weighs by its share of the block's strongest; a direction under `blind_ratio`
+// of it was held by the motion model and carries the model's uncertainty instead. ICP barely
+// moves along a translation under 10 % (measured on a wall-and-floor view at 3.5 %: started 1 cm
+// off, it stays 1 cm off), so the translation's threshold is above the pinning one.
+Matrix6d measurement_information(const IcpResult& r, const std::array<double, 2>& blind_ratio = {0.03, 0.1});
+Matrix6d measurement_information_blind();  // nothing measured: the motion model alone
 
 }  // namespace hida::tracking

@@ -1,6 +1,7 @@
 #include "pose_graph.hpp"
 
 #include <cmath>
+#include <Eigen/Cholesky>
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 
@@ -9,17 +10,18 @@ namespace hida::tracking {
 namespace {
 
 using Vector6d = Eigen::Matrix<double, 6, 1>;
-using Matrix6d = Eigen::Matrix<double, 6, 6>;
 
-constexpr double kSigmaT = 0.005;           // metres
+constexpr double kSigmaT = 0.005;              // metres
 constexpr double kSigmaR = 0.25 * M_PI / 180;  // radians
 
-Vector6d residual(const Eigen::Isometry3d& Ti, const Eigen::Isometry3d& Tj, const Eigen::Isometry3d& Z) {
-  const Eigen::Isometry3d E = Z.inverse() * Ti.inverse() * Tj;
+// Whitened residual: `sqrt_info` (upper triangular, U^T U = information) times xi(E).
+Vector6d residual(const Eigen::Isometry3d& Ti, const Eigen::Isometry3d& Tj, const Eigen::Isometry3d& Z,
+                  const Matrix6d& sqrt_info) {
+  const Eigen::Isometry3d E = Ti.inverse() * Tj * Z.inverse();
   const Eigen::AngleAxisd aa(E.linear());
-  Vector6d r;
-  r << E.translation() / kSigmaT, aa.angle() * aa.axis() / kSigmaR;
-  return r;
+  Vector6d xi;
+  xi << aa.angle() * aa.axis(), E.translation();
+  return sqrt_info * xi;
 }
 
 // Right perturbation T exp(delta), delta = (v, omega).
@@ -33,16 +35,30 @@ Eigen::Isometry3d perturb(const Eigen::Isometry3d& T, const Vector6d& d) {
 
 }  // namespace
 
+Matrix6d default_edge_information() {
+  Vector6d d;
+  d << Eigen::Vector3d::Constant(1 / (kSigmaR * kSigmaR)), Eigen::Vector3d::Constant(1 / (kSigmaT * kSigmaT));
+  return d.asDiagonal();
+}
+
 double optimise_pose_graph(std::vector<Eigen::Isometry3d>& nodes, const std::vector<PoseGraphEdge>& edges,
                            int iterations) {
   const int n = int(nodes.size());
   if (n < 2 || edges.empty()) return 0;
   const int dim = 6 * (n - 1);  // node 0 is the gauge
+  std::vector<Matrix6d> sqrt_info;
+  for (const PoseGraphEdge& e : edges) {
+    const Eigen::LLT<Matrix6d> llt(e.information);
+    sqrt_info.push_back(llt.info() == Eigen::Success ? Matrix6d(llt.matrixU())
+                                                     : Matrix6d(default_edge_information().cwiseSqrt()));
+  }
   for (int it = 0; it < iterations; ++it) {
     std::vector<Eigen::Triplet<double>> triplets;
     Eigen::VectorXd b = Eigen::VectorXd::Zero(dim);
-    for (const PoseGraphEdge& e : edges) {
-      const Vector6d r = residual(nodes[size_t(e.from)], nodes[size_t(e.to)], e.from_T_to);
+    for (size_t ei = 0; ei < edges.size(); ++ei) {
+      const PoseGraphEdge& e = edges[ei];
+      const Matrix6d& W = sqrt_info[ei];
+      const Vector6d r = residual(nodes[size_t(e.from)], nodes[size_t(e.to)], e.from_T_to, W);
       // Jacobians by central differences: 12 residual evaluations per edge, negligible for
       // a graph of tens of keyframes, and no adjoint algebra to get wrong.
       Eigen::Matrix<double, 6, 6> Ji, Jj;
@@ -50,10 +66,10 @@ double optimise_pose_graph(std::vector<Eigen::Isometry3d>& nodes, const std::vec
       for (int k = 0; k < 6; ++k) {
         Vector6d d = Vector6d::Zero();
         d(k) = h;
-        Ji.col(k) = (residual(perturb(nodes[size_t(e.from)], d), nodes[size_t(e.to)], e.from_T_to) -
-                     residual(perturb(nodes[size_t(e.from)], -d), nodes[size_t(e.to)], e.from_T_to)) / (2 * h);
-        Jj.col(k) = (residual(nodes[size_t(e.from)], perturb(nodes[size_t(e.to)], d), e.from_T_to) -
-                     residual(nodes[size_t(e.from)], perturb(nodes[size_t(e.to)], -d), e.from_T_to)) / (2 * h);
+        Ji.col(k) = (residual(perturb(nodes[size_t(e.from)], d), nodes[size_t(e.to)], e.from_T_to, W) -
+                     residual(perturb(nodes[size_t(e.from)], -d), nodes[size_t(e.to)], e.from_T_to, W)) / (2 * h);
+        Jj.col(k) = (residual(nodes[size_t(e.from)], perturb(nodes[size_t(e.to)], d), e.from_T_to, W) -
+                     residual(nodes[size_t(e.from)], perturb(nodes[size_t(e.to)], -d), e.from_T_to, W)) / (2 * h);
       }
       const int blocks[2] = {e.from, e.to};
       const Matrix6d* J[2] = {&Ji, &Jj};
@@ -82,8 +98,9 @@ double optimise_pose_graph(std::vector<Eigen::Isometry3d>& nodes, const std::vec
     if (dx.lpNorm<Eigen::Infinity>() < 1e-9) break;
   }
   double cost = 0;
-  for (const PoseGraphEdge& e : edges)
-    cost += residual(nodes[size_t(e.from)], nodes[size_t(e.to)], e.from_T_to).squaredNorm();
+  for (size_t ei = 0; ei < edges.size(); ++ei)
+    cost += residual(nodes[size_t(edges[ei].from)], nodes[size_t(edges[ei].to)], edges[ei].from_T_to, sqrt_info[ei])
+                .squaredNorm();
   return std::sqrt(cost / double(edges.size()));
 }
 

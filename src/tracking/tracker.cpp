@@ -37,6 +37,11 @@ std::vector<int> Coverage::missing() const {
 namespace {
 
 constexpr double kDeg = M_PI / 180;
+// Forgetting of the pivot fit per turning frame (~20 frames). The pivot is fixed in the camera
+// frame, but a longer memory (0.99) measured worse on the simulated spins.
+constexpr double kPivotMemory = 0.95;
+constexpr double kBeltLever = 0.15;  // metres from the camera back to the body's turning axis
+constexpr double kBeltPrior = 0.02;  // its weight: about ten frames of a brisk turn's (I - R)^2
 
 double angle_of(const Eigen::Matrix3d& R) { return Eigen::AngleAxisd(R).angle(); }
 
@@ -88,7 +93,7 @@ struct Tracker::Impl {
   // a smoothed velocity. Depth-only ICP cannot see a slide along a bare wall and floor, and
   // there the model, not a noisy velocity, is what the prediction keeps.
   Eigen::Matrix3d pivot_A = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d pivot_b = Eigen::Vector3d::Zero(), pivot = Eigen::Vector3d::Zero();
+  Eigen::Vector3d pivot_b = Eigen::Vector3d::Zero(), pivot{0, 0, -kBeltLever};
   Eigen::Vector3d velocity_t = Eigen::Vector3d::Zero();  // m/s beyond the turn, camera frame
   Eigen::Vector3d velocity_r = Eigen::Vector3d::Zero();  // rad/s, camera frame
   bool gyro_seen = false, have_gyro_now = false;
@@ -207,7 +212,9 @@ struct Tracker::Impl {
     if (tracked) coverage.seen[size_t(sector)] = true;
   }
 
-  void add_keyframe(const DepthFrame& frame, Pyramid&& pyr, const Eigen::Isometry3d& world_from_camera) {
+  // `information`: of the pose relative to the reference keyframe (see PoseGraphEdge).
+  void add_keyframe(const DepthFrame& frame, Pyramid&& pyr, const Eigen::Isometry3d& world_from_camera,
+                    const Matrix6d& information = measurement_information_blind()) {
     Keyframe kf;
     kf.frame = frame;
     kf.world_from_camera = rigid(world_from_camera);
@@ -218,6 +225,7 @@ struct Tracker::Impl {
       e.from = reference;
       e.to = int(keyframes.size());
       e.from_T_to = keyframes[size_t(reference)].world_from_camera.inverse() * world_from_camera;
+      e.information = information;
       edges.push_back(e);
     }
     keyframes.push_back(std::move(kf));
@@ -276,7 +284,8 @@ struct Tracker::Impl {
       const IcpResult r2 = align(src, *pyramid_of(other), kf.world_from_camera.inverse() * pose, icp_options(src));
       if (good(r2) && r2.inlier_share >= std::max(r.inlier_share, float(cfg.keyframe_min_inlier_share))) {
         if (!connected(reference, other)) {
-          edges.push_back({reference, other, rel * r2.target_from_source.inverse()});
+          // Two measurements chained: roughly twice the uncertainty of the first.
+          edges.push_back({reference, other, rel * r2.target_from_source.inverse(), 0.5 * measurement_information(r)});
           if (std::abs(other - reference) > 1) {
             ++loop_edges;
             log::info("tracking: loop closed between keyframes %d and %d", reference, other);
@@ -288,7 +297,7 @@ struct Tracker::Impl {
         return;
       }
     }
-    add_keyframe(frame, std::move(src), pose);
+    add_keyframe(frame, std::move(src), pose, measurement_information(r));
   }
 
   // A jump beyond walking speed, or a turn the gyro did not feel, is a wrong minimum (a slide
@@ -340,6 +349,21 @@ struct Tracker::Impl {
     return found;
   }
 
+  // Least squares over the recent turns (I - R_k) pivot = t_k, plus a prior that holds while
+  // few turns have been seen and where sway beats them: a belt sits in front of the body, its
+  // vertical turning axis kBeltLever behind the camera (anthropometry: half a waist's depth).
+  // Only the horizontal part is held; the fit alone places the pivot along the vertical, which
+  // a pure turn cannot see (regularised towards the camera centre there).
+  void fit_pivot(const Eigen::Isometry3d& world_from_camera) {
+    const Eigen::Vector3d a = world_from_camera.linear().transpose() * up;  // camera frame
+    Eigen::Vector3d forward = Eigen::Vector3d::UnitZ() - a.z() * a;
+    if (forward.norm() < 0.1) forward = Eigen::Vector3d::UnitZ();  // looking straight down
+    const Eigen::Matrix3d W = kBeltPrior * (Eigen::Matrix3d::Identity() - a * a.transpose());
+    const Eigen::Vector3d prior = -kBeltLever * forward.normalized();
+    pivot = (pivot_A + W + 1e-5 * Eigen::Matrix3d::Identity()).ldlt().solve(pivot_b + W * prior);
+    if (!pivot.allFinite() || pivot.norm() > 2.0) pivot = prior;
+  }
+
   // The gyro's rotation when it has one, else constant angular velocity; the turn's
   // translation (I - R) pivot, plus the smoothed walking velocity when `walking`. ICP starts
   // from the walking prediction but holds directions the geometry leaves free at the standing
@@ -386,11 +410,9 @@ struct Tracker::Impl {
           const Eigen::AngleAxisd aa(delta.linear());
           const Eigen::Matrix3d M = Eigen::Matrix3d::Identity() - delta.linear();
           if (aa.angle() > 0.2 * kDeg) {
-            pivot_A = 0.95 * pivot_A + M.transpose() * M;
-            pivot_b = 0.95 * pivot_b + M.transpose() * delta.translation();
-            // Regularised towards the camera centre along the turn axis, which (I - R) cannot see.
-            pivot = (pivot_A + 1e-5 * Eigen::Matrix3d::Identity()).ldlt().solve(pivot_b);
-            if (!pivot.allFinite() || pivot.norm() > 1.0) pivot.setZero();
+            pivot_A = kPivotMemory * pivot_A + M.transpose() * M;
+            pivot_b = kPivotMemory * pivot_b + M.transpose() * delta.translation();
+            fit_pivot(measured);
           }
           velocity_t = 0.5 * velocity_t + 0.5 * (delta.translation() - M * pivot) / dt;
           velocity_r = aa.angle() * aa.axis() / dt;
@@ -456,7 +478,7 @@ struct Tracker::Impl {
         const auto first = pyramid_of(j), latest = pyramid_of(last);
         const IcpResult r = align(*latest, *first, guess, icp_options(*latest));
         if (!good(r) || r.inlier_share < cfg.relocalise_inlier_share) continue;
-        edges.push_back({j, last, r.target_from_source});
+        edges.push_back({j, last, r.target_from_source, measurement_information(r)});
         ++loop_edges;
         break;
       }
