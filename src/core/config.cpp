@@ -56,6 +56,7 @@ void visit_fields(Config& c, F&& f) {
   auto& v = c.voice;
   f("voice.wake_phrase", v.wake_phrase, Choices{});
   f("voice.wake_threshold", v.wake_threshold, RealRange{1e-60, 1});
+  f("voice.wake_check", v.wake_check, RealRange{-100, 0});
   f("voice.capture_device", v.capture_device, Choices{});
   f("voice.playback_device", v.playback_device, Choices{});
   f("voice.button_device", v.button_device, Choices{});

@@ -3,7 +3,9 @@
 #include <pocketsphinx.h>
 #include <sphinxbase/err.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <optional>
 #include <sstream>
@@ -16,6 +18,9 @@ namespace hida::voice {
 namespace {
 
 constexpr int kFramesPerSecond = 100;  // pocketsphinx's default -frate
+constexpr int kSamplesPerFrame = kCaptureRate / kFramesPerSecond;
+constexpr int kCheckMarginFrames = 20;
+constexpr int kSenoneScoreShift = 10;  // pocketsphinx's SENSCR_SHIFT: acoustic scores are stored >> 10
 // A command is short: force a decision when someone keeps talking.
 constexpr double kMaxCommandSeconds = 6.0;
 
@@ -39,11 +44,14 @@ struct Decoder {
   cmd_ln_t* cfg = nullptr;
   ps_decoder_t* ps = nullptr;
 
-  explicit Decoder(const std::string& model_dir) {
+  // checker: the voice-activity detector is off (every frame is decoded) and the phone loop
+  // uses context-independent phones (a tenth of the cost of triphones).
+  explicit Decoder(const std::string& model_dir, bool checker = false) {
     const std::string hmm = model_dir + "/en-us";
     const std::string dict = model_dir + "/cmudict-en-us.dict";
     cfg = cmd_ln_init(nullptr, ps_args(), TRUE, "-hmm", hmm.c_str(), "-dict", dict.c_str(), "-logfn",
-                      "/dev/null", nullptr);
+                      "/dev/null", "-remove_silence", checker ? "no" : "yes", "-allphone_ci",
+                      checker ? "yes" : "no", nullptr);
     if (!cfg) fail("pocketsphinx: bad configuration (model %s)", model_dir.c_str());
     ps = ps_init(cfg);
     if (!ps) {
@@ -63,15 +71,81 @@ struct Decoder {
       fail("voice: the command grammar does not compile (a word outside the dictionary?)");
     if (ps_set_search(ps, "command") < 0) fail("pocketsphinx: cannot switch search");
   }
+
+  // Adds the words of `phrase` that the CMU dictionary lacks from extra_words().
+  void add_words(const std::string& phrase) {
+    for (const std::string& w : split_words(phrase)) {
+      if (char* p = ps_lookup_word(ps, w.c_str())) {
+        ckd_free(p);
+        continue;
+      }
+      auto it = extra_words().find(w);
+      if (it == extra_words().end())
+        fail("voice.wake_phrase: '%s' is not in the pronunciation dictionary", w.c_str());
+      ps_add_word(ps, w.c_str(), it->second.c_str(), TRUE);
+    }
+  }
+
+  // Decodes `audio` as one utterance with `search`; the acoustic score of the best path (natural
+  // log, relative to the best senone of each frame: pocketsphinx normalises them so) and its
+  // frame count, or nothing when the search found no path.
+  std::optional<std::pair<double, int>> acoustic_score(const char* search, std::span<const int16_t> audio) {
+    if (ps_set_search(ps, search) < 0) fail("pocketsphinx: cannot switch search");
+    ps_start_utt(ps);
+    ps_process_raw(ps, audio.data(), audio.size(), FALSE, TRUE);
+    ps_end_utt(ps);
+    int32 path = 0;
+    const char* hyp = ps_get_hyp(ps, &path);
+    if (!hyp || !*hyp) return std::nullopt;
+    double ascr = 0;
+    for (ps_seg_t* seg = ps_seg_iter(ps); seg; seg = ps_seg_next(seg)) {
+      int32 a = 0, l = 0, b = 0;
+      ps_seg_prob(seg, &a, &l, &b);
+      ascr += logmath_log_to_ln(ps_get_logmath(ps), a);
+    }
+    ascr *= double(1 << kSenoneScoreShift);
+    return std::pair{ascr, ps_get_n_frames(ps)};
+  }
+};
+
+// The last samples of a stream, addressed by stream position.
+struct History {
+  explicit History(double seconds) : keep(size_t(seconds * kCaptureRate)) {}
+  size_t keep;
+  std::vector<int16_t> samples;
+  int64_t start = 0;  // stream position of samples[0]
+  void append(std::span<const int16_t> in) {
+    samples.insert(samples.end(), in.begin(), in.end());
+    if (samples.size() > 2 * keep) {  // amortised: erase in big steps
+      const size_t drop = samples.size() - keep;
+      samples.erase(samples.begin(), samples.begin() + long(drop));
+      start += int64_t(drop);
+    }
+  }
+  // Samples from stream position `from` (clamped to what is kept) to the end.
+  std::span<const int16_t> since(int64_t from) const {
+    const size_t b = size_t(std::clamp<int64_t>(from - start, 0, int64_t(samples.size())));
+    return {samples.data() + b, samples.size() - b};
+  }
 };
 
 }  // namespace
 
 struct Recognizer::Impl {
-  explicit Impl(const std::string& model_dir) : decoder(model_dir), ps(decoder.ps), cfg(decoder.cfg) {}
+  explicit Impl(const std::string& model_dir) : decoder(model_dir), ps(decoder.ps), cfg(decoder.cfg),
+                                                checker(model_dir, true) {}
   Decoder decoder;
   ps_decoder_t* ps;
   cmd_ln_t* cfg;
+  // Wake check: keyword spotting alone, sensitive enough to hear the phrase in noise, also fires
+  // on look-alike speech. Each hit is decoded again, from the raw audio of the hit, two ways: as
+  // the wake phrase (a one-path grammar) and as any phones at all (a phone loop). Their acoustic
+  // log-likelihood ratio per frame is near 0 when the audio is the phrase and well below when it
+  // merely resembles it; hits under wake_check are dropped. The checker's voice-activity detector
+  // is off so that both decodes score the same frames.
+  Decoder checker;
+  double wake_check = -std::numeric_limits<double>::infinity();
+  History raw{4.0};
   // Second pass: the suppressor runs over the whole stream (its noise estimate needs the pauses),
   // and a command, once the first pass has found and endpointed it, is decoded again from the
   // suppressed audio as one utterance, by a decoder of its own (pocketsphinx's -remove_noise
@@ -80,8 +154,7 @@ struct Recognizer::Impl {
   // misreads the suppressor's residual noise as speech.
   std::optional<NoiseSuppressor> suppressor;
   std::optional<Decoder> clean;
-  std::vector<int16_t> cleaned;           // suppressed stream, from stream sample cleaned_start
-  int64_t cleaned_start = 0;
+  History cleaned{kMaxCommandSeconds + 1};  // the suppressed stream
   std::vector<int16_t> cleaned_chunk;
   double command_timeout_s = 5;
   Mode mode = Mode::wake;
@@ -127,30 +200,30 @@ struct Recognizer::Impl {
     start(Mode::wake);
   }
 
-  // Keeps the suppressed audio of the last kMaxCommandSeconds and a little more.
-  void suppress(std::span<const int16_t> samples) {
-    suppressor->process(samples, cleaned_chunk);
-    cleaned.insert(cleaned.end(), cleaned_chunk.begin(), cleaned_chunk.end());
-    const size_t keep = size_t((kMaxCommandSeconds + 1) * kCaptureRate);
-    if (cleaned.size() > 2 * keep) {
-      const size_t drop = cleaned.size() - keep;
-      cleaned.erase(cleaned.begin(), cleaned.begin() + long(drop));
-      cleaned_start += int64_t(drop);
-    }
-  }
-
   // Decodes the just-ended command utterance again from the suppressed audio; keeps the first
   // pass's words when the second pass finds nothing.
   void second_pass(std::string& words, int32& score) {
-    const int64_t from = std::max(utt_start_sample, cleaned_start) - cleaned_start;
-    if (from >= int64_t(cleaned.size())) return;
+    const std::span<const int16_t> audio = cleaned.since(utt_start_sample);
+    if (audio.empty()) return;
     ps_decoder_t* d = clean->ps;
     ps_start_utt(d);
-    ps_process_raw(d, cleaned.data() + from, size_t(int64_t(cleaned.size()) - from), FALSE, TRUE);
+    ps_process_raw(d, audio.data(), audio.size(), FALSE, TRUE);
     ps_end_utt(d);
     int32 s = 0;
     const char* hyp = ps_get_hyp(d, &s);
     if (hyp && *hyp) words = hyp, score = s;
+  }
+
+  // The wake check's score for a hit that began at stream position `from` (see wake_check).
+  double check_wake(int64_t from) {
+    // From a little before the spotted start: the phrase grammar and the phone loop both allow
+    // silence, the spotter's start can be a few frames late, and the hit is reported a few
+    // frames after the phrase's end (the features' look-ahead).
+    const std::span<const int16_t> audio = raw.since(from - kCheckMarginFrames * kSamplesPerFrame);
+    const auto phrase = checker.acoustic_score("phrase", audio);
+    const auto phones = checker.acoustic_score("phones", audio);
+    if (!phrase || !phones || phones->second <= 0) return -std::numeric_limits<double>::infinity();
+    return (phrase->first - phones->first) / phones->second;
   }
 
   void after_chunk(std::vector<Recognition>& out) {
@@ -163,9 +236,18 @@ struct Recognizer::Impl {
       if (hyp && *hyp) {
         const double t = now();
         const double s = to_ln(score);
+        // The spotter counts only the frames its voice-activity detector kept, so its frame
+        // numbers are no stream positions; the phrase's length in frames is what they give.
+        int first_frame = 0, last_frame = 0;  // of the latest detection
+        for (ps_seg_t* seg = ps_seg_iter(ps); seg; seg = ps_seg_next(seg)) ps_seg_frames(seg, &first_frame, &last_frame);
         ps_end_utt(ps);
-        out.push_back({Recognition::Kind::wake, t, "", s});
-        start(Mode::command);
+        const double check = check_wake(samples_fed - int64_t(last_frame - first_frame + 1) * kSamplesPerFrame);
+        if (check >= wake_check) {
+          out.push_back({Recognition::Kind::wake, t, "", s, check});
+          start(Mode::command);
+        } else {
+          start(Mode::wake);
+        }
       } else if (speech_ended) {
         // Restart at each pause so state (and memory) stays bounded over hours of listening.
         ps_end_utt(ps);
@@ -187,21 +269,19 @@ struct Recognizer::Impl {
 Recognizer::Recognizer(const RecognizerConfig& config) : impl_(std::make_unique<Impl>(config.model_dir)) {
   Impl& m = *impl_;
   m.command_timeout_s = config.command_timeout_s;
-  const std::vector<std::string> wake_words = split_words(config.wake_phrase);
-  if (wake_words.empty()) fail("voice.wake_phrase: empty");
-  for (const std::string& w : wake_words) {
-    if (char* p = ps_lookup_word(m.ps, w.c_str())) {
-      ckd_free(p);
-      continue;
-    }
-    auto it = extra_words().find(w);
-    if (it == extra_words().end())
-      fail("voice.wake_phrase: '%s' is not in the pronunciation dictionary", w.c_str());
-    ps_add_word(m.ps, w.c_str(), it->second.c_str(), TRUE);
-  }
+  m.wake_check = config.wake_check;
+  if (split_words(config.wake_phrase).empty()) fail("voice.wake_phrase: empty");
+  m.decoder.add_words(config.wake_phrase);
+  m.checker.add_words(config.wake_phrase);
   cmd_ln_set_float_r(m.cfg, "-kws_threshold", config.wake_threshold);
   if (ps_set_keyphrase(m.ps, "wake", config.wake_phrase.c_str()) < 0)
     fail("voice.wake_phrase: pocketsphinx rejected '%s'", config.wake_phrase.c_str());
+  const std::string phrase_grammar = "#JSGF V1.0;\ngrammar wake;\npublic <wake> = " + config.wake_phrase + ";\n";
+  if (ps_set_jsgf_string(m.checker.ps, "phrase", phrase_grammar.c_str()) < 0)
+    fail("voice.wake_phrase: pocketsphinx rejected '%s'", config.wake_phrase.c_str());
+  const std::string phone_lm = config.model_dir + "/en-us-phone.lm.bin";
+  if (ps_set_allphone_file(m.checker.ps, "phones", phone_lm.c_str()) < 0)
+    fail("pocketsphinx: cannot load the phone language model %s", phone_lm.c_str());
   const std::string grammar = config.grammar.empty() ? command_grammar() : config.grammar;
   m.decoder.set_grammar(grammar);
   if (config.suppress_noise) {
@@ -217,7 +297,11 @@ Recognizer::~Recognizer() { ps_end_utt(impl_->ps); }
 std::vector<Recognition> Recognizer::feed(std::span<const int16_t> samples) {
   std::vector<Recognition> out;
   Impl& m = *impl_;
-  if (m.suppressor) m.suppress(samples);
+  m.raw.append(samples);
+  if (m.suppressor) {
+    m.suppressor->process(samples, m.cleaned_chunk);
+    m.cleaned.append(m.cleaned_chunk);
+  }
   // 10 ms steps: a wake is acted on within one frame of being detected, and the VAD state is
   // seen at frame resolution.
   constexpr size_t kStep = kCaptureRate / kFramesPerSecond;

@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <fstream>
 #include <mutex>
 #include <numeric>
@@ -196,19 +197,20 @@ Audio real_speech(const Noise& noise) {
   return all;
 }
 
-int count_wakes(const Audio& a, RecognizerConfig rc, double* cpu_s = nullptr) {
+// The wake check score of every wake in `a` (one stream).
+std::vector<double> wake_checks(const Audio& a, RecognizerConfig rc, double* cpu_s = nullptr) {
   Recognizer rec(rc);
   const double c0 = thread_cpu_s();
-  int wakes = 0;
+  std::vector<double> checks;
   const size_t chunk = kCaptureRate / 50;
   for (size_t i = 0; i < a.samples.size(); i += chunk)
     for (const auto& r : rec.feed({a.samples.data() + i, std::min(chunk, a.samples.size() - i)}))
       if (r.kind == Recognition::Kind::wake) {
-        ++wakes;
+        checks.push_back(r.check);
         rec.set_mode(Recognizer::Mode::wake);  // count every false accept, none hidden by a command wait
       }
   if (cpu_s) *cpu_s = thread_cpu_s() - c0;
-  return wakes;
+  return checks;
 }
 
 struct WakeClip {
@@ -228,17 +230,29 @@ std::vector<WakeClip> wake_clips(const std::string& phrase, int n, const Noise& 
   return clips;
 }
 
-// Clips detected (a wake inside the clip), on one recogniser in stream order.
-int detect_wakes(const std::vector<WakeClip>& clips, const RecognizerConfig& rc) {
+// Per clip, the best wake check score of the wakes inside it (none: not detected), on one
+// recogniser in stream order.
+std::vector<std::optional<double>> detect_wakes(const std::vector<WakeClip>& clips, const RecognizerConfig& rc) {
   Recognizer rec(rc);
-  int hits = 0;
+  std::vector<std::optional<double>> best;
   for (const WakeClip& c : clips) {
     rec.set_mode(Recognizer::Mode::wake);
     std::vector<Recognition> ev;
     feed_all(rec, c.audio, ev);
-    hits += std::any_of(ev.begin(), ev.end(), [](auto& r) { return r.kind == Recognition::Kind::wake; });
+    std::optional<double> b;
+    for (const auto& r : ev)
+      if (r.kind == Recognition::Kind::wake) b = std::max(b.value_or(r.check), r.check);
+    best.push_back(b);
   }
-  return hits;
+  return best;
+}
+
+// How many wakes (or clips' best wakes) pass a wake check at `threshold`.
+int passing(const std::vector<double>& checks, double threshold) {
+  return int(std::count_if(checks.begin(), checks.end(), [&](double c) { return c >= threshold; }));
+}
+int passing(const std::vector<std::optional<double>>& checks, double threshold) {
+  return int(std::count_if(checks.begin(), checks.end(), [&](auto c) { return c && *c >= threshold; }));
 }
 
 // A sink that notes when its first samples arrive (the earcon reaching the device).
@@ -307,13 +321,20 @@ void goal(const char* name, double value, const char* unit, const char* op, doub
   std::printf("goal %s: %.3g %s (target %s %g) %s\n", name, value, unit, op, target, ok ? "ok" : "short");
 }
 
+// Every hit is kept (no wake check) and its check score recorded, so each check threshold's
+// rates come from the same runs: a dropped hit restarts the spotter exactly as a wake does here.
 void sweep(const std::vector<std::string>& phrases, const std::vector<double>& thresholds,
-           double minutes, const Noise& snr, int n_variants, int threads) {
-  std::printf("sweep: %zu phrases x %zu thresholds, %d wake variants, %.0f min conversation, real speech\n",
-              phrases.size(), thresholds.size(), n_variants, minutes);
+           const std::vector<double>& checks, double minutes, const Noise& snr, int n_variants, int threads) {
+  std::printf("sweep: %zu phrases x %zu thresholds x %zu checks, %d wake variants, %.0f min conversation, real speech\n",
+              phrases.size(), thresholds.size(), checks.size(), n_variants, minutes);
   const Audio conv = synthetic_conversation(minutes * 60, snr, 99);
   const Audio real = real_speech(snr);
-  struct Job { std::string phrase; double threshold; int hits = 0, fa_conv = 0, fa_real = 0; };
+  struct Job {
+    std::string phrase;
+    double threshold;
+    std::vector<std::optional<double>> hits = {};
+    std::vector<double> fa_conv = {}, fa_real = {};
+  };
   std::vector<Job> jobs;
   for (const auto& p : phrases)
     for (double t : thresholds) jobs.push_back({p, t});
@@ -324,16 +345,18 @@ void sweep(const std::vector<std::string>& phrases, const std::vector<double>& t
     RecognizerConfig rc;
     rc.wake_phrase = j.phrase;
     rc.wake_threshold = j.threshold;
+    rc.wake_check = -std::numeric_limits<double>::infinity();
     const size_t pi = size_t(std::find(phrases.begin(), phrases.end(), j.phrase) - phrases.begin());
     j.hits = detect_wakes(clips[pi], rc);
-    j.fa_conv = count_wakes(conv, rc);
-    j.fa_real = count_wakes(real, rc);
+    j.fa_conv = wake_checks(conv, rc);
+    j.fa_real = wake_checks(real, rc);
   });
-  std::printf("%-14s %9s %8s %12s %12s\n", "phrase", "threshold", "detect%", "fa/h synth", "fa/h real");
+  std::printf("%-14s %9s %7s %8s %12s %12s\n", "phrase", "threshold", "check", "detect%", "fa/h synth", "fa/h real");
   for (const Job& j : jobs)
-    std::printf("%-14s %9.0e %8.1f %12.2f %12.2f\n", j.phrase.c_str(), j.threshold,
-                100.0 * j.hits / n_variants, j.fa_conv * 3600 / conv.duration_s(),
-                j.fa_real * 3600 / real.duration_s());
+    for (double c : checks)
+      std::printf("%-14s %9.0e %7.2f %8.1f %12.2f %12.2f\n", j.phrase.c_str(), j.threshold, c,
+                  100.0 * passing(j.hits, c) / n_variants, passing(j.fa_conv, c) * 3600 / conv.duration_s(),
+                  passing(j.fa_real, c) * 3600 / real.duration_s());
 }
 
 int run(int argc, char** argv) {
@@ -346,6 +369,7 @@ int run(int argc, char** argv) {
   bool do_sweep = false;
   std::vector<std::string> sweep_phrases{"hida", "okay hida", "hello hida", "hey hida"};
   std::vector<double> sweep_thresholds{1e-10, 1e-15, 1e-20, 1e-25, 1e-30};
+  std::vector<double> sweep_checks{-std::numeric_limits<double>::infinity()};
   app.add_option("--config", config_path, "hida.yaml to take voice.* from");
   app.add_option("--snr", snr_db, "noise level, dB below speech")->capture_default_str();
   app.add_option("--noise", color, "white | pink")->check(CLI::IsMember({"white", "pink"}))->capture_default_str();
@@ -358,11 +382,12 @@ int run(int argc, char** argv) {
   app.add_flag("--sweep", do_sweep, "measure wake phrase x threshold candidates instead");
   app.add_option("--phrases", sweep_phrases, "sweep: wake phrases");
   app.add_option("--thresholds", sweep_thresholds, "sweep: thresholds");
+  app.add_option("--checks", sweep_checks, "sweep: wake check thresholds (log-likelihood ratio per frame)");
   CLI11_PARSE(app, argc, argv);
   const Noise snr{snr_db, color == "pink" ? NoiseColor::pink : NoiseColor::white};
   g_split = split == "tune" ? Split::tune : Split::test;
   if (do_sweep) {
-    sweep(sweep_phrases, sweep_thresholds, minutes, snr, n_variants, threads);
+    sweep(sweep_phrases, sweep_thresholds, sweep_checks, minutes, snr, n_variants, threads);
     return 0;
   }
 
@@ -370,9 +395,10 @@ int run(int argc, char** argv) {
   RecognizerConfig rc;
   rc.wake_phrase = cfg.voice.wake_phrase;
   rc.wake_threshold = cfg.voice.wake_threshold;
+  rc.wake_check = cfg.voice.wake_check;
   rc.command_timeout_s = cfg.voice.listen_timeout_s;
-  std::printf("voice bench: wake '%s' at %g, %d %s variants (voices x speeds), %s noise at %.0f dB SNR\n",
-              rc.wake_phrase.c_str(), rc.wake_threshold, n_variants, split.c_str(), color.c_str(), snr_db);
+  std::printf("voice bench: wake '%s' at %g, check %g, %d %s variants (voices x speeds), %s noise at %.0f dB SNR\n",
+              rc.wake_phrase.c_str(), rc.wake_threshold, rc.wake_check, n_variants, split.c_str(), color.c_str(), snr_db);
   const auto variants = make_variants(n_variants);
 
   // 1. Every grammar command, every variant, through the command search; the same without the
@@ -410,12 +436,13 @@ int run(int argc, char** argv) {
 
   // 3. Wake detection on synthetic variants.
   const auto clips = wake_clips(rc.wake_phrase, n_variants, snr);
-  const int hits = detect_wakes(clips, rc);
+  const auto detected = detect_wakes(clips, rc);
+  const int hits = int(std::count_if(detected.begin(), detected.end(), [](auto c) { return c.has_value(); }));
   std::printf("wake: %d/%d synthetic variants detected\n", hits, n_variants);
 
   // 4. False accepts: real speech, and synthetic conversation with noise.
   const Audio real = real_speech(snr);
-  const int fa_real = count_wakes(real, rc);
+  const int fa_real = int(wake_checks(real, rc).size());
   const Audio conv = synthetic_conversation(minutes * 60, snr, 42);
   std::vector<int> fa_parts(size_t(threads), 0);
   std::vector<double> kws_cpu(size_t(threads), 0);
@@ -425,7 +452,7 @@ int run(int argc, char** argv) {
     parallel_for(threads, threads, [&](int i, int) {
       const size_t b = size_t(i) * part, e = std::min(conv.samples.size(), b + part);
       Audio piece{kCaptureRate, std::vector<int16_t>(conv.samples.begin() + long(b), conv.samples.begin() + long(e))};
-      fa_parts[size_t(i)] = count_wakes(piece, rc, &kws_cpu[size_t(i)]);
+      fa_parts[size_t(i)] = int(wake_checks(piece, rc, &kws_cpu[size_t(i)]).size());
     });
   }
   const int fa_conv = std::accumulate(fa_parts.begin(), fa_parts.end(), 0);

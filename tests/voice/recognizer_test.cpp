@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "hida/core/config.hpp"
@@ -20,6 +21,7 @@ RecognizerConfig defaults() {
   RecognizerConfig rc;
   rc.wake_phrase = c.voice.wake_phrase;
   rc.wake_threshold = c.voice.wake_threshold;
+  rc.wake_check = c.voice.wake_check;
   return rc;
 }
 
@@ -105,6 +107,56 @@ TEST(Recognizer, NoWakeInRealSpeech) {
   Recognizer rec(defaults());
   for (const char* f : {"/numbers.raw", "/something.raw", "/goforward.raw"})
     for (const auto& r : run(rec, read_audio(kDir + f))) EXPECT_NE(r.kind, Recognition::Kind::wake) << f;
+}
+
+// The spotter runs at a threshold that also fires on look-alike speech; the wake check is what
+// keeps those from waking the headset, and it must not cost the phrase itself.
+TEST(Recognizer, WakeCheckDropsLookAlikesKeepsThePhrase) {
+  RecognizerConfig unchecked = defaults();
+  unchecked.wake_threshold = 1e-40;  // more sensitive than the default
+  unchecked.wake_check = -std::numeric_limits<double>::infinity();
+  RecognizerConfig checked = unchecked;
+  checked.wake_check = defaults().wake_check;
+  Audio talk;
+  for (const char* f : {"/numbers.raw", "/something.raw", "/goforward.raw"}) {
+    Audio a = read_audio(kDir + f);
+    add_noise(a, 10, 5);
+    talk.samples.insert(talk.samples.end(), a.samples.begin(), a.samples.end());
+  }
+  for (const char* s : {"okay, he did a good job", "okay, he dared"}) {
+    const Audio a = speech(s);
+    talk.samples.insert(talk.samples.end(), a.samples.begin(), a.samples.end());
+  }
+  auto wakes = [&](const RecognizerConfig& rc, const Audio& a, std::vector<double>* checks = nullptr) {
+    Recognizer rec(rc);
+    int n = 0;
+    for (size_t i = 0; i < a.samples.size(); i += 320)
+      for (const auto& r : rec.feed({a.samples.data() + i, std::min<size_t>(320, a.samples.size() - i)}))
+        if (r.kind == Recognition::Kind::wake) {
+          ++n;
+          if (checks) checks->push_back(r.check);
+          rec.set_mode(Recognizer::Mode::wake);
+        }
+    return n;
+  };
+  std::vector<double> look_alike_checks;
+  EXPECT_GT(wakes(unchecked, talk, &look_alike_checks), 0) << "the spotter alone should fire on this";
+  EXPECT_EQ(wakes(checked, talk), 0);
+  for (double c : look_alike_checks) EXPECT_LT(c, checked.wake_check);
+  // The phrase said clearly, with the default threshold: the check keeps the wakes (how many of
+  // all voices' wakes it keeps is measured by hida bench voice).
+  RecognizerConfig spotter = defaults();
+  spotter.wake_check = -std::numeric_limits<double>::infinity();
+  int spotted = 0;
+  for (const SpeechStyle& style : {kClear, SpeechStyle{"en-us+f2", 160, 50}}) {
+    Audio a = speech("good morning");
+    const Audio w = speech(checked.wake_phrase, style);
+    a.samples.insert(a.samples.end(), w.samples.begin(), w.samples.end());
+    const int n = wakes(spotter, a);
+    EXPECT_EQ(wakes(defaults(), a), n) << style.voice;
+    spotted += n;
+  }
+  EXPECT_EQ(spotted, 2);
 }
 
 TEST(Recognizer, WakeWithoutCommandTimesOut) {
