@@ -1,11 +1,12 @@
 # Guidance: top-view scene model, obstacle avoidance, object finding, phrasing, top-view PNG.
-# OpenCV is confined to topview.cpp.
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+# OpenCV is confined to topview.cpp; the PNG is written by libpng (imgcodecs pulls in GDAL).
+find_package(OpenCV REQUIRED COMPONENTS core imgproc)
+find_package(PNG REQUIRED)
 
 hida_add_module(guidance
   SOURCES scene.cpp query.cpp phrasing.cpp json.cpp topview.cpp synthetic.cpp
   PUBLIC_LIBS hida::core Eigen3::Eigen
-  PRIVATE_LIBS nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs)
+  PRIVATE_LIBS nlohmann_json::nlohmann_json opencv_core opencv_imgproc PNG::PNG)
 target_include_directories(hida_guidance PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 hida_add_command(guide SOURCES guide_command.cpp LIBS hida::guidance)

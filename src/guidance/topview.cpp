@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <png.h>
 
 #include "hida/core/error.hpp"
 #include "hida/core/files.hpp"
@@ -104,8 +104,20 @@ void write_top_view(const std::string& png_path, const SceneModel& scene, const 
     cv::putText(img, text, c, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   }
 
-  std::vector<uchar> png;
-  if (!cv::imencode(".png", img, png)) fail("guidance: could not encode the top view for %s", png_path.c_str());
+  // libpng directly: OpenCV's imgcodecs would load GDAL and some 150 libraries into the daemon.
+  png_image image{};
+  image.version = PNG_IMAGE_VERSION;
+  image.width = static_cast<png_uint_32>(img.cols);
+  image.height = static_cast<png_uint_32>(img.rows);
+  image.format = PNG_FORMAT_BGR;
+  png_alloc_size_t size = 0;
+  const auto stride = static_cast<png_int_32>(img.step[0]);
+  if (!png_image_write_to_memory(&image, nullptr, &size, 0, img.data, stride, nullptr))
+    fail("guidance: could not encode the top view for %s: %s", png_path.c_str(), image.message);
+  std::vector<uchar> png(size);
+  if (!png_image_write_to_memory(&image, png.data(), &size, 0, img.data, stride, nullptr))
+    fail("guidance: could not encode the top view for %s: %s", png_path.c_str(), image.message);
+  png.resize(size);
   write_file_atomically(png_path, [&](std::FILE* f) {
     if (std::fwrite(png.data(), 1, png.size(), f) != png.size())
       fail("guidance: short write to %s", png_path.c_str());

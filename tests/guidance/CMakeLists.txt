@@ -1,4 +1,5 @@
-hida_add_test(guidance_test SOURCES guidance_test.cpp LIBS hida::guidance LABELS guidance TIMEOUT 120)
+find_package(PNG REQUIRED)  # the top-view test decodes the PNG it wrote
+hida_add_test(guidance_test SOURCES guidance_test.cpp LIBS hida::guidance PNG::PNG LABELS guidance TIMEOUT 120)
 # With the simulator: guidance on generated rooms against their ground-truth boxes.
 if(TARGET hida_sim)
   hida_add_test(guidance_sim_test SOURCES guidance_sim_test.cpp LIBS hida::guidance hida::sim LABELS guidance TIMEOUT 120)

@@ -1,9 +1,12 @@
 // Guidance on hand-built box scenes whose answers are worked out on paper.
 #include <gtest/gtest.h>
+#include <png.h>
 
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <set>
 
 #include "guidance/synthetic.hpp"
 #include "hida/core/error.hpp"
@@ -508,11 +511,18 @@ TEST(TopView, WritesAPng) {
   std::filesystem::create_directories(HIDA_TEST_TMP);
   const std::string path = std::string(HIDA_TEST_TMP) + "/top.png";
   write_top_view(path, scene, pose, &rep, &found);
-  std::ifstream in(path, std::ios::binary);
-  char sig[8] = {};
-  in.read(sig, 8);
-  EXPECT_EQ(std::string(sig + 1, 3), "PNG");
-  EXPECT_GT(std::filesystem::file_size(path), 1000u);
+  // It decodes, and it is a picture: the room's walls and the chair are drawn on a background.
+  png_image image{};
+  image.version = PNG_IMAGE_VERSION;
+  ASSERT_TRUE(png_image_begin_read_from_file(&image, path.c_str())) << image.message;
+  image.format = PNG_FORMAT_RGB;
+  std::vector<uint8_t> rgb(PNG_IMAGE_SIZE(image));
+  ASSERT_TRUE(png_image_finish_read(&image, nullptr, rgb.data(), 0, nullptr)) << image.message;
+  EXPECT_GE(image.width, 200u);
+  EXPECT_GE(image.height, 200u);
+  std::set<std::array<uint8_t, 3>> colours;
+  for (size_t i = 0; i + 2 < rgb.size(); i += 3) colours.insert({rgb[i], rgb[i + 1], rgb[i + 2]});
+  EXPECT_GE(colours.size(), 4u) << "a blank or single-colour image";
   EXPECT_THROW(write_top_view("/nonexistent-dir/x.png", scene, pose, &rep, nullptr), Error);
   // The JSON carries the same facts.
   EXPECT_NE(to_json(scene, rep).find("\"free\""), std::string::npos);
