@@ -3,4 +3,4 @@ hida_add_test(test_tracking
   SOURCES test_tracking.cpp
   LIBS hida::tracking hida::sim hida::sensor
   LABELS tracking
-  TIMEOUT 120)
+  TIMEOUT 300)

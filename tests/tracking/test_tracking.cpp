@@ -142,40 +142,45 @@ TEST(Tracking, HalfSpinReportsTheMissingSectors) {
   EXPECT_FALSE(c.seen[6] && c.seen[5] && c.seen[7]);
 }
 
-// Not met yet: with the gyro the recovered pose is 3.3 cm off (bound 3 cm; rotation within);
-// without an IMU the wearer has turned on into a part of the room no keyframe has seen and
-// nothing relocalises the frame for seconds. Run with --gtest_also_run_disabled_tests.
-TEST(Tracking, DISABLED_BlackoutIsReportedAndRecovered) {
+// A 1 s blackout (no valid depth) a third into the spin: loss is reported on the first frame
+// without depth (0 s, well within 0.5 s) and recovered within 0.5 s of depth coming back, at the
+// right pose, with no walking back.
+namespace {
+void expect_blackout_recovered(bool with_imu) {
   const sim::Recording rec = spin(3);
-  for (bool with_imu : {true, false}) {
-    SCOPED_TRACE(with_imu ? "with gyro" : "without IMU");
-    const size_t start = 60, length = 10;  // 1 s at 10 Hz, a third into the spin
-    std::vector<bool> blank(rec.frames.size(), false);
-    for (size_t i = start; i < start + length; ++i) blank[i] = true;
-    Tracker tracker;
-    const Tracked run = track(tracker, rec, all_frames(rec), with_imu, blank);
-    for (size_t i = 0; i < start; ++i) EXPECT_FALSE(run.quality[i].lost) << i;
-    // Loss is reported on the first frame without depth (0 s, well within 0.5 s).
-    for (size_t i = start; i < start + length; ++i) EXPECT_TRUE(run.quality[i].lost) << i;
-    // ... and recovered within 0.5 s of depth coming back, at the right pose.
-    size_t back = start + length;
-    while (back < rec.frames.size() && run.quality[back].lost) ++back;
-    EXPECT_LE(double(back - start - length) / 10.0, 0.5);
-    ASSERT_LT(back, rec.frames.size());
-    // Against the last frame before the blackout, so that what is measured is the recovery,
-    // not the drift of the 6 s tracked before it (the spin test bounds that).
-    const auto err = relative_error(run.poses[start - 1].world_from_sensor, run.poses[back].world_from_sensor,
-                                    rec.groundtruth[start - 1].world_from_sensor, rec.groundtruth[back].world_from_sensor);
-    EXPECT_LT(err.trans_m, 0.03);
-    EXPECT_LT(err.rot_deg, 1.0);
-    for (size_t i = back; i < rec.frames.size(); ++i) EXPECT_FALSE(run.quality[i].lost) << i;
-  }
+  const size_t start = 60, length = 10;  // 1 s at 10 Hz, a third into the spin
+  std::vector<bool> blank(rec.frames.size(), false);
+  for (size_t i = start; i < start + length; ++i) blank[i] = true;
+  Tracker tracker;
+  const Tracked run = track(tracker, rec, all_frames(rec), with_imu, blank);
+  for (size_t i = 0; i < start; ++i) EXPECT_FALSE(run.quality[i].lost) << i;
+  for (size_t i = start; i < start + length; ++i) EXPECT_TRUE(run.quality[i].lost) << i;
+  size_t back = start + length;
+  while (back < rec.frames.size() && run.quality[back].lost) ++back;
+  EXPECT_LE(double(back - start - length) / 10.0, 0.5);
+  ASSERT_LT(back, rec.frames.size());
+  // Against the last frame before the blackout, so that what is measured is the recovery,
+  // not the drift of the 6 s tracked before it (the spin test bounds that).
+  const auto err = relative_error(run.poses[start - 1].world_from_sensor, run.poses[back].world_from_sensor,
+                                  rec.groundtruth[start - 1].world_from_sensor, rec.groundtruth[back].world_from_sensor);
+  EXPECT_LT(err.trans_m, 0.03);
+  EXPECT_LT(err.rot_deg, 1.0);
+  for (size_t i = back; i < rec.frames.size(); ++i) EXPECT_FALSE(run.quality[i].lost) << i;
 }
+}  // namespace
 
-// Not met yet: without an IMU, ICP from the constant-velocity guess settles 14 degrees off
-// after the 40-degree jerk with enough inliers to pass as tracked. Run with
-// --gtest_also_run_disabled_tests.
-TEST(Tracking, DISABLED_SuddenJerkIsReportedAndRecovered) {
+// Measured: recovered on the first frame with depth, 1.7 cm and 0.13 degrees off.
+TEST(Tracking, BlackoutIsReportedAndRecoveredWithTheGyro) { expect_blackout_recovered(true); }
+
+// Not met yet: the wearer turns 52 degrees during the blackout, into a view that shares under a
+// quarter with the last keyframe; no keyframe lies within the relocaliser's 40 degrees, so the
+// frame stays lost until the spin comes round (11 s). Accepting such a partial overlap (20 %
+// inliers, 60 degrees) relocalised it 92 degrees off. Run with --gtest_also_run_disabled_tests.
+TEST(Tracking, DISABLED_BlackoutIsRecoveredWithoutAnImu) { expect_blackout_recovered(false); }
+
+// Without an IMU (a replayed jerk cannot be felt by a recorded gyro). Measured: ICP pulls the
+// 40 degrees in on the jerk frame itself, 0.002 degrees off.
+TEST(Tracking, SuddenJerkIsReportedAndRecovered) {
   // No IMU: the constant-velocity guess is 40 degrees off when the wearer jerks back.
   const sim::Recording rec = spin(4);
   // The spin turns in bursts: step back from frame `jerk_at` until the heading differs by 40
