@@ -12,6 +12,7 @@
 #include <condition_variable>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <future>
 #include <malloc.h>
 #include <map>
@@ -143,6 +144,8 @@ class Daemon {
   void begin_scan();
   // --- perception worker ---
   void perception_loop(std::stop_token stop);
+  std::optional<SavedScan> store_scan(const PointCloud& cloud, const MapJob& job,
+                                      const std::function<void(const std::string&, nlohmann::json&)>& add);
   void save_scan(Scene& scene, const MapJob& job, const Config& config);
   void save_unprocessed(const MapJob& job, const char* why);
 
@@ -681,55 +684,57 @@ void Daemon::perception_loop(std::stop_token stop) {
   while (auto job = perception_jobs_.try_pop()) save_unprocessed(*job, "the daemon stopped before segmenting it");
 }
 
-void Daemon::save_scan(Scene& scene, const MapJob& job, const Config& config) {
+// One saved scan: cloud, trajectory and summary.json; `add` writes what the kind of scan adds
+// to its folder and its summary. Failures are logged: a scan that cannot be saved must not
+// stop the daemon, and the store keeps what it had (ScanStore writes atomically).
+std::optional<SavedScan> Daemon::store_scan(const PointCloud& cloud, const MapJob& job,
+                                            const std::function<void(const std::string&, nlohmann::json&)>& add) {
   try {
-    const auto& seg = scene.segmentation;
-    const SavedScan saved = store_->save([&](const std::string& dir) {
-      write_ply(dir + "/cloud.ply", seg.cloud);
+    return store_->save([&](const std::string& dir) {
+      write_ply(dir + "/cloud.ply", cloud);
       write_tum_trajectory(dir + "/trajectory.txt", job.trajectory);
-      const Eigen::Isometry3d floor_from_start =
-          seg.floor_from_map * (job.trajectory.empty() ? Eigen::Isometry3d::Identity()
-                                                       : job.trajectory.front().world_from_sensor);
-      const guidance::WearerPose start = guidance::wearer_pose_from_camera(floor_from_start);
-      const auto report = guidance::avoid_obstacles(scene.model, start, config.guidance.range_m);
-      guidance::write_top_view(dir + "/topview.png", scene.model, start, &report, nullptr);
       nlohmann::json j;
-      j["instances"] = nlohmann::json::array();
-      for (const Instance& i : seg.instances)
-        j["instances"].push_back({{"class", kClasses[size_t(i.class_index)].name}, {"score", i.score},
-                                  {"points", i.points.size()}});
-      j["points"] = seg.cloud.size();
+      j["points"] = cloud.size();
       j["frames"] = job.trajectory.size();
-      j["timing_s"] = {{"pre", seg.timing.pre_s}, {"backbone", seg.timing.backbone_s},
-                       {"cluster", seg.timing.cluster_s}, {"score_nms", seg.timing.score_nms_s}};
-      j["segmented"] = true;
-      j["recognised"] = scene.recognised;
-      j["obstacles"] = nlohmann::json::parse(guidance::to_json(scene.model, report));
+      add(dir, j);
       write_text_file_atomically(dir + "/summary.json", j.dump(2) + "\n");
     });
-    scene.saved_id = saved.id;
-    log::notice("scans: saved scan %d (%llu bytes) in %s", saved.id, (unsigned long long)saved.bytes, saved.dir.c_str());
   } catch (const std::exception& e) {
     log::error("scans: %s", e.what());
+    return std::nullopt;
   }
 }
 
+void Daemon::save_scan(Scene& scene, const MapJob& job, const Config& config) {
+  const auto& seg = scene.segmentation;
+  const auto saved = store_scan(seg.cloud, job, [&](const std::string& dir, nlohmann::json& j) {
+    const Eigen::Isometry3d floor_from_start =
+        seg.floor_from_map * (job.trajectory.empty() ? Eigen::Isometry3d::Identity()
+                                                     : job.trajectory.front().world_from_sensor);
+    const guidance::WearerPose start = guidance::wearer_pose_from_camera(floor_from_start);
+    const auto report = guidance::avoid_obstacles(scene.model, start, config.guidance.range_m);
+    guidance::write_top_view(dir + "/topview.png", scene.model, start, &report, nullptr);
+    j["instances"] = nlohmann::json::array();
+    for (const Instance& i : seg.instances)
+      j["instances"].push_back({{"class", kClasses[size_t(i.class_index)].name}, {"score", i.score},
+                                {"points", i.points.size()}});
+    j["timing_s"] = {{"pre", seg.timing.pre_s}, {"backbone", seg.timing.backbone_s},
+                     {"cluster", seg.timing.cluster_s}, {"score_nms", seg.timing.score_nms_s}};
+    j["segmented"] = true;
+    j["recognised"] = scene.recognised;
+    j["obstacles"] = nlohmann::json::parse(guidance::to_json(scene.model, report));
+  });
+  if (!saved) return;
+  scene.saved_id = saved->id;
+  log::notice("scans: saved scan %d (%llu bytes) in %s", saved->id, (unsigned long long)saved->bytes, saved->dir.c_str());
+}
+
 void Daemon::save_unprocessed(const MapJob& job, const char* why) {
-  try {
-    const SavedScan saved = store_->save([&](const std::string& dir) {
-      write_ply(dir + "/cloud.ply", job.map);
-      write_tum_trajectory(dir + "/trajectory.txt", job.trajectory);
-      nlohmann::json j;
-      j["segmented"] = false;
-      j["why"] = why;
-      j["points"] = job.map.size();
-      j["frames"] = job.trajectory.size();
-      write_text_file_atomically(dir + "/summary.json", j.dump(2) + "\n");
-    });
-    log::notice("scans: saved unsegmented scan %d (%zu points): %s", saved.id, job.map.size(), why);
-  } catch (const std::exception& e) {
-    log::error("scans: %s", e.what());
-  }
+  const auto saved = store_scan(job.map, job, [&](const std::string&, nlohmann::json& j) {
+    j["segmented"] = false;
+    j["why"] = why;
+  });
+  if (saved) log::notice("scans: saved unsegmented scan %d (%zu points): %s", saved->id, job.map.size(), why);
 }
 
 // --- control socket ------------------------------------------------------------------------------
