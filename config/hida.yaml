@@ -37,12 +37,13 @@ guidance:
 voice:
   wake_phrase: okay hida       # keyword that starts listening for a command (measured: a lone
                                # "hida" false-accepts hundreds of times an hour; see hida bench voice)
-  wake_threshold: 1.0e-30      # keyword-spotting threshold (lower = more sensitive): low, because
-                               # every hit is then checked (wake_check)
-  wake_check: -2.5             # a hit is a wake when the phrase explains its audio nearly as well as
-                               # any phones do: log-likelihood ratio per frame, 0 = as well (measured
-                               # on the tune split: -1.5 loses a fifth of the wakes, -4 lets look-alikes
-                               # through; hida bench voice --sweep --split tune --checks ...)
+  wake_threshold: 1.0e-20      # keyword-spotting threshold (lower = more sensitive; 1e-24 false-
+                               # accepts 4/h on the bench's synthetic hour, 1e-25 15/h on real speech)
+  wake_check: -100             # -100 = off. Else a hit is a wake when the phrase explains its audio
+                               # nearly as well as any phones do (log-likelihood ratio per frame, 0 =
+                               # as well). Measured: 1e-30 with -2.5 detected 100 % on the tune split
+                               # (10 min) but on the test hour 90 % with 6 false accepts/h and 342 ms
+                               # latency, so it stays off (hida bench voice --sweep --checks ...)
   capture_device: default      # ALSA device of the headset microphone
   playback_device: default     # ALSA device of the bone-conduction headset
   button_device: ""            # /dev/input/event* of the headset's play/pause key; "" = none

@@ -33,21 +33,23 @@ int run(int argc, char** argv) {
   app.add_flag("--commands", commands_only, "no wake word: every utterance is a command");
   auto* phrase = app.add_option("--wake-phrase", rc.wake_phrase, "keyword to spot");
   auto* threshold = app.add_option("--threshold", rc.wake_threshold, "keyword spotting threshold");
-  auto* check = app.add_option("--check", rc.wake_check, "wake check threshold (log-likelihood ratio per frame)");
+  double check_value = -100;
+  auto* check = app.add_option("--check", check_value, "wake check threshold (log-likelihood ratio per frame; -100 = none)");
   CLI11_PARSE(app, argc, argv);
 
   if (!config_path.empty()) {
     const hida::Config cfg = hida::load_config(config_path);
     if (!phrase->count()) rc.wake_phrase = cfg.voice.wake_phrase;
     if (!threshold->count()) rc.wake_threshold = cfg.voice.wake_threshold;
-    if (!check->count()) rc.wake_check = cfg.voice.wake_check;
+    if (!check->count()) check_value = cfg.voice.wake_check;
     rc.command_timeout_s = cfg.voice.listen_timeout_s;
   } else {
     const hida::Config defaults;
     if (!phrase->count()) rc.wake_phrase = defaults.voice.wake_phrase;
     if (!threshold->count()) rc.wake_threshold = defaults.voice.wake_threshold;
-    if (!check->count()) rc.wake_check = defaults.voice.wake_check;
+    if (!check->count()) check_value = defaults.voice.wake_check;
   }
+  rc.wake_check = hida::voice::RecognizerConfig::wake_check_from_config(check_value);
   if (!grammar_path.empty()) rc.grammar = read_text(grammar_path);
 
   const hida::voice::Audio audio = hida::voice::resample(hida::voice::read_audio(file), hida::voice::kCaptureRate);

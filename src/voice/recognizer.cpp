@@ -144,7 +144,7 @@ struct Recognizer::Impl {
   // merely resembles it; hits under wake_check are dropped. The checker's voice-activity detector
   // is off so that both decodes score the same frames.
   Decoder checker;
-  double wake_check = -std::numeric_limits<double>::infinity();
+  std::optional<double> wake_check;
   History raw{4.0};
   // Second pass: the suppressor runs over the whole stream (its noise estimate needs the pauses),
   // and a command, once the first pass has found and endpointed it, is decoded again from the
@@ -241,8 +241,9 @@ struct Recognizer::Impl {
         int first_frame = 0, last_frame = 0;  // of the latest detection
         for (ps_seg_t* seg = ps_seg_iter(ps); seg; seg = ps_seg_next(seg)) ps_seg_frames(seg, &first_frame, &last_frame);
         ps_end_utt(ps);
-        const double check = check_wake(samples_fed - int64_t(last_frame - first_frame + 1) * kSamplesPerFrame);
-        if (check >= wake_check) {
+        const double check =
+            wake_check ? check_wake(samples_fed - int64_t(last_frame - first_frame + 1) * kSamplesPerFrame) : 0;
+        if (!wake_check || check >= *wake_check) {
           out.push_back({Recognition::Kind::wake, t, "", s, check});
           start(Mode::command);
         } else {

@@ -395,10 +395,10 @@ int run(int argc, char** argv) {
   RecognizerConfig rc;
   rc.wake_phrase = cfg.voice.wake_phrase;
   rc.wake_threshold = cfg.voice.wake_threshold;
-  rc.wake_check = cfg.voice.wake_check;
+  rc.wake_check = RecognizerConfig::wake_check_from_config(cfg.voice.wake_check);
   rc.command_timeout_s = cfg.voice.listen_timeout_s;
-  std::printf("voice bench: wake '%s' at %g, check %g, %d %s variants (voices x speeds), %s noise at %.0f dB SNR\n",
-              rc.wake_phrase.c_str(), rc.wake_threshold, rc.wake_check, n_variants, split.c_str(), color.c_str(), snr_db);
+  std::printf("voice bench: wake '%s' at %g, check %g (nan = none), %d %s variants (voices x speeds), %s noise at %.0f dB SNR\n",
+              rc.wake_phrase.c_str(), rc.wake_threshold, rc.wake_check.value_or(NAN), n_variants, split.c_str(), color.c_str(), snr_db);
   const auto variants = make_variants(n_variants);
 
   // 1. Every grammar command, every variant, through the command search; the same without the

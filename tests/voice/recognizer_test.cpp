@@ -21,7 +21,7 @@ RecognizerConfig defaults() {
   RecognizerConfig rc;
   rc.wake_phrase = c.voice.wake_phrase;
   rc.wake_threshold = c.voice.wake_threshold;
-  rc.wake_check = c.voice.wake_check;
+  rc.wake_check = RecognizerConfig::wake_check_from_config(c.voice.wake_check);
   return rc;
 }
 
@@ -116,7 +116,7 @@ TEST(Recognizer, WakeCheckDropsLookAlikesKeepsThePhrase) {
   unchecked.wake_threshold = 1e-40;  // more sensitive than the default
   unchecked.wake_check = -std::numeric_limits<double>::infinity();
   RecognizerConfig checked = unchecked;
-  checked.wake_check = defaults().wake_check;
+  checked.wake_check = -2.5;  // measured on the bench's tune split
   Audio talk;
   for (const char* f : {"/numbers.raw", "/something.raw", "/goforward.raw"}) {
     Audio a = read_audio(kDir + f);
@@ -142,18 +142,20 @@ TEST(Recognizer, WakeCheckDropsLookAlikesKeepsThePhrase) {
   std::vector<double> look_alike_checks;
   EXPECT_GT(wakes(unchecked, talk, &look_alike_checks), 0) << "the spotter alone should fire on this";
   EXPECT_EQ(wakes(checked, talk), 0);
-  for (double c : look_alike_checks) EXPECT_LT(c, checked.wake_check);
+  for (double c : look_alike_checks) EXPECT_LT(c, *checked.wake_check);
   // The phrase said clearly, with the default threshold: the check keeps the wakes (how many of
   // all voices' wakes it keeps is measured by hida bench voice).
   RecognizerConfig spotter = defaults();
-  spotter.wake_check = -std::numeric_limits<double>::infinity();
+  spotter.wake_check.reset();
+  RecognizerConfig spotter_checked = spotter;
+  spotter_checked.wake_check = checked.wake_check;
   int spotted = 0;
   for (const SpeechStyle& style : {kClear, SpeechStyle{"en-us+f2", 160, 50}}) {
     Audio a = speech("good morning");
     const Audio w = speech(checked.wake_phrase, style);
     a.samples.insert(a.samples.end(), w.samples.begin(), w.samples.end());
     const int n = wakes(spotter, a);
-    EXPECT_EQ(wakes(defaults(), a), n) << style.voice;
+    EXPECT_EQ(wakes(spotter_checked, a), n) << style.voice;
     spotted += n;
   }
   EXPECT_EQ(spotted, 2);
@@ -186,4 +188,10 @@ TEST(Recognizer, BadConfigurationIsAnError) {
   rc = defaults();
   rc.model_dir = "/nonexistent";
   EXPECT_THROW(Recognizer{rc}, hida::Error);
+}
+
+TEST(Recognizer, ConfiguredWakeCheckOffOrThreshold) {
+  EXPECT_FALSE(RecognizerConfig::wake_check_from_config(-100).has_value());
+  EXPECT_FALSE(RecognizerConfig::wake_check_from_config(hida::Config{}.voice.wake_check).has_value());
+  EXPECT_EQ(RecognizerConfig::wake_check_from_config(-2.5), std::optional<double>(-2.5));
 }

@@ -48,8 +48,8 @@ struct Config {
 
   struct Voice {
     std::string wake_phrase = "okay hida";  // chosen by `hida bench voice --sweep`
-    double wake_threshold = 1e-30;
-    double wake_check = -2.5;  // wake check: log-likelihood ratio per frame (hida bench voice --sweep)
+    double wake_threshold = 1e-20;
+    double wake_check = -100;  // wake check: log-likelihood ratio per frame; -100 = no check
     std::string capture_device = "default";
     std::string playback_device = "default";
     std::string button_device = "";  // /dev/input/event* of the headset, "" = none

@@ -12,6 +12,7 @@
 #include <functional>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -98,10 +99,16 @@ std::vector<std::string> command_phrases();
 struct RecognizerConfig {
   std::string model_dir = "/usr/share/pocketsphinx/model/en-us";
   std::string wake_phrase = "hida";
-  double wake_threshold = 1e-30;
-  // Each spotted wake phrase is decoded again, as the phrase and as any phones; a hit whose
-  // log-likelihood ratio per frame is below this is not a wake (-inf: every hit is).
-  double wake_check = -2.5;
+  double wake_threshold = 1e-20;
+  // Wake check: each spotted wake phrase is decoded again, as the phrase and as any phones; a
+  // hit whose log-likelihood ratio per frame is below this is not a wake (-inf: every hit is, but
+  // each is scored). None: no check (the default: it has not yet earned its latency, see
+  // config/hida.yaml).
+  std::optional<double> wake_check;
+  // voice.wake_check as configured: -100 or less = no check.
+  static std::optional<double> wake_check_from_config(double v) {
+    return v <= -100 ? std::nullopt : std::optional<double>(v);
+  }
   std::string grammar;              // JSGF text; empty = command_grammar()
   double command_timeout_s = 5.0;   // no speech after the wake word for this long = no command
   bool suppress_noise = true;       // commands: decode again on noise-suppressed audio
@@ -113,7 +120,7 @@ struct Recognition {
                        // when the pause after it closed the utterance)
   std::string words;   // command: the grammar's words
   double score = 0;    // wake / command: the decoder's path score (natural log, higher = better)
-  double check = 0;    // wake: the wake check's log-likelihood ratio per frame (<= ~0)
+  double check = 0;    // wake: the wake check's log-likelihood ratio per frame (<= ~0; 0 unchecked)
 };
 
 class Recognizer {
