@@ -41,7 +41,7 @@ constexpr double kDeg = M_PI / 180;
 // frame, but a longer memory (0.99) measured worse on the simulated spins.
 constexpr double kPivotMemory = 0.95;
 constexpr double kBeltLever = 0.15;  // metres from the camera back to the body's turning axis
-constexpr double kBeltPrior = 0.02;  // its weight: about ten frames of a brisk turn's (I - R)^2
+constexpr double kBeltPrior = 0.1;   // its weight: some fifty frames of a brisk turn's (I - R)^2 (0.02 to 0.5 measured)
 
 double angle_of(const Eigen::Matrix3d& R) { return Eigen::AngleAxisd(R).angle(); }
 
