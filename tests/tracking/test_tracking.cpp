@@ -110,9 +110,10 @@ TEST(Tracking, SpinIsTrackedWithoutLossAndClosesTheLoop) {
   EXPECT_EQ(map.rgb.size(), map.size());
 }
 
-// Not met yet: ATE 0.020 m on this spin at 10 Hz (0.019-0.028 m on seeds 1-4 at 30 Hz), from
-// translation held by the standing model where the geometry is blind. Run with
-// --gtest_also_run_disabled_tests to measure.
+// Not met yet: ATE 0.0106 m on this spin at 10 Hz (0.011-0.016 m on seeds 1-4 at 30 Hz). What is
+// left is translation along directions the geometry leaves blind (a slide along a wall and the
+// floor), held by the standing model while the wearer's sway moves the belt by centimetres.
+// Run with --gtest_also_run_disabled_tests.
 TEST(Tracking, DISABLED_SpinAteIsWithinOneCentimetre) {
   const sim::Recording rec = spin(1);
   Tracker tracker;
