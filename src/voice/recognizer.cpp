@@ -132,8 +132,7 @@ struct History {
 }  // namespace
 
 struct Recognizer::Impl {
-  explicit Impl(const std::string& model_dir) : decoder(model_dir), ps(decoder.ps), cfg(decoder.cfg),
-                                                checker(model_dir, true) {}
+  explicit Impl(const std::string& model_dir) : decoder(model_dir), ps(decoder.ps), cfg(decoder.cfg) {}
   Decoder decoder;
   ps_decoder_t* ps;
   cmd_ln_t* cfg;
@@ -142,8 +141,9 @@ struct Recognizer::Impl {
   // the wake phrase (a one-path grammar) and as any phones at all (a phone loop). Their acoustic
   // log-likelihood ratio per frame is near 0 when the audio is the phrase and well below when it
   // merely resembles it; hits under wake_check are dropped. The checker's voice-activity detector
-  // is off so that both decodes score the same frames.
-  Decoder checker;
+  // is off so that both decodes score the same frames. Only made when the check is on: a
+  // decoder holds its own acoustic model (~37 MB).
+  std::optional<Decoder> checker;
   std::optional<double> wake_check;
   History raw{4.0};
   // Second pass: the suppressor runs over the whole stream (its noise estimate needs the pauses),
@@ -220,8 +220,8 @@ struct Recognizer::Impl {
     // silence, the spotter's start can be a few frames late, and the hit is reported a few
     // frames after the phrase's end (the features' look-ahead).
     const std::span<const int16_t> audio = raw.since(from - kCheckMarginFrames * kSamplesPerFrame);
-    const auto phrase = checker.acoustic_score("phrase", audio);
-    const auto phones = checker.acoustic_score("phones", audio);
+    const auto phrase = checker->acoustic_score("phrase", audio);
+    const auto phones = checker->acoustic_score("phones", audio);
     if (!phrase || !phones || phones->second <= 0) return -std::numeric_limits<double>::infinity();
     return (phrase->first - phones->first) / phones->second;
   }
@@ -273,16 +273,19 @@ Recognizer::Recognizer(const RecognizerConfig& config) : impl_(std::make_unique<
   m.wake_check = config.wake_check;
   if (split_words(config.wake_phrase).empty()) fail("voice.wake_phrase: empty");
   m.decoder.add_words(config.wake_phrase);
-  m.checker.add_words(config.wake_phrase);
   cmd_ln_set_float_r(m.cfg, "-kws_threshold", config.wake_threshold);
   if (ps_set_keyphrase(m.ps, "wake", config.wake_phrase.c_str()) < 0)
     fail("voice.wake_phrase: pocketsphinx rejected '%s'", config.wake_phrase.c_str());
-  const std::string phrase_grammar = "#JSGF V1.0;\ngrammar wake;\npublic <wake> = " + config.wake_phrase + ";\n";
-  if (ps_set_jsgf_string(m.checker.ps, "phrase", phrase_grammar.c_str()) < 0)
-    fail("voice.wake_phrase: pocketsphinx rejected '%s'", config.wake_phrase.c_str());
-  const std::string phone_lm = config.model_dir + "/en-us-phone.lm.bin";
-  if (ps_set_allphone_file(m.checker.ps, "phones", phone_lm.c_str()) < 0)
-    fail("pocketsphinx: cannot load the phone language model %s", phone_lm.c_str());
+  if (m.wake_check) {
+    m.checker.emplace(config.model_dir, true);
+    m.checker->add_words(config.wake_phrase);
+    const std::string phrase_grammar = "#JSGF V1.0;\ngrammar wake;\npublic <wake> = " + config.wake_phrase + ";\n";
+    if (ps_set_jsgf_string(m.checker->ps, "phrase", phrase_grammar.c_str()) < 0)
+      fail("voice.wake_phrase: pocketsphinx rejected '%s'", config.wake_phrase.c_str());
+    const std::string phone_lm = config.model_dir + "/en-us-phone.lm.bin";
+    if (ps_set_allphone_file(m.checker->ps, "phones", phone_lm.c_str()) < 0)
+      fail("pocketsphinx: cannot load the phone language model %s", phone_lm.c_str());
+  }
   const std::string grammar = config.grammar.empty() ? command_grammar() : config.grammar;
   m.decoder.set_grammar(grammar);
   if (config.suppress_noise) {
