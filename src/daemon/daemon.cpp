@@ -245,7 +245,7 @@ void Daemon::start_voice() {
     } catch (const std::exception& e) {
       // No headset: keep running (hidactl still answers, the log still tells the story).
       log::error("audio out: %s; speech goes to the log only", e.what());
-      sink = std::make_unique<voice::WavFileSink>("/dev/null", voice::kCaptureRate);
+      sink = std::make_unique<voice::NullSink>(voice::kCaptureRate);
     }
   }
   voice::SpeechStyle style;

@@ -1,6 +1,7 @@
 // Speech out: espeak-ng synthesis to memory, generated earcons, the WAV file sink, and the
 // speaker thread (a small priority queue played in 20 ms periods so barge-in is immediate).
 #include <espeak-ng/speak_lib.h>
+#include <sndfile.h>
 
 #include <algorithm>
 #include <atomic>
@@ -97,20 +98,22 @@ Audio make_earcon(Earcon e, int rate) {
 
 // ---------------------------------------------------------------------------------------------
 
-WavFileSink::WavFileSink(std::string path, int rate) : path_(std::move(path)) { audio_.rate = rate; }
-
-WavFileSink::~WavFileSink() {
-  try {
-    flush();
-  } catch (const std::exception& e) {
-    log::error("%s", e.what());
-  }
+WavFileSink::WavFileSink(const std::string& path, int rate) : path_(path), rate_(rate) {
+  SF_INFO info{};
+  info.samplerate = rate;
+  info.channels = 1;
+  info.format = SF_FORMAT_WAV | SF_FORMAT_PCM_16;
+  SNDFILE* f = sf_open(path.c_str(), SFM_WRITE, &info);
+  if (!f) fail("%s: cannot write: %s", path.c_str(), sf_strerror(nullptr));
+  sf_command(f, SFC_SET_UPDATE_HEADER_AUTO, nullptr, SF_TRUE);  // valid after every write
+  file_ = f;
 }
 
-void WavFileSink::write(std::span<const int16_t> s) { audio_.samples.insert(audio_.samples.end(), s.begin(), s.end()); }
+WavFileSink::~WavFileSink() { sf_close(file_); }
 
-void WavFileSink::flush() {
-  if (!path_.empty()) write_wav(path_, audio_);
+void WavFileSink::write(std::span<const int16_t> s) {
+  const auto n = sf_write_short(file_, s.data(), sf_count_t(s.size()));
+  if (n != sf_count_t(s.size())) fail("%s: short write", path_.c_str());
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -18,6 +18,8 @@
 #include <string_view>
 #include <vector>
 
+struct sf_private_tag;  // libsndfile's SNDFILE (WavFileSink)
+
 namespace hida::voice {
 
 inline constexpr int kCaptureRate = 16000;  // what the recogniser's acoustic model expects
@@ -177,21 +179,36 @@ class AudioSink {
 };
 // ALSA playback, mono s16, at the rate the device accepts nearest to `rate`. Throws hida::Error.
 std::unique_ptr<AudioSink> open_alsa_playback(const std::string& device, int rate = kCaptureRate);
-// Collects everything written and writes it as one WAV file when destroyed (or at flush()).
+// Streams what is written to a WAV file whose header is kept valid after every write, so a
+// long-running daemon holds none of it in memory and a crash keeps what was said. Throws
+// hida::Error when the file cannot be opened or written.
 class WavFileSink : public AudioSink {
  public:
-  WavFileSink(std::string path, int rate);
+  WavFileSink(const std::string& path, int rate);
   ~WavFileSink() override;
-  int rate() const override { return audio_.rate; }
+  WavFileSink(const WavFileSink&) = delete;
+  WavFileSink& operator=(const WavFileSink&) = delete;
+  int rate() const override { return rate_; }
   void write(std::span<const int16_t> samples) override;
   void drop() override {}
   void drain() override {}
-  void flush();
-  const Audio& audio() const { return audio_; }
 
  private:
   std::string path_;
-  Audio audio_;
+  int rate_;
+  ::sf_private_tag* file_ = nullptr;
+};
+// Discards everything (no headset): speech is only logged, and nothing accumulates.
+class NullSink final : public AudioSink {
+ public:
+  explicit NullSink(int rate) : rate_(rate) {}
+  int rate() const override { return rate_; }
+  void write(std::span<const int16_t>) override {}
+  void drop() override {}
+  void drain() override {}
+
+ private:
+  int rate_;
 };
 
 enum class Priority { normal, urgent };  // urgent (obstacle warnings, earcons) cut the queue
