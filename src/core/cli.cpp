@@ -1,6 +1,10 @@
 #include "hida/core/cli.hpp"
 
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <cstdio>
+#include <cstring>
 #include <exception>
 #include <new>
 
@@ -19,6 +23,24 @@ int run_guarded(const Command& command, int argc, char** argv) {
     std::fprintf(stderr, "hida %s: error: %s\n", command.name, e.what());
   }
   return 1;
+}
+
+void print_goal(const char* name, double value, const char* unit, const char* op, double target) {
+  const bool ok = std::strcmp(op, ">=") == 0 ? value >= target : value <= target;
+  std::printf("goal %s: %.4g %s (target %s %g) %s\n", name, value, unit, op, target, ok ? "ok" : "short");
+}
+
+ProcessMemory process_memory() {
+  ProcessMemory m;
+  long pages_total = 0, pages_resident = 0;
+  if (FILE* f = std::fopen("/proc/self/statm", "r")) {
+    if (std::fscanf(f, "%ld %ld", &pages_total, &pages_resident) == 2)
+      m.resident_mb = double(pages_resident) * double(::sysconf(_SC_PAGESIZE)) / (1 << 20);
+    std::fclose(f);
+  }
+  rusage ru{};
+  if (getrusage(RUSAGE_SELF, &ru) == 0) m.peak_mb = double(ru.ru_maxrss) / 1024;  // ru_maxrss is in KiB
+  return m;
 }
 
 }  // namespace hida::cli

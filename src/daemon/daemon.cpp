@@ -18,13 +18,13 @@
 #include <map>
 #include <mutex>
 #include <optional>
-#include <sys/resource.h>
 #include <unistd.h>
 #include <thread>
 
 #include <nlohmann/json.hpp>
 
 #include "hida/core/bounded_queue.hpp"
+#include "hida/core/cli.hpp"
 #include "hida/core/config.hpp"
 #include "hida/core/error.hpp"
 #include "hida/core/files.hpp"
@@ -739,22 +739,6 @@ void Daemon::save_unprocessed(const MapJob& job, const char* why) {
 
 // --- control socket ------------------------------------------------------------------------------
 
-namespace {
-
-// Resident memory now and at its peak, in MB, for `hidactl status` (the soak reads it too).
-std::pair<double, double> resident_mb() {
-  long pages_total = 0, pages_resident = 0;
-  if (FILE* f = std::fopen("/proc/self/statm", "r")) {
-    if (std::fscanf(f, "%ld %ld", &pages_total, &pages_resident) != 2) pages_resident = 0;
-    std::fclose(f);
-  }
-  rusage ru{};
-  getrusage(RUSAGE_SELF, &ru);
-  return {double(pages_resident) * double(::sysconf(_SC_PAGESIZE)) / (1 << 20), double(ru.ru_maxrss) / 1024};
-}
-
-}  // namespace
-
 std::string Daemon::status_text() {
   TrackingSnapshot s;
   {
@@ -769,7 +753,7 @@ std::string Daemon::status_text() {
   nlohmann::json j;
   j["state"] = voice::state_name(state_.load());
   j["perception_busy"] = perception_busy_.load();
-  const auto [rss, peak] = resident_mb();
+  const auto [rss, peak] = cli::process_memory();
   j["memory_mb"] = {{"resident", std::lround(rss)}, {"peak", std::lround(peak)}};
   j["frames"] = s.frames;
   j["fps"] = s.fps;

@@ -40,11 +40,6 @@ double thread_cpu_s() {
   return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
-void goal(const char* name, double value, const char* unit, const char* op, double target) {
-  const bool ok = op[0] == '>' ? value >= target : value <= target;
-  std::printf("goal %s: %.4g %s (target %s %g) %s\n", name, value, unit, op, target, ok ? "ok" : "short");
-}
-
 int sector_distance(int a, int b) {
   const int d = std::abs(a - b) % kSectors;
   return std::min(d, kSectors - d);
@@ -404,12 +399,12 @@ int run(int argc, char** argv) {
               views_s * 1e3, paper_s * 1e3, paper_s / views_s, pose_s * 1e3, 1 / pose_s, find_s * 1e3,
               sink == 0 ? " (nothing computed?)" : "");
 
-  goal("task1_gap_sector_first", 100.0 * t1_sector / layouts, "%", ">=", 95);
-  goal("task2_direction_and_distance", t2_rooms ? 100.0 * t2_ok / t2_rooms : 0, "%", ">=", 95);
-  goal("task2_corridor_objects_named", corridor_truth ? 100.0 * corridor_named / corridor_truth : 100, "%", ">=", 100);
-  goal("extraction_200k_points", build_ms, "ms", "<=", 5);
-  goal("pose_update_rate", 1 / pose_s, "Hz", ">=", 100);
-  goal("brief_words", max_brief_words, "words", "<=", word_budget(Verbosity::brief));
+  hida::cli::print_goal("task1_gap_sector_first", 100.0 * t1_sector / layouts, "%", ">=", 95);
+  hida::cli::print_goal("task2_direction_and_distance", t2_rooms ? 100.0 * t2_ok / t2_rooms : 0, "%", ">=", 95);
+  hida::cli::print_goal("task2_corridor_objects_named", corridor_truth ? 100.0 * corridor_named / corridor_truth : 100, "%", ">=", 100);
+  hida::cli::print_goal("extraction_200k_points", build_ms, "ms", "<=", 5);
+  hida::cli::print_goal("pose_update_rate", 1 / pose_s, "Hz", ">=", 100);
+  hida::cli::print_goal("brief_words", max_brief_words, "words", "<=", word_budget(Verbosity::brief));
   return 0;
 }
 

@@ -4,7 +4,6 @@
 // gather-GEMM-scatter reference (models/reference/bench.py, same weights, input, threads);
 // AVX2-only figures; peak memory. Ends with one `goal` line per target of issue 5.
 #include <dlfcn.h>
-#include <sys/resource.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -200,18 +199,6 @@ double run_pytorch(const std::string& weights, const Cloud& c, int threads) {
   return best;
 }
 
-long peak_rss_mb() {
-  rusage ru{};
-  getrusage(RUSAGE_SELF, &ru);
-  return ru.ru_maxrss / 1024;
-}
-
-void goal(const char* name, double value, const char* unit, const char* op, double target) {
-  const bool ok = std::string(op) == ">=" ? value >= target : value <= target;
-  std::printf("goal %s: %.3g %s (target %s %g) %s\n", name, value, unit, op, target,
-              ok ? "ok" : "short");
-}
-
 int run(int argc, char** argv) {
   CLI::App app{"Sparse-conv engine speed: DD-UNet-S on ScanNet-sized rooms vs SGEMM and PyTorch"};
   std::string weights, tmp = "/tmp/hida-bench-engine";
@@ -280,7 +267,8 @@ int run(int argc, char** argv) {
                 "(%.1f GFLOP/s per core); SGEMM on the same shapes %.1f GFLOP/s per core; "
                 "ratio %.2f\n", flops / 1e9, conv_wall, flops / conv_wall / 1e9, threads, conv_cpu,
                 flops / conv_cpu / 1e9, flops / sgemm_cpu / 1e9, vs_sgemm);
-    std::printf("  arena high water %.1f MB, process peak RSS %ld MB\n", r.arena_bytes / 1e6, peak_rss_mb());
+    std::printf("  arena high water %.1f MB, process peak RSS %.0f MB\n", r.arena_bytes / 1e6,
+                hida::cli::process_memory().peak_mb);
     double avx2_s = 0;
     if (best_isa() >= Isa::avx2) {
       set_isa(Isa::avx2);
@@ -310,9 +298,9 @@ int run(int argc, char** argv) {
     }
   }
   std::printf("\n");
-  goal("engine_conv_vs_sgemm", overall_vs_sgemm, "x", ">=", 0.5);
-  if (!skip_pytorch) goal("engine_vs_pytorch", large_ratio_torch, "x", ">=", 3);
-  goal("backbone_heads_150k", large_s, "s", "<=", 0.40);
+  hida::cli::print_goal("engine_conv_vs_sgemm", overall_vs_sgemm, "x", ">=", 0.5);
+  if (!skip_pytorch) hida::cli::print_goal("engine_vs_pytorch", large_ratio_torch, "x", ">=", 3);
+  hida::cli::print_goal("backbone_heads_150k", large_s, "s", "<=", 0.40);
   return 0;
 }
 

@@ -27,11 +27,6 @@ double best_of(int reps, F&& fn) {
   return best;
 }
 
-void goal(const char* name, double value, const char* unit, const char* op, double target) {
-  const bool ok = std::strcmp(op, ">=") == 0 ? value >= target : value <= target;
-  std::printf("goal %s: %.3g %s (target %s %g) %s\n", name, value, unit, op, target, ok ? "ok" : "short");
-}
-
 int run(int argc, char** argv) {
   CLI::App app{"FrameRing throughput and per-frame copy cost at 1024x768"};
   double duration = 2.0;
@@ -117,9 +112,9 @@ int run(int argc, char** argv) {
 
   // Targets: 10x the L515's 30 Hz through the ring; each copy and the re-map within 10 % of
   // the 33 ms frame period, so the sensor thread stays a small share of one core.
-  goal("ring_fps_1024x768", fps, "frames/s", ">=", 300);
-  goal("ring_copy_ms_1024x768", t_ring / 2 * 1e3, "ms", "<=", 3.3);
-  goal("remap_ms_1024x768", t_remap * 1e3, "ms", "<=", 3.3);
+  hida::cli::print_goal("ring_fps_1024x768", fps, "frames/s", ">=", 300);
+  hida::cli::print_goal("ring_copy_ms_1024x768", t_ring / 2 * 1e3, "ms", "<=", 3.3);
+  hida::cli::print_goal("remap_ms_1024x768", t_remap * 1e3, "ms", "<=", 3.3);
   return 0;
 }
 

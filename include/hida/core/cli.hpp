@@ -18,4 +18,17 @@ struct Command {
 // exit code 1, so no user ever sees an abort or a stack trace.
 int run_guarded(const Command& command, int argc, char** argv);
 
+// The last lines of every `hida bench <area>`, one per goal, in the form scripts grep for:
+//   goal <name>: <value> <unit> (target <op> <target>) ok|short
+// op is ">=" or "<=".
+void print_goal(const char* name, double value, const char* unit, const char* op, double target);
+
+// This process's memory in MB: resident now and the peak so far (for `hidactl status`, the soak
+// and the benches).
+struct ProcessMemory {
+  double resident_mb = 0;
+  double peak_mb = 0;
+};
+ProcessMemory process_memory();
+
 }  // namespace hida::cli
