@@ -1,5 +1,5 @@
 # voice: audio in/out (ALSA, files), wake word + command grammar (pocketsphinx), speech
-# (espeak-ng), the dialogue state machine, and `hida listen` / `hida say` / `hida bench voice`.
+# (the espeak-ng program, one process per utterance), the dialogue state machine, and `hida listen` / `hida say` / `hida bench voice`.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ALSA REQUIRED IMPORTED_TARGET alsa)
 pkg_check_modules(SNDFILE REQUIRED IMPORTED_TARGET sndfile)
@@ -15,6 +15,7 @@ target_include_directories(hida_pocketsphinx SYSTEM INTERFACE ${POCKETSPHINX_INC
                            ${SPHINXBASE_INCLUDE_DIR} ${SPHINXBASE_INCLUDE_DIR}/sphinxbase)
 target_link_libraries(hida_pocketsphinx INTERFACE ${POCKETSPHINX_LIBRARY} ${SPHINXBASE_LIBRARY})
 
+# The library only to look voices up; synthesis runs the espeak-ng program (speech.cpp says why).
 find_library(ESPEAK_NG_LIBRARY espeak-ng REQUIRED)
 
 hida_add_module(voice

@@ -1,14 +1,21 @@
 // Speech out: espeak-ng synthesis to memory, generated earcons, the WAV file sink, and the
 // speaker thread (a small priority queue played in 20 ms periods so barge-in is immediate).
 #include <espeak-ng/speak_lib.h>
+#include <fcntl.h>
 #include <sndfile.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <cmath>
 #include <condition_variable>
+#include <cstring>
 #include <deque>
 #include <mutex>
+#include <set>
 #include <thread>
 #include <variant>
 
@@ -17,46 +24,105 @@
 #include "hida/core/log.hpp"
 #include "hida/voice/voice.hpp"
 
+extern char** environ;
+
 namespace hida::voice {
 namespace {
 
-std::mutex& espeak_mutex() {
-  static std::mutex m;
-  return m;
+uint32_t le32(const std::string& b, size_t at) {
+  return uint32_t(uint8_t(b[at])) | uint32_t(uint8_t(b[at + 1])) << 8 | uint32_t(uint8_t(b[at + 2])) << 16 |
+         uint32_t(uint8_t(b[at + 3])) << 24;
+}
+uint16_t le16(const std::string& b, size_t at) { return uint16_t(uint8_t(b[at]) | uint8_t(b[at + 1]) << 8); }
+
+// The 16-bit mono PCM in the WAV that `espeak-ng --stdout` writes. Streamed to a pipe, its RIFF
+// and data sizes are placeholders (0x7ffff000), so the data runs to the end of the bytes.
+Audio parse_espeak_wav(const std::string& b) {
+  if (b.size() < 12 || b.compare(0, 4, "RIFF") != 0 || b.compare(8, 4, "WAVE") != 0)
+    fail("espeak-ng: its output is not a WAV file (%zu bytes)", b.size());
+  Audio a;
+  a.rate = 0;
+  for (size_t at = 12; at + 8 <= b.size();) {
+    const std::string id = b.substr(at, 4);
+    const size_t size = le32(b, at + 4), body = at + 8;
+    if (id == "fmt " && body + 16 <= b.size()) {
+      if (le16(b, body) != 1 || le16(b, body + 2) != 1 || le16(b, body + 14) != 16)
+        fail("espeak-ng: expected 16-bit mono PCM");
+      a.rate = int(le32(b, body + 4));
+    } else if (id == "data") {
+      if (a.rate <= 0) fail("espeak-ng: WAV data before its format");
+      const size_t n = std::min(size, b.size() - body) / 2;
+      a.samples.resize(n);
+      for (size_t i = 0; i < n; ++i) a.samples[i] = int16_t(le16(b, body + 2 * i));
+      return a;
+    }
+    at = body + size + (size & 1);
+  }
+  fail("espeak-ng: its WAV output has no data");
 }
 
-int espeak_rate = 0;  // guarded by espeak_mutex; 0 = not initialised
-
-int collect_samples(short* wav, int n, espeak_EVENT* events) {
-  if (wav && n > 0) {
-    auto* out = static_cast<std::vector<int16_t>*>(events->user_data);
-    out->insert(out->end(), wav, wav + n);
+// Fails unless espeak-ng's own voice lookup knows `voice`: its program would fall back to a
+// language that merely starts the name ("no-such-voice" speaks Norwegian) instead of failing.
+void check_voice(const std::string& voice) {
+  static std::mutex mu;
+  static std::set<std::string> known;
+  static bool initialised = false;
+  std::lock_guard lock(mu);
+  if (known.count(voice)) return;
+  if (!initialised) {
+    // Only to look voices up: nothing is synthesised in this process.
+    if (espeak_Initialize(AUDIO_OUTPUT_RETRIEVAL, 0, nullptr, espeakINITIALIZE_DONT_EXIT) <= 0)
+      fail("espeak-ng: cannot initialise (is espeak-ng-data installed?)");
+    initialised = true;
   }
-  return 0;  // keep synthesising
+  if (espeak_SetVoiceByName(voice.c_str()) != EE_OK) fail("espeak-ng: unknown voice '%s'", voice.c_str());
+  known.insert(voice);
 }
 
 }  // namespace
 
+// espeak-ng keeps synthesis state from one utterance to the next inside a process (measured: the
+// same phrase came out 8 % longer after another voice, and never twice the same samples), so
+// each utterance is synthesised by a fresh `espeak-ng --stdout`: the same text and style always
+// give the same samples, whatever was said before. It costs ~10 ms of CPU per utterance.
 Audio synthesize(std::string_view text, const SpeechStyle& style) {
-  std::lock_guard lock(espeak_mutex());
-  if (espeak_rate == 0) {
-    espeak_rate = espeak_Initialize(AUDIO_OUTPUT_SYNCHRONOUS, 0, nullptr, 0);
-    if (espeak_rate <= 0) {
-      espeak_rate = 0;
-      fail("espeak-ng: cannot initialise (is espeak-ng-data installed?)");
-    }
-    espeak_SetSynthCallback(collect_samples);
+  check_voice(style.voice);
+  std::string voice = style.voice, rate = std::to_string(std::clamp(style.rate_wpm, 80, 450)),
+              pitch = std::to_string(std::clamp(style.pitch, 0, 100)), words(text);
+  std::string prog = "espeak-ng", out_flag = "--stdout", v = "-v", s = "-s", p = "-p", end = "--";
+  // "--": text that starts with '-' is spoken, not read as an option.
+  char* argv[] = {prog.data(), out_flag.data(), v.data(), voice.data(), s.data(), rate.data(),
+                  p.data(),    pitch.data(),    end.data(), words.data(), nullptr};
+  int pipe_fds[2];
+  // Close-on-exec: a child spawned by another thread at the same time must not hold the write
+  // end open (the read below would never see the end of the file).
+  if (pipe2(pipe_fds, O_CLOEXEC) != 0) fail("espeak-ng: cannot make a pipe: %s", std::strerror(errno));
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_adddup2(&actions, pipe_fds[1], STDOUT_FILENO);
+  posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, "/dev/null", O_WRONLY, 0);
+  pid_t pid = 0;
+  const int spawned = posix_spawnp(&pid, prog.c_str(), &actions, nullptr, argv, environ);
+  posix_spawn_file_actions_destroy(&actions);
+  close(pipe_fds[1]);
+  if (spawned != 0) {
+    close(pipe_fds[0]);
+    fail("espeak-ng: cannot run it (%s); is the espeak-ng package installed?", std::strerror(spawned));
   }
-  if (espeak_SetVoiceByName(style.voice.c_str()) != EE_OK) fail("espeak-ng: unknown voice '%s'", style.voice.c_str());
-  espeak_SetParameter(espeakRATE, std::clamp(style.rate_wpm, 80, 450), 0);
-  espeak_SetParameter(espeakPITCH, std::clamp(style.pitch, 0, 100), 0);
-  Audio a;
-  a.rate = espeak_rate;
-  const std::string t(text);
-  if (espeak_Synth(t.c_str(), t.size() + 1, 0, POS_CHARACTER, 0, espeakCHARS_UTF8, nullptr,
-                   &a.samples) != EE_OK)
-    fail("espeak-ng: synthesis failed for '%s'", t.c_str());
-  return a;
+  std::string bytes;
+  char buf[1 << 16];
+  for (;;) {
+    const ssize_t n = read(pipe_fds[0], buf, sizeof buf);
+    if (n > 0) bytes.append(buf, size_t(n));
+    else if (n == 0 || errno != EINTR) break;
+  }
+  close(pipe_fds[0]);
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {}
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
+    fail("espeak-ng: synthesis failed for voice '%s' (unknown voice?)", voice.c_str());
+  return parse_espeak_wav(bytes);
 }
 
 const char* earcon_name(Earcon e) {

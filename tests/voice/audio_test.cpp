@@ -119,6 +119,22 @@ TEST(Speech, SynthesisIsNonSilentAndAsLongAsExpected) {
   EXPECT_THROW(synthesize(text, style), hida::Error);
 }
 
+// The bench's figures and the speaker's timing rest on this: what was said before (another
+// voice, another rate) does not change how a phrase sounds.
+TEST(Speech, SynthesisIsReproducibleWhateverCameBefore) {
+  const SpeechStyle f2{"en-us+f2", 190, 50}, f4{"en-us+f4", 150, 60};
+  const Audio first = synthesize("okay hida", f2);
+  const Audio other = synthesize("set range ten meters", f4);
+  const Audio again = synthesize("okay hida", f2);
+  synthesize("good morning", {"en", 150, 50});
+  const Audio third = synthesize("okay hida", f2);
+  ASSERT_GT(first.samples.size(), 5000u);
+  EXPECT_EQ(first.samples, again.samples);
+  EXPECT_EQ(first.samples, third.samples);
+  EXPECT_EQ(other.samples, synthesize("set range ten meters", f4).samples);
+  EXPECT_NE(first.samples, synthesize("okay hida", f4).samples);  // the style still matters
+}
+
 TEST(Speech, EarconsAreShortDistinctAndClickFree) {
   std::vector<Audio> all;
   for (Earcon e : {Earcon::listening, Earcon::scan_start, Earcon::scan_done, Earcon::error}) {

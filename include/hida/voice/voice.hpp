@@ -156,7 +156,8 @@ struct SpeechStyle {
   int rate_wpm = 175;
   int pitch = 50;               // 0..100
 };
-// espeak-ng to memory at its native 22050 Hz. Thread-safe (espeak-ng itself is a singleton).
+// espeak-ng to memory at its native 22050 Hz, by a fresh espeak-ng process: the same text and
+// style always give the same samples. Thread-safe.
 Audio synthesize(std::string_view text, const SpeechStyle& style = {});
 
 enum class Earcon { listening, scan_start, scan_done, error };
