@@ -23,7 +23,7 @@ tracking:
 perception:
   model: models/hida-ddunet-s.safetensors  # network weights; relative paths are from the install's data dir
   max_points: 200000           # map points kept after even downsampling
-  voxel_m: 0.02                # network voxel size (PointGroup: 2 cm)
+  voxel_m: 0.02                # map downsampling grid (the network voxelises at its model's own scale)
   threads: 0                   # inference threads; 0 = one per core
 
 guidance:

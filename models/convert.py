@@ -36,8 +36,9 @@ FORMAT = "hida-nn/1"
 
 
 def write_model(state_dict: Mapping[str, "object"], hyper_parameters: Mapping[str, str],
-                path: str, source: str = "") -> None:
-    """Writes a reference model's state dict + hyper-parameters (model.hyper_parameters())."""
+                path: str, source: str = "", input_scale: float = 50.0) -> None:
+    """Writes a reference model's state dict + hyper-parameters (model.hyper_parameters());
+    input_scale is the voxels per metre the weights were trained at."""
     tensors = {}
     for name, t in state_dict.items():
         if name.endswith("num_batches_tracked"):
@@ -45,7 +46,7 @@ def write_model(state_dict: Mapping[str, "object"], hyper_parameters: Mapping[st
         a = t.detach().cpu().numpy() if hasattr(t, "detach") else np.asarray(t)
         tensors[name] = a.astype(np.float32)
     meta = {"format": FORMAT, "weight_layout": "RSCK", "bn_eps": "0.0001",
-            "input_scale": "50", "use_coords": "1"}
+            "input_scale": f"{input_scale:g}", "use_coords": "1"}
     meta.update({k: str(v) for k, v in hyper_parameters.items()})
     if source:
         meta["source"] = source

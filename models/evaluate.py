@@ -43,12 +43,13 @@ def load_model(path: str) -> DDUNet:
             continue
         sd[k] = torch.from_numpy(tensors[k])
     model.load_state_dict(sd)
+    model.input_scale = float(meta.get("input_scale", 50))   # voxels per metre it was trained at
     return model.eval()
 
 
 @torch.no_grad()
 def predict(model: DDUNet, room, score_thresh=0.09, npoint_thresh=100, nms_thresh=0.3):
-    vin = prepare_scene(room["xyz"], room["rgb"])
+    vin = prepare_scene(room["xyz"], room["rgb"], scale=model.input_scale)
     out = model(vin)
     sem_pred = out["semantic_logits"].argmax(1)
     xyz = vin.extra["xyz_middle"]

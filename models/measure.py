@@ -105,7 +105,7 @@ def main():
             eng = np.load(npz)
             room = dataset.load_room(os.path.dirname(r))
             with torch.no_grad():
-                out = model(prepare_scene(room["xyz"], room["rgb"]))
+                out = model(prepare_scene(room["xyz"], room["rgb"], scale=model.input_scale))
             ref_sem = out["semantic_logits"].argmax(1).numpy()
             agree += int((eng["semantic_logits"].argmax(1) == ref_sem).sum())
             total += len(ref_sem)

@@ -181,7 +181,7 @@ class Trainer:
     def sample(self, dirs):
         while True:
             room = dataset.load_room(dirs[self.rng.integers(len(dirs))])
-            s = dataset.augment(room, self.rng, crop_m=self.args.crop,
+            s = dataset.augment(room, self.rng, crop_m=self.args.crop, scale=self.args.scale,
                                 max_points=self.args.max_points,
                                 object_centre=self.args.object_centre)
             if s is not None:
@@ -200,7 +200,8 @@ class Trainer:
         src = (f"HIDA DD-UNet-S trained on simulated rooms (hida sim seeds {a.train_seeds}), "
                f"step {self.step}, {self.elapsed / 60:.0f} min CPU training")
         tmp = a.export + ".tmp"
-        write_model(self.model.state_dict(), self.model.hyper_parameters(), tmp, src)
+        write_model(self.model.state_dict(), self.model.hyper_parameters(), tmp, src,
+                    input_scale=a.scale)
         os.replace(tmp, a.export)
         print(f"exported {a.export} (step {self.step})", flush=True)
 
@@ -297,6 +298,8 @@ def main():
                    help="last part of the budget spent on ScoreNet (0: none)")
     p.add_argument("--m", type=int, default=16)
     p.add_argument("--batch", type=int, default=1)
+    p.add_argument("--scale", type=float, default=50.0,
+                   help="voxels per metre (PointGroup: 50 = 2 cm; written into the export)")
     p.add_argument("--crop", type=float, default=4.0, help="largest crop box edge, metres")
     p.add_argument("--max-points", type=int, default=16000, help="per crop")
     p.add_argument("--lr", type=float, default=3e-3,
