@@ -9,6 +9,7 @@
 #include <map>
 #include <optional>
 #include <sstream>
+#include <utility>
 
 #include "hida/core/error.hpp"
 #include "hida/core/log.hpp"
@@ -32,6 +33,13 @@ const std::map<std::string, std::string>& extra_words() {
   return words;
 }
 
+// Second pronunciations of command words, added to every decoder. "help" with its /l/ vocalised
+// (as in much of England, and as espeak-ng's dark /l/ sounds to the acoustic model): measured on
+// the bench's tune split at 10 dB SNR, "help" was heard as "detailed" 9 times in 10 without it.
+constexpr std::pair<const char*, const char*> kAlternatePronunciations[] = {
+    {"help(2)", "HH EH OW P"},
+};
+
 std::vector<std::string> split_words(const std::string& s) {
   std::istringstream in(s);
   std::vector<std::string> out;
@@ -51,13 +59,19 @@ struct Decoder {
     const std::string dict = model_dir + "/cmudict-en-us.dict";
     cfg = cmd_ln_init(nullptr, ps_args(), TRUE, "-hmm", hmm.c_str(), "-dict", dict.c_str(), "-logfn",
                       "/dev/null", "-remove_silence", checker ? "no" : "yes", "-allphone_ci",
-                      checker ? "yes" : "no", nullptr);
+                      checker ? "yes" : "no",
+                      // Digital silence (a muted or dropped headset, the pause around a file's
+                      // speech) gives the front end log(0) energies that throw its noise and mean
+                      // tracking off: clean "help" was heard as "detailed". Half a bit of dither,
+                      // from a fixed seed so decoding stays reproducible.
+                      "-dither", "yes", "-seed", "1", nullptr);
     if (!cfg) fail("pocketsphinx: bad configuration (model %s)", model_dir.c_str());
     ps = ps_init(cfg);
     if (!ps) {
       cmd_ln_free_r(cfg);
       fail("pocketsphinx: cannot load the acoustic model in %s", hmm.c_str());
     }
+    for (const auto& [word, phones] : kAlternatePronunciations) ps_add_word(ps, word, phones, FALSE);
   }
   ~Decoder() {
     ps_free(ps);

@@ -215,17 +215,18 @@ std::vector<double> wake_checks(const Audio& a, RecognizerConfig rc, double* cpu
 
 struct WakeClip {
   Audio audio;
-  size_t speech_end;
+  size_t speech_end;  // where the speech ends: the wake phrase's end only when it is said alone
+  bool alone;
 };
 
 std::vector<WakeClip> wake_clips(const std::string& phrase, int n, const Noise& noise) {
   std::vector<WakeClip> clips;
   for (const Variant& v : make_variants(n)) {
     // Alone, and run on into a command as people say it.
-    const std::string text = clips.size() % 2 ? phrase + ", find the chair" : phrase;
+    const bool alone = clips.size() % 2 == 0;
     size_t end = 0;
-    Audio a = render(text, v, noise, 1.0, 1.0, &end);
-    clips.push_back({std::move(a), end});
+    Audio a = render(alone ? phrase : phrase + ", find the chair", v, noise, 1.0, 1.0, &end);
+    clips.push_back({std::move(a), end, alone});
   }
   return clips;
 }
@@ -461,7 +462,8 @@ int run(int argc, char** argv) {
               real.duration_s(), fa_conv, conv.duration_s() / 60);
 
   // 5. Latency: wake phrase end -> first earcon sample at the sink, streaming 20 ms chunks as
-  // the microphone delivers them (a chunk exists only once its last sample is captured).
+  // the microphone delivers them (a chunk exists only once its last sample is captured). Only
+  // the clips with the phrase alone: in the others the speech ends with the command.
   std::vector<double> latencies;
   {
     auto sink_owner = std::make_unique<TimingSink>();
@@ -471,6 +473,7 @@ int run(int argc, char** argv) {
     Dialogue dialogue;
     const size_t chunk = kCaptureRate / 50;
     for (const WakeClip& c : clips) {
+      if (!c.alone) continue;
       rec.set_mode(Recognizer::Mode::wake);
       for (size_t i = 0; i < c.audio.samples.size(); i += chunk) {
         const size_t n = std::min(chunk, c.audio.samples.size() - i);

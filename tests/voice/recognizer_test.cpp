@@ -86,6 +86,24 @@ TEST(Recognizer, SynthesisedCommandsThroughTheGrammar) {
   }
 }
 
+// A headset that mutes or drops out delivers exact zeros; a file's pauses are zeros too. Without
+// dither in the front end, clean "help" in digital silence was heard as "detailed".
+TEST(Recognizer, CommandsInDigitalSilence) {
+  Recognizer rec(defaults());
+  for (const auto& [text, style] : std::vector<std::pair<std::string, SpeechStyle>>{
+           {"help", kClear}, {"help", {"en-us+f2", 190, 50}}, {"find the door", kClear}}) {
+    Audio a;
+    a.samples.assign(8000, 0);
+    const Audio s = resample(synthesize(text, style), kCaptureRate);
+    a.samples.insert(a.samples.end(), s.samples.begin(), s.samples.end());
+    a.samples.resize(a.samples.size() + 12000, 0);
+    rec.set_mode(Recognizer::Mode::command);
+    auto ev = run(rec, a);
+    ASSERT_FALSE(ev.empty()) << text;
+    EXPECT_EQ(parse_command(ev[0].words), parse_command(text)) << text << " heard as " << ev[0].words;
+  }
+}
+
 TEST(Recognizer, WakeThenCommandInOneStream) {
   Recognizer rec(defaults());
   const std::string wake = defaults().wake_phrase;
