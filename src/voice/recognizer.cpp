@@ -34,10 +34,11 @@ const std::map<std::string, std::string>& extra_words() {
 }
 
 // Second pronunciations of command words, added to every decoder. "help" with its /l/ vocalised
-// (as in much of England, and as espeak-ng's dark /l/ sounds to the acoustic model): measured on
-// the bench's tune split at 10 dB SNR, "help" was heard as "detailed" 9 times in 10 without it.
+// and its /p/ unreleased (as in much of England, and as espeak-ng's dark /l/ sounds to the
+// acoustic model). Measured on the bench's tune split at 10 dB SNR (10 variants): "help" 1 -> 10
+// (was heard as "detailed"), "tell me more" 10 -> 9; with the /p/ kept, "tell me more" fell to 7.
 constexpr std::pair<const char*, const char*> kAlternatePronunciations[] = {
-    {"help(2)", "HH EH OW P"},
+    {"help(2)", "HH EH OW"},
 };
 
 std::vector<std::string> split_words(const std::string& s) {
@@ -54,17 +55,17 @@ struct Decoder {
 
   // checker: the voice-activity detector is off (every frame is decoded) and the phone loop
   // uses context-independent phones (a tenth of the cost of triphones).
-  explicit Decoder(const std::string& model_dir, bool checker = false) {
+  // dither: digital silence (a muted or dropped headset, the pause around a file's speech, the
+  // suppressor's output in a pause) gives the front end log(0) energies that throw its noise and
+  // mean tracking off: clean "help" was heard as "detailed". Half a bit of dither, from a fixed
+  // seed so decoding stays reproducible. Only on the second pass: on the wake spotter it turned 0
+  // false accepts on the real speech into 1 in 233 s (measured, hida bench voice).
+  explicit Decoder(const std::string& model_dir, bool checker = false, bool dither = false) {
     const std::string hmm = model_dir + "/en-us";
     const std::string dict = model_dir + "/cmudict-en-us.dict";
     cfg = cmd_ln_init(nullptr, ps_args(), TRUE, "-hmm", hmm.c_str(), "-dict", dict.c_str(), "-logfn",
                       "/dev/null", "-remove_silence", checker ? "no" : "yes", "-allphone_ci",
-                      checker ? "yes" : "no",
-                      // Digital silence (a muted or dropped headset, the pause around a file's
-                      // speech) gives the front end log(0) energies that throw its noise and mean
-                      // tracking off: clean "help" was heard as "detailed". Half a bit of dither,
-                      // from a fixed seed so decoding stays reproducible.
-                      "-dither", "yes", "-seed", "1", nullptr);
+                      checker ? "yes" : "no", "-dither", dither ? "yes" : "no", "-seed", "1", nullptr);
     if (!cfg) fail("pocketsphinx: bad configuration (model %s)", model_dir.c_str());
     ps = ps_init(cfg);
     if (!ps) {
@@ -304,7 +305,7 @@ Recognizer::Recognizer(const RecognizerConfig& config) : impl_(std::make_unique<
   m.decoder.set_grammar(grammar);
   if (config.suppress_noise) {
     m.suppressor.emplace();
-    m.clean.emplace(config.model_dir);
+    m.clean.emplace(config.model_dir, false, true);
     m.clean->set_grammar(grammar);
   }
   m.start(Mode::wake);
