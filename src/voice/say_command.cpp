@@ -26,6 +26,7 @@ int run(int argc, char** argv) {
   app.add_option("--earcon", earcon, "listening | scan_start | scan_done | error");
   CLI11_PARSE(app, argc, argv);
   if (text.empty() == earcon.empty()) hida::fail("give either a text or --earcon");
+  hida::voice::check_voice(style.voice);  // here, not in the speaker thread, so the exit code says it
 
   std::unique_ptr<hida::voice::AudioSink> sink;
   if (!out.empty())

@@ -61,8 +61,10 @@ Audio parse_espeak_wav(const std::string& b) {
   fail("espeak-ng: its WAV output has no data");
 }
 
-// Fails unless espeak-ng's own voice lookup knows `voice`: its program would fall back to a
-// language that merely starts the name ("no-such-voice" speaks Norwegian) instead of failing.
+}  // namespace
+
+// espeak-ng's own voice lookup, not its program's: that falls back to a language that merely
+// starts the name ("no-such-voice" speaks Norwegian) instead of failing.
 void check_voice(const std::string& voice) {
   static std::mutex mu;
   static std::set<std::string> known;
@@ -78,8 +80,6 @@ void check_voice(const std::string& voice) {
   if (espeak_SetVoiceByName(voice.c_str()) != EE_OK) fail("espeak-ng: unknown voice '%s'", voice.c_str());
   known.insert(voice);
 }
-
-}  // namespace
 
 // espeak-ng keeps synthesis state from one utterance to the next inside a process (measured: the
 // same phrase came out 8 % longer after another voice, and never twice the same samples), so

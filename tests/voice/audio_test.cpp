@@ -115,8 +115,10 @@ TEST(Speech, SynthesisIsNonSilentAndAsLongAsExpected) {
   EXPECT_LT(a.duration_s(), 5.0);
   style.rate_wpm = 350;
   EXPECT_LT(synthesize(text, style).duration_s(), a.duration_s() * 0.75);  // the rate matters
-  style.voice = "no-such-voice";
+  style.voice = "no-such-voice";  // espeak-ng's program would speak Norwegian
   EXPECT_THROW(synthesize(text, style), hida::Error);
+  EXPECT_THROW(check_voice("no-such-voice"), hida::Error);
+  EXPECT_NO_THROW(check_voice("en-us+f2"));
 }
 
 // The bench's figures and the speaker's timing rest on this: what was said before (another

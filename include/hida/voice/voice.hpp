@@ -159,6 +159,8 @@ struct SpeechStyle {
 // espeak-ng to memory at its native 22050 Hz, by a fresh espeak-ng process: the same text and
 // style always give the same samples. Thread-safe.
 Audio synthesize(std::string_view text, const SpeechStyle& style = {});
+// Throws hida::Error unless espeak-ng has the voice `voice` ("en-us", "en-us+f2", ...).
+void check_voice(const std::string& voice);
 
 enum class Earcon { listening, scan_start, scan_done, error };
 const char* earcon_name(Earcon earcon);
