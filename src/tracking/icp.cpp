@@ -115,10 +115,10 @@ IcpResult align(const Pyramid& source, const Pyramid& target, const Eigen::Isome
       if (eig.info() != Eigen::Success || !(ev(5) > 0)) return res;
       Matrix6d H = ne.H;
       Vector6d g = ne.g;
-      const Eigen::Isometry3d D = T * anchor.inverse();
-      const Eigen::AngleAxisd D_rot(D.linear());
-      Vector6d d;
-      d << D_rot.angle() * D_rot.axis(), D.translation();
+      // The rotation's offset is log(R R_anchor^-1); the translation's is the pivot's
+      // displacement x - x_anchor, whose Jacobian [x cross v ; v] couples it to the turn.
+      const Eigen::AngleAxisd D_rot(T.linear() * anchor.linear().transpose());
+      const Eigen::Vector3d x = T * o.pivot, offset_t = x - anchor * o.pivot;
       int pinned = 0;
       for (int block : {0, 3}) {
         const auto es = schur_block(ne.H, block);
@@ -126,8 +126,31 @@ IcpResult align(const Pyramid& source, const Pyramid& target, const Eigen::Isome
           if (es.eigenvalues()(k) >= o.weak_ratio[size_t(block / 3)] * es.eigenvalues()(2)) continue;
           ++pinned;
           const Eigen::Vector3d v = es.eigenvectors().col(k);
-          H.block<3, 3>(block, block) += ev(5) * v * v.transpose();
-          g.segment<3>(block) += ev(5) * v * v.dot(d.segment<3>(block));
+          Vector6d J = Vector6d::Zero();
+          double offset = 0;
+          if (block == 0) {
+            J.head<3>() = v;
+            offset = v.dot(D_rot.angle() * D_rot.axis());
+          } else {
+            J << x.cross(v), v;
+            offset = v.dot(offset_t);
+          }
+          H += ev(5) * J * J.transpose();
+          g += ev(5) * offset * J;
+        }
+      }
+      // The height, too, when the view holds it weakly (a wall with a strip of floor): a
+      // wearer's belt bobs by a centimetre, while ICP let it sink 11 cm in 20 frames there.
+      if (o.vertical.squaredNorm() > 0) {
+        const auto es = schur_block(ne.H, 3);
+        const Eigen::Vector3d& v = o.vertical;
+        const double info = v.dot(es.eigenvectors() * es.eigenvalues().asDiagonal() * es.eigenvectors().transpose() * v);
+        if (info < o.vertical_ratio * es.eigenvalues()(2)) {
+          ++pinned;
+          Vector6d J;
+          J << x.cross(v), v;
+          H += ev(5) * J * J.transpose();
+          g += ev(5) * v.dot(offset_t) * J;
         }
       }
       const Vector6d xi = H.ldlt().solve(-g);

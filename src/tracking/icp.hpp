@@ -30,6 +30,13 @@ struct IcpOptions {
   // Rotation / translation directions weaker than this share of their block's strongest stay
   // at the anchor.
   std::array<double, 2> weak_ratio = {0.03, 0.03};
+  // Source-frame point that a held translation keeps where the anchor puts it: the body's
+  // pivot, so that a held slide follows the turn ICP measures rather than the anchor's turn.
+  Eigen::Vector3d pivot = Eigen::Vector3d::Zero();
+  // Target-frame up (zero: unknown). The height is held at the anchor as well when the view
+  // gives it less than `vertical_ratio` of the strongest translation's information.
+  Eigen::Vector3d vertical = Eigen::Vector3d::Zero();
+  double vertical_ratio = 0.1;
 };
 
 struct IcpResult {

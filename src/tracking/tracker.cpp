@@ -199,6 +199,7 @@ struct Tracker::Impl {
     gravity = true;
     up = Eigen::Vector3d::UnitZ();
     heading0 = Eigen::Vector3d::UnitX();
+    fit_pivot(pose);  // the prior's axis is vertical now
   }
 
   void update_coverage(bool tracked) {
@@ -353,13 +354,16 @@ struct Tracker::Impl {
   // few turns have been seen and where sway beats them: a belt sits in front of the body, its
   // vertical turning axis kBeltLever behind the camera (anthropometry: half a waist's depth).
   // Only the horizontal part is held; the fit alone places the pivot along the vertical, which
-  // a pure turn cannot see (regularised towards the camera centre there).
+  // a pure turn cannot see (regularised towards the camera centre there). Held at the camera's
+  // height with the prior's weight, the spins' ATE moved by millimetres either way, and the
+  // gyro's prediction across the 1 s blackout ended 4.5 cm off instead of 1.7 cm; an inverted
+  // pendulum about the ankles (the pivot 0.25 to 1 m below) measured worse on the spins.
   void fit_pivot(const Eigen::Isometry3d& world_from_camera) {
     const Eigen::Vector3d a = world_from_camera.linear().transpose() * up;  // camera frame
     Eigen::Vector3d forward = Eigen::Vector3d::UnitZ() - a.z() * a;
     if (forward.norm() < 0.1) forward = Eigen::Vector3d::UnitZ();  // looking straight down
-    const Eigen::Matrix3d W = kBeltPrior * (Eigen::Matrix3d::Identity() - a * a.transpose());
     const Eigen::Vector3d prior = -kBeltLever * forward.normalized();
+    const Eigen::Matrix3d W = kBeltPrior * (Eigen::Matrix3d::Identity() - a * a.transpose());
     pivot = (pivot_A + W + 1e-5 * Eigen::Matrix3d::Identity()).ldlt().solve(pivot_b + W * prior);
     if (!pivot.allFinite() || pivot.norm() > 2.0) pivot = prior;
   }
@@ -396,8 +400,11 @@ struct Tracker::Impl {
       if (usable && reference >= 0 && !lost_mode) {
         const Keyframe& kf = keyframes[size_t(reference)];
         const Eigen::Isometry3d standing = predict(dt, have_gyro, gyro_R, false);
+        IcpOptions o = icp_options(src);
+        o.pivot = pivot;
+        if (gravity) o.vertical = kf.world_from_camera.linear().transpose() * up;
         r = align(src, *pyramid_of(reference), kf.world_from_camera.inverse() * predicted,
-                  kf.world_from_camera.inverse() * standing, icp_options(src));
+                  kf.world_from_camera.inverse() * standing, o);
         const Eigen::Isometry3d measured = kf.world_from_camera * r.target_from_source;
         ok = good(r) && plausible(measured, predicted, dt);
       }
