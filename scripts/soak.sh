@@ -3,14 +3,16 @@
 # short simulated spin as fast as it is tracked. Prints RSS per cycle and ends with goal lines:
 # peak RSS <= 600 MB, growth from cycle 10 to the last <= 5 %.
 # Usage: scripts/soak.sh [CYCLES] [BUILD_DIR]   (a build with -DHIDA_SANITIZE=address runs
-# LeakSanitizer over the whole soak when hidad exits)
+# LeakSanitizer over the whole soak when hidad exits; HIDA_TOOL=build/src/apps/hida makes the
+# recording with another build's `hida`, so a sanitizer build needs only hidad and hidactl;
+# HIDA_SOAK_CYCLE_S is how long one cycle may take, default 60 s)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cycles=${1:-200}
 build=${2:-build}
 work=$(mktemp -d /tmp/hida-soak.XXXXXX)
 trap 'kill $pid 2>/dev/null || true; rm -rf "$work"' EXIT
-"$build/src/apps/hida" sim --seed 7 --duration 4 --out "$work/rec" >/dev/null
+"${HIDA_TOOL:-$build/src/apps/hida}" sim --seed 7 --duration 4 --out "$work/rec" >/dev/null
 printf 'voice:\n  capture_device: "null"\ndaemon:\n  max_saved_scans: 5\nperception:\n  model: %s\n' \
   "$PWD/models/hida-ddunet-s.safetensors" > "$work/hida.yaml"
 "$build/src/apps/hidad/hidad" --config "$work/hida.yaml" --replay "$work/rec" --replay-fast \
@@ -22,14 +24,15 @@ rss() { awk '/VmRSS/ {print $2}' /proc/$pid/status; }
 rss10=0
 for i in $(seq "$cycles"); do
   ctl say start >/dev/null
-  for _ in $(seq 600); do
-    st=$(ctl status)
+  deadline=$((SECONDS + ${HIDA_SOAK_CYCLE_S:-60}))   # a sanitizer build needs several times longer
+  while [ $SECONDS -lt $deadline ]; do
+    st=$(ctl status 2>/dev/null) || st=""   # a busy daemon may miss one poll
     state=$(echo "$st" | sed -n 's/.*"state":"\([a-z]*\)".*/\1/p')
     # sample when the cycle is over: answered, and the perception worker done saving
     [ "$state" = ready ] && echo "$st" | grep -q '"perception_busy":false' && break
     sleep 0.1
   done
-  [ "$state" = ready ] || { echo "cycle $i did not finish (state $state)"; tail -20 "$work/log"; exit 1; }
+  [ "$state" = ready ] || { echo "cycle $i did not finish (state $state)"; grep -v "tracking: lost" "$work/log" | tail -20; exit 1; }
   r=$(rss)
   [ "$i" -eq 10 ] && rss10=$r
   printf 'cycle %3d  rss %6.1f MB\n' "$i" "$(echo "$r / 1024" | bc -l)"
