@@ -110,9 +110,10 @@ TEST(Tracking, SpinIsTrackedWithoutLossAndClosesTheLoop) {
   EXPECT_EQ(map.rgb.size(), map.size());
 }
 
-// Not met yet: ATE 0.0106 m on this spin at 10 Hz (0.011-0.016 m on seeds 1-4 at 30 Hz). What is
-// left is translation along directions the geometry leaves blind (a slide along a wall and the
-// floor), held by the standing model while the wearer's sway moves the belt by centimetres.
+// Not met yet: ATE 0.0119 m on this spin at 10 Hz (at 30 Hz, seeds 1-4: 0.013/0.015/0.014/0.010 m
+// at 640x480, 0.008/0.016/0.010/0.011 m at 1024x768). What is left is translation along
+// directions the geometry leaves blind (a slide along a wall), held by the standing model while
+// the wearer's slow shuffle (a few cm over 10-20 s) moves the belt by 2-3 cm during one such view.
 // Run with --gtest_also_run_disabled_tests.
 TEST(Tracking, DISABLED_SpinAteIsWithinOneCentimetre) {
   const sim::Recording rec = spin(1);
