@@ -317,11 +317,6 @@ CommandRates measure_commands(const std::vector<std::string>& phrases, const std
   return r;
 }
 
-void goal(const char* name, double value, const char* unit, const char* op, double target) {
-  const bool ok = std::string(op) == ">=" ? value >= target : value <= target;
-  std::printf("goal %s: %.3g %s (target %s %g) %s\n", name, value, unit, op, target, ok ? "ok" : "short");
-}
-
 // Every hit is kept (no wake check) and its check score recorded, so each check threshold's
 // rates come from the same runs: a dropped hit restarts the spotter exactly as a wake does here.
 void sweep(const std::vector<std::string>& phrases, const std::vector<double>& thresholds,
@@ -503,13 +498,13 @@ int run(int argc, char** argv) {
               cmd_rt, kws_rt);
 
   const double worst_rate = 100.0 * cmd.correct[worst] / double(variants.size());
-  goal("command_recognition_worst", worst_rate, "%", ">=", 95);
-  goal("goforward_real", goforward_ok ? 1 : 0, "recognised", ">=", 1);
-  goal("wake_detection", 100.0 * hits / n_variants, "%", ">=", 95);
-  goal("false_accepts_real", fa_real * 3600 / real.duration_s(), "per hour", "<=", 1);
-  goal("false_accepts_synthetic", fa_conv * 3600 / conv.duration_s(), "per hour", "<=", 1);
-  goal("wake_to_earcon_latency_max", lat_max * 1e3, "ms", "<=", 300);
-  goal("recogniser_real_time_factor", std::max(cmd_rt, kws_rt), "x", "<=", 0.2);
+  hida::cli::print_goal("command_recognition_worst", worst_rate, "%", ">=", 95);
+  hida::cli::print_goal("goforward_real", goforward_ok ? 1 : 0, "recognised", ">=", 1);
+  hida::cli::print_goal("wake_detection", 100.0 * hits / n_variants, "%", ">=", 95);
+  hida::cli::print_goal("false_accepts_real", fa_real * 3600 / real.duration_s(), "per hour", "<=", 1);
+  hida::cli::print_goal("false_accepts_synthetic", fa_conv * 3600 / conv.duration_s(), "per hour", "<=", 1);
+  hida::cli::print_goal("wake_to_earcon_latency_max", lat_max * 1e3, "ms", "<=", 300);
+  hida::cli::print_goal("recogniser_real_time_factor", std::max(cmd_rt, kws_rt), "x", "<=", 0.2);
   return 0;
 }
 
