@@ -2,6 +2,8 @@
 // sees sphinxbase: its prim_type.h typedefs int64 differently from OpenCV (platform-notes.md).
 #include <pocketsphinx.h>
 #include <sphinxbase/err.h>
+#include <sphinxbase/fsg_model.h>
+#include <sphinxbase/jsgf.h>
 
 #include <algorithm>
 #include <cmath>
@@ -82,9 +84,28 @@ struct Decoder {
   Decoder& operator=(const Decoder&) = delete;
 
   void set_grammar(const std::string& grammar) {
-    if (ps_set_jsgf_string(ps, "command", grammar.c_str()) < 0)
+    if (!set_jsgf("command", grammar))
       fail("voice: the command grammar does not compile (a word outside the dictionary?)");
     if (ps_set_search(ps, "command") < 0) fail("pocketsphinx: cannot switch search");
+  }
+
+  // ps_set_jsgf_string without its leak: pocketsphinx 5prealpha never frees the parsed grammar
+  // (LeakSanitizer over the soak: one jsgf_t and ~1000 rule nodes per search). Same steps, the
+  // first public rule at the decoder's language weight, then both intermediate models freed
+  // (the search keeps its own reference to the FSG).
+  bool set_jsgf(const char* name, const std::string& grammar) {
+    jsgf_t* jsgf = jsgf_parse_string(grammar.c_str(), nullptr);
+    if (!jsgf) return false;
+    bool ok = false;
+    if (jsgf_rule_t* rule = jsgf_get_public_rule(jsgf)) {
+      const float lw = float(cmd_ln_float_r(ps_get_config(ps), "-lw"));
+      if (fsg_model_t* fsg = jsgf_build_fsg(jsgf, rule, ps_get_logmath(ps), lw)) {
+        ok = ps_set_fsg(ps, name, fsg) >= 0;
+        fsg_model_free(fsg);
+      }
+    }
+    jsgf_grammar_free(jsgf);
+    return ok;
   }
 
   // Adds the words of `phrase` that the CMU dictionary lacks from extra_words().
@@ -295,7 +316,7 @@ Recognizer::Recognizer(const RecognizerConfig& config) : impl_(std::make_unique<
     m.checker.emplace(config.model_dir, true);
     m.checker->add_words(config.wake_phrase);
     const std::string phrase_grammar = "#JSGF V1.0;\ngrammar wake;\npublic <wake> = " + config.wake_phrase + ";\n";
-    if (ps_set_jsgf_string(m.checker->ps, "phrase", phrase_grammar.c_str()) < 0)
+    if (!m.checker->set_jsgf("phrase", phrase_grammar))
       fail("voice.wake_phrase: pocketsphinx rejected '%s'", config.wake_phrase.c_str());
     const std::string phone_lm = config.model_dir + "/en-us-phone.lm.bin";
     if (ps_set_allphone_file(m.checker->ps, "phones", phone_lm.c_str()) < 0)
