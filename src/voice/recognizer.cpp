@@ -54,6 +54,7 @@ std::vector<std::string> split_words(const std::string& s) {
 struct Decoder {
   cmd_ln_t* cfg = nullptr;
   ps_decoder_t* ps = nullptr;
+  std::string phone_loop;  // the phone-loop search's name, if it has one
 
   // checker: the voice-activity detector is off (every frame is decoded) and the phone loop
   // uses context-independent phones (a tenth of the cost of triphones).
@@ -77,11 +78,23 @@ struct Decoder {
     for (const auto& [word, phones] : kAlternatePronunciations) ps_add_word(ps, word, phones, FALSE);
   }
   ~Decoder() {
+    // pocketsphinx 5prealpha frees a phone loop without its last backtrace (LeakSanitizer: one
+    // segment list per decoder); an empty utterance makes the search clear it first.
+    if (!phone_loop.empty() && ps_set_search(ps, phone_loop.c_str()) >= 0) {
+      ps_start_utt(ps);
+      ps_end_utt(ps);
+    }
     ps_free(ps);
     cmd_ln_free_r(cfg);
   }
   Decoder(const Decoder&) = delete;
   Decoder& operator=(const Decoder&) = delete;
+
+  bool set_phone_loop(const char* name, const std::string& phone_lm) {
+    if (ps_set_allphone_file(ps, name, phone_lm.c_str()) < 0) return false;
+    phone_loop = name;
+    return true;
+  }
 
   void set_grammar(const std::string& grammar) {
     if (!set_jsgf("command", grammar))
@@ -319,7 +332,7 @@ Recognizer::Recognizer(const RecognizerConfig& config) : impl_(std::make_unique<
     if (!m.checker->set_jsgf("phrase", phrase_grammar))
       fail("voice.wake_phrase: pocketsphinx rejected '%s'", config.wake_phrase.c_str());
     const std::string phone_lm = config.model_dir + "/en-us-phone.lm.bin";
-    if (ps_set_allphone_file(m.checker->ps, "phones", phone_lm.c_str()) < 0)
+    if (!m.checker->set_phone_loop("phones", phone_lm))
       fail("pocketsphinx: cannot load the phone language model %s", phone_lm.c_str());
   }
   const std::string grammar = config.grammar.empty() ? command_grammar() : config.grammar;

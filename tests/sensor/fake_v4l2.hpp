@@ -12,6 +12,7 @@
 #include <sys/mman.h>
 
 #include <cerrno>
+#include <algorithm>
 #include <chrono>
 #include <cstring>
 #include <deque>
@@ -99,7 +100,8 @@ class FakeCamera : public Sys {
   static std::vector<uint8_t> reply(uint32_t echo, const std::vector<uint8_t>& payload, int64_t length = -1) {
     std::vector<uint8_t> r(kHwmPacket, 0);
     std::memcpy(r.data(), &echo, 4);
-    std::memcpy(r.data() + 4, payload.data(), std::min<size_t>(payload.size(), 1016));
+    // copy, not memcpy: an empty payload's data() may be null, which memcpy must not get
+    std::copy_n(payload.begin(), std::min<size_t>(payload.size(), 1016), r.begin() + 4);
     const uint32_t len = length >= 0 ? uint32_t(length) : uint32_t(payload.size());
     std::memcpy(r.data() + 1020, &len, 4);
     return r;
