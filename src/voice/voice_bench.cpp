@@ -49,6 +49,7 @@ struct Noise {
 // the test utterances.
 enum class Split { test, tune };
 Split g_split = Split::test;
+size_t g_max_misses = 12;  // command misses printed
 
 // voices x speeds x noise seeds, in a fixed order so runs are comparable.
 std::vector<Variant> make_variants(int n) {
@@ -307,7 +308,7 @@ CommandRates measure_commands(const std::vector<std::string>& phrases, const std
     r.audio_s += a.duration_s();
     if (parse_command(heard) == parse_command(phrases[p])) {
       ++r.correct[p];
-    } else if (misses.size() < 12) {
+    } else if (misses.size() < g_max_misses) {
       misses.push_back(phrases[p] + " [" + variants[v].style.voice + " " +
                        std::to_string(variants[v].style.rate_wpm) + "] -> '" + heard + "'");
     }
@@ -375,6 +376,13 @@ int run(int argc, char** argv) {
   std::string split = "test";
   app.add_option("--split", split, "test: the voices the goals are measured on; tune: other voices, speeds "
                  "and noise seeds, for choosing parameters")->check(CLI::IsMember({"test", "tune"}))->capture_default_str();
+  std::vector<std::string> only_commands;
+  app.add_option("--commands", only_commands, "measure only the command phrases containing one of these "
+                 "(a quick subset while iterating; the goals need all)");
+  app.add_option("--misses", g_max_misses, "command misses printed")->capture_default_str();
+  bool no_baseline = false, commands_only = false;
+  app.add_flag("--no-baseline", no_baseline, "skip the commands without the noise suppressor");
+  app.add_flag("--commands-only", commands_only, "stop after the commands (no wake, false accepts, latency)");
   app.add_flag("--sweep", do_sweep, "measure wake phrase x threshold candidates instead");
   app.add_option("--phrases", sweep_phrases, "sweep: wake phrases");
   app.add_option("--thresholds", sweep_thresholds, "sweep: thresholds");
@@ -399,24 +407,42 @@ int run(int argc, char** argv) {
 
   // 1. Every grammar command, every variant, through the command search; the same without the
   // noise suppressor as the baseline.
-  const auto phrases = command_phrases();
-  RecognizerConfig raw = rc;
-  raw.suppress_noise = false;
-  const CommandRates base = measure_commands(phrases, variants, raw, snr, threads, false);
-  std::printf("commands without the noise suppressor (baseline): %.1f %% overall; worst '%s' %d/%zu\n",
-              base.overall_percent(), phrases[base.worst()].c_str(), base.correct[base.worst()], variants.size());
+  std::vector<std::string> phrases = command_phrases();
+  if (!only_commands.empty()) {
+    std::erase_if(phrases, [&](const std::string& p) {
+      return std::none_of(only_commands.begin(), only_commands.end(),
+                          [&](const std::string& c) { return p.find(c) != std::string::npos; });
+    });
+    if (phrases.empty()) throw hida::Error("--commands: no command phrase contains any of them");
+  }
+  double base_error = NAN;
+  if (!no_baseline) {
+    RecognizerConfig raw = rc;
+    raw.suppress_noise = false;
+    const CommandRates base = measure_commands(phrases, variants, raw, snr, threads, false);
+    base_error = 100 - base.overall_percent();
+    std::printf("commands without the noise suppressor (baseline): %.1f %% overall; worst '%s' %d/%zu\n",
+                base.overall_percent(), phrases[base.worst()].c_str(), base.correct[base.worst()], variants.size());
+  }
   const CommandRates cmd = measure_commands(phrases, variants, rc, snr, threads, true);
   const size_t worst = cmd.worst();
-  std::printf("commands: %zu phrases x %zu variants: %.1f %% overall (%.2fx the baseline's errors); worst '%s' %d/%zu\n",
-              phrases.size(), variants.size(), cmd.overall_percent(),
-              (100 - cmd.overall_percent()) / std::max(1e-9, 100 - base.overall_percent()), phrases[worst].c_str(),
-              cmd.correct[worst], variants.size());
+  const std::string vs_base = std::isnan(base_error) ? std::string() :
+      hida::strprintf(" (%.2fx the baseline's errors)", (100 - cmd.overall_percent()) / std::max(1e-9, base_error));
+  std::printf("commands: %zu phrases x %zu variants: %.1f %% overall%s; worst '%s' %d/%zu\n", phrases.size(),
+              variants.size(), cmd.overall_percent(), vs_base.c_str(), phrases[worst].c_str(), cmd.correct[worst],
+              variants.size());
   std::string below;
   for (size_t p = 0; p < phrases.size(); ++p)
     if (cmd.correct[p] < 0.95 * double(variants.size()))
       below += hida::strprintf(" '%s' %d,", phrases[p].c_str(), cmd.correct[p]);
   if (!below.empty()) std::printf("commands under 95 %% (of %zu):%s\n", variants.size(), below.c_str());
   const double cmd_rt = cmd.cpu_s / cmd.audio_s;
+  const double worst_rate = 100.0 * cmd.correct[worst] / double(variants.size());
+  if (commands_only) {
+    std::printf("recogniser cost: commands %.3f x real time (one core)\n", cmd_rt);
+    hida::cli::print_goal("command_recognition_worst", worst_rate, "%", ">=", 95);
+    return 0;
+  }
 
   // 2. The real recording through the same path, with the grammar it belongs to.
   bool goforward_ok = false;
@@ -497,7 +523,6 @@ int run(int argc, char** argv) {
   std::printf("recogniser cost: commands %.3f x real time, keyword spotting %.3f x real time (one core each)\n",
               cmd_rt, kws_rt);
 
-  const double worst_rate = 100.0 * cmd.correct[worst] / double(variants.size());
   hida::cli::print_goal("command_recognition_worst", worst_rate, "%", ">=", 95);
   hida::cli::print_goal("goforward_real", goforward_ok ? 1 : 0, "recognised", ">=", 1);
   hida::cli::print_goal("wake_detection", 100.0 * hits / n_variants, "%", ">=", 95);
