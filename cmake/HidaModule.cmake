@@ -37,6 +37,10 @@ function(hida_add_test name)
   if(NOT A_TIMEOUT)
     set(A_TIMEOUT 300)
   endif()
+  if(HIDA_SANITIZE)
+    # The sanitizers make the Eigen-heavy tests (tracking, the simulator) 5-10x slower.
+    math(EXPR A_TIMEOUT "${A_TIMEOUT} * 6")
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${A_TIMEOUT})
   # Labels are set by a script run after discovery: gtest_discover_tests flattens list-valued
   # PROPERTIES, so "LABELS sensor threads" passed through it keeps only the first label.

@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # README command 2: install what is missing, build, and run the whole test suite (CTest +
 # GoogleTest) in a Release build, then the thread tests (CTest label `threads`) again under
-# ThreadSanitizer, building only their executables, then a reproducible libFuzzer run of every
-# parser (seed 1, HIDA_FUZZ_RUNS inputs each, default 20000).
+# ThreadSanitizer, building only their executables, then the whole suite again under
+# AddressSanitizer + UndefinedBehaviorSanitizer (LeakSanitizer on), then a reproducible libFuzzer
+# run of every parser (seed 1, HIDA_FUZZ_RUNS inputs each, default 20000).
 #   HIDA_QUICK=1   the Release suite only
-#   HIDA_ASAN=1    also the whole suite under AddressSanitizer + UndefinedBehaviorSanitizer
-#                  (about 30 min more on 2 cores; not yet part of CI, see the daemon issue)
+#   HIDA_ASAN=0    skip the AddressSanitizer suite (the longest part: about 25 min on 2 cores)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
@@ -30,12 +30,16 @@ cmake --build build-tsan -j"$jobs" --target "${thread_tests[@]}"
 TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
   ctest --test-dir build-tsan -L threads -j"$jobs" --output-on-failure --timeout 900
 
-if [ "${HIDA_ASAN:-0}" = 1 ]; then
+if [ "${HIDA_ASAN:-1}" = 1 ]; then
   echo "=== asan+ubsan: the whole suite (build-asan)"
-  cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DHIDA_SANITIZE=address;undefined" >/dev/null
+  # -O1, as the sanitizers' documentation advises (usable speed, whole stacks); NDEBUG as in
+  # Release, so the code under test is the shipped code.
+  cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
+    "-DHIDA_SANITIZE=address;undefined" -DHIDA_E2E_RECORDER="$(cd "$release" && pwd)/src/apps/hida" >/dev/null
   cmake --build build-asan -j"$jobs"
   ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    ctest --test-dir build-asan -j"$jobs" --output-on-failure --timeout 1800 -LE nosan
+    ctest --test-dir build-asan -j"$jobs" --output-on-failure --timeout 1800
 fi
 echo "=== fuzz: every parser, ${HIDA_FUZZ_RUNS:-20000} inputs each (build-fuzz)"
 bash scripts/fuzz.sh "${HIDA_FUZZ_RUNS:-20000}"
