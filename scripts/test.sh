@@ -36,10 +36,14 @@ if [ "${HIDA_ASAN:-1}" = 1 ]; then
   # Release, so the code under test is the shipped code.
   cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
-    "-DHIDA_SANITIZE=address;undefined" -DHIDA_E2E_RECORDER="$(cd "$release" && pwd)/src/apps/hida" >/dev/null
+    "-DHIDA_SANITIZE=address;undefined" >/dev/null
   cmake --build build-asan -j"$jobs"
+  # Not the end-to-end tests (label e2e): they hold the daemon to real-time deadlines (a scan
+  # processed within 30 s, SIGTERM obeyed within 2 s) that a 5-10x slower sanitized daemon misses
+  # on 2 cores. The daemon runs under ASan+LeakSanitizer in the soak instead:
+  # scripts/soak.sh N build-asan (see its header).
   ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    ctest --test-dir build-asan -j"$jobs" --output-on-failure --timeout 1800
+    ctest --test-dir build-asan -j"$jobs" --output-on-failure --timeout 1800 -LE e2e
 fi
 echo "=== fuzz: every parser, ${HIDA_FUZZ_RUNS:-20000} inputs each (build-fuzz)"
 bash scripts/fuzz.sh "${HIDA_FUZZ_RUNS:-20000}"

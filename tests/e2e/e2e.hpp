@@ -46,7 +46,7 @@ inline const std::string& recording() {
     locked(d, [&] {
       if (fs::exists(d)) return;
       fs::remove_all(d + ".partial");
-      const CommandResult r = run_command(std::string(HIDA_RECORDER_EXE) + " sim --seed 7 --out " + d + ".partial");
+      const CommandResult r = run_command(std::string(HIDA_EXE) + " sim --seed 7 --out " + d + ".partial");
       if (r.code != 0) ADD_FAILURE() << r.output;
       else fs::rename(d + ".partial", d);
     });
