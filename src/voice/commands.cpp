@@ -39,9 +39,12 @@ struct ObjectWord {
   std::string_view class_name;  // hida::kClasses spelling
 };
 
-// What people call the ScanNet classes. Wall and floor are findable too ("find the wall").
+// What people call the ScanNet classes. The wall is findable ("find the wall": a wall to trail
+// along). The floor is not: it is where the wearer stands, and as a grammar word it took "door",
+// which people do ask for (bench tune split, white noise 10 dB: 'find the door' 0 -> 3 of 10,
+// all commands 83.0 -> 83.9 %).
 constexpr std::array kObjectWords{
-    ObjectWord{"wall", "wall"},           ObjectWord{"floor", "floor"},
+    ObjectWord{"wall", "wall"},
     ObjectWord{"cabinet", "cabinet"},     ObjectWord{"cupboard", "cabinet"},
     ObjectWord{"wardrobe", "cabinet"},    ObjectWord{"closet", "cabinet"},
     ObjectWord{"dresser", "cabinet"},     ObjectWord{"bed", "bed"},

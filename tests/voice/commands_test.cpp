@@ -22,9 +22,11 @@ TEST(Commands, SynonymsMapToScanNetClasses) {
   EXPECT_EQ(cls("find a shower curtain"), *hida::class_from_name("shower curtain"));
   EXPECT_EQ(cls("find the tub"), *hida::class_from_name("bathtub"));
   EXPECT_EQ(parse_command("find the couch").kind, CommandKind::find);
-  // Every ScanNet class is findable by its own name.
+  // Every ScanNet class is findable by its own name, but the floor (where the wearer stands;
+  // as a grammar word it was heard for "door").
+  EXPECT_EQ(parse_command("find the floor").kind, CommandKind::unknown);
   for (const auto& c : hida::kClasses) {
-    if (c.name == "otherfurniture") continue;  // said as "furniture"
+    if (c.name == "otherfurniture" || c.name == "floor") continue;  // "furniture"; see above
     EXPECT_EQ(cls("find the " + std::string(c.name)), *hida::class_from_name(c.name)) << c.name;
   }
   EXPECT_EQ(cls("find furniture"), *hida::class_from_name("otherfurniture"));
