@@ -174,6 +174,21 @@ IcpResult align(const Pyramid& source, const Pyramid& target, const Eigen::Isome
   return res;
 }
 
+ViewAgreement agreement(const PyramidLevel& frame, const PyramidLevel& view, const Eigen::Vector3d& axis) {
+  ViewAgreement a;
+  if (frame.points.size() != view.points.size()) return a;
+  const Eigen::Vector3f along = axis.normalized().cast<float>();
+  for (size_t i = 0; i < frame.points.size(); ++i) {
+    if (!frame.valid(i) || std::abs(frame.normals[i].dot(along)) > 0.9f) continue;
+    ++a.frame_points;
+    if (!view.valid(i)) continue;
+    ++a.overlap;
+    const float z = frame.points[i].z();
+    a.agree += std::abs(z - view.points[i].z()) <= 0.04f + 0.02f * z;
+  }
+  return a;
+}
+
 Matrix6d measurement_information(const IcpResult& r, const std::array<double, 2>& blind_ratio) {
   using Vector3d = Eigen::Vector3d;
   Matrix6d info = Matrix6d::Zero();

@@ -60,6 +60,21 @@ inline IcpResult align(const Pyramid& source, const Pyramid& target, const Eigen
   return align(source, target, guess, guess, options);
 }
 
+// A frame against a view of the map rendered from the frame's estimated pose (same pinhole, so
+// pixel i of one faces pixel i of the other). Where both have a surface, their depths agree, or
+// one sees through what the other has (the frame past a surface the map holds, or the map past
+// one the frame sees): a wrong pose shows as such conflicts. Pixels the map has not seen say
+// nothing either way, and neither do surfaces facing along `axis` (a floor seen from where the
+// wearer turns about the vertical looks the same at every yaw).
+struct ViewAgreement {
+  int frame_points = 0;  // valid points of the frame, not facing along the axis
+  int overlap = 0;       // ... where the view has a surface as well
+  int agree = 0;         // ... at the same depth (within 4 cm + 2 % of it)
+  float agree_share() const { return overlap ? float(agree) / float(overlap) : 0.f; }
+  float overlap_share() const { return frame_points ? float(overlap) / float(frame_points) : 0.f; }
+};
+ViewAgreement agreement(const PyramidLevel& frame, const PyramidLevel& view, const Eigen::Vector3d& axis);
+
 // The pose graph's information of the relative pose `r` measured (PoseGraphEdge coordinates,
 // which are ICP's own): per rotation / translation block (the other marginalised out), each
 // eigen-direction weighs by its share of the block's strongest; a direction under `blind_ratio`

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <Eigen/Eigenvalues>
 
 #include "hida/core/log.hpp"
 #include "hida/tracking/tracking.hpp"
@@ -96,6 +97,10 @@ struct Tracker::Impl {
   Eigen::Vector3d pivot_b = Eigen::Vector3d::Zero(), pivot{0, 0, -kBeltLever};
   Eigen::Vector3d velocity_t = Eigen::Vector3d::Zero();  // m/s beyond the turn, camera frame
   Eigen::Vector3d velocity_r = Eigen::Vector3d::Zero();  // rad/s, camera frame
+  // Moment of the tracked turns, sum w w^T / |w| over the frames' world rotation vectors (its
+  // trace: the angle turned): its principal axis is the wearer's vertical, which the first
+  // camera's -y (the world's up without an IMU) misses by the belt camera's pitch.
+  Eigen::Matrix3d turn_moment = Eigen::Matrix3d::Zero();
   bool gyro_seen = false, have_gyro_now = false;
   Eigen::Vector3d gyro_hold = Eigen::Vector3d::Zero();
   int64_t gyro_time_ns = 0;
@@ -305,13 +310,49 @@ struct Tracker::Impl {
   // along a bare wall), not motion. `elapsed_s`: since the last good frame. Without a gyro a
   // tracked frame may turn away from the constant-velocity guess by what a body turns in
   // `elapsed_s` (120 deg/s, a brisk turn), a relocalised one by any yaw the hypotheses cover;
-  // either may move only by what a wearer on the spot sways and shuffles.
+  // either may move only by what a wearer on the spot sways and shuffles, beyond the turn's own
+  // swing about the pivot.
   bool plausible(const Eigen::Isometry3d& measured, const Eigen::Isometry3d& predicted, double elapsed_s,
                  bool relocalising = false) const {
-    const Eigen::Isometry3d c = predicted.inverse() * measured;
+    Eigen::Isometry3d c = predicted.inverse() * measured;
+    c.translation() -= (Eigen::Matrix3d::Identity() - c.linear()) * pivot;  // beyond a turn on the spot
     const double max_turn_deg = have_gyro_now ? 1.5 + 2.0 * elapsed_s : relocalising ? 360 : 5 + 120 * elapsed_s;
-    const double max_move_m = have_gyro_now ? 0.015 + 0.25 * elapsed_s : 0.10 + 0.3 * elapsed_s;
+    const double max_move_m = have_gyro_now ? 0.015 + 0.25 * elapsed_s : relocalising ? 0.05 + 0.1 * elapsed_s : 0.10 + 0.3 * elapsed_s;
     return c.translation().norm() < max_move_m && angle_of(c.linear()) < max_turn_deg * kDeg;
+  }
+
+  // The body's vertical (world frame): gravity's where known, else the axis of the turns
+  // tracked so far once they add up to 45 degrees, else the first camera's up.
+  Eigen::Vector3d body_axis() const {
+    if (gravity || turn_moment.trace() < 45 * kDeg) return up;
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(turn_moment);
+    const Eigen::Vector3d a = es.eigenvectors().col(2);
+    return a.dot(up) < 0 ? -a : a;
+  }
+
+  // Enough of the frame seen by the map too, and nearly all of it at the map's depth.
+  static bool trusted(const ViewAgreement& a) { return a.agree_share() >= 0.8f && a.overlap_share() >= 0.03f; }
+
+  // The free-space check of a relocalisation: the frame against the map rendered from its pose,
+  // one level above the finest ICP level.
+  bool agrees_with_map(const Pyramid& src, const Eigen::Isometry3d& pose) {
+    const IcpOptions o = icp_options(src);
+    const int level = std::min(o.finest_level + 1, int(src.levels.size()) - 1);
+    if (level < 0 || map_points() == 0) return false;
+    PyramidLevel view = src.levels[size_t(level)];
+    map.render(pose.inverse(), cfg.max_depth_m, view);
+    const ViewAgreement a = agreement(src.levels[size_t(level)], view, pose.linear().transpose() * body_axis());
+    log::debug("tracking: relocalisation check: %d of %d points agree with the map (%.0f %% of the frame)", a.agree,
+               a.overlap, 100.0 * a.overlap_share());
+    return trusted(a);
+  }
+
+  // `world_from_camera` turned by `yaw` about the body's vertical axis through the pivot.
+  Eigen::Isometry3d turned(const Eigen::Isometry3d& world_from_camera, double yaw) const {
+    Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
+    turn.linear() = Eigen::AngleAxisd(yaw, world_from_camera.linear().transpose() * body_axis()).toRotationMatrix();
+    turn.translation() = (Eigen::Matrix3d::Identity() - turn.linear()) * pivot;
+    return world_from_camera * turn;
   }
 
   // The frame against the stored keyframes, from where the wearer stands: the predicted pose
@@ -326,8 +367,7 @@ struct Tracker::Impl {
     const int steps = int(cfg.relocalise_yaw_range_deg / 15);
     for (int s = 0; s <= 2 * steps; ++s) {
       const double yaw = (s % 2 ? 1 : -1) * ((s + 1) / 2) * 15 * kDeg;  // 0, +15, -15, +30, ...
-      Eigen::Isometry3d guess = predicted;
-      guess.linear() = Eigen::AngleAxisd(yaw, up).toRotationMatrix() * predicted.linear();
+      const Eigen::Isometry3d guess = turned(predicted, yaw);
       const int k = nearest_keyframe(guess, -1, 40 * kDeg, 1.0);
       if (k < 0) continue;
       const IcpResult r = align(src, *pyramid_of(k), keyframes[size_t(k)].world_from_camera.inverse() * guess, coarse);
@@ -339,15 +379,92 @@ struct Tracker::Impl {
     for (size_t i = 0; i < std::min<size_t>(3, hyps.size()); ++i) {
       const IcpResult r = align(src, *pyramid_of(hyps[i].keyframe), hyps[i].coarse.target_from_source, icp_options(src));
       if (!good(r) || r.inlier_share < cfg.relocalise_inlier_share) continue;
-      if (!plausible(keyframes[size_t(hyps[i].keyframe)].world_from_camera * r.target_from_source, predicted,
-                     double(t_ns - last_good_ns) * 1e-9, true))
-        continue;
+      const Eigen::Isometry3d pose = keyframes[size_t(hyps[i].keyframe)].world_from_camera * r.target_from_source;
+      if (!plausible(pose, predicted, double(t_ns - last_good_ns) * 1e-9, true) || !agrees_with_map(src, pose)) continue;
       if (found && r.inlier_share <= out.inlier_share) continue;
       out = r;
       reference = hyps[i].keyframe;
       found = true;
     }
-    return found;
+    return found || relocalise_in_map(src, predicted, t_ns, out);
+  }
+
+  // When no keyframe looks the way the wearer may have turned (a blackout without a gyro, and
+  // any yaw since): the frame against the fused map, from where the wearer stands. For yaw
+  // hypotheses every 15 degrees about the body's axis through the pivot, the map is rendered
+  // from the hypothesis at the coarsest ICP level and the frame aligned to that view; each
+  // result is rendered again and scored by how the frame agrees with the map where both see
+  // something (ViewAgreement). The best, unless a distinct pose agrees nearly as well (a box
+  // room's walls look alike at 90 degrees), is refined against the keyframe looking most that
+  // way and trusted when it passes the same check one level finer. `held`: the pose the loss
+  // left. Measured on the 10 Hz seed-3 spin blacked out for 1 s from 6 s: the wearer turned 47
+  // degrees into a view that shares 8 % with the map, relocalised on the first frame with depth,
+  // 1 mm and 0.07 degrees off.
+  bool relocalise_in_map(const Pyramid& src, const Eigen::Isometry3d& held, int64_t t_ns, IcpResult& out) {
+    const IcpOptions full = icp_options(src);
+    const int coarsest = std::min(full.coarsest_level, int(src.levels.size()) - 1);
+    if (coarsest < full.finest_level || map_points() == 0) return false;
+    Pyramid view;  // the map rendered at the levels ICP uses (the others stay empty)
+    view.levels.resize(size_t(coarsest) + 1);
+    auto render = [&](const Eigen::Isometry3d& world_from_camera, int finest, int coarsest_level) {
+      for (int l = finest; l <= coarsest_level; ++l) {
+        const PyramidLevel& s = src.levels[size_t(l)];
+        PyramidLevel& v = view.levels[size_t(l)];
+        v.width = s.width, v.height = s.height, v.fx = s.fx, v.fy = s.fy, v.cx = s.cx, v.cy = s.cy;
+        map.render(world_from_camera.inverse(), cfg.max_depth_m, v);
+      }
+    };
+    auto options = [&](const Eigen::Isometry3d& guess, int finest, int coarsest_level) {
+      IcpOptions o = full;
+      o.finest_level = finest, o.coarsest_level = coarsest_level;
+      o.pivot = pivot;
+      o.weak_ratio = {0.001, 0.001};  // a strip of wall holds the pose weakly, but the guess is 15 degrees off
+      if (gravity) o.vertical = guess.linear().transpose() * up;
+      return o;
+    };
+    struct Candidate { Eigen::Isometry3d pose; ViewAgreement agreement; };
+    std::vector<Candidate> candidates;
+    const Eigen::Vector3d vertical = body_axis();
+    const Eigen::Vector3d axis = held.linear().transpose() * vertical;  // camera frame
+    for (int step = 0; step < 24; ++step) {
+      const Eigen::Isometry3d guess = turned(held, step * 15 * kDeg);
+      render(guess, coarsest, coarsest);
+      const IcpResult r = align(src, view, Eigen::Isometry3d::Identity(), options(guess, coarsest, coarsest));
+      if (!r.solved) continue;
+      const Eigen::Isometry3d pose = rigid(guess * r.target_from_source);
+      // A belt camera stays upright: what tilted away from the body's axis has rolled into a
+      // wrong minimum (a room's walls look alike upside down).
+      const double tilt = std::acos(std::clamp(axis.dot(pose.linear().transpose() * vertical), -1.0, 1.0));
+      if (tilt > 10 * kDeg) continue;
+      render(pose, coarsest, coarsest);
+      candidates.push_back({pose, agreement(src.levels[size_t(coarsest)], view.levels[size_t(coarsest)], axis)});
+    }
+    const Candidate* best = nullptr;
+    for (const Candidate& c : candidates)
+      if (trusted(c.agreement) && (!best || c.agreement.agree > best->agreement.agree)) best = &c;
+    if (!best) return false;
+    for (const Candidate& c : candidates) {
+      const Eigen::Isometry3d d = best->pose.inverse() * c.pose;
+      const bool distinct = angle_of(d.linear()) > 10 * kDeg || d.translation().norm() > 0.1;
+      if (distinct && c.agreement.agree_share() >= 0.7f && c.agreement.agree >= 0.7 * best->agreement.agree) {
+        log::info("tracking: relocalisation in the map is ambiguous (%d vs %d agreeing points)", c.agreement.agree,
+                  best->agreement.agree);
+        return false;
+      }
+    }
+    // The yaw found, the pose comes from the keyframe looking most that way, at full ICP
+    // resolution: the 2 cm map alone left it a degree off.
+    const int k = nearest_keyframe(best->pose, -1, M_PI, std::numeric_limits<double>::infinity());
+    const Eigen::Isometry3d& kf = keyframes[size_t(k)].world_from_camera;
+    const IcpResult r = align(src, *pyramid_of(k), kf.inverse() * best->pose, options(best->pose, full.finest_level, coarsest));
+    if (!r.solved) return false;
+    const Eigen::Isometry3d pose = kf * r.target_from_source;
+    if (!plausible(pose, held, double(t_ns - last_good_ns) * 1e-9, true) || !agrees_with_map(src, pose)) return false;
+    log::info("tracking: relocalised in the map at t = %.3f s, %.1f degrees from where it was lost", double(t_ns) * 1e-9,
+              angle_of(held.linear().transpose() * pose.linear()) / kDeg);
+    out = r;
+    reference = k;
+    return true;
   }
 
   // Least squares over the recent turns (I - R_k) pivot = t_k, plus a prior that holds while
@@ -423,6 +540,8 @@ struct Tracker::Impl {
           }
           velocity_t = 0.5 * velocity_t + 0.5 * (delta.translation() - M * pivot) / dt;
           velocity_r = aa.angle() * aa.axis() / dt;
+          const Eigen::Vector3d w = pose.linear() * (aa.angle() * aa.axis());
+          if (w.norm() > 0) turn_moment += w * w.transpose() / w.norm();
         } else {
           velocity_t.setZero(), velocity_r.setZero();
         }
@@ -496,7 +615,17 @@ struct Tracker::Impl {
     }
   }
 
+  size_t map_points() const {
+    refresh_map();
+    return map.size();
+  }
+
   PointCloud fused_map() const {
+    refresh_map();
+    return map.cloud();
+  }
+
+  void refresh_map() const {
     if (map_stale) {
       map.clear();
       for (const Keyframe& kf : keyframes) {
@@ -505,7 +634,6 @@ struct Tracker::Impl {
       }
       map_stale = false;
     }
-    return map.cloud();
   }
 };
 

@@ -1,6 +1,8 @@
 #include "voxel_map.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace hida::tracking {
 
@@ -46,6 +48,34 @@ PointCloud VoxelMap::cloud() const {
                          uint8_t(v.rgb_sum[2] / v.count)});
   }
   return out;
+}
+
+void VoxelMap::render(const Eigen::Isometry3d& camera_from_world, double max_depth_m, PyramidLevel& view) const {
+  const size_t n = size_t(view.width) * size_t(view.height);
+  const Eigen::Vector3f nan = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
+  view.points.assign(n, nan);
+  view.normals.assign(n, nan);
+  const Eigen::Matrix3f R = camera_from_world.linear().cast<float>();
+  const Eigen::Vector3f t = camera_from_world.translation().cast<float>();
+  const float half_voxel = 0.5f / float(inv_voxel_), max_z = float(max_depth_m);
+  for (const auto& [key, v] : voxels_) {
+    const Eigen::Vector3f p = R * (v.position_sum / float(v.count)) + t;
+    if (!(p.z() > 0.1f && p.z() < max_z)) continue;
+    Eigen::Vector3f normal = R * v.normal_sum;
+    if (!(normal.dot(p) < 0)) continue;  // back face, or no normal
+    normal.normalize();
+    const float u = view.fx * p.x() / p.z() + view.cx, w = view.fy * p.y() / p.z() + view.cy;
+    const int radius = int(view.fx * half_voxel / p.z() + 0.5f);
+    const int u0 = std::max(0, int(std::lround(u)) - radius), u1 = std::min(view.width - 1, int(std::lround(u)) + radius);
+    const int v0 = std::max(0, int(std::lround(w)) - radius), v1 = std::min(view.height - 1, int(std::lround(w)) + radius);
+    for (int y = v0; y <= v1; ++y)
+      for (int x = u0; x <= u1; ++x) {
+        const size_t i = size_t(y) * size_t(view.width) + size_t(x);
+        if (view.points[i].z() <= p.z()) continue;  // nearer one there (NaN compares false)
+        view.points[i] = p;
+        view.normals[i] = normal;
+      }
+  }
 }
 
 size_t VoxelMap::memory_bytes() const {

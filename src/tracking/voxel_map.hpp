@@ -17,6 +17,11 @@ class VoxelMap {
   void integrate(const Pyramid& keyframe, const Eigen::Isometry3d& world_from_camera);
   void clear() { voxels_.clear(); }
   PointCloud cloud() const;  // one point per voxel: mean position, mean normal, mean colour
+  // The map as a camera at `camera_from_world` would see it through `view`'s pinhole (its size
+  // and intrinsics are kept): per pixel the nearest voxel's mean point and normal in the camera
+  // frame, NaN where the map has nothing. Each voxel covers the pixels of its own width, and
+  // voxels facing away are culled, so a wall's far side does not show through it.
+  void render(const Eigen::Isometry3d& camera_from_world, double max_depth_m, PyramidLevel& view) const;
   size_t size() const { return voxels_.size(); }
   size_t memory_bytes() const;
 

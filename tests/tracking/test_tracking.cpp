@@ -174,11 +174,11 @@ void expect_blackout_recovered(bool with_imu) {
 // Measured: recovered on the first frame with depth, 1.7 cm and 0.13 degrees off.
 TEST(Tracking, BlackoutIsReportedAndRecoveredWithTheGyro) { expect_blackout_recovered(true); }
 
-// Not met yet: the wearer turns 52 degrees during the blackout, into a view that shares under a
-// quarter with the last keyframe; no keyframe lies within the relocaliser's 40 degrees, so the
-// frame stays lost until the spin comes round (11 s). Accepting such a partial overlap (20 %
-// inliers, 60 degrees) relocalised it 92 degrees off. Run with --gtest_also_run_disabled_tests.
-TEST(Tracking, DISABLED_BlackoutIsRecoveredWithoutAnImu) { expect_blackout_recovered(false); }
+// The wearer turns 52 degrees during the blackout, into a view that shares 8 % with the map and
+// has no keyframe within 40 degrees: only the search over views of the map finds it (without it
+// the frame stayed lost for 11 s, until the spin came round). Measured: recovered on the first
+// frame with depth, 1 mm and 0.07 degrees off.
+TEST(Tracking, BlackoutIsRecoveredWithoutAnImu) { expect_blackout_recovered(false); }
 
 // Without an IMU (a replayed jerk cannot be felt by a recorded gyro). Measured: ICP pulls the
 // 40 degrees in on the jerk frame itself, 0.002 degrees off.

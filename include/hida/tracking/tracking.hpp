@@ -7,8 +7,10 @@
 // of a 360-degree spin, or walking back into the scanned area), the frame is registered to that
 // old keyframe as well, which adds a loop edge to a small SE(3) pose graph over the keyframes.
 // A failed frame (no depth, few inliers) is reported as lost at once, and every following frame
-// is relocalised against the stored keyframes from where the wearer stands (the last good pose,
-// or the gyro's, plus yaw hypotheses) -- nobody has to walk back to a keyframe.
+// is relocalised from where the wearer stands (the last good pose, or the gyro's, plus yaw
+// hypotheses): against the stored keyframes, or, for any yaw, against views of the fused map
+// rendered from there; each answer must agree in depth with the map where both see something
+// -- nobody has to walk back to a keyframe.
 // The fused 2 cm voxel map (points, normals, colour) is what perception segments.
 #pragma once
 
