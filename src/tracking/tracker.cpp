@@ -88,6 +88,7 @@ struct Tracker::Impl {
   Eigen::Vector3d heading0 = Eigen::Vector3d::UnitZ();
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
   int64_t first_time_ns = 0, last_time_ns = 0, last_good_ns = 0;
+  int64_t last_map_search_ns = std::numeric_limits<int64_t>::min() / 2;
   // Motion model. A belt-worn camera turns about the wearer's body: the point `pivot` (camera
   // frame) stays put, so a turn R moves the camera by t = (I - R) pivot. The pivot is the least-
   // squares fit of the recent good frames (exponentially forgotten); what that leaves is walking,
@@ -386,7 +387,10 @@ struct Tracker::Impl {
       reference = hyps[i].keyframe;
       found = true;
     }
-    return found || relocalise_in_map(src, predicted, t_ns, out);
+    // The map search costs some 0.2 s of a core (measured at 640x480): at most five a second.
+    if (found || t_ns - last_map_search_ns < 200'000'000) return found;
+    last_map_search_ns = t_ns;
+    return relocalise_in_map(src, predicted, t_ns, out);
   }
 
   // When no keyframe looks the way the wearer may have turned (a blackout without a gyro, and

@@ -16,6 +16,7 @@ uint64_t voxel_key(const Eigen::Vector3d& p, double inv_voxel) {
 
 void VoxelMap::integrate(const Pyramid& keyframe, const Eigen::Isometry3d& world_from_camera) {
   if (keyframe.levels.empty()) return;
+  surfels_.clear();
   const PyramidLevel& l = keyframe.levels[0];
   const bool rgb = !keyframe.rgb.empty();
   if (voxels_.empty()) has_rgb_ = rgb;
@@ -58,12 +59,16 @@ void VoxelMap::render(const Eigen::Isometry3d& camera_from_world, double max_dep
   const Eigen::Matrix3f R = camera_from_world.linear().cast<float>();
   const Eigen::Vector3f t = camera_from_world.translation().cast<float>();
   const float half_voxel = 0.5f / float(inv_voxel_), max_z = float(max_depth_m);
-  for (const auto& [key, v] : voxels_) {
-    const Eigen::Vector3f p = R * (v.position_sum / float(v.count)) + t;
+  if (surfels_.empty()) {
+    surfels_.reserve(voxels_.size());
+    for (const auto& [key, v] : voxels_)
+      if (v.normal_sum.norm() > 0) surfels_.push_back({v.position_sum / float(v.count), v.normal_sum.normalized()});
+  }
+  for (const Surfel& s : surfels_) {
+    const Eigen::Vector3f p = R * s.position + t;
     if (!(p.z() > 0.1f && p.z() < max_z)) continue;
-    Eigen::Vector3f normal = R * v.normal_sum;
-    if (!(normal.dot(p) < 0)) continue;  // back face, or no normal
-    normal.normalize();
+    const Eigen::Vector3f normal = R * s.normal;
+    if (!(normal.dot(p) < 0)) continue;  // back face
     const float u = view.fx * p.x() / p.z() + view.cx, w = view.fy * p.y() / p.z() + view.cy;
     const int radius = int(view.fx * half_voxel / p.z() + 0.5f);
     const int u0 = std::max(0, int(std::lround(u)) - radius), u1 = std::min(view.width - 1, int(std::lround(u)) + radius);
@@ -81,7 +86,7 @@ void VoxelMap::render(const Eigen::Isometry3d& camera_from_world, double max_dep
 size_t VoxelMap::memory_bytes() const {
   // Nodes (key, value, next pointer, cached hash) and the bucket array.
   return voxels_.size() * (sizeof(uint64_t) + sizeof(Voxel) + 2 * sizeof(void*)) +
-         voxels_.bucket_count() * sizeof(void*);
+         voxels_.bucket_count() * sizeof(void*) + surfels_.capacity() * sizeof(Surfel);
 }
 
 }  // namespace hida::tracking

@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <unordered_map>
+#include <vector>
 #include <Eigen/Geometry>
 
 #include "hida/core/point_cloud.hpp"
@@ -15,7 +16,7 @@ class VoxelMap {
   explicit VoxelMap(double voxel_m) : inv_voxel_(1.0 / voxel_m) {}
   // Adds the level-0 points of a keyframe seen from world_from_camera.
   void integrate(const Pyramid& keyframe, const Eigen::Isometry3d& world_from_camera);
-  void clear() { voxels_.clear(); }
+  void clear() { voxels_.clear(), surfels_.clear(); }
   PointCloud cloud() const;  // one point per voxel: mean position, mean normal, mean colour
   // The map as a camera at `camera_from_world` would see it through `view`'s pinhole (its size
   // and intrinsics are kept): per pixel the nearest voxel's mean point and normal in the camera
@@ -32,9 +33,13 @@ class VoxelMap {
     std::array<uint32_t, 3> rgb_sum{};
     uint32_t count = 0;
   };
+  struct Surfel { Eigen::Vector3f position, normal; };  // a voxel's means, for render()
   double inv_voxel_;
   bool has_rgb_ = false;
   std::unordered_map<uint64_t, Voxel> voxels_;
+  // Flat copy of the means, made by the first render() after a change: a relocalisation renders
+  // the map some fifty times, and walking the hash (and dividing) each time cost most of it.
+  mutable std::vector<Surfel> surfels_;
 };
 
 }  // namespace hida::tracking
