@@ -37,10 +37,9 @@ guidance:
 voice:
   wake_phrase: okay hida       # keyword that starts listening for a command (measured: a lone
                                # "hida" false-accepts hundreds of times an hour; see hida bench voice)
-  wake_threshold: 1.0e-23      # keyword-spotting threshold (lower = more sensitive). Tune split (40
-                               # variants, 60 min): 1e-20 90 %, 1e-22 95 %, 1e-23 97.5 %, 1e-24 97.5 %
-                               # detected, 0 false accepts/h at each; 1e-24 gave 4/h on the test hour,
-                               # 1e-25 15/h on real speech (hida bench voice --split tune --sweep)
+  wake_threshold: 1.0e-20      # keyword-spotting threshold (lower = more sensitive; 1e-23 detected
+                               # 97.5 % (1e-20 90 %) with 0 false accepts/h on the tune split, but on
+                               # the test hour 95 % and 4/h; 1e-24 4/h, 1e-25 15/h on real speech)
   wake_check: -100             # -100 = off. Else a hit is a wake when the phrase explains its audio
                                # nearly as well as any phones do (log-likelihood ratio per frame, 0 =
                                # as well). Measured: 1e-30 with -2.5 detected 100 % on the tune split

@@ -48,7 +48,7 @@ struct Config {
 
   struct Voice {
     std::string wake_phrase = "okay hida";  // chosen by `hida bench voice --sweep`
-    double wake_threshold = 1e-23;
+    double wake_threshold = 1e-20;
     double wake_check = -100;  // wake check: log-likelihood ratio per frame; -100 = no check
     std::string capture_device = "default";
     std::string playback_device = "default";

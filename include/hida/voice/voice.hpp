@@ -101,7 +101,7 @@ std::vector<std::string> command_phrases();
 struct RecognizerConfig {
   std::string model_dir = "/usr/share/pocketsphinx/model/en-us";
   std::string wake_phrase = "hida";
-  double wake_threshold = 1e-23;
+  double wake_threshold = 1e-20;
   // Wake check: each spotted wake phrase is decoded again, as the phrase and as any phones; a
   // hit whose log-likelihood ratio per frame is below this is not a wake (-inf: every hit is, but
   // each is scored). None: no check (the default: it has not yet earned its latency, see
