@@ -88,10 +88,10 @@ TEST(DaemonReplay, RunsTheWholeWearCycle) {
   EXPECT_GT(trajectory.back().timestamp - trajectory.front().timestamp, 10.0);
 }
 
-// Disabled until the shipped model finds the nearest chair: the 5 cm weights of session 4 (see
-// models/MODEL_CARD.md) name a chair, but the farther one ("Chair, 3.3 metres, eleven o'clock"
-// where the nearest is 1.0 m away at sector 9). Run it with --gtest_also_run_disabled_tests
-// against better weights.
+// Disabled until the shipped model finds the nearest chair: the 5 cm weights (session 5, see
+// models/MODEL_CARD.md) name a chair, but a farther one ("Chair, 3.3 metres, two o'clock" where
+// the nearest is 1.0 m away at sector 9). Run it with --gtest_also_run_disabled_tests against
+// better weights.
 TEST(DaemonReplay, DISABLED_FindsTheChairTheSimulatorPlacedInTheRightDirection) {
   const Cycle& c = default_cycle();
   ASSERT_EQ(c.result.code, 0);
