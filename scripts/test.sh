@@ -5,7 +5,7 @@
 # AddressSanitizer + UndefinedBehaviorSanitizer (LeakSanitizer on), then a reproducible libFuzzer
 # run of every parser (seed 1, HIDA_FUZZ_RUNS inputs each, default 20000).
 #   HIDA_QUICK=1   the Release suite only
-#   HIDA_ASAN=0    skip the AddressSanitizer suite (the longest part: about 25 min on 2 cores)
+#   HIDA_ASAN=0    skip the AddressSanitizer suite (the longest part)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
