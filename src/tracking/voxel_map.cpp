@@ -23,11 +23,13 @@ void VoxelMap::integrate(const Pyramid& keyframe, const Eigen::Isometry3d& world
   has_rgb_ = has_rgb_ && rgb;
   const Eigen::Matrix3d R = world_from_camera.linear();
   for (size_t i = 0; i < l.points.size(); ++i) {
-    if (!l.valid(i)) continue;
+    // Every return counts, not only those with a normal: thin parts (chair legs, table edges)
+    // have none, and without them the network called the demo's chairs doors.
+    if (!(l.points[i].x() == l.points[i].x())) continue;
     const Eigen::Vector3d p = world_from_camera * l.points[i].cast<double>();
     Voxel& v = voxels_[voxel_key(p, inv_voxel_)];
     v.position_sum += p.cast<float>();
-    v.normal_sum += (R * l.normals[i].cast<double>()).cast<float>();
+    if (l.valid(i)) v.normal_sum += (R * l.normals[i].cast<double>()).cast<float>();
     if (rgb)
       for (int c = 0; c < 3; ++c) v.rgb_sum[size_t(c)] += keyframe.rgb[i][size_t(c)];
     ++v.count;

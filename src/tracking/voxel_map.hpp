@@ -14,7 +14,8 @@ namespace hida::tracking {
 class VoxelMap {
  public:
   explicit VoxelMap(double voxel_m) : inv_voxel_(1.0 / voxel_m) {}
-  // Adds the level-0 points of a keyframe seen from world_from_camera.
+  // Adds the level-0 points of a keyframe seen from world_from_camera (with their normals where
+  // the pyramid has one).
   void integrate(const Pyramid& keyframe, const Eigen::Isometry3d& world_from_camera);
   void clear() { voxels_.clear(), surfels_.clear(); }
   PointCloud cloud() const;  // one point per voxel: mean position, mean normal, mean colour

@@ -88,11 +88,11 @@ TEST(DaemonReplay, RunsTheWholeWearCycle) {
   EXPECT_GT(trajectory.back().timestamp - trajectory.front().timestamp, 10.0);
 }
 
-// Disabled until the shipped model finds the nearest chair: the 5 cm weights (session 5, see
-// models/MODEL_CARD.md) name a chair, but a farther one ("Chair, 3.3 metres, two o'clock" where
-// the nearest is 1.0 m away at sector 9). Run it with --gtest_also_run_disabled_tests against
-// better weights.
-TEST(DaemonReplay, DISABLED_FindsTheChairTheSimulatorPlacedInTheRightDirection) {
+// "Find a chair" names the chair nearest the wearer, within a clock sector and half a metre.
+// The shipped model is weak (models/MODEL_CARD.md), so this also guards the map it is given:
+// while the map dropped the points that had no normal (chair legs and edges), the model called
+// the demo's chairs doors and this answer named a chair three metres away.
+TEST(DaemonReplay, FindsTheChairTheSimulatorPlacedInTheRightDirection) {
   const Cycle& c = default_cycle();
   ASSERT_EQ(c.result.code, 0);
   const Utterance* done = said(c.transcript, "Scan done");

@@ -110,6 +110,33 @@ TEST(Tracking, SpinIsTrackedWithoutLossAndClosesTheLoop) {
   EXPECT_EQ(map.rgb.size(), map.size());
 }
 
+// A chair leg or a table edge is a few pixels wide: too thin for a surface normal, but it is
+// exactly what the wearer trips over and what the network needs to see a chair. The map keeps it.
+TEST(Tracking, MapKeepsStructuresTooThinForANormal) {
+  DepthFrame f;
+  f.width = 640, f.height = 480;
+  f.intrinsics = sim::l515_intrinsics(f.width, f.height);
+  f.depth_unit = 0.00025f;
+  f.depth.assign(size_t(f.width) * f.height, uint16_t(3.0 / f.depth_unit));  // a wall at 3 m
+  const int u0 = 320, width_px = 3;  // a 1 cm leg at 1.5 m, from row 240 to the bottom
+  for (int v = 240; v < f.height; ++v)
+    for (int u = u0; u < u0 + width_px; ++u) f.depth[size_t(v) * f.width + u] = uint16_t(1.5 / f.depth_unit);
+  Tracker tracker;
+  tracker.track(f);
+  const Eigen::Isometry3d world_from_camera = tracker.trajectory().front().world_from_sensor;
+  const Eigen::Vector3d leg = world_from_camera * f.intrinsics.back_project(u0 + 1, 360, 1.5);
+  const Eigen::Vector3d along = world_from_camera.linear() * Eigen::Vector3d::UnitY();  // image rows
+  const PointCloud map = tracker.map();
+  int near_leg = 0;
+  for (const auto& p : map.xyz) {
+    const Eigen::Vector3d d = p.cast<double>() - leg;
+    near_leg += (d - d.dot(along) * along).norm() < 0.03;
+  }
+  // 1.5 m x 240 px / 458 px ~ 0.8 m of leg in 2 cm voxels: about 40.
+  EXPECT_GE(near_leg, 30);
+  EXPECT_EQ(map.normals.size(), map.size());
+}
+
 // Not met yet: ATE 0.0119 m on this spin at 10 Hz (at 30 Hz, seeds 1-4: 0.013/0.015/0.014/0.010 m
 // at 640x480, 0.008/0.016/0.010/0.011 m at 1024x768). What is left is translation along
 // directions the geometry leaves blind (a slide along a wall), held by the standing model while
