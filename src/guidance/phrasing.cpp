@@ -323,10 +323,19 @@ std::vector<Sentence> describe(const SceneModel&, const FindReport& rep, Wording
   const std::string dist = metres_words(rep.view.distance_m);
   out.push_back({capitalised(found) + ", " + dist + ", " + dir + ".",
                  "Found a " + found + ", " + dist + ", at " + dir + "."});
-  for (const Obstacle& o : rep.on_the_way)
-    out.push_back({"Attention, " + obstacle_name(o) + " on the way, " + metres_words(o.distance_m) + ".",
-                   "Attention, a " + obstacle_name(o) + " in this direction, " + metres_words(o.distance_m) +
-                       (o.sector != rep.view.sector ? ", at " + direction_words(o.sector, wording) : "") + "."});
+  for (const Obstacle& o : rep.on_the_way) {
+    Sentence warning{"Attention, " + obstacle_name(o) + " on the way, " + metres_words(o.distance_m) + ".",
+                     "Attention, a " + obstacle_name(o) + " in this direction, " + metres_words(o.distance_m) +
+                         (o.sector != rep.view.sector ? ", at " + direction_words(o.sector, wording) : "") + "."};
+    // Two doors at the same distance are one warning in the short form; the long form names
+    // each one's direction.
+    auto said = [&](auto field) {
+      return std::any_of(out.begin(), out.end(), [&](const Sentence& s) { return s.*field == warning.*field; });
+    };
+    if (said(&Sentence::brief)) warning.brief.clear();
+    if (said(&Sentence::full)) warning.full.clear();
+    if (!warning.brief.empty() || !warning.full.empty()) out.push_back(std::move(warning));
+  }
   if (!rep.straight && rep.first_leg_sector != rep.view.sector) {  // a detour worth naming
     const std::string leg = direction_words(rep.first_leg_sector, wording);
     out.push_back({"Go " + leg + " first, " + metres_words(rep.first_leg_m) + ".",

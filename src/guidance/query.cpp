@@ -211,6 +211,17 @@ bool segment_clear(const OccupancyGrid& g, const std::vector<uint8_t>& inflated,
   return true;
 }
 
+// Another instance of the same class that touches `target` (within two cells) is the same thing
+// split by the segmentation -- a chair's seat and its back -- not something standing in the way.
+bool fragment_of(const SceneObject& o, const SceneObject& target) {
+  if (o.class_index != target.class_index) return false;
+  const float gap2 = static_cast<float>(4 * kCellM * kCellM) + 1e-6f;
+  for (const Eigen::Vector2f& a : o.footprint)
+    for (const Eigen::Vector2f& b : target.footprint)
+      if ((a - b).squaredNorm() <= gap2) return true;
+  return false;
+}
+
 // The body-wide corridor of a straight walk a -> b: points ahead of the wearer (not beside or
 // behind), up to a cell past b (a table top over the chair it ends at is in the way), within
 // `half_width` of the line.
@@ -403,7 +414,7 @@ FindReport find_object(const SceneModel& scene, const WearerPose& pose, std::str
   // in this direction"): objects and unclaimed blobs with a cell within half a body of it.
   for (size_t k = 0; k < scene.objects.size(); ++k) {
     const SceneObject& o = scene.objects[k];
-    if (static_cast<int>(k) == rep.object || !o.in_band) continue;
+    if (static_cast<int>(k) == rep.object || !o.in_band || fragment_of(o, scene.objects[rep.object])) continue;
     const bool hit = std::any_of(o.footprint.begin(), o.footprint.end(), [&](const Eigen::Vector2f& f) {
       return in_corridor(f.cast<double>(), at, target, clearance);
     });

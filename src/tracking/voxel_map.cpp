@@ -45,7 +45,7 @@ PointCloud VoxelMap::cloud() const {
     const float inv = 1.f / float(v.count);
     out.xyz.push_back(v.position_sum * inv);
     const float nn = v.normal_sum.norm();
-    out.normals.push_back(nn > 0 ? Eigen::Vector3f(v.normal_sum / nn) : Eigen::Vector3f::UnitZ());
+    out.normals.push_back(nn > 0 ? Eigen::Vector3f(v.normal_sum / nn) : Eigen::Vector3f::Zero());
     if (has_rgb_)
       out.rgb.push_back({uint8_t(v.rgb_sum[0] / v.count), uint8_t(v.rgb_sum[1] / v.count),
                          uint8_t(v.rgb_sum[2] / v.count)});

@@ -18,7 +18,7 @@ class VoxelMap {
   // the pyramid has one).
   void integrate(const Pyramid& keyframe, const Eigen::Isometry3d& world_from_camera);
   void clear() { voxels_.clear(), surfels_.clear(); }
-  PointCloud cloud() const;  // one point per voxel: mean position, mean normal, mean colour
+  PointCloud cloud() const;  // one point per voxel: mean position, normal (zero if none), colour
   // The map as a camera at `camera_from_world` would see it through `view`'s pinhole (its size
   // and intrinsics are kept): per pixel the nearest voxel's mean point and normal in the camera
   // frame, NaN where the map has nothing. Each voxel covers the pixels of its own width, and

@@ -418,6 +418,42 @@ TEST(Find, TableInTheWayIsNamedAndWalkedAround) {
   expect_brief_fits(said);
 }
 
+// A weak network splits a chair into touching pieces (seat, back); the other piece is the same
+// chair, not an obstacle on the way to it.
+TEST(Find, APieceOfTheSameChairIsNotInTheWay) {
+  const SceneModel split = SceneBuilder().floor().box(chair_at(1.5, 0.0, 1, 0.2)).box(chair_at(1.5, 0.41, 2, 0.2)).build();
+  const FindReport rep = find_object(split, {0, 0, 0}, "chair");
+  ASSERT_GE(rep.object, 0);
+  EXPECT_TRUE(rep.on_the_way.empty()) << rep.on_the_way.size();
+  EXPECT_TRUE(rep.straight);
+}
+
+// Two doors at the same distance on the way: one warning in the short form, both directions in
+// the long one.
+TEST(Find, TwinWarningsAreSaidOnce) {
+  const SceneModel scene = SceneBuilder().floor().box(chair_at(3.0, 0, 1)).build();
+  FindReport rep = find_object(scene, {0, 0, 0}, "chair");
+  ASSERT_GE(rep.object, 0);
+  Obstacle door;
+  door.class_index = cls("door");
+  door.distance_m = 0.4;
+  door.sector = 1;
+  rep.on_the_way = {door, door};
+  rep.on_the_way[1].sector = 11;
+  const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  int brief = 0, full = 0;
+  for (const Sentence& s : said) {
+    brief += s.brief.find("on the way") != std::string::npos;
+    full += s.full.find("door in this direction") != std::string::npos;
+  }
+  EXPECT_EQ(brief, 1);
+  EXPECT_EQ(full, 2);
+  Speech speech;
+  const std::string first = speech.say(said);
+  ASSERT_NE(first.find("on the way"), std::string::npos) << first;
+  EXPECT_EQ(first.find("on the way"), first.rfind("on the way")) << first;
+}
+
 TEST(Find, WalkingDistanceBeatsStraightLineThroughAWall) {
   // A chair 2 m away behind a wall, another 3 m away in the open.
   Box wall = chair_at(1.0, 0, 0);

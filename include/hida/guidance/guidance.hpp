@@ -103,7 +103,7 @@ struct Obstacle {
   double distance_m = 0;
   int sector = 0;
   int span_first = 0, span_last = 0;
-  Eigen::Vector2d nearest;  // wearer frame
+  Eigen::Vector2d nearest = Eigen::Vector2d::Zero();  // wearer frame
 };
 
 struct FreeDirection {

@@ -81,7 +81,7 @@ class Tracker {
   // At the end of the scan: looks for a loop between the last and the first keyframes if none
   // was found while tracking, optimises the keyframe pose graph and refuses the map.
   void close_loop();
-  PointCloud map() const;  // fused voxel map, world frame, with normals (+ rgb)
+  PointCloud map() const;  // fused voxel map, world frame, normals (zero where unknown) + rgb
   std::vector<Pose> trajectory() const;  // every tracked frame, with the latest corrections
   bool gravity_aligned() const;
   int keyframe_count() const;
