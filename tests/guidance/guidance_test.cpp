@@ -418,11 +418,11 @@ TEST(Find, TableInTheWayIsNamedAndWalkedAround) {
   expect_brief_fits(said);
 }
 
-// A weak network splits a chair into touching pieces (seat, back); the other piece is the same
+// A weak network splits a chair into touching pieces (seat, back): the other piece is the same
 // chair, not an obstacle on the way to it.
 TEST(Find, APieceOfTheSameChairIsNotInTheWay) {
-  const SceneModel split = SceneBuilder().floor().box(chair_at(1.5, 0.0, 1, 0.2)).box(chair_at(1.5, 0.41, 2, 0.2)).build();
-  const FindReport rep = find_object(split, {0, 0, 0}, "chair");
+  const SceneModel scene = SceneBuilder().floor().box(chair_at(1.5, 0.0, 1, 0.2)).box(chair_at(1.5, 0.41, 2, 0.2)).build();
+  const FindReport rep = find_object(scene, {0, 0, 0}, "chair");
   ASSERT_GE(rep.object, 0);
   EXPECT_TRUE(rep.on_the_way.empty()) << rep.on_the_way.size();
   EXPECT_TRUE(rep.straight);
