@@ -201,7 +201,10 @@ struct Tracker::Impl {
     for (FrameRecord& f : frames)
       if (f.keyframe < 0) f.relative = G * f.relative;
     pose = G * pose;
+    // Re-fused now, while there are a keyframe or two: left stale, the whole map was fused again
+    // when the scan ended, 650 ms of the wearer's wait for the result (demo, seed 7).
     map_stale = map_stale || !keyframes.empty();
+    refresh_map();
     gravity = true;
     up = Eigen::Vector3d::UnitZ();
     heading0 = Eigen::Vector3d::UnitX();
