@@ -509,6 +509,7 @@ void Daemon::tracking_loop(std::stop_token stop) {
   Eigen::Vector3d scan_origin = Eigen::Vector3d::Zero();
   auto fps_window_start = Clock::now();
   uint64_t fps_window_frames = 0;
+  uint64_t frames_while_segmenting = 0;
 
   Config config = shared_config();
   auto open_sensor = [&] {
@@ -591,6 +592,10 @@ void Daemon::tracking_loop(std::stop_token stop) {
       continue;
     }
     if (st != sensor::ReadStatus::frame || !tracker) continue;
+    // While the worker segments the scan the wearer is waiting for its result: every third frame
+    // (10 Hz, the IMU samples of the skipped ones kept for the next) keeps the pose current for
+    // someone standing still, and leaves the worker the CPU.
+    if (!scanning && perception_busy_ && ++frames_while_segmenting % 3 != 0) continue;
     const Pose pose = tracker->track(frame, imu);
     imu.clear();
     const tracking::Quality q = tracker->quality();
