@@ -20,7 +20,8 @@
 //  scanning    coverage              scanning    "half way" once; all 12 sectors: stop_scan(1),
 //                                    processing  earcon scan_done, speak "done"
 //  scanning    timeout               scanning    no new sector for keep_turning_s: "keep turning"
-//                                    processing  scan_max_s reached: stop_scan(1), earcon scan_done
+//                                    processing  scan_max_s reached: stop_scan(1), earcon scan_done,
+//                                                speak "time is up"
 //  processing  scan_result ok        ready       speak summary
 //  processing  scan_result failed    error       earcon error, speak failure
 //  processing  timeout               error       earcon error, speak
@@ -204,9 +205,10 @@ State Dialogue::step(State s, const Event& e, std::vector<Action>& out) {
         return s;
       }
       if (!due) return s;
-      if (e.t >= scan_end_t_) {
+      if (e.t >= scan_end_t_) {  // said at once: the wearer may still be turning
         out.push_back(value_action(Action::Kind::stop_scan, 1));
         out.push_back(earcon(Earcon::scan_done));
+        speak(out, "Time is up. Thinking.");
         return enter(State::processing, e.t);
       }
       speak(out, "Keep turning.");

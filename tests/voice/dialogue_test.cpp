@@ -159,6 +159,8 @@ TEST(Dialogue, ScanningTimesOutIntoProcessing) {
   auto a = d.handle(tick(20));
   EXPECT_EQ(d.state(), State::processing);
   EXPECT_EQ(find(a, K::stop_scan)->value, 1);
+  EXPECT_EQ(find(a, K::earcon)->earcon, Earcon::scan_done);
+  EXPECT_EQ(spoken(a), "Time is up. Thinking.");  // at once, not only when the result is ready
 }
 
 TEST(Dialogue, ProcessingResultLeadsToReadyWithSummary) {
