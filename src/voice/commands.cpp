@@ -57,7 +57,11 @@ constexpr std::array kObjectWords{
     ObjectWord{"bookcase", "bookshelf"},  ObjectWord{"shelf", "bookshelf"},
     ObjectWord{"picture", "picture"},     ObjectWord{"painting", "picture"},
     ObjectWord{"poster", "picture"},      ObjectWord{"counter", "counter"},
-    ObjectWord{"desk", "desk"},           ObjectWord{"curtain", "curtain"},
+    // "desk" alone is heard as "bed" (its /s k/ is masked: 0 of 20 on both bench splits); the
+    // two-word names are heard (tune split, white noise 10 dB: 20 of 20 each).
+    ObjectWord{"desk", "desk"},           ObjectWord{"office desk", "desk"},
+    ObjectWord{"writing desk", "desk"},   ObjectWord{"computer desk", "desk"},
+    ObjectWord{"curtain", "curtain"},
     ObjectWord{"curtains", "curtain"},    ObjectWord{"fridge", "refrigerator"},
     ObjectWord{"refrigerator", "refrigerator"},
     ObjectWord{"shower curtain", "shower curtain"}, ObjectWord{"shower", "shower curtain"},

@@ -21,6 +21,8 @@ TEST(Commands, SynonymsMapToScanNetClasses) {
   EXPECT_EQ(cls("where is the bookcase"), *hida::class_from_name("bookshelf"));
   EXPECT_EQ(cls("find a shower curtain"), *hida::class_from_name("shower curtain"));
   EXPECT_EQ(cls("find the tub"), *hida::class_from_name("bathtub"));
+  EXPECT_EQ(cls("find the office desk"), *hida::class_from_name("desk"));
+  EXPECT_EQ(cls("where is the writing desk"), *hida::class_from_name("desk"));
   EXPECT_EQ(parse_command("find the couch").kind, CommandKind::find);
   // Every ScanNet class is findable by its own name, but the floor (where the wearer stands;
   // as a grammar word it was heard for "door").
