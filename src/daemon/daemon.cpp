@@ -102,9 +102,12 @@ std::string class_list(const std::vector<Instance>& instances) {
   const size_t shown = std::min<size_t>(sorted.size(), 4);
   for (size_t k = 0; k < shown; ++k) {
     auto [c, n] = sorted[k];
-    std::string name(kClasses[size_t(c)].name);
-    if (name == "otherfurniture") name = "other furniture";
-    std::string item = n == 1 ? "a " + name : std::to_string(n) + " " + name + (name.back() == 's' ? "es" : "s");
+    const std::string name(kClasses[size_t(c)].name);
+    std::string item;
+    if (name == "otherfurniture") item = n == 1 ? "a piece of furniture" : std::to_string(n) + " pieces of furniture";
+    else if (n == 1) item = "a " + name;
+    else if (name == "bookshelf") item = std::to_string(n) + " bookshelves";
+    else item = std::to_string(n) + " " + name + "s";
     if (!out.empty()) out += k + 1 == shown ? " and " : ", ";
     out += item;
   }
