@@ -43,6 +43,16 @@ constexpr double kDeg = M_PI / 180;
 constexpr double kPivotMemory = 0.95;
 constexpr double kBeltLever = 0.15;  // metres from the camera back to the body's turning axis
 constexpr double kBeltPrior = 0.1;   // its weight: some fifty frames of a brisk turn's (I - R)^2 (0.02 to 0.5 measured)
+// A relocalised pose is trusted when nearly all of what the frame and the map both see lies at
+// the map's depth (a wrong pose shows as conflicts), over a little of the frame: a wearer who
+// turned during a blackout may face a view the map barely covers (8 % on the seed-3 spin).
+constexpr float kTrustedAgreeShare = 0.8f;
+constexpr float kTrustedOverlapShare = 0.03f;
+// A distinct map pose agreeing nearly as well as the best makes the answer ambiguous (a box
+// room's walls look alike at 90 degrees): its share of agreeing points and their count against
+// the best's.
+constexpr float kRivalAgreeShare = 0.7f;
+constexpr double kRivalAgreeRatio = 0.7;
 
 double angle_of(const Eigen::Matrix3d& R) { return Eigen::AngleAxisd(R).angle(); }
 
@@ -119,6 +129,21 @@ struct Tracker::Impl {
     o.coarsest_level = o.finest_level + cfg.pyramid_levels - 1;
     o.iterations = cfg.icp_iterations;
     return o;
+  }
+  // ICP against a target seen from `world_from_target`: a held translation follows the turn
+  // about the body's pivot, and with gravity the height is held along the target's up.
+  IcpOptions icp_options_at(const Pyramid& src, const Eigen::Isometry3d& world_from_target) const {
+    IcpOptions o = icp_options(src);
+    o.pivot = pivot;
+    if (gravity) o.vertical = world_from_target.linear().transpose() * up;
+    return o;
+  }
+
+  // The map as a camera at `world_from_camera` with `frame`'s pinhole would see it.
+  void render_view(const PyramidLevel& frame, const Eigen::Isometry3d& world_from_camera, PyramidLevel& view) const {
+    view.width = frame.width, view.height = frame.height;
+    view.fx = frame.fx, view.fy = frame.fy, view.cx = frame.cx, view.cy = frame.cy;
+    map.render(world_from_camera.inverse(), cfg.max_depth_m, view);
   }
 
   bool good(const IcpResult& r) const {
@@ -335,7 +360,9 @@ struct Tracker::Impl {
   }
 
   // Enough of the frame seen by the map too, and nearly all of it at the map's depth.
-  static bool trusted(const ViewAgreement& a) { return a.agree_share() >= 0.8f && a.overlap_share() >= 0.03f; }
+  static bool trusted(const ViewAgreement& a) {
+    return a.agree_share() >= kTrustedAgreeShare && a.overlap_share() >= kTrustedOverlapShare;
+  }
 
   // The free-space check of a relocalisation: the frame against the map rendered from its pose,
   // one level above the finest ICP level.
@@ -343,8 +370,8 @@ struct Tracker::Impl {
     const IcpOptions o = icp_options(src);
     const int level = std::min(o.finest_level + 1, int(src.levels.size()) - 1);
     if (level < 0 || map_points() == 0) return false;
-    PyramidLevel view = src.levels[size_t(level)];
-    map.render(pose.inverse(), cfg.max_depth_m, view);
+    PyramidLevel view;
+    render_view(src.levels[size_t(level)], pose, view);
     const ViewAgreement a = agreement(src.levels[size_t(level)], view, pose.linear().transpose() * body_axis());
     log::debug("tracking: relocalisation check: %d of %d points agree with the map (%.0f %% of the frame)", a.agree,
                a.overlap, 100.0 * a.overlap_share());
@@ -411,22 +438,14 @@ struct Tracker::Impl {
     const IcpOptions full = icp_options(src);
     const int coarsest = std::min(full.coarsest_level, int(src.levels.size()) - 1);
     if (coarsest < full.finest_level || map_points() == 0) return false;
-    Pyramid view;  // the map rendered at the levels ICP uses (the others stay empty)
+    Pyramid view;  // the map rendered at the coarsest ICP level (the finer ones stay empty)
     view.levels.resize(size_t(coarsest) + 1);
-    auto render = [&](const Eigen::Isometry3d& world_from_camera, int finest, int coarsest_level) {
-      for (int l = finest; l <= coarsest_level; ++l) {
-        const PyramidLevel& s = src.levels[size_t(l)];
-        PyramidLevel& v = view.levels[size_t(l)];
-        v.width = s.width, v.height = s.height, v.fx = s.fx, v.fy = s.fy, v.cx = s.cx, v.cy = s.cy;
-        map.render(world_from_camera.inverse(), cfg.max_depth_m, v);
-      }
-    };
+    const PyramidLevel& coarse = src.levels[size_t(coarsest)];
+    PyramidLevel& coarse_view = view.levels[size_t(coarsest)];
     auto options = [&](const Eigen::Isometry3d& guess, int finest, int coarsest_level) {
-      IcpOptions o = full;
+      IcpOptions o = icp_options_at(src, guess);
       o.finest_level = finest, o.coarsest_level = coarsest_level;
-      o.pivot = pivot;
       o.weak_ratio = {0.001, 0.001};  // a strip of wall holds the pose weakly, but the guess is 15 degrees off
-      if (gravity) o.vertical = guess.linear().transpose() * up;
       return o;
     };
     struct Candidate { Eigen::Isometry3d pose; ViewAgreement agreement; };
@@ -435,7 +454,7 @@ struct Tracker::Impl {
     const Eigen::Vector3d axis = held.linear().transpose() * vertical;  // camera frame
     for (int step = 0; step < 24; ++step) {
       const Eigen::Isometry3d guess = turned(held, step * 15 * kDeg);
-      render(guess, coarsest, coarsest);
+      render_view(coarse, guess, coarse_view);
       const IcpResult r = align(src, view, Eigen::Isometry3d::Identity(), options(guess, coarsest, coarsest));
       if (!r.solved) continue;
       const Eigen::Isometry3d pose = rigid(guess * r.target_from_source);
@@ -443,8 +462,8 @@ struct Tracker::Impl {
       // wrong minimum (a room's walls look alike upside down).
       const double tilt = std::acos(std::clamp(axis.dot(pose.linear().transpose() * vertical), -1.0, 1.0));
       if (tilt > 10 * kDeg) continue;
-      render(pose, coarsest, coarsest);
-      candidates.push_back({pose, agreement(src.levels[size_t(coarsest)], view.levels[size_t(coarsest)], axis)});
+      render_view(coarse, pose, coarse_view);
+      candidates.push_back({pose, agreement(coarse, coarse_view, axis)});
     }
     const Candidate* best = nullptr;
     for (const Candidate& c : candidates)
@@ -453,7 +472,8 @@ struct Tracker::Impl {
     for (const Candidate& c : candidates) {
       const Eigen::Isometry3d d = best->pose.inverse() * c.pose;
       const bool distinct = angle_of(d.linear()) > 10 * kDeg || d.translation().norm() > 0.1;
-      if (distinct && c.agreement.agree_share() >= 0.7f && c.agreement.agree >= 0.7 * best->agreement.agree) {
+      if (distinct && c.agreement.agree_share() >= kRivalAgreeShare &&
+          c.agreement.agree >= kRivalAgreeRatio * best->agreement.agree) {
         log::info("tracking: relocalisation in the map is ambiguous (%d vs %d agreeing points)", c.agreement.agree,
                   best->agreement.agree);
         return false;
@@ -524,11 +544,8 @@ struct Tracker::Impl {
       if (usable && reference >= 0 && !lost_mode) {
         const Keyframe& kf = keyframes[size_t(reference)];
         const Eigen::Isometry3d standing = predict(dt, have_gyro, gyro_R, false);
-        IcpOptions o = icp_options(src);
-        o.pivot = pivot;
-        if (gravity) o.vertical = kf.world_from_camera.linear().transpose() * up;
         r = align(src, *pyramid_of(reference), kf.world_from_camera.inverse() * predicted,
-                  kf.world_from_camera.inverse() * standing, o);
+                  kf.world_from_camera.inverse() * standing, icp_options_at(src, kf.world_from_camera));
         const Eigen::Isometry3d measured = kf.world_from_camera * r.target_from_source;
         ok = good(r) && plausible(measured, predicted, dt);
       }
