@@ -41,6 +41,9 @@ peak=$(awk '/VmHWM/ {print $2}' /proc/$pid/status)
 last=$(rss)
 kill -TERM $pid
 wait $pid || { echo "hidad exited with an error (LeakSanitizer?)"; tail -40 "$work/log"; exit 1; }
+# A short run (the test command's sanitizer soak) checks that cycles finish and nothing leaks;
+# the memory goals need a long run of a Release build.
+[ "$cycles" -ge 10 ] || { echo "soak: $cycles cycles finished, hidad exited cleanly"; exit 0; }
 peak_mb=$(echo "$peak / 1024" | bc -l)
 printf 'goal soak_peak_rss: %.0f MB (target <= 600) %s\n' "$peak_mb" "$(echo "$peak_mb <= 600" | bc -l | sed 's/1/ok/;s/0/short/')"
 if [ "$rss10" -gt 0 ]; then

@@ -40,10 +40,13 @@ if [ "${HIDA_ASAN:-1}" = 1 ]; then
   cmake --build build-asan -j"$jobs"
   # Not the end-to-end tests (label e2e): they hold the daemon to real-time deadlines (a scan
   # processed within 30 s, SIGTERM obeyed within 2 s) that a 5-10x slower sanitized daemon misses
-  # on 2 cores. The daemon runs under ASan+LeakSanitizer in the soak instead:
-  # scripts/soak.sh N build-asan (see its header).
+  # on 2 cores. The whole daemon runs under the sanitizers instead in three soak cycles (scan,
+  # segment, save, answer over hidactl; LeakSanitizer when it exits): about a minute.
   ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     ctest --test-dir build-asan -j"$jobs" --output-on-failure --timeout 1800 -LE e2e
+  echo "=== asan+ubsan: hidad, three soak cycles"
+  HIDA_TOOL=build/src/apps/hida HIDA_SOAK_CYCLE_S=300 ASAN_OPTIONS=detect_leaks=1 \
+    UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 bash scripts/soak.sh 3 build-asan
 fi
 echo "=== fuzz: every parser, ${HIDA_FUZZ_RUNS:-20000} inputs each (build-fuzz)"
 bash scripts/fuzz.sh "${HIDA_FUZZ_RUNS:-20000}"
