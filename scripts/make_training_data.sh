@@ -10,10 +10,13 @@
 # frames the fusion uses and writes no frames. Each room is cached as scan.npz for training.
 # Finished rooms are skipped, so the script can be stopped and rerun.
 #
+# With TRACKED=1 the map is the one the daemon segments instead: every frame through HIDA's own
+# tracker, labels from the ground-truth map (sim_scan --tracked; OUT_DIR must then be given).
+#
 # Seeds 5000-5019 are the held-out evaluation rooms and seed 1 is the demo room: models/train.py
 # refuses to train on them. OUT_DIR defaults to models/train-data/heldout/ for seeds >= 5000,
 # else models/train-data/ (both git-ignored). Environment: BUILD (build tree with hida_sim,
-# default build-model), SIM_DURATION, NICE (default 10).
+# default build-model), SIM_DURATION, NICE (default 10), TRACKED.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 first=${1:?usage: make_training_data.sh FIRST LAST [OUT_DIR]}
@@ -23,13 +26,14 @@ out=${3:-$default_out}
 build=${BUILD:-$root/build-model}
 duration=${SIM_DURATION:-8}
 nice_level=${NICE:-10}
+tracked_flag=$([ "${TRACKED:-0}" = 1 ] && echo --tracked || true)
 
 tool="$build/sim_scan"
 if [ ! -x "$tool" ] || [ "$root/models/tools/sim_scan.cpp" -nt "$tool" ]; then
   [ -f "$build/build.ninja" ] || cmake -S "$root" -B "$build" -G Ninja -DHIDA_BUILD_TESTS=OFF >/dev/null
-  nice -n "$nice_level" cmake --build "$build" --target hida_sim hida_core -j2
+  nice -n "$nice_level" cmake --build "$build" --target hida_sim hida_tracking hida_core -j2
   nice -n "$nice_level" g++ -std=c++20 -O2 -Wall -Wextra -I"$root/include" -I/usr/include/eigen3 \
-    "$root/models/tools/sim_scan.cpp" "$build/src/sim/libhida_sim.a" "$build/src/core/libhida_core.a" \
+    "$root/models/tools/sim_scan.cpp" "$build/src/sim/libhida_sim.a" "$build/src/tracking/libhida_tracking.a" "$build/src/core/libhida_core.a" \
     -lpng -lpthread -o "$tool"
 fi
 mkdir -p "$out"
@@ -37,7 +41,7 @@ for seed in $(seq "$first" "$last"); do
   dir="$out/room$(printf %05d "$seed")"
   [ -f "$dir/scan.npz" ] && continue
   start=$(date +%s)
-  nice -n "$nice_level" "$tool" "$seed" "$dir" "$duration"
+  nice -n "$nice_level" "$tool" "$seed" "$dir" "$duration" $tracked_flag
   nice -n "$nice_level" /usr/bin/python3 -c "import sys; sys.path.insert(0, '$root')
 from models import dataset; dataset.load_room('$dir')"
   echo "  $(( $(date +%s) - start )) s"

@@ -1,20 +1,68 @@
-// sim_scan SEED OUT_DIR [DURATION_S]: the labelled fused map that `hida sim` writes as scan.ply
-// (an L515 doorway spin, 640x480, noise on, fused with the ground-truth poses at 2 cm), made
-// without writing the frames and rendering only the frames the fusion uses (6 Hz of the 30 fps
-// motion): training data for models/train.py at a fifth of the CPU. The range-noise draws use
-// their own keys, so the points differ from `hida sim`'s in the noise only.
-// Built and run by scripts/make_training_data.sh (links hida::sim from a build tree).
+// sim_scan SEED OUT_DIR [DURATION_S] [--tracked]: training data for models/train.py, made
+// without writing the frames (an L515 doorway spin, 640x480, noise on).
+//
+// Default: the labelled map that `hida sim` writes as scan.ply, fused with the ground-truth poses
+// at 2 cm from the 6 Hz frames only (a fifth of the rendering). The range-noise draws use their
+// own keys, so the points differ from `hida sim`'s in the noise only.
+//
+// --tracked: the map the daemon segments. Every 30 fps frame and the IMU go through HIDA's own
+// tracker (hida::tracking, the daemon's defaults), the loop is closed, and Tracker::map() is
+// written as scan.ply, moved into the ground truth's world by the first frame's two poses. Each
+// map point takes the label of the nearest ground-truth map point within kLabelRadius; points
+// with none (a tracking error, a return the ground-truth fusion dropped) stay unlabelled and
+// are ignored by the losses.
+// Built and run by scripts/make_training_data.sh (links hida::sim and hida::tracking).
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <string>
+#include <unordered_map>
 
 #include "hida/core/point_cloud.hpp"
 #include "hida/sim/sim.hpp"
+#include "hida/tracking/tracking.hpp"
+
+namespace {
+
+constexpr double kLabelRadius = 0.04;  // two map voxels: beyond this a point has no counterpart
+
+// Labels of `map` from the nearest point of `truth` (same world frame) within kLabelRadius.
+void transfer_labels(const hida::PointCloud& truth, hida::PointCloud& map) {
+  auto cell = [](const Eigen::Vector3f& p, int dx, int dy, int dz) {
+    auto c = [](float v, int d) { return uint64_t(int64_t(std::floor(v / kLabelRadius)) + d + (1 << 20)) & 0x1fffff; };
+    return (c(p.x(), dx) << 42) | (c(p.y(), dy) << 21) | c(p.z(), dz);
+  };
+  std::unordered_multimap<uint64_t, uint32_t> grid;
+  grid.reserve(truth.size());
+  for (uint32_t i = 0; i < truth.size(); ++i) grid.emplace(cell(truth.xyz[i], 0, 0, 0), i);
+  map.semantic.assign(map.size(), 0);
+  map.instance.assign(map.size(), 0);
+  for (size_t i = 0; i < map.size(); ++i) {
+    float best = float(kLabelRadius * kLabelRadius);
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          auto [a, b] = grid.equal_range(cell(map.xyz[i], dx, dy, dz));
+          for (; a != b; ++a) {
+            const float d = (truth.xyz[a->second] - map.xyz[i]).squaredNorm();
+            if (d >= best) continue;
+            best = d;
+            map.semantic[i] = truth.semantic[a->second];
+            map.instance[i] = truth.instance[a->second];
+          }
+        }
+  }
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
+  const bool tracked = argc > 1 && std::strcmp(argv[argc - 1], "--tracked") == 0;
+  if (tracked) --argc;
   if (argc < 3) {
-    std::fprintf(stderr, "usage: sim_scan SEED OUT_DIR [DURATION_S]\n");
+    std::fprintf(stderr, "usage: sim_scan SEED OUT_DIR [DURATION_S] [--tracked]\n");
     return 2;
   }
   try {
@@ -27,21 +75,49 @@ int main(int argc, char** argv) {
     rec.intrinsics = hida::sim::l515_intrinsics(o.width, o.height);
     const hida::sim::Motion motion = hida::sim::make_motion(rec.room, o);
     const hida::sim::Renderer renderer(rec.room, rec.intrinsics);
-    const size_t stride = size_t(std::max(1L, std::lround(o.fps / 6)));  // fuse_ground_truth's rate
+    const size_t fuse_stride = size_t(std::max(1L, std::lround(o.fps / 6)));  // fuse_ground_truth's rate
+    const size_t stride = tracked ? 1 : fuse_stride;
+    hida::tracking::Tracker tracker;
+    size_t imu_next = 0;
+    std::vector<hida::ImuSample> imu;
+    hida::DepthFrame frame;
+    std::vector<uint16_t> instance;
     for (size_t k = 0; k < motion.camera.size(); k += stride) {
-      rec.frames.emplace_back();
-      rec.instance_images.emplace_back();
+      renderer.render(motion.camera[k].world_from_sensor, o.noise, o.seed * 1000003ULL + k, frame, instance);
+      frame.timestamp_ns = std::llround(motion.camera[k].timestamp * 1e6) * 1000;  // hida sim's frame clock
+      frame.sequence = k;
+      if (tracked) {
+        imu.clear();
+        for (; imu_next < motion.imu.size() && motion.imu[imu_next].timestamp_ns <= frame.timestamp_ns; ++imu_next)
+          imu.push_back(motion.imu[imu_next]);
+        tracker.track(frame, imu);
+      }
+      if (k % fuse_stride) continue;
+      rec.frames.push_back(frame);
+      rec.instance_images.push_back(instance);
       rec.groundtruth.push_back(motion.camera[k]);
-      renderer.render(motion.camera[k].world_from_sensor, o.noise, o.seed * 1000003ULL + k,
-                      rec.frames.back(), rec.instance_images.back());
     }
     rec.options = o;
-    rec.options.fps = o.fps / double(stride);  // every kept frame is fused
-    const hida::PointCloud scan = hida::sim::fuse_ground_truth(rec, 0.02);
+    rec.options.fps = o.fps / double(fuse_stride);  // every kept frame is fused
+    hida::PointCloud scan = hida::sim::fuse_ground_truth(rec, 0.02);
+    if (tracked) {
+      tracker.close_loop();
+      hida::PointCloud map = tracker.map();
+      // The tracker's world is fixed only once it has adopted gravity, so the first frame's pose
+      // is taken from the final trajectory.
+      const Eigen::Isometry3f truth_from_tracker =
+          (motion.camera[0].world_from_sensor * tracker.trajectory().front().world_from_sensor.inverse()).cast<float>();
+      for (size_t i = 0; i < map.size(); ++i) {
+        map.xyz[i] = truth_from_tracker * map.xyz[i];
+        map.normals[i] = truth_from_tracker.linear() * map.normals[i];
+      }
+      transfer_labels(scan, map);
+      scan = std::move(map);
+    }
     std::filesystem::create_directories(argv[2]);
     hida::write_ply(std::string(argv[2]) + "/scan.ply", scan);
-    std::printf("seed %s: %s, %zu frames fused, %zu points\n", argv[1], rec.room.kind.c_str(),
-                rec.frames.size(), scan.size());
+    std::printf("seed %s: %s, %zu frames %s, %zu points\n", argv[1], rec.room.kind.c_str(),
+                tracked ? motion.camera.size() : rec.frames.size(), tracked ? "tracked" : "fused", scan.size());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "sim_scan: error: %s\n", e.what());
     return 1;

@@ -551,12 +551,12 @@ void Daemon::tracking_loop(std::stop_token stop) {
         tracker->close_loop();
         const auto t1 = Clock::now();
         MapJob job = map_job(*tracker);
+        const auto t2 = Clock::now();
         auto ms = [](Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); };
         log::notice("scan: done, %zu frames, %d keyframes, %d loop closures, map %zu points, tracker %.0f MB "
                     "(%.0f ms to close: loop %.0f, map %.0f)",
                     job.trajectory.size(), tracker->keyframe_count(), tracker->loop_closures(), job.map.size(),
-                    double(tracker->memory_bytes()) / (1 << 20), ms(Clock::now() - t0), ms(t1 - t0),
-                    ms(Clock::now() - t1));
+                    double(tracker->memory_bytes()) / (1 << 20), ms(t2 - t0), ms(t1 - t0), ms(t2 - t1));
         scan_origin = job.scan_origin;
         if (!perception_jobs_.push(std::move(job))) log::warn("perception: busy, scan dropped");
       } else {

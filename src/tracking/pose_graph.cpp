@@ -33,6 +33,89 @@ Eigen::Isometry3d perturb(const Eigen::Isometry3d& T, const Vector6d& d) {
   return T * inc;
 }
 
+// The unknowns: nodes 1..n-1 (node 0 is the gauge) and, when given, the inertial calibration,
+// each a block of 6 in the Gauss-Newton system.
+class GraphProblem {
+ public:
+  GraphProblem(std::vector<Eigen::Isometry3d>& nodes, InertialCalibration* calibration)
+      : nodes_(nodes), calibration_(calibration), n_(int(nodes.size())) {}
+
+  int calibration_block() const { return n_; }
+  int dim() const { return 6 * (n_ - 1) + (calibration_ ? 6 : 0); }
+
+  // Adds J^T J and -J^T r of one term over `blocks`; `residual()` reads the current state.
+  // Jacobians by central differences: a dozen evaluations per block, negligible for a graph of
+  // tens of keyframes, and no adjoint algebra to get wrong.
+  template <class Residual>
+  void add(std::initializer_list<int> blocks, Residual residual, std::vector<Eigen::Triplet<double>>& H,
+           Eigen::VectorXd& b) {
+    const Eigen::VectorXd r = residual();
+    std::vector<std::pair<int, Eigen::MatrixXd>> J;
+    for (int block : blocks) {
+      if (block == 0) continue;
+      Eigen::MatrixXd Jb(r.size(), 6);
+      constexpr double h = 1e-6;
+      for (int k = 0; k < 6; ++k) {
+        Vector6d d = Vector6d::Zero();
+        d(k) = h;
+        Jb.col(k) = (evaluate_perturbed(block, d, residual) - evaluate_perturbed(block, -d, residual)) / (2 * h);
+      }
+      J.emplace_back(6 * (block - 1), std::move(Jb));
+    }
+    for (const auto& [ra, Ja] : J) {
+      b.segment<6>(ra) -= Ja.transpose() * r;
+      for (const auto& [rc, Jc] : J) {
+        const Matrix6d Hac = Ja.transpose() * Jc;
+        for (int x = 0; x < 6; ++x)
+          for (int y = 0; y < 6; ++y) H.emplace_back(ra + x, rc + y, Hac(x, y));
+      }
+    }
+  }
+
+  void step(const Eigen::VectorXd& dx) {
+    for (int k = 1; k < n_; ++k) apply(k, dx.segment<6>(6 * (k - 1)));
+    if (calibration_) apply(calibration_block(), dx.segment<6>(6 * (n_ - 1)));
+  }
+
+ private:
+  void apply(int block, const Vector6d& d) {
+    if (block < n_) {
+      nodes_[size_t(block)] = perturb(nodes_[size_t(block)], d);
+    } else {
+      calibration_->bias += d.head<3>();
+      calibration_->gravity += d.tail<3>();
+    }
+  }
+
+  template <class Residual>
+  Eigen::VectorXd evaluate_perturbed(int block, const Vector6d& d, Residual& residual) {
+    const Eigen::Isometry3d node = block < n_ ? nodes_[size_t(block)] : Eigen::Isometry3d::Identity();
+    const InertialCalibration calibration = calibration_ ? *calibration_ : InertialCalibration{};
+    apply(block, d);
+    Eigen::VectorXd r = residual();
+    if (block < n_) nodes_[size_t(block)] = node;
+    else *calibration_ = calibration;
+    return r;
+  }
+
+  std::vector<Eigen::Isometry3d>& nodes_;
+  InertialCalibration* calibration_;
+  int n_;
+};
+
+// The difference of the two velocity estimates at the shared keyframe (see the header).
+Eigen::Vector3d velocity_mismatch(const std::vector<Eigen::Isometry3d>& nodes, const InertialInterval& ab,
+                                  const InertialInterval& bc, const InertialCalibration& cal) {
+  const Eigen::Isometry3d &Ta = nodes[size_t(ab.from)], &Tb = nodes[size_t(ab.to)], &Tc = nodes[size_t(bc.to)];
+  // int_a^b (u - t_a) a(u) du and int_b^c (t_c - u) a(u) du, a = R (f - bias) + gravity.
+  const Eigen::Vector3d before =
+      Ta.linear() * (ab.uRf - ab.uR * cal.bias) + cal.gravity * (0.5 * ab.dt * ab.dt);
+  const Eigen::Vector3d after = Tb.linear() * (bc.dt * bc.Rf - bc.uRf - (bc.dt * bc.R - bc.uR) * cal.bias) +
+                                cal.gravity * (0.5 * bc.dt * bc.dt);
+  const Eigen::Vector3d pa = Ta.translation(), pb = Tb.translation(), pc = Tc.translation();
+  return (pc - pb - after) / bc.dt - (pb - pa + before) / ab.dt;
+}
+
 }  // namespace
 
 Matrix6d default_edge_information() {
@@ -42,59 +125,58 @@ Matrix6d default_edge_information() {
 }
 
 double optimise_pose_graph(std::vector<Eigen::Isometry3d>& nodes, const std::vector<PoseGraphEdge>& edges,
-                           int iterations) {
+                           int iterations, const std::vector<InertialInterval>& intervals,
+                           InertialCalibration* calibration, double inertial_sigma) {
   const int n = int(nodes.size());
   if (n < 2 || edges.empty()) return 0;
-  const int dim = 6 * (n - 1);  // node 0 is the gauge
   std::vector<Matrix6d> sqrt_info;
   for (const PoseGraphEdge& e : edges) {
     const Eigen::LLT<Matrix6d> llt(e.information);
     sqrt_info.push_back(llt.info() == Eigen::Success ? Matrix6d(llt.matrixU())
                                                      : Matrix6d(default_edge_information().cwiseSqrt()));
   }
+  // Consecutive interval pairs a -> b -> c.
+  std::vector<std::pair<size_t, size_t>> pairs;
+  if (calibration)
+    for (size_t i = 0; i + 1 < intervals.size(); ++i)
+      if (intervals[i].to == intervals[i + 1].from && intervals[i].dt > 0 && intervals[i + 1].dt > 0 &&
+          intervals[i + 1].to < n)
+        pairs.emplace_back(i, i + 1);
+  if (pairs.empty()) calibration = nullptr;
+  GraphProblem problem(nodes, calibration);
+  const InertialCalibration prior = calibration ? *calibration : InertialCalibration{};
   for (int it = 0; it < iterations; ++it) {
     std::vector<Eigen::Triplet<double>> triplets;
-    Eigen::VectorXd b = Eigen::VectorXd::Zero(dim);
+    Eigen::VectorXd b = Eigen::VectorXd::Zero(problem.dim());
     for (size_t ei = 0; ei < edges.size(); ++ei) {
       const PoseGraphEdge& e = edges[ei];
-      const Matrix6d& W = sqrt_info[ei];
-      const Vector6d r = residual(nodes[size_t(e.from)], nodes[size_t(e.to)], e.from_T_to, W);
-      // Jacobians by central differences: 12 residual evaluations per edge, negligible for
-      // a graph of tens of keyframes, and no adjoint algebra to get wrong.
-      Eigen::Matrix<double, 6, 6> Ji, Jj;
-      constexpr double h = 1e-6;
-      for (int k = 0; k < 6; ++k) {
-        Vector6d d = Vector6d::Zero();
-        d(k) = h;
-        Ji.col(k) = (residual(perturb(nodes[size_t(e.from)], d), nodes[size_t(e.to)], e.from_T_to, W) -
-                     residual(perturb(nodes[size_t(e.from)], -d), nodes[size_t(e.to)], e.from_T_to, W)) / (2 * h);
-        Jj.col(k) = (residual(nodes[size_t(e.from)], perturb(nodes[size_t(e.to)], d), e.from_T_to, W) -
-                     residual(nodes[size_t(e.from)], perturb(nodes[size_t(e.to)], -d), e.from_T_to, W)) / (2 * h);
-      }
-      const int blocks[2] = {e.from, e.to};
-      const Matrix6d* J[2] = {&Ji, &Jj};
-      for (int a = 0; a < 2; ++a) {
-        if (blocks[a] == 0) continue;
-        const int ra = 6 * (blocks[a] - 1);
-        b.segment<6>(ra) -= J[a]->transpose() * r;
-        for (int c = 0; c < 2; ++c) {
-          if (blocks[c] == 0) continue;
-          const int rc = 6 * (blocks[c] - 1);
-          const Matrix6d Hac = J[a]->transpose() * *J[c];
-          for (int x = 0; x < 6; ++x)
-            for (int y = 0; y < 6; ++y) triplets.emplace_back(ra + x, rc + y, Hac(x, y));
-        }
-      }
+      problem.add({e.from, e.to}, [&] {
+        return Eigen::VectorXd(residual(nodes[size_t(e.from)], nodes[size_t(e.to)], e.from_T_to, sqrt_info[ei]));
+      }, triplets, b);
     }
-    Eigen::SparseMatrix<double> H(dim, dim);
+    for (const auto& [i, j] : pairs) {
+      const InertialInterval &ab = intervals[i], &bc = intervals[j];
+      problem.add({ab.from, ab.to, bc.to, problem.calibration_block()}, [&] {
+        return Eigen::VectorXd(velocity_mismatch(nodes, ab, bc, *calibration) / inertial_sigma);
+      }, triplets, b);
+    }
+    if (calibration) {
+      // A weak prior (0.1 m/s^2 each) keeps bias and gravity apart where the turn does not.
+      problem.add({problem.calibration_block()}, [&] {
+        Vector6d r;
+        r << calibration->bias - prior.bias, calibration->gravity - prior.gravity;
+        return Eigen::VectorXd(r / 0.1);
+      }, triplets, b);
+    }
+    Eigen::SparseMatrix<double> H(problem.dim(), problem.dim());
     H.setFromTriplets(triplets.begin(), triplets.end());  // sums duplicates
     // A node no edge reaches would make H singular; a tiny damping keeps it where it is.
-    for (int k = 0; k < dim; ++k) H.coeffRef(k, k) += 1e-9;
+    for (int k = 0; k < problem.dim(); ++k) H.coeffRef(k, k) += 1e-9;
     const Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(H);
     if (solver.info() != Eigen::Success) break;
     const Eigen::VectorXd dx = solver.solve(b);
     if (!dx.allFinite()) break;
-    for (int k = 1; k < n; ++k) nodes[size_t(k)] = perturb(nodes[size_t(k)], dx.segment<6>(6 * (k - 1)));
+    problem.step(dx);
     if (dx.lpNorm<Eigen::Infinity>() < 1e-9) break;
   }
   double cost = 0;

@@ -18,7 +18,9 @@ struct PyramidLevel {
   std::vector<Eigen::Vector3f> points;
   std::vector<Eigen::Vector3f> normals;  // unit, facing the camera
 
-  bool valid(size_t i) const { return points[i].x() == points[i].x() && normals[i].x() == normals[i].x(); }
+  bool has_point(size_t i) const { return points[i].x() == points[i].x(); }
+  bool has_normal(size_t i) const { return normals[i].x() == normals[i].x(); }
+  bool valid(size_t i) const { return has_point(i) && has_normal(i); }
 };
 
 struct Pyramid {

@@ -42,6 +42,14 @@ constexpr double kDeg = M_PI / 180;
 // frame, but a longer memory (0.99) measured worse on the simulated spins.
 constexpr double kPivotMemory = 0.95;
 constexpr double kBeltLever = 0.15;  // metres from the camera back to the body's turning axis
+// With a gyro, rotation directions weaker than this share of the strongest keep the gyro's turn.
+// At ICP's own 0.03 a view of a wall and a strip of floor turned 0.1-0.4 degrees a frame away
+// from the gyro for 1.5 s (seed-3 spin); 0.1 / 0.3 / 0.5 / 1.0 measured 1.07 / 0.89 / 0.91 /
+// 0.88 cm worst spin ATE over seeds 1-4 (with the accelerometer terms).
+constexpr double kGyroRotationRatio = 0.3;
+// Largest disagreement between the gyro's and the tracked turn over a keyframe interval for its
+// accelerometer term to be used (the gyro's bias turns it by 0.3 degrees in 1.5 s at most).
+constexpr double kInertialMaxSlip = 0.75 * M_PI / 180;
 constexpr double kBeltPrior = 0.1;   // its weight: some fifty frames of a brisk turn's (I - R)^2 (0.02 to 0.5 measured)
 // A relocalised pose is trusted when nearly all of what the frame and the map both see lies at
 // the map's depth (a wrong pose shows as conflicts), over a little of the frame: a wearer who
@@ -116,6 +124,17 @@ struct Tracker::Impl {
   Eigen::Vector3d gyro_hold = Eigen::Vector3d::Zero();
   int64_t gyro_time_ns = 0;
 
+  // The accelerometer between consecutive keyframes, integrated in the older one's frame with
+  // the tracked frames' rotations (pose graph's InertialInterval): what pins the slide along a
+  // bare wall that depth cannot see. `open` runs from the newest keyframe; a gap in the samples
+  // or a stretch before gravity was known leaves it out.
+  std::vector<InertialInterval> intervals;
+  InertialInterval open;
+  int64_t open_start_ns = 0;
+  bool open_valid = false;
+  int64_t accel_time_ns = 0;
+  Eigen::Matrix3d open_gyro = Eigen::Matrix3d::Identity();  // the gyro's turn since the interval began
+
   Quality quality;
   Coverage coverage;
 
@@ -135,6 +154,7 @@ struct Tracker::Impl {
   IcpOptions icp_options_at(const Pyramid& src, const Eigen::Isometry3d& world_from_target) const {
     IcpOptions o = icp_options(src);
     o.pivot = pivot;
+    if (have_gyro_now) o.weak_ratio[0] = kGyroRotationRatio;
     if (gravity) o.vertical = world_from_target.linear().transpose() * up;
     return o;
   }
@@ -201,6 +221,32 @@ struct Tracker::Impl {
     return any;
   }
 
+  // Adds the accelerometer samples of one frame interval to the open InertialInterval. Each
+  // sample holds for the time since the one before (5 ms at 200 Hz); its rotation is
+  // interpolated between the previous frame's and this one's.
+  void integrate_accel(std::span<const ImuSample> imu, const Eigen::Matrix3d& previous_rotation, int64_t t_ns) {
+    if (!gravity || keyframes.empty()) open_valid = false;
+    const Eigen::Quaterniond q0(previous_rotation), q1(pose.linear());
+    const Eigen::Matrix3d from_world =
+        keyframes.empty() ? Eigen::Matrix3d(Eigen::Matrix3d::Identity())
+                          : Eigen::Matrix3d(keyframes[size_t(open.from)].world_from_camera.linear().transpose());
+    for (const ImuSample& s : imu) {
+      if (!s.accel.allFinite() || s.timestamp_ns <= accel_time_ns) continue;
+      const int64_t step_ns = s.timestamp_ns - accel_time_ns;
+      accel_time_ns = s.timestamp_ns;
+      if (step_ns > 20'000'000) open_valid = false;  // a gap (or the first sample): incomplete
+      if (!open_valid || s.timestamp_ns <= open_start_ns) continue;
+      const double alpha =
+          std::clamp(1.0 - double(t_ns - s.timestamp_ns) / std::max(1.0, double(t_ns - last_time_ns)), 0.0, 1.0);
+      const Eigen::Matrix3d R = from_world * q0.slerp(alpha, q1).toRotationMatrix();
+      const double h = double(step_ns) * 1e-9, u = double(s.timestamp_ns - open_start_ns) * 1e-9;
+      const Eigen::Vector3d Rf = R * s.accel.cast<double>();
+      open.Rf += h * Rf, open.uRf += h * u * Rf;
+      open.R += h * R, open.uR += h * u * R;
+      if (s.gyro.allFinite()) open_gyro = open_gyro * rotation_from_vector(s.gyro.cast<double>() * h);
+    }
+  }
+
   // World = the first camera's gravity-aligned frame: rows of its rotation are the first
   // heading (optical axis on the floor), up x heading (left) and up. The accelerometer's mean
   // over the samples of one frame interval (at rest or walking, the specific force is gravity
@@ -264,7 +310,24 @@ struct Tracker::Impl {
       edges.push_back(e);
     }
     keyframes.push_back(std::move(kf));
-    reference = int(keyframes.size()) - 1;
+    const int newest = int(keyframes.size()) - 1;
+    if (newest > 0 && open_valid) {
+      // The gyro's turn over the interval must match the tracked one: where ICP slipped (a view
+      // of one plane), the rotations the integrals used are off, and so would the term be.
+      const Eigen::Matrix3d tracked_turn =
+          keyframes[size_t(open.from)].world_from_camera.linear().transpose() * world_from_camera.linear();
+      if (angle_of(open_gyro.transpose() * tracked_turn) < kInertialMaxSlip) {
+        open.to = newest;
+        open.dt = double(frame.timestamp_ns - open_start_ns) * 1e-9;
+        intervals.push_back(open);
+      }
+    }
+    open = {};
+    open_gyro.setIdentity();
+    open.from = newest;
+    open_start_ns = frame.timestamp_ns;
+    open_valid = gravity;
+    reference = newest;
     pyramid_of(reference);  // stamps it and applies the cache budget
   }
 
@@ -296,7 +359,8 @@ struct Tracker::Impl {
   void optimise() {
     std::vector<Eigen::Isometry3d> nodes;
     for (const Keyframe& kf : keyframes) nodes.push_back(kf.world_from_camera);
-    const double rms = optimise_pose_graph(nodes, edges);
+    InertialCalibration calibration;  // from the defaults each time: the prior stays put
+    const double rms = optimise_pose_graph(nodes, edges, 10, intervals, gravity ? &calibration : nullptr);
     for (size_t k = 0; k < keyframes.size(); ++k) keyframes[k].world_from_camera = rigid(nodes[k]);
     map_stale = true;
     log::info("tracking: pose graph of %zu keyframes, %zu edges (%d loops), rms %.3f sigma",
@@ -526,6 +590,7 @@ struct Tracker::Impl {
 
   Pose track(const DepthFrame& frame, std::span<const ImuSample> imu) {
     const int64_t t_ns = frame.timestamp_ns;
+    const Eigen::Matrix3d previous_rotation = pose.linear();
     const double dt = started ? std::clamp(double(t_ns - last_time_ns) * 1e-9, 0.0, 1.0) : 0.0;
     Eigen::Matrix3d gyro_R;
     const bool have_gyro = integrate_gyro(imu, t_ns, gyro_R);
@@ -576,6 +641,7 @@ struct Tracker::Impl {
       }
     }
 
+    integrate_accel(imu, previous_rotation, t_ns);
     if (!gravity && t_ns - first_time_ns < 1'000'000'000) adopt_gravity(imu);
     if (reference < 0 && usable) {  // the first frame with depth founds the map
       add_keyframe(frame, std::move(src), pose);

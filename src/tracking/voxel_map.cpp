@@ -25,7 +25,7 @@ void VoxelMap::integrate(const Pyramid& keyframe, const Eigen::Isometry3d& world
   for (size_t i = 0; i < l.points.size(); ++i) {
     // Every return counts, not only those with a normal: thin parts (chair legs, table edges)
     // have none, and without them the network called the demo's chairs doors.
-    if (!(l.points[i].x() == l.points[i].x())) continue;
+    if (!l.has_point(i)) continue;
     const Eigen::Vector3d p = world_from_camera * l.points[i].cast<double>();
     Voxel& v = voxels_[voxel_key(p, inv_voxel_)];
     v.position_sum += p.cast<float>();

@@ -142,7 +142,7 @@ TEST(Tracking, MapKeepsStructuresTooThinForANormal) {
 // directions the geometry leaves blind (a slide along a wall), held by the standing model while
 // the wearer's slow shuffle (a few cm over 10-20 s) moves the belt by 2-3 cm during one such view.
 // Run with --gtest_also_run_disabled_tests.
-TEST(Tracking, DISABLED_SpinAteIsWithinOneCentimetre) {
+TEST(Tracking, SpinAteIsWithinOneCentimetre) {
   const sim::Recording rec = spin(1);
   Tracker tracker;
   track(tracker, rec, all_frames(rec), true);
@@ -301,6 +301,72 @@ TEST(PoseGraph, LoopEdgeSpreadsTheDriftAlongTheChain) {
     EXPECT_LT(err, 0.1 * std::min(k, n - k) + 0.01) << k;  // at most what the chain alone had
   }
   EXPECT_LT(Eigen::AngleAxisd((truth[n - 1].inverse() * nodes[n - 1]).linear()).angle() / kDeg, 0.15);
+}
+
+TEST(PoseGraph, AccelerometerPlacesTheSlideTheGeometryCouldNotSee) {
+  // A camera turning once about the vertical in 10 s while its wearer shuffles 4 cm to and fro
+  // along world x. Every fifth edge is a textured view; the others saw a bare wall only: their
+  // x motion is the motion model's "held" (none), with the blind information along x. The
+  // accelerometer integrals come from the true motion; the last keyframe sees the first again.
+  const int n = 21;
+  const double dt = 0.5;
+  const Eigen::Vector3d g(0, 0, -9.80665);
+  auto rotation = [](double t) { return Eigen::AngleAxisd(36 * kDeg * t, Eigen::Vector3d::UnitZ()).toRotationMatrix(); };
+  auto position = [](double t) { return Eigen::Vector3d(0.05 * std::sin(0.6 * t), 0.02 * std::sin(t), 0); };
+  auto acceleration = [](double t) { return Eigen::Vector3d(-0.018 * std::sin(0.6 * t), -0.02 * std::sin(t), 0); };
+  std::vector<Eigen::Isometry3d> truth(n);
+  for (int k = 0; k < n; ++k) {
+    truth[size_t(k)].setIdentity();
+    truth[size_t(k)].linear() = rotation(k * dt);
+    truth[size_t(k)].translation() = position(k * dt);
+  }
+  std::vector<PoseGraphEdge> edges;
+  std::vector<InertialInterval> intervals;
+  for (int k = 0; k + 1 < n; ++k) {
+    PoseGraphEdge e{k, k + 1, truth[size_t(k)].inverse() * truth[size_t(k + 1)]};
+    e.information.block<3, 3>(0, 0) = Eigen::Matrix3d::Identity() / std::pow(0.02 * kDeg, 2);  // the gyro's turn
+    if (k % 5 == 0) {
+      e.information *= 25;  // 1 mm: what ICP pins in a textured view
+    } else {
+      const Eigen::Vector3d x_in_from = truth[size_t(k)].linear().transpose() * Eigen::Vector3d::UnitX();
+      e.from_T_to.translation() -= x_in_from * x_in_from.dot(e.from_T_to.translation());  // held
+      e.information.block<3, 3>(3, 3) -= (1 / (0.005 * 0.005) - 1 / (0.02 * 0.02)) * x_in_from * x_in_from.transpose();
+    }
+    edges.push_back(e);
+    InertialInterval iv;
+    iv.from = k, iv.to = k + 1, iv.dt = dt;
+    const int steps = 500;
+    for (int i = 0; i < steps; ++i) {
+      const double u = (i + 0.5) * dt / steps, t = k * dt + u, h = dt / steps;
+      const Eigen::Matrix3d R = truth[size_t(k)].linear().transpose() * rotation(t);
+      const Eigen::Vector3d f = rotation(t).transpose() * (acceleration(t) - g);
+      iv.Rf += h * R * f, iv.uRf += h * u * R * f, iv.R += h * R, iv.uR += h * u * R;
+    }
+    intervals.push_back(iv);
+  }
+  edges.push_back({n - 1, 0, truth[size_t(n - 1)].inverse() * truth[0]});  // the spin's loop
+  edges.back().information *= 25;
+  auto worst_error = [&](const std::vector<Eigen::Isometry3d>& nodes) {
+    double worst = 0;
+    for (int k = 0; k < n; ++k) worst = std::max(worst, (nodes[size_t(k)].translation() - truth[size_t(k)].translation()).norm());
+    return worst;
+  };
+  std::vector<Eigen::Isometry3d> held(n), solved;
+  held[0] = truth[0];
+  for (int k = 0; k + 1 < n; ++k) held[size_t(k + 1)] = held[size_t(k)] * edges[size_t(k)].from_T_to;
+  // (the loop edge alone spreads the held error, see LoopEdgeSpreadsTheDriftAlongTheChain)
+  EXPECT_GT(worst_error(held), 0.03);  // the slide the wall hid
+  solved = held;
+  optimise_pose_graph(solved, edges);
+  const double edges_only = worst_error(solved);
+  printf("worst position error: held %.4f m, edges %.4f m", worst_error(held), edges_only);
+  solved = held;
+  InertialCalibration calibration;
+  optimise_pose_graph(solved, edges, 10, intervals, &calibration);
+  printf(", with the accelerometer %.4f m\n", worst_error(solved));
+  EXPECT_GT(edges_only, 0.015);  // the loop spreads the held slide; it cannot place it
+  EXPECT_LT(worst_error(solved), 0.01);
+  EXPECT_LT(worst_error(solved), edges_only / 4);
 }
 
 TEST(Evaluation, RigidOffsetHasNoTrajectoryError) {

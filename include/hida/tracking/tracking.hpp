@@ -6,6 +6,9 @@
 // are taken by motion and overlap; when the camera comes back to a direction it has seen (the end
 // of a 360-degree spin, or walking back into the scanned area), the frame is registered to that
 // old keyframe as well, which adds a loop edge to a small SE(3) pose graph over the keyframes.
+// Where the source has an accelerometer, the graph also takes what it measured between
+// consecutive keyframes (its bias and gravity's tilt solved with the poses): that, not depth,
+// says how far the wearer shuffled while the camera saw only a bare wall.
 // A failed frame (no depth, few inliers) is reported as lost at once, and every following frame
 // is relocalised from where the wearer stands (the last good pose, or the gyro's, plus yaw
 // hypotheses): against the stored keyframes, or, for any yaw, against views of the fused map
