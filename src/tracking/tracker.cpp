@@ -748,7 +748,8 @@ std::vector<Pose> Tracker::trajectory() const {
 }
 
 size_t Tracker::memory_bytes() const {
-  size_t b = impl_->map.memory_bytes() + impl_->frames.capacity() * sizeof(FrameRecord);
+  size_t b = impl_->map.memory_bytes() + impl_->frames.capacity() * sizeof(FrameRecord) +
+             impl_->edges.capacity() * sizeof(PoseGraphEdge) + impl_->intervals.capacity() * sizeof(InertialInterval);
   for (const Keyframe& kf : impl_->keyframes) {
     b += kf.frame.depth.capacity() * 2 + kf.frame.rgb.capacity();
     if (kf.pyramid) b += kf.pyramid->memory_bytes();
