@@ -23,17 +23,41 @@ std::string write_config(const std::string& path, const std::string& model) {
   return path;
 }
 
+// The file's modification time, as a string: what the cached cycle was made from.
+std::string stamp_of(const std::string& path) {
+  return std::to_string(fs::last_write_time(path).time_since_epoch().count());
+}
+
+// The wear cycle both tests read. CTest runs each case as its own process, possibly at the same
+// time, so the first one runs hidad under a lock and leaves its exit code and log beside the
+// outputs; the others wait and read them. The stamp (hidad's and the model's modification times)
+// keeps a later build from reading an older binary's cycle.
 const Cycle& default_cycle() {
   static const Cycle c = [] {
     Cycle c;
     c.dir = tmp("cycle");
-    fs::remove_all(c.dir);
-    fs::create_directories(c.dir);
-    const std::string config =
-        write_config(c.dir + "/hida.yaml", HIDA_SOURCE_DIR "/models/hida-ddunet-s.safetensors");
-    c.result = run_command("timeout 300 " HIDAD_EXE " --config " + config + " --replay " + recording() +
-                   " --audio-in " + spoken_script() + " --audio-out " + c.dir + "/out --state-dir " + c.dir +
-                   "/state --socket " + c.dir + "/control.sock --exit-when-done");
+    const std::string model = HIDA_SOURCE_DIR "/models/hida-ddunet-s.safetensors";
+    const std::string stamp = stamp_of(HIDAD_EXE) + " " + stamp_of(model);
+    locked(c.dir, [&] {
+      std::string made;
+      std::getline(std::ifstream(c.dir + "/stamp"), made);
+      if (made != stamp) {
+        fs::remove_all(c.dir);
+        fs::create_directories(c.dir);
+        const std::string config = write_config(c.dir + "/hida.yaml", model);
+        const CommandResult r =
+            run_command("timeout 300 " HIDAD_EXE " --config " + config + " --replay " + recording() +
+                        " --audio-in " + spoken_script() + " --audio-out " + c.dir + "/out --state-dir " +
+                        c.dir + "/state --socket " + c.dir + "/control.sock --exit-when-done");
+        std::ofstream(c.dir + "/log.txt") << r.output;
+        std::ofstream(c.dir + "/exit_code") << r.code;
+        std::ofstream(c.dir + "/stamp") << stamp << "\n";
+      }
+      std::ifstream(c.dir + "/exit_code") >> c.result.code;
+      std::ostringstream log;
+      log << std::ifstream(c.dir + "/log.txt").rdbuf();
+      c.result.output = log.str();
+    });
     c.transcript = read_transcript(c.dir + "/out/transcript.txt");
     return c;
   }();
