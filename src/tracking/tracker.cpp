@@ -223,8 +223,11 @@ struct Tracker::Impl {
 
   // Adds the accelerometer samples of one frame interval to the open InertialInterval. Each
   // sample holds for the time since the one before (5 ms at 200 Hz); its rotation is
-  // interpolated between the previous frame's and this one's.
-  void integrate_accel(std::span<const ImuSample> imu, const Eigen::Matrix3d& previous_rotation, int64_t t_ns) {
+  // interpolated between the previous frame's and this one's. `gyro_turn`: the gyro's rotation
+  // over the same frame interval (integrate_gyro), kept for the interval's slip check.
+  void integrate_accel(std::span<const ImuSample> imu, const Eigen::Matrix3d& previous_rotation,
+                       const Eigen::Matrix3d& gyro_turn, int64_t t_ns) {
+    open_gyro = open_gyro * gyro_turn;
     if (!gravity || keyframes.empty()) open_valid = false;
     const Eigen::Quaterniond q0(previous_rotation), q1(pose.linear());
     const Eigen::Matrix3d from_world =
@@ -243,7 +246,6 @@ struct Tracker::Impl {
       const Eigen::Vector3d Rf = R * s.accel.cast<double>();
       open.Rf += h * Rf, open.uRf += h * u * Rf;
       open.R += h * R, open.uR += h * u * R;
-      if (s.gyro.allFinite()) open_gyro = open_gyro * rotation_from_vector(s.gyro.cast<double>() * h);
     }
   }
 
@@ -641,7 +643,7 @@ struct Tracker::Impl {
       }
     }
 
-    integrate_accel(imu, previous_rotation, t_ns);
+    integrate_accel(imu, previous_rotation, gyro_R, t_ns);
     if (!gravity && t_ns - first_time_ns < 1'000'000'000) adopt_gravity(imu);
     if (reference < 0 && usable) {  // the first frame with depth founds the map
       add_keyframe(frame, std::move(src), pose);
