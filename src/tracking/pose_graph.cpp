@@ -87,14 +87,20 @@ class GraphProblem {
     }
   }
 
+  // The residual with one block moved by d; the block is put back afterwards.
   template <class Residual>
   Eigen::VectorXd evaluate_perturbed(int block, const Vector6d& d, Residual& residual) {
-    const Eigen::Isometry3d node = block < n_ ? nodes_[size_t(block)] : Eigen::Isometry3d::Identity();
-    const InertialCalibration calibration = calibration_ ? *calibration_ : InertialCalibration{};
+    if (block < n_) {
+      const Eigen::Isometry3d saved = nodes_[size_t(block)];
+      apply(block, d);
+      Eigen::VectorXd r = residual();
+      nodes_[size_t(block)] = saved;
+      return r;
+    }
+    const InertialCalibration saved = *calibration_;
     apply(block, d);
     Eigen::VectorXd r = residual();
-    if (block < n_) nodes_[size_t(block)] = node;
-    else *calibration_ = calibration;
+    *calibration_ = saved;
     return r;
   }
 
