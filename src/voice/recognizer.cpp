@@ -39,8 +39,15 @@ const std::map<std::string, std::string>& extra_words() {
 // and its /p/ unreleased (as in much of England, and as espeak-ng's dark /l/ sounds to the
 // acoustic model). Measured on the bench's tune split at 10 dB SNR (10 variants): "help" 1 -> 10
 // (was heard as "detailed"), "tell me more" 10 -> 9; with the /p/ kept, "tell me more" fell to 7.
+// "shelf" and "bath" with their voiceless final fricative lost in the noise (the /th/ also
+// backed, as espeak-ng's en-gb says it): tune split, 20 variants, "find the shelf" 1 -> 9,
+// "find the bath" 7 -> 11, all 72 commands 84.9 -> 85.9 %; then the test split (other voices):
+// shelf 5 -> 11, bath 7 -> 11, all 85.7 -> 86.2 % (hida bench voice --commands-only).
+// Tried and left out: "start", "stop", "exit" and "desk" without their /s/, /t/ or /k/.
 constexpr std::pair<const char*, const char*> kAlternatePronunciations[] = {
     {"help(2)", "HH EH OW"},
+    {"shelf(2)", "SH EH L"},
+    {"bath(2)", "B AA TH"},
 };
 
 std::vector<std::string> split_words(const std::string& s) {
