@@ -44,10 +44,25 @@ const std::map<std::string, std::string>& extra_words() {
 // "find the bath" 7 -> 11, all 72 commands 84.9 -> 85.9 %; then the test split (other voices):
 // shelf 5 -> 11, bath 7 -> 11, all 85.7 -> 86.2 % (hida bench voice --commands-only).
 // Tried and left out: "start", "stop", "exit" and "desk" without their /s/, /t/ or /k/.
+// Non-rhotic forms, as in England (the CMU dictionary is American; espeak-ng's "en" and en-gb
+// voices say them so): final "-er" as /ah/, "four" without its /r/, and "door" with the long
+// /ow/ it has there. Tune split, all commands 85.9 -> 88.5 % ("find the door" 8 -> 16, "poster"
+// 12 -> 17, "set range four meters" 12 -> 17); test split 86.2 -> 88.3 % (door 13 -> 16, poster
+// 12 -> 20, cupboard 12 -> 18, furniture 14 -> 17; "find the tub" 13 -> 10, toilet 20 -> 18).
+// Left out: "more" and "wardrobe" without /r/ (no change on the tune split).
 constexpr std::pair<const char*, const char*> kAlternatePronunciations[] = {
     {"help(2)", "HH EH OW"},
     {"shelf(2)", "SH EH L"},
     {"bath(2)", "B AA TH"},
+    {"door(2)", "D OW R"},
+    {"doorway(2)", "D OW R W EY"},
+    {"four(2)", "F AO"},
+    {"poster(2)", "P OW S T AH"},
+    {"dresser(2)", "D R EH S AH"},
+    {"cupboard(2)", "K AH B AH D"},
+    {"furniture(2)", "F ER N IH CH AH"},
+    {"picture(2)", "P IH K CH AH"},
+    {"shower(2)", "SH AW AH"},
 };
 
 std::vector<std::string> split_words(const std::string& s) {
