@@ -50,8 +50,14 @@ const std::map<std::string, std::string>& extra_words() {
 // 12 -> 17, "set range four meters" 12 -> 17); test split 86.2 -> 88.3 % (door 13 -> 16, poster
 // 12 -> 20, cupboard 12 -> 18, furniture 14 -> 17; "find the tub" 13 -> 10, toilet 20 -> 18).
 // Left out: "more" and "wardrobe" without /r/ (no change on the tune split).
+// Then "start" without its /r/ and "tell" with the vocalised /l/ of "help" above: tune split
+// 88.5 -> 89.7 % ("start" 3 -> 12, "tell me more" 12 -> 19+, but "stop" 6 -> 3), test split
+// 88.3 -> 89.6 % ("start" 5 -> 11, "start scan" 16 -> 19+, "tell me more" 9 -> 19+, "stop" 6 -> 6).
+// Left out: "detailed", "obstacles", "wall" with a vocalised /l/, "ten" without its /n/.
 constexpr std::pair<const char*, const char*> kAlternatePronunciations[] = {
     {"help(2)", "HH EH OW"},
+    {"tell(2)", "T EH OW"},
+    {"start(2)", "S T AA T"},
     {"shelf(2)", "SH EH L"},
     {"bath(2)", "B AA TH"},
     {"door(2)", "D OW R"},
