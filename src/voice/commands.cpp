@@ -203,8 +203,10 @@ std::vector<std::string> command_phrases() {
   return out;
 }
 
+// It teaches the words the recogniser hears best: "scan" and "cancel" are heard in noise where
+// "start" and "stop" often are not (hida bench voice, 10 dB: 19+ and 20 of 20 against 11 and 6).
 std::string help_text(std::string_view wake_phrase) {
-  return "Say " + std::string(wake_phrase) + ", then: start, stop, find and an object, obstacles, where can I go, "
+  return "Say " + std::string(wake_phrase) + ", then: scan, cancel, find and an object, obstacles, where can I go, "
          "set range and a number, repeat, more, brief, detailed, louder or quieter.";
 }
 

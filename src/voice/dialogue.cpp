@@ -14,7 +14,7 @@
 //                                                      answering: stop_speech -> ready
 //                                                find/obstacles/more: with a scene run_query ->
 //                                                      answering; scanning/processing: "still
-//                                                      scanning"; no scene: "say start"
+//                                                      scanning"; no scene: "say scan"
 //                                                set range / brief / detailed / louder / quieter /
 //                                                repeat / help / unknown: act + speak, stay
 //  scanning    coverage              scanning    "half way" once; all 12 sectors: stop_scan(1),
@@ -223,12 +223,12 @@ State Dialogue::step(State s, const Event& e, std::vector<Action>& out) {
           return enter(State::ready, e.t);
         }
         out.push_back(earcon(Earcon::error));
-        speak(out, e.text.empty() ? "The scan failed. Say start to try again." : e.text);
+        speak(out, e.text.empty() ? "The scan failed. Say scan to try again." : e.text);
         return enter(State::error, e.t);
       }
       if (due) {
         out.push_back(earcon(Earcon::error));
-        speak(out, "Processing took too long. Say start to scan again.");
+        speak(out, "Processing took too long. Say scan to try again.");
         return enter(State::error, e.t);
       }
       return s;
@@ -281,7 +281,7 @@ State Dialogue::on_command(State s, const Event& e, std::vector<Action>& out) {
         return s;
       }
       if (!has_scene_) {
-        speak(out, "No scan yet. Say start.");
+        speak(out, "No scan yet. Say scan.");
         return s;
       }
       {

@@ -221,7 +221,12 @@ TEST(Dialogue, QueriesNeedAScene) {
   for (const char* q : {"find the chair", "obstacles", "more"}) {
     auto a = d.handle(cmd(q, 1));
     EXPECT_FALSE(has(a, K::run_query)) << q;
-    EXPECT_NE(spoken(a).find("start"), std::string::npos) << q;
+    // It tells the wearer the word that starts a scan.
+    const std::string said = spoken(a);
+    const size_t say = said.find("Say ");
+    ASSERT_NE(say, std::string::npos) << said;
+    const std::string word = said.substr(say + 4, said.find_first_of(" .", say + 4) - say - 4);
+    EXPECT_EQ(parse_command(word).kind, CommandKind::start_scan) << said;
     EXPECT_EQ(d.state(), State::idle);
   }
   d.handle(cmd("start", 2));
