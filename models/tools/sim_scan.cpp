@@ -18,9 +18,10 @@
 #include <cstring>
 #include <filesystem>
 #include <string>
-#include <unordered_map>
+#include <vector>
 
 #include "hida/core/point_cloud.hpp"
+#include "hida/core/voxel_hash.hpp"
 #include "hida/sim/sim.hpp"
 #include "hida/tracking/tracking.hpp"
 
@@ -30,27 +31,28 @@ constexpr double kLabelRadius = 0.04;  // two map voxels: beyond this a point ha
 
 // Labels of `map` from the nearest point of `truth` (same world frame) within kLabelRadius.
 void transfer_labels(const hida::PointCloud& truth, hida::PointCloud& map) {
-  auto cell = [](const Eigen::Vector3f& p, int dx, int dy, int dz) {
-    auto c = [](float v, int d) { return uint64_t(int64_t(std::floor(v / kLabelRadius)) + d + (1 << 20)) & 0x1fffff; };
-    return (c(p.x(), dx) << 42) | (c(p.y(), dy) << 21) | c(p.z(), dz);
-  };
-  std::unordered_multimap<uint64_t, uint32_t> grid;
-  grid.reserve(truth.size());
-  for (uint32_t i = 0; i < truth.size(); ++i) grid.emplace(cell(truth.xyz[i], 0, 0, 0), i);
+  std::vector<uint32_t> all(truth.size());
+  for (uint32_t i = 0; i < all.size(); ++i) all[i] = i;
+  hida::CellBuckets grid;  // cells of kLabelRadius: the nearest within it is in the 27 around
+  grid.build(truth.xyz, all, float(kLabelRadius));
+  const float inv = float(1.0 / kLabelRadius);
   map.semantic.assign(map.size(), 0);
   map.instance.assign(map.size(), 0);
   for (size_t i = 0; i < map.size(); ++i) {
+    const hida::Cell c = hida::cell_of(map.xyz[i], inv);
     float best = float(kLabelRadius * kLabelRadius);
     for (int dx = -1; dx <= 1; ++dx)
       for (int dy = -1; dy <= 1; ++dy)
         for (int dz = -1; dz <= 1; ++dz) {
-          auto [a, b] = grid.equal_range(cell(map.xyz[i], dx, dy, dz));
-          for (; a != b; ++a) {
-            const float d = (truth.xyz[a->second] - map.xyz[i]).squaredNorm();
+          const int32_t id = grid.map.find(hida::cell_key(c.x + dx, c.y + dy, c.z + dz));
+          if (id < 0) continue;
+          for (uint32_t k = grid.start[size_t(id)]; k < grid.start[size_t(id) + 1]; ++k) {
+            const uint32_t t = grid.points[k];
+            const float d = (truth.xyz[t] - map.xyz[i]).squaredNorm();
             if (d >= best) continue;
             best = d;
-            map.semantic[i] = truth.semantic[a->second];
-            map.instance[i] = truth.instance[a->second];
+            map.semantic[i] = truth.semantic[t];
+            map.instance[i] = truth.instance[t];
           }
         }
   }

@@ -7,8 +7,8 @@
 
 #include "hida/core/error.hpp"
 #include "hida/core/labels.hpp"
+#include "hida/core/voxel_hash.hpp"
 #include "hida/perception/perception.hpp"
-#include "voxel_hash.hpp"
 
 namespace hida::perception {
 namespace {

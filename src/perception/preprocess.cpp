@@ -9,9 +9,9 @@
 
 #include "hida/core/error.hpp"
 #include "hida/core/log.hpp"
+#include "hida/core/voxel_hash.hpp"
 #include "hida/perception/perception.hpp"
 #include "pcl_stages.hpp"
-#include "voxel_hash.hpp"
 
 namespace hida::perception {
 namespace {
@@ -52,7 +52,7 @@ std::vector<int32_t> assign_cells(const std::vector<Eigen::Vector3f>& pts, float
   CellMap blocks(1024);
   std::vector<uint32_t> block_start;
   for (size_t k = 0; k < pts.size(); ++k) {
-    const Cell c = perception::cell_of(pts[k], inv);
+    const Cell c = hida::cell_of(pts[k], inv);
     cell_of[k] = c;
     const int32_t b = blocks.find_or_insert(cell_key(c.x >> kBlockShift, c.y >> kBlockShift, c.z >> kBlockShift));
     if (size_t(b) == block_start.size()) block_start.push_back(0);

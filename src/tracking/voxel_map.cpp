@@ -4,13 +4,14 @@
 #include <cmath>
 #include <limits>
 
+#include "hida/core/voxel_hash.hpp"
+
 namespace hida::tracking {
 
 namespace {
-// 21 bits per axis: +-20 km at 2 cm, far beyond any room.
 uint64_t voxel_key(const Eigen::Vector3d& p, double inv_voxel) {
-  auto cell = [&](double x) { return uint64_t(int64_t(std::floor(x * inv_voxel)) & 0x1FFFFF); };
-  return cell(p.x()) | cell(p.y()) << 21 | cell(p.z()) << 42;
+  const Cell c = cell_of(p.cast<float>(), float(inv_voxel));
+  return cell_key(c.x, c.y, c.z);
 }
 }  // namespace
 

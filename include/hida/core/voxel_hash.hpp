@@ -1,5 +1,6 @@
 // Integer grid cells of 3D points and a flat open-addressing map from cell to a dense id: the
-// neighbour structure behind downsampling, outlier removal and the clustering ball query.
+// neighbour structure behind perception's downsampling, outlier removal and clustering ball
+// query, the tracker's voxel map and the training tool's label transfer.
 // (A std::unordered_map costs ~4x more per lookup here, on millions of lookups.)
 #pragma once
 
@@ -9,7 +10,7 @@
 #include <vector>
 #include <Eigen/Core>
 
-namespace hida::perception {
+namespace hida {
 
 struct Cell {
   int32_t x, y, z;
@@ -118,4 +119,4 @@ struct CellBuckets {
   }
 };
 
-}  // namespace hida::perception
+}  // namespace hida
