@@ -455,7 +455,7 @@ void Daemon::execute(const voice::Action& a, std::string* reply) {
       }
       voice::Event answer = event(voice::Event::Kind::answer);
       if (!scene) {
-        answer.text = "No scan yet. Say scan.";
+        answer.text = voice::kNoSceneYet;
       } else if (a.command.kind == voice::CommandKind::more) {
         answer.text = speech_.more();
       } else if (a.command.kind == voice::CommandKind::repeat) {

@@ -281,7 +281,7 @@ State Dialogue::on_command(State s, const Event& e, std::vector<Action>& out) {
         return s;
       }
       if (!has_scene_) {
-        speak(out, "No scan yet. Say scan.");
+        speak(out, kNoSceneYet);
         return s;
       }
       {

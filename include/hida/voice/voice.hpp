@@ -24,6 +24,10 @@ namespace hida::voice {
 
 inline constexpr int kCaptureRate = 16000;  // what the recogniser's acoustic model expects
 
+// Said when a query comes before any scan, by the dialogue and by the daemon when its scene is
+// gone. It teaches "scan", the start word heard best in noise (README, "Speech recognition").
+inline constexpr const char* kNoSceneYet = "No scan yet. Say scan.";
+
 // ---------------------------------------------------------------------------------------------
 // Audio buffers and files
 
