@@ -2,10 +2,13 @@
 
 models/reference/sparse.py computes a conv as one small matmul + index_add per kernel offset
 (27 for SubM3), which on a CPU spends most of its time copying. Here every conv is one
-"gather-GEMM": a per-output-row table of input rows (one column per kernel offset, -1 where
+"gather-GEMM": a per-output-row table of input rows (one column per kernel offset, the input count where
 there is no input) gathers the inputs into [M, K*Cin] and a single matmul with the RSCK weight
 viewed as [K*Cin, Cout] gives the output. A custom autograd Function recomputes the gather in
-backward instead of storing the [M, K*Cin] matrix, so memory stays O(M*Cin).
+backward instead of storing the [M, K*Cin] matrix, so memory stays O(M*Cin), and gets the input
+gradient from the transposed rulebook by another gather-GEMM (no scatter-add). A whole-room
+step (fwd + bwd, 28 865 voxels, one core) went from 3.6-4.5 s to 2.5-2.9 s; the gradients equal
+the reference's in float64 (tests/nn/check_training_convs.py).
 
 The weights, state-dict names and the math are the reference's (same rulebooks: same sites,
 same boundary drop); only the summation order differs (float32 rounding). `enable()` swaps the
@@ -21,34 +24,41 @@ from models.reference import sparse as ref
 _ORIGINAL = {}
 
 
+def _gather(features: torch.Tensor, table: torch.Tensor) -> torch.Tensor:
+    """[M, K*C]: row o holds features[table[o, k]] for each k, zeros where table[o, k] is
+    len(features) (no input there). index_select: several times faster than features[table]."""
+    padded = torch.cat([features, features.new_zeros(1, features.shape[1])])
+    return padded.index_select(0, table.reshape(-1)).reshape(table.shape[0], -1)
+
+
 class _GatherGemm(torch.autograd.Function):
-    """out[o] = sum_k features[table[o, k]] @ W[k] (table -1: no contribution)."""
+    """out[o] = sum_k features[table[o, k]] @ W[k] (table len(features): no contribution).
+
+    `transposed` is the same rulebook seen from the inputs: transposed[i, k'] = o wherever
+    table[o, k] = i, with k' = k, or k' = K-1-k when `flip` (a submanifold conv's centred
+    offsets, where offset K-1-k is minus offset k). The input gradient is then one more
+    gather-GEMM of the output gradient instead of a scatter-add, which on a CPU costs several
+    times more than a gather."""
 
     @staticmethod
-    def forward(ctx, features, weight, table):
+    def forward(ctx, features, weight, table, transposed, flip):
         k, cin, cout = weight.shape
-        padded = torch.cat([features, features.new_zeros(1, cin)])
-        idx = torch.where(table >= 0, table, torch.full_like(table, features.shape[0]))
-        out = padded[idx].reshape(-1, k * cin) @ weight.reshape(k * cin, cout)
-        ctx.save_for_backward(features, weight, idx)
+        out = _gather(features, table) @ weight.reshape(k * cin, cout)
+        ctx.save_for_backward(features, weight, table, transposed)
+        ctx.flip = flip
         return out
 
     @staticmethod
     def backward(ctx, grad_out):
-        features, weight, idx = ctx.saved_tensors
+        features, weight, table, transposed = ctx.saved_tensors
         k, cin, cout = weight.shape
         grad_features = grad_weight = None
         if ctx.needs_input_grad[1]:
-            padded = torch.cat([features, features.new_zeros(1, cin)])
-            gathered = padded[idx].reshape(-1, k * cin)
-            grad_weight = (gathered.t() @ grad_out).reshape(k, cin, cout)
-            del gathered
+            grad_weight = (_gather(features, table).t() @ grad_out).reshape(k, cin, cout)
         if ctx.needs_input_grad[0]:
-            g = (grad_out @ weight.reshape(k * cin, cout).t()).reshape(-1, cin)
-            grad_padded = features.new_zeros(features.shape[0] + 1, cin)
-            grad_padded.index_add_(0, idx.reshape(-1), g)
-            grad_features = grad_padded[:-1]
-        return grad_features, grad_weight, None
+            w = weight.flip(0) if ctx.flip else weight
+            grad_features = _gather(grad_out, transposed) @ w.transpose(1, 2).reshape(k * cout, cin)
+        return grad_features, grad_weight, None, None, None
 
 
 def _subm_table(x: ref.SparseTensor, key: str) -> torch.Tensor:
@@ -62,6 +72,7 @@ def _subm_table(x: ref.SparseTensor, key: str) -> torch.Tensor:
             q[:, 1:] += d
             cols.append(index.lookup(q))
         table = torch.stack(cols, dim=1)
+        table[table < 0] = x.coords.shape[0]
         x.rulebooks[name] = table
     return table
 
@@ -73,8 +84,8 @@ def _strided_tables(x: ref.SparseTensor, key: str):
     tables = x.rulebooks.get(name)
     if tables is None:
         mc, mf = book.coarse_coords.shape[0], book.fine_coords.shape[0]
-        down = torch.full((mc, 8), -1, dtype=torch.long, device=x.coords.device)
-        up = torch.full((mf, 8), -1, dtype=torch.long, device=x.coords.device)
+        down = torch.full((mc, 8), mf, dtype=torch.long, device=x.coords.device)
+        up = torch.full((mf, 8), mc, dtype=torch.long, device=x.coords.device)
         for k, (fine, coarse) in enumerate(book.pairs):
             down[coarse, k] = fine
             up[fine, k] = coarse
@@ -87,21 +98,22 @@ def _subm_forward(self, x):
     w = self.weight.reshape(-1, self.weight.shape[-2], self.weight.shape[-1])
     if self.kernel_size == 1:
         return x.replace_feature(x.features @ w[0])
-    return x.replace_feature(_GatherGemm.apply(x.features, w, _subm_table(x, self.indice_key)))
+    table = _subm_table(x, self.indice_key)
+    return x.replace_feature(_GatherGemm.apply(x.features, w, table, table, True))
 
 
 def _down_forward(self, x):
-    book, (down, _) = _strided_tables(x, self.indice_key)
+    book, (down, up) = _strided_tables(x, self.indice_key)
     w = self.weight.reshape(8, self.weight.shape[-2], self.weight.shape[-1])
-    out = _GatherGemm.apply(x.features, w, down)
+    out = _GatherGemm.apply(x.features, w, down, up, False)
     return ref.SparseTensor(out, book.coarse_coords, book.coarse_shape, x.batch_size, x.rulebooks)
 
 
 def _up_forward(self, x):
     book = x.rulebooks[self.indice_key]
-    _, up = x.rulebooks[self.indice_key + "#tables"]   # built by the paired strided conv
+    down, up = x.rulebooks[self.indice_key + "#tables"]   # built by the paired strided conv
     w = self.weight.reshape(8, self.weight.shape[-2], self.weight.shape[-1])
-    out = _GatherGemm.apply(x.features, w, up)
+    out = _GatherGemm.apply(x.features, w, up, down, False)
     return ref.SparseTensor(out, book.fine_coords, book.fine_shape, x.batch_size, x.rulebooks)
 
 

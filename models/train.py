@@ -151,6 +151,7 @@ class Trainer:
         self.model = DDUNet(m=args.m)
         self.opt = torch.optim.Adam(self.model.parameters(), lr=args.lr)
         self.step, self.elapsed, self.score_elapsed, self.schedule_start = 0, 0.0, 0.0, 0.0
+        self.schedule_step = 0     # the step the current schedule (and its warm-up) began
         self.rng = np.random.default_rng(args.seed)
         self.last = os.path.join(args.out, "last.pt")
         if os.path.exists(self.last):
@@ -161,6 +162,7 @@ class Trainer:
             self.score_elapsed = ck.get("score_elapsed", 0.0)
             self.rng.bit_generator.state = ck["rng"]
             self.schedule_start = ck.get("schedule_start", 0.0)
+            self.schedule_step = ck.get("schedule_step", 0)
             print(f"resumed from {self.last}: step {self.step}, {self.elapsed / 60:.1f} min",
                   flush=True)
             if args.reset_head:
@@ -168,9 +170,12 @@ class Trainer:
                 # so far down that it recovers only slowly; the backbone is kept.
                 self.model.linear.reset_parameters()
                 self.opt = torch.optim.Adam(self.model.parameters(), lr=args.lr)
-                self.schedule_start = self.elapsed
+                self.schedule_start, self.schedule_step = self.elapsed, self.step
                 print("semantic head and optimiser reset; learning-rate schedule restarted",
                       flush=True)
+            elif args.restart_schedule:
+                self.schedule_start, self.schedule_step = self.elapsed, self.step
+                print("learning-rate schedule restarted (warm restart from --lr)", flush=True)
 
     def rooms(self):
         dirs = dataset.room_dirs(self.args.data, self.seeds)
@@ -183,14 +188,15 @@ class Trainer:
             room = dataset.load_room(dirs[self.rng.integers(len(dirs))])
             s = dataset.augment(room, self.rng, crop_m=self.args.crop, scale=self.args.scale,
                                 max_points=self.args.max_points,
-                                object_centre=self.args.object_centre)
+                                object_centre=self.args.object_centre,
+                                elastic_on=bool(self.args.elastic))
             if s is not None:
                 return s
 
     def save(self):
         ck = {"model": self.model.state_dict(), "optimizer": self.opt.state_dict(),
               "step": self.step, "elapsed": self.elapsed, "score_elapsed": self.score_elapsed,
-              "schedule_start": self.schedule_start,
+              "schedule_start": self.schedule_start, "schedule_step": self.schedule_step,
               "rng": self.rng.bit_generator.state, "args": vars(self.args)}
         torch.save(ck, self.last + ".tmp")
         os.replace(self.last + ".tmp", self.last)
@@ -230,7 +236,7 @@ class Trainer:
             else:
                 t = (self.elapsed - self.schedule_start) / max(point_budget - self.schedule_start, 1)
                 lr = a.lr * (0.5 * (1 + math.cos(math.pi * min(1.0, t))) if a.cosine else 1.0)
-                lr *= min(1.0, (self.step + 1) / max(a.warmup, 1))
+                lr *= min(1.0, (self.step - self.schedule_step + 1) / max(a.warmup, 1))
             for g in self.opt.param_groups:
                 g["lr"] = lr
             self.model.train()
@@ -311,6 +317,11 @@ def main():
                    help="class weight (median frequency / frequency)^balance (0: unweighted)")
     p.add_argument("--object-centre", type=float, default=0.8,
                    help="share of crops centred on an object point")
+    p.add_argument("--restart-schedule", action="store_true",
+                   help="on resume: start a new cosine schedule from --lr over the rest of the budget")
+    p.add_argument("--elastic", type=int, default=1,
+                   help="PointGroup's elastic distortion (0: off; it halves how fast a short "
+                        "CPU run fits, measured in the model card)")
     p.add_argument("--reset-head", action="store_true",
                    help="on resume: re-initialise the semantic head and Adam, restart the schedule")
     p.add_argument("--score-lr", type=float, default=5e-3, help="ScoreNet phase (constant)")

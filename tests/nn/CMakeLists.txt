@@ -23,3 +23,9 @@ add_test(NAME nn_full_scene_vs_reference
 set_tests_properties(nn_full_scene_vs_reference PROPERTIES LABELS nn TIMEOUT 240 SKIP_RETURN_CODE 77)
 
 hida_add_fuzzer(nn_weights SOURCES ${HIDA_SOURCE_DIR}/tests/fuzz/nn_weights.cpp LIBS hida::nn)
+
+# The training convolutions (models/fastconv.py: gather-GEMM, input gradient through the
+# transposed rulebook) against the reference, outputs and every parameter gradient, in float64.
+add_test(NAME nn_training_convs_vs_reference
+  COMMAND /usr/bin/python3 ${HIDA_SOURCE_DIR}/tests/nn/check_training_convs.py)
+set_tests_properties(nn_training_convs_vs_reference PROPERTIES LABELS nn TIMEOUT 120 SKIP_RETURN_CODE 77)
