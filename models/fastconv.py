@@ -2,9 +2,9 @@
 
 models/reference/sparse.py computes a conv as one small matmul + index_add per kernel offset
 (27 for SubM3), which on a CPU spends most of its time copying. Here every conv is one
-"gather-GEMM": a per-output-row table of input rows (one column per kernel offset, the input count where
-there is no input) gathers the inputs into [M, K*Cin] and a single matmul with the RSCK weight
-viewed as [K*Cin, Cout] gives the output. A custom autograd Function recomputes the gather in
+"gather-GEMM": a per-output-row table of input rows (one column per kernel offset, the input
+count where there is no input) gathers the inputs into [M, K*Cin] and a single matmul with the
+RSCK weight viewed as [K*Cin, Cout] gives the output. A custom autograd Function recomputes the gather in
 backward instead of storing the [M, K*Cin] matrix, so memory stays O(M*Cin), and gets the input
 gradient from the transposed rulebook by another gather-GEMM (no scatter-add). A whole-room
 step (fwd + bwd, 28 865 voxels, one core) went from 3.6-4.5 s to 2.5-2.9 s; the gradients equal
@@ -12,7 +12,7 @@ the reference's in float64 (tests/nn/check_training_convs.py).
 
 The weights, state-dict names and the math are the reference's (same rulebooks: same sites,
 same boundary drop); only the summation order differs (float32 rounding). `enable()` swaps the
-forward methods of the reference classes; `check()` compares both paths.
+forward methods of the reference classes; `differences()` compares both paths.
 """
 
 from __future__ import annotations
@@ -133,15 +133,20 @@ def disable() -> None:
     _ORIGINAL.clear()
 
 
-def check(model, vin, rtol: float = 1e-4) -> float:
-    """Max relative difference of the model outputs (and of a loss gradient) between the
-    reference path and the gather-GEMM path."""
+def differences(model, vin) -> dict:
+    """Relative difference (max |a - b| / max |a|) between the reference path (a) and the
+    gather-GEMM path (b) of each output head and of each parameter's gradient of a loss on
+    both heads. Gradients that are exactly zero (a bias followed by BatchNorm: only their
+    rounding would show) are left out. The enable()/disable() state is restored."""
     def run():
         model.zero_grad()
         out = model(vin)
         (out["semantic_logits"].square().mean() + out["offsets"].square().mean()).backward()
-        grads = torch.cat([p.grad.flatten() for p in model.parameters() if p.grad is not None])
-        return out["semantic_logits"].detach(), out["offsets"].detach(), grads
+        tensors = {"semantic_logits": out["semantic_logits"].detach(),
+                   "offsets": out["offsets"].detach()}
+        tensors.update({"gradient of " + n: p.grad.clone()
+                        for n, p in model.named_parameters() if p.grad is not None})
+        return tensors
     was = bool(_ORIGINAL)
     disable()
     a = run()
@@ -149,7 +154,8 @@ def check(model, vin, rtol: float = 1e-4) -> float:
     b = run()
     if not was:
         disable()
-    worst = 0.0
-    for u, v in zip(a, b):
-        worst = max(worst, float((u - v).abs().max() / (u.abs().max() + 1e-12)))
-    return worst
+    if a.keys() != b.keys():
+        raise ValueError("the two paths gave gradients to different parameters")
+    scale = max(float(t.abs().max()) for n, t in a.items() if n.startswith("gradient"))
+    return {n: float((t - b[n]).abs().max() / t.abs().max()) for n, t in a.items()
+            if not n.startswith("gradient") or t.abs().max() >= 1e-12 * scale}

@@ -33,42 +33,13 @@ def main() -> int:
                         torch.randint(0, 48, (12000, 2)), torch.randint(0, 24, (12000, 1))], 1)
     vin = voxelize_mean(coords, torch.randn(12000, 6, dtype=torch.float64), (48, 48, 24), 1)
     model = DDUNet(m=8).double().train()
-
-    def run():
-        model.zero_grad()
-        out = model(vin)
-        (out["semantic_logits"].square().mean() + out["offsets"].square().mean()).backward()
-        grads = {n: p.grad.clone() for n, p in model.named_parameters() if p.grad is not None}
-        return out["semantic_logits"].detach(), out["offsets"].detach(), grads
-
-    fastconv.disable()
-    ref = run()
-    fastconv.enable()
-    fast = run()
-    fastconv.disable()
-
-    def rel(a, b):
-        return float((a - b).abs().max() / (a.abs().max() + 1e-30))
-
-    failures = []
-    for name, a, b in (("semantic_logits", ref[0], fast[0]), ("offsets", ref[1], fast[1])):
-        if rel(a, b) > 1e-9:
-            failures.append(f"{name}: relative difference {rel(a, b):.2e}")
-    if ref[2].keys() != fast[2].keys():
-        failures.append("different parameters received gradients")
-    checked = 0
-    for n, g in ref[2].items():
-        # A bias followed by BatchNorm has an exact gradient of zero: only its rounding shows.
-        if g.abs().max() < 1e-12 * max(float(h.abs().max()) for h in ref[2].values()):
-            continue
-        checked += 1
-        if rel(g, fast[2][n]) > 1e-9:
-            failures.append(f"gradient of {n}: relative difference {rel(g, fast[2][n]):.2e}")
-    print(f"{vin.coords.shape[0]} voxels, outputs and {checked} parameter gradients compared")
+    diffs = fastconv.differences(model, vin)
+    failures = [f"{n}: relative difference {d:.2e}" for n, d in diffs.items() if d > 1e-9]
+    gradients = sum(n.startswith("gradient") for n in diffs)
+    print(f"{vin.coords.shape[0]} voxels, outputs and {gradients} parameter gradients compared")
     for f in failures:
         print("FAIL " + f)
-    return 1 if failures or checked < 100 else 0
-
+    return 1 if failures or gradients < 100 else 0
 
 if __name__ == "__main__":
     sys.exit(main())
