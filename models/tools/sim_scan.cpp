@@ -17,6 +17,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <numeric>
 #include <string>
 #include <vector>
 
@@ -32,7 +33,7 @@ constexpr double kLabelRadius = 0.04;  // two map voxels: beyond this a point ha
 // Labels of `map` from the nearest point of `truth` (same world frame) within kLabelRadius.
 void transfer_labels(const hida::PointCloud& truth, hida::PointCloud& map) {
   std::vector<uint32_t> all(truth.size());
-  for (uint32_t i = 0; i < all.size(); ++i) all[i] = i;
+  std::iota(all.begin(), all.end(), 0u);
   hida::CellBuckets grid;  // cells of kLabelRadius: the nearest within it is in the 27 around
   grid.build(truth.xyz, all, float(kLabelRadius));
   const float inv = float(1.0 / kLabelRadius);
