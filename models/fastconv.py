@@ -17,6 +17,8 @@ forward methods of the reference classes; `differences()` compares both paths.
 
 from __future__ import annotations
 
+import ctypes
+
 import torch
 
 from models.reference import sparse as ref
@@ -26,9 +28,29 @@ _ORIGINAL = {}
 
 def _gather(features: torch.Tensor, table: torch.Tensor) -> torch.Tensor:
     """[M, K*C]: row o holds features[table[o, k]] for each k, zeros where table[o, k] is
-    len(features) (no input there). index_select: several times faster than features[table]."""
+    len(features) (no input there). index_select into a buffer of our own: PyTorch 1.13's
+    allocating index_select took 120 ms for 540 000 rows of 16 floats, into `out=` 2.5 ms
+    (measured on the 2-core VM, one thread, with _keep_freed_memory())."""
     padded = torch.cat([features, features.new_zeros(1, features.shape[1])])
-    return padded.index_select(0, table.reshape(-1)).reshape(table.shape[0], -1)
+    idx = table.reshape(-1)
+    out = features.new_empty(idx.shape[0], features.shape[1])
+    return torch.index_select(padded, 0, idx, out=out).reshape(table.shape[0], -1)
+
+
+def _keep_freed_memory() -> None:
+    """glibc hands blocks over 128 KB back to the kernel when they are freed, so every gather
+    buffer (tens of MB) is page-faulted in again, 4 KB at a time: on this VM that cost 130 ms
+    per buffer, more than the GEMM it feeds. Raising the mmap and trim thresholds keeps freed
+    memory in the heap for the next buffer (what MALLOC_MMAP_THRESHOLD_ etc. would do, set
+    from inside so that every way of starting training gets it)."""
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+    except OSError:
+        return                                            # not glibc: leave the allocator be
+    m_trim_threshold, m_top_pad, m_mmap_threshold = -1, -2, -3
+    libc.mallopt(m_mmap_threshold, 1 << 30)
+    libc.mallopt(m_trim_threshold, (1 << 31) - 1)
+    libc.mallopt(m_top_pad, 256 << 20)
 
 
 class _GatherGemm(torch.autograd.Function):
@@ -121,6 +143,7 @@ def enable() -> None:
     """Route SubMConv3d / SparseConv3d / SparseInverseConv3d through the gather-GEMM path."""
     if _ORIGINAL:
         return
+    _keep_freed_memory()
     for cls, fwd in ((ref.SubMConv3d, _subm_forward), (ref.SparseConv3d, _down_forward),
                      (ref.SparseInverseConv3d, _up_forward)):
         _ORIGINAL[cls] = cls.forward

@@ -37,7 +37,7 @@ import torch.nn.functional as F
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
-from models import dataset, fastconv  # noqa: E402
+from models import dataset, fastconv, safetensors_io  # noqa: E402
 from models.convert import write_model  # noqa: E402
 from models.reference.ddunet import DDUNet  # noqa: E402
 from models.reference.sparse import voxelize_mean  # noqa: E402
@@ -154,6 +154,15 @@ class Trainer:
         self.schedule_step = 0     # the step the current schedule (and its warm-up) began
         self.rng = np.random.default_rng(args.seed)
         self.last = os.path.join(args.out, "last.pt")
+        self.init_source = ""
+        if args.init and not os.path.exists(self.last):
+            # Weights only (a shipped export has no optimiser state): Adam starts afresh, so
+            # the warm-up protects the weights from its first, unscaled steps.
+            from models.evaluate import load_model
+            init = load_model(args.init)
+            self.model.load_state_dict(init.state_dict())
+            self.init_source = safetensors_io.load(args.init)[1].get("source", args.init)
+            print(f"initialised from {args.init}: {self.init_source}", flush=True)
         if os.path.exists(self.last):
             ck = torch.load(self.last, map_location="cpu")
             self.model.load_state_dict(ck["model"])
@@ -163,6 +172,7 @@ class Trainer:
             self.rng.bit_generator.state = ck["rng"]
             self.schedule_start = ck.get("schedule_start", 0.0)
             self.schedule_step = ck.get("schedule_step", 0)
+            self.init_source = ck.get("init_source", "")
             print(f"resumed from {self.last}: step {self.step}, {self.elapsed / 60:.1f} min",
                   flush=True)
             if args.reset_head:
@@ -197,7 +207,8 @@ class Trainer:
         ck = {"model": self.model.state_dict(), "optimizer": self.opt.state_dict(),
               "step": self.step, "elapsed": self.elapsed, "score_elapsed": self.score_elapsed,
               "schedule_start": self.schedule_start, "schedule_step": self.schedule_step,
-              "rng": self.rng.bit_generator.state, "args": vars(self.args)}
+              "rng": self.rng.bit_generator.state, "init_source": self.init_source,
+              "args": vars(self.args)}
         torch.save(ck, self.last + ".tmp")
         os.replace(self.last + ".tmp", self.last)
 
@@ -205,6 +216,8 @@ class Trainer:
         a = self.args
         src = (f"HIDA DD-UNet-S trained on simulated rooms (hida sim seeds {a.train_seeds}), "
                f"step {self.step}, {self.elapsed / 60:.0f} min CPU training")
+        if self.init_source:
+            src += f"; initialised from: {self.init_source}"
         tmp = a.export + ".tmp"
         write_model(self.model.state_dict(), self.model.hyper_parameters(), tmp, src,
                     input_scale=a.scale)
@@ -322,6 +335,9 @@ def main():
     p.add_argument("--elastic", type=int, default=1,
                    help="PointGroup's elastic distortion (0: off; it halves how fast a short "
                         "CPU run fits, measured in the model card)")
+    p.add_argument("--init", default="",
+                   help="start from an exported model's weights (.safetensors), e.g. the "
+                        "shipped one, when no last.pt is in --out")
     p.add_argument("--reset-head", action="store_true",
                    help="on resume: re-initialise the semantic head and Adam, restart the schedule")
     p.add_argument("--score-lr", type=float, default=5e-3, help="ScoreNet phase (constant)")
