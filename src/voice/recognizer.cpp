@@ -91,6 +91,10 @@ struct Decoder {
   // mean tracking off: clean "help" was heard as "detailed". Half a bit of dither, from a fixed
   // seed so decoding stays reproducible. Only on the second pass: on the wake spotter it turned 0
   // false accepts on the real speech into 1 in 233 s (measured, hida bench voice).
+  // pocketsphinx's default -topn 4 (Gaussians scored exactly per senone) stays, on both passes:
+  // 16 on the second pass lifted commands at 10 dB SNR (bench, 20 variants) from 89.7 to 90.7 %
+  // on the tune split and 89.6 to 90.3 % on the test split, but any value from 8 up turns a
+  // clean "help" in digital silence into "detailed" (Recognizer.CommandsInDigitalSilence).
   explicit Decoder(const std::string& model_dir, bool checker = false, bool dither = false) {
     const std::string hmm = model_dir + "/en-us";
     const std::string dict = model_dir + "/cmudict-en-us.dict";
