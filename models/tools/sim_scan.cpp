@@ -118,11 +118,9 @@ int main(int argc, char** argv) {
       scan = std::move(map);
     }
     std::filesystem::create_directories(argv[2]);
-    // Written beside and renamed: models/train.py picks up new rooms while it trains and must
-    // never read a half-written map.
-    const std::string ply = std::string(argv[2]) + "/scan.ply";
-    hida::write_ply(ply + ".tmp", scan);
-    std::filesystem::rename(ply + ".tmp", ply);
+    // write_ply writes atomically (write_file_atomically), so models/train.py, which picks up
+    // new rooms while it trains, never reads a half-written map.
+    hida::write_ply(std::string(argv[2]) + "/scan.ply", scan);
     std::printf("seed %s: %s, %zu frames %s, %zu points\n", argv[1], rec.room.kind.c_str(),
                 tracked ? motion.camera.size() : rec.frames.size(), tracked ? "tracked" : "fused", scan.size());
   } catch (const std::exception& e) {
