@@ -35,10 +35,17 @@ from models import safetensors_io  # noqa: E402
 FORMAT = "hida-nn/1"
 
 
+def cluster_radius_for(input_scale: float) -> float:
+    """The clustering's ball-query radius in metres: 1.5 voxels, PointGroup's 0.03 m at its
+    scale 50 (2 cm voxels); at this product's scale 20, 0.075 m (tuned, models/MODEL_CARD.md)."""
+    return 1.5 / input_scale
+
+
 def write_model(state_dict: Mapping[str, "object"], hyper_parameters: Mapping[str, str],
                 path: str, source: str = "", input_scale: float = 50.0) -> None:
     """Writes a reference model's state dict + hyper-parameters (model.hyper_parameters());
-    input_scale is the voxels per metre the weights were trained at."""
+    input_scale is the voxels per metre the weights were trained at, and sets the clustering
+    radius they are used with (cluster_radius_for)."""
     tensors = {}
     for name, t in state_dict.items():
         if name.endswith("num_batches_tracked"):
@@ -46,7 +53,8 @@ def write_model(state_dict: Mapping[str, "object"], hyper_parameters: Mapping[st
         a = t.detach().cpu().numpy() if hasattr(t, "detach") else np.asarray(t)
         tensors[name] = a.astype(np.float32)
     meta = {"format": FORMAT, "weight_layout": "RSCK", "bn_eps": "0.0001",
-            "input_scale": f"{input_scale:g}", "use_coords": "1"}
+            "input_scale": f"{input_scale:g}", "use_coords": "1",
+            "cluster_radius": f"{cluster_radius_for(input_scale):g}"}
     meta.update({k: str(v) for k, v in hyper_parameters.items()})
     if source:
         meta["source"] = source

@@ -25,7 +25,7 @@ import torch
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
-from models import clusters, dataset, fastconv, safetensors_io  # noqa: E402
+from models import clusters, convert, dataset, fastconv, safetensors_io  # noqa: E402
 from models.reference.ddunet import DDUNet  # noqa: E402
 from models.reference.pointgroup import prepare_scene  # noqa: E402
 
@@ -44,6 +44,7 @@ def load_model(path: str) -> DDUNet:
         sd[k] = torch.from_numpy(tensors[k])
     model.load_state_dict(sd)
     model.input_scale = float(meta.get("input_scale", 50))   # voxels per metre it was trained at
+    model.cluster_radius = float(meta.get("cluster_radius", convert.cluster_radius_for(model.input_scale)))
     return model.eval()
 
 
@@ -54,8 +55,8 @@ def predict(model: DDUNet, room, score_thresh=0.09, npoint_thresh=100, nms_thres
     sem_pred = out["semantic_logits"].argmax(1)
     xyz = vin.extra["xyz_middle"]
     batch = torch.zeros(len(xyz), dtype=torch.long)
-    props = clusters.cluster(xyz, sem_pred, batch) + \
-        clusters.cluster(xyz + out["offsets"], sem_pred, batch)
+    props = clusters.cluster(xyz, sem_pred, batch, model.cluster_radius) + \
+        clusters.cluster(xyz + out["offsets"], sem_pred, batch, model.cluster_radius)
     instances = []
     if props:
         scores = model.score(out["features"], xyz, props).numpy()

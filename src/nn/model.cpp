@@ -17,6 +17,7 @@ Model Model::load(const std::string& path, int threads) {
 
 std::string Model::architecture() const { return impl_->net.display_name(); }
 int Model::channels() const { return impl_->net.m; }
+float Model::cluster_radius_m() const { return impl_->net.cluster_radius; }
 
 Model::Impl::Impl(Network n, int threads) : net(std::move(n)), pool(threads) {}
 

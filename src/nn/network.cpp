@@ -170,6 +170,8 @@ Network Network::load(const SafeTensors& st) {
     fail("%s: m = %d with %d levels exceeds the engine's channel limit", f, n.m, n.levels);
   n.bn_eps = meta_float(st, "bn_eps", 1e-4f);
   n.input_scale = meta_float(st, "input_scale", 50.f);
+  // Without the key: 1.5 voxels, PointGroup's 0.03 m at its scale 50 (models/convert.py).
+  n.cluster_radius = meta_float(st, "cluster_radius", 1.5f / n.input_scale);
   auto coords = st.metadata().find("use_coords");
   n.use_coords = coords == st.metadata().end() || coords->second == "1";
   const int expected_in = n.use_coords ? 6 : 3;

@@ -71,8 +71,9 @@ void print_row(const Row& r) {
 }
 
 // PRE, then CL and S&P with the given predictions (oracle or network) on the levelled cloud.
+// CL clusters with the model's ball radius, the oracle rows too, so that they bound its cost.
 Row measure(const std::string& name, const hida::PointCloud& map, const hida::Config::Perception& cfg,
-            const hida::nn::Model* model, int reps) {
+            const hida::nn::Model* model, float cluster_radius_m, int reps) {
   Row row;
   row.name = name;
   row.points = map.size();
@@ -101,6 +102,7 @@ Row measure(const std::string& name, const hida::PointCloud& map, const hida::Co
     pred = hida::perception::predictions_from_labels(pre.cloud);
   }
   hida::perception::ClusterOptions copt;
+  copt.radius_m = cluster_radius_m;
   copt.threads = cfg.threads;
   row.cl = best_of(reps, [&] { proposals = hida::perception::cluster_proposals(pre.cloud.xyz, pred, copt); });
   row.wall += g_last_wall;
@@ -146,12 +148,14 @@ int run(int argc, char** argv) {
   const hida::PointCloud room = hida::perception::read_cloud(room_dir);
 
   const hida::nn::Model* model = nullptr;
+  float radius = hida::perception::ClusterOptions{}.radius_m;
 #if HIDA_PERCEPTION_HAVE_NN
   std::optional<hida::nn::Model> loaded;
   if (std::filesystem::exists(model_path)) {
     loaded.emplace(hida::nn::Model::load(model_path, config.perception.threads));
     model = &*loaded;
-    std::printf("model: %s (%s)\n", model_path.c_str(), model->architecture().c_str());
+    radius = model->cluster_radius_m();
+    std::printf("model: %s (%s, cluster radius %.3f m)\n", model_path.c_str(), model->architecture().c_str(), radius);
   } else {
     std::printf("model: %s not found; BB not measured, CL and S&P on ground-truth (oracle) predictions\n", model_path.c_str());
   }
@@ -165,8 +169,8 @@ int run(int argc, char** argv) {
               load[0], std::thread::hardware_concurrency());
   std::printf("%-34s %8s %7s %7s %7s %7s   %7s\n", "input", "points", "PRE", "BB", "CL", "S&P", "wall");
   std::vector<Row> rows;
-  rows.push_back(measure("scene0000_00 (real, ScanNet)", room, config.perception, model, reps));
-  if (model) rows.push_back(measure("scene0000_00 oracle", room, config.perception, nullptr, reps));
+  rows.push_back(measure("scene0000_00 (real, ScanNet)", room, config.perception, model, radius, reps));
+  if (model) rows.push_back(measure("scene0000_00 oracle", room, config.perception, nullptr, radius, reps));
 #if HIDA_BENCH_HAVE_SIM
   {
     const hida::sim::Room sim_room = hida::sim::generate_room(1);
@@ -174,7 +178,7 @@ int run(int argc, char** argv) {
     hida::PointCloud samples = sim_room.surface_samples(spacing);
     spacing *= std::sqrt(double(samples.size()) / 150000.0);
     samples = sim_room.surface_samples(spacing);
-    rows.push_back(measure(hida::strprintf("sim room seed 1 (%.3f m spacing)", spacing), samples, config.perception, model, reps));
+    rows.push_back(measure(hida::strprintf("sim room seed 1 (%.3f m spacing)", spacing), samples, config.perception, model, radius, reps));
   }
 #else
   std::printf("  (simulated 150k room skipped: hida::sim is not in this build)\n");

@@ -77,6 +77,7 @@ Segmentation segment(const PointCloud& map, const nn::Model* model, const Config
 
   t0 = std::chrono::steady_clock::now();
   ClusterOptions copt;
+  copt.radius_m = model->cluster_radius_m();
   copt.threads = config.threads;
   const auto proposals = cluster_proposals(seg.cloud.xyz, pred, copt);
   seg.timing.cluster_s = seconds_since(t0);

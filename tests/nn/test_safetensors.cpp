@@ -118,5 +118,15 @@ TEST(NnSafetensors, ModelLoaderChecksNamesShapesAndMetadata) {
             std::string::npos);
 }
 
+// The clustering radius travels with the weights: it was tuned for their voxel size.
+TEST(NnSafetensors, ClusterRadiusComesFromTheMetadata) {
+  EXPECT_FLOAT_EQ(Model::load(test::fixture("ddunet_tiny.safetensors"), 1).cluster_radius_m(), 0.03f);  // absent: 1.5 voxels at scale 50
+  const std::string tuned = damaged_copy("radius.safetensors", [](auto& h) { h["__metadata__"]["cluster_radius"] = "0.08"; });
+  EXPECT_FLOAT_EQ(Model::load(tuned, 1).cluster_radius_m(), 0.08f);
+  EXPECT_NE(load_error(damaged_copy("radius_bad.safetensors", [](auto& h) {
+              h["__metadata__"]["cluster_radius"] = "-0.1";
+            })).find("'cluster_radius' = '-0.1' is not a positive number"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace hida::nn
