@@ -32,8 +32,13 @@ def _components(n: int, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
         label = new
 
 
+# PointGroup's radius. The shifted points pile at instance centres whatever the voxel size, so
+# it stays for them; the original points use the model's own (convert.cluster_radius_for).
+SHIFTED_RADIUS = 0.03
+
+
 def cluster(xyz: torch.Tensor, sem_pred: torch.Tensor, batch: torch.Tensor,
-            radius: float = 0.03, min_points: int = 50, per_cell: int = 4,
+            radius: float = SHIFTED_RADIUS, min_points: int = 50, per_cell: int = 4,
             chunk: int = 4096) -> List[torch.Tensor]:
     cand = torch.nonzero(sem_pred > 1).squeeze(1)
     if cand.numel() < min_points:

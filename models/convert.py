@@ -36,8 +36,9 @@ FORMAT = "hida-nn/1"
 
 
 def cluster_radius_for(input_scale: float) -> float:
-    """The clustering's ball-query radius in metres: 1.5 voxels, PointGroup's 0.03 m at its
-    scale 50 (2 cm voxels); at this product's scale 20, 0.075 m (tuned, models/MODEL_CARD.md)."""
+    """The clustering's ball-query radius on the original points, in metres: 1.5 voxels,
+    PointGroup's 0.03 m at its scale 50 (2 cm voxels); at this product's scale 20, 0.075 m
+    (tuned, models/MODEL_CARD.md). The shifted points keep 0.03 m (clusters.SHIFTED_RADIUS)."""
     return 1.5 / input_scale
 
 

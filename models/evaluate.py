@@ -6,7 +6,8 @@
 
 This is the PyTorch-side measurement (models/reference network, no test-time augmentation).
 Instances use models/clusters.py (vectorised approximation of PointGroup's ball-query BFS on the
-original and the shifted points), ScoreNet scores, score > 0.09, > 100 points, mask-NMS 0.3,
+original points, radius from the weights' metadata, and on the shifted points, 0.03 m),
+ScoreNet scores, score > 0.09, > 100 points, mask-NMS 0.3,
 then the ScanNet benchmark matching and AP of network.md section 7 (overlaps 0.50:0.05:0.90
 for mAP, 0.50 for AP50, 0.25 for AP25). The product's own numbers come from `hida segment` +
 `hida eval` (C++ exact clustering); both are reported in models/MODEL_CARD.md.
@@ -56,7 +57,7 @@ def predict(model: DDUNet, room, score_thresh=0.09, npoint_thresh=100, nms_thres
     xyz = vin.extra["xyz_middle"]
     batch = torch.zeros(len(xyz), dtype=torch.long)
     props = clusters.cluster(xyz, sem_pred, batch, model.cluster_radius) + \
-        clusters.cluster(xyz + out["offsets"], sem_pred, batch, model.cluster_radius)
+        clusters.cluster(xyz + out["offsets"], sem_pred, batch, clusters.SHIFTED_RADIUS)
     instances = []
     if props:
         scores = model.score(out["features"], xyz, props).numpy()

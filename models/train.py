@@ -38,7 +38,7 @@ import torch.nn.functional as F
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 from models import dataset, fastconv, safetensors_io  # noqa: E402
-from models.convert import cluster_radius_for, write_model  # noqa: E402
+from models.convert import write_model  # noqa: E402
 from models.reference.ddunet import DDUNet  # noqa: E402
 from models.reference.sparse import voxelize_mean  # noqa: E402
 
@@ -108,14 +108,13 @@ def point_losses(out, vin, weight):
     return semantic, l1, direction
 
 
-def score_loss(model, out, vin, scale):
-    """ScoreNet on clusters of the shifted predicted points (PointGroup's training recipe), with
-    the ball radius the exported model is used with."""
+def score_loss(model, out, vin):
+    """ScoreNet on clusters of the shifted predicted points (PointGroup's training recipe)."""
     from models import clusters as cl
     sem_pred = out["semantic_logits"].argmax(1)
     xyz = vin.extra["xyz_middle"]
     shifted = xyz + out["offsets"].detach()
-    props = cl.cluster(shifted, sem_pred, vin.extra["batch"], cluster_radius_for(scale))
+    props = cl.cluster(shifted, sem_pred, vin.extra["batch"])
     if not props:
         return None, 0
     inst = vin.extra["inst"]
@@ -261,7 +260,7 @@ class Trainer:
                         mod.eval()
                 with torch.no_grad():
                     out = self.model(vin)
-                loss, n_props = score_loss(self.model, out, vin, self.args.scale)
+                loss, n_props = score_loss(self.model, out, vin)
                 sem_l = l1 = dirl = torch.tensor(0.0)
                 if loss is not None:
                     # set_to_none: Adam must skip the frozen parameters, not step them on

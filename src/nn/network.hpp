@@ -44,7 +44,7 @@ struct Network {
   int m = 0, levels = 0, in_channels = 0, classes = 0, block_reps = 0;
   int semantic_decoder = 0, offset_decoder = 0, score_decoder = 0;
   float bn_eps = 1e-4f, input_scale = 50.f;
-  float cluster_radius = 0.03f;  // metres: the clustering's ball-query radius for these weights
+  float cluster_radius = 0.03f;  // metres: the ball-query radius on the original points
   bool use_coords = true;
   ConvWeights input_conv;
   UNet unet;

@@ -18,7 +18,7 @@ namespace {
 // within radius (strict), the first max_neighbours of them in index order (PointGroup's cap,
 // which matters on the shifted set where points pile up at the centres).
 std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f>& pts, const std::vector<int8_t>& cls,
-                                               const ClusterOptions& opt) {
+                                               float radius_m, const ClusterOptions& opt) {
   std::vector<uint32_t> cand;  // candidate k -> point index
   for (size_t i = 0; i < pts.size(); ++i)
     if (cls[i] >= 0 && is_instance_class(cls[i])) cand.push_back(uint32_t(i));
@@ -27,17 +27,28 @@ std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f
 
   // Cells of twice the radius: a ball of the radius meets at most 2 cells per axis, picked by
   // which half of its cell the point lies in, so 8 cells are searched instead of 27.
-  const float r = opt.radius_m, r2 = r * r, cell = 2 * r, inv = 1.0f / cell;
+  const float r = radius_m, r2 = r * r, cell = 2 * r, inv = 1.0f / cell;
   std::vector<Eigen::Vector3f> cp(cand.size());
   for (size_t k = 0; k < cand.size(); ++k) cp[k] = pts[cand[k]];
   std::vector<uint32_t> local(cand.size());
   for (size_t k = 0; k < local.size(); ++k) local[k] = uint32_t(k);
   CellBuckets b;
   b.build(cp, local, cell);
+  std::vector<int8_t> label_of(cand.size());
+  for (size_t k = 0; k < cand.size(); ++k) label_of[k] = cls[cand[k]];
+  // BFS state, kept per cell too: a query that cannot hit the cap needs only the unvisited
+  // points of its class, and skips a cell once all of its points are visited.
+  std::vector<uint8_t> visited(cand.size(), 0);
+  std::vector<uint32_t> unvisited_in_cell(b.cells.size());
+  for (size_t id = 0; id < b.cells.size(); ++id) unvisited_in_cell[id] = b.start[id + 1] - b.start[id];
+  auto visit = [&](uint32_t k) {
+    visited[k] = 1;
+    --unvisited_in_cell[size_t(b.cell_of_point[k])];
+  };
 
   const size_t cap = size_t(std::max(1, opt.max_neighbours));
   std::vector<uint32_t> hits;
-  struct Range { const uint32_t* it; const uint32_t* end; };
+  struct Range { const uint32_t* it; const uint32_t* end; int32_t cell; };
   Range ranges[8];
   // A dense query's hits, remembered when every point it tested lay within the radius: the next
   // query of the same class that selects the same cells, and whose ball holds the box of those
@@ -63,10 +74,19 @@ std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f
       const int32_t id = b.map.find(cell_key(c.x + ((m & 1) ? step[0] : 0), c.y + ((m & 2) ? step[1] : 0),
                                              c.z + ((m & 4) ? step[2] : 0)));
       if (id < 0) continue;
-      ranges[n_ranges++] = {b.points.data() + b.start[id], b.points.data() + b.start[id + 1]};
+      ranges[n_ranges++] = {b.points.data() + b.start[id], b.points.data() + b.start[id + 1], id};
       total += b.start[id + 1] - b.start[id];
     }
     auto within = [&](uint32_t j) { return (cp[j] - p).squaredNorm() < r2; };
+    if (total <= cap) {
+      // No cap to apply: the hits that matter are the ones the BFS takes, and in this order.
+      for (int m = 0; m < n_ranges; ++m) {
+        if (unvisited_in_cell[size_t(ranges[m].cell)] == 0) continue;
+        for (const uint32_t* j = ranges[m].it; j != ranges[m].end; ++j)
+          if (!visited[*j] && label_of[*j] == label && within(*j)) hits.push_back(*j);
+      }
+      return;
+    }
     if (total <= cap + cap / 2) {
       for (int m = 0; m < n_ranges; ++m)
         for (const uint32_t* j = ranges[m].it; j != ranges[m].end; ++j)
@@ -133,19 +153,18 @@ std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f
     }
   };
 
-  std::vector<uint8_t> visited(cand.size(), 0);
   std::vector<uint32_t> queue;
   for (uint32_t start = 0; start < cand.size(); ++start) {
     if (visited[start]) continue;
-    visited[start] = 1;
+    visit(start);
     queue.assign(1, start);
     for (size_t head = 0; head < queue.size(); ++head) {
       const uint32_t k = queue[head];
-      const int8_t label = cls[cand[k]];
+      const int8_t label = label_of[k];
       neighbours(k, label);
       for (uint32_t j : hits)
-        if (!visited[j] && cls[cand[j]] == label) {
-          visited[j] = 1;
+        if (!visited[j] && label_of[j] == label) {
+          visit(j);
           queue.push_back(j);
         }
     }
@@ -180,12 +199,12 @@ std::vector<std::vector<uint32_t>> cluster_proposals(const std::vector<Eigen::Ve
   std::vector<std::vector<uint32_t>> original, moved;
   const bool parallel = opt.threads != 1 && std::thread::hardware_concurrency() > 1;
   if (parallel) {
-    std::thread worker([&] { moved = cluster_set(shifted, pred.class_index, opt); });
-    original = cluster_set(xyz, pred.class_index, opt);
+    std::thread worker([&] { moved = cluster_set(shifted, pred.class_index, opt.shifted_radius_m, opt); });
+    original = cluster_set(xyz, pred.class_index, opt.radius_m, opt);
     worker.join();
   } else {
-    original = cluster_set(xyz, pred.class_index, opt);
-    moved = cluster_set(shifted, pred.class_index, opt);
+    original = cluster_set(xyz, pred.class_index, opt.radius_m, opt);
+    moved = cluster_set(shifted, pred.class_index, opt.shifted_radius_m, opt);
   }
   for (auto& c : moved) original.push_back(std::move(c));
   return original;

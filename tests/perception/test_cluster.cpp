@@ -57,6 +57,22 @@ TEST(Cluster, TouchingObjectsOfDifferentClassesStaySeparateSmallOnesDrop) {
   for (const auto& p : props) EXPECT_EQ(p.size(), 100u);
 }
 
+// The original points take the model's radius and the shifted ones their own: a cabinet whose
+// two halves lie 6 cm apart (a hole in the map) is one object in the original set at 7.5 cm,
+// while in the shifted set, offsets zero, the 3 cm ball keeps the halves apart.
+TEST(Cluster, OriginalAndShiftedPointsUseTheirOwnRadius) {
+  Scene s;
+  s.grid({0, 0, 0}, 10, kCabinet, false);
+  s.grid({0.24f, 0, 0}, 10, kCabinet, false);  // 6 cm from the first half's last column
+  ClusterOptions opt;
+  opt.radius_m = 0.075f;
+  const auto props = cluster_proposals(s.xyz, s.pred, opt);
+  ASSERT_EQ(props.size(), 3u);
+  EXPECT_EQ(props[0].size(), 200u);  // original: one
+  EXPECT_EQ(props[1].size(), 100u);  // shifted: two
+  EXPECT_EQ(props[2].size(), 100u);
+}
+
 TEST(Cluster, RadiusIsStrict) {
   for (float spacing : {0.0299f, 0.0301f}) {
     Scene s;

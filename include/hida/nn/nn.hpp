@@ -31,8 +31,9 @@ class Model {
 
   std::string architecture() const;  // "ddunet-s", "ddunet-l", "pointgroup", ...
   int channels() const;              // m (width of `features`)
-  // The clustering's ball-query radius these weights are used with (metadata cluster_radius;
-  // when absent 1.5 voxels, PointGroup's 0.03 m at scale 50): see models/MODEL_CARD.md.
+  // The clustering's ball-query radius on the original points for these weights (metadata
+  // cluster_radius; when absent 1.5 voxels, PointGroup's 0.03 m at scale 50): see
+  // perception::ClusterOptions and models/MODEL_CARD.md.
   float cluster_radius_m() const;
 
   // PointGroup's test input path (network.md sec 1: mean-centred xyz, colour c/127.5 - 1,

@@ -91,7 +91,12 @@ PointPredictions predictions_from_labels(const PointCloud& cloud);
 // ---- Stage 3: PointGroup clustering (network.md sec. 4) --------------------------------------
 
 struct ClusterOptions {
-  float radius_m = 0.03f;        // ball query radius (strict <)
+  // Ball query radii (strict <). On the original points PointGroup's 0.03 m is 1.5 of its 2 cm
+  // voxels; segment() uses the model's 1.5 voxels (nn::Model::cluster_radius_m), as a smaller
+  // ball splits objects along the holes of a map that the network saw at its coarser voxels.
+  // The shifted points pile at instance centres whatever the voxel size: 0.03 m there.
+  float radius_m = 0.03f;
+  float shifted_radius_m = 0.03f;
   int min_points = 50;           // smaller components are dropped
   int max_neighbours = 1000;     // first neighbours in index order kept per point
   int threads = 0;               // 0 or >1: original and shifted sets in parallel
