@@ -1,0 +1,106 @@
+#!/usr/bin/python3
+"""Where trained weights lose instance AP, and which clustering radii suit them (PyTorch).
+
+    /usr/bin/python3 models/diagnose.py --weights models/hida-ddunet-s.safetensors \
+        --rooms models/train-data/tracked/heldout --oracle
+    /usr/bin/python3 models/diagnose.py --rooms models/train-data/val \
+        --radii 0.03,0.03 0.075,0.075 0.075,0.03
+
+--oracle: AP with ground truth put in place of the semantic classes, of the offsets, and of both
+(each ground-truth offset points at its instance's mean), so the output that costs the most AP
+is the one to work on. --radii ORIGINAL,SHIFTED: AP with those ball-query radii (metres) on the
+original and the shifted points. Choose radii on rooms that are neither trained on nor reported
+(e.g. seeds 6000-6019, scripts/make_training_data.sh 6000 6019 models/train-data/val), then
+measure the held-out rooms once. Everything else is models/evaluate.py's instance path.
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import os
+import sys
+
+import numpy as np
+import torch
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+from models import clusters, dataset, evaluate, fastconv  # noqa: E402
+from models.reference.pointgroup import prepare_scene  # noqa: E402
+
+
+def instances(model, out, xyz, sem, offsets, radius, shifted_radius):
+    """evaluate.predict's proposals, ScoreNet, thresholds and NMS, on the given outputs."""
+    batch = torch.zeros(len(xyz), dtype=torch.long)
+    props = clusters.cluster(xyz, sem, batch, radius) + \
+        clusters.cluster(xyz + offsets, sem, batch, shifted_radius)
+    if not props:
+        return []
+    scores = model.score(out["features"], xyz, props).numpy()
+    keep = sorted((i for i, p in enumerate(props) if scores[i] > 0.09 and len(p) > 100),
+                  key=lambda i: -scores[i])
+    masks = np.zeros((len(keep), len(xyz)), bool)
+    for j, i in enumerate(keep):
+        masks[j, props[i].numpy()] = True
+    alive, result = np.ones(len(keep), bool), []
+    for j in range(len(keep)):
+        if not alive[j]:
+            continue
+        inter = (masks[j + 1:] & masks[j]).sum(1)
+        alive[j + 1:] &= ~(inter / (masks[j + 1:].sum(1) + masks[j].sum() - inter) > 0.3)
+        result.append({"mask": masks[j], "conf": float(scores[keep[j]]),
+                       "label": dataset.NYU40_OF_CLASS[int(sem[props[keep[j]][0]])]})
+    return result
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--weights", default=os.path.join(ROOT, "models", "hida-ddunet-s.safetensors"))
+    p.add_argument("--rooms", default=os.path.join(ROOT, "models", "train-data", "heldout"))
+    p.add_argument("--radii", nargs="*", default=[], help="ORIGINAL,SHIFTED in metres")
+    p.add_argument("--oracle", action="store_true")
+    p.add_argument("--limit", type=int, default=0)
+    p.add_argument("--threads", type=int, default=1)
+    a = p.parse_args()
+    torch.set_num_threads(a.threads)
+    fastconv.enable()
+    model = evaluate.load_model(a.weights)
+    own = (model.cluster_radius, clusters.SHIFTED_RADIUS)
+    variants = {f"radii {own[0]:g} / {own[1]:g} m (the weights')": (own, False, False)}
+    for r in a.radii:
+        o, s = (float(x) for x in r.split(","))
+        variants[f"radii {o:g} / {s:g} m"] = ((o, s), False, False)
+    if a.oracle:
+        variants["ground-truth classes"] = (own, True, False)
+        variants["ground-truth offsets"] = (own, False, True)
+        variants["ground-truth classes and offsets"] = (own, True, True)
+    rooms = sorted(glob.glob(os.path.join(a.rooms, "room*")))[: a.limit or None]
+    scenes = {k: [] for k in variants}
+    with torch.no_grad():
+        for d in rooms:
+            room = dataset.load_room(d)
+            vin = prepare_scene(room["xyz"], room["rgb"], scale=model.input_scale)
+            out = model(vin)
+            xyz, sem, off = vin.extra["xyz_middle"], out["semantic_logits"].argmax(1), out["offsets"]
+            gt_sem = torch.from_numpy(room["sem"].astype(np.int64))
+            gt_sem = torch.where(gt_sem >= 0, gt_sem, sem)   # unlabelled points keep the prediction
+            gt_off = off.clone()
+            for i in np.unique(room["inst"][room["inst"] >= 0]):
+                m = torch.from_numpy(room["inst"] == i)
+                gt_off[m] = xyz[m].mean(0) - xyz[m]
+            gt = evaluate.gt_ids(room)
+            for k, ((r, rs), use_sem, use_off) in variants.items():
+                inst = instances(model, out, xyz, gt_sem if use_sem else sem,
+                                 gt_off if use_off else off, r, rs)
+                scenes[k].append(evaluate.assign(gt, inst))
+            print(f"{os.path.basename(d)}", flush=True)
+    print(f"\n{len(rooms)} rooms of {a.rooms}, weights {a.weights}")
+    for k, sc in scenes.items():
+        ap = evaluate.average_precision(sc)
+        print(f"{k:40s} mAP {np.nanmean(ap[:, :9]) * 100:5.1f}  AP50 {np.nanmean(ap[:, 0]) * 100:5.1f}"
+              f"  AP25 {np.nanmean(ap[:, 9]) * 100:5.1f} %")
+
+
+if __name__ == "__main__":
+    main()
