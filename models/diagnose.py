@@ -11,7 +11,8 @@
 is the one to work on. --radii ORIGINAL,SHIFTED: AP with those ball-query radii (metres) on the
 original and the shifted points. Choose radii on rooms that are neither trained on nor reported
 (e.g. seeds 6000-6019, scripts/make_training_data.sh 6000 6019 models/train-data/val), then
-measure the held-out rooms once. Everything else is models/evaluate.py's instance path.
+measure the held-out rooms once. Everything else is models/evaluate.py's instance path
+(evaluate.instances).
 """
 
 from __future__ import annotations
@@ -28,30 +29,6 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 from models import clusters, dataset, evaluate, fastconv  # noqa: E402
 from models.reference.pointgroup import prepare_scene  # noqa: E402
-
-
-def instances(model, out, xyz, sem, offsets, radius, shifted_radius):
-    """evaluate.predict's proposals, ScoreNet, thresholds and NMS, on the given outputs."""
-    batch = torch.zeros(len(xyz), dtype=torch.long)
-    props = clusters.cluster(xyz, sem, batch, radius) + \
-        clusters.cluster(xyz + offsets, sem, batch, shifted_radius)
-    if not props:
-        return []
-    scores = model.score(out["features"], xyz, props).numpy()
-    keep = sorted((i for i, p in enumerate(props) if scores[i] > 0.09 and len(p) > 100),
-                  key=lambda i: -scores[i])
-    masks = np.zeros((len(keep), len(xyz)), bool)
-    for j, i in enumerate(keep):
-        masks[j, props[i].numpy()] = True
-    alive, result = np.ones(len(keep), bool), []
-    for j in range(len(keep)):
-        if not alive[j]:
-            continue
-        inter = (masks[j + 1:] & masks[j]).sum(1)
-        alive[j + 1:] &= ~(inter / (masks[j + 1:].sum(1) + masks[j].sum() - inter) > 0.3)
-        result.append({"mask": masks[j], "conf": float(scores[keep[j]]),
-                       "label": dataset.NYU40_OF_CLASS[int(sem[props[keep[j]][0]])]})
-    return result
 
 
 def main():
@@ -91,8 +68,8 @@ def main():
                 gt_off[m] = xyz[m].mean(0) - xyz[m]
             gt = evaluate.gt_ids(room)
             for k, ((r, rs), use_sem, use_off) in variants.items():
-                inst = instances(model, out, xyz, gt_sem if use_sem else sem,
-                                 gt_off if use_off else off, r, rs)
+                inst = evaluate.instances(model, out, xyz, gt_sem if use_sem else sem,
+                                          gt_off if use_off else off, r, rs)
                 scenes[k].append(evaluate.assign(gt, inst))
             print(f"{os.path.basename(d)}", flush=True)
     print(f"\n{len(rooms)} rooms of {a.rooms}, weights {a.weights}")

@@ -49,16 +49,15 @@ def load_model(path: str) -> DDUNet:
     return model.eval()
 
 
-@torch.no_grad()
-def predict(model: DDUNet, room, score_thresh=0.09, npoint_thresh=100, nms_thresh=0.3):
-    vin = prepare_scene(room["xyz"], room["rgb"], scale=model.input_scale)
-    out = model(vin)
-    sem_pred = out["semantic_logits"].argmax(1)
-    xyz = vin.extra["xyz_middle"]
+def instances(model: DDUNet, out, xyz, sem_pred, offsets, radius, shifted_radius,
+              score_thresh=0.09, npoint_thresh=100, nms_thresh=0.3):
+    """Proposals from the original and the shifted points (ball radii in metres), ScoreNet,
+    thresholds and mask-NMS; `sem_pred` and `offsets` may stand in for the network's outputs
+    (models/diagnose.py puts ground truth there)."""
     batch = torch.zeros(len(xyz), dtype=torch.long)
-    props = clusters.cluster(xyz, sem_pred, batch, model.cluster_radius) + \
-        clusters.cluster(xyz + out["offsets"], sem_pred, batch, clusters.SHIFTED_RADIUS)
-    instances = []
+    props = clusters.cluster(xyz, sem_pred, batch, radius) + \
+        clusters.cluster(xyz + offsets, sem_pred, batch, shifted_radius)
+    result = []
     if props:
         scores = model.score(out["features"], xyz, props).numpy()
         keep = [i for i, p in enumerate(props) if scores[i] > score_thresh and len(p) > npoint_thresh]
@@ -75,9 +74,18 @@ def predict(model: DDUNet, room, score_thresh=0.09, npoint_thresh=100, nms_thres
             iou = inter / (masks[j + 1:].sum(1) + masks[j].sum() - inter)
             alive[j + 1:] &= ~(iou > nms_thresh)
             cls = int(sem_pred[props[keep[j]][0]])
-            instances.append({"mask": masks[j], "label": dataset.NYU40_OF_CLASS[cls],
-                              "conf": float(scores[keep[j]])})
-    return sem_pred.numpy(), instances
+            result.append({"mask": masks[j], "label": dataset.NYU40_OF_CLASS[cls],
+                           "conf": float(scores[keep[j]])})
+    return result
+
+
+@torch.no_grad()
+def predict(model: DDUNet, room):
+    vin = prepare_scene(room["xyz"], room["rgb"], scale=model.input_scale)
+    out = model(vin)
+    sem_pred = out["semantic_logits"].argmax(1)
+    return sem_pred.numpy(), instances(model, out, vin.extra["xyz_middle"], sem_pred, out["offsets"],
+                                       model.cluster_radius, clusters.SHIFTED_RADIUS)
 
 
 def gt_ids(room) -> np.ndarray:
