@@ -8,7 +8,8 @@
 
 --oracle: AP with ground truth put in place of the semantic classes, of the offsets, and of both
 (each ground-truth offset points at its instance's mean), so the output that costs the most AP
-is the one to work on. --radii ORIGINAL,SHIFTED: AP with those ball-query radii (metres) on the
+is the one to work on. --rotations 0,180: test-time augmentation, the class probabilities and
+offsets averaged over the network run on the room turned by each angle (degrees) about z. --radii ORIGINAL,SHIFTED: AP with those ball-query radii (metres) on the
 original and the shifted points. Choose radii on rooms that are neither trained on nor reported
 (e.g. seeds 6000-6019, scripts/make_training_data.sh 6000 6019 models/train-data/val), then
 measure the held-out rooms once. Everything else is models/evaluate.py's instance path
@@ -31,12 +32,26 @@ from models import clusters, dataset, evaluate, fastconv  # noqa: E402
 from models.reference.pointgroup import prepare_scene  # noqa: E402
 
 
+def rotation_average(model, room, angles):
+    """Classes from the class probabilities and offsets averaged over the network run on the
+    room turned by each angle (degrees) about z; offsets are turned back first."""
+    prob, off = 0, 0
+    for deg in angles:
+        c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
+        rot = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]], np.float32)
+        out = model(prepare_scene(room["xyz"] @ rot.T, room["rgb"], scale=model.input_scale))
+        prob = prob + torch.softmax(out["semantic_logits"], 1)
+        off = off + out["offsets"] @ torch.from_numpy(rot)   # row vectors: R^T o
+    return prob.argmax(1), off / len(angles)
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--weights", default=os.path.join(ROOT, "models", "hida-ddunet-s.safetensors"))
     p.add_argument("--rooms", default=os.path.join(ROOT, "models", "train-data", "heldout"))
     p.add_argument("--radii", nargs="*", default=[], help="ORIGINAL,SHIFTED in metres")
     p.add_argument("--oracle", action="store_true")
+    p.add_argument("--rotations", default="", help="degrees about z, comma-separated")
     p.add_argument("--limit", type=int, default=0)
     p.add_argument("--threads", type=int, default=1)
     a = p.parse_args()
@@ -52,6 +67,9 @@ def main():
         variants["ground-truth classes"] = (own, True, False)
         variants["ground-truth offsets"] = (own, False, True)
         variants["ground-truth classes and offsets"] = (own, True, True)
+    angles = [float(x) for x in a.rotations.split(",")] if a.rotations else []
+    if angles:
+        variants[f"averaged over rotations {a.rotations} deg"] = (own, "rotations", "rotations")
     rooms = sorted(glob.glob(os.path.join(a.rooms, "room*")))[: a.limit or None]
     scenes = {k: [] for k in variants}
     with torch.no_grad():
@@ -66,10 +84,12 @@ def main():
             for i in np.unique(room["inst"][room["inst"] >= 0]):
                 m = torch.from_numpy(room["inst"] == i)
                 gt_off[m] = xyz[m].mean(0) - xyz[m]
+            if angles:
+                tta_sem, tta_off = rotation_average(model, room, angles)
             gt = evaluate.gt_ids(room)
             for k, ((r, rs), use_sem, use_off) in variants.items():
-                inst = evaluate.instances(model, out, xyz, gt_sem if use_sem else sem,
-                                          gt_off if use_off else off, r, rs)
+                pick = {False: (sem, off), True: (gt_sem, gt_off), "rotations": (tta_sem, tta_off)}
+                inst = evaluate.instances(model, out, xyz, pick[use_sem][0], pick[use_off][1], r, rs)
                 scenes[k].append(evaluate.assign(gt, inst))
             print(f"{os.path.basename(d)}", flush=True)
     print(f"\n{len(rooms)} rooms of {a.rooms}, weights {a.weights}")
