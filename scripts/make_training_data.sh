@@ -13,10 +13,14 @@
 # With TRACKED=1 the map is the one the daemon segments instead: every frame through HIDA's own
 # tracker, labels from the ground-truth map (sim_scan --tracked; OUT_DIR must then be given).
 #
+# With KINDS (e.g. KINDS=bathroom,kitchen) only the seeds whose room is of one of those kinds are
+# made (sim_scan SEED --kind): more rooms of the classes a kind holds (toilet, sink, bathtub;
+# counter, refrigerator) without rendering the others.
+#
 # Seeds 5000-5019 are the held-out evaluation rooms and seed 1 is the demo room: models/train.py
 # refuses to train on them. OUT_DIR defaults to models/train-data/heldout/ for seeds >= 5000,
 # else models/train-data/ (both git-ignored). Environment: BUILD (build tree with hida_sim,
-# default build-model), SIM_DURATION, NICE (default 10), TRACKED.
+# default build-model), SIM_DURATION, NICE (default 10), TRACKED, KINDS.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 first=${1:?usage: make_training_data.sh FIRST LAST [OUT_DIR]}
@@ -40,6 +44,9 @@ mkdir -p "$out"
 for seed in $(seq "$first" "$last"); do
   dir="$out/room$(printf %05d "$seed")"
   [ -f "$dir/scan.npz" ] && continue
+  if [ -n "${KINDS:-}" ]; then
+    case ",$KINDS," in *",$("$tool" "$seed" --kind),"*) ;; *) continue ;; esac
+  fi
   start=$(date +%s)
   nice -n "$nice_level" "$tool" "$seed" "$dir" "$duration" $tracked_flag
   nice -n "$nice_level" /usr/bin/python3 -c "import sys; sys.path.insert(0, '$root')

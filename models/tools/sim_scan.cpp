@@ -1,5 +1,7 @@
 // sim_scan SEED OUT_DIR [DURATION_S] [--tracked]: training data for models/train.py, made
 // without writing the frames (an L515 doorway spin, 640x480, noise on).
+// sim_scan SEED --kind: prints the kind of the seed's room (bathroom, kitchen, ...) and stops;
+// room generation alone takes well under a millisecond.
 //
 // Default: the labelled map that `hida sim` writes as scan.ply, fused with the ground-truth poses
 // at 2 cm from the 6 Hz frames only (a fifth of the rendering). The range-noise draws use their
@@ -62,10 +64,14 @@ void transfer_labels(const hida::PointCloud& truth, hida::PointCloud& map) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc == 3 && std::strcmp(argv[2], "--kind") == 0) {
+    std::printf("%s\n", hida::sim::generate_room(std::strtoull(argv[1], nullptr, 10)).kind.c_str());
+    return 0;
+  }
   const bool tracked = argc > 1 && std::strcmp(argv[argc - 1], "--tracked") == 0;
   if (tracked) --argc;
   if (argc < 3) {
-    std::fprintf(stderr, "usage: sim_scan SEED OUT_DIR [DURATION_S] [--tracked]\n");
+    std::fprintf(stderr, "usage: sim_scan SEED OUT_DIR [DURATION_S] [--tracked] | sim_scan SEED --kind\n");
     return 2;
   }
   try {
