@@ -9,8 +9,9 @@
 --oracle: AP with ground truth put in place of the semantic classes, of the offsets, and of both
 (each ground-truth offset points at its instance's mean), so the output that costs the most AP
 is the one to work on. --rotations 0,180: test-time augmentation, the class probabilities and
-offsets averaged over the network run on the room turned by each angle (degrees) about z. --radii ORIGINAL,SHIFTED: AP with those ball-query radii (metres) on the
-original and the shifted points. Choose radii on rooms that are neither trained on nor reported
+offsets averaged over the network run on the room turned by each angle (degrees) about z.
+--radii ORIGINAL,SHIFTED: AP with those ball-query radii (metres) on the original and the
+shifted points. Choose radii on rooms that are neither trained on nor reported
 (e.g. seeds 6000-6019, scripts/make_training_data.sh 6000 6019 models/train-data/val), then
 measure the held-out rooms once. Everything else is models/evaluate.py's instance path
 (evaluate.instances).
@@ -32,14 +33,16 @@ from models import clusters, dataset, evaluate, fastconv  # noqa: E402
 from models.reference.pointgroup import prepare_scene  # noqa: E402
 
 
-def rotation_average(model, room, angles):
+def rotation_average(model, room, out, angles):
     """Classes from the class probabilities and offsets averaged over the network run on the
-    room turned by each angle (degrees) about z; offsets are turned back first."""
-    prob, off = 0, 0
+    room turned by each angle (degrees) about z; offsets are turned back first. `out` is the
+    unturned room's output, reused for 0."""
+    unturned, prob, off = out, 0, 0
     for deg in angles:
         c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
         rot = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]], np.float32)
-        out = model(prepare_scene(room["xyz"] @ rot.T, room["rgb"], scale=model.input_scale))
+        out = unturned if deg % 360 == 0 else \
+            model(prepare_scene(room["xyz"] @ rot.T, room["rgb"], scale=model.input_scale))
         prob = prob + torch.softmax(out["semantic_logits"], 1)
         off = off + out["offsets"] @ torch.from_numpy(rot)   # row vectors: R^T o
     return prob.argmax(1), off / len(angles)
@@ -59,14 +62,15 @@ def main():
     fastconv.enable()
     model = evaluate.load_model(a.weights)
     own = (model.cluster_radius, clusters.SHIFTED_RADIUS)
-    variants = {f"radii {own[0]:g} / {own[1]:g} m (the weights')": (own, False, False)}
+    # name -> (radii, where the classes come from, where the offsets come from)
+    variants = {f"radii {own[0]:g} / {own[1]:g} m (the weights')": (own, "net", "net")}
     for r in a.radii:
         o, s = (float(x) for x in r.split(","))
-        variants[f"radii {o:g} / {s:g} m"] = ((o, s), False, False)
+        variants[f"radii {o:g} / {s:g} m"] = ((o, s), "net", "net")
     if a.oracle:
-        variants["ground-truth classes"] = (own, True, False)
-        variants["ground-truth offsets"] = (own, False, True)
-        variants["ground-truth classes and offsets"] = (own, True, True)
+        variants["ground-truth classes"] = (own, "gt", "net")
+        variants["ground-truth offsets"] = (own, "net", "gt")
+        variants["ground-truth classes and offsets"] = (own, "gt", "gt")
     angles = [float(x) for x in a.rotations.split(",")] if a.rotations else []
     if angles:
         variants[f"averaged over rotations {a.rotations} deg"] = (own, "rotations", "rotations")
@@ -84,12 +88,12 @@ def main():
             for i in np.unique(room["inst"][room["inst"] >= 0]):
                 m = torch.from_numpy(room["inst"] == i)
                 gt_off[m] = xyz[m].mean(0) - xyz[m]
+            outputs = {"net": (sem, off), "gt": (gt_sem, gt_off)}
             if angles:
-                tta_sem, tta_off = rotation_average(model, room, angles)
+                outputs["rotations"] = rotation_average(model, room, out, angles)
             gt = evaluate.gt_ids(room)
-            for k, ((r, rs), use_sem, use_off) in variants.items():
-                pick = {False: (sem, off), True: (gt_sem, gt_off), "rotations": (tta_sem, tta_off)}
-                inst = evaluate.instances(model, out, xyz, pick[use_sem][0], pick[use_off][1], r, rs)
+            for k, ((r, rs), sem_from, off_from) in variants.items():
+                inst = evaluate.instances(model, out, xyz, outputs[sem_from][0], outputs[off_from][1], r, rs)
                 scenes[k].append(evaluate.assign(gt, inst))
             print(f"{os.path.basename(d)}", flush=True)
     print(f"\n{len(rooms)} rooms of {a.rooms}, weights {a.weights}")

@@ -59,9 +59,9 @@ constexpr std::array kObjectWords{
     ObjectWord{"poster", "picture"},      ObjectWord{"counter", "counter"},
     // "desk" alone is heard as "bed" (its /s k/ is masked: 0 of 20 on both bench splits); the
     // two-word names are heard (tune split, white noise 10 dB: 20 of 20 each). A grammar prior
-  // does not rescue it: JSGF weights of 0.5 or 0.1 on "bed" (and on "help", which takes "stop")
-  // changed no result; 1e-20 gave "desk" 2 of 20 (the rest heard as "bath") and "bed" 4 of 20.
-  // The acoustic margin is far larger than any prior that keeps the other word usable.
+    // does not rescue it: JSGF weights of 0.5 or 0.1 on "bed" (and on "help", which takes
+    // "stop") changed no result; 1e-20 gave "desk" 2 of 20 (the rest heard as "bath") and "bed"
+    // 4 of 20. The acoustic margin is far larger than any prior that keeps the other word usable.
     ObjectWord{"desk", "desk"},           ObjectWord{"office desk", "desk"},
     ObjectWord{"writing desk", "desk"},   ObjectWord{"computer desk", "desk"},
     ObjectWord{"curtain", "curtain"},
