@@ -28,27 +28,49 @@ std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f
   // Cells of twice the radius: a ball of the radius meets at most 2 cells per axis, picked by
   // which half of its cell the point lies in, so 8 cells are searched instead of 27.
   const float r = radius_m, r2 = r * r, cell = 2 * r, inv = 1.0f / cell;
-  std::vector<Eigen::Vector3f> cp(cand.size());
-  for (size_t k = 0; k < cand.size(); ++k) cp[k] = pts[cand[k]];
-  std::vector<uint32_t> local(cand.size());
-  for (size_t k = 0; k < local.size(); ++k) local[k] = uint32_t(k);
+  const size_t n = cand.size();
+  std::vector<Eigen::Vector3f> cp(n);
+  for (size_t k = 0; k < n; ++k) cp[k] = pts[cand[k]];
+  std::vector<uint32_t> local(n);
+  for (size_t k = 0; k < n; ++k) local[k] = uint32_t(k);
   CellBuckets b;
   b.build(cp, local, cell);
-  std::vector<int8_t> label_of(cand.size());
-  for (size_t k = 0; k < cand.size(); ++k) label_of[k] = cls[cand[k]];
-  // BFS state, kept per cell too: a query that cannot hit the cap needs only the unvisited
-  // points of its class, and skips a cell once all of its points are visited.
-  std::vector<uint8_t> visited(cand.size(), 0);
-  std::vector<uint32_t> unvisited_in_cell(b.cells.size());
+  // What a query reads, per slot of b.points (cell by cell, ascending candidate within a cell):
+  // scanning a cell then reads memory in sequence instead of jumping through the cloud, which
+  // is most of the cost of a query.
+  std::vector<Eigen::Vector3f> slot_xyz(n);
+  std::vector<int8_t> slot_label(n), label_of(n);
+  std::vector<uint32_t> slot_of(n);
+  for (size_t s = 0; s < n; ++s) {
+    const uint32_t k = b.points[s];
+    slot_xyz[s] = cp[k];
+    slot_label[s] = label_of[k] = cls[cand[k]];
+    slot_of[k] = uint32_t(s);
+  }
+  // BFS state. A query that cannot hit the cap needs only the unvisited points of its class, so
+  // each cell keeps its unvisited slots at the front of its part of `live` (a visit swaps its
+  // slot out to the back), and such a query reads those alone.
+  std::vector<uint8_t> visited(n, 0);
+  std::vector<uint32_t> live(n), live_pos(n), unvisited_in_cell(b.cells.size());
+  for (size_t s = 0; s < n; ++s) live[s] = live_pos[s] = uint32_t(s);
   for (size_t id = 0; id < b.cells.size(); ++id) unvisited_in_cell[id] = b.start[id + 1] - b.start[id];
   auto visit = [&](uint32_t k) {
     visited[k] = 1;
-    --unvisited_in_cell[size_t(b.cell_of_point[k])];
+    const size_t id = size_t(b.cell_of_point[k]);
+    const uint32_t s = slot_of[k], last = b.start[id] + --unvisited_in_cell[id];
+    const uint32_t at = live_pos[s], other = live[last];
+    live[at] = other;
+    live_pos[other] = at;
+    live[last] = s;
+    live_pos[s] = last;
   };
 
   const size_t cap = size_t(std::max(1, opt.max_neighbours));
-  std::vector<uint32_t> hits;
-  struct Range { const uint32_t* it; const uint32_t* end; int32_t cell; };
+  // A query's hits are written without a branch (store, then advance by the test's outcome):
+  // whether a point is a hit is unpredictable, and mispredicted branches cost more than tests.
+  std::vector<uint32_t> hits(n + 1);  // room for every candidate
+  size_t n_hits = 0;
+  struct Range { uint32_t begin, end; int32_t cell; };  // slots [begin, end) of one cell
   Range ranges[8];
   // A dense query's hits, remembered when every point it tested lay within the radius: the next
   // query of the same class that selects the same cells, and whose ball holds the box of those
@@ -59,102 +81,118 @@ std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f
     bool valid = false;
     int8_t label = -1;
     int n_ranges = 0;
-    const uint32_t* begins[8];
+    uint32_t begins[8];
     Eigen::Vector3f lo, hi;
   } memo;
+  // The 8 cells a query searches depend only on its own cell and on which half of it the point
+  // lies in per axis, so each (cell, octant)'s cells are looked up in the map once, when first
+  // needed: the lookups cost more than the scans where the cells hold few points.
+  constexpr int32_t kNotLookedUp = -2;
+  std::vector<std::array<int32_t, 8>> search_cells(b.cells.size() * 8);
+  for (auto& ids : search_cells) ids[0] = kNotLookedUp;
+  auto keep_lowest_cap = [&] {  // PointGroup's first `cap` neighbours in index order
+    if (n_hits <= cap) return;
+    std::nth_element(hits.begin(), hits.begin() + std::ptrdiff_t(cap), hits.begin() + std::ptrdiff_t(n_hits));
+    n_hits = cap;
+  };
   auto neighbours = [&](uint32_t k, int8_t label) {
-    hits.clear();
+    n_hits = 0;
     const Eigen::Vector3f p = cp[k];
-    const Cell c = cell_of(p, inv);
+    const int32_t own = b.cell_of_point[k];
+    int octant = 0;
+    for (int a = 0; a < 3; ++a) octant |= (p[a] * inv - std::floor(p[a] * inv)) < 0.5f ? 0 : 1 << a;
+    std::array<int32_t, 8>& ids = search_cells[size_t(own) * 8 + size_t(octant)];
+    if (ids[0] == kNotLookedUp) {
+      const Cell& c = b.cells[size_t(own)];
+      int step[3];
+      for (int a = 0; a < 3; ++a) step[a] = octant & (1 << a) ? 1 : -1;
+      for (int m = 0; m < 8; ++m)
+        ids[size_t(m)] = b.map.find(cell_key(c.x + ((m & 1) ? step[0] : 0), c.y + ((m & 2) ? step[1] : 0),
+                                             c.z + ((m & 4) ? step[2] : 0)));
+    }
     int n_ranges = 0;
     size_t total = 0;
-    int step[3];
-    for (int a = 0; a < 3; ++a) step[a] = (p[a] * inv - std::floor(p[a] * inv)) < 0.5f ? -1 : 1;
-    for (int m = 0; m < 8; ++m) {
-      const int32_t id = b.map.find(cell_key(c.x + ((m & 1) ? step[0] : 0), c.y + ((m & 2) ? step[1] : 0),
-                                             c.z + ((m & 4) ? step[2] : 0)));
+    for (const int32_t id : ids) {
       if (id < 0) continue;
-      ranges[n_ranges++] = {b.points.data() + b.start[id], b.points.data() + b.start[id + 1], id};
-      total += b.start[id + 1] - b.start[id];
+      ranges[n_ranges++] = {b.start[size_t(id)], b.start[size_t(id) + 1], id};
+      total += b.start[size_t(id) + 1] - b.start[size_t(id)];
     }
-    auto within = [&](uint32_t j) { return (cp[j] - p).squaredNorm() < r2; };
+    auto within = [&](uint32_t s) { return (slot_xyz[s] - p).squaredNorm() < r2; };
     if (total <= cap) {
-      // No cap to apply: the hits that matter are the ones the BFS takes, and in this order.
+      // No cap to apply: the hits that matter are the ones the BFS takes.
       for (int m = 0; m < n_ranges; ++m) {
-        if (unvisited_in_cell[size_t(ranges[m].cell)] == 0) continue;
-        for (const uint32_t* j = ranges[m].it; j != ranges[m].end; ++j)
-          if (!visited[*j] && label_of[*j] == label && within(*j)) hits.push_back(*j);
+        const uint32_t* unvisited = live.data() + ranges[m].begin;
+        for (uint32_t u = 0, count = unvisited_in_cell[size_t(ranges[m].cell)]; u != count; ++u) {
+          const uint32_t s = unvisited[u];
+          hits[n_hits] = b.points[s];
+          n_hits += (slot_label[s] == label) & within(s);
+        }
       }
       return;
     }
     if (total <= cap + cap / 2) {
       for (int m = 0; m < n_ranges; ++m)
-        for (const uint32_t* j = ranges[m].it; j != ranges[m].end; ++j)
-          if (within(*j)) hits.push_back(*j);
-      if (hits.size() > cap) {
-        std::nth_element(hits.begin(), hits.begin() + cap, hits.end());
-        hits.resize(cap);
-      }
+        for (uint32_t s = ranges[m].begin; s != ranges[m].end; ++s) {
+          hits[n_hits] = b.points[s];
+          n_hits += within(s);
+        }
+      keep_lowest_cap();
       return;
     }
     // Dense pile (shifted points crowd at instance centres): only the lowest indices can be
-    // among the first `cap` hits. Each cell list is sorted, so find the index bound T below
-    // which the lists hold `want` points, test just those, and widen T if too few were within
-    // the radius. Every hit below T precedes every hit above it, so the first `cap` hits below
-    // T are the answer.
+    // among the first `cap` hits. Each cell list is sorted, so scan all the lists together in
+    // blocks of ascending index, and stop after the block that brings the hits to `cap`: every
+    // hit of a block precedes every hit of the next, so the lowest `cap` hits are the answer.
     if (memo.valid && memo.label == label && memo.n_ranges == n_ranges) {
       bool same = true;
-      for (int m = 0; m < n_ranges && same; ++m) same = memo.begins[m] == ranges[m].it;
+      for (int m = 0; m < n_ranges && same; ++m) same = memo.begins[m] == ranges[m].begin;
       // Farthest corner of the box from p, per axis.
       const Eigen::Vector3f far = (p - memo.lo).cwiseAbs().cwiseMax((p - memo.hi).cwiseAbs());
       if (same && far.squaredNorm() < r2) return;  // no hits that are new
     }
-    size_t want = cap + cap / 8;
-    uint32_t lo_all = UINT32_MAX, hi_all = 0;
+    uint32_t lo_all = UINT32_MAX, hi_all = 0, cursor[8];
     for (int m = 0; m < n_ranges; ++m) {
-      lo_all = std::min(lo_all, ranges[m].it[0]);
-      hi_all = std::max(hi_all, ranges[m].end[-1]);
+      lo_all = std::min(lo_all, b.points[ranges[m].begin]);
+      hi_all = std::max(hi_all, b.points[ranges[m].end - 1]);
+      cursor[m] = ranges[m].begin;
     }
-    auto count_below = [&](uint32_t t) {
-      size_t n = 0;
-      for (int m = 0; m < n_ranges; ++m) n += size_t(std::lower_bound(ranges[m].it, ranges[m].end, t) - ranges[m].it);
-      return n;
-    };
-    uint32_t hi = 0;
-    while (true) {
-      uint32_t lo = lo_all;  // hi: the smallest t in (lo, hi] with count_below(t) >= want
-      hi = hi_all + 1;
-      while (lo + 1 < hi) {
-        const uint32_t mid = lo + (hi - lo) / 2;
-        if (count_below(mid) >= want) hi = mid;
-        else lo = mid;
+    // Block ends are guessed from the points' spread over the index span and the share of the
+    // tested points that were within the radius; a wrong guess costs time, not exactness.
+    const double points_per_index = double(total) / (double(hi_all - lo_all) + 1);
+    size_t tested = 0;
+    double bound = lo_all;
+    while (n_hits < cap && tested < total) {
+      const double rate = tested ? std::max(0.05, double(n_hits) / double(tested)) : 1.0;
+      const double want = double(cap - n_hits) / rate * 1.125 + 32;
+      bound = std::min(double(hi_all) + 1, bound + std::ceil(want / points_per_index));
+      const uint32_t end = uint32_t(bound);
+      for (int m = 0; m < n_ranges; ++m) {
+        uint32_t s = cursor[m];
+        for (; s != ranges[m].end && b.points[s] < end; ++s) {
+          hits[n_hits] = b.points[s];
+          n_hits += within(s);
+        }
+        tested += s - cursor[m];
+        cursor[m] = s;
       }
-      hits.clear();
-      for (int m = 0; m < n_ranges; ++m)
-        for (const uint32_t* j = ranges[m].it; j != ranges[m].end && *j < hi; ++j)
-          if (within(*j)) hits.push_back(*j);
-      if (hits.size() >= cap || hi > hi_all) break;
-      want *= 2;
     }
-    memo.valid = hits.size() == count_below(hi);  // every tested point within the radius
+    memo.valid = n_hits == tested;  // every tested point within the radius
     if (memo.valid) {
       memo.label = label;
       memo.n_ranges = n_ranges;
-      memo.lo = memo.hi = cp[hits.front()];
-      for (uint32_t j : hits) {
+      memo.lo = memo.hi = cp[hits[0]];
+      for (size_t h = 0; h < n_hits; ++h) {
+        const uint32_t j = hits[h];
         memo.lo = memo.lo.cwiseMin(cp[j]);
         memo.hi = memo.hi.cwiseMax(cp[j]);
       }
-      for (int m = 0; m < n_ranges; ++m) memo.begins[m] = ranges[m].it;
+      for (int m = 0; m < n_ranges; ++m) memo.begins[m] = ranges[m].begin;
     }
-    if (hits.size() > cap) {
-      std::nth_element(hits.begin(), hits.begin() + cap, hits.end());
-      hits.resize(cap);
-    }
+    keep_lowest_cap();
   };
 
   std::vector<uint32_t> queue;
-  for (uint32_t start = 0; start < cand.size(); ++start) {
+  for (uint32_t start = 0; start < n; ++start) {
     if (visited[start]) continue;
     visit(start);
     queue.assign(1, start);
@@ -162,8 +200,8 @@ std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f
       const uint32_t k = queue[head];
       const int8_t label = label_of[k];
       neighbours(k, label);
-      for (uint32_t j : hits)
-        if (!visited[j] && label_of[j] == label) {
+      for (size_t h = 0; h < n_hits; ++h)
+        if (const uint32_t j = hits[h]; !visited[j] && label_of[j] == label) {
           visit(j);
           queue.push_back(j);
         }

@@ -256,3 +256,27 @@ TEST(Cluster, APileDoesNotHideTheNeighboursOfAPointJustOutsideIt) {
   EXPECT_EQ(expected[1].size(), 61u);  // C2 and the chairs above it
   EXPECT_EQ(got, expected);
 }
+
+TEST(Cluster, APileBehindSparseLowIndicesClustersExactlyAsTheBruteForceReference) {
+  // The dense search scans its cells in blocks of ascending index, guessing each block's end
+  // from how the points spread over the index span. Here that guess is wrong both ways: 3000
+  // chairs spread through the search cells come first in index order, most of them outside any
+  // one ball, then 2500 chairs piled within 4 mm, then 500 more spread ones.
+  std::mt19937 rng(13);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  Scene s;
+  auto spread = [&] { return Eigen::Vector3f(0.05f * u(rng), 0.05f * u(rng), 0.05f * u(rng)); };
+  for (int i = 0; i < 3000; ++i) s.add(spread(), kChair);
+  for (int i = 0; i < 2500; ++i) s.add(Eigen::Vector3f(0.01f, 0.01f, 0.01f) + 0.002f * Eigen::Vector3f(u(rng), u(rng), u(rng)), kChair);
+  for (int i = 0; i < 500; ++i) s.add(spread(), kChair);
+  ClusterOptions opt;
+  opt.threads = 1;
+  auto expected = brute_force_clusters(s.xyz, s.pred.class_index, opt.radius_m, size_t(opt.max_neighbours), size_t(opt.min_points));
+  auto got = cluster_proposals(s.xyz, s.pred, opt);
+  got.resize(got.size() / 2);  // the shifted set repeats the original (zero offsets)
+  for (auto* set : {&got, &expected})
+    for (auto& c : *set) std::sort(c.begin(), c.end());
+  ASSERT_FALSE(expected.empty());
+  EXPECT_LT(expected[0].size(), 6000u);  // the cap cuts the pile off from some of the spread points
+  EXPECT_EQ(got, expected);
+}
