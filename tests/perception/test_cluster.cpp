@@ -202,6 +202,19 @@ std::vector<std::vector<uint32_t>> brute_force_clusters(const std::vector<Eigen:
   return out;
 }
 
+// For a scene with zero offsets: the proposals of the original points (the shifted set repeats
+// them) and the brute-force reference's, each proposal's points sorted (BFS order differs).
+std::pair<std::vector<std::vector<uint32_t>>, std::vector<std::vector<uint32_t>>> original_set_against_brute_force(const Scene& s) {
+  ClusterOptions opt;
+  opt.threads = 1;
+  auto expected = brute_force_clusters(s.xyz, s.pred.class_index, opt.radius_m, size_t(opt.max_neighbours), size_t(opt.min_points));
+  auto got = cluster_proposals(s.xyz, s.pred, opt);
+  got.resize(got.size() / 2);
+  for (auto* set : {&got, &expected})
+    for (auto& c : *set) std::sort(c.begin(), c.end());
+  return {got, expected};
+}
+
 TEST(Cluster, PilesOfShiftedPointsClusterExactlyAsTheBruteForceReference) {
   // Three classes shifted into piles of different tightness (exact, 3 mm, 2 cm spread), their
   // points interleaved in index order, as a trained network's offsets leave them.
@@ -245,13 +258,7 @@ TEST(Cluster, APileDoesNotHideTheNeighboursOfAPointJustOutsideIt) {
   s.add({0.0295f, 0.02f, 0.02f}, kChair);
   for (int i = 0; i < 60; ++i)
     s.add(Eigen::Vector3f(0.0295f, 0.02f, 0.042f) + 0.003f * Eigen::Vector3f(u(rng), u(rng), u(rng)), kChair);
-  ClusterOptions opt;
-  opt.threads = 1;
-  auto expected = brute_force_clusters(s.xyz, s.pred.class_index, opt.radius_m, size_t(opt.max_neighbours), size_t(opt.min_points));
-  auto got = cluster_proposals(s.xyz, s.pred, opt);
-  got.resize(got.size() / 2);  // the shifted set repeats the original (zero offsets)
-  for (auto* set : {&got, &expected})
-    for (auto& c : *set) std::sort(c.begin(), c.end());
+  const auto [got, expected] = original_set_against_brute_force(s);
   ASSERT_EQ(expected.size(), 2u);
   EXPECT_EQ(expected[1].size(), 61u);  // C2 and the chairs above it
   EXPECT_EQ(got, expected);
@@ -269,13 +276,7 @@ TEST(Cluster, APileBehindSparseLowIndicesClustersExactlyAsTheBruteForceReference
   for (int i = 0; i < 3000; ++i) s.add(spread(), kChair);
   for (int i = 0; i < 2500; ++i) s.add(Eigen::Vector3f(0.01f, 0.01f, 0.01f) + 0.002f * Eigen::Vector3f(u(rng), u(rng), u(rng)), kChair);
   for (int i = 0; i < 500; ++i) s.add(spread(), kChair);
-  ClusterOptions opt;
-  opt.threads = 1;
-  auto expected = brute_force_clusters(s.xyz, s.pred.class_index, opt.radius_m, size_t(opt.max_neighbours), size_t(opt.min_points));
-  auto got = cluster_proposals(s.xyz, s.pred, opt);
-  got.resize(got.size() / 2);  // the shifted set repeats the original (zero offsets)
-  for (auto* set : {&got, &expected})
-    for (auto& c : *set) std::sort(c.begin(), c.end());
+  const auto [got, expected] = original_set_against_brute_force(s);
   ASSERT_FALSE(expected.empty());
   EXPECT_LT(expected[0].size(), 6000u);  // the cap cuts the pile off from some of the spread points
   EXPECT_EQ(got, expected);
