@@ -5,7 +5,9 @@
         > models/checkpoints/train.log 2>&1 &
 
 Data: rooms made by scripts/make_training_data.sh (`hida sim` scan.ply per seed) under
-models/train-data/roomNNNNN/; the training seeds are --train-seeds (default 1000-1999). Held-out
+models/train-data/roomNNNNN/ (or each --data folder: exact-pose maps and tracker's maps of the same
+seeds may sit in two folders and both are used); the training seeds are --train-seeds (default
+1000-1999). Held-out
 seeds (5000-5019) and the demo room (seed 1) are refused.
 
 Losses (PointGroup, network.md section 3): semantic cross-entropy over the 20 classes (ignore
@@ -188,9 +190,12 @@ class Trainer:
                 print("learning-rate schedule restarted (warm restart from --lr)", flush=True)
 
     def rooms(self):
-        dirs = dataset.room_dirs(self.args.data, self.seeds)
+        # A seed may have a room in several folders (its exact-pose map and its tracker's map):
+        # both are trained on, as two views of the same room.
+        dirs = [d for root in self.args.data for d in dataset.room_dirs(root, self.seeds)]
         if not dirs:
-            raise SystemExit(f"no training rooms under {self.args.data} for the training seeds")
+            raise SystemExit(f"no training rooms under {', '.join(self.args.data)} "
+                             "for the training seeds")
         return dirs
 
     def sample(self, dirs):
@@ -308,7 +313,8 @@ class Trainer:
 
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--data", default=os.path.join(ROOT, "models", "train-data"))
+    p.add_argument("--data", action="append",
+                   help="folder of roomNNNNN/ (repeatable; default models/train-data)")
     p.add_argument("--train-seeds", default="1000-1999")
     p.add_argument("--out", default=os.path.join(ROOT, "models", "checkpoints"))
     p.add_argument("--export", default=os.path.join(ROOT, "models", "hida-ddunet-s.safetensors"))
@@ -348,6 +354,7 @@ def main():
     p.add_argument("--export-minutes", type=float, default=15)
     p.add_argument("--log-every", type=int, default=10)
     args = p.parse_args()
+    args.data = args.data or [os.path.join(ROOT, "models", "train-data")]
     bad = [s for s in parse_seeds(args.train_seeds) if s in HELD_OUT]
     if bad:
         print(f"note: seeds {bad} are held out (evaluation / demo) and are skipped", flush=True)
