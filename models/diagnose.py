@@ -10,7 +10,9 @@
 (each ground-truth offset points at its instance's mean), so the output that costs the most AP
 is the one to work on. --rotations 0,180: test-time augmentation, the class probabilities and
 offsets averaged over the network run on the room turned by each angle (degrees) about z.
---radii ORIGINAL,SHIFTED: AP with those ball-query radii (metres) on the original and the
+--confusion: per class, the share of its labelled points the network gives it and the two classes
+it gives the rest instead (a class lost to a look-alike, e.g. desk to table, needs other training
+than one lost to the wall). --radii ORIGINAL,SHIFTED: AP with those ball-query radii (metres) on the original and the
 shifted points. Choose radii on rooms that are neither trained on nor reported
 (e.g. seeds 6000-6019, scripts/make_training_data.sh 6000 6019 models/train-data/val), then
 measure the held-out rooms once. Everything else is models/evaluate.py's instance path
@@ -55,6 +57,7 @@ def main():
     p.add_argument("--radii", nargs="*", default=[], help="ORIGINAL,SHIFTED in metres")
     p.add_argument("--oracle", action="store_true")
     p.add_argument("--rotations", default="", help="degrees about z, comma-separated")
+    p.add_argument("--confusion", action="store_true")
     p.add_argument("--limit", type=int, default=0)
     p.add_argument("--threads", type=int, default=1)
     a = p.parse_args()
@@ -76,6 +79,8 @@ def main():
         variants[f"averaged over rotations {a.rotations} deg"] = (own, "rotations", "rotations")
     rooms = sorted(glob.glob(os.path.join(a.rooms, "room*")))[: a.limit or None]
     scenes = {k: [] for k in variants}
+    n_cls = len(dataset.CLASS_NAMES)
+    confusion = np.zeros((n_cls, n_cls), np.int64)   # [ground truth, predicted] point counts
     with torch.no_grad():
         for d in rooms:
             room = dataset.load_room(d)
@@ -83,6 +88,9 @@ def main():
             out = model(vin)
             xyz, sem, off = vin.extra["xyz_middle"], out["semantic_logits"].argmax(1), out["offsets"]
             gt_sem = torch.from_numpy(room["sem"].astype(np.int64))
+            labelled = gt_sem >= 0
+            confusion += np.bincount((gt_sem[labelled] * n_cls + sem[labelled]).numpy(),
+                                     minlength=n_cls * n_cls).reshape(n_cls, n_cls)
             gt_sem = torch.where(gt_sem >= 0, gt_sem, sem)   # unlabelled points keep the prediction
             gt_off = off.clone()
             for i in np.unique(room["inst"][room["inst"] >= 0]):
@@ -101,6 +109,15 @@ def main():
         ap = evaluate.average_precision(sc)
         print(f"{k:40s} mAP {np.nanmean(ap[:, :9]) * 100:5.1f}  AP50 {np.nanmean(ap[:, 0]) * 100:5.1f}"
               f"  AP25 {np.nanmean(ap[:, 9]) * 100:5.1f} %")
+    if a.confusion:
+        print("\nclass: share of its points predicted as itself; the two classes most of the rest go to")
+        for c, name in enumerate(dataset.CLASS_NAMES):
+            total = confusion[c].sum()
+            if total == 0:
+                continue
+            others = [o for o in np.argsort(-confusion[c]) if o != c and confusion[c, o] > 0][:2]
+            rest = ", ".join(f"{dataset.CLASS_NAMES[o]} {confusion[c, o] / total * 100:.0f} %" for o in others)
+            print(f"  {name:15s} {confusion[c, c] / total * 100:5.1f} % of {total:8d} points; {rest}")
 
 
 if __name__ == "__main__":
