@@ -9,5 +9,5 @@ hida_add_module(daemon
 add_library(hida_daemon_runtime STATIC daemon.cpp)
 target_include_directories(hida_daemon_runtime PRIVATE ${HIDA_SOURCE_DIR}/src)
 target_link_libraries(hida_daemon_runtime PUBLIC hida_daemon
-  PRIVATE nlohmann_json::nlohmann_json hida::sensor hida::tracking hida::nn hida::perception hida::guidance hida::voice)
+  PRIVATE nlohmann_json::nlohmann_json hida::sensor hida::tracking hida::nn hida::perception hida::guidance hida::voice hida::sim)
 hida_add_bench(daemon SOURCES bench_daemon.cpp LIBS hida::sim)

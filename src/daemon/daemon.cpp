@@ -36,6 +36,7 @@
 #include "hida/nn/nn.hpp"
 #include "hida/perception/perception.hpp"
 #include "hida/sensor/sensor.hpp"
+#include "hida/sim/sim.hpp"
 #include "hida/tracking/tracking.hpp"
 #include "hida/voice/voice.hpp"
 
@@ -46,6 +47,8 @@ using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
 namespace {
+
+constexpr uint64_t kWarmUpRoomSeed = 1;  // the simulator's demo office
 
 // What the tracking thread publishes for everybody else.
 struct TrackingSnapshot {
@@ -146,7 +149,8 @@ class Daemon {
   void tracking_loop(std::stop_token stop);
   void begin_scan();
   // --- perception worker ---
-  void perception_loop(std::stop_token stop);
+  void perception_loop(std::stop_token stop, std::shared_ptr<const nn::Model> warmed);
+  void warm_up(const nn::Model& model, const Config& config);
   std::optional<SavedScan> store_scan(const PointCloud& cloud, const MapJob& job,
                                       const std::function<void(const std::string&, nlohmann::json&)>& add);
   void save_scan(Scene& scene, const MapJob& job, const Config& config);
@@ -303,10 +307,11 @@ int Daemon::run() {
   store_ = std::make_unique<ScanStore>(config_.daemon.state_dir + "/scans", config_.daemon.max_saved_scans,
                                        uint64_t(config_.daemon.max_saved_scans_mb) << 20);
   load_model();
+  if (model_) warm_up(*model_, config_);
   tracking_beat_.beat();
   perception_beat_.beat();
   tracking_thread_ = std::jthread([this](std::stop_token s) { tracking_loop(s); });
-  perception_thread_ = std::jthread([this](std::stop_token s) { perception_loop(s); });
+  perception_thread_ = std::jthread([this, warmed = model_](std::stop_token s) { perception_loop(s, warmed); });
   start_voice();
   fs::create_directories(fs::path(config_.daemon.control_socket).parent_path());
   control_ = std::make_unique<ControlServer>(config_.daemon.control_socket,
@@ -637,9 +642,33 @@ void Daemon::tracking_loop(std::stop_token stop) {
 
 // --- perception worker ---------------------------------------------------------------------------
 
-void Daemon::perception_loop(std::stop_token stop) {
+// A process's first pass through perception takes about twice as long as the next ones (symbols
+// bound, code paged in, working memory first touched, worker threads started): 1.5 s against
+// 0.8 s for a 207k-point map on this 2-core VM. The daemon pays that on a simulated room when it
+// starts (before its other threads, so that it takes no core from tracking) and when it loads a
+// new model, so that the wearer's first scan does not.
+void Daemon::warm_up(const nn::Model& model, const Config& config) {
+  const auto t0 = Clock::now();
+  try {
+    // 1.5 cm samples of a simulated office: more points than perception keeps (the downsampling
+    // runs too) and furniture, so that clustering and ScoreNet run as well.
+    const PointCloud room = sim::generate_room(kWarmUpRoomSeed).surface_samples(0.015);
+    const perception::Segmentation seg = perception::segment(room, &model, config.perception);
+    log::info("perception: warmed up on a simulated room (%zu points, %zu instances) in %.2f s", room.size(),
+              seg.instances.size(), std::chrono::duration<double>(Clock::now() - t0).count());
+  } catch (const std::exception& e) {
+    log::warn("perception: warm-up failed (the first scan will take longer): %s", e.what());
+  }
+}
+
+void Daemon::perception_loop(std::stop_token stop, std::shared_ptr<const nn::Model> warmed) {
   while (!stop.stop_requested()) {
     perception_beat_.beat();
+    if (const auto model = this->model(); model && model != warmed) {  // reloaded (SIGHUP)
+      warm_up(*model, shared_config());
+      warmed = model;
+      continue;
+    }
     auto job = perception_jobs_.pop(100ms);
     if (!job) continue;
     perception_busy_ = true;
@@ -685,9 +714,6 @@ void Daemon::perception_loop(std::stop_token stop) {
       result.text = "Sorry, I could not process the scan.";
       inbox_.push({result, nullptr});
     }
-    // A scan's maps and network activations are hundreds of MB freed at once: hand them back
-    // to the kernel now, or glibc keeps them as the process's resident high-water mark.
-    ::malloc_trim(0);
     perception_busy_ = false;
   }
   // A scan still queued at shutdown is saved as it is; the next start can segment it offline.
@@ -823,11 +849,15 @@ int run_daemon(const DaemonOptions& options, DaemonSignals& signals) {
   // glibc gives each thread that allocates its own arena, which keeps its peak; the daemon's
   // big allocations come from two threads (tracking, perception), so two arenas are enough.
   ::mallopt(M_ARENA_MAX, 2);
-  // Blocks of 1 MB and more (clouds, maps, network outputs) get their own pages and go back to
-  // the kernel when freed. By default glibc raises this threshold to the largest block freed so
-  // far (up to 32 MB), after which such blocks come from the heap, and scan after scan their
-  // freed space stacks up there as resident memory.
-  ::mallopt(M_MMAP_THRESHOLD, 1 << 20);
+  // A scan's working memory (maps, clouds, network outputs: hundreds of MB) stays with the
+  // process for the next scan. Handed back to the kernel after each scan (blocks of 1 MB and more
+  // mmapped, malloc_trim after the scan), every scan paid a page fault per 4 kB of it: PRE 0.36
+  // against 0.08 s, BB 0.70 against 0.30 s on a 207k-point map on this VM. Blocks below 32 MB
+  // (glibc's largest threshold; fixed, not raised as blocks are freed) come from the heap and the
+  // heap is not trimmed; the network keeps its own larger blocks (nn::Model). The resident size
+  // stays at one scan's high-water mark instead of falling back between scans.
+  ::mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  ::mallopt(M_TRIM_THRESHOLD, 1 << 30);
   Daemon d(options, signals);
   return d.run();
 }

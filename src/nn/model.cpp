@@ -93,13 +93,6 @@ PointOutputs Model::forward(const std::vector<Eigen::Vector3f>& xyz,
   return out;
 }
 
-void Model::release_scratch() const {
-  Impl& im = *impl_;
-  std::lock_guard<std::mutex> lock(im.mu);
-  im.ws = Workspace{};
-  im.score_ws = Workspace{};
-}
-
 std::vector<float> Model::score_clusters(const PointOutputs& po,
                                          const std::vector<Eigen::Vector3f>& xyz,
                                          const std::vector<std::vector<uint32_t>>& clusters) const {

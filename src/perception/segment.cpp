@@ -67,10 +67,9 @@ Segmentation segment(const PointCloud& map, const nn::Model* model, const Config
   t0 = std::chrono::steady_clock::now();
   nn::PointOutputs out = model->forward(seg.cloud.xyz, seg.cloud.rgb);
   const PointPredictions pred = predictions_from(out, n, *model);
-  // From here only ScoreNet's input features are needed: the network's activations and the
-  // raw logits and offsets (about 1 kB per point of a 200k-point room) are freed before
-  // clustering, so that they do not add to the peak of the stages after.
-  model->release_scratch();
+  // From here only ScoreNet's input features are needed: the raw logits and offsets are freed
+  // before clustering. The network's working memory stays with the model: the next scan
+  // reuses it instead of paying a page fault for every 4 kB of it again.
   std::vector<float>().swap(out.semantic_logits);
   std::vector<float>().swap(out.offsets);
   seg.timing.backbone_s = seconds_since(t0);
@@ -86,7 +85,6 @@ Segmentation segment(const PointCloud& map, const nn::Model* model, const Config
   const std::vector<float> scores = proposals.empty() ? std::vector<float>{} : model->score_clusters(out, seg.cloud.xyz, proposals);
   if (scores.size() != proposals.size())
     fail("perception: model '%s' scored %zu of %zu proposals", model->architecture().c_str(), scores.size(), proposals.size());
-  model->release_scratch();
   seg.instances = select_instances(proposals, scores, pred);
   label_cloud(seg.cloud, pred, seg.instances);
   seg.timing.score_nms_s = seconds_since(t0);

@@ -86,6 +86,10 @@ TEST(DaemonReplay, RunsTheWholeWearCycle) {
   for (const char* line : {"dialogue: idle -> listening", "scan: started", "scan: done", "perception: PRE",
                            "scans: saved scan 1", "hidad: replay finished"})
     EXPECT_TRUE(contains(log, line)) << "log lacks '" << line << "'\n" << log;
+  // The first pass's one-time costs are paid on a simulated room before the daemon is ready,
+  // not by the wearer's first scan.
+  ASSERT_TRUE(contains(log, "perception: warmed up")) << log;
+  EXPECT_LT(log.find("perception: warmed up"), log.find("hidad: ready")) << log;
 
   const Utterance* done = said(c.transcript, "Scan done");
   ASSERT_TRUE(done) << transcript_text(c.transcript);

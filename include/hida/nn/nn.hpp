@@ -39,6 +39,8 @@ class Model {
   // PointGroup's test input path (network.md sec 1: mean-centred xyz, colour c/127.5 - 1,
   // scale 50, voxel = mean of its points, no augmentation), then backbone + heads. Outputs are
   // in the input's point order. rgb may be empty (taken as mid grey). Thread-safe (serialised).
+  // The working memory (activations, rulebooks: over 100 MB for a room) stays with the model
+  // and the next pass reuses it.
   PointOutputs forward(const std::vector<Eigen::Vector3f>& xyz,
                        const std::vector<std::array<uint8_t, 3>>& rgb) const;
 
@@ -46,12 +48,6 @@ class Model {
   // indices into the forward input); returns one sigmoid score per cluster.
   std::vector<float> score_clusters(const PointOutputs&, const std::vector<Eigen::Vector3f>& xyz,
                                     const std::vector<std::vector<uint32_t>>& clusters) const;
-
-  // Frees the working memory of the last pass (activations, rulebooks: over 100 MB for a room);
-  // the next pass allocates it again. For a caller that runs one pass per scan and idles in
-  // between. score_clusters needs only forward's outputs, so this may come between the two.
-  // Thread-safe.
-  void release_scratch() const;
 
   struct Impl;
   explicit Model(std::shared_ptr<Impl> impl);
