@@ -643,8 +643,8 @@ void Daemon::tracking_loop(std::stop_token stop) {
 // --- perception worker ---------------------------------------------------------------------------
 
 // A process's first pass through perception takes about twice as long as the next ones (symbols
-// bound, code paged in, working memory first touched, worker threads started): 1.5 s against
-// 0.8 s for a 207k-point map on this 2-core VM. The daemon pays that on a simulated room when it
+// bound, code paged in, working memory first touched): 1.5 s against 0.8 s for a 207k-point map
+// on this 2-core VM, under load. The daemon pays that on a simulated room when it
 // starts (before its other threads, so that it takes no core from tracking) and when it loads a
 // new model, so that the wearer's first scan does not.
 void Daemon::warm_up(const nn::Model& model, const Config& config) {
@@ -852,7 +852,8 @@ int run_daemon(const DaemonOptions& options, DaemonSignals& signals) {
   // A scan's working memory (maps, clouds, network outputs: hundreds of MB) stays with the
   // process for the next scan. Handed back to the kernel after each scan (blocks of 1 MB and more
   // mmapped, malloc_trim after the scan), every scan paid a page fault per 4 kB of it: PRE 0.36
-  // against 0.08 s, BB 0.70 against 0.30 s on a 207k-point map on this VM. Blocks below 32 MB
+  // against 0.08 s, BB 0.70 against 0.30 s on a 207k-point map on this VM under load; `hida bench
+  // daemon`, idle: scan end to result 0.92 against 0.58 s with the warm-up. Blocks below 32 MB
   // (glibc's largest threshold; fixed, not raised as blocks are freed) come from the heap and the
   // heap is not trimmed; the network keeps its own larger blocks (nn::Model). The resident size
   // stays at one scan's high-water mark instead of falling back between scans.
