@@ -10,10 +10,10 @@
 (each ground-truth offset points at its instance's mean), so the output that costs the most AP
 is the one to work on. --rotations 0,180: test-time augmentation, the class probabilities and
 offsets averaged over the network run on the room turned by each angle (degrees) about z.
---confusion: per class, the share of its labelled points the network gives it and the two classes
-it gives the rest instead (a class lost to a look-alike, e.g. desk to table, needs other training
-than one lost to the wall). --radii ORIGINAL,SHIFTED: AP with those ball-query radii (metres) on the original and the
-shifted points. Choose radii on rooms that are neither trained on nor reported
+--confusion: per class, the share of its labelled points the network gives it and the two
+classes it gives the rest instead (a class lost to a look-alike part, e.g. a desk's drawer
+pedestal to cabinet, needs other work than one lost to the wall). --radii ORIGINAL,SHIFTED: AP
+with those ball-query radii (metres) on the original and the shifted points. Choose radii on rooms that are neither trained on nor reported
 (e.g. seeds 6000-6019, scripts/make_training_data.sh 6000 6019 models/train-data/val), then
 measure the held-out rooms once. Everything else is models/evaluate.py's instance path
 (evaluate.instances).

@@ -5,10 +5,10 @@
         > models/checkpoints/train.log 2>&1 &
 
 Data: rooms made by scripts/make_training_data.sh (`hida sim` scan.ply per seed) under
-models/train-data/roomNNNNN/ (or each --data folder: exact-pose maps and tracker's maps of the same
-seeds may sit in two folders and both are used); the training seeds are --train-seeds (default
-1000-1999). Held-out
-seeds (5000-5019) and the demo room (seed 1) are refused.
+models/train-data/roomNNNNN/, or under each of several --data folders (a seed's exact-pose map
+and its tracker's map may sit in two folders; both are used); the training seeds are
+--train-seeds (default 1000-1999). Held-out seeds (5000-5019) and the demo room (seed 1) are
+refused.
 
 Losses (PointGroup, network.md section 3): semantic cross-entropy over the 20 classes (ignore
 -100; class c weighted (median frequency / frequency of c)^--balance, frequencies counted over
