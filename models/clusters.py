@@ -3,7 +3,8 @@ section 4), vectorised in torch.
 
 Points with semantic prediction > 1 (not wall / floor) are linked when they are closer than
 `radius`, have the same predicted class and the same batch index; connected components with at
-least `min_points` points are the proposals. To stay vectorised on a CPU, neighbours are found
+least `min_points` points are the proposals. `shifted_set` adds, as the engine does, the merged
+fragments (src/perception/cluster.cpp, ClusterOptions::merge_centres_m). To stay vectorised on a CPU, neighbours are found
 on a grid of cells of edge radius/sqrt(3) (two points in one cell are always linked); for each
 point only the first `per_cell` points of each of the 124 surrounding cells are tested. That can
 miss a link the engine's exact ball query finds, which only matters for training ScoreNet: the
@@ -87,3 +88,39 @@ def cluster(xyz: torch.Tensor, sem_pred: torch.Tensor, batch: torch.Tensor,
     for c in big.tolist():
         out.append(cand[order[starts[c]:starts[c] + counts[c]]])
     return out
+
+
+# ClusterOptions::merge_centres_m (include/hida/perception/perception.hpp)
+MERGE_CENTRES = 0.10
+
+
+def merged_fragments(props: List[torch.Tensor], shifted: torch.Tensor, sem_pred: torch.Tensor,
+                     batch: torch.Tensor, centre_distance: float = MERGE_CENTRES) -> List[torch.Tensor]:
+    """Groups of two or more proposals of one batch item whose centres (means of their shifted
+    points) chain within `centre_distance`, each one proposal with a point of its majority class
+    (ties: the lower class index) first, where a proposal's class is read."""
+    if len(props) < 2:
+        return []
+    centre = torch.stack([shifted[p].mean(0) for p in props])
+    item = torch.stack([batch[p[0]] for p in props])
+    near = (torch.cdist(centre, centre) < centre_distance) & (item[:, None] == item[None, :])
+    a, b = torch.nonzero(near, as_tuple=True)
+    group = _components(len(props), a, b)
+    out = []
+    for g in torch.unique(group).tolist():
+        members = torch.nonzero(group == g).squeeze(1).tolist()
+        if len(members) < 2:
+            continue
+        p = torch.cat([props[k] for k in members])
+        winner = int(torch.bincount(sem_pred[p], minlength=20).argmax())  # first maximum
+        first = int(torch.nonzero(sem_pred[p] == winner)[0])
+        p[0], p[first] = p[first].clone(), p[0].clone()
+        out.append(p)
+    return out
+
+
+def shifted_set(shifted: torch.Tensor, sem_pred: torch.Tensor, batch: torch.Tensor,
+                radius: float = SHIFTED_RADIUS) -> List[torch.Tensor]:
+    """The engine's proposals from the shifted points: per class, then the merged fragments."""
+    props = cluster(shifted, sem_pred, batch, radius)
+    return props + merged_fragments(props, shifted, sem_pred, batch)

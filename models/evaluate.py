@@ -56,7 +56,7 @@ def instances(model: DDUNet, out, xyz, sem_pred, offsets, radius, shifted_radius
     (models/diagnose.py puts ground truth there)."""
     batch = torch.zeros(len(xyz), dtype=torch.long)
     props = clusters.cluster(xyz, sem_pred, batch, radius) + \
-        clusters.cluster(xyz + offsets, sem_pred, batch, shifted_radius)
+        clusters.shifted_set(xyz + offsets, sem_pred, batch, shifted_radius)
     result = []
     if props:
         scores = model.score(out["features"], xyz, props).numpy()

@@ -116,7 +116,7 @@ def score_loss(model, out, vin):
     sem_pred = out["semantic_logits"].argmax(1)
     xyz = vin.extra["xyz_middle"]
     shifted = xyz + out["offsets"].detach()
-    props = cl.cluster(shifted, sem_pred, vin.extra["batch"])
+    props = cl.shifted_set(shifted, sem_pred, vin.extra["batch"])
     if not props:
         return None, 0
     inst = vin.extra["inst"]

@@ -215,6 +215,54 @@ std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f
   return clusters;
 }
 
+// Groups of two or more shifted-set proposals whose centres (means of their shifted points)
+// chain within `centre_distance_m`, each group one proposal, with a point of its majority class
+// (ties: the lower class index) moved to its front, where a proposal's class is read.
+// Why: the offsets pile an object's points at its centre even where the network splits its
+// class -- a desk whose drawer pedestal it calls cabinet, a bathtub's rim it calls bed -- and
+// the per-class BFS then cuts the pile into fragments of two classes, none of them the object.
+// Linking the shifted points across classes instead (class-agnostic BFS) also bridges
+// neighbouring objects through their stray points; centres lie apart unless the fragments
+// belong together. Measured in MODEL_CARD.md, "Merged fragments".
+std::vector<std::vector<uint32_t>> merged_fragments(const std::vector<std::vector<uint32_t>>& shifted_set,
+                                                    const std::vector<Eigen::Vector3f>& shifted, const PointPredictions& pred,
+                                                    float centre_distance_m) {
+  const size_t m = shifted_set.size();
+  std::vector<Eigen::Vector3f> centre(m, Eigen::Vector3f::Zero());
+  for (size_t k = 0; k < m; ++k) {
+    for (uint32_t i : shifted_set[k]) centre[k] += shifted[i];
+    centre[k] /= float(shifted_set[k].size());
+  }
+  std::vector<size_t> root_of(m);  // union-find over the proposals
+  for (size_t k = 0; k < m; ++k) root_of[k] = k;
+  auto root = [&](size_t k) {
+    while (root_of[k] != k) k = root_of[k] = root_of[root_of[k]];
+    return k;
+  };
+  const float d2 = centre_distance_m * centre_distance_m;
+  for (size_t a = 0; a < m; ++a)  // a few hundred proposals: all pairs cost less than a grid
+    for (size_t b = a + 1; b < m; ++b)
+      if ((centre[a] - centre[b]).squaredNorm() < d2) root_of[root(a)] = root(b);
+  std::vector<std::vector<uint32_t>> group(m);
+  std::vector<int> fragments(m, 0);
+  for (size_t k = 0; k < m; ++k) {
+    auto& g = group[root(k)];
+    g.insert(g.end(), shifted_set[k].begin(), shifted_set[k].end());
+    ++fragments[root(k)];
+  }
+  std::vector<std::vector<uint32_t>> merged;
+  for (size_t k = 0; k < m; ++k) {
+    if (fragments[k] < 2) continue;
+    std::array<uint32_t, kNumClasses> votes{};
+    for (uint32_t i : group[k]) ++votes[size_t(pred.class_index[i])];
+    const auto winner = int8_t(std::max_element(votes.begin(), votes.end()) - votes.begin());
+    auto& g = group[k];
+    std::swap(g.front(), *std::find_if(g.begin(), g.end(), [&](uint32_t i) { return pred.class_index[i] == winner; }));
+    merged.push_back(std::move(g));
+  }
+  return merged;
+}
+
 void check_predictions(size_t n, const PointPredictions& pred) {
   if (pred.class_index.size() != n || pred.offsets.size() != n)
     fail("perception: %zu classes and %zu offsets for %zu points", pred.class_index.size(), pred.offsets.size(), n);
@@ -244,7 +292,10 @@ std::vector<std::vector<uint32_t>> cluster_proposals(const std::vector<Eigen::Ve
     original = cluster_set(xyz, pred.class_index, opt.radius_m, opt);
     moved = cluster_set(shifted, pred.class_index, opt.shifted_radius_m, opt);
   }
-  for (auto& c : moved) original.push_back(std::move(c));
+  std::vector<std::vector<uint32_t>> merged;
+  if (opt.merge_centres_m > 0) merged = merged_fragments(moved, shifted, pred, opt.merge_centres_m);
+  for (auto* set : {&moved, &merged})
+    for (auto& c : *set) original.push_back(std::move(c));
   return original;
 }
 

@@ -11,7 +11,7 @@ using namespace hida::perception;
 
 namespace {
 
-constexpr int8_t kWall = 0, kCabinet = 2, kChair = 4;
+constexpr int8_t kWall = 0, kCabinet = 2, kChair = 4, kDesk = 12;
 
 struct Scene {
   std::vector<Eigen::Vector3f> xyz;
@@ -98,6 +98,7 @@ TEST(Cluster, NeighbourCapKeepsTheFirstThousandInIndexOrder) {
     EXPECT_EQ(props[0].size(), 1000u);  // later chairs see only the first 1000: never reached
     ClusterOptions uncapped;
     uncapped.max_neighbours = 1 << 30;
+    uncapped.merge_centres_m = 0;  // the two piles, 2 cm apart, would also merge
     props = cluster_proposals(s.xyz, s.pred, uncapped);
     EXPECT_EQ(props.size(), 4u) << chairs;
   }
@@ -117,6 +118,42 @@ TEST(Cluster, ShiftedSetSeparatesTouchingObjectsOfOneClass) {
   ASSERT_EQ(inst.size(), 2u);        // the piles win; the merge overlaps each by IoU 0.5
   EXPECT_EQ(inst[0].points.size(), 144u);
   EXPECT_EQ(inst[0].class_index, kCabinet);
+}
+
+// A desk whose drawer pedestal the network calls cabinet, its offsets right: both per-class sets
+// cut it into a desk and a cabinet; the merged set holds it whole under its majority class and,
+// scored best, it is the one instance. A chair 41 cm from the desk's centre stays apart.
+TEST(Cluster, FragmentsPiledAtOneCentreAreMergedUnderTheirMajorityClass) {
+  Scene s;
+  const Eigen::Vector3f centre(0.2f, 0.1f, 0.4f);
+  for (int i = 0; i < 20; ++i)
+    for (int j = 0; j < 10; ++j) {
+      const Eigen::Vector3f top(0.02f * i, 0.02f * j, 0.75f);
+      s.add(top, kDesk, centre - top);
+    }
+  for (int i = 0; i < 8; ++i)
+    for (int k = 0; k < 12; ++k) {
+      const Eigen::Vector3f pedestal(0.02f * i, 0.19f, 0.73f - 0.02f * k);  // under the top, 2 cm from it
+      s.add(pedestal, kCabinet, centre - pedestal);
+    }
+  s.grid({0.5f, 0.1f, 0.4f}, 11, kChair);  // 121 points, centre (0.6, 0.2, 0.4)
+  const auto props = cluster_proposals(s.xyz, s.pred);
+  ASSERT_EQ(props.size(), 7u);  // desk, cabinet, chair in each per-class set, then the merged desk
+  const std::vector<size_t> sizes{200, 96, 121, 200, 96, 121, 296};
+  const std::vector<int8_t> classes{kDesk, kCabinet, kChair, kDesk, kCabinet, kChair, kDesk};
+  for (size_t p = 0; p < props.size(); ++p) {
+    EXPECT_EQ(props[p].size(), sizes[p]) << p;
+    EXPECT_EQ(s.pred.class_index[props[p][0]], classes[p]) << p;
+  }
+  const auto inst = select_instances(props, {0.5f, 0.5f, 0.8f, 0.5f, 0.5f, 0.7f, 0.9f}, s.pred);
+  ASSERT_EQ(inst.size(), 2u);  // the fragments overlap the merged desk by IoU > 0.3
+  EXPECT_EQ(inst[0].class_index, kDesk);
+  EXPECT_EQ(inst[0].points.size(), 296u);
+  EXPECT_EQ(inst[1].class_index, kChair);
+
+  ClusterOptions pointgroup;
+  pointgroup.merge_centres_m = 0;
+  EXPECT_EQ(cluster_proposals(s.xyz, s.pred, pointgroup).size(), 6u);
 }
 
 TEST(Select, ThresholdsAreStrictAndNmsKeepsTheBest) {
@@ -207,6 +244,7 @@ std::vector<std::vector<uint32_t>> brute_force_clusters(const std::vector<Eigen:
 std::pair<std::vector<std::vector<uint32_t>>, std::vector<std::vector<uint32_t>>> original_set_against_brute_force(const Scene& s) {
   ClusterOptions opt;
   opt.threads = 1;
+  opt.merge_centres_m = 0;  // PointGroup's two sets alone
   auto expected = brute_force_clusters(s.xyz, s.pred.class_index, opt.radius_m, size_t(opt.max_neighbours), size_t(opt.min_points));
   auto got = cluster_proposals(s.xyz, s.pred, opt);
   got.resize(got.size() / 2);
@@ -234,6 +272,7 @@ TEST(Cluster, PilesOfShiftedPointsClusterExactlyAsTheBruteForceReference) {
   for (size_t i = 0; i < s.xyz.size(); ++i) shifted[i] = s.xyz[i] + s.pred.offsets[i];
   ClusterOptions opt;
   opt.threads = 1;
+  opt.merge_centres_m = 0;  // PointGroup's two sets alone
   auto expected = brute_force_clusters(s.xyz, s.pred.class_index, opt.radius_m, size_t(opt.max_neighbours), size_t(opt.min_points));
   for (auto& c : brute_force_clusters(shifted, s.pred.class_index, opt.radius_m, size_t(opt.max_neighbours), size_t(opt.min_points)))
     expected.push_back(c);

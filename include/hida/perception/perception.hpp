@@ -100,9 +100,16 @@ struct ClusterOptions {
   int min_points = 50;           // smaller components are dropped
   int max_neighbours = 1000;     // first neighbours in index order kept per point
   int threads = 0;               // 0 or >1: original and shifted sets in parallel
+  // A third set: shifted-set proposals whose centres (means of their shifted points) chain
+  // within this distance, merged and named by the majority of their points' classes -- an
+  // object whose class the network splits (a desk's pedestal called cabinet) is one pile of
+  // shifted points cut into per-class fragments. 0: off (PointGroup's two sets).
+  float merge_centres_m = 0.10f;
 };
-// Proposals from the original coordinates, then from the shifted ones (xyz + offset). Each
-// proposal holds point indices in BFS order; all share one class (that of its first point).
+// Proposals from the original coordinates, then from the shifted ones (xyz + offset), then the
+// merged fragments. Each proposal holds point indices in BFS order (a merged one: its
+// fragments' in turn, a point of its majority class first); a proposal's class is that of its
+// first point, the only class of its points outside the merged set.
 std::vector<std::vector<uint32_t>> cluster_proposals(const std::vector<Eigen::Vector3f>& xyz,
                                                      const PointPredictions& predictions,
                                                      const ClusterOptions& options = {});
