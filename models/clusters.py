@@ -91,7 +91,7 @@ def cluster(xyz: torch.Tensor, sem_pred: torch.Tensor, batch: torch.Tensor,
 
 
 # ClusterOptions::merge_centres_m (include/hida/perception/perception.hpp)
-MERGE_CENTRES = 0.10
+MERGE_CENTRES = 0.05
 
 
 def merged_fragments(props: List[torch.Tensor], shifted: torch.Tensor, sem_pred: torch.Tensor,

@@ -104,7 +104,7 @@ struct ClusterOptions {
   // within this distance, merged and named by the majority of their points' classes -- an
   // object whose class the network splits (a desk's pedestal called cabinet) is one pile of
   // shifted points cut into per-class fragments. 0: off (PointGroup's two sets).
-  float merge_centres_m = 0.10f;
+  float merge_centres_m = 0.05f;
 };
 // Proposals from the original coordinates, then from the shifted ones (xyz + offset), then the
 // merged fragments. Each proposal holds point indices in BFS order (a merged one: its
