@@ -243,13 +243,11 @@ std::vector<std::vector<uint32_t>> merged_fragments(const std::vector<std::vecto
   for (size_t a = 0; a < m; ++a)  // a few hundred proposals: all pairs cost less than a grid
     for (size_t b = a + 1; b < m; ++b)
       if ((centre[a] - centre[b]).squaredNorm() < d2) root_of[root(a)] = root(b);
-  std::vector<std::vector<uint32_t>> group(m);
   std::vector<int> fragments(m, 0);
-  for (size_t k = 0; k < m; ++k) {
-    auto& g = group[root(k)];
-    g.insert(g.end(), shifted_set[k].begin(), shifted_set[k].end());
-    ++fragments[root(k)];
-  }
+  for (size_t k = 0; k < m; ++k) ++fragments[root(k)];
+  std::vector<std::vector<uint32_t>> group(m);  // only the groups that merge copy their points
+  for (size_t k = 0; k < m; ++k)
+    if (fragments[root(k)] >= 2) group[root(k)].insert(group[root(k)].end(), shifted_set[k].begin(), shifted_set[k].end());
   std::vector<std::vector<uint32_t>> merged;
   for (size_t k = 0; k < m; ++k) {
     if (fragments[k] < 2) continue;
