@@ -4,11 +4,11 @@ section 4), vectorised in torch.
 Points with semantic prediction > 1 (not wall / floor) are linked when they are closer than
 `radius`, have the same predicted class and the same batch index; connected components with at
 least `min_points` points are the proposals. `shifted_set` adds, as the engine does, the merged
-fragments (src/perception/cluster.cpp, ClusterOptions::merge_centres_m). To stay vectorised on a CPU, neighbours are found
-on a grid of cells of edge radius/sqrt(3) (two points in one cell are always linked); for each
-point only the first `per_cell` points of each of the 124 surrounding cells are tested. That can
-miss a link the engine's exact ball query finds, which only matters for training ScoreNet: the
-C++ engine (src/nn) does the exact clustering at inference.
+fragments (src/perception/cluster.cpp, ClusterOptions::merge_centres_m). To stay vectorised on a
+CPU, neighbours are found on a grid of cells of edge radius/sqrt(3) (two points in one cell are
+always linked); for each point only the first `per_cell` points of each of the 124 surrounding
+cells are tested. That can miss a link the engine's exact ball query finds, which only matters for
+training ScoreNet: the C++ engine (src/nn) does the exact clustering at inference.
 """
 
 from __future__ import annotations

@@ -35,7 +35,14 @@ for i in $(seq "$cycles"); do
   [ "$state" = ready ] || { echo "cycle $i did not finish (state $state)"; grep -v "tracking: lost" "$work/log" | tail -20; exit 1; }
   r=$(rss)
   [ "$i" -eq 10 ] && rss10=$r
-  printf 'cycle %3d  rss %6.1f MB\n' "$i" "$(echo "$r / 1024" | bc -l)"
+  # The replay feeds frames as fast as it reads them and the tracker takes the newest, so each
+  # cycle's scan differs (how many frames, how many map points); the resident size follows the
+  # largest scan so far (daemon.cpp keeps a scan's working memory for the next), so it is printed.
+  scan=$(ls -t "$work/state/scans" | head -1)
+  size=$(/usr/bin/python3 -c 'import json, sys; d = json.load(open(sys.argv[1]))
+print("frames %3d  points %6d" % (d["frames"], d["points"]))' "$work/state/scans/$scan/summary.json" 2>/dev/null) ||
+    size="(no summary)"
+  printf 'cycle %3d  rss %6.1f MB  %s\n' "$i" "$(echo "$r / 1024" | bc -l)" "$size"
 done
 peak=$(awk '/VmHWM/ {print $2}' /proc/$pid/status)
 last=$(rss)

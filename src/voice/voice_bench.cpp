@@ -49,6 +49,7 @@ struct Noise {
 // the test utterances.
 enum class Split { test, tune };
 Split g_split = Split::test;
+constexpr double kNearCleanSnrDb = 40;
 size_t g_max_misses = 12;  // command misses printed
 
 // voices x speeds x noise seeds, in a fixed order so runs are comparable.
@@ -381,7 +382,7 @@ int run(int argc, char** argv) {
                  "(a quick subset while iterating; the goals need all)");
   app.add_option("--misses", g_max_misses, "command misses printed")->capture_default_str();
   bool no_baseline = false, commands_only = false;
-  app.add_flag("--no-baseline", no_baseline, "skip the commands without the noise suppressor");
+  app.add_flag("--no-baseline", no_baseline, "skip the commands without the noise suppressor and the near-clean ones");
   app.add_flag("--commands-only", commands_only, "stop after the commands (no wake, false accepts, latency)");
   app.add_flag("--sweep", do_sweep, "measure wake phrase x threshold candidates instead");
   app.add_option("--phrases", sweep_phrases, "sweep: wake phrases");
@@ -423,6 +424,17 @@ int run(int argc, char** argv) {
     base_error = 100 - base.overall_percent();
     std::printf("commands without the noise suppressor (baseline): %.1f %% overall; worst '%s' %d/%zu\n",
                 base.overall_percent(), phrases[base.worst()].c_str(), base.correct[base.worst()], variants.size());
+    // The same voices nearly clean: what the acoustic model hears of them at all. Below 95 % here
+    // is a mismatch between pocketsphinx's model and espeak-ng's formant voices that no noise
+    // handling can recover (and a little noise, not digital silence, so the endpointing is the
+    // noisy runs').
+    const Noise quiet{kNearCleanSnrDb, snr.color};
+    const CommandRates clean = measure_commands(phrases, variants, rc, quiet, threads, false);
+    const auto below = std::count_if(clean.correct.begin(), clean.correct.end(),
+                                     [&](int c) { return c < 0.95 * double(variants.size()); });
+    std::printf("commands at %.0f dB SNR (near clean, the acoustic model's ceiling on these voices): %.1f %% overall; "
+                "worst '%s' %d/%zu; %td phrases under 95 %%\n", kNearCleanSnrDb, clean.overall_percent(),
+                phrases[clean.worst()].c_str(), clean.correct[clean.worst()], variants.size(), below);
   }
   const CommandRates cmd = measure_commands(phrases, variants, rc, snr, threads, true);
   const size_t worst = cmd.worst();
