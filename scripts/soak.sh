@@ -21,7 +21,7 @@ pid=$!
 ctl() { "$build/src/apps/hidactl/hidactl" --socket "$work/ctl.sock" "$@"; }
 for _ in $(seq 100); do ctl status >/dev/null 2>&1 && break; sleep 0.1; done
 rss() { awk '/VmRSS/ {print $2}' /proc/$pid/status; }
-rss10=0
+rss10=0 rss_half=0
 for i in $(seq "$cycles"); do
   ctl say start >/dev/null
   deadline=$((SECONDS + ${HIDA_SOAK_CYCLE_S:-60}))   # a sanitizer build needs several times longer
@@ -35,9 +35,10 @@ for i in $(seq "$cycles"); do
   [ "$state" = ready ] || { echo "cycle $i did not finish (state $state)"; grep -v "tracking: lost" "$work/log" | tail -20; exit 1; }
   r=$(rss)
   [ "$i" -eq 10 ] && rss10=$r
-  # The replay feeds frames as fast as it reads them and the tracker takes the newest, so each
-  # cycle's scan differs (how many frames, how many map points); the resident size follows the
-  # largest scan so far (daemon.cpp keeps a scan's working memory for the next), so it is printed.
+  [ "$i" -eq $((cycles / 2)) ] && rss_half=$r
+  # --replay-fast hands the tracker every frame, so the cycles are (nearly) the same scan; each
+  # one's size is printed because the resident size follows the heap's high-water mark (daemon.cpp
+  # keeps a scan's working memory for the next one).
   scan=$(ls -t "$work/state/scans" | head -1)
   size=$(/usr/bin/python3 -c 'import json, sys; d = json.load(open(sys.argv[1]))
 print("frames %3d  points %6d" % (d["frames"], d["points"]))' "$work/state/scans/$scan/summary.json" 2>/dev/null) ||
@@ -55,5 +56,8 @@ peak_mb=$(echo "$peak / 1024" | bc -l)
 printf 'goal soak_peak_rss: %.0f MB (target <= 600) %s\n' "$peak_mb" "$(echo "$peak_mb <= 600" | bc -l | sed 's/1/ok/;s/0/short/')"
 if [ "$rss10" -gt 0 ]; then
   growth=$(echo "100 * ($last - $rss10) / $rss10" | bc -l)
+  # A leak keeps growing; the heap settling after warm-up does not: the second half tells them apart.
+  printf 'rss growth over the second half (cycles %d to %d): %.1f %%\n' "$((cycles / 2))" "$cycles" \
+    "$(echo "100 * ($last - $rss_half) / $rss_half" | bc -l)"
   printf 'goal soak_rss_growth_10_to_%d: %.1f %% (target <= 5) %s\n' "$cycles" "$growth" "$(echo "$growth <= 5" | bc -l | sed 's/1/ok/;s/0/short/')"
 fi

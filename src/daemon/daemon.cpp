@@ -524,9 +524,10 @@ void Daemon::tracking_loop(std::stop_token stop) {
     const std::string uri = config.sensor.source;
     const bool realtime = !options_.replay.empty() && options_.replay_realtime;
     const sensor::CameraOptions camera = sensor::camera_options(config.sensor);
+    sensor::SensorThreadOptions reading = sensor::thread_options(config.sensor);
+    reading.lossless = !options_.replay.empty() && !options_.replay_realtime;  // --replay-fast
     sensor = std::make_unique<sensor::SensorThread>(
-        [uri, realtime, camera] { return sensor::open_source(uri, realtime, camera); },
-        sensor::thread_options(config.sensor));
+        [uri, realtime, camera] { return sensor::open_source(uri, realtime, camera); }, reading);
     sensor->start();
   };
 
@@ -846,9 +847,13 @@ std::string Daemon::control(const std::string& line) {
 }  // namespace
 
 int run_daemon(const DaemonOptions& options, DaemonSignals& signals) {
-  // glibc gives each thread that allocates its own arena, which keeps its peak; the daemon's
-  // big allocations come from two threads (tracking, perception), so two arenas are enough.
-  ::mallopt(M_ARENA_MAX, 2);
+  // One arena for every thread. glibc gives an allocating thread another arena whenever its own
+  // is locked, and each arena keeps its peak, so with two the resident size rose in random steps
+  // of 15-25 MB until both had held a whole scan (scripts/soak.sh 200, the same scan each cycle:
+  // 420.8 MB at cycle 10, 444.3 MB from cycle 75 on); with one it stays at a single scan's
+  // high-water mark (200 cycles: 416.4 MB at cycle 10 and at 200). `hida bench daemon`, alternating
+  // builds: scan end to result 0.46 and 0.56 s with one arena, 0.50 and 0.51 s with two.
+  ::mallopt(M_ARENA_MAX, 1);
   // A scan's working memory (maps, clouds, network outputs: hundreds of MB) stays with the
   // process for the next scan. Handed back to the kernel after each scan (blocks of 1 MB and more
   // mmapped, malloc_trim after the scan), every scan paid a page fault per 4 kB of it: PRE 0.36

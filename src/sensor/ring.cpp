@@ -135,6 +135,26 @@ void FrameRing::wake() {
   if (waiting_.load(std::memory_order_seq_cst)) futex_wake(signal_);
 }
 
+void FrameRing::wake_producer() {
+  room_signal_.fetch_add(1, std::memory_order_seq_cst);
+  if (producer_waiting_.load(std::memory_order_seq_cst)) futex_wake(room_signal_);
+}
+
+// The mirror of pop()'s wait: the consumer bumps room_signal_ after taking a frame, and wakes the
+// futex only when the producer said it sleeps, so lossy use pays one atomic add per frame.
+bool FrameRing::wait_for_room(std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  for (;;) {
+    const uint32_t seen = room_signal_.load(std::memory_order_seq_cst);
+    if (size() < capacity_) return true;
+    const auto left = deadline - std::chrono::steady_clock::now();
+    if (left <= std::chrono::nanoseconds::zero()) return false;
+    producer_waiting_.store(true, std::memory_order_seq_cst);
+    if (size() >= capacity_) futex_wait(room_signal_, seen, left);
+    producer_waiting_.store(false, std::memory_order_seq_cst);
+  }
+}
+
 ReadStatus FrameRing::pop(DepthFrame& out, std::vector<ImuSample>& imu,
                           std::chrono::milliseconds timeout) {
   const auto deadline = std::chrono::steady_clock::now() + timeout;
@@ -171,6 +191,7 @@ ReadStatus FrameRing::pop(DepthFrame& out, std::vector<ImuSample>& imu,
   free_[ft % free_.size()].store(slot, std::memory_order_relaxed);
   free_tail_.store(ft + 1, std::memory_order_release);
   popped_.fetch_add(1, std::memory_order_relaxed);
+  wake_producer();
 
   // IMU samples up to this frame; later ones wait for the next frame.
   uint64_t h = imu_head_.load(std::memory_order_relaxed);

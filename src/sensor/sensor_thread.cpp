@@ -123,6 +123,9 @@ void SensorThread::run(std::stop_token stop) {
       live = source->info().frame_count < 0;
       last_frame = std::chrono::steady_clock::now();
     }
+    // A lossless replay waits for the tracker instead of dropping a frame; `continue` re-checks
+    // the stop token while the tracker takes none (between scans).
+    if (options_.lossless && !live && !ring_.wait_for_room(options_.read_timeout)) continue;
     imu.clear();
     ReadStatus status;
     try {

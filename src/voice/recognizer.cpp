@@ -232,7 +232,11 @@ struct Recognizer::Impl {
   // suppressed audio as one utterance, by a decoder of its own (pocketsphinx's -remove_noise
   // tracks the level it is fed: one tuned to the raw stream over-subtracts from the suppressed
   // audio). The first pass keeps the raw audio because pocketsphinx's voice-activity detector
-  // misreads the suppressor's residual noise as speech.
+  // misreads the suppressor's residual noise as speech. Tried and left out (bench, first 10 test
+  // variants, 10 dB): parallel model combination instead of the suppressor (the model's static
+  // and delta means combined with each command's noise, raw audio, batch CMN) 84.9 % against
+  // 88.5 %; a vote of the raw, suppressed and compensated passes, 60.0 against 65.4 % on the 13
+  // phrases with the weakest words (stop, start, desk, exit, tub, bath, sink, couch).
   std::optional<NoiseSuppressor> suppressor;
   std::optional<Decoder> clean;
   History cleaned{kMaxCommandSeconds + 1};  // the suppressed stream

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <thread>
+
 #include "hida/sensor/sensor.hpp"
 
 using namespace hida;
@@ -99,6 +101,29 @@ TEST(FrameRing, CloseWakesAWaitingConsumer) {
   EXPECT_EQ(ring.pop(out, imu, 5000ms), ReadStatus::end);
   EXPECT_LT(std::chrono::steady_clock::now() - t0, 3000ms);
   closer.join();
+}
+
+TEST(FrameRing, WaitForRoomHoldsTheProducerUntilAFrameIsTaken) {
+  FrameRing ring(2, 4, 2, false);
+  EXPECT_TRUE(ring.wait_for_room(0ms));
+  for (uint64_t i = 1; i <= 2; ++i) {
+    fill(ring.write_slot(), i);
+    ring.publish();
+  }
+  EXPECT_FALSE(ring.wait_for_room(20ms));  // full, nobody taking
+  std::thread consumer([&] {
+    std::this_thread::sleep_for(50ms);
+    DepthFrame out;
+    std::vector<ImuSample> imu;
+    EXPECT_EQ(ring.pop(out, imu, 0ms), ReadStatus::frame);
+  });
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_TRUE(ring.wait_for_room(5000ms));
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 3000ms);  // woken, not timed out
+  consumer.join();
+  fill(ring.write_slot(), 3);
+  ring.publish();
+  EXPECT_EQ(ring.stats().dropped, 0u);
 }
 
 TEST(FrameRing, PushCopiesAForeignFrame) {

@@ -59,3 +59,41 @@ TEST(FrameRingStress, ExactAccountingUnderContention) {
   EXPECT_EQ(st.published, st.popped + st.dropped);
   EXPECT_EQ(imu_count + st.imu_dropped, kFrames);
 }
+
+// A replay read as fast as it is tracked: the producer waits for room, so every frame arrives,
+// in order and whole, however the consumer's pace varies.
+TEST(FrameRingStress, LosslessHandOverDeliversEveryFrame) {
+  constexpr uint64_t kFrames = 5000;
+  FrameRing ring(3, 32, 16, false);
+  std::thread producer([&] {
+    for (uint64_t i = 1; i <= kFrames; ++i) {
+      if (!ring.wait_for_room(5000ms)) {
+        ADD_FAILURE() << "no room within 5 s at frame " << i;
+        break;
+      }
+      DepthFrame& f = ring.write_slot();
+      f.sequence = i;
+      for (auto& d : f.depth) d = uint16_t(i);
+      ring.publish();
+    }
+    ring.close();
+  });
+  DepthFrame out;
+  std::vector<ImuSample> imu;
+  uint64_t received = 0, torn = 0;
+  bool in_order = true;
+  for (;;) {
+    const ReadStatus s = ring.pop(out, imu, 2000ms);
+    if (s == ReadStatus::end) break;
+    ASSERT_EQ(s, ReadStatus::frame);
+    in_order &= out.sequence == received + 1;
+    for (uint16_t d : out.depth) torn += d != uint16_t(out.sequence);
+    ++received;
+    if (received % 53 == 0) std::this_thread::sleep_for(200us);  // the tracker falls behind
+  }
+  producer.join();
+  EXPECT_EQ(received, kFrames);
+  EXPECT_TRUE(in_order);
+  EXPECT_EQ(torn, 0u);
+  EXPECT_EQ(ring.stats().dropped, 0u);
+}

@@ -66,9 +66,10 @@ std::unique_ptr<FrameSource> open_source(const std::string& uri, bool realtime =
                                          const CameraOptions& camera = {});
 
 // Fixed-capacity SPSC ring of preallocated frames. When the consumer falls behind, the producer
-// drops the oldest queued frame and counts it; it never blocks and never allocates per frame
-// (slots keep their buffers). IMU samples travel in their own bounded queue so that a dropped
-// frame does not lose the samples the consumer needs to integrate across the gap.
+// drops the oldest queued frame and counts it; publish() never blocks and never allocates per
+// frame (slots keep their buffers), and a producer that must not drop waits in wait_for_room()
+// first. IMU samples travel in their own bounded queue so that a dropped frame does not lose the
+// samples the consumer needs to integrate across the gap.
 // Lock-free: slot indices move through atomics; the consumer sleeps on a futex with a timeout.
 class FrameRing {
  public:
@@ -91,6 +92,9 @@ class FrameRing {
   void push(const DepthFrame& frame);   // copies into write_slot(), then publish()
   void push_imu(std::span<const ImuSample> samples);  // before publishing the frame they precede
   void close();  // end of stream: the consumer drains what is queued, then gets `end`
+  // Lossless hand-over (a recording replayed as fast as it is tracked): waits until the queue has
+  // room for one more frame, so that the next publish() drops nothing. False after `timeout`.
+  bool wait_for_room(std::chrono::milliseconds timeout);
 
   // --- consumer thread ---
   // Copies the oldest queued frame into `out` (reusing out's buffers) and appends every queued
@@ -104,6 +108,7 @@ class FrameRing {
  private:
   bool try_take(uint32_t& slot);
   void wake();
+  void wake_producer();
 
   const size_t capacity_;
   std::vector<DepthFrame> slots_;           // capacity + 2: queued + producer's + consumer's
@@ -118,6 +123,8 @@ class FrameRing {
 
   std::atomic<uint32_t> signal_{0};           // futex word: bumped on every publish / close
   std::atomic<bool> waiting_{false};
+  std::atomic<uint32_t> room_signal_{0};      // futex word: bumped on every pop
+  std::atomic<bool> producer_waiting_{false};
   std::atomic<bool> closed_{false};
   std::atomic<uint64_t> published_{0}, popped_{0}, dropped_{0}, imu_dropped_{0};
 };
@@ -137,6 +144,9 @@ struct SensorThreadOptions {
   int width = 640, height = 480;       // ring preallocation
   bool with_rgb = true;
   std::chrono::milliseconds read_timeout{200};
+  // A recording read as fast as it is tracked: wait for room in the ring instead of dropping the
+  // oldest frame, so that a replay gives the same scan every time (live cameras always drop).
+  bool lossless = false;
   std::chrono::milliseconds stall_timeout{1000};    // live: no frame this long = stalled
   std::chrono::milliseconds reconnect_initial{250};
   std::chrono::milliseconds reconnect_max{5000};    // back-off doubles up to this
