@@ -285,6 +285,8 @@ struct CommandRates {
   size_t variants = 0;
   double cpu_s = 0, audio_s = 0;
   size_t worst() const { return size_t(std::min_element(correct.begin(), correct.end()) - correct.begin()); }
+  // The goal: every phrase recognised in 95 % of the variants.
+  bool under_goal(size_t phrase) const { return correct[phrase] < 0.95 * double(variants); }
   double overall_percent() const {
     return 100.0 * std::accumulate(correct.begin(), correct.end(), 0.0) / double(correct.size() * variants);
   }
@@ -430,10 +432,10 @@ int run(int argc, char** argv) {
     // noisy runs').
     const Noise quiet{kNearCleanSnrDb, snr.color};
     const CommandRates clean = measure_commands(phrases, variants, rc, quiet, threads, false);
-    const auto below = std::count_if(clean.correct.begin(), clean.correct.end(),
-                                     [&](int c) { return c < 0.95 * double(variants.size()); });
+    size_t below = 0;
+    for (size_t p = 0; p < phrases.size(); ++p) below += clean.under_goal(p);
     std::printf("commands at %.0f dB SNR (near clean, the acoustic model's ceiling on these voices): %.1f %% overall; "
-                "worst '%s' %d/%zu; %td phrases under 95 %%\n", kNearCleanSnrDb, clean.overall_percent(),
+                "worst '%s' %d/%zu; %zu phrases under 95 %%\n", kNearCleanSnrDb, clean.overall_percent(),
                 phrases[clean.worst()].c_str(), clean.correct[clean.worst()], variants.size(), below);
   }
   const CommandRates cmd = measure_commands(phrases, variants, rc, snr, threads, true);
@@ -445,7 +447,7 @@ int run(int argc, char** argv) {
               variants.size());
   std::string below;
   for (size_t p = 0; p < phrases.size(); ++p)
-    if (cmd.correct[p] < 0.95 * double(variants.size()))
+    if (cmd.under_goal(p))
       below += hida::strprintf(" '%s' %d,", phrases[p].c_str(), cmd.correct[p]);
   if (!below.empty()) std::printf("commands under 95 %% (of %zu):%s\n", variants.size(), below.c_str());
   const double cmd_rt = cmd.cpu_s / cmd.audio_s;
