@@ -10,21 +10,41 @@
 
 namespace hida {
 
-std::vector<uint8_t> read_binary_file(const std::string& path) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) fail("%s: cannot open: %s", path.c_str(), std::strerror(errno));
-  std::vector<uint8_t> data;
-  uint8_t buf[1 << 16];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) data.insert(data.end(), buf, buf + n);
-  const bool bad = std::ferror(f);
-  std::fclose(f);
-  if (bad) fail("%s: read error", path.c_str());
+std::vector<uint8_t> read_binary_file(const std::string& path, uint64_t max_bytes) {
+  // O_NONBLOCK: opening a FIFO must not wait for a writer; regular files ignore it.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0) fail("%s: cannot open: %s", path.c_str(), std::strerror(errno));
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    fail("%s: not a regular file (a device, FIFO or folder is never read as data)", path.c_str());
+  }
+  if (uint64_t(st.st_size) > max_bytes) {
+    ::close(fd);
+    fail("%s: %llu bytes, more than the %llu this reader accepts", path.c_str(), (unsigned long long)st.st_size,
+         (unsigned long long)max_bytes);
+  }
+  // Exactly the size fstat gave: a file that grows meanwhile is read as it was, one that
+  // shrinks is an error, so the allocation is bounded before the first byte is read.
+  std::vector<uint8_t> data(size_t(st.st_size));
+  size_t got = 0;
+  while (got < data.size()) {
+    const ssize_t n = ::pread(fd, data.data() + got, data.size() - got, off_t(got));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const int e = errno;
+      ::close(fd);
+      if (n == 0) fail("%s: shrank to %zu bytes while being read", path.c_str(), got);
+      fail("%s: read error: %s", path.c_str(), std::strerror(e));
+    }
+    got += size_t(n);
+  }
+  ::close(fd);
   return data;
 }
 
-std::string read_text_file(const std::string& path) {
-  const auto bytes = read_binary_file(path);
+std::string read_text_file(const std::string& path, uint64_t max_bytes) {
+  const auto bytes = read_binary_file(path, max_bytes);
   return std::string(bytes.begin(), bytes.end());
 }
 

@@ -86,6 +86,24 @@ Slot slot_of(const std::string& n) {
   return Slot::none;
 }
 
+// The fewest bytes one element can occupy in the body: a binary value takes its type's size (a
+// list at least its count), an ASCII value at least one character and a separator.
+size_t min_element_bytes(const Element& e, bool binary) {
+  size_t n = 0;
+  for (const Property& p : e.props) n += binary ? type_size(p.is_list ? p.count_type : p.type) : 2;
+  return n;
+}
+
+// Refuses a count the rest of the file cannot hold, before anything is allocated or looped over
+// for it (the last ASCII value may lack its separator, hence the extra byte).
+void check_count_fits(const std::string& path, const Element& e, bool binary, size_t avail) {
+  const size_t each = min_element_bytes(e, binary);
+  if (each == 0) return;
+  if (e.count > (avail + (binary ? 0 : 1)) / each)
+    fail("%s: header says %zu %s elements but the file is too short for them (the %zu bytes after the header "
+         "hold at most %zu)", path.c_str(), e.count, e.name.c_str(), avail, (avail + (binary ? 0 : 1)) / each);
+}
+
 }  // namespace
 
 PointCloud read_ply(const std::string& path) {
@@ -167,8 +185,12 @@ PointCloud read_ply(const std::string& path) {
   };
 
   for (const Element& e : elements) {
+    // Every loop below is bounded by the file's size, not by a count the header claims.
+    check_count_fits(path, e, binary, data.size() - std::min(pos, data.size()));
     if (e.name != "vertex") {
-      // Skip, e.g. faces before vertices. Lists: count then items.
+      // Skip, e.g. faces before vertices. Lists: count then items. An element without
+      // properties occupies no bytes, whatever its count.
+      if (e.props.empty()) continue;
       for (size_t i = 0; i < e.count; ++i)
         for (const Property& p : e.props) {
           const double n = p.is_list ? read_value(p.count_type, e.name.c_str()) : 1;
@@ -185,12 +207,6 @@ PointCloud read_ply(const std::string& path) {
     }
     if (!has[int(Slot::x)] || !has[int(Slot::y)] || !has[int(Slot::z)])
       fail("%s: vertex element lacks x, y or z", path.c_str());
-    // Bound the allocation by what the file can hold (a corrupt count must not allocate GBs).
-    size_t min_vertex_bytes = 0;
-    for (const Property& p : e.props) min_vertex_bytes += p.is_list ? type_size(p.count_type) : type_size(p.type);
-    const size_t avail = data.size() - std::min(pos, data.size());
-    if (binary ? e.count * min_vertex_bytes > avail : e.count > avail)
-      fail("%s: header says %zu vertices but the file is too short for them", path.c_str(), e.count);
     const bool rgb = has[int(Slot::r)] && has[int(Slot::g)] && has[int(Slot::b)];
     const bool normals = has[int(Slot::nx)] && has[int(Slot::ny)] && has[int(Slot::nz)];
     cloud.xyz.resize(e.count);

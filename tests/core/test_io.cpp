@@ -2,6 +2,9 @@
 
 #include <filesystem>
 #include <fstream>
+#include <csignal>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "hida/core/error.hpp"
 #include "hida/core/files.hpp"
@@ -114,4 +117,88 @@ TEST(Files, FailedAtomicWriteLeavesTheOldFile) {
   for (const auto& e : fs::directory_iterator(HIDA_TEST_TMP))
     EXPECT_EQ(e.path().filename().string().find("keep.txt.tmp"), std::string::npos) << e.path();
   EXPECT_THROW(write_text_file_atomically("/nonexistent-dir/x.txt", "x"), Error);
+}
+
+namespace {
+
+// Runs read_ply(path) in a child process and returns its error text, or why there is none: a
+// reader that loops over a count from the header must fail this test rather than hang it.
+std::string ply_error_within(const std::string& path, int seconds) {
+  int fds[2];
+  if (::pipe(fds) != 0) return "pipe failed";
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::close(fds[0]);
+    std::string out = "no error";
+    try {
+      read_ply(path);
+    } catch (const std::exception& e) {
+      out = std::string("error: ") + e.what();
+    }
+    [[maybe_unused]] auto n = ::write(fds[1], out.data(), out.size());
+    ::_exit(0);
+  }
+  ::close(fds[1]);
+  std::string out;
+  for (int waited_ms = 0; waited_ms < seconds * 1000; waited_ms += 20) {
+    if (::waitpid(pid, nullptr, WNOHANG) == pid) {
+      char buf[4096];
+      for (ssize_t n; (n = ::read(fds[0], buf, sizeof buf)) > 0;) out.append(buf, size_t(n));
+      ::close(fds[0]);
+      return out;
+    }
+    ::usleep(20000);
+  }
+  ::kill(pid, SIGKILL);
+  ::waitpid(pid, nullptr, 0);
+  ::close(fds[0]);
+  return "still reading after " + std::to_string(seconds) + " s";
+}
+
+}  // namespace
+
+TEST(Ply, HeaderCountsTheFileCannotHoldAreRefusedAtOnce) {
+  // 10^18 faces without properties before the vertices: once skipped one by one, forever.
+  std::ofstream(tmp("faces.ply")) << "ply\nformat binary_little_endian 1.0\nelement face 1000000000000000000\n"
+                                     "element vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
+                                     "end_header\n" << std::string(12, '\0');
+  const std::string faces = ply_error_within(tmp("faces.ply"), 10);
+  EXPECT_EQ(faces, "no error");
+  // 10^18 faces with a list property: refused by count, not read until the body runs out.
+  std::ofstream(tmp("listfaces.ply")) << "ply\nformat ascii 1.0\nelement face 1000000000000000000\n"
+                                         "property list uchar int vertex_indices\nelement vertex 1\n"
+                                         "property float x\nproperty float y\nproperty float z\nend_header\n3 0 0 0\n";
+  const std::string list = ply_error_within(tmp("listfaces.ply"), 10);
+  EXPECT_NE(list.find("listfaces.ply: header says 1000000000000000000 face elements"), std::string::npos) << list;
+  // 2^62 vertices: the byte count overflows size_t; the check must not.
+  std::ofstream(tmp("2e62.ply")) << "ply\nformat binary_little_endian 1.0\nelement vertex 4611686018427387904\n"
+                                    "property float x\nproperty float y\nproperty float z\nproperty float w\n"
+                                    "end_header\n" << std::string(64, '\0');
+  const std::string big = ply_error_within(tmp("2e62.ply"), 10);
+  EXPECT_NE(big.find("2e62.ply: header says 4611686018427387904 vertex elements"), std::string::npos) << big;
+  // An ASCII body claiming more points than its bytes can spell (two bytes a value at least).
+  std::ofstream(tmp("claims.ply")) << "ply\nformat ascii 1.0\nelement vertex 1000\nproperty float x\n"
+                                      "property float y\nproperty float z\nend_header\n" << std::string(1000, '1');
+  const std::string claims = ply_error_within(tmp("claims.ply"), 10);
+  EXPECT_NE(claims.find("claims.ply: header says 1000 vertex elements"), std::string::npos) << claims;
+}
+
+TEST(Files, OnlyRegularFilesOfBoundedSizeAreRead) {
+  const std::string zero = tmp("zero.raw");
+  fs::remove(zero);
+  fs::create_symlink("/dev/zero", zero);
+  try {
+    read_binary_file(zero);
+    FAIL() << "/dev/zero was read";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("zero.raw: not a regular file"), std::string::npos) << e.what();
+  }
+  std::ofstream(tmp("ten.bin")) << "0123456789";
+  EXPECT_EQ(read_binary_file(tmp("ten.bin"), 10).size(), 10u);
+  try {
+    read_binary_file(tmp("ten.bin"), 9);
+    FAIL() << "the bound was not applied";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("ten.bin: 10 bytes, more than the 9"), std::string::npos) << e.what();
+  }
 }

@@ -10,8 +10,12 @@
 
 namespace hida {
 
-std::string read_text_file(const std::string& path);
-std::vector<uint8_t> read_binary_file(const std::string& path);
+// The one bounded read every parser uses: the file must be a regular file of at most
+// `max_bytes` (a symlink to /dev/zero or a FIFO is refused, not read until memory runs out), and
+// is read with exactly the size it had when opened. Errors name the file.
+constexpr uint64_t kMaxReadBytes = uint64_t(2) << 30;
+std::string read_text_file(const std::string& path, uint64_t max_bytes = kMaxReadBytes);
+std::vector<uint8_t> read_binary_file(const std::string& path, uint64_t max_bytes = kMaxReadBytes);
 
 // Calls `write` with a FILE* opened on a temp file next to `path`, then fsyncs and renames it
 // over `path`. On any failure (including a full disk) the temp file is removed, `path` is left
