@@ -17,6 +17,7 @@ namespace {
 struct IntRange { long long lo, hi; };
 struct RealRange { double lo, hi; };
 using Choices = std::vector<std::string>;  // empty = any string
+struct NonEmptyPath {};  // a path the daemon creates or binds: "" would be an unnamed error later
 
 template <typename F>
 void visit_fields(Config& c, F&& f) {
@@ -43,10 +44,10 @@ void visit_fields(Config& c, F&& f) {
   f("perception.model", p.model, Choices{});
   f("perception.max_points", p.max_points, IntRange{1000, 5000000});
   f("perception.voxel_m", p.voxel_m, RealRange{0.005, 0.2});
-  f("perception.threads", p.threads, IntRange{0, 256});
+  f("perception.threads", p.threads, IntRange{0, kMaxThreads});
 
   auto& g = c.guidance;
-  f("guidance.range_m", g.range_m, RealRange{0.3, 10});
+  f("guidance.range_m", g.range_m, RealRange{Config::Guidance::kMinRangeM, Config::Guidance::kMaxRangeM});
   f("guidance.body_width_m", g.body_width_m, RealRange{0.2, 2});
   f("guidance.ankle_height_m", g.ankle_height_m, RealRange{0, 1});
   f("guidance.head_height_m", g.head_height_m, RealRange{0.5, 3});
@@ -65,8 +66,8 @@ void visit_fields(Config& c, F&& f) {
   f("voice.listen_timeout_s", v.listen_timeout_s, RealRange{0.5, 60});
 
   auto& d = c.daemon;
-  f("daemon.state_dir", d.state_dir, Choices{});
-  f("daemon.control_socket", d.control_socket, Choices{});
+  f("daemon.state_dir", d.state_dir, NonEmptyPath{});
+  f("daemon.control_socket", d.control_socket, NonEmptyPath{});
   f("daemon.scan_duration_s", d.scan_duration_s, RealRange{2, 120});
   f("daemon.max_saved_scans", d.max_saved_scans, IntRange{0, 10000});
   f("daemon.max_saved_scans_mb", d.max_saved_scans_mb, IntRange{1, 1000000});
@@ -97,6 +98,11 @@ std::string assign(bool& out, const YAML::Node& n, bool) {
   out = v;
   return {};
 }
+std::string assign(std::string& out, const YAML::Node& n, NonEmptyPath) {
+  if (!n.IsScalar() || n.Scalar().empty()) return "expected a path, got an empty value";
+  out = n.Scalar();
+  return {};
+}
 std::string assign(std::string& out, const YAML::Node& n, const Choices& choices) {
   if (!n.IsScalar()) return "expected a string";
   if (!choices.empty() && std::find(choices.begin(), choices.end(), n.Scalar()) == choices.end()) {
@@ -125,7 +131,7 @@ static Config parse_config_checked(const std::string& text, const std::string& o
   if (!root.IsMap()) fail("%s: expected a mapping of sections (sensor:, tracking:, ...)", origin.c_str());
 
   std::vector<std::string> problems;
-  std::set<std::string> known_sections, known_keys;
+  std::set<std::string> known_sections, known_keys, seen_sections;
   visit_fields(c, [&](const std::string& key, auto&, const auto&) {
     known_keys.insert(key);
     known_sections.insert(key.substr(0, key.find('.')));
@@ -136,14 +142,21 @@ static Config parse_config_checked(const std::string& text, const std::string& o
       problems.push_back(strprintf("unknown section '%s'", name.c_str()));
       continue;
     }
+    if (!seen_sections.insert(name).second) {
+      problems.push_back(strprintf("duplicate section '%s'", name.c_str()));
+      continue;
+    }
     if (section.second.IsNull()) continue;
     if (!section.second.IsMap()) {
       problems.push_back(strprintf("section '%s' must be a mapping", name.c_str()));
       continue;
     }
+    std::set<std::string> seen;
     for (const auto& kv : section.second) {
       const std::string key = name + "." + key_text(kv.first);
       if (!known_keys.count(key)) problems.push_back(strprintf("unknown key '%s'", key.c_str()));
+      // yaml-cpp keeps the first of two equal keys: which one the writer meant is unknowable.
+      else if (!seen.insert(key).second) problems.push_back(strprintf("duplicate key '%s'", key.c_str()));
     }
   }
   visit_fields(c, [&](const std::string& key, auto& field, const auto& valid) {

@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "hida/core/config.hpp"
 #include "hida/core/error.hpp"
 #include "hida/core/files.hpp"
 #include "hida/sim/sim.hpp"
@@ -26,7 +27,8 @@ void validate(const SimOptions& o) {
     fail("duration must be in (0, 3600] seconds, got %g", o.duration_s);
   if (!(o.fps > 0) || !(o.fps <= 120)) fail("fps must be in (0, 120], got %g", o.fps);
   if (o.duration_s * o.fps < 1) fail("duration %g s at %g fps gives no frame", o.duration_s, o.fps);
-  if (o.threads < 0) fail("threads must be >= 0, got %d", o.threads);
+  if (o.threads < 0 || o.threads > kMaxThreads)
+    fail("threads must be in [0, %d] (0 = one per core), got %d", kMaxThreads, o.threads);
 }
 
 namespace {

@@ -78,13 +78,15 @@ constexpr std::array<std::string_view, 10> kNumbers{"one", "two",   "three", "fo
                                                     "six", "seven", "eight", "nine", "ten"};
 constexpr std::array<std::string_view, 2> kFindLeads{"find", "where is"};
 
-// Lower case, letters/digits/'.' kept, everything else a single space.
+// Lower case, letters/digits/'.' kept, and a '-' that starts a token (a typed "-5" must stay
+// negative, not become 5); everything else a single space.
 std::vector<std::string> tokenize(std::string_view text) {
   std::vector<std::string> tokens;
   std::string cur;
   for (char c : text) {
     unsigned char u = static_cast<unsigned char>(c);
-    if (std::isalnum(u) || (c == '.' && !cur.empty() && std::isdigit(static_cast<unsigned char>(cur.back())))) {
+    if (std::isalnum(u) || (c == '-' && cur.empty()) ||
+        (c == '.' && !cur.empty() && std::isdigit(static_cast<unsigned char>(cur.back())))) {
       cur += static_cast<char>(std::tolower(u));
     } else if (!cur.empty()) {
       tokens.push_back(cur);
@@ -92,8 +94,9 @@ std::vector<std::string> tokenize(std::string_view text) {
     }
   }
   if (!cur.empty()) tokens.push_back(cur);
-  // "please" is politeness, not meaning.
+  // "please" is politeness, not meaning; a dash on its own is punctuation.
   std::erase(tokens, std::string("please"));
+  std::erase(tokens, std::string("-"));
   return tokens;
 }
 

@@ -31,9 +31,11 @@
 //  answering   timeout               ready
 //  ready       timeout               idle        (scene kept)
 //  error       timeout               ready|idle
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
+#include "hida/core/config.hpp"
 #include "hida/core/error.hpp"
 #include "hida/voice/voice.hpp"
 
@@ -290,10 +292,15 @@ State Dialogue::on_command(State s, const Event& e, std::vector<Action>& out) {
         out.push_back(a);
       }
       return enter(State::answering, e.t);
-    case CommandKind::set_range:
-      out.push_back(value_action(Action::Kind::set_range, c.range_m));
-      speak(out, "Range " + metres(c.range_m) + (c.range_m == 1 ? " meter." : " meters."));
+    case CommandKind::set_range: {
+      // What is spoken is what is applied: a range outside the config's bounds is clamped and
+      // the wearer hears the value used.
+      const double applied = std::clamp(c.range_m, Config::Guidance::kMinRangeM, Config::Guidance::kMaxRangeM);
+      out.push_back(value_action(Action::Kind::set_range, applied));
+      speak(out, "Range " + metres(applied) + (applied == 1 ? " meter" : " meters") +
+                     (applied != c.range_m ? ", the nearest range I use." : "."));
       return s;
+    }
     case CommandKind::brief:
     case CommandKind::detailed: {
       Action a{Action::Kind::set_verbosity};

@@ -18,3 +18,11 @@ TEST(Cli, HelpListsCommands) {
   EXPECT_EQ(code, 0);
   EXPECT_NE(out.find("commands:"), std::string::npos);
 }
+
+TEST(Cli, ThreadCountsAreCappedAsTheConfigCapsPerceptionThreads) {
+  // Once, 100000 threads were started until the process aborted.
+  auto [code, out] = hida("sim --seed 1 --duration 0.1 --threads 100000 --out " HIDA_TEST_TMP "/threads-sim");
+  EXPECT_EQ(code, 1) << out;
+  EXPECT_NE(out.find("threads must be in [0, 256]"), std::string::npos) << out;
+  EXPECT_NE(out.find("got 100000"), std::string::npos) << out;
+}

@@ -76,6 +76,17 @@ TEST(Config, BadValuesAreNamedWithTheRange) {
   EXPECT_NE(error_of("sensor:\n  [1]: 2\n").find("unknown key 'sensor.(not a name)'"), std::string::npos);
 }
 
+TEST(Config, DuplicateKeysAndEmptyPathsAreNamed) {
+  EXPECT_NE(error_of("guidance:\n  range_m: 1\n  range_m: 5\n").find("duplicate key 'guidance.range_m'"),
+            std::string::npos);
+  EXPECT_NE(error_of("sensor:\n  fps: 5\nsensor:\n  fps: 6\n").find("duplicate section 'sensor'"),
+            std::string::npos);
+  EXPECT_NE(error_of("daemon:\n  state_dir: \"\"\n").find("daemon.state_dir: expected a path"), std::string::npos);
+  EXPECT_NE(error_of("daemon:\n  control_socket: \"\"\n").find("daemon.control_socket: expected a path"),
+            std::string::npos);
+  EXPECT_NE(error_of("perception:\n  threads: 100000\n").find("[0, 256]"), std::string::npos);
+}
+
 TEST(Config, MissingFileIsAClearError) {
   EXPECT_THROW(load_config("/nonexistent/hida.yaml"), Error);
 }

@@ -44,6 +44,7 @@ TEST(Commands, TypedFormsForgiveCaseDigitsAndUnits) {
   EXPECT_EQ(parse_command("set range three meters"), r);
   EXPECT_EQ(parse_command("set range three"), r);
   EXPECT_DOUBLE_EQ(parse_command("set range 2.5 metres").range_m, 2.5);
+  EXPECT_EQ(parse_command("set range - 3 m"), r);  // a dash on its own is punctuation
   EXPECT_EQ(parse_command("What is around?").kind, CommandKind::obstacles);
   EXPECT_EQ(parse_command("where can I go").kind, CommandKind::obstacles);
   EXPECT_EQ(parse_command("cancel").kind, CommandKind::stop);
@@ -55,6 +56,7 @@ TEST(Commands, TypedFormsForgiveCaseDigitsAndUnits) {
 TEST(Commands, AnythingElseIsUnknown) {
   for (const char* t : {"", "   ", "make me a sandwich", "find the elephant", "set range", "set range 0",
                         "set range 50 meters", "set range nan", "set range three parsecs", "start start",
+                        "set range -5", "set range -5 meters",
                         "find", "\xff\xfe garbage \x01"})
     EXPECT_EQ(parse_command(t).kind, CommandKind::unknown) << t;
 }

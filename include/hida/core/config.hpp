@@ -8,6 +8,10 @@
 
 namespace hida {
 
+// The most worker threads a setting (perception.threads) or a --threads option may ask for:
+// more than any wearable has cores, few enough that creating them cannot exhaust the process.
+constexpr int kMaxThreads = 256;
+
 struct Config {
   struct Sensor {
     std::string source = "auto";  // "auto" = first camera found, else a recording path
@@ -38,6 +42,8 @@ struct Config {
   } perception;
 
   struct Guidance {
+    // The obstacle-avoidance ranges the config, the spoken and the typed "set range" accept.
+    static constexpr double kMinRangeM = 0.3, kMaxRangeM = 10.0;
     double range_m = 2.0;           // obstacle-avoidance range
     double body_width_m = 0.6;      // narrowest gap worth suggesting
     double ankle_height_m = 0.10;   // occupancy band above the floor ...
