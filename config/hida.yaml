@@ -33,6 +33,11 @@ guidance:
   head_height_m: 1.90          # (upper bound of that band)
   wording: clock               # clock ("two o'clock") or relative ("ahead", "slightly left", ...)
   verbosity: normal            # brief | normal | detailed
+  certain_thresholds: []       # per class (20, ScanNet order): instance score above which an object is named
+                               # as certain; [] = the model's own (its metadata, chosen by models/calibrate.py),
+                               # for a model without them 0.5 for every class. Above 1: never certain
+  maybe_thresholds: []         # the lower score above which it is said as "maybe a table"; below it the object
+                               # is only an unnamed obstacle. [] = the model's own, else 0.2 for every class
 
 voice:
   wake_phrase: okay hida       # keyword that starts listening for a command (measured: a lone

@@ -18,6 +18,7 @@ struct IntRange { long long lo, hi; };
 struct RealRange { double lo, hi; };
 using Choices = std::vector<std::string>;  // empty = any string
 struct NonEmptyPath {};  // a path the daemon creates or binds: "" would be an unnamed error later
+struct ClassScores {};   // [] or one score in [0, 2] per benchmark class (above 1: never reached)
 
 template <typename F>
 void visit_fields(Config& c, F&& f) {
@@ -53,6 +54,8 @@ void visit_fields(Config& c, F&& f) {
   f("guidance.head_height_m", g.head_height_m, RealRange{0.5, 3});
   f("guidance.wording", g.wording, Choices{"clock", "relative"});
   f("guidance.verbosity", g.verbosity, Choices{"brief", "normal", "detailed"});
+  f("guidance.certain_thresholds", g.certain_thresholds, ClassScores{});
+  f("guidance.maybe_thresholds", g.maybe_thresholds, ClassScores{});
 
   auto& v = c.voice;
   f("voice.wake_phrase", v.wake_phrase, Choices{});
@@ -96,6 +99,21 @@ std::string assign(bool& out, const YAML::Node& n, bool) {
   if (!n.IsScalar() || !YAML::convert<bool>::decode(n, v))
     return strprintf("expected true or false, got '%s'", scalar_text(n).c_str());
   out = v;
+  return {};
+}
+std::string assign(std::vector<double>& out, const YAML::Node& n, ClassScores) {
+  constexpr size_t kClassCount = 20;  // labels.hpp's kNumClasses (core's config has no labels)
+  if (!n.IsSequence() || (n.size() != 0 && n.size() != kClassCount))
+    return strprintf("expected [] or a list of %zu scores (one per class), got %s", kClassCount,
+                     n.IsSequence() ? strprintf("%zu values", n.size()).c_str() : ("'" + scalar_text(n) + "'").c_str());
+  std::vector<double> v;
+  for (const YAML::Node& e : n) {
+    double x;
+    if (!e.IsScalar() || !YAML::convert<double>::decode(e, x) || !std::isfinite(x) || x < 0 || x > 2)
+      return strprintf("expected scores in [0, 2], got '%s'", scalar_text(e).c_str());
+    v.push_back(x);
+  }
+  out = std::move(v);
   return {};
 }
 std::string assign(std::string& out, const YAML::Node& n, NonEmptyPath) {

@@ -96,6 +96,12 @@ struct InboxItem {
   std::shared_ptr<std::promise<std::string>> reply;
 };
 
+// Where the wearer stands when the scan ends: the last camera pose, in the floor frame.
+guidance::WearerPose wearer_at_end(const perception::Segmentation& seg, const MapJob& job) {
+  return guidance::wearer_pose_from_camera(
+      seg.floor_from_map * (job.trajectory.empty() ? Eigen::Isometry3d::Identity() : job.trajectory.back().world_from_sensor));
+}
+
 std::string class_list(const std::vector<Instance>& instances) {
   std::map<int, int> counts;
   for (const Instance& i : instances) ++counts[i.class_index];
@@ -688,8 +694,12 @@ void Daemon::perception_loop(std::stop_token stop, std::shared_ptr<const nn::Mod
       scene->recognised = model != nullptr;
       const auto& seg = scene->segmentation;
       const auto t0 = Clock::now();
+      // The model's own score thresholds (its metadata) unless the config overrides them.
+      const guidance::Confidence confidence =
+          model ? guidance::resolve_confidence(config.guidance, model->certain_thresholds(), model->maybe_thresholds())
+                : guidance::Confidence();
       scene->model = guidance::build_scene(seg.cloud, seg.instances, seg.floor_from_map * job->scan_origin,
-                                           config.guidance);
+                                           config.guidance, confidence);
       const double scene_s = std::chrono::duration<double>(Clock::now() - t0).count();
       log::notice("perception: PRE %.3f s, BB %.3f s, CL %.3f s, S&P %.3f s, scene %.3f s; %zu instances",
                   seg.timing.pre_s, seg.timing.backbone_s, seg.timing.cluster_s, seg.timing.score_nms_s, scene_s,
@@ -697,9 +707,8 @@ void Daemon::perception_loop(std::stop_token stop, std::shared_ptr<const nn::Mod
       for (const Instance& i : seg.instances)
         log::info("perception: %s score %.2f, %zu points", std::string(kClasses[size_t(i.class_index)].name).c_str(),
                   i.score, i.points.size());
-      if (scene->recognised)
-        result.text = seg.instances.empty() ? "Scan done. No objects recognised."
-                                            : "Scan done. I found " + class_list(seg.instances) + ".";
+      if (scene->recognised)  // what is certain, around where the wearer stands now
+        result.text = "Scan done. " + guidance::summary_words(scene->model, wearer_at_end(seg, *job));
       else
         result.text = "Scan done. Say obstacles for what is around you.";
       {
@@ -760,6 +769,7 @@ void Daemon::save_scan(Scene& scene, const MapJob& job, const Config& config) {
     j["segmented"] = true;
     j["recognised"] = scene.recognised;
     j["obstacles"] = nlohmann::json::parse(guidance::to_json(scene.model, report));
+    j["summary"] = nlohmann::json::parse(guidance::summary_json(scene.model, wearer_at_end(seg, job)));
   });
   if (!saved) return;
   scene.saved_id = saved->id;

@@ -4,7 +4,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc)
 find_package(PNG REQUIRED)
 
 hida_add_module(guidance
-  SOURCES scene.cpp query.cpp phrasing.cpp json.cpp topview.cpp synthetic.cpp
+  SOURCES scene.cpp confidence.cpp query.cpp phrasing.cpp summary.cpp json.cpp topview.cpp synthetic.cpp
   PUBLIC_LIBS hida::core Eigen3::Eigen
   PRIVATE_LIBS nlohmann_json::nlohmann_json opencv_core opencv_imgproc PNG::PNG)
 target_include_directories(hida_guidance PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -35,6 +35,13 @@ struct WearerFrame {
   double c, s;
 };
 
+// Where around the wearer a sector lies, in words: "ahead", "on your right", "behind you",
+// "on your left" (three sectors each; summary.cpp).
+const char* region_words(int sector);
+
+// The config's thresholds, else the default, with no model to ask (confidence.cpp).
+Confidence config_confidence(const Config::Guidance& config);
+
 // Clockwise sector span (first, last) of points around the wearer; `to_wearer` maps an element
 // to wearer-frame xy. The points' bearings go into 1-degree bins and the widest empty stretch is
 // the way the points are not: the span is the rest (so it may cover more than a half turn). With

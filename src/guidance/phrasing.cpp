@@ -97,7 +97,28 @@ std::string class_words(int class_index) {
   return n == "otherfurniture" ? "furniture" : std::string(n);
 }
 
-std::string obstacle_name(const Obstacle& o) { return class_words(o.class_index); }
+// "desk", "desk and cabinet", "maybe a desk", "obstacle": the obstacle's name, then the other
+// names of the objects merged into it (certain ones, and in the long form the maybes too), at
+// most `most` names in the short form.
+std::string obstacle_name(const SceneModel& scene, const Obstacle& o, bool full, size_t most = 2) {
+  if (o.certainty == Certainty::maybe) return "maybe a " + class_words(o.class_index);
+  std::vector<std::string> names{class_words(o.class_index)};
+  for (Certainty level : {Certainty::certain, Certainty::maybe}) {
+    if (level == Certainty::maybe && !full) break;
+    for (int k : o.objects) {
+      const SceneObject& m = scene.objects[k];
+      const std::string n = (level == Certainty::maybe ? "maybe a " : "") + class_words(m.class_index);
+      if (m.certainty == level && std::find(names.begin(), names.end(), n) == names.end() &&
+          std::find(names.begin(), names.end(), class_words(m.class_index)) == names.end())
+        names.push_back(n);
+    }
+  }
+  if (!full && names.size() > most) names.resize(most);
+  std::string out;
+  for (size_t i = 0; i < names.size(); ++i)
+    out += (i == 0 ? "" : i + 1 == names.size() ? " and " : ", ") + names[i];
+  return out;
+}
 
 // "between ten and two o'clock" / "from slightly left to half right"; empty for one sector.
 std::string span_words(int first, int last, Wording wording) {
@@ -147,14 +168,24 @@ std::string unscanned_region_words(const std::array<bool, kSectors>& unscanned) 
 
 bool in_front(int sector) { return sector <= 2 || sector >= 10; }
 
-Sentence obstacle_sentence(const Obstacle& o, Wording wording, const std::string& lead) {
-  const std::string name = obstacle_name(o);
+// The short form of a sentence about an obstacle, with as many of its names as fit the brief
+// budget (its own name at least).
+template <typename Make>
+std::string brief_naming(const SceneModel& scene, const Obstacle& o, Make make) {
+  std::string s = make(obstacle_name(scene, o, false));
+  if (count_words(s) > word_budget(Verbosity::brief)) s = make(obstacle_name(scene, o, false, 1));
+  return s;
+}
+
+Sentence obstacle_sentence(const SceneModel& scene, const Obstacle& o, Wording wording, const std::string& lead) {
+  const std::string full_name = obstacle_name(scene, o, true);
   const std::string dir = direction_words(o.sector, wording);
   const std::string span = span_words(o.span_first, o.span_last, wording);
   Sentence s;
-  s.brief = lead + (lead.empty() ? capitalised(name) : name) + ", " + metres_words(o.distance_m) + ", " + dir + ".";
-  s.full = lead + (lead.empty() ? capitalised(name) : name) + " at " + dir + ", " + metres_words(o.distance_m) +
-           (span.empty() ? "" : ", " + span) + ".";
+  s.brief = brief_naming(scene, o, [&](const std::string& name) {
+    return lead + (lead.empty() ? capitalised(name) : name) + ", " + metres_words(o.distance_m) + ", " + dir + ".";
+  });
+  s.full = lead + (lead.empty() ? capitalised(full_name) : full_name) + " at " + dir + ", " + metres_words(o.distance_m) + (span.empty() ? "" : ", " + span) + ".";
   return s;
 }
 
@@ -244,9 +275,15 @@ std::string direction_words(int sector, Wording wording) {
   return wording == Wording::clock ? std::string(kHours[sector]) + " o'clock" : std::string(kRelative[sector]);
 }
 
-std::string metres_words(double metres) { return strprintf("%.1f metres", metres); }
+std::string metres_words(double metres) {
+  // Under a metre a tenth of a metre is easier heard as centimetres; 0.95 m is a metre.
+  if (metres < 0.95) return strprintf("%d centimetres", std::max(10, static_cast<int>(std::lround(metres * 10)) * 10));
+  std::string n = strprintf("%.1f", metres);
+  if (n.ends_with(".0")) n.resize(n.size() - 2);
+  return n + (n == "1" ? " metre" : " metres");
+}
 
-std::vector<Sentence> describe(const SceneModel&, const ObstacleReport& rep, Wording wording) {
+std::vector<Sentence> describe(const SceneModel& scene, const ObstacleReport& rep, Wording wording) {
   std::vector<Sentence> out;
   // Walls are everywhere in a room: name them only when they are what is ahead.
   std::vector<const Obstacle*> named;
@@ -255,7 +292,7 @@ std::vector<Sentence> describe(const SceneModel&, const ObstacleReport& rep, Wor
   // Something within arm's reach in front comes before everything else.
   size_t first_other = 0;
   if (!named.empty() && named.front()->distance_m < 0.7 && in_front(named.front()->sector)) {
-    out.push_back(obstacle_sentence(*named.front(), wording, "Stop, "));
+    out.push_back(obstacle_sentence(scene, *named.front(), wording, "Stop, "));
     first_other = 1;
   }
   const std::string range = metres_words(rep.range_m);
@@ -279,7 +316,7 @@ std::vector<Sentence> describe(const SceneModel&, const ObstacleReport& rep, Wor
   } else {
     out.push_back({"No free way within " + range + ".", "Blocked all around within " + range + "."});
   }
-  for (size_t i = first_other; i < named.size(); ++i) out.push_back(obstacle_sentence(*named[i], wording, ""));
+  for (size_t i = first_other; i < named.size(); ++i) out.push_back(obstacle_sentence(scene, *named[i], wording, ""));
   if (!rep.free.empty()) {
     std::vector<int> unscanned;
     for (int s = 0; s < kSectors; ++s)
@@ -291,7 +328,47 @@ std::vector<Sentence> describe(const SceneModel&, const ObstacleReport& rep, Wor
   return out;
 }
 
-std::vector<Sentence> describe(const SceneModel&, const FindReport& rep, Wording wording) {
+namespace {
+
+// "No chair in the scanned area", and which part of the room was not scanned.
+std::vector<Sentence> not_found_sentences(const FindReport& rep, const std::string& wanted) {
+  std::vector<Sentence> out{{"No " + wanted + " in the scanned area.", "No " + wanted + " in the scanned area."}};
+  const std::string region = unscanned_region_words(rep.unscanned);
+  if (!region.empty()) {
+    out.back().full.pop_back();
+    out.back().full += "; the part " + region + " is unscanned.";
+    std::string brief = "The part " + region + " is unscanned.";
+    if (count_words(brief) > word_budget(Verbosity::brief)) brief = "Unscanned: " + region + ".";
+    if (count_words(brief) > word_budget(Verbosity::brief)) brief = "Most of the room is unscanned.";
+    out.push_back({brief, ""});  // the long form said it already
+  }
+  return out;
+}
+
+// One warning per physical obstacle in the corridor to the target; two doors at the same
+// distance are one warning in the short form, the long form names each one's direction.
+void add_warnings(const SceneModel& scene, const FindReport& rep, Wording wording, std::vector<Sentence>& out) {
+  for (const Obstacle& o : rep.on_the_way) {
+    Sentence warning{brief_naming(scene, o, [&](const std::string& name) {
+                       return "Attention, " + name + " on the way, " + metres_words(o.distance_m) + ".";
+                     }),
+                     "Attention, " + std::string(o.certainty == Certainty::maybe ? "" : "a ") +
+                         obstacle_name(scene, o, true) + " in this direction, " + metres_words(o.distance_m) +
+                         (o.sector != rep.view.sector ? ", at " + direction_words(o.sector, wording) : "") + "."};
+    auto said = [&](auto field) {
+      return std::any_of(out.begin(), out.end(), [&](const Sentence& s) { return s.*field == warning.*field; });
+    };
+    if (said(&Sentence::brief)) warning.brief.clear();
+    if (said(&Sentence::full)) warning.full.clear();
+    if (!warning.brief.empty() || !warning.full.empty()) out.push_back(std::move(warning));
+  }
+}
+
+}  // namespace
+
+// In the wearer's order: the target, the first leg when it is a detour (never cut by the
+// budget), one warning per obstacle on the way, then how far it is to walk.
+std::vector<Sentence> describe(const SceneModel& scene, const FindReport& rep, Wording wording) {
   std::vector<Sentence> out;
   std::vector<std::string> asked_words = split_words(normalise(rep.asked));
   if (asked_words.size() > 3) asked_words.erase(asked_words.begin(), asked_words.end() - 3);
@@ -303,44 +380,27 @@ std::vector<Sentence> describe(const SceneModel&, const FindReport& rep, Wording
     return out;
   }
   const std::string wanted = class_words(rep.asked_class);
-  if (rep.object < 0) {
-    out.push_back({"No " + wanted + " in the scanned area.", "No " + wanted + " in the scanned area."});
-    const std::string region = unscanned_region_words(rep.unscanned);
-    if (!region.empty()) {
-      out.back().full.pop_back();
-      out.back().full += "; the part " + region + " is unscanned.";
-      std::string brief = "The part " + region + " is unscanned.";
-      if (count_words(brief) > word_budget(Verbosity::brief)) brief = "Unscanned: " + region + ".";
-      if (count_words(brief) > word_budget(Verbosity::brief)) brief = "Most of the room is unscanned.";
-      out.push_back({brief, ""});  // the long form said it already
-    }
-    return out;
-  }
+  if (rep.object < 0) return not_found_sentences(rep, wanted);
   const std::string found = class_words(rep.found_class);
-  if (rep.found_class != rep.asked_class)
+  const bool maybe = rep.certainty == Certainty::maybe;
+  if (maybe)
+    out.push_back({"No certain " + wanted + ".", "I found no " + wanted + " I am sure of."});
+  else if (rep.found_class != rep.asked_class)
     out.push_back({"No " + wanted + ", but a " + found + ".", "No " + wanted + ", but a " + found + "."});
   const std::string dir = direction_words(rep.view.sector, wording);
   const std::string dist = metres_words(rep.view.distance_m);
-  out.push_back({capitalised(found) + ", " + dist + ", " + dir + ".",
-                 "Found a " + found + ", " + dist + ", at " + dir + "."});
-  for (const Obstacle& o : rep.on_the_way) {
-    Sentence warning{"Attention, " + obstacle_name(o) + " on the way, " + metres_words(o.distance_m) + ".",
-                     "Attention, a " + obstacle_name(o) + " in this direction, " + metres_words(o.distance_m) +
-                         (o.sector != rep.view.sector ? ", at " + direction_words(o.sector, wording) : "") + "."};
-    // Two doors at the same distance are one warning in the short form; the long form names
-    // each one's direction.
-    auto said = [&](auto field) {
-      return std::any_of(out.begin(), out.end(), [&](const Sentence& s) { return s.*field == warning.*field; });
-    };
-    if (said(&Sentence::brief)) warning.brief.clear();
-    if (said(&Sentence::full)) warning.full.clear();
-    if (!warning.brief.empty() || !warning.full.empty()) out.push_back(std::move(warning));
-  }
+  if (maybe)
+    out.push_back({"Maybe a " + found + ", " + dist + ", " + dir + ".",
+                   "Maybe a " + found + ", " + dist + ", at " + dir + "."});
+  else
+    out.push_back({capitalised(found) + ", " + dist + ", " + dir + ".", "Found a " + found + ", " + dist + ", at " + dir + "."});
   if (!rep.straight && rep.first_leg_sector != rep.view.sector) {  // a detour worth naming
     const std::string leg = direction_words(rep.first_leg_sector, wording);
     out.push_back({"Go " + leg + " first, " + metres_words(rep.first_leg_m) + ".",
-                   "Go around: head " + leg + " first for " + metres_words(rep.first_leg_m) + ", then ask again."});
+                   "Go around: head " + leg + " first for " + metres_words(rep.first_leg_m) + ", then ask again.",
+                   true});
   }
+  add_warnings(scene, rep, wording, out);
   if (rep.walking_m > 0 && rep.walking_m > rep.view.distance_m + 0.5)
     out.push_back({metres_words(rep.walking_m) + " to walk.", "About " + metres_words(rep.walking_m) + " to walk."});
   return out;
@@ -369,7 +429,9 @@ std::string Speech::next_chunk() {
       ++next_;
       continue;
     }
-    if (!chunk.empty() && words + n > budget) break;
+    // The way to go is said with the sentence before it (the target) whatever the budget.
+    const bool must = sentences_[next_].essential;
+    if (!chunk.empty() && words + n > budget && !must) break;
     chunk += (chunk.empty() ? "" : " ") + s;
     words += n;
     ++next_;

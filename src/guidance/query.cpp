@@ -22,6 +22,7 @@ constexpr double kCoverageReachM = 3.0; // how far out "unscanned" is judged (at
 constexpr double kGapMarginRad = 5 * kPi / 180;  // keep off a gap's edges by up to this
 constexpr int kMinGapBins = 3;          // narrower free slivers are discretisation noise
 constexpr int kBridge = 2;              // cells: gaps this small do not split an obstacle
+constexpr int kWallClass = 0;           // kClasses[0]
 
 int bin_of(double bearing) {
   const int b = static_cast<int>(std::floor((wrap_angle(bearing) + kPi) / kBinRad));
@@ -85,10 +86,25 @@ Obstacle obstacle_from_points(const std::vector<Eigen::Vector2d>& pts, int objec
   return o;
 }
 
+// Names an obstacle of recognised objects (nearest first) by its nearest certain one, else its
+// nearest maybe one; an obstacle of unnamed objects only is "obstacle", from geometry alone.
+void name_obstacle(const SceneModel& scene, Obstacle& o) {
+  for (Certainty level : {Certainty::certain, Certainty::maybe})
+    for (int k : o.objects)
+      if (scene.objects[k].certainty == level) {
+        o.class_index = scene.objects[k].class_index;
+        o.certainty = level;
+        return;
+      }
+  o.class_index = -1;
+  o.certainty = Certainty::unnamed;
+}
+
 Obstacle obstacle_from_view(const SceneModel& scene, const ObjectView& v) {
   Obstacle o;
   o.object = v.object;
-  o.class_index = scene.objects[v.object].class_index;
+  o.objects = {v.object};
+  name_obstacle(scene, o);
   o.distance_m = v.distance_m;
   o.sector = v.sector;
   o.span_first = v.span_first;
@@ -137,15 +153,42 @@ std::vector<Obstacle> unclaimed_blobs(const SceneModel& scene, const WearerPose&
           if (state[nc] == 1) state[nc] = 2, stack.push_back(nc);
         }
     }
+    // Only walls keep their name: any other class would be said from the semantic head alone,
+    // with no instance score to say how sure it is.
     const int label = static_cast<int>(std::max_element(votes.begin(), votes.end()) - votes.begin()) - 1;
-    blobs.push_back(obstacle_from_points(pts, -1, label));
+    blobs.push_back(obstacle_from_points(pts, -1, label == kWallClass ? kWallClass : -1));
+    if (label != kWallClass) blobs.back().certainty = Certainty::unnamed;
   }
   return blobs;
 }
 
 void sort_nearest_first(std::vector<Obstacle>& obstacles) {
-  std::sort(obstacles.begin(), obstacles.end(),
-            [](const Obstacle& a, const Obstacle& b) { return a.distance_m < b.distance_m; });
+  std::stable_sort(obstacles.begin(), obstacles.end(),
+                   [](const Obstacle& a, const Obstacle& b) { return a.distance_m < b.distance_m; });
+}
+
+// One obstacle per physical thing: recognised obstacles of one group (SceneObject::group)
+// become one at the nearest one's distance and sector, spanning them all, named anew. Keeps
+// the nearest-first order of `obstacles`.
+std::vector<Obstacle> merge_physical(const SceneModel& scene, const WearerPose& pose, std::vector<Obstacle> obstacles) {
+  std::vector<Obstacle> out;
+  const WearerFrame frame(pose);
+  for (Obstacle& o : obstacles) {
+    auto same = std::find_if(out.begin(), out.end(), [&](const Obstacle& m) {
+      return o.object >= 0 && m.object >= 0 && scene.objects[m.object].group == scene.objects[o.object].group;
+    });
+    if (same == out.end()) {
+      out.push_back(std::move(o));
+      continue;
+    }
+    same->objects.insert(same->objects.end(), o.objects.begin(), o.objects.end());
+    std::vector<Eigen::Vector2f> hulls;
+    for (int k : same->objects) hulls.insert(hulls.end(), scene.objects[k].hull.begin(), scene.objects[k].hull.end());
+    std::tie(same->span_first, same->span_last) =
+        sector_span(hulls, [&](const Eigen::Vector2f& f) { return frame.to_wearer(f.cast<double>()); });
+    name_obstacle(scene, *same);
+  }
+  return out;
 }
 
 // Where to walk inside a free gap [a, a + width] (bearings, unwrapped). The wearer will walk
@@ -211,15 +254,10 @@ bool segment_clear(const OccupancyGrid& g, const std::vector<uint8_t>& inflated,
   return true;
 }
 
-// Another instance of the same class that touches `target` (within two cells) is the same thing
+// Another instance of the same class that touches `target` (the same group) is the same thing
 // split by the segmentation -- a chair's seat and its back -- not something standing in the way.
 bool fragment_of(const SceneObject& o, const SceneObject& target) {
-  if (o.class_index != target.class_index) return false;
-  const float gap2 = static_cast<float>(4 * kCellM * kCellM) + 1e-6f;
-  for (const Eigen::Vector2f& a : o.footprint)
-    for (const Eigen::Vector2f& b : target.footprint)
-      if ((a - b).squaredNorm() <= gap2) return true;
-  return false;
+  return o.class_index == target.class_index && o.group == target.group;
 }
 
 // The body-wide corridor of a straight walk a -> b: points ahead of the wearer (not beside or
@@ -311,6 +349,8 @@ ObstacleReport avoid_obstacles(const SceneModel& scene, const WearerPose& pose, 
     if (scene.objects[v.object].in_band && !scene.objects[v.object].footprint.empty() &&
         v.distance_m <= range_m)
       rep.obstacles.push_back(obstacle_from_view(scene, v));
+  sort_nearest_first(rep.obstacles);
+  rep.obstacles = merge_physical(scene, pose, std::move(rep.obstacles));
   for (Obstacle& o : unclaimed_blobs(scene, pose, w, [&](const Eigen::Vector2d& p) {
          return (p - at).norm() <= range_m;
        }))
@@ -319,35 +359,27 @@ ObstacleReport avoid_obstacles(const SceneModel& scene, const WearerPose& pose, 
   return rep;
 }
 
-FindReport find_object(const SceneModel& scene, const WearerPose& pose, std::string_view name) {
-  FindReport rep;
-  rep.asked = std::string(name);
-  rep.asked_class = class_from_spoken(name);
+namespace {
+
+// Objects of a class named with this certainty (and with a footprint to walk to).
+std::vector<int> candidates_of(const SceneModel& scene, int cls, Certainty level) {
+  std::vector<int> out;
+  for (size_t k = 0; k < scene.objects.size(); ++k)
+    if (scene.objects[k].class_index == cls && scene.objects[k].certainty == level &&
+        !scene.objects[k].footprint.empty())
+      out.push_back(static_cast<int>(k));
+  return out;
+}
+
+// The nearest of `candidates` by walking distance, and the route to it: Dijkstra from the
+// wearer over the grid. Occupied cells are walls; cells within half a body of one are passable
+// at a high price (the wearer may start in such a spot, and a slightly narrow passage beats
+// none). The candidates' cells are the goals. Walled off: the nearest by straight line, said
+// without a route.
+void route_to_nearest(const SceneModel& scene, const WearerPose& pose, const std::vector<int>& candidates,
+                      FindReport& rep) {
   const OccupancyGrid& g = scene.grid;
-  rep.unscanned = unscanned_sectors(scene, pose, kCoverageReachM);
-  if (rep.asked_class < 0) return rep;
-
-  auto candidates_of = [&](int cls) {
-    std::vector<int> out;
-    for (size_t k = 0; k < scene.objects.size(); ++k)
-      if (scene.objects[k].class_index == cls && !scene.objects[k].footprint.empty())
-        out.push_back(static_cast<int>(k));
-    return out;
-  };
-  rep.found_class = rep.asked_class;
-  std::vector<int> candidates = candidates_of(rep.asked_class);
-  const int table = *class_from_name("table"), desk = *class_from_name("desk");
-  if (candidates.empty() && (rep.asked_class == table || rep.asked_class == desk)) {
-    rep.found_class = rep.asked_class == table ? desk : table;
-    candidates = candidates_of(rep.found_class);
-  }
-  if (candidates.empty()) return rep;
-
-  // Walking distance: Dijkstra from the wearer over the grid. Occupied cells are walls; cells
-  // within half a body of one are passable at a high price (the wearer may start in such a
-  // spot, and a slightly narrow passage beats none). The candidates' cells are the goals.
-  const double clearance = clearance_m(scene);
-  const std::vector<uint8_t> inflated = inflated_grid(scene, candidates, clearance);
+  const std::vector<uint8_t> inflated = inflated_grid(scene, candidates, clearance_m(scene));
   std::vector<int> goal_of(g.flags.size(), -1);
   for (int k : candidates)
     for (const Eigen::Vector2f& f : scene.objects[k].footprint) {
@@ -389,7 +421,6 @@ FindReport find_object(const SceneModel& scene, const WearerPose& pose, std::str
         }
       }
   }
-
   if (goal >= 0) {
     rep.object = goal_of[goal];
     for (int c = goal; c >= 0; c = parent[c]) rep.path.push_back(g.center_of(c % g.width, c / g.width));
@@ -397,21 +428,28 @@ FindReport find_object(const SceneModel& scene, const WearerPose& pose, std::str
     rep.path.front() = at;
     rep.walking_m = 0;
     for (size_t i = 1; i < rep.path.size(); ++i) rep.walking_m += (rep.path[i] - rep.path[i - 1]).norm();
-  } else {  // walled off: the nearest by straight line, said without a route
-    double best = std::numeric_limits<double>::max();
-    for (int k : candidates) {
-      const double d = view_object(scene, pose, k).distance_m;
-      if (d < best) best = d, rep.object = k;
-    }
+    return;
   }
+  double best = std::numeric_limits<double>::max();
+  for (int k : candidates) {
+    const double d = view_object(scene, pose, k).distance_m;
+    if (d < best) best = d, rep.object = k;
+  }
+}
+
+// What stands in the body-wide corridor of the straight line to the found object (the paper's
+// "Attention, a chair in this direction"), one per physical thing, nearest first; and where to
+// head first when something does.
+void plan_walk(const SceneModel& scene, const WearerPose& pose, FindReport& rep) {
+  const OccupancyGrid& g = scene.grid;
+  const double clearance = clearance_m(scene);
+  const Eigen::Vector2d at(pose.x, pose.y);
   rep.view = view_object(scene, pose, rep.object);
   const WearerFrame frame(pose);
   const Eigen::Vector2d target = frame.to_floor(rep.view.nearest);
   rep.first_leg_bearing = std::atan2(rep.view.nearest.y(), rep.view.nearest.x());
   rep.first_leg_m = rep.view.distance_m;
 
-  // What stands in the body-wide corridor of the straight line (the paper's "Attention, a chair
-  // in this direction"): objects and unclaimed blobs with a cell within half a body of it.
   for (size_t k = 0; k < scene.objects.size(); ++k) {
     const SceneObject& o = scene.objects[k];
     if (static_cast<int>(k) == rep.object || !o.in_band || fragment_of(o, scene.objects[rep.object])) continue;
@@ -420,6 +458,8 @@ FindReport find_object(const SceneModel& scene, const WearerPose& pose, std::str
     });
     if (hit) rep.on_the_way.push_back(obstacle_from_view(scene, view_object(scene, pose, static_cast<int>(k))));
   }
+  sort_nearest_first(rep.on_the_way);
+  rep.on_the_way = merge_physical(scene, pose, std::move(rep.on_the_way));
   const Window w = window_around(g, at.cwiseMin(target).array() - clearance,
                                  at.cwiseMax(target).array() + clearance);
   for (Obstacle& o : unclaimed_blobs(scene, pose, w, [&](const Eigen::Vector2d& p) {
@@ -445,6 +485,39 @@ FindReport find_object(const SceneModel& scene, const WearerPose& pose, std::str
     rep.first_leg_m = q.norm();
   }
   rep.first_leg_sector = sector_of_bearing(rep.first_leg_bearing);
+}
+
+}  // namespace
+
+FindReport find_object(const SceneModel& scene, const WearerPose& pose, std::string_view name) {
+  FindReport rep;
+  rep.asked = std::string(name);
+  rep.asked_class = class_from_spoken(name);
+  rep.unscanned = unscanned_sectors(scene, pose, kCoverageReachM);
+  if (rep.asked_class < 0) return rep;
+
+  // Tiers, the first with any candidate wins: a certain object of the asked class, a certain
+  // one of its stand-in (table <-> desk: the network mixes them up and either holds a cup), then
+  // a maybe of the asked class.
+  const int table = *class_from_name("table"), desk = *class_from_name("desk");
+  struct Tier {
+    int cls;
+    Certainty level;
+  };
+  std::vector<Tier> tiers{{rep.asked_class, Certainty::certain}};
+  if (rep.asked_class == table || rep.asked_class == desk)
+    tiers.push_back({rep.asked_class == table ? desk : table, Certainty::certain});
+  tiers.push_back({rep.asked_class, Certainty::maybe});
+  for (const Tier& t : tiers) {
+    const std::vector<int> candidates = candidates_of(scene, t.cls, t.level);
+    if (candidates.empty()) continue;
+    rep.found_class = t.cls;
+    rep.certainty = t.level;
+    route_to_nearest(scene, pose, candidates, rep);
+    plan_walk(scene, pose, rep);
+    return rep;
+  }
+  rep.found_class = rep.asked_class;
   return rep;
 }
 

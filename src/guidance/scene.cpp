@@ -42,6 +42,41 @@ std::vector<Eigen::Vector2f> convex_hull(std::vector<Eigen::Vector2f> pts) {
   return hull;
 }
 
+// Objects whose footprints come within kTouchCells of each other are one physical thing: the
+// network cuts a desk from its pedestal, a door into fragments, and the wearer walks into both.
+constexpr int kTouchCells = 2;
+
+int find_root(std::vector<int>& parent, int k) {
+  while (parent[k] != k) k = parent[k] = parent[parent[k]];
+  return k;
+}
+
+// Labels every object with its group (the smallest index in it). Each cell remembers the last
+// object stamped on it; an object that touches a cell joins whoever stamped it, and that one
+// joined every earlier object there, so touching is caught through the chain.
+void group_touching(SceneModel& scene, const std::vector<std::vector<int32_t>>& cells_of) {
+  const OccupancyGrid& g = scene.grid;
+  const int n = static_cast<int>(scene.objects.size());
+  std::vector<int> parent(n);
+  for (int k = 0; k < n; ++k) parent[k] = k;
+  std::vector<int32_t> stamp(g.flags.size(), -1);
+  for (int k = 0; k < n; ++k) {
+    for (int32_t c : cells_of[k]) {
+      const int x = c % g.width, y = c / g.width;
+      for (int dy = -kTouchCells; dy <= kTouchCells; ++dy)
+        for (int dx = -kTouchCells; dx <= kTouchCells; ++dx) {
+          if (!g.contains(x + dx, y + dy)) continue;
+          const int32_t other = stamp[g.index(x + dx, y + dy)];
+          if (other >= 0 && other != k) parent[find_root(parent, k)] = find_root(parent, other);
+        }
+    }
+    for (int32_t c : cells_of[k]) stamp[c] = k;
+  }
+  std::vector<int> smallest(n, n);
+  for (int k = 0; k < n; ++k) smallest[find_root(parent, k)] = std::min(smallest[find_root(parent, k)], k);
+  for (int k = 0; k < n; ++k) scene.objects[k].group = smallest[find_root(parent, k)];
+}
+
 }  // namespace
 
 WearerPose wearer_pose_from_camera(const Eigen::Isometry3d& floor_from_camera) {
@@ -74,11 +109,18 @@ uint8_t OccupancyGrid::at(const Eigen::Vector2d& p) const {
 
 SceneModel build_scene(const PointCloud& cloud, const std::vector<Instance>& instances,
                        const Eigen::Vector3d& scan_origin, const Config::Guidance& config) {
+  return build_scene(cloud, instances, scan_origin, config, config_confidence(config));
+}
+
+SceneModel build_scene(const PointCloud& cloud, const std::vector<Instance>& instances,
+                       const Eigen::Vector3d& scan_origin, const Config::Guidance& config,
+                       const Confidence& confidence) {
   cloud.validate();
   const size_t n = cloud.size();
   SceneModel scene;
   scene.scan_origin = scan_origin;
   scene.config = config;
+  scene.confidence = confidence;
 
   // Which instance claims each point (the instance lists are authoritative, not the cloud's
   // per-point ids, so perception's output and ground truth go through the same path).
@@ -118,6 +160,7 @@ SceneModel build_scene(const PointCloud& cloud, const std::vector<Instance>& ins
   for (size_t k = 0; k < instances.size(); ++k) {
     scene.objects[k].class_index = instances[k].class_index;
     scene.objects[k].score = instances[k].score;
+    scene.objects[k].certainty = confidence.of(instances[k].class_index, instances[k].score);
     scene.objects[k].instance_id = static_cast<int>(k) + 1;
     scene.objects[k].min_z = std::numeric_limits<float>::max();
     scene.objects[k].max_z = std::numeric_limits<float>::lowest();
@@ -172,12 +215,14 @@ SceneModel build_scene(const PointCloud& cloud, const std::vector<Instance>& ins
   std::fill(last_owner.begin(), last_owner.end(), -1);
   for (size_t k = 0; k < instances.size(); ++k) {
     SceneObject& o = scene.objects[k];
-    o.footprint.reserve(footprint_cells[k].size());
-    for (int32_t c : footprint_cells[k]) {
-      if (last_owner[c] == static_cast<int32_t>(k)) continue;
+    std::erase_if(footprint_cells[k], [&](int32_t c) {
+      if (last_owner[c] == static_cast<int32_t>(k)) return true;
       last_owner[c] = static_cast<int32_t>(k);
+      return false;
+    });
+    o.footprint.reserve(footprint_cells[k].size());
+    for (int32_t c : footprint_cells[k])
       o.footprint.push_back(grid.center_of(c % grid.width, c / grid.width).cast<float>());
-    }
     o.hull = convex_hull(o.footprint);
     if (count[k] > 0) {
       o.centroid = (centroid_sum[k].head<2>() / static_cast<double>(count[k])).cast<float>();
@@ -185,6 +230,7 @@ SceneModel build_scene(const PointCloud& cloud, const std::vector<Instance>& ins
       o.min_z = o.max_z = 0;
     }
   }
+  group_touching(scene, footprint_cells);
   return scene;
 }
 

@@ -18,6 +18,8 @@ Model Model::load(const std::string& path, int threads) {
 std::string Model::architecture() const { return impl_->net.display_name(); }
 int Model::channels() const { return impl_->net.m; }
 float Model::cluster_radius_m() const { return impl_->net.cluster_radius; }
+const std::vector<float>& Model::certain_thresholds() const { return impl_->net.certain_thresholds; }
+const std::vector<float>& Model::maybe_thresholds() const { return impl_->net.maybe_thresholds; }
 
 Model::Impl::Impl(Network n, int threads) : net(std::move(n)), pool(threads) {}
 

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <ctime>
 
+#include <nlohmann/json.hpp>
+
 #include "hida/core/error.hpp"
 #include "nn/kernels.hpp"
 
@@ -42,6 +44,25 @@ float meta_float(const SafeTensors& st, const std::string& key, float fallback) 
     fail("%s: metadata '%s' = '%s' is not a positive number", st.label().c_str(), key.c_str(),
          it->second.c_str());
   return x;
+}
+
+// A JSON list of one score per class ("[0.6, 0.55, ...]"), or empty when the key is absent.
+// Scores above 1 are allowed: such a class is never reached (models/calibrate.py).
+std::vector<float> meta_class_scores(const SafeTensors& st, const std::string& key, int classes) {
+  auto it = st.metadata().find(key);
+  if (it == st.metadata().end()) return {};
+  const char* f = st.label().c_str();
+  nlohmann::json j = nlohmann::json::parse(it->second, nullptr, false);
+  if (!j.is_array() || static_cast<int>(j.size()) != classes)
+    fail("%s: metadata '%s' is not a JSON list of %d numbers (one per class)", f, key.c_str(), classes);
+  std::vector<float> out;
+  for (const auto& v : j) {
+    const double x = v.is_number() ? v.get<double>() : -1;
+    if (!(x >= 0 && x <= 2))
+      fail("%s: metadata '%s' holds '%s', expected scores in [0, 2]", f, key.c_str(), v.dump().c_str());
+    out.push_back(static_cast<float>(x));
+  }
+  return out;
 }
 
 class Loader {
@@ -172,6 +193,8 @@ Network Network::load(const SafeTensors& st) {
   n.input_scale = meta_float(st, "input_scale", 50.f);
   // Without the key: 1.5 voxels, PointGroup's 0.03 m at its scale 50 (models/convert.py).
   n.cluster_radius = meta_float(st, "cluster_radius", 1.5f / n.input_scale);
+  n.certain_thresholds = meta_class_scores(st, "certain_thresholds", n.classes);
+  n.maybe_thresholds = meta_class_scores(st, "maybe_thresholds", n.classes);
   auto coords = st.metadata().find("use_coords");
   n.use_coords = coords == st.metadata().end() || coords->second == "1";
   const int expected_in = n.use_coords ? 6 : 3;

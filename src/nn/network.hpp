@@ -45,6 +45,9 @@ struct Network {
   int semantic_decoder = 0, offset_decoder = 0, score_decoder = 0;
   float bn_eps = 1e-4f, input_scale = 50.f;
   float cluster_radius = 0.03f;  // metres: the ball-query radius on the original points
+  // Per-class instance scores above which guidance names an object as certain / as "maybe"
+  // (metadata certain_thresholds, maybe_thresholds); empty when the file has none.
+  std::vector<float> certain_thresholds, maybe_thresholds;
   bool use_coords = true;
   ConvWeights input_conv;
   UNet unet;

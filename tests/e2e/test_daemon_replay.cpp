@@ -158,11 +158,13 @@ TEST(DaemonReplay, FindsTheChairTheSimulatorPlacedInTheRightDirection) {
                                                                         hida::guidance::Wording::clock));
   EXPECT_TRUE(direction_ok) << "said '" << find->text << "', nearest chair at sector " << best_sector << ", "
                             << best << " m";
-  // Distance: the first "N.N" figure in the answer.
+  // Distance: the first figure in the answer, "2.3 metres", "2 metres" or "40 centimetres".
   double metres = -1;
-  for (size_t i = 0; i + 2 < find->text.size(); ++i)
-    if (std::isdigit(static_cast<unsigned char>(find->text[i])) && find->text[i + 1] == '.') {
-      metres = std::atof(find->text.c_str() + i);
+  for (size_t i = 0; i < find->text.size(); ++i)
+    if (std::isdigit(static_cast<unsigned char>(find->text[i]))) {
+      char* end = nullptr;
+      metres = std::strtod(find->text.c_str() + i, &end);
+      if (std::string_view(end).starts_with(" centimetre")) metres /= 100;
       break;
     }
   EXPECT_NEAR(metres, best, 0.5) << find->text;

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 
 #include "guidance/synthetic.hpp"
@@ -48,19 +49,45 @@ Box chair_at(double x, double y, int id, double half = 0.25) {
   return b;
 }
 
-// Every brief answer in this file goes through here: its first chunk and every sentence's
-// short form must fit the brief word budget.
+// Every brief answer in this file goes through here: every sentence's short form must fit the
+// brief word budget, and so must every chunk but for the essential sentences (the way to go)
+// it carries.
 void expect_brief_fits(const std::vector<Sentence>& sentences) {
   ASSERT_FALSE(sentences.empty());
-  for (const Sentence& s : sentences)
+  int essential = 0;
+  for (const Sentence& s : sentences) {
     EXPECT_LE(count_words(s.brief), word_budget(Verbosity::brief)) << s.brief;
+    if (s.essential) essential = std::max(essential, count_words(s.brief));
+  }
   Speech brief(Verbosity::brief);
   std::string chunk = brief.say(sentences);
-  EXPECT_LE(count_words(chunk), word_budget(Verbosity::brief)) << chunk;
+  EXPECT_LE(count_words(chunk), word_budget(Verbosity::brief) + essential) << chunk;
   while (brief.has_more()) {
     chunk = brief.more();
-    EXPECT_LE(count_words(chunk), word_budget(Verbosity::brief)) << chunk;
+    EXPECT_LE(count_words(chunk), word_budget(Verbosity::brief) + essential) << chunk;
   }
+}
+
+// How many sentences say `part` in one of their forms.
+int count_saying(const std::vector<Sentence>& said, const std::string& part,
+                 std::string Sentence::*form = &Sentence::brief) {
+  return static_cast<int>(std::count_if(said.begin(), said.end(), [&](const Sentence& s) {
+    return (s.*form).find(part) != std::string::npos;
+  }));
+}
+
+// The scene's objects with these scores by instance id (ground truth has score 1).
+SceneModel with_scores(const PointCloud& cloud, const std::map<int, float>& score_of, const Config::Guidance& config = {}) {
+  std::vector<Instance> instances = instances_from_labels(cloud);
+  for (Instance& i : instances)
+    if (auto it = score_of.find(cloud.instance[i.points.front()]); it != score_of.end()) i.score = it->second;
+  return build_scene(cloud, instances, Eigen::Vector3d::Zero(), config, Confidence());
+}
+
+int object_with_id(const SceneModel& scene, int id) {
+  for (size_t k = 0; k < scene.objects.size(); ++k)
+    if (scene.objects[k].instance_id == id) return static_cast<int>(k);
+  return -1;
 }
 
 TEST(Directions, SectorsAreClockHours) {
@@ -78,8 +105,17 @@ TEST(Directions, SectorsAreClockHours) {
   EXPECT_EQ(direction_words(0, Wording::relative), "ahead");
   EXPECT_EQ(direction_words(11, Wording::relative), "slightly left");
   EXPECT_EQ(direction_words(6, Wording::relative), "behind");
+}
+
+// Distances as a person says them: no "1.0 metres", and centimetres under a metre.
+TEST(Directions, DistancesInNaturalUnits) {
   EXPECT_EQ(metres_words(2.25), "2.2 metres");  // one decimal (round half to even is fine)
-  EXPECT_EQ(metres_words(0.84), "0.8 metres");
+  EXPECT_EQ(metres_words(2.0), "2 metres");
+  EXPECT_EQ(metres_words(1.01), "1 metre");
+  EXPECT_EQ(metres_words(0.96), "1 metre");
+  EXPECT_EQ(metres_words(0.84), "80 centimetres");
+  EXPECT_EQ(metres_words(0.43), "40 centimetres");
+  EXPECT_EQ(metres_words(0.02), "10 centimetres");
 }
 
 TEST(Directions, WearerPoseFromCameraLooksAlongOpticalAxis) {
@@ -265,7 +301,7 @@ TEST(Obstacles, ArmsReachObstacleIsSaidFirst) {
   const SceneModel scene = SceneBuilder().floor().box(chair_at(0.75, 0, 1)).build();
   const ObstacleReport rep = avoid_obstacles(scene, {0, 0, 0}, 2.0);
   const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
-  EXPECT_EQ(said.front().brief, "Stop, chair, 0.5 metres, twelve o'clock.");
+  EXPECT_EQ(said.front().brief, "Stop, chair, 50 centimetres, twelve o'clock.");
   expect_brief_fits(said);
 }
 
@@ -410,12 +446,18 @@ TEST(Find, TableInTheWayIsNamedAndWalkedAround) {
   EXPECT_GT(rep.walking_m, 2.75);
   EXPECT_LT(rep.walking_m, 4.5);
   const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  // The wearer's order: the target, where to head first, then what is on the way.
   ASSERT_GE(said.size(), 3u);
-  EXPECT_EQ(said[1].brief, "Attention, table on the way, 1.2 metres.");
-  EXPECT_EQ(said[1].full, "Attention, a table in this direction, 1.2 metres.");
-  EXPECT_EQ(said[2].brief.rfind("Go " + direction_words(rep.first_leg_sector, Wording::clock) + " first, ", 0), 0u)
-      << said[2].brief;
+  EXPECT_EQ(said[1].brief.rfind("Go " + direction_words(rep.first_leg_sector, Wording::clock) + " first, ", 0), 0u)
+      << said[1].brief;
+  EXPECT_EQ(said[2].brief, "Attention, table on the way, 1.2 metres.");
+  EXPECT_EQ(said[2].full, "Attention, a table in this direction, 1.2 metres.");
   expect_brief_fits(said);
+  // However short the budget, the detour is said with the target, not left for "more".
+  Speech brief(Verbosity::brief);
+  const std::string first = brief.say(said);
+  EXPECT_EQ(first.rfind("Chair, " + metres_words(rep.view.distance_m) + ", twelve o'clock. Go ", 0), 0u) << first;
+  EXPECT_NE(first.find(" first, "), std::string::npos) << first;
 }
 
 // A weak network splits a chair into touching pieces (seat, back): the other piece is the same
@@ -441,13 +483,8 @@ TEST(Find, TwinWarningsAreSaidOnce) {
   rep.on_the_way = {door, door};
   rep.on_the_way[1].sector = 11;
   const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
-  int brief = 0, full = 0;
-  for (const Sentence& s : said) {
-    brief += s.brief.find("on the way") != std::string::npos;
-    full += s.full.find("door in this direction") != std::string::npos;
-  }
-  EXPECT_EQ(brief, 1);
-  EXPECT_EQ(full, 2);
+  EXPECT_EQ(count_saying(said, "on the way"), 1);
+  EXPECT_EQ(count_saying(said, "door in this direction", &Sentence::full), 2);
   Speech speech;
   const std::string first = speech.say(said);
   ASSERT_NE(first.find("on the way"), std::string::npos) << first;
@@ -506,6 +543,134 @@ TEST(Find, AbsentClassSaysWhatWasNotScanned) {
   const std::vector<Sentence> unknown_said = describe(scene, unknown, Wording::clock);
   EXPECT_EQ(unknown_said[0].brief, "I don't know a unicorn.");
   expect_brief_fits(unknown_said);
+}
+
+// A certain chair 2 m away beats a maybe-chair at 1 m; and an object below its class's maybe
+// threshold is never named, only walked around.
+TEST(Confidence, FindRanksCertainBeforeMaybe) {
+  SceneBuilder b;
+  b.floor().box(chair_at(1.25, 0, 1)).box(chair_at(0, 2.25, 2));
+  const SceneModel scene = with_scores(b.cloud, {{1, 0.3f}, {2, 0.9f}});
+  ASSERT_EQ(scene.objects[object_with_id(scene, 1)].certainty, Certainty::maybe);
+  const FindReport rep = find_object(scene, {0, 0, 0}, "chair");
+  ASSERT_GE(rep.object, 0);
+  EXPECT_EQ(scene.objects[rep.object].instance_id, 2);
+  EXPECT_EQ(rep.certainty, Certainty::certain);
+  EXPECT_EQ(describe(scene, rep, Wording::clock)[0].brief, "Chair, 2 metres, nine o'clock.");
+  EXPECT_NE(to_json(scene, rep).find("\"certain\": true"), std::string::npos);
+
+  // Below the maybe threshold: an obstacle, never "chair".
+  const SceneModel weak = with_scores(b.cloud, {{1, 0.1f}, {2, 0.1f}});
+  EXPECT_EQ(find_object(weak, {0, 0, 0}, "chair").object, -1);
+  const ObstacleReport around = avoid_obstacles(weak, {0, 0, 0}, 2.0);
+  ASSERT_FALSE(around.obstacles.empty());
+  EXPECT_EQ(around.obstacles[0].class_index, -1);
+  for (const Sentence& s : describe(weak, around, Wording::clock)) EXPECT_EQ(s.full.find("hair"), std::string::npos) << s.full;
+}
+
+// "find the table" with no certain table says so, then offers the maybe; its JSON says
+// "certain": false.
+TEST(Confidence, OnlyAMaybeIsSaidAsMaybe) {
+  Box table = chair_at(2, 0, 1);
+  table.nyu40 = kTable;
+  SceneBuilder b;
+  b.floor().box(table);
+  const SceneModel scene = with_scores(b.cloud, {{1, 0.35f}});
+  const FindReport rep = find_object(scene, {0, 0, 0}, "find the table");
+  ASSERT_GE(rep.object, 0);
+  EXPECT_EQ(rep.certainty, Certainty::maybe);
+  const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  ASSERT_GE(said.size(), 2u);
+  EXPECT_EQ(said[0].brief, "No certain table.");
+  EXPECT_EQ(said[1].brief, "Maybe a table, 1.8 metres, twelve o'clock.");
+  expect_brief_fits(said);
+  Speech normal;
+  EXPECT_EQ(normal.say(said), "No certain table. Maybe a table, 1.8 metres, twelve o'clock.");
+  const std::string json = to_json(scene, rep);
+  EXPECT_NE(json.find("\"certain\": false"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"certainty\": \"maybe\""), std::string::npos) << json;
+}
+
+// Thresholds: the config's list wins over the model's, the model's over the default; a maybe
+// threshold above the certain one is lowered to it; bad lists are named config errors.
+TEST(Confidence, ThresholdsComeFromConfigElseModelElseDefault) {
+  std::vector<float> model_certain(kNumClasses, 0.7f), model_maybe(kNumClasses, 0.4f);
+  model_certain[cls("bed")] = 1.5f;  // never certain
+  model_maybe[cls("sink")] = 0.9f;   // above its certain 0.7
+  const Confidence from_model = resolve_confidence({}, model_certain, model_maybe);
+  EXPECT_EQ(from_model.source, "model");
+  EXPECT_EQ(from_model.of(cls("chair"), 0.75f), Certainty::certain);
+  EXPECT_EQ(from_model.of(cls("chair"), 0.5f), Certainty::maybe);
+  EXPECT_EQ(from_model.of(cls("chair"), 0.3f), Certainty::unnamed);
+  EXPECT_EQ(from_model.of(cls("bed"), 1.0f), Certainty::maybe);
+  EXPECT_FLOAT_EQ(from_model.maybe[cls("sink")], 0.7f);
+  EXPECT_EQ(from_model.of(-1, 1.0f), Certainty::unnamed);
+
+  const Confidence fallback = resolve_confidence({}, {}, {});
+  EXPECT_EQ(fallback.source, "default");
+  EXPECT_FLOAT_EQ(fallback.certain[cls("chair")], kDefaultCertainScore);
+  EXPECT_FLOAT_EQ(fallback.maybe[cls("chair")], kDefaultMaybeScore);
+
+  std::string yaml = "guidance:\n  certain_thresholds: [";
+  for (int c = 0; c < kNumClasses; ++c) yaml += std::string(c ? ", " : "") + (c == cls("chair") ? "0.95" : "0.6");
+  yaml += "]\n";
+  const Config config = parse_config(yaml, "t.yaml");
+  const Confidence mixed = resolve_confidence(config.guidance, model_certain, model_maybe);
+  EXPECT_EQ(mixed.source, "config/model");
+  EXPECT_EQ(mixed.of(cls("chair"), 0.9f), Certainty::maybe);
+  EXPECT_EQ(mixed.of(cls("bed"), 0.9f), Certainty::certain);
+  auto error_of = [](const std::string& text) {
+    try {
+      parse_config(text, "t.yaml");
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(error_of("guidance:\n  maybe_thresholds: [0.2, 0.3]\n").find("guidance.maybe_thresholds: expected [] or a list of 20"),
+            std::string::npos);
+  EXPECT_NE(error_of("guidance:\n  certain_thresholds: 0.5\n").find("guidance.certain_thresholds"), std::string::npos);
+  EXPECT_EQ(error_of("guidance:\n  certain_thresholds: []\n"), "");
+}
+
+// One phrase per physical obstacle: a desk and the pedestal the network called cabinet are one
+// thing, and so are a door's fragments.
+TEST(Obstacles, TouchingObjectsAreOneObstacle) {
+  Box desk = chair_at(1.2, 0, 1);
+  desk.nyu40 = kDesk, desk.half = {0.3, 0.5};
+  Box cabinet = chair_at(1.2, 0.7, 2, 0.2);
+  cabinet.nyu40 = 3;
+  Box door_a = chair_at(0, -1.3, 3, 0.2), door_b = chair_at(0.42, -1.3, 4, 0.2);
+  door_a.nyu40 = door_b.nyu40 = 8;
+  const SceneModel scene = SceneBuilder().floor().box(desk).box(cabinet).box(door_a).box(door_b).build();
+  const ObstacleReport rep = avoid_obstacles(scene, {0, 0, 0}, 2.0);
+  ASSERT_EQ(rep.obstacles.size(), 2u);
+  const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  EXPECT_EQ(count_saying(said, "esk"), 1);
+  EXPECT_EQ(count_saying(said, "oor"), 1);
+  bool merged = false;
+  for (const Sentence& s : said) merged |= s.brief.rfind("Desk and cabinet, 90 centimetres, ", 0) == 0;
+  EXPECT_TRUE(merged) << said.size();
+  expect_brief_fits(said);
+  EXPECT_NE(to_json(scene, rep).find("\"objects\""), std::string::npos);
+}
+
+// The summary names certain objects only, doors first, by where they are around the wearer.
+TEST(Summary, CertainObjectsOnlyDoorsFirstWithWhere) {
+  Box door = chair_at(-2.0, 0, 1, 0.3);
+  door.nyu40 = 8;
+  Box table = chair_at(0, -2.0, 4);
+  table.nyu40 = kTable;
+  SceneBuilder b;
+  b.floor().box(chair_at(0, 2.0, 2)).box(chair_at(0.8, 2.6, 3)).box(door).box(table).box(chair_at(2.5, 0, 5));
+  const SceneModel scene = with_scores(b.cloud, {{4, 0.3f}, {5, 0.05f}});
+  const WearerPose pose{0, 0, 0};
+  EXPECT_EQ(summary_words(scene, pose), "A door behind you. Two chairs on your left. Unsure of 1 more thing.");
+  const std::string json = summary_json(scene, pose);
+  EXPECT_NE(json.find("\"where\": \"behind you\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"certain\": false"), std::string::npos) << json;
+  const SceneModel none = with_scores(b.cloud, {{1, 0.1f}, {2, 0.1f}, {3, 0.1f}, {4, 0.1f}, {5, 0.1f}});
+  EXPECT_EQ(summary_words(none, pose), "Nothing recognised for certain.");
 }
 
 TEST(Speech, BudgetsMoreAndRepeat) {

@@ -128,5 +128,36 @@ TEST(NnSafetensors, ClusterRadiusComesFromTheMetadata) {
             })).find("'cluster_radius' = '-0.1' is not a positive number"), std::string::npos);
 }
 
+// Guidance's per-class score thresholds travel with the weights too: they were chosen on the
+// scores these weights give. A file without them says so by empty lists; a malformed list is an
+// error naming the key.
+TEST(NnSafetensors, ScoreThresholdsComeFromTheMetadata) {
+  const Model plain = Model::load(test::fixture("ddunet_tiny.safetensors"), 1);
+  EXPECT_TRUE(plain.certain_thresholds().empty());
+  EXPECT_TRUE(plain.maybe_thresholds().empty());
+  const int classes = 20;
+  auto list = [&](double first) {
+    std::string s = "[" + std::to_string(first);
+    for (int c = 1; c < classes; ++c) s += ", 0.5";
+    return s + "]";
+  };
+  const std::string calibrated = damaged_copy("thresholds.safetensors", [&](auto& h) {
+    h["__metadata__"]["certain_thresholds"] = list(1.01);
+    h["__metadata__"]["maybe_thresholds"] = list(0.25);
+  });
+  ASSERT_EQ(load_error(calibrated), "");
+  const Model m = Model::load(calibrated, 1);
+  ASSERT_EQ(m.certain_thresholds().size(), size_t(classes));
+  EXPECT_FLOAT_EQ(m.certain_thresholds()[0], 1.01f);  // above 1: never certain
+  EXPECT_FLOAT_EQ(m.maybe_thresholds()[0], 0.25f);
+  EXPECT_FLOAT_EQ(m.maybe_thresholds()[19], 0.5f);
+  EXPECT_NE(load_error(damaged_copy("thresholds_short.safetensors", [](auto& h) {
+              h["__metadata__"]["certain_thresholds"] = "[0.5, 0.5]";
+            })).find("'certain_thresholds' is not a JSON list of"), std::string::npos);
+  EXPECT_NE(load_error(damaged_copy("thresholds_text.safetensors", [&](auto& h) {
+              h["__metadata__"]["maybe_thresholds"] = "[\"high\"" + list(0.5).substr(4);
+            })).find("'maybe_thresholds'"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace hida::nn

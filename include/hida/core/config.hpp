@@ -50,6 +50,11 @@ struct Config {
     double head_height_m = 1.90;    // ... that a walking person collides with
     std::string wording = "clock";  // "clock" (two o'clock) or "relative" (ahead / left / ...)
     std::string verbosity = "normal";  // "brief" | "normal" | "detailed"
+    // Per class (ScanNet's 20, in kClasses order): the instance score above which an object is
+    // named as certain, and the lower one above which it is said as "maybe". Empty: the model's
+    // own (its weights file's metadata), else guidance's documented default.
+    std::vector<double> certain_thresholds;
+    std::vector<double> maybe_thresholds;
   } guidance;
 
   struct Voice {

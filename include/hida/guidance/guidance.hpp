@@ -21,6 +21,7 @@
 
 #include "hida/core/config.hpp"
 #include "hida/core/instance.hpp"
+#include "hida/core/labels.hpp"
 #include "hida/core/point_cloud.hpp"
 
 namespace hida::guidance {
@@ -58,10 +59,35 @@ struct OccupancyGrid {
   uint8_t at(const Eigen::Vector2d& floor_xy) const;  // 0 outside the grid
 };
 
+// How sure guidance is of an object's class, from its instance score and its class's
+// thresholds: certain objects are named as facts, "maybe" ones only as "maybe a table", and the
+// rest are obstacles from their geometry alone, never named.
+enum class Certainty : uint8_t { unnamed, maybe, certain };
+
+// The fallback for a model whose weights file carries no thresholds (and a config that sets
+// none): the same for every class. A ScoreNet score is trained towards (IoU - 0.25) / 0.5, so
+// 0.5 is an instance that overlaps its object by about a half.
+inline constexpr float kDefaultCertainScore = 0.5f;
+inline constexpr float kDefaultMaybeScore = 0.2f;
+
+struct Confidence {
+  std::array<float, kNumClasses> certain, maybe;  // per class: score > certain[c] is certain
+  std::string source = "default";                 // "config", "model", "default" or a mix
+  Confidence();                                   // the default thresholds
+  Certainty of(int class_index, float score) const;
+};
+// The thresholds in force: each list from the config where it sets one, else the model's
+// metadata (nn::Model::certain_thresholds), else the default. A maybe threshold above its
+// certain one is lowered to it. Logs once per process when the model has none to give.
+Confidence resolve_confidence(const Config::Guidance& config, const std::vector<float>& model_certain,
+                              const std::vector<float>& model_maybe);
+
 // One recognised object seen from above.
 struct SceneObject {
   int class_index = -1;   // kClasses
   float score = 0;
+  Certainty certainty = Certainty::certain;
+  int group = 0;          // objects that touch (within 10 cm) share a group: one physical thing
   int instance_id = 0;    // the cloud's per-point instance id where it has one, else index + 1
   std::vector<Eigen::Vector2f> footprint;  // floor-frame centres of the cells its points cover
   std::vector<Eigen::Vector2f> hull;       // their convex hull, counter-clockwise: extreme
@@ -76,12 +102,17 @@ struct SceneModel {
   std::vector<SceneObject> objects;
   Eigen::Vector3d scan_origin = Eigen::Vector3d::Zero();
   Config::Guidance config;
+  Confidence confidence;
 };
 
 // One pass over the cloud (floor frame) and its instances. Throws hida::Error for an instance
-// index outside the cloud or a cloud with non-finite coordinates only.
+// index outside the cloud or a cloud with non-finite coordinates only. Without `confidence`,
+// the config's thresholds or the default (ground truth, score 1, is certain either way).
 SceneModel build_scene(const PointCloud& cloud, const std::vector<Instance>& instances,
                        const Eigen::Vector3d& scan_origin, const Config::Guidance& config);
+SceneModel build_scene(const PointCloud& cloud, const std::vector<Instance>& instances,
+                       const Eigen::Vector3d& scan_origin, const Config::Guidance& config,
+                       const Confidence& confidence);
 
 // An object as the wearer sees it from one pose (wearer frame, the paper's five points).
 struct ObjectView {
@@ -95,11 +126,16 @@ struct ObjectView {
 std::vector<ObjectView> view_objects(const SceneModel& scene, const WearerPose& pose);
 ObjectView view_object(const SceneModel& scene, const WearerPose& pose, int object);
 
-// Something in the way: a recognised object, or occupied cells no instance claimed (walls and
-// unrecognised things), grouped into connected blobs.
+// Something in the way: one physical thing -- recognised objects that touch (a desk and the
+// pedestal the network calls cabinet, a door's fragments) merged into one -- or occupied cells
+// no instance claimed (walls and unrecognised things), grouped into connected blobs.
 struct Obstacle {
-  int object = -1;          // index into SceneModel::objects; -1 for unclaimed geometry
-  int class_index = -1;     // -1: unrecognised ("obstacle"); 0 = wall for unclaimed wall points
+  int object = -1;          // the nearest of `objects`; -1 for unclaimed geometry
+  std::vector<int> objects; // every recognised object merged into it, nearest first
+  int class_index = -1;     // what it is called: its nearest certain object's class, else its
+                            // nearest maybe one's; -1: unrecognised ("obstacle"); 0 = wall for
+                            // unclaimed wall points
+  Certainty certainty = Certainty::certain;  // of that name (maybe: "maybe a desk")
   double distance_m = 0;
   int sector = 0;
   int span_first = 0, span_last = 0;
@@ -131,6 +167,8 @@ struct FindReport {
   int asked_class = -1;         // -1: not a class we know
   int found_class = -1;         // differs from asked_class after the table <-> desk fallback
   int object = -1;              // index into SceneModel::objects; -1: none in the scan
+  Certainty certainty = Certainty::unnamed;  // of the found object: a certain one of the asked
+                                // class, else a certain one of the fallback class, else a maybe
   ObjectView view;              // of the found object
   double walking_m = -1;        // along the planned path; -1 when no path was found
   bool straight = true;         // nothing stands in the body-wide straight corridor to it
@@ -141,7 +179,8 @@ struct FindReport {
   std::vector<Eigen::Vector2d> path; // floor frame, wearer to object
   std::array<bool, kSectors> unscanned{};
 };
-// Finds the nearest object of the named class by walking distance (milliseconds: one Dijkstra).
+// Finds the nearest object of the named class by walking distance (milliseconds: one Dijkstra
+// per tier), certain objects before maybe ones: a certain chair 2 m away beats a maybe at 1 m.
 // To follow it as the wearer moves, call view_object(scene, pose, report.object) per pose.
 FindReport find_object(const SceneModel& scene, const WearerPose& pose, std::string_view name);
 
@@ -155,17 +194,26 @@ int word_budget(Verbosity);                   // brief 8, normal 20, detailed 40
 int count_words(std::string_view text);
 
 std::string direction_words(int sector, Wording);   // "two o'clock" | "half right"
-std::string metres_words(double metres);            // "2.3 metres"
+// "2.3 metres", "1 metre", "2 metres"; under a metre "40 centimetres" (to 10 cm).
+std::string metres_words(double metres);
 
 // One thing worth saying, in a short form (at most the brief budget of 8 words) and a long one.
 // Brief and normal answers speak the short forms (normal fits more of them into its budget);
 // detailed answers the long ones. An empty form is skipped (said within another sentence).
+// An essential sentence (the way to go) is said in the same chunk as the one before it, even
+// past the budget.
 struct Sentence {
   std::string brief;
   std::string full;
+  bool essential = false;
 };
 std::vector<Sentence> describe(const SceneModel&, const ObstacleReport&, Wording);
 std::vector<Sentence> describe(const SceneModel&, const FindReport&, Wording);
+
+// What the wearer hears when a scan is done (pose: where the wearer stands then): the certain
+// objects only, doors first, each class counted by where it is -- "A door behind you. Two
+// chairs on your left, a desk ahead." -- and how many more it is unsure of.
+std::string summary_words(const SceneModel&, const WearerPose&);
 
 // The answer being spoken: its sentences, most urgent first, handed out a word budget at a
 // time ("more" continues where the last chunk stopped, "repeat" says the last chunk again).
@@ -195,8 +243,11 @@ struct Request {
 Request parse_request(std::string_view text);
 
 // The data behind an answer, as JSON text (for `hida guide`, saved scans and the control socket).
+// Every object named carries "certain": true|false.
 std::string to_json(const SceneModel&, const ObstacleReport&);
 std::string to_json(const SceneModel&, const FindReport&);
+// The summary: what was said and every object with its class, score and certainty.
+std::string summary_json(const SceneModel&, const WearerPose&);
 
 // Top view for a sighted helper: floor plan, objects with labels, the wearer, the 12 sectors
 // within range (blocked ones shaded) and the free direction or the path to a found object.

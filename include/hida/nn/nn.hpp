@@ -35,6 +35,12 @@ class Model {
   // cluster_radius; when absent 1.5 voxels, PointGroup's 0.03 m at scale 50): see
   // perception::ClusterOptions and models/MODEL_CARD.md.
   float cluster_radius_m() const;
+  // Per class, the instance score above which a named object was right at least 90 % of the
+  // time on validation rooms (metadata certain_thresholds), and the lower score above which it
+  // is said as "maybe" (maybe_thresholds): one per class, or empty when the file has none
+  // (guidance::resolve_confidence then falls back to its default). See models/calibrate.py.
+  const std::vector<float>& certain_thresholds() const;
+  const std::vector<float>& maybe_thresholds() const;
 
   // PointGroup's test input path (network.md sec 1: mean-centred xyz, colour c/127.5 - 1,
   // scale 50, voxel = mean of its points, no augmentation), then backbone + heads. Outputs are
