@@ -166,7 +166,7 @@ def elastic(x: np.ndarray, gran: float, mag: float, rng: np.random.Generator) ->
 def augment(room: Dict[str, np.ndarray], rng: np.random.Generator, crop_m: float = 4.0,
             max_points: int = 40000, scale_range=(0.9, 1.1), elastic_on: bool = True,
             min_points: int = 2000, object_centre: float = 0.8,
-            scale: float = 50.0) -> Optional[Dict[str, np.ndarray]]:
+            scale: float = 50.0, colour_dropout: float = 0.0) -> Optional[Dict[str, np.ndarray]]:
     """One augmented, cropped training sample (see the module docstring), or None when the crop
     holds too few labelled points."""
     xyz = room["xyz"].astype(np.float64)
@@ -210,6 +210,8 @@ def augment(room: Dict[str, np.ndarray], rng: np.random.Generator, crop_m: float
     rgb = room["rgb"][idx].astype(np.float32) / 127.5 - 1.0
     rgb = rgb * rng.uniform(0.8, 1.2) + rng.uniform(-0.1, 0.1)   # contrast, brightness
     rgb = rgb + rng.standard_normal(rgb.shape).astype(np.float32) * 0.1
+    if rng.random() < colour_dropout:   # the whole crop grey: shape must carry the class alone
+        rgb[:] = 0.0
     vox = xyz_middle[idx] * scale
     if elastic_on:   # PointGroup's two passes, in voxels of 1/scale metres (6, 40 and 20, 160 at 50)
         vox = elastic(vox, max(6 * scale // 50, 1), 40 * scale / 50, rng)

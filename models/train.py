@@ -204,7 +204,8 @@ class Trainer:
             s = dataset.augment(room, self.rng, crop_m=self.args.crop, scale=self.args.scale,
                                 max_points=self.args.max_points,
                                 object_centre=self.args.object_centre,
-                                elastic_on=bool(self.args.elastic))
+                                elastic_on=bool(self.args.elastic),
+                                colour_dropout=self.args.colour_dropout)
             if s is not None:
                 return s
 
@@ -346,6 +347,9 @@ def main():
                         "shipped one, when no last.pt is in --out")
     p.add_argument("--reset-head", action="store_true",
                    help="on resume: re-initialise the semantic head and Adam, restart the schedule")
+    p.add_argument("--colour-dropout", type=float, default=0.0,
+                   help="share of crops whose colour is replaced by grey (real rooms' colours differ "
+                        "from any simulator's)")
     p.add_argument("--score-lr", type=float, default=5e-3, help="ScoreNet phase (constant)")
     p.add_argument("--threads", type=int, default=1,
                    help="1 is fastest on a shared, oversubscribed 2-core machine")

@@ -13,6 +13,7 @@ packages=(
   clang libclang-rt-14-dev
   python3-torch python3-numpy libopenblas0-pthread python3-open3d
   systemd bc
+  libzip-dev sweethome3d sweethome3d-furniture
 )
 
 missing=()

@@ -20,7 +20,9 @@
 # Seeds 5000-5019 are the held-out evaluation rooms and seed 1 is the demo room: models/train.py
 # refuses to train on them. OUT_DIR defaults to models/train-data/heldout/ for seeds >= 5000,
 # else models/train-data/ (both git-ignored). Environment: BUILD (build tree with hida_sim,
-# default build-model), SIM_DURATION, NICE (default 10), TRACKED, KINDS.
+# default build-model), SIM_DURATION, NICE (default 10), TRACKED, KINDS, CATALOGUE (1: Sweet Home
+# 3D's furniture and clutter, every third room a walk-through; needs sweethome3d and
+# sweethome3d-furniture).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 first=${1:?usage: make_training_data.sh FIRST LAST [OUT_DIR]}
@@ -31,6 +33,7 @@ build=${BUILD:-$root/build-model}
 duration=${SIM_DURATION:-8}
 nice_level=${NICE:-10}
 tracked_flag=$([ "${TRACKED:-0}" = 1 ] && echo --tracked || true)
+catalogue_flag=$([ "${CATALOGUE:-0}" = 1 ] && echo --catalogue || true)
 
 tool="$build/sim_scan"
 if [ ! -x "$tool" ] || [ "$root/models/tools/sim_scan.cpp" -nt "$tool" ]; then
@@ -38,17 +41,21 @@ if [ ! -x "$tool" ] || [ "$root/models/tools/sim_scan.cpp" -nt "$tool" ]; then
   nice -n "$nice_level" cmake --build "$build" --target hida_sim hida_tracking hida_core -j2
   nice -n "$nice_level" g++ -std=c++20 -O2 -Wall -Wextra -I"$root/include" -I/usr/include/eigen3 \
     "$root/models/tools/sim_scan.cpp" "$build/src/sim/libhida_sim.a" "$build/src/tracking/libhida_tracking.a" "$build/src/core/libhida_core.a" \
-    -lpng -lpthread -o "$tool"
+    -lpng -lzip -lpthread -o "$tool"
 fi
 mkdir -p "$out"
 for seed in $(seq "$first" "$last"); do
   dir="$out/room$(printf %05d "$seed")"
   [ -f "$dir/scan.npz" ] && continue
   if [ -n "${KINDS:-}" ]; then
-    case ",$KINDS," in *",$("$tool" "$seed" --kind),"*) ;; *) continue ;; esac
+    case ",$KINDS," in *",$("$tool" "$seed" --kind $catalogue_flag),"*) ;; *) continue ;; esac
   fi
   start=$(date +%s)
-  nice -n "$nice_level" "$tool" "$seed" "$dir" "$duration" $tracked_flag
+  # With catalogue furniture every third room is a walk through it, not a doorway spin: the
+  # wearer's own captures see whole objects and their tops.
+  path_flag=""
+  if [ -n "$catalogue_flag" ] && [ $((seed % 3)) = 0 ]; then path_flag=--walk; fi
+  nice -n "$nice_level" "$tool" "$seed" "$dir" "$duration" $tracked_flag $catalogue_flag $path_flag
   nice -n "$nice_level" /usr/bin/python3 -c "import sys; sys.path.insert(0, '$root')
 from models import dataset; dataset.load_room('$dir')"
   echo "  $(( $(date +%s) - start )) s"

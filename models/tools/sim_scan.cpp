@@ -1,7 +1,8 @@
-// sim_scan SEED OUT_DIR [DURATION_S] [--tracked]: training data for models/train.py, made
-// without writing the frames (an L515 doorway spin, 640x480, noise on).
-// sim_scan SEED --kind: prints the kind of the seed's room (bathroom, kitchen, ...) and stops;
-// room generation alone takes well under a millisecond.
+// sim_scan SEED OUT_DIR [DURATION_S] [--tracked] [--catalogue] [--walk]: training data for
+// models/train.py, made without writing the frames (an L515 doorway spin, or with --walk a
+// walk through the room, 640x480, noise on; --catalogue: Sweet Home 3D's furniture and clutter).
+// sim_scan SEED --kind [--catalogue]: prints the kind of the seed's room (bathroom, kitchen, ...)
+// and stops.
 //
 // Default: the labelled map that `hida sim` writes as scan.ply, fused with the ground-truth poses
 // at 2 cm from the 6 Hz frames only (a fifth of the rendering). The range-noise draws use their
@@ -64,23 +65,32 @@ void transfer_labels(const hida::PointCloud& truth, hida::PointCloud& map) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc == 3 && std::strcmp(argv[2], "--kind") == 0) {
-    std::printf("%s\n", hida::sim::generate_room(std::strtoull(argv[1], nullptr, 10)).kind.c_str());
+  // Flags may come anywhere after the seed; the rest are positional.
+  bool tracked = false, kind_only = false;
+  hida::sim::SimOptions o;
+  std::vector<const char*> args;
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--tracked") == 0) tracked = true;
+    else if (std::strcmp(argv[i], "--kind") == 0) kind_only = true;
+    else if (std::strcmp(argv[i], "--catalogue") == 0) o.furniture = hida::sim::Furniture::catalogue;
+    else if (std::strcmp(argv[i], "--walk") == 0) o.path = "walk";
+    else args.push_back(argv[i]);
+  }
+  if (kind_only && !args.empty()) {
+    std::printf("%s\n", hida::sim::generate_room(std::strtoull(args[0], nullptr, 10), o.furniture).kind.c_str());
     return 0;
   }
-  const bool tracked = argc > 1 && std::strcmp(argv[argc - 1], "--tracked") == 0;
-  if (tracked) --argc;
-  if (argc < 3) {
-    std::fprintf(stderr, "usage: sim_scan SEED OUT_DIR [DURATION_S] [--tracked] | sim_scan SEED --kind\n");
+  if (args.size() < 2) {
+    std::fprintf(stderr, "usage: sim_scan SEED OUT_DIR [DURATION_S] [--tracked] [--catalogue] [--walk] | "
+                         "sim_scan SEED --kind [--catalogue]\n");
     return 2;
   }
   try {
-    hida::sim::SimOptions o;
-    o.seed = std::strtoull(argv[1], nullptr, 10);
-    if (argc > 3) o.duration_s = std::atof(argv[3]);
+    o.seed = std::strtoull(args[0], nullptr, 10);
+    if (args.size() > 2) o.duration_s = std::atof(args[2]);
     hida::sim::validate(o);
     hida::sim::Recording rec;
-    rec.room = hida::sim::generate_room(o.seed);
+    rec.room = hida::sim::generate_room(o.seed, o.furniture);
     rec.intrinsics = hida::sim::l515_intrinsics(o.width, o.height);
     const hida::sim::Motion motion = hida::sim::make_motion(rec.room, o);
     const hida::sim::Renderer renderer(rec.room, rec.intrinsics);
@@ -123,11 +133,11 @@ int main(int argc, char** argv) {
       transfer_labels(scan, map);
       scan = std::move(map);
     }
-    std::filesystem::create_directories(argv[2]);
+    std::filesystem::create_directories(args[1]);
     // write_ply writes atomically (write_file_atomically), so models/train.py, which picks up
     // new rooms while it trains, never reads a half-written map.
-    hida::write_ply(std::string(argv[2]) + "/scan.ply", scan);
-    std::printf("seed %s: %s, %zu frames %s, %zu points\n", argv[1], rec.room.kind.c_str(),
+    hida::write_ply(std::string(args[1]) + "/scan.ply", scan);
+    std::printf("seed %s: %s, %zu frames %s, %zu points\n", args[0], rec.room.kind.c_str(),
                 tracked ? motion.camera.size() : rec.frames.size(), tracked ? "tracked" : "fused", scan.size());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "sim_scan: error: %s\n", e.what());

@@ -1,9 +1,11 @@
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 find_package(PNG REQUIRED)
 
 hida_add_module(sim
-  SOURCES geometry.cpp room.cpp render.cpp trajectory.cpp sim.cpp
+  SOURCES geometry.cpp furniture.cpp room.cpp render.cpp trajectory.cpp sim.cpp
   PUBLIC_LIBS hida::core Eigen3::Eigen
-  PRIVATE_LIBS PNG::PNG nlohmann_json::nlohmann_json Threads::Threads)
+  PRIVATE_LIBS PNG::PNG nlohmann_json::nlohmann_json Threads::Threads PkgConfig::LIBZIP)
 
 hida_add_command(sim SOURCES sim_command.cpp LIBS hida::sim)
 hida_add_bench(sim SOURCES sim_bench.cpp LIBS hida::sim)

@@ -66,9 +66,10 @@ struct Renderer::Impl {
   std::vector<Eigen::Vector3f> rays;  // camera frame, z = 1, so the hit distance is the depth
   Eigen::Vector3f lamp;
   std::vector<SunWindow> sun;
+  std::array<float, 3> white_balance;
 
   Impl(const Room& room, const CameraIntrinsics& intrinsics)
-      : primitives(room.primitives), bvh(room.primitives), k(intrinsics) {
+      : primitives(room.primitives), bvh(room.primitives), k(intrinsics), white_balance(room.white_balance) {
     rays.resize(size_t(k.width) * k.height);
     for (int v = 0; v < k.height; ++v)
       for (int u = 0; u < k.width; ++u) rays[size_t(v) * k.width + u] = k.back_project(u, v, 1.0).cast<float>();
@@ -167,7 +168,7 @@ void Renderer::render(const Eigen::Isometry3d& world_from_camera, bool noise, ui
                                 uint64_t(int64_t(std::floor(p.z() * 10)) + 100000) ^ (uint64_t(prim.instance_id) << 40));
       shade *= 0.95f + 0.1f * float(to_unit(cell));
       for (int c = 0; c < 3; ++c) {
-        float v = prim.albedo[size_t(c)] * shade;
+        float v = prim.albedo[size_t(c)] * shade * m.white_balance[size_t(c)];
         if (noise) v += 2.0f * rnd.normal(10 + c);
         rgb[c] = uint8_t(std::clamp(v + 0.5f, 0.0f, 255.0f));
       }

@@ -3,11 +3,17 @@
 // classes assembled from primitives at realistic sizes. Furniture is placed in groups (a table
 // with its chairs tucked in, a bed with its night stands, a kitchen run) and a group is only
 // accepted if no member's oriented box overlaps anything already placed.
+//
+// With catalogue furniture the layout is the same one the seed gives procedurally; then each
+// furniture piece is replaced, with its own random stream, by a Sweet Home 3D model of its class
+// scaled into the same box (so no placement check changes), and clutter is added on top.
 #include <algorithm>
 #include <cmath>
 #include <functional>
 
 #include "hida/core/error.hpp"
+#include "hida/core/labels.hpp"
+#include "sim/furniture.hpp"
 #include "sim/geometry.hpp"
 #include "sim/random.hpp"
 
@@ -56,6 +62,7 @@ struct Part {
   Primitive::Shape shape;
   Eigen::Vector3d center, half;
   Material material;
+  std::shared_ptr<const TriangleMesh> mesh = nullptr;  // Shape::mesh: in [-1, 1]^3, scaled by half
 };
 
 Part box(double cx, double cy, double z0, double sx, double sy, double sz, const Material& m) {
@@ -70,6 +77,9 @@ struct Design {
   int32_t nyu40 = 0;
   std::vector<Part> parts;
   bool solid = true;  // false: a keep-clear volume only (space in front of a door, a window)
+  // The catalogue class that may stand in for this design, 0 for none (built into something,
+  // like a kitchen sink, or thin in the catalogues, like curtains and pictures).
+  int32_t catalogue_nyu40 = -1;  // -1: the design's own class
 
   Eigen::AlignedBox3d bounds() const {
     Eigen::AlignedBox3d b;
@@ -249,6 +259,7 @@ Design otherfurniture(Rng& rng) {
 
 Design nightstand(Rng& rng) {
   Design d{"otherfurniture", 39, {}};
+  d.catalogue_nyu40 = 32;  // ScanNet labels night stands 32, outside the benchmark
   const Material m = wood(rng);
   const double s = rng.uniform(0.38, 0.5), h = rng.uniform(0.45, 0.6);
   d.parts.push_back(box(0, 0, 0, s, s, h, m));
@@ -288,6 +299,7 @@ Design pedestal_sink(Rng& rng) {
 
 Design kitchen_sink(Rng& rng, double counter_top) {
   Design d{"sink", 34, {}};
+  d.catalogue_nyu40 = 0;
   const double w = rng.uniform(0.5, 0.7);
   d.parts.push_back(box(0.02, 0, counter_top, 0.45, w, 0.03, kChrome));
   d.parts.push_back(cylinder(-0.2, 0, counter_top, 0.02, 0.3, kChrome));
@@ -309,6 +321,7 @@ Design bathtub(Rng& rng, double& length_out, double& depth_out) {
 
 Design shower_curtain(Rng& rng, double length) {
   Design d{"shower curtain", 28, {}};
+  d.catalogue_nyu40 = 0;
   const Material m = rng.chance(0.5) ? kWhite : fabric(rng);
   const double covered = length * rng.uniform(0.35, 0.8);
   d.parts.push_back(box(0, -length / 2 + covered / 2, 0.65, 0.02, covered, 1.35, m));
@@ -318,6 +331,7 @@ Design shower_curtain(Rng& rng, double length) {
 
 Design curtain(double width, double height, const Material& m) {
   Design d{"curtain", 16, {}};
+  d.catalogue_nyu40 = 0;
   // Folds: alternating slabs give the wavy surface a real curtain has.
   const int folds = std::max(2, int(width / 0.1));
   for (int i = 0; i < folds; ++i)
@@ -328,6 +342,7 @@ Design curtain(double width, double height, const Material& m) {
 
 Design picture(Rng& rng) {
   Design d{"picture", 11, {}};
+  d.catalogue_nyu40 = 0;
   const double w = rng.uniform(0.3, 1.0), h = rng.uniform(0.3, 0.8);
   d.parts.push_back(box(0, 0, 0, 0.025, w, h, wood(rng)));
   d.parts.push_back(box(0.0125, 0, 0.04, 0.005, w - 0.08, h - 0.08, fabric(rng)));
@@ -336,12 +351,14 @@ Design picture(Rng& rng) {
 
 Design counter_top(Rng& rng, double length, double depth, double height) {
   Design d{"counter", 12, {}};
+  d.catalogue_nyu40 = 0;
   d.parts.push_back(box(0.02, 0, height - 0.04, depth + 0.04, length, 0.04, rng.chance(0.5) ? kSteel : wood(rng)));
   return d;
 }
 
 Design door_leaf(Rng& rng, double width, double height) {
   Design d{"door", 8, {}};
+  d.catalogue_nyu40 = 0;
   const Material m = rng.chance(0.6) ? kWhite : wood(rng);
   d.parts.push_back(box(0, 0, 0, 0.04, width, height, m));
   d.parts.push_back(box(0.03, width / 2 - 0.08, 1.0, 0.02, 0.12, 0.02, kChrome));  // handle
@@ -397,14 +414,23 @@ struct Edge {
 
 class RoomBuilder {
  public:
-  explicit RoomBuilder(uint64_t seed) : rng_(mix(seed, 0x524f4f4d /* ROOM */)) {}
+  RoomBuilder(uint64_t seed, Furniture furniture)
+      : rng_(mix(seed, 0x524f4f4d /* ROOM */)),
+        cad_rng_(mix(seed, 0x434144 /* CAD */)),
+        catalogue_(furniture == Furniture::catalogue ? &FurnitureCatalogue::installed() : nullptr) {}
   Room build();
 
  private:
   int new_instance(const std::string& class_name, int32_t nyu40, const Eigen::Vector3d& center,
                    const Eigen::Vector3d& half, double yaw);
   void add_primitive(Primitive::Shape shape, const Eigen::Vector3d& c, const Eigen::Vector3d& h, double yaw,
-                     int instance, int32_t nyu40, const Material& m);
+                     int instance, int32_t nyu40, const Material& m,
+                     std::shared_ptr<const TriangleMesh> mesh = nullptr);
+  // `d`, or a catalogue model of its class scaled into its box (catalogue furniture only).
+  Design from_catalogue(const Design& d);
+  // Small catalogue objects of classes outside the benchmark on the tops of furniture and on
+  // the floor, labelled as ScanNet labels them.
+  void add_catalogue_clutter();
   // World volumes of a group's members at pose (x, y, yaw).
   std::vector<Volume> volumes(const Group& g, double x, double y, double yaw) const;
   bool fits(const std::vector<Volume>& vs, double margin) const;
@@ -430,6 +456,8 @@ class RoomBuilder {
   Group table_with_chairs(double length, double width, bool round);
 
   Rng rng_;
+  Rng cad_rng_;  // every catalogue choice, so that the layout does not depend on them
+  const FurnitureCatalogue* catalogue_;
   Room room_;
   std::vector<Edge> edges_;
   std::vector<Volume> occupied_;
@@ -446,7 +474,8 @@ int RoomBuilder::new_instance(const std::string& class_name, int32_t nyu40, cons
 }
 
 void RoomBuilder::add_primitive(Primitive::Shape shape, const Eigen::Vector3d& c, const Eigen::Vector3d& h,
-                                double yaw, int instance, int32_t nyu40, const Material& m) {
+                                double yaw, int instance, int32_t nyu40, const Material& m,
+                                std::shared_ptr<const TriangleMesh> mesh) {
   Primitive p;
   p.shape = shape;
   p.center = c;
@@ -457,6 +486,7 @@ void RoomBuilder::add_primitive(Primitive::Shape shape, const Eigen::Vector3d& c
   p.albedo = m.albedo;
   p.ir_reflectivity = m.ir;
   p.specular = m.specular;
+  p.mesh = std::move(mesh);
   room_.primitives.push_back(p);
 }
 
@@ -500,9 +530,11 @@ void RoomBuilder::commit(const Group& g, double x, double y, double yaw) {
   const std::vector<Volume> vs = volumes(g, x, y, yaw);
   const double c = std::cos(yaw), s = std::sin(yaw);
   for (size_t i = 0; i < g.size(); ++i) {
-    const Member& m = g[i];
+    const Member& member = g[i];
     occupied_.push_back(vs[i]);
-    if (!m.design.solid) continue;
+    if (!member.design.solid) continue;
+    Member m = member;
+    if (catalogue_) m.design = from_catalogue(member.design);
     const int id = new_instance(m.design.class_name, m.design.nyu40,
                                 {vs[i].center.x(), vs[i].center.y(), (vs[i].z0 + vs[i].z1) / 2},
                                 {vs[i].half.x(), vs[i].half.y(), (vs[i].z1 - vs[i].z0) / 2}, vs[i].yaw);
@@ -510,7 +542,7 @@ void RoomBuilder::commit(const Group& g, double x, double y, double yaw) {
     for (const Part& p : m.design.parts) {
       const double gx = m.x + mc * p.center.x() - ms * p.center.y(), gy = m.y + ms * p.center.x() + mc * p.center.y();
       add_primitive(p.shape, {x + c * gx - s * gy, y + s * gx + c * gy, m.z + p.center.z()}, p.half, yaw + m.yaw, id,
-                    m.design.nyu40, p.material);
+                    m.design.nyu40, p.material, p.mesh);
     }
   }
 }
@@ -556,6 +588,144 @@ bool RoomBuilder::place_free(const Group& g, int tries, double margin) {
     if (place(g, x, y, yaw, margin)) return true;
   }
   return false;
+}
+
+// ---- catalogue furniture -------------------------------------------------------------------------
+
+// Share of furniture pieces that become catalogue models; the rest stay procedural, which keeps
+// shapes the catalogues lack (a desk pedestal, a run of identical units) in the mix.
+constexpr double kCatalogueShare = 0.8;
+// A model is scaled into a box at most this many times its catalogue size (or 1 / this) on any
+// axis: a three-seat sofa is not squeezed into an armchair's box.
+constexpr double kStretch = 1.8;
+
+// Per-instance colour variation, as real furniture of one model comes in many finishes.
+struct ColourJitter {
+  double hue, saturation, value;
+};
+
+ColourJitter colour_jitter(Rng& rng) {
+  return {rng.uniform(-0.06, 0.06), rng.uniform(0.7, 1.3), rng.uniform(0.75, 1.2)};
+}
+
+std::array<uint8_t, 3> jittered(const std::array<float, 3>& rgb, const ColourJitter& j) {
+  // RGB -> HSV, shift, back.
+  const float r = rgb[0], g = rgb[1], b = rgb[2];
+  const float mx = std::max({r, g, b}), mn = std::min({r, g, b}), c = mx - mn;
+  float h = 0;
+  if (c > 1e-6f) h = mx == r ? std::fmod((g - b) / c + 6, 6.0f) : mx == g ? (b - r) / c + 2 : (r - g) / c + 4;
+  h = std::fmod(h / 6 + float(j.hue) + 1, 1.0f) * 6;
+  const float v = std::clamp(mx * float(j.value), 0.0f, 1.0f);
+  const float sat = mx > 0 ? std::clamp(c / mx * float(j.saturation), 0.0f, 1.0f) : 0.0f;
+  const float cc = v * sat, x = cc * (1 - std::abs(std::fmod(h, 2.0f) - 1)), m = v - cc;
+  float out[3];
+  switch (int(h) % 6) {
+    case 0: out[0] = cc, out[1] = x, out[2] = 0; break;
+    case 1: out[0] = x, out[1] = cc, out[2] = 0; break;
+    case 2: out[0] = 0, out[1] = cc, out[2] = x; break;
+    case 3: out[0] = 0, out[1] = x, out[2] = cc; break;
+    case 4: out[0] = x, out[1] = 0, out[2] = cc; break;
+    default: out[0] = cc, out[1] = 0, out[2] = x; break;
+  }
+  return {uint8_t(std::lround(255 * (out[0] + m))), uint8_t(std::lround(255 * (out[1] + m))),
+          uint8_t(std::lround(255 * (out[2] + m)))};
+}
+
+Material material_of(const ObjMaterial& m, const ColourJitter& j) {
+  Material out;
+  out.albedo = jittered(m.diffuse, j);
+  if (m.opacity < 0.5f) return mat(out.albedo[0], out.albedo[1], out.albedo[2], 0.05f, true);  // glass
+  const float luminance = (0.2126f * out.albedo[0] + 0.7152f * out.albedo[1] + 0.0722f * out.albedo[2]) / 255;
+  out.ir = 0.05f + 0.8f * luminance;  // dark finishes return little of the laser, as procedural ones
+  return out;
+}
+
+std::string class_name_of(const FurnitureModel& m) {
+  const int c = class_from_nyu40(m.nyu40);
+  return c >= 0 ? std::string(kClasses[size_t(c)].name) : m.raw_category;
+}
+
+// `model` at `size` (depth, width, height) with its footprint centred on `origin` (on its base).
+Design model_design(const FurnitureModel& model, const std::vector<MeshPart>& parts, const Eigen::Vector3d& size,
+                    const Eigen::Vector3d& origin, Rng& rng) {
+  Design out{class_name_of(model), model.nyu40, {}};
+  out.catalogue_nyu40 = 0;
+  const ColourJitter j = colour_jitter(rng);
+  for (const MeshPart& p : parts)
+    out.parts.push_back({Primitive::Shape::mesh, origin + p.center.cwiseProduct(size), p.half.cwiseProduct(size),
+                         material_of(p.material, j), p.mesh});
+  return out;
+}
+
+Design RoomBuilder::from_catalogue(const Design& d) {
+  const int32_t cls = d.catalogue_nyu40 < 0 ? d.nyu40 : d.catalogue_nyu40;
+  if (cls <= 0 || d.parts.empty() || !cad_rng_.chance(kCatalogueShare)) return d;
+  const Eigen::AlignedBox3d b = d.bounds();
+  const Eigen::Vector3d size = b.sizes();
+  std::vector<const FurnitureModel*> candidates;
+  for (const FurnitureModel* m : catalogue_->with_nyu40(cls)) {
+    const Eigen::Vector3d r = size.cwiseQuotient(m->size_m);
+    if (r.maxCoeff() <= kStretch && r.minCoeff() >= 1 / kStretch) candidates.push_back(m);
+  }
+  if (candidates.empty()) return d;
+  const FurnitureModel& model = *candidates[size_t(cad_rng_.integer(0, int(candidates.size()) - 1))];
+  const auto parts = catalogue_->parts(model);
+  if (parts->empty()) return d;
+  return model_design(model, *parts, size, {b.center().x(), b.center().y(), b.min().z()}, cad_rng_);
+}
+
+void RoomBuilder::add_catalogue_clutter() {
+  // What ScanNet's annotators call otherprop, lamp, television, box, books, clothes, towel,
+  // pillow, bag: ignored by the benchmark, and a quarter of a real room's points.
+  static constexpr int32_t kClutter[] = {40, 35, 25, 29, 23, 21, 27, 18, 37};
+  std::vector<const FurnitureModel*> small, floor_items;
+  for (int32_t nyu : kClutter)
+    for (const FurnitureModel* m : catalogue_->with_nyu40(nyu)) {
+      const double footprint = std::max(m->size_m.x(), m->size_m.y());
+      if (m->elevation_m > 0.05) continue;  // wall-hung or ceiling pieces
+      if (m->size_m.z() <= 0.6 && footprint <= 0.7) small.push_back(m);
+      else if (m->size_m.z() <= 1.8 && footprint <= 0.9) floor_items.push_back(m);
+    }
+  if (small.empty()) return;
+  auto pick = [&](const std::vector<const FurnitureModel*>& from) -> std::pair<Design, bool> {
+    const FurnitureModel& m = *from[size_t(cad_rng_.integer(0, int(from.size()) - 1))];
+    const auto parts = catalogue_->parts(m);
+    if (parts->empty()) return {Design{}, false};
+    return {model_design(m, *parts, m.size_m * cad_rng_.uniform(0.85, 1.15), Eigen::Vector3d::Zero(), cad_rng_), true};
+  };
+  // On tops: tables, desks, counters, cabinets, night stands, beds, sofas, other furniture.
+  static constexpr int32_t kSupports[] = {7, 14, 12, 3, 32, 4, 6, 39};
+  const std::vector<RoomObject> supports = room_.objects;
+  for (const RoomObject& o : supports) {
+    if (std::find(std::begin(kSupports), std::end(kSupports), o.nyu40_id) == std::end(kSupports)) continue;
+    const double top = o.center.z() + o.half_extents.z();
+    if (top > 1.6 || o.half_extents.x() < 0.12 || o.half_extents.y() < 0.12) continue;
+    std::vector<Volume> on_top;
+    for (int k = cad_rng_.integer(0, 3); k > 0; --k) {
+      auto [item, ok] = pick(small);
+      if (!ok) continue;
+      const Eigen::Vector3d sz = item.bounds().sizes();
+      const double yaw = o.yaw + cad_rng_.uniform(-kPi, kPi);
+      const double r = 0.5 * std::hypot(sz.x(), sz.y());  // any yaw fits within this
+      if (r >= std::min(o.half_extents.x(), o.half_extents.y())) continue;
+      const double lx = cad_rng_.uniform(-o.half_extents.x() + r, o.half_extents.x() - r),
+                   ly = cad_rng_.uniform(-o.half_extents.y() + r, o.half_extents.y() - r);
+      const double c = std::cos(o.yaw), sn = std::sin(o.yaw);
+      const Volume v{{o.center.x() + c * lx - sn * ly, o.center.y() + sn * lx + c * ly}, {r, r}, 0, top, top + sz.z()};
+      if (v.z1 > room_.ceiling_height - 0.02) continue;
+      bool clear = true;
+      for (const Volume& u : on_top) clear = clear && !overlap(v, u, 0.01);
+      if (!clear) continue;
+      on_top.push_back(v);
+      commit({{item, 0, 0, 0, top}}, v.center.x(), v.center.y(), yaw);
+    }
+  }
+  // On the floor: plants, bins, bags, floor lamps.
+  if (floor_items.empty()) return;
+  for (int k = cad_rng_.integer(1, 2 + int(area_ / 10)); k > 0; --k) {
+    auto [item, ok] = pick(floor_items);
+    if (ok && !place_against_wall({{item, 0, 0, 0, 0}}, 10, false, 0.05, 0.02)) place_free({{item, 0, 0, 0, 0}}, 10, 0.3);
+  }
 }
 
 // ---- shell ---------------------------------------------------------------------------------
@@ -902,6 +1072,13 @@ void RoomBuilder::furnish() {
     place_against_wall({{door_leaf(rng_, w, 2.0), 0, 0, 0, 0}, {keep_clear(0.8, w, 0, 2.0, 0.42), 0, 0, 0, 0}}, 30, false,
                        0.03, 0.0);
   }
+  if (catalogue_ && room_.kind == "living room" && area_ > 25 && cad_rng_.chance(0.35)) {
+    room_.kind = "studio";  // a kitchen run, a bed and a sofa in one room, as in a studio flat
+    furnish_kitchen();
+    furnish_bedroom();
+    furnish_living_room();
+    return;
+  }
   if (room_.kind == "bathroom") furnish_bathroom();
   else if (room_.kind == "bedroom") furnish_bedroom();
   else if (room_.kind == "kitchen") furnish_kitchen();
@@ -912,6 +1089,15 @@ void RoomBuilder::furnish() {
 Room RoomBuilder::build() {
   make_shell();
   furnish();
+  if (catalogue_) {
+    add_catalogue_clutter();
+    // The colour camera's white balance under the room's light.
+    std::array<float, 3> gain;
+    for (float& g : gain) g = float(cad_rng_.uniform(0.88, 1.12));
+    const float mean = (gain[0] + gain[1] + gain[2]) / 3;
+    for (float& g : gain) g /= mean;
+    room_.white_balance = gain;
+  }
   return std::move(room_);
 }
 
@@ -962,6 +1148,33 @@ double distance_outside(const Room& room, const Eigen::Vector2d& p) {
 
 }  // namespace
 
+// About one sample per spacing^2 of each triangle's area (the fractions carried from triangle to
+// triangle), at points of the R2 low-discrepancy sequence folded into the triangle: even
+// coverage without a random stream, so the same mesh always gives the same samples.
+template <class Emit>
+void sample_mesh(const Primitive& p, const Eigen::Matrix3d& R, double spacing, Emit&& emit) {
+  const TriangleMesh& m = *p.mesh;
+  const double per_area = 1.0 / (spacing * spacing);
+  double carry = 0.5;
+  uint64_t k = 0;
+  for (const auto& tri : m.triangles) {
+    Eigen::Vector3d v[3];
+    for (int i = 0; i < 3; ++i) v[i] = p.center + R * m.vertices[tri[size_t(i)]].cast<double>().cwiseProduct(p.half_extents);
+    const Eigen::Vector3d cross = (v[1] - v[0]).cross(v[2] - v[0]);
+    const double area = cross.norm() / 2;
+    if (!(area > 0)) continue;
+    carry += area * per_area;
+    const Eigen::Vector3d n = cross.normalized();
+    for (; carry >= 1; carry -= 1, ++k) {
+      double a = std::fmod(0.5 + 0.7548776662466927 * double(k), 1.0), b = std::fmod(0.5 + 0.5698402909980532 * double(k), 1.0);
+      if (a + b > 1) a = 1 - a, b = 1 - b;
+      const Eigen::Vector3d x = v[0] + a * (v[1] - v[0]) + b * (v[2] - v[0]);
+      // Meshes are two-sided: the face towards the room's inside is the one to keep.
+      emit(p, x, n.dot(x - p.center) >= 0 ? n : Eigen::Vector3d(-n));
+    }
+  }
+}
+
 PointCloud Room::surface_samples(double spacing) const {
   if (!(spacing > 0)) fail("surface_samples: spacing must be positive, got %g", spacing);
   const Bvh bvh(primitives);
@@ -981,7 +1194,9 @@ PointCloud Room::surface_samples(double spacing) const {
   for (const Primitive& p : primitives) {
     const Eigen::Matrix3d R = Eigen::AngleAxisd(p.yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
     const Eigen::Vector3d& h = p.half_extents;
-    if (p.shape == Primitive::Shape::box) {
+    if (p.shape == Primitive::Shape::mesh) {
+      if (p.mesh) sample_mesh(p, R, spacing, emit);
+    } else if (p.shape == Primitive::Shape::box) {
       for (int axis = 0; axis < 3; ++axis)
         for (int sign : {-1, 1}) {
           const int u = (axis + 1) % 3, v = (axis + 2) % 3;
@@ -1020,6 +1235,6 @@ PointCloud Room::surface_samples(double spacing) const {
   return out;
 }
 
-Room generate_room(uint64_t seed) { return RoomBuilder(seed).build(); }
+Room generate_room(uint64_t seed, Furniture furniture) { return RoomBuilder(seed, furniture).build(); }
 
 }  // namespace hida::sim

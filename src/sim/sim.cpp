@@ -264,7 +264,7 @@ Recording simulate(const SimOptions& options) {
   validate(options);
   Recording rec;
   rec.options = options;
-  rec.room = generate_room(options.seed);
+  rec.room = generate_room(options.seed, options.furniture);
   rec.intrinsics = l515_intrinsics(options.width, options.height);
   Motion motion = make_motion(rec.room, options);
   rec.groundtruth = std::move(motion.camera);
@@ -301,7 +301,7 @@ void write_recording(const Recording& rec, const std::string& dir) {
 void simulate_to_folder(const SimOptions& options, const std::string& dir) {
   validate(options);
   make_dirs(dir);
-  const Room room = generate_room(options.seed);
+  const Room room = generate_room(options.seed, options.furniture);
   const CameraIntrinsics k = l515_intrinsics(options.width, options.height);
   const Motion motion = make_motion(room, options);
   const Renderer renderer(room, k);

@@ -23,10 +23,18 @@ int run(int argc, char** argv) {
   app.add_option("--resolution", resolution, "640x480 or 1024x768");
   app.add_option("--duration", o.duration_s, "seconds of recording");
   app.add_option("--threads", o.threads, "worker threads (0 = one per core)");
+  std::string furniture = "procedural";
+  app.add_option("--furniture", furniture,
+                 "procedural: boxes and cylinders; catalogue: Sweet Home 3D's CAD models with clutter "
+                 "(Debian's sweethome3d, sweethome3d-furniture)")
+      ->capture_default_str();
   bool no_noise = false;
   app.add_flag("--no-noise", no_noise, "exact depth and IMU: no L515 faults, no noise");
   CLI11_PARSE(app, argc, argv);
   o.noise = !no_noise;
+  if (furniture == "catalogue") o.furniture = hida::sim::Furniture::catalogue;
+  else if (furniture != "procedural")
+    hida::fail("--furniture: expected procedural or catalogue, got '%s'", furniture.c_str());
   int w = 0, h = 0;
   char tail = 0;
   if (std::sscanf(resolution.c_str(), "%dx%d%c", &w, &h, &tail) != 2)
@@ -38,7 +46,7 @@ int run(int argc, char** argv) {
   const auto t0 = std::chrono::steady_clock::now();
   hida::sim::simulate_to_folder(o, out);
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const hida::sim::Room room = hida::sim::generate_room(o.seed);
+  const hida::sim::Room room = hida::sim::generate_room(o.seed, o.furniture);
   const Eigen::AlignedBox3d b = room.bounds();
   std::printf("hida sim: %s, %zu objects, %.1f x %.1f m, %s path: %d frames %dx%d in %.1f s -> %s\n", room.kind.c_str(),
               room.objects.size(), b.sizes().x(), b.sizes().y(), o.path.c_str(), int(o.duration_s * o.fps + 1e-9), w, h,

@@ -1,14 +1,16 @@
 // A simulated Intel RealSense L515 scanning procedurally furnished rooms, with exact ground
 // truth: labelled geometry, camera poses, IMU, per-pixel instance ids.
 //
-// World frame: z up, floor at z = 0, metres. Rooms are made of primitives (upright boxes and
-// vertical cylinders) that each carry an NYU40 semantic id and an instance id. Every labelled
+// World frame: z up, floor at z = 0, metres. Rooms are made of primitives (upright boxes,
+// vertical cylinders, and triangle meshes of real CAD furniture from Sweet Home 3D's catalogues)
+// that each carry an NYU40 semantic id and an instance id. Every labelled
 // thing in a room (walls, floor and ceiling included) is a RoomObject with an oriented box.
 // Everything is a pure function of the seed: same seed, same bytes.
 #pragma once
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 #include <Eigen/Geometry>
@@ -22,10 +24,17 @@ namespace hida::sim {
 
 inline constexpr int32_t kNyuWall = 1, kNyuFloor = 2, kNyuCeiling = 22;
 
+// A triangle surface in its primitive's own frame, metres. Seen from both sides.
+struct TriangleMesh {
+  std::vector<Eigen::Vector3f> vertices;
+  std::vector<std::array<uint32_t, 3>> triangles;  // indices into vertices
+};
+
 // One labelled solid. Boxes: centre, half extents in the primitive's own frame, rotated by
-// `yaw` about +z. Cylinders are vertical: half_extents = (radius, radius, half height).
+// `yaw` about +z. Cylinders are vertical: half_extents = (radius, radius, half height). Meshes:
+// `mesh` in the primitive's frame, whose vertices lie within +-half_extents.
 struct Primitive {
-  enum class Shape : uint8_t { box, cylinder };
+  enum class Shape : uint8_t { box, cylinder, mesh };
   Shape shape = Shape::box;
   Eigen::Vector3d center = Eigen::Vector3d::Zero();
   Eigen::Vector3d half_extents = Eigen::Vector3d::Zero();
@@ -35,6 +44,7 @@ struct Primitive {
   std::array<uint8_t, 3> albedo{180, 180, 180};  // colour camera
   float ir_reflectivity = 0.7f;  // at the laser's wavelength; dark surfaces return less
   bool specular = false;         // glass, polished metal: returns only near normal incidence
+  std::shared_ptr<const TriangleMesh> mesh;  // Shape::mesh only; shared by every copy of a model
 };
 
 // A labelled object (or wall / floor / ceiling) and its oriented bounding box.
@@ -55,6 +65,7 @@ struct Room {
   std::vector<RoomObject> objects;         // one per instance id, ascending ids
   Eigen::Isometry3d doorway = Eigen::Isometry3d::Identity();  // floor level, x into the room
   std::vector<int> sunlit_windows;         // instance ids of windows with sun behind them
+  std::array<float, 3> white_balance{1, 1, 1};  // colour-camera gains under the room's light
 
   bool contains_xy(const Eigen::Vector2d& p) const;  // inside the footprint polygon
   const RoomObject* object(int instance_id) const;   // null if none
@@ -64,9 +75,17 @@ struct Room {
   PointCloud surface_samples(double spacing) const;
 };
 
-// A furnished room of a random kind (bathroom, bedroom, kitchen, living room, office),
+// Where a room's furniture comes from. `catalogue`: most of it from the CAD models of Debian's
+// sweethome3d and sweethome3d-furniture packages (scaled to the sizes the room asks for, with
+// their materials' colours jittered per instance), clutter from the same catalogues on tops and
+// floors, some procedural designs kept; throws hida::Error naming the packages when they are
+// missing. `procedural`: boxes and cylinders only, no packages needed.
+enum class Furniture : uint8_t { procedural, catalogue };
+
+// A furnished room of a random kind (bathroom, bedroom, kitchen, living room, office; with
+// catalogue furniture also studios that mix a bedroom, a living room and a kitchen),
 // rectangular or L-shaped, 2.5–9 m across.
-Room generate_room(uint64_t seed);
+Room generate_room(uint64_t seed, Furniture furniture = Furniture::procedural);
 
 // L515 depth intrinsics for 640x480 or 1024x768 (70 x 55 degree field of view).
 // Throws hida::Error for any other size.
@@ -105,6 +124,7 @@ struct SimOptions {
   double duration_s = 20, fps = 30;
   bool noise = true;
   int threads = 0;            // 0 = one per core
+  Furniture furniture = Furniture::procedural;
 };
 
 struct Recording {
