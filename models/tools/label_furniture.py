@@ -148,8 +148,11 @@ def main() -> int:
               "(scripts/install-deps.sh)", file=sys.stderr)
         return 2
     if not os.path.exists(a.tsv):
-        print(f"label_furniture: skipped: ScanNet's label table {a.tsv} is not there", file=sys.stderr)
-        return 77
+        # CI has the shared data: there a missing table is a failure, not a skip.
+        ci = os.environ.get("CI") == "true"
+        print(f"label_furniture: {'error' if ci else 'skipped'}: ScanNet's label table {a.tsv} is not there "
+              "(the shared data folder beside the checkout)", file=sys.stderr)
+        return 1 if ci else 77
     tsv = read_tsv(a.tsv)
     for nyu, name in NYU40_NAMES.items():
         if nyu not in (40,) and tsv.get(name) not in (None, nyu):

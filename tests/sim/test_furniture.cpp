@@ -24,9 +24,16 @@ bool catalogue_installed() {
   return std::filesystem::exists("/usr/share/sweethome3d/sweethome3d.jar") &&
          std::filesystem::exists("/usr/share/sweethome3d/furniture");
 }
-#define REQUIRE_CATALOGUE()                                                                            \
-  if (!catalogue_installed())                                                                          \
-  GTEST_SKIP() << "Debian's sweethome3d and sweethome3d-furniture are not installed (scripts/install-deps.sh)"
+bool in_ci() {
+  const char* ci = std::getenv("CI");
+  return ci && std::string(ci) == "true";
+}
+// Skips without the packages, except in CI (CI=true), which installs them: there it fails.
+#define REQUIRE_CATALOGUE()                                                                          \
+  if (!catalogue_installed()) {                                                                      \
+    if (in_ci()) FAIL() << "sweethome3d and sweethome3d-furniture are not installed in CI";          \
+    GTEST_SKIP() << "Debian's sweethome3d and sweethome3d-furniture are not installed (scripts/install-deps.sh)"; \
+  }
 
 // A cube of side 2 centred on the origin, as an OBJ with quads (the fan must split them).
 const char* kCubeObj = R"(# cube
