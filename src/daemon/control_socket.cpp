@@ -1,4 +1,6 @@
+#include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <fcntl.h>
 #include <poll.h>
@@ -15,32 +17,33 @@ namespace hida::daemon {
 
 namespace {
 constexpr size_t kMaxLine = 4096;
-constexpr int kClientTimeoutMs = 2000;
+// A client has this long from connecting to sending its whole line, however it trickles.
+constexpr auto kRequestDeadline = std::chrono::seconds(2);
+// More open connections than this and a new one is answered "busy" at once and closed.
+constexpr size_t kMaxClients = 64;
+// The poll timeout when no client is waiting: the watchdog's heartbeat period.
+constexpr int kIdleBeatMs = 500;
+
+using Clock = std::chrono::steady_clock;
 
 sockaddr_un socket_address(const std::string& path) {
   sockaddr_un addr{};
   addr.sun_family = AF_UNIX;
+  if (path.empty()) fail("control socket: the path is empty");
   if (path.size() >= sizeof addr.sun_path) fail("%s: socket path too long", path.c_str());
   std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
   return addr;
 }
 
-// Reads until '\n', EOF, kMaxLine bytes or the deadline. Returns false on timeout/error.
-bool read_line(int fd, std::string& line, int timeout_ms) {
-  char buf[512];
-  while (line.size() <= kMaxLine) {
-    pollfd p{fd, POLLIN, 0};
-    if (::poll(&p, 1, timeout_ms) <= 0) return false;
-    const ssize_t n = ::read(fd, buf, sizeof buf);
+// Sends what the socket takes now; a client that does not read its reply loses the rest.
+void send_now(int fd, const std::string& text) {
+  size_t off = 0;
+  while (off < text.size()) {
+    const ssize_t n = ::send(fd, text.data() + off, text.size() - off, MSG_NOSIGNAL | MSG_DONTWAIT);
     if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) return !line.empty() || n == 0;
-    line.append(buf, size_t(n));
-    if (const auto nl = line.find('\n'); nl != std::string::npos) {
-      line.resize(nl);
-      return true;
-    }
+    if (n <= 0) return;
+    off += size_t(n);
   }
-  return true;  // over-long: the caller rejects it
 }
 
 void write_all(int fd, const std::string& text) {
@@ -58,25 +61,54 @@ bool printable(const std::string& s) {
     if ((c < 0x20 && c != '\t') || c == 0x7f) return false;
   return true;
 }
+
+// "client pid 1234 (uid 0)" for log lines about a client.
+std::string peer_name(int fd) {
+  ucred cred{};
+  socklen_t len = sizeof cred;
+  if (::getsockopt(fd, SOL_SOCKET, SO_PEERCRED, &cred, &len) != 0) return "unknown client";
+  return strprintf("client pid %d (uid %u)", int(cred.pid), unsigned(cred.uid));
+}
+
 }  // namespace
+
+bool check_socket_path(const std::string& path) {
+  const sockaddr_un addr = socket_address(path);
+  struct stat st {};
+  if (::lstat(path.c_str(), &st) != 0) {
+    if (errno == ENOENT) return false;
+    fail("%s: cannot inspect the socket path: %s", path.c_str(), std::strerror(errno));
+  }
+  if (!S_ISSOCK(st.st_mode)) fail("%s: exists and is not a socket; refusing to replace it", path.c_str());
+  const int probe = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (probe < 0) fail("control socket: %s", std::strerror(errno));
+  const bool live = ::connect(probe, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) == 0;
+  const int err = errno;
+  ::close(probe);
+  if (live) fail("%s: another hidad is listening on this socket; refusing to take it", path.c_str());
+  if (err != ECONNREFUSED)
+    fail("%s: cannot tell whether the socket is in use: %s", path.c_str(), std::strerror(err));
+  return true;
+}
 
 ControlServer::ControlServer(std::string path, Handler handler)
     : path_(std::move(path)), handler_(std::move(handler)) {
   const sockaddr_un addr = socket_address(path_);
-  listen_fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (check_socket_path(path_)) ::unlink(path_.c_str());  // a stale socket from a previous run
+  listen_fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
   if (listen_fd_ < 0) fail("control socket: %s", std::strerror(errno));
-  ::unlink(path_.c_str());  // a stale socket from a previous run
   // Created 0660 from the start (umask), not chmod'ed afterwards: no window of wider access.
   const mode_t old_mask = ::umask(0117);
   const int rc = ::bind(listen_fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof addr);
   ::umask(old_mask);
-  if (rc != 0 || ::listen(listen_fd_, 8) != 0) {
+  if (rc != 0 || ::listen(listen_fd_, 64) != 0) {
     const int e = errno;
     ::close(listen_fd_);
     fail("%s: cannot listen: %s", path_.c_str(), std::strerror(e));
   }
   if (::pipe2(wake_fd_, O_CLOEXEC) != 0) {
     ::close(listen_fd_);
+    ::unlink(path_.c_str());
     fail("control socket: pipe: %s", std::strerror(errno));
   }
   thread_ = std::thread([this] { serve(); });
@@ -92,38 +124,108 @@ ControlServer::~ControlServer() {
   ::unlink(path_.c_str());
 }
 
-void ControlServer::serve() {
+// One connection being served: what it sent so far and when its time is up.
+struct ControlServer::Client {
+  int fd = -1;
+  std::string line;
+  Clock::time_point deadline;
+  bool done = false;  // a whole line, EOF or too long: answer it
+};
+
+void ControlServer::accept_clients(std::vector<Client>& clients) {
   for (;;) {
-    pollfd fds[2] = {{listen_fd_, POLLIN, 0}, {wake_fd_[0], POLLIN, 0}};
-    if (::poll(fds, 2, -1) < 0) {
-      if (errno == EINTR) continue;
-      log::error("control socket: poll: %s", std::strerror(errno));
+    const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC | SOCK_NONBLOCK);
+    if (fd < 0) return;  // EAGAIN: none left (or an error the next poll reports again)
+    if (clients.size() >= kMaxClients) {
+      log::warn("control socket: %s refused: %zu connections open already", peer_name(fd).c_str(), clients.size());
+      send_now(fd, strprintf("error: busy (%zu connections open); try again\n", kMaxClients));
+      ::close(fd);
+      continue;
+    }
+    clients.push_back({fd, {}, Clock::now() + kRequestDeadline});
+  }
+}
+
+// Reads what the client has sent; marks it done at '\n', EOF or more than kMaxLine bytes.
+void ControlServer::read_client(Client& c) {
+  char buf[512];
+  for (;;) {
+    const ssize_t n = ::read(c.fd, buf, sizeof buf);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      if (errno != EAGAIN && errno != EWOULDBLOCK) c.done = true;
       return;
     }
-    if (fds[1].revents) return;
-    if (!(fds[0].revents & POLLIN)) continue;
-    const int client = ::accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC);
-    if (client < 0) continue;
-    std::string line;
-    std::string reply;
-    if (!read_line(client, line, kClientTimeoutMs)) {
-      reply = "error: no request within 2 s\n";
-    } else {
-      if (!line.empty() && line.back() == '\r') line.pop_back();
-      if (line.size() > kMaxLine) reply = "error: request longer than 4096 bytes\n";
-      else if (!printable(line)) reply = "error: request is not a line of text\n";
-      else {
-        try {
-          reply = handler_(line);
-        } catch (const std::exception& e) {
-          reply = std::string("error: ") + e.what();
-        }
-        if (reply.empty() || reply.back() != '\n') reply += '\n';
-      }
+    if (n == 0) {
+      c.done = true;
+      return;
     }
-    write_all(client, reply);
-    ::close(client);
+    c.line.append(buf, size_t(n));
+    if (const auto nl = c.line.find('\n'); nl != std::string::npos) {
+      c.line.resize(nl);
+      c.done = true;
+      return;
+    }
+    if (c.line.size() > kMaxLine) {
+      c.done = true;
+      return;
+    }
   }
+}
+
+std::string ControlServer::reply_to(std::string line) {
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  if (line.size() > kMaxLine) return "error: request longer than 4096 bytes\n";
+  if (!printable(line)) return "error: request is not a line of text\n";
+  std::string reply;
+  try {
+    reply = handler_(line);
+  } catch (const std::exception& e) {
+    reply = std::string("error: ") + e.what();
+  }
+  if (reply.empty() || reply.back() != '\n') reply += '\n';
+  return reply;
+}
+
+// Clients are served side by side: one poll over the listening socket and every connection,
+// each connection with its own whole-request deadline, so a client that trickles bytes or says
+// nothing delays nobody else. Handlers run on this thread one at a time.
+void ControlServer::serve() {
+  std::vector<Client> clients;
+  std::vector<pollfd> fds;
+  for (;;) {
+    beat_.beat();
+    int timeout_ms = kIdleBeatMs;
+    const auto now = Clock::now();
+    for (const Client& c : clients)
+      timeout_ms = std::min<int>(
+          timeout_ms, int(std::max<int64_t>(0, std::chrono::duration_cast<std::chrono::milliseconds>(c.deadline - now).count() + 1)));
+    fds.assign({{listen_fd_, POLLIN, 0}, {wake_fd_[0], POLLIN, 0}});
+    for (const Client& c : clients) fds.push_back({c.fd, POLLIN, 0});
+    if (::poll(fds.data(), nfds_t(fds.size()), timeout_ms) < 0) {
+      if (errno == EINTR) continue;
+      log::error("control socket: poll: %s", std::strerror(errno));
+      break;
+    }
+    if (fds[1].revents) break;
+    for (size_t k = 0; k < clients.size(); ++k)
+      if (fds[k + 2].revents) read_client(clients[k]);
+    for (Client& c : clients) {
+      if (c.done) {
+        send_now(c.fd, reply_to(c.line));
+      } else if (Clock::now() >= c.deadline) {
+        log::warn("control socket: %s sent no complete request within 2 s; dropped", peer_name(c.fd).c_str());
+        send_now(c.fd, "error: no complete request within 2 s\n");
+      } else {
+        continue;
+      }
+      ::close(c.fd);
+      c.fd = -1;
+    }
+    std::erase_if(clients, [](const Client& c) { return c.fd < 0; });
+    if (fds[0].revents & POLLIN) accept_clients(clients);
+  }
+  for (const Client& c : clients) ::close(c.fd);
 }
 
 std::string control_request(const std::string& socket_path, const std::string& line, double timeout_s) {

@@ -7,6 +7,7 @@
 //
 // The main thread owns the Dialogue; every other thread talks to it through one bounded inbox
 // and reads shared state only through small mutex-protected snapshots.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -78,6 +79,13 @@ struct MapJob {
   Clock::time_point scan_end;
 };
 
+// JSON text for hidactl and saved summaries. Strings come from files and paths (a model header,
+// a folder name) and may hold bytes that are not UTF-8: they are replaced by U+FFFD, so that
+// status keeps answering exactly when something is wrong with a file.
+std::string json_text(const nlohmann::json& j, int indent = -1) {
+  return j.dump(indent, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
 MapJob map_job(const tracking::Tracker& tracker) {
   MapJob job;
   job.map = tracker.map();
@@ -88,6 +96,15 @@ MapJob map_job(const tracking::Tracker& tracker) {
   job.scan_end = Clock::now();
   return job;
 }
+
+// A model and what status says about it: its architecture, or why there is none.
+struct LoadedModel {
+  std::shared_ptr<const nn::Model> model;
+  std::string description;
+};
+
+// Loads the model the config names; throws hida::Error naming the file.
+LoadedModel load_model(const Config& config);
 
 // One item of the main thread's inbox: an event for the dialogue, optionally with a reply
 // channel (hidactl waits for what its command made the daemon say).
@@ -126,7 +143,7 @@ std::string class_list(const std::vector<Instance>& instances) {
 class Daemon {
  public:
   Daemon(const DaemonOptions& options, DaemonSignals& signals) : options_(options), signals_(signals) {
-    load_config();
+    apply_config(read_config());
     start_ = Clock::now();
   }
 
@@ -134,8 +151,10 @@ class Daemon {
 
  private:
   // --- setup ---
-  void load_config();
-  void load_model();
+  Config read_config() const;  // the file and the command line's overrides; throws hida::Error
+  void apply_config(const Config& c);
+  void set_model(LoadedModel loaded);
+  void reload();
   void start_voice();
   // --- main thread ---
   void handle(InboxItem item);
@@ -216,32 +235,70 @@ class Daemon {
   Clock::time_point last_watchdog_{};
 };
 
-void Daemon::load_config() {
+Config Daemon::read_config() const {
   Config c = options_.config_path.empty() ? Config{} : hida::load_config(options_.config_path);
   if (!options_.state_dir.empty()) c.daemon.state_dir = options_.state_dir;
   if (!options_.control_socket.empty()) c.daemon.control_socket = options_.control_socket;
   if (!options_.replay.empty()) c.sensor.source = options_.replay;
+  return c;
+}
+
+void Daemon::apply_config(const Config& c) {
   log::set_level(log::parse_level(c.daemon.log_level));
   speech_.set_verbosity(guidance::parse_verbosity(c.guidance.verbosity));
   std::lock_guard lock(shared_mutex_);
   config_ = c;
 }
 
-void Daemon::load_model() {
-  const std::string path = resolve_data_path(config_.perception.model);
-  std::shared_ptr<const nn::Model> model;
-  std::string description;
-  try {
-    model = std::make_shared<const nn::Model>(nn::Model::load(path, config_.perception.threads));
-    description = model->architecture();
-    log::notice("perception: model %s (%s)", path.c_str(), description.c_str());
-  } catch (const std::exception& e) {
-    description = std::string("none: ") + e.what();
-    log::error("perception: cannot load the model, obstacles only: %s", e.what());
-  }
+// One forward pass on a small cube of points: weights that load but give NaN or infinite
+// outputs (a damaged or badly trained file) would fail every scan, so they are refused here.
+void check_model_outputs(const nn::Model& model, const std::string& path) {
+  std::vector<Eigen::Vector3f> xyz;
+  for (int i = 0; i < 8; ++i)
+    for (int j = 0; j < 8; ++j)
+      for (int k = 0; k < 8; ++k) xyz.emplace_back(0.1f * float(i), 0.1f * float(j), 0.1f * float(k));
+  const nn::PointOutputs out = model.forward(xyz, {});
+  auto finite = [](const std::vector<float>& v) {
+    return std::all_of(v.begin(), v.end(), [](float x) { return std::isfinite(x); });
+  };
+  if (!finite(out.semantic_logits) || !finite(out.offsets) || !finite(out.features))
+    fail("%s: the model gives non-finite outputs (NaN or infinite weights); not used", path.c_str());
+}
+
+LoadedModel load_model(const Config& config) {
+  const std::string path = resolve_data_path(config.perception.model);
+  auto model = std::make_shared<const nn::Model>(nn::Model::load(path, config.perception.threads));
+  check_model_outputs(*model, path);
+  log::notice("perception: model %s (%s)", path.c_str(), model->architecture().c_str());
+  return {model, model->architecture()};
+}
+
+void Daemon::set_model(LoadedModel loaded) {
   std::lock_guard lock(shared_mutex_);
-  model_ = std::move(model);
-  model_description_ = description;
+  model_ = std::move(loaded.model);
+  model_description_ = std::move(loaded.description);
+}
+
+// SIGHUP: the new configuration and its model are both checked before either replaces the old,
+// so that a bad file never costs the working model. Without a working model there is nothing
+// to lose, and the configuration is taken even if its model fails too.
+void Daemon::reload() {
+  try {
+    const Config c = read_config();
+    LoadedModel loaded;
+    try {
+      loaded = load_model(c);
+    } catch (const std::exception& e) {
+      if (model()) throw;
+      loaded.description = std::string("none: ") + e.what();
+      log::error("perception: cannot load the model, obstacles only: %s", e.what());
+    }
+    apply_config(c);
+    set_model(std::move(loaded));
+    log::notice("hidad: configuration reloaded");
+  } catch (const std::exception& e) {
+    log::error("hidad: reload failed, keeping the old configuration and model: %s", e.what());
+  }
 }
 
 void Daemon::start_voice() {
@@ -310,9 +367,16 @@ void Daemon::start_voice() {
 }
 
 int Daemon::run() {
+  // Before the model's seconds of loading: a second hidad on this socket stops at once.
+  check_socket_path(config_.daemon.control_socket);
   store_ = std::make_unique<ScanStore>(config_.daemon.state_dir + "/scans", config_.daemon.max_saved_scans,
                                        uint64_t(config_.daemon.max_saved_scans_mb) << 20);
-  load_model();
+  try {
+    set_model(load_model(config_));
+  } catch (const std::exception& e) {
+    set_model({nullptr, std::string("none: ") + e.what()});
+    log::error("perception: cannot load the model, obstacles only: %s", e.what());
+  }
   if (model_) warm_up(*model_, config_);
   tracking_beat_.beat();
   perception_beat_.beat();
@@ -332,15 +396,7 @@ int Daemon::run() {
 
   voice::State last_state = dialogue_.state();
   while (!signals_.terminate) {
-    if (signals_.reload.exchange(false)) {
-      try {
-        load_config();
-        load_model();
-        log::notice("hidad: configuration reloaded");
-      } catch (const std::exception& e) {
-        log::error("hidad: reload failed, keeping the old configuration: %s", e.what());
-      }
-    }
+    if (signals_.reload.exchange(false)) reload();
     const double wait = std::clamp(dialogue_.deadline() - now_s(), 0.0, 0.1);
     if (auto item = inbox_.pop(std::chrono::milliseconds(int(wait * 1000) + 1))) handle(std::move(*item));
     handle({event(voice::Event::Kind::tick), nullptr});
@@ -391,10 +447,13 @@ void Daemon::feed_watchdog() {
   const double listener_s = listener_ && !audio_in_ended_ ? listener_->stalled_s() : 0.0;  // a replayed file ends
   const double speaker_s = speaker_ ? speaker_->stalled_s() : 0.0;
   const double listener_limit = shared_config().sensor.reconnect_max_s + 5.0;
+  // The control socket's handler may wait up to 10 s for main's answer to a typed command.
+  const double control_s = control_ ? control_->stalled_s() : 0.0;
   if (tracking_beat_.age_s() > 2.0 || perception_beat_.age_s() > 30.0 || listener_s > listener_limit ||
-      speaker_s > 10.0) {
-    log::error("watchdog: a thread is stuck (tracking %.1f s, perception %.1f s, audio in %.1f s, audio out %.1f s)",
-               tracking_beat_.age_s(), perception_beat_.age_s(), listener_s, speaker_s);
+      speaker_s > 10.0 || control_s > 15.0) {
+    log::error("watchdog: a thread is stuck (tracking %.1f s, perception %.1f s, audio in %.1f s, audio out %.1f s, "
+               "control socket %.1f s)",
+               tracking_beat_.age_s(), perception_beat_.age_s(), listener_s, speaker_s, control_s);
     return;
   }
   notify_watchdog();
@@ -496,7 +555,8 @@ void Daemon::execute(const voice::Action& a, std::string* reply) {
     }
     case K::set_range: {
       std::lock_guard lock(shared_mutex_);
-      config_.guidance.range_m = std::clamp(a.value, 0.3, 10.0);
+      // The dialogue clamped and spoke this value already; the clamp here keeps the invariant.
+      config_.guidance.range_m = std::clamp(a.value, Config::Guidance::kMinRangeM, Config::Guidance::kMaxRangeM);
       log::notice("guidance: range %.1f m", config_.guidance.range_m);
       break;
     }
@@ -732,19 +792,29 @@ void Daemon::perception_loop(std::stop_token stop, std::shared_ptr<const nn::Mod
 
 // One saved scan: cloud, trajectory and summary.json; `add` writes what the kind of scan adds
 // to its folder and its summary. Failures are logged: a scan that cannot be saved must not
-// stop the daemon, and the store keeps what it had (ScanStore writes atomically).
+// stop the daemon, and the store keeps what it had (ScanStore writes atomically). A full disk
+// affects the wearer, who is told (by main, through the notices).
 std::optional<SavedScan> Daemon::store_scan(const PointCloud& cloud, const MapJob& job,
                                             const std::function<void(const std::string&, nlohmann::json&)>& add) {
   try {
-    return store_->save([&](const std::string& dir) {
+    auto saved = store_->save([&](const std::string& dir) {
       write_ply(dir + "/cloud.ply", cloud);
       write_tum_trajectory(dir + "/trajectory.txt", job.trajectory);
       nlohmann::json j;
       j["points"] = cloud.size();
       j["frames"] = job.trajectory.size();
       add(dir, j);
-      write_text_file_atomically(dir + "/summary.json", j.dump(2) + "\n");
+      write_text_file_atomically(dir + "/summary.json", json_text(j, 2) + "\n");
     });
+    if (saved.removed_for_space > 0) {
+      log::warn("scans: storage full, %d oldest scans removed to save scan %d", saved.removed_for_space, saved.id);
+      notices_.push("Storage full, oldest scans removed.");
+    }
+    return saved;
+  } catch (const StorageFull& e) {
+    log::error("scans: %s", e.what());
+    notices_.push("Scan not saved: storage full.");
+    return std::nullopt;
   } catch (const std::exception& e) {
     log::error("scans: %s", e.what());
     return std::nullopt;
@@ -816,7 +886,7 @@ std::string Daemon::status_text() {
                        {"objects", class_list(scene->segmentation.instances)},
                        {"saved_scan", scene->saved_id}};
   }
-  return j.dump() + "\n";
+  return json_text(j) + "\n";
 }
 
 std::string Daemon::control(const std::string& line) {

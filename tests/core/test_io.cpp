@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <fstream>
 #include <csignal>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -201,4 +202,14 @@ TEST(Files, OnlyRegularFilesOfBoundedSizeAreRead) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("ten.bin: 10 bytes, more than the 9"), std::string::npos) << e.what();
   }
+}
+
+TEST(Files, AtomicWritesGetTheModeTheUmaskAllows) {
+  // systemd's UMask=0027 for the service: saved scans must not become world-readable.
+  const mode_t old = ::umask(027);
+  write_text_file_atomically(tmp("masked.txt"), "x");
+  ::umask(old);
+  struct stat st {};
+  ASSERT_EQ(::stat(tmp("masked.txt").c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0640u);
 }

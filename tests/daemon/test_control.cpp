@@ -1,7 +1,13 @@
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <chrono>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <poll.h>
+#include <thread>
+#include <vector>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
@@ -52,6 +58,95 @@ TEST(ControlServer, AStalledClientIsDroppedAndOthersAreServed) {
   // Says nothing; the next client still gets its answer (after at most the 2 s client timeout).
   EXPECT_EQ(control_request(server.path(), "status", 5.0), "ok\n");
   ::close(fd);
+}
+
+static int connect_to(const std::string& path) {
+  const int fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::strcpy(addr.sun_path, path.c_str());
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
+    ::close(fd);
+    return -1;
+  }
+  return fd;
+}
+
+TEST(ControlServer, TricklingAndIdleClientsDelayNoOtherClient) {
+  ControlServer server(socket_path("trickle"), [](const std::string&) { return "ok"; });
+  // Twenty connections that say nothing, and one that sends a byte every 0.4 s, never a newline:
+  // each of them once held the server for its whole 2 s (the trickler's restarting on every byte).
+  std::vector<int> idle;
+  for (int i = 0; i < 20; ++i) idle.push_back(connect_to(server.path()));
+  const int trickler = connect_to(server.path());
+  ASSERT_GE(trickler, 0);
+  std::atomic<bool> stop{false};
+  std::thread trickle([&] {
+    for (int i = 0; i < 10 && !stop; ++i) {
+      [[maybe_unused]] auto n = ::write(trickler, "s", 1);
+      std::this_thread::sleep_for(std::chrono::milliseconds(400));
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  double worst_s = 0;
+  for (int i = 0; i < 5; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    EXPECT_EQ(control_request(server.path(), "status", 5.0), "ok\n");
+    worst_s = std::max(worst_s, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  EXPECT_LT(worst_s, 1.0);
+  // The trickler's whole request had 2 s: it is dropped, with an error, while it still trickles.
+  char buf[128];
+  pollfd p{trickler, POLLIN, 0};
+  ASSERT_EQ(::poll(&p, 1, 3000), 1);
+  const ssize_t n = ::read(trickler, buf, sizeof buf);
+  ASSERT_GT(n, 0);
+  EXPECT_EQ(std::string(buf, size_t(n)).rfind("error: no complete request within 2 s", 0), 0u);
+  stop = true;
+  trickle.join();
+  ::close(trickler);
+  for (int fd : idle) ::close(fd);
+}
+
+TEST(ControlServer, ARegularFileAtTheSocketPathIsNotReplaced) {
+  const std::string path = socket_path("plain-file");
+  fs::remove(path);
+  { std::ofstream(path) << "precious"; }
+  try {
+    ControlServer server(path, [](const std::string&) { return "ok"; });
+    FAIL() << "the file was replaced by a socket";
+  } catch (const hida::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("exists and is not a socket"), std::string::npos) << e.what();
+  }
+  std::ifstream in(path);
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(in), {}), "precious");
+}
+
+TEST(ControlServer, ASecondServerDoesNotTakeALiveSocket) {
+  ControlServer first(socket_path("taken"), [](const std::string&) { return "first"; });
+  try {
+    ControlServer second(first.path(), [](const std::string&) { return "second"; });
+    FAIL() << "the second server took the socket";
+  } catch (const hida::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("another hidad is listening"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(control_request(first.path(), "status"), "first\n");
+}
+
+TEST(ControlServer, AStaleSocketIsReplaced) {
+  const std::string path = socket_path("stale");
+  {
+    ControlServer old(path, [](const std::string&) { return "old"; });
+  }
+  // A socket left by a process that died without removing it.
+  const int fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::strcpy(addr.sun_path, path.c_str());
+  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  ::close(fd);
+  ControlServer server(path, [](const std::string&) { return "new"; });
+  EXPECT_EQ(control_request(path, "status"), "new\n");
 }
 
 TEST(ControlServer, NoDaemonIsAClearError) {

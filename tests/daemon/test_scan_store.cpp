@@ -4,6 +4,7 @@
 #include <fstream>
 
 #include "hida/core/error.hpp"
+#include "hida/core/files.hpp"
 #include "hida/daemon/daemon.hpp"
 
 namespace fs = std::filesystem;
@@ -67,4 +68,50 @@ TEST(ScanStore, LeftoversOfAnInterruptedSaveAreRemovedAtStart) {
   EXPECT_FALSE(fs::exists(root + "/.tmp-7"));
   ASSERT_EQ(store.list().size(), 1u);
   EXPECT_EQ(store.save([](const std::string& d) { write_bytes(d, 1); }).id, 3);
+}
+
+TEST(ScanStore, AFolderNamed999999999DoesNotStopSaving) {
+  const std::string root = fresh_dir("ids");
+  fs::create_directories(root + "/999999999");
+  write_bytes(root + "/999999999", 7);
+  ScanStore store(root, 10, 1 << 20);
+  // The next id would be 1000000000, which no listing shows; every save after it once failed
+  // with "Directory not empty".
+  const auto a = store.save([](const std::string& d) { write_bytes(d, 1); });
+  const auto b = store.save([](const std::string& d) { write_bytes(d, 2); });
+  const auto scans = store.list();
+  ASSERT_EQ(scans.size(), 3u);
+  EXPECT_EQ(scans[0].bytes, 7u);  // the old one, renumbered, still first
+  EXPECT_EQ(scans[1].id, a.id);
+  EXPECT_EQ(scans[2].id, b.id);
+  EXPECT_EQ(scans[2].bytes, 2u);
+  EXPECT_LT(b.id, 1000000000);
+}
+
+TEST(ScanStore, AFullDiskRemovesTheOldestScansToSaveTheNewOne) {
+  ScanStore store(fresh_dir("full"), 10, 1 << 20);
+  // A disk of 250 bytes: a write that would pass that fails as a full disk does.
+  auto writer = [&store](size_t n) {
+    return [&store, n](const std::string& d) {
+      uint64_t used = 0;
+      for (const auto& s : store.list()) used += s.bytes;
+      if (used + n > 250) throw hida::StorageFull(d + "/cloud.ply: storage full: No space left on device");
+      write_bytes(d, n);
+    };
+  };
+  EXPECT_EQ(store.save(writer(100)).removed_for_space, 0);
+  EXPECT_EQ(store.save(writer(100)).removed_for_space, 0);
+  const auto third = store.save(writer(100));
+  EXPECT_EQ(third.removed_for_space, 1);
+  auto scans = store.list();
+  ASSERT_EQ(scans.size(), 2u);
+  EXPECT_EQ(scans.front().id, 2);
+  EXPECT_EQ(scans.back().id, third.id);
+  // A scan that does not fit even then is reported as a full disk, and the newest saved scan stays.
+  EXPECT_THROW(store.save(writer(1000)), hida::StorageFull);
+  scans = store.list();
+  ASSERT_EQ(scans.size(), 1u);
+  EXPECT_EQ(scans.front().id, third.id);
+  for (const auto& e : fs::directory_iterator(store.root()))
+    EXPECT_NE(e.path().filename().string().rfind(".tmp-", 0), 0u) << e.path();
 }

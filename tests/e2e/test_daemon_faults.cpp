@@ -1,14 +1,17 @@
 // hidad under faults: a corrupt model, a missing microphone, a camera unplugged mid-scan,
 // garbage on the control socket, and SIGTERM. Each must leave a running (or cleanly stopped)
 // daemon that says what happened.
+#include <algorithm>
 #include <chrono>
 #include <csignal>
+#include <cstring>
 #include <thread>
 #include <unistd.h>
 
 #include "e2e.hpp"
 #include "hida/core/error.hpp"
 #include "hida/daemon/daemon.hpp"
+#include <nlohmann/json.hpp>
 
 using namespace e2e;
 using namespace std::chrono_literals;
@@ -76,6 +79,20 @@ std::string config_file(const std::string& dir, const std::string& body) {
   fs::create_directories(dir);
   std::ofstream(dir + "/hida.yaml") << body;
   return dir + "/hida.yaml";
+}
+
+// One test's fresh folder, its config (no microphone, plus `yaml`) and the arguments that run
+// hidad on them without a replay.
+struct DaemonSetup {
+  std::string dir, config, args;
+};
+DaemonSetup quiet_setup(const std::string& name, const std::string& yaml = "") {
+  DaemonSetup s;
+  s.dir = tmp(name);
+  fs::remove_all(s.dir);
+  s.config = config_file(s.dir, "voice:\n  capture_device: \"null\"\n" + yaml);
+  s.args = "--config " + s.config + " --audio-out " + s.dir + "/out";
+  return s;
 }
 
 bool transcript_has(const std::vector<Utterance>& t, const std::string& what) {
@@ -206,4 +223,102 @@ TEST(DaemonFaults, SigtermMidScanStopsWithinTwoSecondsAndKeepsWhatWasScanned) {
   EXPECT_TRUE(contains(summary, "\"segmented\": false")) << summary;
   EXPECT_GT(fs::file_size(saved + "/cloud.ply"), 100000u);  // thousands of fused points
   EXPECT_GT(fs::file_size(saved + "/trajectory.txt"), 0u);
+}
+
+TEST(DaemonFaults, SighupWithAMissingModelKeepsTheWorkingModelAndConfiguration) {
+  const std::string model = tmp("sighup-model") + "/model.safetensors";
+  const DaemonSetup s = quiet_setup("sighup-model", "perception:\n  model: " + model + "\n");
+  fs::copy_file(HIDA_SOURCE_DIR "/models/hida-ddunet-s.safetensors", model);
+  Daemon d(s.dir, s.args);
+  ASSERT_TRUE(eventually([&] { return d.answers(); }, 60s)) << d.log();
+  const std::string before = nlohmann::json::parse(d.ask("status"))["model"];
+  ASSERT_EQ(before.rfind("none", 0), std::string::npos) << before;
+  // The model goes, and the config changes too: neither may be taken.
+  fs::remove(model);
+  std::ofstream(s.config) << "voice:\n  capture_device: \"null\"\nperception:\n  model: " << model
+                          << "\ndaemon:\n  log_level: info\n";
+  d.signal(SIGHUP);
+  EXPECT_TRUE(eventually([&] { return contains(d.log(), "reload failed, keeping the old configuration and model"); }, 10s))
+      << d.log();
+  EXPECT_TRUE(contains(d.log(), "model.safetensors: cannot open")) << d.log();
+  EXPECT_FALSE(contains(d.log(), "configuration reloaded")) << d.log();
+  EXPECT_EQ(nlohmann::json::parse(d.ask("status"))["model"], before);
+  EXPECT_EQ(d.terminate(2s), 0) << d.log();
+}
+
+TEST(DaemonFaults, StatusStaysValidJsonWhenAModelPathIsNotUtf8) {
+  // A missing model whose path holds bytes that are not UTF-8: its error message goes into status.
+  const DaemonSetup s = quiet_setup("not-utf8", "perception:\n  model: " + tmp("not-utf8") + "/caf\xe9\xff.safetensors\n");
+  Daemon d(s.dir, s.args);
+  ASSERT_TRUE(d.answers()) << d.log();
+  for (int i = 0; i < 3; ++i) {
+    const std::string reply = d.ask("status");
+    ASSERT_EQ(reply.rfind("{", 0), 0u) << reply;
+    const nlohmann::json j = nlohmann::json::parse(reply);
+    const std::string model = j["model"];
+    EXPECT_EQ(model.rfind("none: ", 0), 0u) << model;
+    EXPECT_NE(model.find("caf\xef\xbf\xbd"), std::string::npos) << model;  // U+FFFD for the bad byte
+  }
+  EXPECT_EQ(d.terminate(2s), 0) << d.log();
+}
+
+TEST(DaemonFaults, ASecondDaemonOnTheSameSocketIsRefusedAndTheFirstStaysReachable) {
+  const DaemonSetup s = quiet_setup("two-daemons");
+  const std::string& dir = s.dir;
+  const std::string& config = s.config;
+  Daemon first(dir, s.args);
+  ASSERT_TRUE(first.answers()) << first.log();
+  const CommandResult second = run_command(std::string(HIDAD_EXE) + " --state-dir " + dir + "/state2 --socket " + dir +
+                                           "/control.sock --config " + config + " --audio-out " + dir + "/out2");
+  EXPECT_NE(second.code, 0) << second.output;
+  EXPECT_TRUE(contains(second.output, "another hidad is listening")) << second.output;
+  EXPECT_TRUE(first.answers()) << first.log();
+  // A regular file given as the socket is refused and left as it was.
+  std::ofstream(dir + "/notes.txt") << "keep me";
+  const CommandResult file = run_command(std::string(HIDAD_EXE) + " --state-dir " + dir + "/state3 --socket " + dir +
+                                         "/notes.txt --config " + config + " --audio-out " + dir + "/out3");
+  EXPECT_NE(file.code, 0) << file.output;
+  EXPECT_TRUE(contains(file.output, "exists and is not a socket")) << file.output;
+  std::ifstream in(dir + "/notes.txt");
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(in), {}), "keep me");
+  EXPECT_EQ(first.terminate(2s), 0) << first.log();
+}
+
+TEST(DaemonFaults, ExportCopiesTheScanIntoTheFolderHidactlIsGiven) {
+  const DaemonSetup s = quiet_setup("export");
+  const std::string& dir = s.dir;
+  fs::create_directories(dir + "/state/scans/1");
+  std::ofstream(dir + "/state/scans/1/summary.json") << "{}\n";
+  std::ofstream(dir + "/state/scans/1/cloud.ply") << "ply\n";
+  Daemon d(dir, s.args);
+  ASSERT_TRUE(d.answers()) << d.log();
+  const CommandResult r =
+      run_command(std::string(HIDACTL_EXE) + " --socket " + dir + "/control.sock export 1 " + dir + "/copy");
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(dir + "/copy/summary.json")) << r.output;
+  EXPECT_TRUE(fs::exists(dir + "/copy/cloud.ply")) << r.output;
+  const CommandResult missing =
+      run_command(std::string(HIDACTL_EXE) + " --socket " + dir + "/control.sock export 7 " + dir + "/copy7");
+  EXPECT_NE(missing.code, 0);
+  EXPECT_TRUE(contains(missing.output, "no saved scan 7")) << missing.output;
+  EXPECT_EQ(d.terminate(2s), 0) << d.log();
+}
+
+TEST(DaemonFaults, AModelOfNaNWeightsIsRefusedAndSaidLikeAMissingOne) {
+  const DaemonSetup s = quiet_setup("nan-model", "perception:\n  model: " + tmp("nan-model") + "/nan.safetensors\n");
+  const std::string& dir = s.dir;
+  // The shipped model with every weight NaN: the header stays valid, the file loads.
+  std::ifstream in(HIDA_SOURCE_DIR "/models/hida-ddunet-s.safetensors", std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), {});
+  uint64_t header = 0;
+  std::memcpy(&header, bytes.data(), 8);
+  std::fill(bytes.begin() + 8 + std::ptrdiff_t(header), bytes.end(), '\xff');
+  std::ofstream(dir + "/nan.safetensors", std::ios::binary) << bytes;
+  Daemon d(dir, s.args);
+  ASSERT_TRUE(eventually([&] { return d.answers(); }, 60s)) << d.log();
+  const std::string model = nlohmann::json::parse(d.ask("status"))["model"];
+  EXPECT_EQ(model.rfind("none: ", 0), 0u) << model;
+  EXPECT_NE(model.find("non-finite outputs"), std::string::npos) << model;
+  EXPECT_TRUE(eventually([&] { return transcript_has(d.transcript(), "cannot recognise objects"); }, 10s)) << d.log();
+  EXPECT_EQ(d.terminate(2s), 0) << d.log();
 }

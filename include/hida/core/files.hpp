@@ -8,13 +8,24 @@
 #include <string>
 #include <vector>
 
+#include "hida/core/error.hpp"
+
 namespace hida {
+
+// A write that failed because the filesystem is full (ENOSPC, EDQUOT): callers that can make
+// room (the scan store) catch it apart from other errors.
+struct StorageFull : Error {
+  using Error::Error;
+};
 
 // The one bounded read every parser uses: the file must be a regular file of at most
 // `max_bytes` (a symlink to /dev/zero or a FIFO is refused, not read until memory runs out), and
 // is read with exactly the size it had when opened. Errors name the file.
 constexpr uint64_t kMaxReadBytes = uint64_t(2) << 30;
 std::string read_text_file(const std::string& path, uint64_t max_bytes = kMaxReadBytes);
+// The open behind it, for readers that read a file in parts: a read-only descriptor of a regular
+// file and its size; throws hida::Error naming the file otherwise.
+int open_regular_file(const std::string& path, uint64_t& size);
 std::vector<uint8_t> read_binary_file(const std::string& path, uint64_t max_bytes = kMaxReadBytes);
 
 // Calls `write` with a FILE* opened on a temp file next to `path`, then fsyncs and renames it

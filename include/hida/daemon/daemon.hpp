@@ -12,25 +12,30 @@
 #include <thread>
 #include <vector>
 
+#include "hida/core/heartbeat.hpp"
+
 namespace hida::daemon {
 
 // ---------------------------------------------------------------------------------------------
 // Saved scans: <root>/<id>/ with the labelled cloud, top view, JSON summary and trajectory.
 // A scan is written into a hidden temp folder and renamed into place, so a power cut or a full
 // disk never leaves a half-written scan, and never touches one already saved. Oldest scans are
-// deleted beyond the count and size bounds, only after a new one is safely in place.
+// deleted beyond the count and size bounds after a new one is safely in place; scans already over
+// the bounds go before the write. A full disk (StorageFull from the writer) deletes the oldest
+// scans one at a time until the new one fits.
 
 struct SavedScan {
   int id = 0;
   std::string dir;
   uint64_t bytes = 0;
+  int removed_for_space = 0;  // old scans deleted because the disk was full
 };
 
 class ScanStore {
  public:
   ScanStore(std::string root, int max_count, uint64_t max_bytes);
   // `write(dir)` fills the temp folder; throws hida::Error (and saves nothing) if it or the
-  // rename fails.
+  // rename fails, hida::StorageFull if the disk is full with no old scan left to delete.
   SavedScan save(const std::function<void(const std::string& dir)>& write);
   std::vector<SavedScan> list() const;  // oldest first
   std::optional<SavedScan> find(int id) const;
@@ -38,6 +43,8 @@ class ScanStore {
 
  private:
   void prune();
+  int next_id();
+  void write_scan(int id, const std::function<void(const std::string& dir)>& write);
   std::string root_;
   int max_count_;
   uint64_t max_bytes_;
@@ -46,7 +53,10 @@ class ScanStore {
 // ---------------------------------------------------------------------------------------------
 // The control socket: a Unix stream socket, one request line per connection, one reply text.
 // Only the service user and its group may connect (mode 0660). Lines longer than 4 KiB, or
-// not valid text, get an error reply; a client that stalls is dropped after 2 s.
+// not valid text, get an error reply. Clients are served concurrently: each has 2 s from
+// connecting to send its whole line (a trickling or silent client is dropped then and delays
+// no other), and at most 64 are open at once. The path must be free or a stale socket: a
+// regular file there, or a socket another hidad answers on, is refused.
 
 class ControlServer {
  public:
@@ -56,15 +66,26 @@ class ControlServer {
   ControlServer(const ControlServer&) = delete;
   ControlServer& operator=(const ControlServer&) = delete;
   const std::string& path() const { return path_; }
+  // Seconds since the serving thread last came round its loop (at least every 0.5 s when well).
+  double stalled_s() const { return beat_.age_s(); }
 
  private:
+  struct Client;
   void serve();
+  void accept_clients(std::vector<Client>& clients);
+  void read_client(Client& c);
+  std::string reply_to(std::string line);
   std::string path_;
   Handler handler_;
+  Heartbeat beat_;
   int listen_fd_ = -1;
   int wake_fd_[2] = {-1, -1};
   std::thread thread_;
 };
+
+// Refuses (hida::Error) a socket path that is not free: a regular file or anything else that is
+// not a socket, or a socket another process answers on. True when a stale socket is there.
+bool check_socket_path(const std::string& path);
 
 // Sends one request and returns the reply; throws hida::Error if the daemon is not there.
 std::string control_request(const std::string& socket_path, const std::string& line,

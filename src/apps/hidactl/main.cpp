@@ -2,10 +2,42 @@
 //   hidactl status | say "find a chair" | scans | export N DIR | set range 2 | set verbosity brief
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <filesystem>
+#include <sstream>
 
 #include "hida/core/config.hpp"
 #include "hida/core/error.hpp"
 #include "hida/daemon/daemon.hpp"
+
+namespace {
+
+// `export N DIR`: the daemon lists scan N's files (it never writes where a client names); hidactl
+// copies them into DIR, which it creates. Returns the exit code.
+int export_scan(const std::string& socket, const std::string& id, const std::string& dir, double timeout) {
+  namespace fs = std::filesystem;
+  const std::string reply = hida::daemon::control_request(socket, "export " + id, timeout);
+  if (reply.rfind("error", 0) == 0) {
+    std::fputs(reply.c_str(), stderr);
+    return 1;
+  }
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) hida::fail("%s: cannot create: %s", dir.c_str(), ec.message().c_str());
+  std::istringstream files(reply);
+  int copied = 0;
+  for (std::string file; std::getline(files, file);) {
+    if (file.empty()) continue;
+    const fs::path to = fs::path(dir) / fs::path(file).filename();
+    fs::copy_file(file, to, fs::copy_options::overwrite_existing, ec);
+    if (ec) hida::fail("%s: cannot copy to %s: %s", file.c_str(), to.c_str(), ec.message().c_str());
+    std::printf("%s\n", to.c_str());
+    ++copied;
+  }
+  if (copied == 0) hida::fail("scan %s has no files", id.c_str());
+  return 0;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"Control a running hidad: status, say \"find a chair\", scans, export N DIR, "
@@ -20,6 +52,7 @@ int main(int argc, char** argv) {
   std::string line;
   for (const auto& w : words) line += (line.empty() ? "" : " ") + w;
   try {
+    if (words.size() == 3 && words[0] == "export") return export_scan(socket, words[1], words[2], timeout);
     const std::string reply = hida::daemon::control_request(socket, line, timeout);
     std::fputs(reply.c_str(), stdout);
     return reply.rfind("error", 0) == 0 ? 1 : 0;
