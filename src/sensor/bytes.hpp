@@ -1,5 +1,5 @@
-// Reading recordings: a read-only memory map of a file, and a bounds-checked little-endian
-// cursor whose every failure names the file and the byte offset ("x.bag: truncated at byte
+// Reading recordings: a read-only memory map of a file, pread at any offset, and a bounds-checked
+// little-endian cursor whose every failure names the file and the byte offset ("x.bag: truncated at byte
 // offset 4123: need 8 bytes for chunk size").
 #pragma once
 
@@ -7,6 +7,7 @@
 #include <cstring>
 #include <span>
 #include <string>
+#include <vector>
 
 #include "hida/core/error.hpp"
 
@@ -23,6 +24,30 @@ class MappedFile {
  private:
   const uint8_t* data_ = nullptr;
   size_t size_ = 0;
+};
+
+// Reads of a recording at any offset, by pread into the caller's buffer: a file cut short while
+// it is read (a replayed recording truncated or replaced) is an error naming the file and the
+// offset, where a mapping of it raises SIGBUS. Built on a buffer instead (tests, fuzzers), it
+// reads from that.
+class RandomAccessFile {
+ public:
+  explicit RandomAccessFile(const std::string& path);                 // throws hida::Error
+  RandomAccessFile(std::span<const uint8_t> bytes, std::string name);  // `bytes` must outlive it
+  ~RandomAccessFile();
+  RandomAccessFile(const RandomAccessFile&) = delete;
+  RandomAccessFile& operator=(const RandomAccessFile&) = delete;
+  uint64_t size() const { return size_; }  // when opened
+  const std::string& name() const { return name_; }
+  // [offset, offset + n) into `out` (resized to n); throws hida::Error naming the file, the
+  // offset and `what` when the file does not hold them, or no longer does.
+  void read(uint64_t offset, size_t n, std::vector<uint8_t>& out, const char* what) const;
+
+ private:
+  int fd_ = -1;
+  std::span<const uint8_t> buffer_;
+  uint64_t size_ = 0;
+  std::string name_;
 };
 
 class ByteCursor {

@@ -52,7 +52,7 @@ bool png_decode_into(PngReadState* st, Image* out) {
     return false;
   }
   png_set_read_fn(png, st, png_read_bytes);
-  png_set_user_limits(png, 8192, 8192);
+  png_set_user_limits(png, kMaxImageSide, kMaxImageSide);
   png_read_info(png, info);
   const int color = png_get_color_type(png, info);
   int depth = png_get_bit_depth(png, info);
@@ -129,7 +129,7 @@ bool jpeg_decode_into(const uint8_t* data, size_t size, Image* out, JpegError* e
   jpeg_mem_src(&cinfo, data, static_cast<unsigned long>(size));
   jpeg_read_header(&cinfo, TRUE);
   cinfo.out_color_space = JCS_RGB;
-  if (cinfo.image_width > 8192 || cinfo.image_height > 8192 ||
+  if (cinfo.image_width > unsigned(kMaxImageSide) || cinfo.image_height > unsigned(kMaxImageSide) ||
       double(cinfo.image_width) * cinfo.image_height > double(size) * 1000.0) {
     std::snprintf(err->message, sizeof err->message, "image too large");
     jpeg_destroy_decompress(&cinfo);

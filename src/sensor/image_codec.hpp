@@ -10,6 +10,11 @@
 
 namespace hida::sensor {
 
+// The largest image side the decoders accept (libpng's user limit, the JPEG check), and the
+// largest image file read: more than any depth camera gives.
+constexpr int kMaxImageSide = 8192;
+constexpr uint64_t kMaxImageBytes = uint64_t(256) << 20;
+
 struct Image {
   int width = 0, height = 0;
   int channels = 0;  // 1 (gray) or 3 (RGB)

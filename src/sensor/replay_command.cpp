@@ -68,11 +68,14 @@ int run(int argc, char** argv) {
   int64_t frames = 0, imu_count = 0, first_ns = 0, last_ns = 0;
   double valid_share = 0;
   const auto t0 = std::chrono::steady_clock::now();
+  std::string unreadable;  // why the recording could not be read to its end, if it could not
   while (max_frames < 0 || frames < max_frames) {
     const ReadStatus s = thread.ring().pop(frame, imu, std::chrono::milliseconds(500));
-    while (auto e = thread.next_event(std::chrono::milliseconds(0)))
-      if (e->kind != SensorEvent::Kind::end)
-        std::fprintf(stderr, "event: %s (%s)\n", e->message.c_str(), e->detail.c_str());
+    while (auto e = thread.next_event(std::chrono::milliseconds(0))) {
+      if (e->kind == SensorEvent::Kind::end) continue;
+      std::fprintf(stderr, "event: %s (%s)\n", e->message.c_str(), e->detail.c_str());
+      if (e->message == kRecordingUnreadable) unreadable = e->detail;
+    }
     if (s == ReadStatus::end) break;
     if (s != ReadStatus::frame) continue;
     if (frames == 0) first_ns = frame.timestamp_ns;
@@ -95,6 +98,10 @@ int run(int argc, char** argv) {
   std::printf("ring:        %llu published, %llu delivered, %llu dropped\n",
               (unsigned long long)st.published, (unsigned long long)st.popped,
               (unsigned long long)st.dropped);
+  // The frames played are printed, but a recording cut short is a failure for scripts.
+  while (auto e = thread.next_event(std::chrono::milliseconds(0)))
+    if (e->message == kRecordingUnreadable) unreadable = e->detail;
+  if (!unreadable.empty()) hida::fail("recording unreadable: %s", unreadable.c_str());
   return 0;
 }
 

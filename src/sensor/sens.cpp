@@ -39,8 +39,31 @@ void put_matrix(std::vector<uint8_t>& out, const Eigen::Matrix4f& m) {
 
 }  // namespace
 
-SensReader::SensReader(std::span<const uint8_t> bytes, std::string name) : name_(std::move(name)) {
-  ByteCursor c(bytes, name_);
+SensReader::SensReader(const std::string& path) : file_(std::make_unique<RandomAccessFile>(path)), name_(path) {
+  index();
+}
+
+SensReader::SensReader(std::span<const uint8_t> bytes, std::string name)
+    : file_(std::make_unique<RandomAccessFile>(bytes, name)), name_(std::move(name)) {
+  index();
+}
+
+SensReader::~SensReader() = default;
+
+namespace {
+// The header is at most this long (a 4096-byte sensor name, four matrices and the codes).
+constexpr size_t kMaxHeaderBytes = 8192;
+// A frame record before its colour and depth bytes: pose, two timestamps, two sizes.
+constexpr size_t kFrameRecordBytes = 96;
+}  // namespace
+
+// Reads the header, then each frame's 96-byte record, skipping its colour and depth bytes; the
+// file's size bounds every count before anything is allocated for it.
+void SensReader::index() {
+  const uint64_t size = file_->size();
+  std::vector<uint8_t> head;
+  file_->read(0, size_t(std::min<uint64_t>(size, kMaxHeaderBytes)), head, "header");
+  ByteCursor c(head, name_);
   const uint32_t version = c.u32("version");
   if (version != 4)
     fail("%s: not a ScanNet .sens version 4 file (version field %u at byte offset 0)", name_.c_str(), version);
@@ -67,53 +90,76 @@ SensReader::SensReader(std::span<const uint8_t> bytes, std::string name) : name_
       header_.depth_height > 8192 || !(header_.depth_shift > 0))
     c.fail_at("implausible depth size or depth shift");
   const uint64_t count = c.u64("frame count");
+  uint64_t at = c.file_offset();
   // Each frame record is at least 96 bytes: a count the file cannot hold is damage.
-  if (count > c.left() / 96) c.fail_at("frame count " + std::to_string(count) + " exceeds the file");
+  if (count > (size - at) / kFrameRecordBytes) c.fail_at("frame count " + std::to_string(count) + " exceeds the file");
   frames_.reserve(size_t(count));
+  std::vector<uint8_t> record;
+  auto skip = [&](uint64_t n, const char* what) {
+    if (n > size - at)
+      fail("%s: truncated at byte offset %llu: need %llu bytes for %s, %llu left", name_.c_str(),
+           (unsigned long long)at, (unsigned long long)n, what, (unsigned long long)(size - at));
+    const uint64_t start = at;
+    at += n;
+    return start;
+  };
   for (uint64_t i = 0; i < count; ++i) {
     SensFrame f;
-    f.offset = c.file_offset();
-    f.camera_to_world = read_matrix(c, "frame pose");
-    f.color_timestamp = c.u64("color timestamp");
-    f.depth_timestamp = c.u64("depth timestamp");
+    f.offset = at;
+    file_->read(at, kFrameRecordBytes, record, "frame record");
+    ByteCursor r(record, name_, at);
+    f.camera_to_world = read_matrix(r, "frame pose");
+    f.color_timestamp = r.u64("color timestamp");
+    f.depth_timestamp = r.u64("depth timestamp");
     if (f.depth_timestamp > uint64_t(INT64_MAX / 1000))  // microseconds that overflow nanoseconds
       fail("%s: frame at byte offset %llu has an implausible depth timestamp %llu", name_.c_str(),
            (unsigned long long)f.offset, (unsigned long long)f.depth_timestamp);
-    const uint64_t color_size = c.u64("color size");
-    const uint64_t depth_size = c.u64("depth size");
-    if (color_size > c.left()) c.need(size_t(-1), "color bytes");
-    f.color = c.take(size_t(color_size), "color bytes");
-    if (depth_size > c.left()) c.need(size_t(-1), "depth bytes");
-    f.depth = c.take(size_t(depth_size), "depth bytes");
+    f.color_size = r.u64("color size");
+    f.depth_size = r.u64("depth size");
+    at += kFrameRecordBytes;
+    f.color_offset = skip(f.color_size, "color bytes");
+    f.depth_offset = skip(f.depth_size, "depth bytes");
     frames_.push_back(f);
   }
   // IMU block (absent in files that stop after the frames, as the Python writer's do).
-  if (!c.done()) {
-    const uint64_t n = c.u64("imu count");
-    if (n > c.left() / 128) c.fail_at("imu count " + std::to_string(n) + " exceeds the file");
+  if (at < size) {
+    file_->read(at, 8, record, "imu count");
+    uint64_t n;
+    std::memcpy(&n, record.data(), 8);
+    at += 8;
+    if (n > (size - at) / 128)
+      fail("%s: imu count %llu exceeds the file at byte offset %llu", name_.c_str(), (unsigned long long)n,
+           (unsigned long long)(at - 8));
+    file_->read(at, size_t(n) * 128, record, "imu frames");
     imu_.resize(size_t(n));
-    for (auto& s : imu_) {
-      const uint64_t at = c.file_offset();
-      std::memcpy(&s, c.take(128, "imu frame").data(), 128);
-      if (s.timestamp > uint64_t(INT64_MAX / 1000))
-        fail("%s: IMU frame at byte offset %llu has an implausible timestamp", name_.c_str(), (unsigned long long)at);
+    for (size_t k = 0; k < imu_.size(); ++k) {
+      std::memcpy(&imu_[k], record.data() + k * 128, 128);
+      if (imu_[k].timestamp > uint64_t(INT64_MAX / 1000))
+        fail("%s: IMU frame at byte offset %llu has an implausible timestamp", name_.c_str(),
+             (unsigned long long)(at + k * 128));
     }
   }
+}
+
+void SensReader::read_color(const SensFrame& f, std::vector<uint8_t>& out) const {
+  file_->read(f.color_offset, size_t(f.color_size), out, "color bytes");
 }
 
 void SensReader::decode_depth(const SensFrame& f, std::vector<uint16_t>& out) const {
   const size_t n = size_t(header_.depth_width) * header_.depth_height;
   out.resize(n);
+  file_->read(f.depth_offset, size_t(f.depth_size), scratch_, "depth bytes");
+  const std::span<const uint8_t> depth(scratch_);
   switch (header_.depth_compression) {
     case SensDepth::raw_ushort:
-      if (f.depth.size() != n * 2)
+      if (depth.size() != n * 2)
         fail("%s: frame at byte offset %llu has %zu raw depth bytes, expected %zu", name_.c_str(),
-             (unsigned long long)f.offset, f.depth.size(), n * 2);
-      std::memcpy(out.data(), f.depth.data(), n * 2);
+             (unsigned long long)f.offset, depth.size(), n * 2);
+      std::memcpy(out.data(), depth.data(), n * 2);
       return;
     case SensDepth::zlib_ushort: {
       uLongf len = uLongf(n * 2);
-      const int rc = uncompress(reinterpret_cast<Bytef*>(out.data()), &len, f.depth.data(), uLong(f.depth.size()));
+      const int rc = uncompress(reinterpret_cast<Bytef*>(out.data()), &len, depth.data(), uLong(depth.size()));
       if (rc != Z_OK || len != n * 2)
         fail("%s: frame at byte offset %llu: zlib depth is corrupt or the wrong size (zlib %d, %lu of %zu bytes)",
              name_.c_str(), (unsigned long long)f.offset, rc, (unsigned long)len, n * 2);
@@ -185,7 +231,7 @@ namespace {
 
 class SensSource final : public FrameSource {
  public:
-  explicit SensSource(const std::string& path) : file_(path), sens_(file_.bytes(), path) {
+  explicit SensSource(const std::string& path) : sens_(path) {
     const SensHeader& h = sens_.header();
     k_.width = int(h.depth_width);
     k_.height = int(h.depth_height);
@@ -238,15 +284,16 @@ class SensSource final : public FrameSource {
     frame.depth_unit = unit_;
     frame.intrinsics = k_;
     frame.rgb.clear();
-    if (rgb_ && !f.color.empty()) {
+    if (rgb_ && f.color_size > 0) {
       const SensHeader& h = sens_.header();
       const std::string what = strprintf("%s (colour of frame %zu)", sens_.name().c_str(), i);
       if (h.color_compression == SensColor::raw) {
-        if (f.color.size() != size_t(k_.width) * k_.height * 3)
-          fail("%s: %zu bytes, expected %d", what.c_str(), f.color.size(), k_.width * k_.height * 3);
-        frame.rgb.assign(f.color.begin(), f.color.end());
+        if (f.color_size != uint64_t(k_.width) * k_.height * 3)
+          fail("%s: %llu bytes, expected %d", what.c_str(), (unsigned long long)f.color_size, k_.width * k_.height * 3);
+        sens_.read_color(f, frame.rgb);
       } else {
-        decode_image(f.color, what, image_);
+        sens_.read_color(f, color_);
+        decode_image(color_, what, image_);
         if (image_.width != k_.width || image_.height != k_.height || image_.channels != 3 || image_.bit_depth != 8)
           fail("%s: decoded image is not %dx%d RGB", what.c_str(), k_.width, k_.height);
         frame.rgb.swap(image_.pixels8);
@@ -267,7 +314,6 @@ class SensSource final : public FrameSource {
   }
 
  private:
-  MappedFile file_;
   SensReader sens_;
   CameraIntrinsics k_;
   float unit_ = 0;
@@ -276,6 +322,7 @@ class SensSource final : public FrameSource {
   SourceInfo info_;
   size_t next_ = 0, next_imu_ = 0;
   Image image_;
+  std::vector<uint8_t> color_;  // one frame's compressed colour
 };
 
 }  // namespace

@@ -1,9 +1,11 @@
 // ScanNet .sens (version 4; ScanNet/ScanNet SensReader/src/sensorData.h, sensor.md 7.2):
-// a reader that indexes the frames of a mapped file without copying them, and a writer for
-// fixtures and for saving scans (raw or zlib_ushort depth, raw or PNG colour).
+// a reader that indexes the frames of a file and reads each frame's bytes with pread when it is
+// decoded (a file cut short meanwhile is a named error, not SIGBUS), and a writer for fixtures
+// and for saving scans (raw or zlib_ushort depth, raw or PNG colour).
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -29,7 +31,8 @@ struct SensHeader {
 struct SensFrame {
   Eigen::Matrix4f camera_to_world = Eigen::Matrix4f::Identity();
   uint64_t color_timestamp = 0, depth_timestamp = 0;  // microseconds by convention
-  std::span<const uint8_t> color, depth;              // compressed bytes, inside the file
+  uint64_t color_offset = 0, color_size = 0;          // compressed bytes, in the file
+  uint64_t depth_offset = 0, depth_size = 0;
   uint64_t offset = 0;                                // of the frame record in the file
 };
 
@@ -38,17 +41,26 @@ struct SensImu {
   uint64_t timestamp;
 };
 
+class RandomAccessFile;
+
 class SensReader {
  public:
-  SensReader(std::span<const uint8_t> bytes, std::string name);  // throws hida::Error
+  explicit SensReader(const std::string& path);                   // throws hida::Error
+  SensReader(std::span<const uint8_t> bytes, std::string name);  // `bytes` must outlive it
+  ~SensReader();
   const SensHeader& header() const { return header_; }
   const std::vector<SensFrame>& frames() const { return frames_; }
   const std::vector<SensImu>& imu() const { return imu_; }
   // Decompresses one frame's depth into w*h counts.
   void decode_depth(const SensFrame& f, std::vector<uint16_t>& out) const;
+  // One frame's colour bytes as stored (raw, PNG or JPEG).
+  void read_color(const SensFrame& f, std::vector<uint8_t>& out) const;
   const std::string& name() const { return name_; }
 
  private:
+  void index();
+  std::unique_ptr<RandomAccessFile> file_;
+  mutable std::vector<uint8_t> scratch_;  // one frame's compressed depth
   std::string name_;
   SensHeader header_;
   std::vector<SensFrame> frames_;

@@ -105,7 +105,7 @@ void SensorThread::run(std::stop_token stop) {
     if (!source) {
       try {
         source = open_();
-      } catch (const Error& e) {
+      } catch (const std::exception& e) {  // hida::Error, and a folder it may not read
         if (!had_source) {
           log::warn("sensor: %s", e.what());
           emit(SensorEvent::Kind::fault, gist(e.what()), e.what());
@@ -130,10 +130,12 @@ void SensorThread::run(std::stop_token stop) {
     ReadStatus status;
     try {
       status = source->read(ring_.write_slot(), imu, options_.read_timeout);
-    } catch (const Error& e) {
-      // A recording that cannot be read further: report it and end the stream.
+    } catch (const std::exception& e) {
+      // A recording that cannot be read further (damaged, shrunk, unreadable; hida::Error,
+      // std::filesystem_error or bad_alloc alike): report it and end the stream. Nothing may
+      // escape this thread: the daemon and its scan in progress outlive any recording.
       log::error("sensor: %s", e.what());
-      emit(SensorEvent::Kind::fault, "recording unreadable", e.what());
+      emit(SensorEvent::Kind::fault, kRecordingUnreadable, e.what());
       status = ReadStatus::end;
     }
     switch (status) {

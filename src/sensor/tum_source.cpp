@@ -9,7 +9,6 @@
 
 #include <nlohmann/json.hpp>
 
-#include "bytes.hpp"
 #include "hida/core/error.hpp"
 #include "hida/core/files.hpp"
 #include "hida/core/log.hpp"
@@ -158,9 +157,18 @@ void read_intrinsics_json(const fs::path& file, CameraIntrinsics& k, float& unit
       k.distortion = CameraIntrinsics::Distortion::inverse_brown_conrady;
     else if (model != "none") fail("%s: unknown distortion '%s'", file.c_str(), model.c_str());
   }
+  // Images larger than any depth camera's would only exhaust memory later, unnamed.
+  if (k.width < 1 || k.height < 1 || k.width > kMaxImageSide || k.height > kMaxImageSide)
+    fail("%s: image size %dx%d outside 1..%d", file.c_str(), k.width, k.height, kMaxImageSide);
   if (j.contains("depth_unit")) unit = float(num("depth_unit"));
-  else if (j.contains("depth_scale")) unit = float(1.0 / num("depth_scale"));
-  if (!k.valid() || !(unit > 0)) fail("%s: invalid intrinsics or depth unit", file.c_str());
+  else if (j.contains("depth_scale")) {
+    const double scale = num("depth_scale");
+    if (!(scale > 0) || !std::isfinite(scale))
+      fail("%s: depth_scale must be a positive number of counts per metre, got %g", file.c_str(), scale);
+    unit = float(1.0 / scale);
+  }
+  if (!(unit > 0) || !std::isfinite(unit)) fail("%s: depth unit must be a positive number of metres", file.c_str());
+  if (!k.valid()) fail("%s: invalid intrinsics", file.c_str());
 }
 
 // imu.txt: `timestamp gx gy gz ax ay az` (rad/s, m/s^2); '#' comments.
@@ -196,6 +204,15 @@ std::vector<std::string> list_images(const fs::path& dir) {
   }
   std::sort(out.begin(), out.end());
   return out;
+}
+
+// Whether a frame's file is there; a file that cannot even be looked at (a folder the daemon may
+// not read) is an error naming it, not an exception from std::filesystem.
+bool frame_exists(const std::string& path) {
+  std::error_code ec;
+  const bool there = fs::exists(path, ec);
+  if (ec) fail("%s: cannot read: %s", path.c_str(), ec.message().c_str());
+  return there;
 }
 
 class FolderSource final : public FrameSource {
@@ -274,16 +291,25 @@ class FolderSource final : public FrameSource {
     // A frame that vanished (the drive holding the recording was unplugged) is a fault the
     // sensor thread recovers from by reopening, like an unplugged camera; a frame that is
     // there but damaged is an error.
-    if (!fs::exists(depth_[next_].path)) {
+    // One frame missing from a folder that is still there is skipped (and said once): a fault
+    // would reopen the recording at frame 0 and meet the same gap again, for ever.
+    std::error_code ec;
+    while (next_ < depth_.size() && !frame_exists(depth_[next_].path) &&
+           fs::is_directory(fs::path(depth_[next_].path).parent_path(), ec)) {
+      if (!warned_missing_) log::warn("%s: missing, frame %zu skipped", depth_[next_].path.c_str(), next_);
+      warned_missing_ = true;
+      ++next_;
+    }
+    if (next_ >= depth_.size()) return ReadStatus::end;
+    if (!frame_exists(depth_[next_].path)) {
       fault_ = "recording unavailable";
       return ReadStatus::fault;
     }
     const size_t i = next_++;
     const std::string& path = depth_[i].path;
-    {
-      MappedFile file(path);
-      decode_png(file.bytes(), path, image_);
-    }
+    // Read into a buffer (bounded, regular files only), not mapped: a file cut short while it is
+    // read is an error, not SIGBUS.
+    decode_png(read_binary_file(path, kMaxImageBytes), path, image_);
     if (image_.bit_depth != 16 || image_.channels != 1)
       fail("%s: depth PNG must be 16-bit grey, got %d-bit with %d channels", path.c_str(),
            image_.bit_depth, image_.channels);
@@ -306,10 +332,7 @@ class FolderSource final : public FrameSource {
 
  private:
   void load_rgb(const std::string& path, DepthFrame& frame) {
-    {
-      MappedFile file(path);
-      decode_image(file.bytes(), path, rgb_image_);
-    }
+    decode_image(read_binary_file(path, kMaxImageBytes), path, rgb_image_);
     if (rgb_image_.width != frame.width || rgb_image_.height != frame.height || rgb_image_.bit_depth != 8) {
       if (!warned_rgb_)
         log::warn("%s: colour %dx%d does not match depth %dx%d; colour skipped", path.c_str(),
@@ -335,7 +358,7 @@ class FolderSource final : public FrameSource {
   SourceInfo info_;
   size_t next_ = 0, next_imu_ = 0;
   Image image_, rgb_image_;
-  bool warned_rgb_ = false;
+  bool warned_rgb_ = false, warned_missing_ = false;
   std::string fault_;
 };
 

@@ -78,6 +78,22 @@ TEST(SensSource, RoundTripsEveryWritableCompression) {
     }
 }
 
+TEST(SensSource, AFileTruncatedDuringReplayIsANamedErrorNotSigbus) {
+  const auto dir = scratch_dir();
+  const SensHeader h = header(SensDepth::raw_ushort, SensColor::raw, 64, 48);
+  const std::string path = (dir / "shrinking.sens").string();
+  write_sens(path, h, frames(h, 6));
+  auto src = open_source(path);
+  DepthFrame f;
+  std::vector<ImuSample> imu;
+  ASSERT_EQ(src->read(f, imu, 0ms), ReadStatus::frame);
+  // Cut while it is replayed: a mapping of the file raised SIGBUS at the next frame.
+  std::filesystem::resize_file(path, std::filesystem::file_size(path) / 3);
+  std::string e;
+  for (int i = 0; i < 5 && e.empty(); ++i) e = error_of([&] { src->read(f, imu, 0ms); });
+  EXPECT_NE(e.find("shrinking.sens: cut short while being read"), std::string::npos) << e;
+}
+
 TEST(SensReader, WrongVersionTruncationAndCorruptDepthAreNamedErrors) {
   const auto dir = scratch_dir();
   const SensHeader h = header(SensDepth::zlib_ushort, SensColor::raw);
@@ -99,7 +115,7 @@ TEST(SensReader, WrongVersionTruncationAndCorruptDepthAreNamedErrors) {
   // Damage inside the first frame's zlib stream is found when the frame is decoded.
   auto corrupt = bytes;
   SensReader ok(bytes, "ok.sens");
-  const size_t depth_at = size_t(ok.frames()[0].depth.data() - bytes.data());
+  const size_t depth_at = size_t(ok.frames()[0].depth_offset);
   for (size_t k = 2; k < 12; ++k) corrupt[depth_at + k] ^= 0x5A;
   SensReader damaged(corrupt, "damaged.sens");
   std::vector<uint16_t> depth;

@@ -182,6 +182,43 @@ TEST(TumSource, CorruptPngNamesFileAndOffset) {
   EXPECT_NE(e.find("2.0.png: not a PNG file (bad signature at byte offset 0)"), std::string::npos) << e;
 }
 
+TEST(TumSource, AMissingFrameIsSkippedNotAFaultThatRestartsTheRecording) {
+  const auto dir = scratch_dir();
+  std::filesystem::create_directories(dir / "depth");
+  std::vector<uint16_t> depth(8 * 6, 1000);
+  std::string list;
+  for (int i = 0; i < 4; ++i) {
+    const std::string t = strprintf("%d.0", i + 1);
+    write_bytes(dir / "depth" / (t + ".png"), encode_png_gray16(depth.data(), 8, 6));
+    list += t + " depth/" + t + ".png\n";
+  }
+  write_text(dir / "depth.txt", list);
+  write_text(dir / "intrinsics.json", R"({"width": 8, "height": 6, "fx": 5, "fy": 5, "cx": 4, "cy": 3, "depth_unit": 0.001})");
+  std::filesystem::remove(dir / "depth" / "2.0.png");
+  auto src = open_source(dir.string());
+  DepthFrame f;
+  std::vector<ImuSample> imu;
+  std::vector<uint64_t> seen;
+  ReadStatus s;
+  while ((s = src->read(f, imu, 0ms)) == ReadStatus::frame) seen.push_back(f.sequence);
+  // A fault here made the sensor thread reopen the folder at frame 0 and meet the gap again.
+  EXPECT_EQ(s, ReadStatus::end);
+  EXPECT_EQ(seen, (std::vector<uint64_t>{0, 2, 3}));
+}
+
+TEST(TumSource, ImpossibleIntrinsicsAreNamedErrors) {
+  const auto dir = scratch_dir();
+  std::filesystem::create_directories(dir / "depth");
+  write_text(dir / "depth.txt", "1.0 depth/1.0.png\n");
+  write_text(dir / "intrinsics.json", R"({"width": 8, "height": 6, "fx": 5, "fy": 5, "cx": 4, "cy": 3, "depth_scale": 0})");
+  std::string e = error_of([&] { open_source(dir.string()); });
+  EXPECT_NE(e.find("intrinsics.json: depth_scale must be a positive number"), std::string::npos) << e;
+  write_text(dir / "intrinsics.json",
+             R"({"width": 100000, "height": 100000, "fx": 5, "fy": 5, "cx": 4, "cy": 3, "depth_unit": 0.001})");
+  e = error_of([&] { open_source(dir.string()); });
+  EXPECT_NE(e.find("intrinsics.json: image size 100000x100000 outside 1..8192"), std::string::npos) << e;
+}
+
 TEST(TumSource, BadFoldersAreClearErrors) {
   const auto dir = scratch_dir();
   EXPECT_NE(error_of([&] { open_source(dir.string()); }).find("no depth images"), std::string::npos);

@@ -139,6 +139,9 @@ struct SensorEvent {
   std::string detail;   // the full error for the log ("/dev/video2: format refused: asked ...")
 };
 
+// The fault message of a recording that cannot be read further (its stream then ends).
+inline constexpr const char* kRecordingUnreadable = "recording unreadable";
+
 struct SensorThreadOptions {
   size_t ring_capacity = 8;
   int width = 640, height = 480;       // ring preallocation
