@@ -80,7 +80,7 @@ install(DIRECTORY models/ DESTINATION ${CMAKE_INSTALL_DATADIR}/hida/models
 # systemd unit, sysusers entry and udev rule, at the paths Debian's systemd and udev read.
 install(FILES systemd/hida.service DESTINATION lib/systemd/system)
 install(FILES systemd/hida.sysusers DESTINATION lib/sysusers.d RENAME hida.conf)
-install(FILES systemd/99-hida-realsense.rules DESTINATION lib/udev/rules.d)
+install(FILES systemd/99-hida-realsense.rules systemd/99-hida-button.rules DESTINATION lib/udev/rules.d)
 install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 
 # `cpack -G DEB` in the build folder makes hida_<version>_<arch>.deb.

@@ -52,7 +52,7 @@ voice:
                                # latency, so it stays off (hida bench voice --sweep --checks ...)
   capture_device: default      # ALSA device of the headset microphone
   playback_device: default     # ALSA device of the bone-conduction headset
-  button_device: ""            # /dev/input/event* of the headset's play/pause key; "" = none
+  button_device: ""            # the headset's play/pause key: /dev/hida-button (udev rule); "" = none
   volume: 1.0                  # speech volume (0..2)
   speech_rate_wpm: 175         # speaking rate, words per minute
   listen_timeout_s: 5.0        # how long to wait for a command after the wake word

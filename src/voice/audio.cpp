@@ -4,10 +4,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <limits>
 #include <random>
 
 #include "hida/core/error.hpp"
+#include "hida/core/files.hpp"
 #include "hida/voice/voice.hpp"
 
 namespace hida::voice {
@@ -17,16 +19,16 @@ int16_t clip16(double v) {
   return static_cast<int16_t>(std::clamp(std::lround(v), -32768L, 32767L));
 }
 
+// An hour of 16 kHz mono, as read_audio allows for any file.
+constexpr uint64_t kMaxRawBytes = uint64_t(3600) * 16000 * sizeof(int16_t);
+
+// 16 kHz mono 16-bit samples. The bounded read refuses what is not a regular file (a symlink to
+// /dev/zero was once read until memory ran out) and anything over an hour.
 Audio read_raw(const std::string& path) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) fail("%s: cannot open", path.c_str());
+  const std::vector<uint8_t> bytes = read_binary_file(path, kMaxRawBytes);
   Audio a;
-  int16_t buf[4096];
-  size_t n;
-  while ((n = std::fread(buf, sizeof(int16_t), 4096, f)) > 0) a.samples.insert(a.samples.end(), buf, buf + n);
-  const bool err = std::ferror(f);
-  std::fclose(f);
-  if (err) fail("%s: read error", path.c_str());
+  a.samples.resize(bytes.size() / sizeof(int16_t));
+  std::memcpy(a.samples.data(), bytes.data(), a.samples.size() * sizeof(int16_t));
   return a;
 }
 

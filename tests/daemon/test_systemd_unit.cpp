@@ -47,3 +47,18 @@ TEST(SystemdUnit, IsANotifyServiceWithAWatchdogAndItsOwnUser) {
                            "ProtectSystem=strict", "NoNewPrivileges=yes", "PrivateTmp=yes", "DevicePolicy=closed"})
     EXPECT_NE(unit.find(line), std::string::npos) << line;
 }
+
+TEST(SystemdUnit, GrantsOnlyTheButtonDeviceNoRealtimeAndBoundedMemory) {
+  const std::string unit = hida::read_text_file(HIDA_SOURCE_DIR "/systemd/hida.service");
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(unit, m, std::regex("SupplementaryGroups=([^\n]*)"))) << unit;
+  EXPECT_EQ(m[1].str().find("input"), std::string::npos) << m[1];
+  EXPECT_EQ(unit.find("char-input"), std::string::npos);
+  EXPECT_NE(unit.find("DeviceAllow=/dev/hida-button r"), std::string::npos);
+  EXPECT_NE(unit.find("RestrictRealtime=yes"), std::string::npos);
+  EXPECT_TRUE(std::regex_search(unit, std::regex("\nMemoryMax=[0-9]+[MG]\n")));
+  // The udev rule that names the button and gives it to the service's group.
+  const std::string rule = hida::read_text_file(HIDA_SOURCE_DIR "/systemd/99-hida-button.rules");
+  EXPECT_NE(rule.find("SYMLINK+=\"hida-button\""), std::string::npos);
+  EXPECT_NE(rule.find("GROUP=\"hida\""), std::string::npos);
+}

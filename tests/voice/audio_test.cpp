@@ -51,6 +51,18 @@ TEST(Audio, RealRawRecordingReads) {
   EXPECT_GT(rms_dbfs(a.samples), -40);
 }
 
+TEST(Audio, ARawPathToADeviceIsRefusedNotReadForever) {
+  const std::string zero = tmp("zero.raw");
+  std::filesystem::remove(zero);
+  std::filesystem::create_symlink("/dev/zero", zero);
+  try {
+    read_audio(zero);
+    FAIL() << "/dev/zero was read";
+  } catch (const hida::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("zero.raw: not a regular file"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Audio, BadFilesNameTheFile) {
   EXPECT_THROW(read_audio(tmp("missing.wav")), hida::Error);
   {
