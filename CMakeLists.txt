@@ -62,9 +62,7 @@ endif()
 
 set(HIDA_MODULES core sim sensor tracking nn perception guidance voice daemon)
 foreach(m IN LISTS HIDA_MODULES)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/${m}/CMakeLists.txt)
-    add_subdirectory(src/${m})
-  endif()
+  add_subdirectory(src/${m})
 endforeach()
 add_subdirectory(src/apps)
 

@@ -10,9 +10,11 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <random>
+#include <tuple>
 
 #include "hida/core/cli.hpp"
 #include "hida/core/error.hpp"
@@ -20,9 +22,7 @@
 #include "nn/kernels.hpp"
 #include "nn/model_impl.hpp"
 #include "nn/npz.hpp"
-#ifdef HIDA_NN_BENCH_SIM
 #include "hida/sim/sim.hpp"
-#endif
 
 namespace {
 
@@ -77,7 +77,6 @@ void save_npy(const Cloud& c, const std::string& path) {
 Cloud large_room([[maybe_unused]] const std::string& shared, [[maybe_unused]] const Cloud& scannet,
                  const std::string& tmp) {
   Cloud c;
-#ifdef HIDA_NN_BENCH_SIM
   const hida::sim::Room room = hida::sim::generate_room(1);
   double spacing = 0.02;
   hida::PointCloud pc = room.surface_samples(spacing);
@@ -86,53 +85,86 @@ Cloud large_room([[maybe_unused]] const std::string& shared, [[maybe_unused]] co
   c.name = hida::strprintf("sim room seed 1 (%.1f mm spacing)", spacing * 1000);
   c.xyz = pc.xyz;
   c.rgb = pc.rgb;
-#else
-  Cloud other = load_scannet(shared + "/data/scannet_scene0000/scene0000_01/scene0000_01_vert_all.npy");
-  std::mt19937 rng(7);
-  std::normal_distribution<float> jitter(0.f, 0.005f);
-  c = scannet;
-  c.name = "scannet scene0000_00 + scene0000_01 side by side";
-  for (size_t i = 0; i < other.xyz.size(); ++i) {
-    c.xyz.push_back(other.xyz[i] + Eigen::Vector3f(8.f + jitter(rng), jitter(rng), jitter(rng)));
-    c.rgb.push_back(other.rgb[i]);
-  }
-#endif
   c.npy = tmp + "/large_room.npy";
   save_npy(c, c.npy);
   return c;
 }
 
-// OpenBLAS through dlopen (only its runtime library is installed): the dense SGEMM baseline.
-struct Blas {
+// The dense SGEMM baseline: OpenBLAS at its best. This machine's environment may force a weaker
+// kernel (OPENBLAS_CORETYPE, OPENBLAS_L2_SIZE), and OpenBLAS reads them once, when it is loaded,
+// which for this process is at start (PCL and OpenCV link it). So the baseline runs in a child
+// of this tool with both variables unset for it alone, OpenBLAS choosing its own kernel.
+constexpr const char* kCleanBlasEnv = "env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE";
+
+struct GemmShape {
+  int m, k, n;
+  bool operator<(const GemmShape& o) const { return std::tie(m, k, n) < std::tie(o.m, o.k, o.n); }
+};
+
+struct OpenBlas {
   using Sgemm = void (*)(int, int, int, int, int, int, float, const float*, int, const float*,
                          int, float, float*, int);
   Sgemm sgemm = nullptr;
   void (*set_threads)(int) = nullptr;
-  Blas() {
+  char* (*corename)() = nullptr;
+  OpenBlas() {
     for (const char* name : {"libopenblas.so.0", "libopenblas.so"}) {
       if (void* h = dlopen(name, RTLD_NOW | RTLD_LOCAL)) {
         sgemm = reinterpret_cast<Sgemm>(dlsym(h, "cblas_sgemm"));
         set_threads = reinterpret_cast<void (*)(int)>(dlsym(h, "openblas_set_num_threads"));
+        corename = reinterpret_cast<char* (*)()>(dlsym(h, "openblas_get_corename"));
         break;
       }
     }
   }
+  std::string kernel() const { return corename ? corename() : "unknown"; }
   // GFLOP/s per core of C[m x n] = A[m x k] B[k x n] on one thread, by CPU time (best of 5):
   // the same basis as the engine's per-conv figures, immune to time-slicing by other
   // processes, and not inflated by OpenBLAS's spinning helper threads.
-  double gflops_per_core(int m, int k, int n) const {
-    if (!sgemm || m <= 0) return 0;
+  double gflops_per_core(const GemmShape& g) const {
+    if (!sgemm || g.m <= 0) return 0;
     if (set_threads) set_threads(1);
-    std::vector<float> a(size_t(m) * k, 0.5f), b(size_t(k) * n, 0.25f), c(size_t(m) * n);
+    std::vector<float> a(size_t(g.m) * g.k, 0.5f), b(size_t(g.k) * g.n, 0.25f), c(size_t(g.m) * g.n);
     double best = 1e30;
     for (int rep = 0; rep < 5; ++rep) {
       const double t0 = cpu_now();
-      sgemm(101, 111, 111, m, n, k, 1.f, a.data(), k, b.data(), n, 0.f, c.data(), n);
+      sgemm(101, 111, 111, g.m, g.n, g.k, 1.f, a.data(), g.k, b.data(), g.n, 0.f, c.data(), g.n);
       best = std::min(best, cpu_now() - t0);
     }
-    return 2.0 * m * k * n / std::max(best, 1e-9) / 1e9;
+    return 2.0 * g.m * g.k * g.n / std::max(best, 1e-9) / 1e9;
   }
 };
+
+// The child's side: prints "OpenBLAS kernel: NAME", then "sgemm M K N GFLOPS" per shape.
+int run_sgemm_child(const std::vector<int>& mkn) {
+  const OpenBlas blas;
+  std::printf("OpenBLAS kernel: %s\n", blas.kernel().c_str());
+  for (size_t i = 0; i + 2 < mkn.size(); i += 3) {
+    const GemmShape g{mkn[i], mkn[i + 1], mkn[i + 2]};
+    std::printf("sgemm %d %d %d %.3f\n", g.m, g.k, g.n, blas.gflops_per_core(g));
+  }
+  return 0;
+}
+
+// The parent's side: every shape measured in one clean child; the kernel it ran is printed.
+std::map<GemmShape, double> sgemm_baseline(const std::vector<GemmShape>& shapes) {
+  std::string cmd = hida::strprintf("%s /proc/%d/exe bench engine --sgemm-child", kCleanBlasEnv, int(getpid()));
+  for (const GemmShape& g : shapes) cmd += hida::strprintf(" %d %d %d", g.m, g.k, g.n);
+  std::map<GemmShape, double> out;
+  FILE* p = popen(cmd.c_str(), "r");
+  char line[256];
+  while (p && std::fgets(line, sizeof line, p)) {
+    GemmShape g{};
+    double gf = 0;
+    if (std::sscanf(line, "sgemm %d %d %d %lf", &g.m, &g.k, &g.n, &gf) == 4) out[g] = gf;
+    else if (std::strncmp(line, "OpenBLAS kernel:", 16) == 0)
+      std::printf("  SGEMM baseline: %.*s (OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE unset for it)\n",
+                  int(std::strcspn(line, "\n")), line);
+  }
+  if (!p || pclose(p) != 0 || out.size() != shapes.size())
+    std::printf("  SGEMM baseline incomplete (%zu of %zu shapes): %s\n", out.size(), shapes.size(), cmd.c_str());
+  return out;
+}
 
 struct RunResult {
   double total_s = 1e30;   // best backbone + heads (input path included)
@@ -171,8 +203,8 @@ double conv_flops(const ConvRecord& r) { return 2.0 * double(r.pairs) * r.cin * 
 
 double run_pytorch_once(const std::string& weights, const Cloud& c, int threads, int blas_threads) {
   const std::string cmd = hida::strprintf(
-      "OMP_NUM_THREADS=%d OPENBLAS_NUM_THREADS=%d /usr/bin/python3 %s/models/reference/bench.py time %s %s "
-      "--threads %d --repeats 1 2>/dev/null", threads, blas_threads, HIDA_SOURCE_DIR, weights.c_str(),
+      "%s OMP_NUM_THREADS=%d OPENBLAS_NUM_THREADS=%d /usr/bin/python3 %s/models/reference/bench.py time %s %s "
+      "--threads %d --repeats 1 2>/dev/null", kCleanBlasEnv, threads, blas_threads, HIDA_SOURCE_DIR, weights.c_str(),
       c.npy.c_str(), threads);
   FILE* p = popen(cmd.c_str(), "r");
   std::string out;
@@ -209,7 +241,11 @@ int run(int argc, char** argv) {
   app.add_option("--repeats", repeats, "timed runs per case (best is reported)");
   app.add_option("--tmp", tmp, "scratch folder");
   app.add_flag("--no-pytorch", skip_pytorch, "skip the PyTorch baseline");
+  std::vector<int> sgemm_child;
+  app.add_option("--sgemm-child", sgemm_child, "internal: measure SGEMM on M K N triplets and print them")
+      ->group("");
   CLI11_PARSE(app, argc, argv);
+  if (!sgemm_child.empty()) return run_sgemm_child(sgemm_child);
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress shows when piped
   std::filesystem::create_directories(tmp);
   if (weights.empty()) {
@@ -222,7 +258,6 @@ int run(int argc, char** argv) {
   const Cloud scannet = load_scannet(shared + "/data/scannet_scene0000/scene0000_00/scene0000_00_vert_all.npy");
   const Cloud large = large_room(shared, scannet, tmp);
   const Model model = Model::load(weights, threads);
-  const Blas blas;
   std::printf("engine: %s, %d threads, kernels %s (best on this CPU), %ld online cores\n",
               model.architecture().c_str(), threads, isa_name(best_isa()), sysconf(_SC_NPROCESSORS_ONLN));
 
@@ -252,8 +287,12 @@ int run(int argc, char** argv) {
     std::printf("  %-20s %5s %9s %8s %8s %9s %9s %6s\n", "conv", "count", "pairs", "wall ms",
                 "CPU ms", "GFLOP/s/c", "SGEMM/c", "ratio");
     double flops = 0, conv_wall = 0, conv_cpu = 0, sgemm_cpu = 0;
+    std::vector<GemmShape> gemms;
+    for (const auto& [key, a] : shapes) gemms.push_back({static_cast<int>(a.pairs), a.cin, a.cout});
+    const std::map<GemmShape, double> sgemm = sgemm_baseline(gemms);
     for (const auto& [key, a] : shapes) {
-      const double sg = blas.gflops_per_core(static_cast<int>(a.pairs), a.cin, a.cout);
+      const auto found = sgemm.find({static_cast<int>(a.pairs), a.cin, a.cout});
+      const double sg = found == sgemm.end() ? 0 : found->second;
       const double gf = a.flops / a.cpu / 1e9;
       std::printf("  %-20s %5d %9zu %8.1f %8.1f %9.1f %9.1f %6.2f\n", key.c_str(), a.count, a.pairs,
                   a.wall * 1e3, a.cpu * 1e3, gf, sg, sg > 0 ? gf / sg : 0);
@@ -298,7 +337,7 @@ int run(int argc, char** argv) {
     }
   }
   std::printf("\n");
-  hida::cli::print_goal("engine_conv_vs_sgemm", overall_vs_sgemm, "x", ">=", 0.5);
+  hida::cli::print_goal("engine_conv_vs_sgemm", overall_vs_sgemm, "x", ">=", 0.8);
   if (!skip_pytorch) hida::cli::print_goal("engine_vs_pytorch", large_ratio_torch, "x", ">=", 3);
   hida::cli::print_goal("backbone_heads_150k", large_s, "s", "<=", 0.40);
   return 0;

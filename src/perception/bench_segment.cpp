@@ -19,12 +19,8 @@
 #include "hida/core/log.hpp"
 #include "hida/perception/perception.hpp"
 #include "pcl_stages.hpp"
-#if HIDA_PERCEPTION_HAVE_NN
 #include "hida/nn/nn.hpp"
-#endif
-#if HIDA_BENCH_HAVE_SIM
 #include "hida/sim/sim.hpp"
-#endif
 
 namespace {
 
@@ -83,7 +79,6 @@ Row measure(const std::string& name, const hida::PointCloud& map, const hida::Co
   PointPredictions pred;
   std::vector<float> scores;
   std::vector<std::vector<uint32_t>> proposals;
-#if HIDA_PERCEPTION_HAVE_NN
   hida::nn::PointOutputs out;
   if (model) {
     row.bb = best_of(1, [&] { out = model->forward(pre.cloud.xyz, pre.cloud.rgb); });
@@ -96,7 +91,6 @@ Row measure(const std::string& name, const hida::PointCloud& map, const hida::Co
       pred.offsets[i] = Eigen::Vector3f(out.offsets[3 * i], out.offsets[3 * i + 1], out.offsets[3 * i + 2]);
     }
   }
-#endif
   if (!model) {
     if (!pre.cloud.has_labels()) return row;
     pred = hida::perception::predictions_from_labels(pre.cloud);
@@ -108,9 +102,7 @@ Row measure(const std::string& name, const hida::PointCloud& map, const hida::Co
   row.wall += g_last_wall;
   std::vector<hida::Instance> inst;
   row.sp = best_of(reps, [&] {
-#if HIDA_PERCEPTION_HAVE_NN
     if (model) scores = model->score_clusters(out, pre.cloud.xyz, proposals);
-#endif
     if (!model) scores = hida::perception::geometric_scores(pre.cloud.xyz, pred, proposals);
     inst = hida::perception::select_instances(proposals, scores, pred);
   });
@@ -149,7 +141,6 @@ int run(int argc, char** argv) {
 
   const hida::nn::Model* model = nullptr;
   float radius = hida::perception::ClusterOptions{}.radius_m;
-#if HIDA_PERCEPTION_HAVE_NN
   std::optional<hida::nn::Model> loaded;
   if (std::filesystem::exists(model_path)) {
     loaded.emplace(hida::nn::Model::load(model_path, config.perception.threads));
@@ -159,9 +150,6 @@ int run(int argc, char** argv) {
   } else {
     std::printf("model: %s not found; BB not measured, CL and S&P on ground-truth (oracle) predictions\n", model_path.c_str());
   }
-#else
-  std::printf("this build has no network engine; BB not measured, CL and S&P on ground-truth (oracle) predictions\n");
-#endif
 
   double load[3] = {0, 0, 0};
   if (getloadavg(load, 3) < 0) load[0] = -1;
@@ -171,7 +159,6 @@ int run(int argc, char** argv) {
   std::vector<Row> rows;
   rows.push_back(measure("scene0000_00 (real, ScanNet)", room, config.perception, model, radius, reps));
   if (model) rows.push_back(measure("scene0000_00 oracle", room, config.perception, nullptr, radius, reps));
-#if HIDA_BENCH_HAVE_SIM
   {
     const hida::sim::Room sim_room = hida::sim::generate_room(1);
     double spacing = 0.02;
@@ -180,9 +167,6 @@ int run(int argc, char** argv) {
     samples = sim_room.surface_samples(spacing);
     rows.push_back(measure(hida::strprintf("sim room seed 1 (%.3f m spacing)", spacing), samples, config.perception, model, radius, reps));
   }
-#else
-  std::printf("  (simulated 150k room skipped: hida::sim is not in this build)\n");
-#endif
   const hida::PointCloud dense = densified(room, 800000);
   Row dense_row;
   dense_row.name = "scene0000_00 x10 jittered";

@@ -5,9 +5,7 @@
 #include "hida/core/labels.hpp"
 #include "hida/core/log.hpp"
 #include "hida/perception/perception.hpp"
-#if HIDA_PERCEPTION_HAVE_NN
 #include "hida/nn/nn.hpp"
-#endif
 
 namespace hida::perception {
 namespace {
@@ -16,7 +14,6 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-#if HIDA_PERCEPTION_HAVE_NN
 // The network's outputs as per-point class + offset, checked against the cloud they came from
 // (a model for another architecture or with corrupt weights must fail here, not later).
 PointPredictions predictions_from(const nn::PointOutputs& out, size_t n, const nn::Model& model) {
@@ -38,7 +35,6 @@ PointPredictions predictions_from(const nn::PointOutputs& out, size_t n, const n
   }
   return p;
 }
-#endif
 
 }  // namespace
 
@@ -58,7 +54,6 @@ Segmentation segment(const PointCloud& map, const nn::Model* model, const Config
     }
     return seg;
   }
-#if HIDA_PERCEPTION_HAVE_NN
   const size_t n = seg.cloud.size();
   if (n == 0) {
     log::warn("perception: nothing left after pre-processing; no instances");
@@ -90,9 +85,6 @@ Segmentation segment(const PointCloud& map, const nn::Model* model, const Config
   seg.timing.score_nms_s = seconds_since(t0);
   log::info("perception: %zu points, %zu proposals, %zu instances", n, proposals.size(), seg.instances.size());
   return seg;
-#else
-  fail("perception: this build has no network engine (hida::nn); run without a model");
-#endif
 }
 
 }  // namespace hida::perception

@@ -12,9 +12,7 @@
 #include "hida/core/files.hpp"
 #include "hida/core/labels.hpp"
 #include "hida/perception/perception.hpp"
-#if HIDA_PERCEPTION_HAVE_NN
 #include "hida/nn/nn.hpp"
-#endif
 
 namespace {
 
@@ -93,12 +91,8 @@ int run(int argc, char** argv) {
 
   hida::perception::Segmentation seg;
   if (!model_path.empty()) {
-#if HIDA_PERCEPTION_HAVE_NN
     const hida::nn::Model model = hida::nn::Model::load(model_path, config.perception.threads);
     seg = hida::perception::segment(map, &model, config.perception, g ? &*g : nullptr);
-#else
-    hida::fail("this build has no network engine (hida::nn): run without --model");
-#endif
   } else {
     seg = hida::perception::segment(map, nullptr, config.perception, g ? &*g : nullptr);
   }

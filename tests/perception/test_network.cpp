@@ -5,13 +5,10 @@
 #include "hida/core/error.hpp"
 #include "hida/core/labels.hpp"
 #include "hida/perception/perception.hpp"
-#if HIDA_PERCEPTION_HAVE_NN
 #include "hida/nn/nn.hpp"
-#endif
 
 using namespace hida::perception;
 
-#if HIDA_PERCEPTION_HAVE_NN
 namespace {
 std::string fixture(const std::string& name) { return std::string(HIDA_SOURCE_DIR) + "/tests/nn/fixtures/" + name; }
 }  // namespace
@@ -47,4 +44,3 @@ TEST(Network, EveryStageRunsOnTheRealRoom) {
 TEST(Network, WeightsThatAreNotANetworkAreRefused) {
   EXPECT_THROW(hida::nn::Model::load(fixture("ops.safetensors"), 1), hida::Error);
 }
-#endif
