@@ -145,7 +145,7 @@ std::optional<Topic> parse_topic(const std::string& t) {
 
 class BagSource final : public FrameSource {
  public:
-  explicit BagSource(const std::string& path) : file_(path), bag_(file_.bytes(), path) {
+  explicit BagSource(const std::string& path) : bag_(path) {
     // Classify connections by topic.
     std::map<uint32_t, Topic> topics;
     std::optional<uint32_t> depth_conn, depth_info, depth_stream_info, units_conn, device_info, color_info, color_tf;
@@ -374,7 +374,6 @@ class BagSource final : public FrameSource {
     }
   }
 
-  MappedFile file_;
   BagReader bag_;
   std::optional<uint32_t> color_conn_;
   CameraIntrinsics color_k_;

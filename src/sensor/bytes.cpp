@@ -1,7 +1,6 @@
 #include "bytes.hpp"
 
 #include <fcntl.h>
-#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -10,26 +9,6 @@
 #include "hida/core/files.hpp"
 
 namespace hida::sensor {
-
-MappedFile::MappedFile(const std::string& path) {
-  uint64_t size = 0;
-  const int fd = open_regular_file(path, size);
-  size_ = size_t(size);
-  if (size_ > 0) {
-    void* p = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd, 0);
-    if (p == MAP_FAILED) {
-      const int e = errno;
-      ::close(fd);
-      fail("%s: cannot map: %s", path.c_str(), std::strerror(e));
-    }
-    data_ = static_cast<const uint8_t*>(p);
-  }
-  ::close(fd);
-}
-
-MappedFile::~MappedFile() {
-  if (data_) ::munmap(const_cast<uint8_t*>(data_), size_);
-}
 
 RandomAccessFile::RandomAccessFile(const std::string& path) : name_(path) { fd_ = open_regular_file(path, size_); }
 

@@ -1,6 +1,6 @@
-// Reading recordings: a read-only memory map of a file, pread at any offset, and a bounds-checked
-// little-endian cursor whose every failure names the file and the byte offset ("x.bag: truncated at byte
-// offset 4123: need 8 bytes for chunk size").
+// Reading recordings: pread at any offset (never a memory map, which a file cut short turns into
+// SIGBUS), and a bounds-checked little-endian cursor whose every failure names the file and the
+// byte offset ("x.bag: truncated at byte offset 4123: need 8 bytes for chunk size").
 #pragma once
 
 #include <cstdint>
@@ -12,19 +12,6 @@
 #include "hida/core/error.hpp"
 
 namespace hida::sensor {
-
-class MappedFile {
- public:
-  explicit MappedFile(const std::string& path);  // throws hida::Error
-  ~MappedFile();
-  MappedFile(const MappedFile&) = delete;
-  MappedFile& operator=(const MappedFile&) = delete;
-  std::span<const uint8_t> bytes() const { return {data_, size_}; }
-
- private:
-  const uint8_t* data_ = nullptr;
-  size_t size_ = 0;
-};
 
 // Reads of a recording at any offset, by pread into the caller's buffer: a file cut short while
 // it is read (a replayed recording truncated or replaced) is an error naming the file and the

@@ -123,6 +123,39 @@ void decompress(const std::string& kind, std::span<const uint8_t> in, std::vecto
   }
 }
 
+// The top-level record at `at` (moved past it), read with pread into `head` and `data`, which
+// the record then points into. A chunk's payload stays in the file: only where it lies is kept.
+Record read_top_record(const RandomAccessFile& f, uint64_t& at, std::vector<uint8_t>& head,
+                       std::vector<uint8_t>& data, uint32_t& data_size) {
+  Record r;
+  r.offset = at;
+  uint32_t hlen = 0, dlen = 0;
+  f.read(at, 4, head, "record header length");
+  std::memcpy(&hlen, head.data(), 4);
+  at += 4;
+  f.read(at, hlen, head, "record header");
+  r.fields = parse_fields(head, f.name(), at);
+  at += hlen;
+  ByteCursor where(std::span<const uint8_t>(), f.name(), r.offset);
+  r.op = r.fields.num<uint8_t>("op", where);
+  f.read(at, 4, data, "record data length");
+  std::memcpy(&dlen, data.data(), 4);
+  at += 4;
+  r.data_offset = at;
+  data_size = dlen;
+  if (r.op == kChunk) {
+    if (dlen > f.size() - at)
+      fail("%s: truncated at byte offset %llu: need %u bytes for chunk data, %llu left", f.name().c_str(),
+           (unsigned long long)at, dlen, (unsigned long long)(f.size() - at));
+    data.clear();
+  } else {
+    f.read(at, dlen, data, "record data");
+  }
+  r.data = data;
+  at += dlen;
+  return r;
+}
+
 BagConnection parse_connection(const Record& r, const std::string& name) {
   ByteCursor at(std::span<const uint8_t>(), name, r.offset);
   BagConnection c;
@@ -137,19 +170,33 @@ BagConnection parse_connection(const Record& r, const std::string& name) {
 
 }  // namespace
 
+BagReader::BagReader(const std::string& path)
+    : file_(std::make_unique<RandomAccessFile>(path)), name_(path) {
+  index();
+}
+
 BagReader::BagReader(std::span<const uint8_t> bytes, std::string name)
-    : bytes_(bytes), name_(std::move(name)) {
-  if (bytes_.size() < kMagicLen || std::memcmp(bytes_.data(), kMagic, kMagicLen) != 0)
+    : file_(std::make_unique<RandomAccessFile>(bytes, name)), name_(std::move(name)) {
+  index();
+}
+
+BagReader::~BagReader() = default;
+
+// Walks the top-level records with pread; chunk payloads are skipped, their index records say
+// where each message sits.
+void BagReader::index() {
+  std::vector<uint8_t> head, data;
+  if (file_->size() >= kMagicLen) file_->read(0, kMagicLen, head, "magic");
+  if (file_->size() < kMagicLen || std::memcmp(head.data(), kMagic, kMagicLen) != 0)
     fail("%s: not a ROS bag v2.0 (bad magic at byte offset 0)", name_.c_str());
-  ByteCursor c(bytes_, name_);
-  c.seek(kMagicLen);
-  const Record header = next_record(c, name_);
-  if (header.op != kBagHeader)
+  uint64_t pos = kMagicLen;
+  uint32_t data_size = 0;
+  if (read_top_record(*file_, pos, head, data, data_size).op != kBagHeader)
     fail("%s: expected the bag header record at byte offset %zu", name_.c_str(), kMagicLen);
 
   std::vector<bool> indexed;
-  while (!c.done()) {
-    const Record r = next_record(c, name_);
+  while (pos < file_->size()) {
+    const Record r = read_top_record(*file_, pos, head, data, data_size);
     ByteCursor at(std::span<const uint8_t>(), name_, r.offset);
     switch (r.op) {
       case kChunk: {
@@ -157,7 +204,7 @@ BagReader::BagReader(std::span<const uint8_t> bytes, std::string name)
         ch.compression = r.fields.str("compression", at);
         ch.raw_size = r.fields.num<uint32_t>("size", at);
         ch.data_offset = r.data_offset;
-        ch.data_size = uint32_t(r.data.size());
+        ch.data_size = data_size;
         // Plausibility before anything is allocated: LZ4 expands at most ~255:1, and no
         // RealSense chunk is anywhere near 256 MiB (LRS writes 768 KiB chunks).
         if ((ch.compression == "none" && ch.raw_size != ch.data_size) ||
@@ -218,8 +265,8 @@ std::span<const uint8_t> BagReader::chunk_data(uint32_t chunk) {
     const Chunk& ch = chunks_.at(chunk);
     cached_chunk_ = -1;
     cache_.resize(ch.raw_size);
-    decompress(ch.compression, bytes_.subspan(ch.data_offset, ch.data_size), cache_, name_,
-               ch.data_offset);
+    file_->read(ch.data_offset, ch.data_size, compressed_, "chunk data");
+    decompress(ch.compression, compressed_, cache_, name_, ch.data_offset);
     cached_chunk_ = chunk;
   }
   return cache_;

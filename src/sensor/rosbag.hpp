@@ -2,11 +2,13 @@
 // per-chunk message index. Opening walks only the top-level records (chunk payloads are skipped,
 // their index records say where each message sits), so a multi-GB bag opens without decoding;
 // a chunk without index records (a recording that was cut off) is decoded and scanned instead.
-// Messages are read on demand from a one-chunk cache. Every error names the file and offset.
+// Messages are read on demand from a one-chunk cache, the file with pread (a bag cut short while
+// it is replayed is an error, not SIGBUS). Every error names the file and offset.
 #pragma once
 
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -25,10 +27,14 @@ struct BagMessage {
   uint32_t offset = 0;    // of the message data record in the uncompressed chunk
 };
 
+class RandomAccessFile;
+
 class BagReader {
  public:
-  // `bytes` must outlive the reader (a MappedFile, or a fuzzer's buffer).
+  explicit BagReader(const std::string& path);
+  // `bytes` must outlive the reader (a test's or a fuzzer's buffer).
   BagReader(std::span<const uint8_t> bytes, std::string name);
+  ~BagReader();
 
   const std::map<uint32_t, BagConnection>& connections() const { return connections_; }
   const std::vector<BagMessage>& messages() const { return messages_; }  // sorted by time
@@ -43,10 +49,12 @@ class BagReader {
     uint32_t raw_size = 0;
     std::string compression;
   };
+  void index();
   std::span<const uint8_t> chunk_data(uint32_t chunk);
   void scan_chunk(uint32_t chunk);
 
-  std::span<const uint8_t> bytes_;
+  std::unique_ptr<RandomAccessFile> file_;
+  std::vector<uint8_t> compressed_;  // the cached chunk's payload as stored
   std::string name_;
   std::map<uint32_t, BagConnection> connections_;
   std::vector<Chunk> chunks_;

@@ -204,3 +204,17 @@ TEST(BagSource, WrongMagicTruncationAndCorruptionAreNamedErrors) {
   EXPECT_NE(e.find(path), std::string::npos) << e;
   EXPECT_NE(e.find("byte offset"), std::string::npos) << e;
 }
+
+TEST(BagSource, ABagTruncatedDuringReplayIsANamedErrorNotSigbus) {
+  const auto bytes = L515Fixture().build();
+  const auto path = scratch_dir() / "shrinking.bag";
+  write_bytes(path, bytes);
+  auto src = open_source(path.string());
+  // Cut to its first chunk's header while it is replayed: a mapping of it raised SIGBUS.
+  std::filesystem::resize_file(path, 13 + 4096 + 60);
+  DepthFrame f;
+  std::vector<ImuSample> imu;
+  std::string e;
+  for (int i = 0; i < 8 && e.empty(); ++i) e = error_of([&] { src->read(f, imu, 0ms); });
+  EXPECT_NE(e.find("shrinking.bag: cut short while being read"), std::string::npos) << e;
+}
