@@ -1,7 +1,6 @@
 #include "hida/core/pose.hpp"
 
 #include <cmath>
-#include <fstream>
 #include <sstream>
 
 #include "hida/core/error.hpp"
@@ -10,8 +9,7 @@
 namespace hida {
 
 std::vector<Pose> read_tum_trajectory(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) fail("%s: cannot open trajectory", path.c_str());
+  std::istringstream in(read_text_file(path));  // the bounded read: a device is not read for ever
   std::vector<Pose> poses;
   std::string line;
   for (int lineno = 1; std::getline(in, line); ++lineno) {

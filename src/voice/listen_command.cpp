@@ -4,23 +4,14 @@
 // count them.
 #include <CLI/CLI.hpp>
 #include <cstdio>
-#include <fstream>
-#include <sstream>
 
 #include "hida/core/cli.hpp"
 #include "hida/core/config.hpp"
 #include "hida/core/error.hpp"
+#include "hida/core/files.hpp"
 #include "hida/voice/voice.hpp"
 
 namespace {
-
-std::string read_text(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) hida::fail("%s: cannot open", path.c_str());
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 int run(int argc, char** argv) {
   CLI::App app{"Print the wake words and commands heard in a recording"};
@@ -35,7 +26,7 @@ int run(int argc, char** argv) {
   auto* threshold = app.add_option("--threshold", rc.wake_threshold, "keyword spotting threshold");
   double check_value = -100;
   auto* check = app.add_option("--check", check_value, "wake check threshold (log-likelihood ratio per frame; -100 = none)");
-  CLI11_PARSE(app, argc, argv);
+  HIDA_CLI_PARSE(app, argc, argv);
 
   if (!config_path.empty()) {
     const hida::Config cfg = hida::load_config(config_path);
@@ -50,7 +41,7 @@ int run(int argc, char** argv) {
     if (!check->count()) check_value = defaults.voice.wake_check;
   }
   rc.wake_check = hida::voice::RecognizerConfig::wake_check_from_config(check_value);
-  if (!grammar_path.empty()) rc.grammar = read_text(grammar_path);
+  if (!grammar_path.empty()) rc.grammar = hida::read_text_file(grammar_path);
 
   const hida::voice::Audio audio = hida::voice::resample(hida::voice::read_audio(file), hida::voice::kCaptureRate);
   hida::voice::Recognizer rec(rc);

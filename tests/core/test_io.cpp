@@ -194,6 +194,13 @@ TEST(Files, OnlyRegularFilesOfBoundedSizeAreRead) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("zero.raw: not a regular file"), std::string::npos) << e.what();
   }
+  // Every reader goes through it: a trajectory (once read line by line with no bound) too.
+  try {
+    read_tum_trajectory(zero);
+    FAIL() << "/dev/zero was read as a trajectory";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("zero.raw: not a regular file"), std::string::npos) << e.what();
+  }
   std::ofstream(tmp("ten.bin")) << "0123456789";
   EXPECT_EQ(read_binary_file(tmp("ten.bin"), 10).size(), 10u);
   try {
