@@ -11,6 +11,7 @@
 #include <Eigen/Geometry>
 
 #include "bytes.hpp"
+#include "image_codec.hpp"
 #include "hida/core/error.hpp"
 #include "hida/core/log.hpp"
 #include "rosbag.hpp"
@@ -248,6 +249,11 @@ class BagSource final : public FrameSource {
       }
       encoding_ = img.encoding;
     }
+    // Readers size their frame buffers by this: a damaged size must not exhaust memory unnamed.
+    if (intrinsics_.width < 1 || intrinsics_.height < 1 || intrinsics_.width > kMaxImageSide ||
+        intrinsics_.height > kMaxImageSide)
+      fail("%s: depth image size %dx%d outside 1..%d", path.c_str(), intrinsics_.width, intrinsics_.height,
+           kMaxImageSide);
     const bool l500 = device_name.find("L5") != std::string::npos;
     if (!(unit_ > 0)) unit_ = l500 ? 0.00025f : 0.001f;  // LRS defaults (sensor.md 2.5, 8)
 

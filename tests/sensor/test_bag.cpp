@@ -218,3 +218,13 @@ TEST(BagSource, ABagTruncatedDuringReplayIsANamedErrorNotSigbus) {
   for (int i = 0; i < 8 && e.empty(); ++i) e = error_of([&] { src->read(f, imu, 0ms); });
   EXPECT_NE(e.find("shrinking.bag: cut short while being read"), std::string::npos) << e;
 }
+
+TEST(BagSource, ImageSizesNoDepthCameraGivesAreNamedErrors) {
+  L515Fixture fx;
+  fx.width = 9000;  // camera_info and images alike: wider than any depth camera
+  fx.height = 1;
+  const auto path = scratch_dir() / "wide.bag";
+  write_bytes(path, fx.build());
+  const std::string e = error_of([&] { open_source(path.string()); });
+  EXPECT_NE(e.find("wide.bag: depth image size 9000x1 outside 1..8192"), std::string::npos) << e;
+}
