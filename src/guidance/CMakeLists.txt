@@ -16,3 +16,7 @@ if(TARGET hida_sim)
 else()
   message(STATUS "guidance: hida::sim not built yet; no `hida bench guide`")
 endif()
+# Is what it says as certain true? The shipped model's own segmentation of held-out rooms.
+if(TARGET hida_perception AND TARGET hida_nn)
+  hida_add_bench(truth SOURCES bench_truth.cpp LIBS hida::guidance hida::perception hida::nn)
+endif()
