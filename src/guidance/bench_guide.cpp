@@ -238,10 +238,13 @@ Task2Result run_task2(uint64_t seed, const Config::Guidance& config, const std::
     const synthetic::Box b = box_of(o);
     if (!overlaps(corridor, {b.center, b.half, b.yaw})) continue;
     ++r.corridor_truth;
-    // Recognised objects are matched by instance; unclaimed geometry by a blob whose nearest
-    // point is on the object, or one of the same kind (walls meeting at a corner are one blob).
+    // Recognised objects are matched by instance (any of those merged into one obstacle);
+    // unclaimed geometry by a blob whose nearest point is on the object, or one of the same kind
+    // (walls meeting at a corner are one blob).
     const bool named = std::any_of(rep.on_the_way.begin(), rep.on_the_way.end(), [&](const Obstacle& ob) {
-      if (ob.object >= 0) return scene.objects[ob.object].instance_id == o.instance_id;
+      if (ob.object >= 0)
+        return std::any_of(ob.objects.begin(), ob.objects.end(),
+                           [&](int k) { return scene.objects[k].instance_id == o.instance_id; });
       return synthetic::distance_to_footprint(b, frame.to_floor(ob.nearest)) < 0.1 ||
              ob.class_index == class_from_nyu40(o.nyu40_id);
     });
