@@ -1,5 +1,6 @@
 #include "hida/core/cli.hpp"
 
+#include <CLI/CLI.hpp>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -11,6 +12,32 @@
 #include "hida/core/error.hpp"
 
 namespace hida::cli {
+
+const char* version() { return HIDA_VERSION; }
+
+int parse(CLI::App& app, int argc, char** argv) {
+  // A tool's name is its program's ("hidad"); a subcommand's is argv[0] ("track").
+  std::string name = app.get_name();
+  if (name.empty() && argc > 0) {
+    name = argv[0];
+    name = name.substr(name.rfind('/') + 1);
+  }
+  app.name(name.rfind("hida", 0) == 0 ? name : "hida " + name);
+  app.set_version_flag("--version", std::string("hida ") + version());
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;
+  }
+  return -1;
+}
 
 int run_guarded(const Command& command, int argc, char** argv) {
   try {

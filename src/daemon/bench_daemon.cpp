@@ -67,7 +67,7 @@ int run(int argc, char** argv) {
   std::string hidad = find_hidad();
   app.add_option("--cycles", cycles, "wear cycles (about 50 s each, in real time)")->check(CLI::Range(1, 20));
   app.add_option("--hidad", hidad, "the daemon to run");
-  CLI11_PARSE(app, argc, argv);
+  HIDA_CLI_PARSE(app, argc, argv);
 
   const fs::path tmp = fs::temp_directory_path() / strprintf("hida-bench-daemon-%d", int(getpid()));
   fs::create_directories(tmp);

@@ -286,7 +286,7 @@ int run(int argc, char** argv) {
   app.add_option("--seed", seed, "first seed");
   std::string png_dir;
   app.add_option("--png-dir", png_dir, "write top views of the layouts that fail here (an existing folder)");
-  CLI11_PARSE(app, argc, argv);
+  HIDA_CLI_PARSE(app, argc, argv);
   Config::Guidance config;
   int max_brief_words = 0;
   auto check_brief = [&](const std::vector<Sentence>& said) {

@@ -38,7 +38,7 @@ int run(int argc, char** argv) {
   app.add_option("--config", config_path, "hida.yaml (default: built-in defaults)");
   app.add_option("--wording", wording, "clock | relative (default guidance.wording)");
   app.add_option("--verbosity", verbosity, "brief | normal | detailed (default guidance.verbosity)");
-  CLI11_PARSE(app, argc, argv);
+  HIDA_CLI_PARSE(app, argc, argv);
 
   Config config = config_path.empty() ? Config{} : load_config(config_path);
   if (!wording.empty()) config.guidance.wording = wording;

@@ -244,7 +244,7 @@ int run(int argc, char** argv) {
   std::vector<int> sgemm_child;
   app.add_option("--sgemm-child", sgemm_child, "internal: measure SGEMM on M K N triplets and print them")
       ->group("");
-  CLI11_PARSE(app, argc, argv);
+  HIDA_CLI_PARSE(app, argc, argv);
   if (!sgemm_child.empty()) return run_sgemm_child(sgemm_child);
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress shows when piped
   std::filesystem::create_directories(tmp);

@@ -50,7 +50,7 @@ int run(int argc, char** argv) {
                                "input order)")->required();
   app.add_flag("--features", features, "also write features [N,m] (ScoreNet input)");
   app.add_option("--threads", threads, "worker threads (0 = one per core)");
-  CLI11_PARSE(app, argc, argv);
+  HIDA_CLI_PARSE(app, argc, argv);
 
   const hida::nn::Model model = hida::nn::Model::load(weights, threads);
   std::vector<Eigen::Vector3f> xyz;

@@ -133,7 +133,7 @@ int run(int argc, char** argv) {
   app.add_option("--model", model_path, "weights for the BB column (skipped when the file is missing)");
   app.add_option("--reps", reps, "repetitions per stage (best is reported)");
   app.add_flag("--verbose", verbose, "log each pre-processing step's time");
-  CLI11_PARSE(app, argc, argv);
+  HIDA_CLI_PARSE(app, argc, argv);
   if (verbose) hida::log::set_level(hida::log::Level::debug);
   const hida::Config config;
   const std::string room_dir = std::string(HIDA_SHARED_DIR) + "/data/scannet_scene0000/scene0000_00";

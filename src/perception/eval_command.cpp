@@ -14,7 +14,7 @@ int run(int argc, char** argv) {
   app.add_option("--pred", pred, "submission folder: <scene>.txt + its mask files")->required();
   app.add_option("--gt", gt, "ground truth: <scene>.txt per-vertex ids, <scene>_{sem,ins}_label_all.npy, or <scene>.ply")->required();
   app.add_flag("--json", json, "print one JSON object {AP, AP50, AP25, classes} instead of the table");
-  CLI11_PARSE(app, argc, argv);
+  HIDA_CLI_PARSE(app, argc, argv);
   const auto scenes = hida::perception::load_submission(pred, gt);
   const auto result = hida::perception::evaluate_instances(scenes);
   if (json) std::printf("%s\n", hida::perception::format_eval_json(result).c_str());

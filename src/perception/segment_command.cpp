@@ -80,7 +80,7 @@ int run(int argc, char** argv) {
   app.add_option("--gravity", gravity, "gravity direction in the map frame (3 numbers), e.g. from the IMU")->expected(3)->delimiter(',');
   app.add_option("--config", config_path, "hida.yaml to take the perception section from");
   app.add_flag("--timing", timing, "print the PRE / BB / CL / S&P breakdown beside the paper's");
-  CLI11_PARSE(app, argc, argv);
+  HIDA_CLI_PARSE(app, argc, argv);
 
   const hida::Config config = config_path.empty() ? hida::Config{} : hida::load_config(config_path);
   if (no_model) model_path.clear();

@@ -31,7 +31,7 @@ int run(int argc, char** argv) {
   CLI::App app{"FrameRing throughput and per-frame copy cost at 1024x768"};
   double duration = 2.0;
   app.add_option("--seconds", duration, "length of the ring throughput run");
-  CLI11_PARSE(app, argc, argv);
+  HIDA_CLI_PARSE(app, argc, argv);
   using namespace hida;
   using namespace hida::sensor;
   constexpr int W = 1024, H = 768;

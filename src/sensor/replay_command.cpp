@@ -28,7 +28,7 @@ int run(int argc, char** argv) {
   app.add_option("--frames", max_frames, "stop after N frames");
   std::string resolution = "640x480";
   app.add_option("--resolution", resolution, "live camera depth size: 1024x768, 640x480 or 320x240");
-  CLI11_PARSE(app, argc, argv);
+  HIDA_CLI_PARSE(app, argc, argv);
 
   using namespace hida::sensor;
   CameraOptions camera;

@@ -26,7 +26,7 @@ int run(int argc, char** argv) {
   app.add_option("--seed", seed, "room seed");
   app.add_option("--threads", threads, "worker threads (0 = one per core)");
   app.add_option("--scratch", scratch, "folder the runs write to (removed afterwards)");
-  CLI11_PARSE(app, argc, argv);
+  HIDA_CLI_PARSE(app, argc, argv);
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress shows as it happens, even into a file
   const int cores = threads > 0 ? threads : int(std::thread::hardware_concurrency());
   std::printf("hida bench sim: seed %llu, %.0f s at 30 fps, %d threads\n", (unsigned long long)seed, duration, cores);

@@ -30,7 +30,7 @@ int run(int argc, char** argv) {
       ->capture_default_str();
   bool no_noise = false;
   app.add_flag("--no-noise", no_noise, "exact depth and IMU: no L515 faults, no noise");
-  CLI11_PARSE(app, argc, argv);
+  HIDA_CLI_PARSE(app, argc, argv);
   o.noise = !no_noise;
   if (furniture == "catalogue") o.furniture = hida::sim::Furniture::catalogue;
   else if (furniture != "procedural")

@@ -153,7 +153,7 @@ int run(int argc, char** argv) {
   app.add_option("--peer-frames", peer_frames, "frames of the simulated spin given to both trackers")
       ->check(CLI::Range(2, 600));
   app.add_flag("--quick", quick, "one seed, no 1024x768 run, 10 peer frames");
-  CLI11_PARSE(app, argc, argv);
+  HIDA_CLI_PARSE(app, argc, argv);
   if (quick) seeds = 1, peer_frames = 10;
   const std::string shared = HIDA_SHARED_DIR;
   const fs::path tmp = fs::temp_directory_path() / strprintf("hida-bench-track-%d", int(getpid()));

@@ -29,7 +29,7 @@ int run(int argc, char** argv) {
   app.add_option("--groundtruth", groundtruth, "TUM trajectory to report ATE / RPE against");
   app.add_flag("--no-imu", no_imu, "ignore the source's IMU (constant-velocity prior)");
   app.add_flag("-v,--verbose", verbose, "log every frame's tracking quality");
-  CLI11_PARSE(app, argc, argv);
+  HIDA_CLI_PARSE(app, argc, argv);
   if (verbose) hida::log::set_level(hida::log::Level::debug);
 
   const hida::Config config = config_path.empty() ? hida::Config{} : hida::load_config(config_path);

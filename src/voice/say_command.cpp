@@ -24,7 +24,7 @@ int run(int argc, char** argv) {
   app.add_option("--rate", style.rate_wpm, "words per minute")->capture_default_str();
   app.add_option("--volume", volume, "gain")->capture_default_str();
   app.add_option("--earcon", earcon, "listening | scan_start | scan_done | error");
-  CLI11_PARSE(app, argc, argv);
+  HIDA_CLI_PARSE(app, argc, argv);
   if (text.empty() == earcon.empty()) hida::fail("give either a text or --earcon");
   hida::voice::check_voice(style.voice);  // here, not in the speaker thread, so the exit code says it
 

@@ -390,7 +390,7 @@ int run(int argc, char** argv) {
   app.add_option("--phrases", sweep_phrases, "sweep: wake phrases");
   app.add_option("--thresholds", sweep_thresholds, "sweep: thresholds");
   app.add_option("--checks", sweep_checks, "sweep: wake check thresholds (log-likelihood ratio per frame)");
-  CLI11_PARSE(app, argc, argv);
+  HIDA_CLI_PARSE(app, argc, argv);
   const Noise snr{snr_db, color == "pink" ? NoiseColor::pink : NoiseColor::white};
   g_split = split == "tune" ? Split::tune : Split::test;
   if (do_sweep) {

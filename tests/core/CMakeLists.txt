@@ -1,9 +1,10 @@
 hida_add_test(test_core
-  SOURCES test_config.cpp test_geometry.cpp test_io.cpp test_cli.cpp
+  SOURCES test_config.cpp test_geometry.cpp test_io.cpp test_cli.cpp test_command_lines.cpp
   LIBS hida::core
   LABELS core)
-target_compile_definitions(test_core PRIVATE HIDA_EXE="$<TARGET_FILE:hida>")
-add_dependencies(test_core hida)
+target_compile_definitions(test_core PRIVATE HIDA_EXE="$<TARGET_FILE:hida>"
+  HIDAD_EXE="$<TARGET_FILE:hidad>" HIDACTL_EXE="$<TARGET_FILE:hidactl>")
+add_dependencies(test_core hida hidad hidactl)
 
 hida_add_test(test_core_threads
   SOURCES test_bounded_queue.cpp

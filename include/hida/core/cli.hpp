@@ -5,7 +5,25 @@
 // in a source registered with hida_add_command() (cmake/HidaModule.cmake).
 #pragma once
 
+namespace CLI {
+class App;
+}
+
 namespace hida::cli {
+
+// HIDA's version, as the build's project() gives it.
+const char* version();
+
+// Parses a command line the way every HIDA tool does, or returns the exit code the process must
+// end with: 0 after --help or --version ("hida 0.1.0"), 2 after a usage error (CLI11's message
+// on stderr; POSIX tools use 2, CLI11's own codes are 100 and up). -1: parsed, go on. The usage
+// line names the tool ("hida track", not "track"). Use through HIDA_CLI_PARSE.
+int parse(CLI::App& app, int argc, char** argv);
+#define HIDA_CLI_PARSE(app, argc, argv)                                                     \
+  do {                                                                                      \
+    if (const int hida_cli_exit = ::hida::cli::parse((app), (argc), (argv)); hida_cli_exit >= 0) \
+      return hida_cli_exit;                                                                 \
+  } while (0)
 
 struct Command {
   const char* name;

@@ -26,6 +26,10 @@ int main(int argc, char** argv) {
     print_usage(stdout);
     return 0;
   }
+  if (!std::strcmp(argv[1], "--version")) {
+    std::printf("hida %s\n", hida::cli::version());
+    return 0;
+  }
   for (const auto* const* c = kCommands; *c; ++c) {
     if (std::strcmp((*c)->name, argv[1]) != 0) continue;
     return hida::cli::run_guarded(**c, argc - 1, argv + 1);

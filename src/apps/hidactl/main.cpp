@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "hida/core/config.hpp"
+#include "hida/core/cli.hpp"
 #include "hida/core/error.hpp"
 #include "hida/daemon/daemon.hpp"
 
@@ -48,7 +49,7 @@ int main(int argc, char** argv) {
   app.add_option("--socket", socket, "control socket of the daemon")->capture_default_str();
   app.add_option("--timeout", timeout, "seconds to wait for the answer")->capture_default_str();
   app.add_option("request", words, "the request, e.g. status")->required();
-  CLI11_PARSE(app, argc, argv);
+  HIDA_CLI_PARSE(app, argc, argv);
   std::string line;
   for (const auto& w : words) line += (line.empty() ? "" : " ") + w;
   try {

@@ -5,6 +5,7 @@
 #include <csignal>
 #include <cstdio>
 
+#include "hida/core/cli.hpp"
 #include "hida/core/error.hpp"
 #include "hida/daemon/daemon.hpp"
 
@@ -28,7 +29,7 @@ int main(int argc, char** argv) {
   app.add_flag("--exit-when-done", o.exit_when_done, "exit once the audio file has ended and all is quiet");
   bool fast = false;
   app.add_flag("--replay-fast", fast, "replay frames as fast as they are tracked, not in real time (soak tests)");
-  CLI11_PARSE(app, argc, argv);
+  HIDA_CLI_PARSE(app, argc, argv);
   o.replay_realtime = !fast;
 
   struct sigaction sa {};
