@@ -132,10 +132,16 @@ struct ControlServer::Client {
   bool done = false;  // a whole line, EOF or too long: answer it
 };
 
-void ControlServer::accept_clients(std::vector<Client>& clients) {
+// Returns false when accepting failed for want of descriptors or memory: the connection stays
+// queued and the listening socket readable, so the caller pauses it rather than spin.
+bool ControlServer::accept_clients(std::vector<Client>& clients) {
   for (;;) {
     const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC | SOCK_NONBLOCK);
-    if (fd < 0) return;  // EAGAIN: none left (or an error the next poll reports again)
+    if (fd < 0) {
+      if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR || errno == ECONNABORTED) return true;
+      log::error("control socket: accept: %s; pausing new connections", std::strerror(errno));
+      return false;
+    }
     if (clients.size() >= kMaxClients) {
       log::warn("control socket: %s refused: %zu connections open already", peer_name(fd).c_str(), clients.size());
       send_now(fd, strprintf("error: busy (%zu connections open); try again\n", kMaxClients));
@@ -193,14 +199,17 @@ std::string ControlServer::reply_to(std::string line) {
 void ControlServer::serve() {
   std::vector<Client> clients;
   std::vector<pollfd> fds;
+  Clock::time_point accept_paused_until{};
   for (;;) {
     beat_.beat();
     int timeout_ms = kIdleBeatMs;
     const auto now = Clock::now();
+    const bool accepting = now >= accept_paused_until;
+    if (!accepting) timeout_ms = 100;  // the pause is 100 ms: look again then
     for (const Client& c : clients)
       timeout_ms = std::min<int>(
           timeout_ms, int(std::max<int64_t>(0, std::chrono::duration_cast<std::chrono::milliseconds>(c.deadline - now).count() + 1)));
-    fds.assign({{listen_fd_, POLLIN, 0}, {wake_fd_[0], POLLIN, 0}});
+    fds.assign({{listen_fd_, short(accepting ? POLLIN : 0), 0}, {wake_fd_[0], POLLIN, 0}});
     for (const Client& c : clients) fds.push_back({c.fd, POLLIN, 0});
     if (::poll(fds.data(), nfds_t(fds.size()), timeout_ms) < 0) {
       if (errno == EINTR) continue;
@@ -223,7 +232,8 @@ void ControlServer::serve() {
       c.fd = -1;
     }
     std::erase_if(clients, [](const Client& c) { return c.fd < 0; });
-    if (fds[0].revents & POLLIN) accept_clients(clients);
+    if ((fds[0].revents & POLLIN) && !accept_clients(clients))
+      accept_paused_until = Clock::now() + std::chrono::milliseconds(100);
   }
   for (const Client& c : clients) ::close(c.fd);
 }

@@ -72,7 +72,7 @@ class ControlServer {
  private:
   struct Client;
   void serve();
-  void accept_clients(std::vector<Client>& clients);
+  bool accept_clients(std::vector<Client>& clients);
   void read_client(Client& c);
   std::string reply_to(std::string line);
   std::string path_;
