@@ -116,10 +116,12 @@ TEST(DaemonReplay, RunsTheWholeWearCycle) {
   EXPECT_GT(trajectory.back().timestamp - trajectory.front().timestamp, 10.0);
 }
 
-// "Find a chair" names the chair nearest the wearer, within a clock sector and half a metre.
-// The shipped model is weak (models/MODEL_CARD.md), so this also guards the map it is given:
-// while the map dropped the points that had no normal (chair legs and edges), the model called
-// the demo's chairs doors and this answer named a chair three metres away.
+// "Find a chair" names a chair the simulator placed, within a clock sector and half a metre of
+// where it says, and not much farther than the nearest one (guidance ranks a certain chair before
+// a nearer one it is unsure of, so the nearest is not always the one named). The shipped model is
+// weak (models/MODEL_CARD.md), so this also guards the map it is given: while the map dropped the
+// points that had no normal (chair legs and edges), the model called the demo's chairs doors and
+// this answer named a chair three metres away.
 TEST(DaemonReplay, FindsTheChairTheSimulatorPlacedInTheRightDirection) {
   const Cycle& c = default_cycle();
   ASSERT_EQ(c.result.code, 0);
@@ -129,15 +131,35 @@ TEST(DaemonReplay, FindsTheChairTheSimulatorPlacedInTheRightDirection) {
   ASSERT_TRUE(find);
   ASSERT_FALSE(contains(find->text, "No chair")) << find->text;
 
-  // Ground truth: the wearer at the end of the spin, and the nearest chair the simulator placed.
+  // What was said of the chair: its first figure ("2.3 metres", "2 metres", "40 centimetres")
+  // and the clock hour after it.
+  double metres = -1;
+  size_t after = std::string::npos;
+  for (size_t i = 0; i < find->text.size() && after == std::string::npos; ++i)
+    if (std::isdigit(static_cast<unsigned char>(find->text[i]))) {
+      char* end = nullptr;
+      metres = std::strtod(find->text.c_str() + i, &end);
+      if (std::string_view(end).starts_with(" centimetre")) metres /= 100;
+      after = static_cast<size_t>(end - find->text.c_str());
+    }
+  int said_sector = -1;
+  size_t said_at = std::string::npos;
+  for (int s = 0; s < 12; ++s) {
+    const size_t at = find->text.find(", " + hida::guidance::direction_words(s, hida::guidance::Wording::clock), after);
+    if (at < said_at) said_at = at, said_sector = s;
+  }
+  ASSERT_GE(said_sector, 0) << find->text;
+
+  // Ground truth: the wearer at the end of the spin, and the nearest point of each chair the
+  // simulator placed (its oriented box's footprint).
   const auto gt = hida::read_tum_trajectory(recording() + "/groundtruth.txt");
   const hida::guidance::WearerPose wearer = hida::guidance::wearer_pose_from_camera(gt.back().world_from_sensor);
   const auto objects = nlohmann::json::parse(std::ifstream(recording() + "/objects.json"));
-  double best = 1e9;
-  int best_sector = -1;
+  double nearest = 1e9;
+  bool matched = false;
+  std::string chairs;
   for (const auto& o : objects["objects"]) {
     if (o["class"] != "chair") continue;
-    // Nearest point of the chair's footprint (oriented box) to the wearer.
     const double cx = o["center"][0], cy = o["center"][1], hx = o["half_extents"][0], hy = o["half_extents"][1];
     const double yaw = o["yaw"];
     const double dx = wearer.x - cx, dy = wearer.y - cy;
@@ -145,27 +167,14 @@ TEST(DaemonReplay, FindsTheChairTheSimulatorPlacedInTheRightDirection) {
     const double nx = std::clamp(lx, -hx, hx), ny = std::clamp(ly, -hy, hy);
     const double px = cx + std::cos(yaw) * nx - std::sin(yaw) * ny, py = cy + std::sin(yaw) * nx + std::cos(yaw) * ny;
     const double d = std::hypot(px - wearer.x, py - wearer.y);
-    if (d < best) {
-      best = d;
-      const double bearing = std::atan2(py - wearer.y, px - wearer.x) - wearer.yaw;
-      best_sector = hida::guidance::sector_of_bearing(std::atan2(std::sin(bearing), std::cos(bearing)));
-    }
+    const double bearing = std::atan2(py - wearer.y, px - wearer.x) - wearer.yaw;
+    const int sector = hida::guidance::sector_of_bearing(std::atan2(std::sin(bearing), std::cos(bearing)));
+    const int off = std::abs(sector - said_sector) % 12;
+    matched |= std::min(off, 12 - off) <= 1 && std::abs(d - metres) <= 0.5;
+    nearest = std::min(nearest, d);
+    chairs += " " + std::to_string(sector) + "@" + std::to_string(d).substr(0, 4);
   }
-  ASSERT_GE(best_sector, 0) << "the simulator placed no chair in room 1";
-  bool direction_ok = false;
-  for (int k : {-1, 0, 1})
-    direction_ok |= contains(find->text, hida::guidance::direction_words((best_sector + k + 12) % 12,
-                                                                        hida::guidance::Wording::clock));
-  EXPECT_TRUE(direction_ok) << "said '" << find->text << "', nearest chair at sector " << best_sector << ", "
-                            << best << " m";
-  // Distance: the first figure in the answer, "2.3 metres", "2 metres" or "40 centimetres".
-  double metres = -1;
-  for (size_t i = 0; i < find->text.size(); ++i)
-    if (std::isdigit(static_cast<unsigned char>(find->text[i]))) {
-      char* end = nullptr;
-      metres = std::strtod(find->text.c_str() + i, &end);
-      if (std::string_view(end).starts_with(" centimetre")) metres /= 100;
-      break;
-    }
-  EXPECT_NEAR(metres, best, 0.5) << find->text;
+  ASSERT_LT(nearest, 1e9) << "the simulator placed no chair in room 1";
+  EXPECT_TRUE(matched) << "said '" << find->text << "'; chairs (sector@metres):" << chairs;
+  EXPECT_LE(metres, nearest + 1.0) << find->text << "; the nearest chair is " << nearest << " m away";
 }
