@@ -108,6 +108,16 @@ TEST(DaemonReplay, RunsTheWholeWearCycle) {
     EXPECT_TRUE(fs::exists(c.dir + "/state/scans/1/" + f)) << f;
   const auto summary = nlohmann::json::parse(std::ifstream(c.dir + "/state/scans/1/summary.json"));
   EXPECT_GT(summary["points"].get<int>(), 10000);
+  // What the wearer heard of the scan is the saved summary's, and it says how sure it is of each
+  // object: only the certain ones are named.
+  ASSERT_TRUE(summary.contains("summary")) << summary.dump(1);
+  EXPECT_EQ(done->text, "Scan done. " + summary["summary"]["said"].get<std::string>());
+  int certain = 0;
+  for (const auto& o : summary["summary"]["objects"]) {
+    ASSERT_TRUE(o["certain"].is_boolean()) << o.dump();
+    certain += o["certain"].get<bool>();
+  }
+  EXPECT_GT(certain, 0) << summary["summary"].dump(1);
   // The scan was not cut short: it covers most of the 20 s spin. (Not all of it, and not a
   // frame count: the replay runs in real time, so on a loaded machine the reader and the
   // tracker fall behind and the ring drops frames -- that is what a slow wearable would do.)
