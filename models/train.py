@@ -235,7 +235,7 @@ class Trainer:
         fastconv.enable()
         torch.set_num_threads(a.threads)
         dirs = self.rooms()
-        weight = class_weights(dirs, a.balance)
+        weight, weighted_rooms = class_weights(dirs, a.balance), len(dirs)
         print(f"{len(dirs)} training rooms; budget {a.minutes} min "
               f"({a.score_minutes} min ScoreNet)", flush=True)
         print("class weights: " + ", ".join(f"{n} {w:.2f}" for n, w in
@@ -248,6 +248,12 @@ class Trainer:
             scoring = self.elapsed >= budget - a.score_minutes * 60
             if self.step % 25 == 0:
                 dirs = self.rooms()              # the generator may still be adding rooms
+                if len(dirs) >= 2 * weighted_rooms:
+                    # Frequencies from a handful of rooms are noise (a class seen twice hits the
+                    # 10x cap): recount each time the rooms have doubled.
+                    weight, weighted_rooms = class_weights(dirs, a.balance), len(dirs)
+                    print(f"class weights recounted over {len(dirs)} rooms: " + ", ".join(
+                        f"{n} {w:.2f}" for n, w in zip(dataset.CLASS_NAMES, weight.tolist())), flush=True)
             vin = make_batch([self.sample(dirs) for _ in range(a.batch)])
             point_budget = budget - a.score_minutes * 60
             if scoring:
