@@ -2,6 +2,7 @@
 #include <cmath>
 #include <mutex>
 
+#include "hida/core/config.hpp"
 #include "hida/core/error.hpp"
 #include "hida/nn/nn.hpp"
 #include "nn/model_impl.hpp"
@@ -11,6 +12,10 @@ namespace hida::nn {
 Model::Model(std::shared_ptr<Impl> impl) : impl_(std::move(impl)) {}
 
 Model Model::load(const std::string& path, int threads) {
+  // The one cap for every caller (hida net, segment, the daemon): an absurd count once started
+  // threads until the process aborted.
+  if (threads < 0 || threads > kMaxThreads)
+    fail("threads must be in [0, %d] (0 = one per core), got %d", kMaxThreads, threads);
   const SafeTensors st = SafeTensors::read(path);
   return Model(std::make_shared<Impl>(Network::load(st), threads));
 }

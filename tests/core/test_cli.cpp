@@ -34,6 +34,9 @@ TEST(Cli, ThreadCountsAreCappedAsTheConfigCapsPerceptionThreads) {
   // Once, 100000 threads were started until the process aborted.
   expect_error_saying("sim --seed 1 --duration 0.1 --threads 100000 --out " HIDA_TEST_TMP "/threads-sim",
                       {"threads must be in [0, 256]", "got 100000"});
+  expect_error_saying("net --weights " HIDA_SOURCE_DIR "/models/hida-ddunet-s.safetensors --cloud x.ply --out "
+                      HIDA_TEST_TMP "/threads-net.npz --threads 100000",
+                      {"threads must be in [0, 256]", "got 100000"});
 }
 
 TEST(Cli, ReplayOfAnUnreadableRecordingExitsWithAnError) {
