@@ -34,20 +34,26 @@ std::string_view next_token(std::string_view& s) {
   return t;
 }
 
-float parse_float(std::string_view t, size_t line, const char* what) {
+float parse_float(std::string_view t, const char* what) {
   float v = 0;
   const auto [end, ec] = std::from_chars(t.data(), t.data() + t.size(), v);
   if (ec != std::errc() || end != t.data() + t.size() || !std::isfinite(v))
-    fail("line %zu: %s '%.*s' is not a finite number", line, what, int(std::min<size_t>(t.size(), 40)), t.data());
+    fail("%s '%.*s' is not a finite number", what, int(std::min<size_t>(t.size(), 40)), t.data());
   return v;
 }
 
+// Calls fn(line) for each line, trimmed; an error fn throws is prefixed with "line N: ".
 template <class Fn>
 void for_each_line(std::string_view text, Fn&& fn) {
   size_t line = 0;
   while (!text.empty()) {
     const size_t nl = text.find('\n');
-    fn(trim(text.substr(0, nl)), ++line);
+    ++line;
+    try {
+      fn(trim(text.substr(0, nl)));
+    } catch (const Error& e) {
+      fail("line %zu: %s", line, e.what());
+    }
     if (nl == std::string_view::npos) break;
     text.remove_prefix(nl + 1);
   }
@@ -136,7 +142,7 @@ const Label* find_label(const std::string& archive, const std::string& id) {
 std::map<std::string, std::string> parse_properties(std::string_view text) {
   std::map<std::string, std::string> out;
   std::string logical;
-  for_each_line(text, [&](std::string_view line, size_t) {
+  for_each_line(text, [&](std::string_view line) {
     if (logical.empty() && (line.empty() || line[0] == '#' || line[0] == '!')) return;
     size_t backslashes = 0;
     while (backslashes < line.size() && line[line.size() - 1 - backslashes] == '\\') ++backslashes;
@@ -185,15 +191,15 @@ ObjModel parse_obj(std::string_view text) {
   ObjModel m;
   std::vector<std::array<uint32_t, 3>>* current = &m.triangles_by_material[""];
   std::vector<uint32_t> polygon;
-  for_each_line(text, [&](std::string_view line, size_t n) {
+  for_each_line(text, [&](std::string_view line) {
     std::string_view rest = line;
     const std::string_view op = next_token(rest);
     if (op == "v") {
       Eigen::Vector3f v;
       for (int a = 0; a < 3; ++a) {
         const std::string_view t = next_token(rest);
-        if (t.empty()) fail("line %zu: vertex with fewer than 3 coordinates", n);
-        v[a] = parse_float(t, n, "vertex coordinate");
+        if (t.empty()) fail("vertex with fewer than 3 coordinates");
+        v[a] = parse_float(t, "vertex coordinate");
       }
       m.vertices.push_back(v);
     } else if (op == "f") {
@@ -203,11 +209,11 @@ ObjModel parse_obj(std::string_view text) {
         long long index = 0;
         const auto [end, ec] = std::from_chars(first.data(), first.data() + first.size(), index);
         if (ec != std::errc() || end != first.data() + first.size() || index == 0)
-          fail("line %zu: bad face index '%.*s'", n, int(std::min<size_t>(first.size(), 40)), first.data());
+          fail("bad face index '%.*s'", int(std::min<size_t>(first.size(), 40)), first.data());
         const long long count = (long long)m.vertices.size();
         const long long resolved = index > 0 ? index - 1 : count + index;  // negative: relative
         if (resolved < 0 || resolved >= count)
-          fail("line %zu: face index %lld outside the %lld vertices read so far", n, index, count);
+          fail("face index %lld outside the %lld vertices read so far", index, count);
         polygon.push_back(uint32_t(resolved));
       }
       // A face of one or two vertices is a point or an edge (some exporters write lines so):
@@ -228,7 +234,7 @@ ObjModel parse_obj(std::string_view text) {
 std::map<std::string, ObjMaterial> parse_mtl(std::string_view text) {
   std::map<std::string, ObjMaterial> out;
   ObjMaterial* current = nullptr;
-  for_each_line(text, [&](std::string_view line, size_t n) {
+  for_each_line(text, [&](std::string_view line) {
     std::string_view rest = line;
     const std::string_view op = next_token(rest);
     if (op == "newmtl") {
@@ -239,13 +245,13 @@ std::map<std::string, ObjMaterial> parse_mtl(std::string_view text) {
     if (op == "Kd") {
       for (int c = 0; c < 3; ++c) {
         const std::string_view t = next_token(rest);
-        if (t.empty()) fail("line %zu: Kd with fewer than 3 values", n);
-        current->diffuse[size_t(c)] = std::clamp(parse_float(t, n, "Kd"), 0.0f, 1.0f);
+        if (t.empty()) fail("Kd with fewer than 3 values");
+        current->diffuse[size_t(c)] = std::clamp(parse_float(t, "Kd"), 0.0f, 1.0f);
       }
     } else if (op == "d") {
-      current->opacity = std::clamp(parse_float(next_token(rest), n, "d"), 0.0f, 1.0f);
+      current->opacity = std::clamp(parse_float(next_token(rest), "d"), 0.0f, 1.0f);
     } else if (op == "Tr") {
-      current->opacity = 1 - std::clamp(parse_float(next_token(rest), n, "Tr"), 0.0f, 1.0f);
+      current->opacity = 1 - std::clamp(parse_float(next_token(rest), "Tr"), 0.0f, 1.0f);
     }
   });
   return out;
@@ -351,16 +357,16 @@ FurnitureCatalogue::FurnitureCatalogue(const std::vector<std::string>& archives)
           if (!m.obj_path.empty() && m.obj_path[0] == '/') m.obj_path.erase(0, 1);
           try {
             // Catalogue sizes are centimetres: width (x), depth (z), height (y) in its frame.
-            const float w = parse_float(get("width", i), 0, "width"), d = parse_float(get("depth", i), 0, "depth"),
-                        h = parse_float(get("height", i), 0, "height");
+            const float w = parse_float(get("width", i), "width"), d = parse_float(get("depth", i), "depth"),
+                        h = parse_float(get("height", i), "height");
             if (!(w > 0 && d > 0 && h > 0)) fail("non-positive size");
             m.size_m = Eigen::Vector3d(d, w, h) / 100.0;
             const std::string elevation = get("elevation", i);
-            if (!elevation.empty()) m.elevation_m = parse_float(elevation, 0, "elevation") / 100.0;
+            if (!elevation.empty()) m.elevation_m = parse_float(elevation, "elevation") / 100.0;
             const std::string rotation_text = get("modelRotation", i);
             std::string_view rotation = rotation_text;
             if (!rotation.empty())
-              for (float& r : m.rotation) r = parse_float(next_token(rotation), 0, "modelRotation");
+              for (float& r : m.rotation) r = parse_float(next_token(rotation), "modelRotation");
           } catch (const Error& e) {
             log::warn("%s: furniture %s skipped: %s", path.c_str(), m.id.c_str(), e.what());
             continue;

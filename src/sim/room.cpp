@@ -1169,7 +1169,7 @@ void sample_mesh(const Primitive& p, const Eigen::Matrix3d& R, double spacing, E
       double a = std::fmod(0.5 + 0.7548776662466927 * double(k), 1.0), b = std::fmod(0.5 + 0.5698402909980532 * double(k), 1.0);
       if (a + b > 1) a = 1 - a, b = 1 - b;
       const Eigen::Vector3d x = v[0] + a * (v[1] - v[0]) + b * (v[2] - v[0]);
-      // Meshes are two-sided: the face towards the room's inside is the one to keep.
+      // Meshes are two-sided: the sample takes the side facing away from its part's centre.
       emit(p, x, n.dot(x - p.center) >= 0 ? n : Eigen::Vector3d(-n));
     }
   }
