@@ -26,15 +26,9 @@ int parse(CLI::App& app, int argc, char** argv) {
   app.set_version_flag("--version", std::string("hida ") + version());
   try {
     app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForVersion& e) {
-    return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return 2;
+    // app.exit prints the help, the version or the error; it returns 0 for --help / --version.
+    return app.exit(e) == 0 ? 0 : 2;
   }
   return -1;
 }
