@@ -83,7 +83,9 @@ TEST(ControlServer, TricklingAndIdleClientsDelayNoOtherClient) {
   std::atomic<bool> stop{false};
   std::thread trickle([&] {
     for (int i = 0; i < 10 && !stop; ++i) {
-      [[maybe_unused]] auto n = ::write(trickler, "s", 1);
+      // The server drops the trickler at 2 s while this loop still runs: a plain write() to the
+      // closed socket would raise SIGPIPE and kill the test binary.
+      [[maybe_unused]] auto n = ::send(trickler, "s", 1, MSG_NOSIGNAL);
       std::this_thread::sleep_for(std::chrono::milliseconds(400));
     }
   });
