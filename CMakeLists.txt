@@ -60,7 +60,7 @@ if(HIDA_BUILD_TESTS)
   include(GoogleTest)
 endif()
 
-set(HIDA_MODULES core sim sensor tracking nn perception guidance voice daemon)
+set(HIDA_MODULES core sim sensor tracking nn perception guidance voice daemon config)
 foreach(m IN LISTS HIDA_MODULES)
   add_subdirectory(src/${m})
 endforeach()

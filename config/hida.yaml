@@ -56,11 +56,11 @@ voice:
   volume: 1.0                  # speech volume (0..2)
   speech_rate_wpm: 175         # speaking rate, words per minute
   listen_timeout_s: 5.0        # how long to wait for a command after the wake word
+  scan_duration_s: 20.0        # a scan ends after this long, or when coverage is complete
 
 daemon:
   state_dir: /var/lib/hida     # saved scans (systemd's StateDirectory)
   control_socket: /run/hida/control.sock  # hidactl's Unix socket
-  scan_duration_s: 20.0        # a scan ends after this long, or when coverage is complete
   max_saved_scans: 20          # oldest saved scans are deleted beyond this count ...
   max_saved_scans_mb: 500      # ... or this total size
   log_level: warning           # error | warning | notice | info | debug

@@ -5,6 +5,7 @@
 #include <cstring>
 #include <fstream>
 #include <string>
+#include <filesystem>
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -127,6 +128,13 @@ void write_text_file_atomically(const std::string& path, const std::string& text
   write_file_atomically(path, [&](std::FILE* f) {
     if (std::fwrite(text.data(), 1, text.size(), f) != text.size()) fail("%s: short write", path.c_str());
   });
+}
+
+std::string resolve_data_path(const std::string& path) {
+  namespace fs = std::filesystem;
+  if (path.empty() || fs::path(path).is_absolute() || fs::exists(path)) return path;
+  const fs::path installed = fs::path(HIDA_DATA_DIR) / path;
+  return fs::exists(installed) ? installed.string() : path;
 }
 
 }  // namespace hida

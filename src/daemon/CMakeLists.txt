@@ -3,11 +3,11 @@ pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 # tests and hidactl do not pull in every module; run_daemon() lives in hida_daemon_runtime, which
 # wires all of them.
 hida_add_module(daemon
-  SOURCES scan_store.cpp control_socket.cpp notify.cpp
+  SOURCES scan_store.cpp control_socket.cpp notify.cpp settings.cpp
   PUBLIC_LIBS hida::core
   PRIVATE_LIBS PkgConfig::SYSTEMD)
 add_library(hida_daemon_runtime STATIC daemon.cpp)
 target_include_directories(hida_daemon_runtime PRIVATE ${HIDA_SOURCE_DIR}/src)
 target_link_libraries(hida_daemon_runtime PUBLIC hida_daemon
-  PRIVATE nlohmann_json::nlohmann_json hida::sensor hida::tracking hida::nn hida::perception hida::guidance hida::voice hida::sim)
-hida_add_bench(daemon SOURCES bench_daemon.cpp LIBS hida::sim)
+  PRIVATE nlohmann_json::nlohmann_json hida::config hida::sensor hida::tracking hida::nn hida::perception hida::guidance hida::voice)
+hida_add_bench(daemon SOURCES bench_daemon.cpp LIBS hida::sim hida::voice)

@@ -20,7 +20,7 @@
 #include <vector>
 
 #include "hida/core/cli.hpp"
-#include "hida/core/config.hpp"
+#include "hida/voice/voice.hpp"
 #include "hida/core/error.hpp"
 #include "hida/sim/sim.hpp"
 
@@ -77,7 +77,7 @@ int run(int argc, char** argv) {
   sim::simulate_to_folder(sim, (tmp / "recording").string());
   const std::string src = HIDA_SOURCE_DIR;
   auto [out, ok] = shell(strprintf("bash '%s/scripts/make_spoken_script.sh' '%s' '%s'", src.c_str(),
-                                   (tmp / "script.wav").c_str(), Config{}.voice.wake_phrase.c_str()));
+                                   (tmp / "script.wav").c_str(), voice::Settings{}.wake_phrase.c_str()));
   if (!ok) throw Error("could not make the spoken script: " + out);
   std::ofstream(tmp / "hida.yaml") << "perception:\n  model: " << src << "/models/hida-ddunet-s.safetensors\n"
                                    << "daemon:\n  log_level: info\n";

@@ -26,7 +26,7 @@
 
 #include "hida/core/bounded_queue.hpp"
 #include "hida/core/cli.hpp"
-#include "hida/core/config.hpp"
+#include "hida/config/config.hpp"
 #include "hida/core/error.hpp"
 #include "hida/core/files.hpp"
 #include "hida/core/heartbeat.hpp"
@@ -37,7 +37,6 @@
 #include "hida/nn/nn.hpp"
 #include "hida/perception/perception.hpp"
 #include "hida/sensor/sensor.hpp"
-#include "hida/sim/sim.hpp"
 #include "hida/tracking/tracking.hpp"
 #include "hida/voice/voice.hpp"
 
@@ -48,8 +47,6 @@ using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
 namespace {
-
-constexpr uint64_t kWarmUpRoomSeed = 1;  // the simulator's demo office
 
 // What the tracking thread publishes for everybody else.
 struct TrackingSnapshot {
@@ -144,6 +141,7 @@ class Daemon {
  public:
   Daemon(const DaemonOptions& options, DaemonSignals& signals) : options_(options), signals_(signals) {
     apply_config(read_config());
+    dialogue_ = voice::Dialogue(voice::DialogueConfig::from(config_.voice));
     start_ = Clock::now();
   }
 
@@ -324,10 +322,7 @@ void Daemon::start_voice() {
   speaker_->set_on_idle([this] { inbox_.push({event(voice::Event::Kind::speech_done), nullptr}); });
 
   // Audio in: the microphone, or the scripted WAV paced like one.
-  voice::RecognizerConfig rc;
-  rc.wake_phrase = config_.voice.wake_phrase;
-  rc.wake_threshold = config_.voice.wake_threshold;
-  rc.command_timeout_s = config_.voice.listen_timeout_s;
+  const voice::RecognizerConfig rc = voice::RecognizerConfig::from(config_.voice);
   const std::string file = options_.audio_in;
   const std::string device = config_.voice.capture_device;
   voice::Listener::Opener open = [file, device]() -> std::unique_ptr<voice::AudioSource> {
@@ -556,7 +551,7 @@ void Daemon::execute(const voice::Action& a, std::string* reply) {
     case K::set_range: {
       std::lock_guard lock(shared_mutex_);
       // The dialogue clamped and spoke this value already; the clamp here keeps the invariant.
-      config_.guidance.range_m = std::clamp(a.value, Config::Guidance::kMinRangeM, Config::Guidance::kMaxRangeM);
+      config_.guidance.range_m = std::clamp(a.value, settings::kObstacleRangeM.lo, settings::kObstacleRangeM.hi);
       log::notice("guidance: range %.1f m", config_.guidance.range_m);
       break;
     }
@@ -589,7 +584,7 @@ void Daemon::tracking_loop(std::stop_token stop) {
   auto open_sensor = [&] {
     const std::string uri = config.sensor.source;
     const bool realtime = !options_.replay.empty() && options_.replay_realtime;
-    const sensor::CameraOptions camera = sensor::camera_options(config.sensor);
+    const sensor::CameraOptions camera = config.sensor.camera;
     sensor::SensorThreadOptions reading = sensor::thread_options(config.sensor);
     reading.lossless = !options_.replay.empty() && !options_.replay_realtime;  // --replay-fast
     sensor = std::make_unique<sensor::SensorThread>(
@@ -612,7 +607,7 @@ void Daemon::tracking_loop(std::stop_token stop) {
         sensor.reset();
         open_sensor();
       }
-      tracker = std::make_unique<tracking::Tracker>(tracking::TrackingConfig::from(config.tracking));
+      tracker = std::make_unique<tracking::Tracker>(config.tracking);
       scanning = true;
       coverage_count = 0;
       log::notice("scan: started (source %s)", config.sensor.source.c_str());
@@ -709,19 +704,45 @@ void Daemon::tracking_loop(std::stop_token stop) {
 
 // --- perception worker ---------------------------------------------------------------------------
 
-// A process's first pass through perception takes about twice as long as the next ones (symbols
-// bound, code paged in, working memory first touched): 1.5 s against 0.8 s for a 207k-point map
-// on this 2-core VM, under load. The daemon pays that on a simulated room when it
-// starts (before its other threads, so that it takes no core from tracking) and when it loads a
-// new model, so that the wearer's first scan does not.
+// A box-shaped room, 4 x 5 x 2.5 m, with two boxes on its floor, sampled every 1.5 cm: more
+// points than perception keeps (the downsampling runs too), a floor to find and objects to
+// cluster and score.
+PointCloud warm_up_room() {
+  PointCloud room;
+  auto face = [&](Eigen::Vector3f origin, Eigen::Vector3f u, Eigen::Vector3f v, std::array<uint8_t, 3> rgb) {
+    const float step = 0.015f;
+    for (float a = 0; a < u.norm(); a += step)
+      for (float b = 0; b < v.norm(); b += step) {
+        room.xyz.push_back(origin + a * u.normalized() + b * v.normalized());
+        room.rgb.push_back(rgb);
+      }
+  };
+  const Eigen::Vector3f x = Eigen::Vector3f::UnitX(), y = Eigen::Vector3f::UnitY(), z = Eigen::Vector3f::UnitZ();
+  face({0, 0, 0}, 4 * x, 5 * y, {150, 120, 90});  // floor
+  for (const auto& [o, u] : {std::pair{Eigen::Vector3f(0, 0, 0), 4 * x}, {Eigen::Vector3f(0, 5, 0), 4 * x},
+                             {Eigen::Vector3f(0, 0, 0), 5 * y}, {Eigen::Vector3f(4, 0, 0), 5 * y}})
+    face(o, u, 2.5f * z, {220, 220, 210});  // walls
+  for (const Eigen::Vector3f& corner : {Eigen::Vector3f(1, 1, 0), Eigen::Vector3f(2.5f, 3, 0)}) {
+    const Eigen::Vector3f size(0.8f, 0.6f, 0.75f);  // a table-sized box: its top and four sides
+    face(corner + size.z() * z, size.x() * x, size.y() * y, {90, 60, 40});
+    face(corner, size.x() * x, size.z() * z, {90, 60, 40});
+    face(corner + size.y() * y, size.x() * x, size.z() * z, {90, 60, 40});
+    face(corner, size.y() * y, size.z() * z, {90, 60, 40});
+    face(corner + size.x() * x, size.y() * y, size.z() * z, {90, 60, 40});
+  }
+  return room;
+}
+
+// A process's first pass through perception is slower than the next ones (symbols bound, code
+// paged in, working memory first touched). The daemon pays that
+// on warm_up_room() when it starts (before its other threads, so that it takes no core from
+// tracking) and when it loads a new model, so that the wearer's first scan does not.
 void Daemon::warm_up(const nn::Model& model, const Config& config) {
   const auto t0 = Clock::now();
   try {
-    // 1.5 cm samples of a simulated office: more points than perception keeps (the downsampling
-    // runs too) and furniture, so that clustering and ScoreNet run as well.
-    const PointCloud room = sim::generate_room(kWarmUpRoomSeed).surface_samples(0.015);
+    const PointCloud room = warm_up_room();
     const perception::Segmentation seg = perception::segment(room, &model, config.perception);
-    log::info("perception: warmed up on a simulated room (%zu points, %zu instances) in %.2f s", room.size(),
+    log::info("perception: warmed up on a built-in room (%zu points, %zu instances) in %.2f s", room.size(),
               seg.instances.size(), std::chrono::duration<double>(Clock::now() - t0).count());
   } catch (const std::exception& e) {
     log::warn("perception: warm-up failed (the first scan will take longer): %s", e.what());

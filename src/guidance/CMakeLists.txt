@@ -9,7 +9,7 @@ hida_add_module(guidance
   PRIVATE_LIBS nlohmann_json::nlohmann_json opencv_core opencv_imgproc PNG::PNG)
 target_include_directories(hida_guidance PRIVATE ${OpenCV_INCLUDE_DIRS})
 
-hida_add_command(guide SOURCES guide_command.cpp LIBS hida::guidance)
+hida_add_command(guide SOURCES guide_command.cpp LIBS hida::guidance hida::config)
 # The bench's second task runs on simulated rooms.
 if(TARGET hida_sim)
   hida_add_bench(guide SOURCES bench_guide.cpp LIBS hida::guidance hida::sim)
@@ -18,5 +18,5 @@ else()
 endif()
 # Is what it says as certain true? The shipped model's own segmentation of held-out rooms.
 if(TARGET hida_perception AND TARGET hida_nn)
-  hida_add_bench(truth SOURCES bench_truth.cpp LIBS hida::guidance hida::perception hida::nn)
+  hida_add_bench(truth SOURCES bench_truth.cpp LIBS hida::guidance hida::perception hida::nn hida::config)
 endif()

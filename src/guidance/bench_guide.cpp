@@ -181,7 +181,7 @@ struct Task2Result {
   std::string missed;  // ground-truth corridor objects not named
 };
 
-Task2Result run_task2(uint64_t seed, const Config::Guidance& config, const std::string& png_dir, double* build_s) {
+Task2Result run_task2(uint64_t seed, const Settings& config, const std::string& png_dir, double* build_s) {
   Task2Result r;
   const sim::Room room = sim::generate_room(seed);
   const int chair_class = *class_from_name("chair");
@@ -287,7 +287,7 @@ int run(int argc, char** argv) {
   std::string png_dir;
   app.add_option("--png-dir", png_dir, "write top views of the layouts that fail here (an existing folder)");
   HIDA_CLI_PARSE(app, argc, argv);
-  Config::Guidance config;
+  Settings config;
   int max_brief_words = 0;
   auto check_brief = [&](const std::vector<Sentence>& said) {
     Speech s(Verbosity::brief);

@@ -24,7 +24,8 @@
 
 #include "guidance/geometry.hpp"
 #include "hida/core/cli.hpp"
-#include "hida/core/config.hpp"
+#include "hida/config/config.hpp"
+#include "hida/core/files.hpp"
 #include "hida/core/error.hpp"
 #include "hida/core/instance.hpp"
 #include "hida/core/labels.hpp"

@@ -12,8 +12,8 @@ namespace {
 
 // One list of per-class thresholds: the config's where it has one, else the model's, else
 // `fallback` for every class. Returns where it came from.
-template <typename Config, typename Model>
-const char* pick(std::array<float, kNumClasses>& out, const Config& config, const Model& model, float fallback) {
+template <typename ConfigList, typename ModelList>
+const char* pick(std::array<float, kNumClasses>& out, const ConfigList& config, const ModelList& model, float fallback) {
   if (config.size() == static_cast<size_t>(kNumClasses)) {
     std::copy(config.begin(), config.end(), out.begin());
     return "config";
@@ -31,7 +31,7 @@ void clamp_maybe(Confidence& c) {
   for (int k = 0; k < kNumClasses; ++k) c.maybe[k] = std::min(c.maybe[k], c.certain[k]);
 }
 
-Confidence from_lists(const Config::Guidance& config, const std::vector<float>& model_certain,
+Confidence from_lists(const Settings& config, const std::vector<float>& model_certain,
                       const std::vector<float>& model_maybe) {
   Confidence c;
   const std::string certain = pick(c.certain, config.certain_thresholds, model_certain, kDefaultCertainScore);
@@ -55,7 +55,7 @@ Certainty Confidence::of(int class_index, float score) const {
   return Certainty::unnamed;
 }
 
-Confidence resolve_confidence(const Config::Guidance& config, const std::vector<float>& model_certain,
+Confidence resolve_confidence(const Settings& config, const std::vector<float>& model_certain,
                               const std::vector<float>& model_maybe) {
   Confidence c = from_lists(config, model_certain, model_maybe);
   static std::atomic<bool> said{false};
@@ -68,6 +68,6 @@ Confidence resolve_confidence(const Config::Guidance& config, const std::vector<
 }
 
 // The config's thresholds (or the default) without a model: what ground-truth scenes use.
-Confidence config_confidence(const Config::Guidance& config) { return from_lists(config, {}, {}); }
+Confidence config_confidence(const Settings& config) { return from_lists(config, {}, {}); }
 
 }  // namespace hida::guidance

@@ -40,7 +40,7 @@ struct WearerFrame {
 const char* region_words(int sector);
 
 // The config's thresholds, else the default, with no model to ask (confidence.cpp).
-Confidence config_confidence(const Config::Guidance& config);
+Confidence config_confidence(const Settings& config);
 
 // Clockwise sector span (first, last) of points around the wearer; `to_wearer` maps an element
 // to wearer-frame xy. The points' bearings go into 1-degree bins and the widest empty stretch is

@@ -5,7 +5,7 @@
 #include <cstdio>
 
 #include "hida/core/cli.hpp"
-#include "hida/core/config.hpp"
+#include "hida/config/config.hpp"
 #include "hida/core/error.hpp"
 #include "hida/core/instance.hpp"
 #include "hida/core/point_cloud.hpp"

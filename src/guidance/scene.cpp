@@ -107,13 +107,27 @@ uint8_t OccupancyGrid::at(const Eigen::Vector2d& p) const {
   return contains(c.x(), c.y()) ? flags[index(c.x(), c.y())] : 0;
 }
 
+settings::Section settings_section(Settings& s) {
+  using namespace settings;
+  const ClassScores scores{size_t(kNumClasses)};
+  return {"guidance",
+          {{"range_m", s.range_m, kObstacleRangeM},
+           {"body_width_m", s.body_width_m, RealRange{0.2, 2}},
+           {"ankle_height_m", s.ankle_height_m, RealRange{0, 1}},
+           {"head_height_m", s.head_height_m, RealRange{0.5, 3}},
+           {"wording", s.wording, Choices{{"clock", "relative"}}},
+           {"verbosity", s.verbosity, Choices{{"brief", "normal", "detailed"}}},
+           {"certain_thresholds", s.certain_thresholds, scores},
+           {"maybe_thresholds", s.maybe_thresholds, scores}}};
+}
+
 SceneModel build_scene(const PointCloud& cloud, const std::vector<Instance>& instances,
-                       const Eigen::Vector3d& scan_origin, const Config::Guidance& config) {
+                       const Eigen::Vector3d& scan_origin, const Settings& config) {
   return build_scene(cloud, instances, scan_origin, config, config_confidence(config));
 }
 
 SceneModel build_scene(const PointCloud& cloud, const std::vector<Instance>& instances,
-                       const Eigen::Vector3d& scan_origin, const Config::Guidance& config,
+                       const Eigen::Vector3d& scan_origin, const Settings& config,
                        const Confidence& confidence) {
   cloud.validate();
   const size_t n = cloud.size();

@@ -2,7 +2,7 @@
 #include <cmath>
 #include <mutex>
 
-#include "hida/core/config.hpp"
+#include "hida/core/settings.hpp"
 #include "hida/core/error.hpp"
 #include "hida/nn/nn.hpp"
 #include "nn/model_impl.hpp"

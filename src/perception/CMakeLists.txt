@@ -17,7 +17,7 @@ set_source_files_properties(pcl_stages.cpp PROPERTIES
   INCLUDE_DIRECTORIES "${_pcl_inc}" COMPILE_DEFINITIONS "${_pcl_defs}")
 target_link_libraries(hida_perception PUBLIC hida::nn)
 
-hida_add_command(segment SOURCES segment_command.cpp LIBS hida::perception nlohmann_json::nlohmann_json)
+hida_add_command(segment SOURCES segment_command.cpp LIBS hida::perception hida::config nlohmann_json::nlohmann_json)
 hida_add_command(eval SOURCES eval_command.cpp LIBS hida::perception)
 hida_add_bench(segment SOURCES bench_segment.cpp LIBS hida::perception)
 target_include_directories(hida_bench_segment PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -13,7 +13,6 @@
 #include <thread>
 
 #include "hida/core/cli.hpp"
-#include "hida/core/config.hpp"
 #include "hida/core/error.hpp"
 #include "hida/core/labels.hpp"
 #include "hida/core/log.hpp"
@@ -68,13 +67,13 @@ void print_row(const Row& r) {
 
 // PRE, then CL and S&P with the given predictions (oracle or network) on the levelled cloud.
 // CL clusters with the model's ball radius, the oracle rows too, so that they bound its cost.
-Row measure(const std::string& name, const hida::PointCloud& map, const hida::Config::Perception& cfg,
+Row measure(const std::string& name, const hida::PointCloud& map, const hida::perception::Settings& cfg,
             const hida::nn::Model* model, float cluster_radius_m, int reps) {
   Row row;
   row.name = name;
   row.points = map.size();
   hida::perception::Preprocessed pre;
-  row.pre = best_of(reps, [&] { pre = hida::perception::preprocess(map, hida::perception::preprocess_options(cfg)); });
+  row.pre = best_of(reps, [&] { pre = hida::perception::preprocess(map, cfg.preprocess); });
   row.wall += g_last_wall;
   PointPredictions pred;
   std::vector<float> scores;
@@ -135,7 +134,7 @@ int run(int argc, char** argv) {
   app.add_flag("--verbose", verbose, "log each pre-processing step's time");
   HIDA_CLI_PARSE(app, argc, argv);
   if (verbose) hida::log::set_level(hida::log::Level::debug);
-  const hida::Config config;
+  const hida::perception::Settings settings;
   const std::string room_dir = std::string(HIDA_SHARED_DIR) + "/data/scannet_scene0000/scene0000_00";
   const hida::PointCloud room = hida::perception::read_cloud(room_dir);
 
@@ -143,7 +142,7 @@ int run(int argc, char** argv) {
   float radius = hida::perception::ClusterOptions{}.radius_m;
   std::optional<hida::nn::Model> loaded;
   if (std::filesystem::exists(model_path)) {
-    loaded.emplace(hida::nn::Model::load(model_path, config.perception.threads));
+    loaded.emplace(hida::nn::Model::load(model_path, settings.threads));
     model = &*loaded;
     radius = model->cluster_radius_m();
     std::printf("model: %s (%s, cluster radius %.3f m)\n", model_path.c_str(), model->architecture().c_str(), radius);
@@ -157,27 +156,27 @@ int run(int argc, char** argv) {
               load[0], std::thread::hardware_concurrency());
   std::printf("%-34s %8s %7s %7s %7s %7s   %7s\n", "input", "points", "PRE", "BB", "CL", "S&P", "wall");
   std::vector<Row> rows;
-  rows.push_back(measure("scene0000_00 (real, ScanNet)", room, config.perception, model, radius, reps));
-  if (model) rows.push_back(measure("scene0000_00 oracle", room, config.perception, nullptr, radius, reps));
+  rows.push_back(measure("scene0000_00 (real, ScanNet)", room, settings, model, radius, reps));
+  if (model) rows.push_back(measure("scene0000_00 oracle", room, settings, nullptr, radius, reps));
   {
     const hida::sim::Room sim_room = hida::sim::generate_room(1);
     double spacing = 0.02;
     hida::PointCloud samples = sim_room.surface_samples(spacing);
     spacing *= std::sqrt(double(samples.size()) / 150000.0);
     samples = sim_room.surface_samples(spacing);
-    rows.push_back(measure(hida::strprintf("sim room seed 1 (%.3f m spacing)", spacing), samples, config.perception, model, radius, reps));
+    rows.push_back(measure(hida::strprintf("sim room seed 1 (%.3f m spacing)", spacing), samples, settings, model, radius, reps));
   }
   const hida::PointCloud dense = densified(room, 800000);
   Row dense_row;
   dense_row.name = "scene0000_00 x10 jittered";
   dense_row.points = dense.size();
-  dense_row.pre = best_of(reps, [&] { hida::perception::preprocess(dense, hida::perception::preprocess_options(config.perception)); });
+  dense_row.pre = best_of(reps, [&] { hida::perception::preprocess(dense, settings.preprocess); });
   dense_row.wall = g_last_wall;
   rows.push_back(dense_row);
   for (const Row& r : rows) print_row(r);
   std::printf("%-34s %8s %7.2f %7.2f %7.2f %7.2f\n", "HIDA paper (GPU laptop)", "?", kPaperPre, kPaperBackbone, kPaperCluster, kPaperScoreNms);
 
-  const double pcl = best_of(1, [&] { hida::perception::pcl_voxel_sor(dense.xyz, float(config.perception.voxel_m)); });
+  const double pcl = best_of(1, [&] { hida::perception::pcl_voxel_sor(dense.xyz, float(settings.preprocess.voxel_m)); });
   std::printf("\nbaseline PCL VoxelGrid + StatisticalOutlierRemoval (k=20) on the same %zu points: %.3f s; ours %.3f s (%.1fx faster)\n",
               dense.size(), pcl, dense_row.pre, pcl / dense_row.pre);
   const Row& real = rows.front();

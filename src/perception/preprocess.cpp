@@ -267,11 +267,13 @@ Floor find_floor(const std::vector<Eigen::Vector3f>& xyz, const PreprocessOption
 
 }  // namespace
 
-PreprocessOptions preprocess_options(const Config::Perception& config) {
-  PreprocessOptions o;
-  o.max_points = config.max_points;
-  o.voxel_m = config.voxel_m;
-  return o;
+settings::Section settings_section(Settings& s) {
+  using namespace settings;
+  return {"perception",
+          {{"model", s.model, Choices{}},
+           {"max_points", s.preprocess.max_points, IntRange{1000, 5000000}},
+           {"voxel_m", s.preprocess.voxel_m, RealRange{0.005, 0.2}},
+           {"threads", s.threads, IntRange{0, kMaxThreads}}}};
 }
 
 Preprocessed preprocess(const PointCloud& map, const PreprocessOptions& opt, const Eigen::Vector3d* gravity) {

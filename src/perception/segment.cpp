@@ -38,11 +38,11 @@ PointPredictions predictions_from(const nn::PointOutputs& out, size_t n, const n
 
 }  // namespace
 
-Segmentation segment(const PointCloud& map, const nn::Model* model, const Config::Perception& config,
+Segmentation segment(const PointCloud& map, const nn::Model* model, const Settings& settings,
                      const Eigen::Vector3d* gravity_in_map) {
   Segmentation seg;
   auto t0 = std::chrono::steady_clock::now();
-  Preprocessed pre = preprocess(map, preprocess_options(config), gravity_in_map);
+  Preprocessed pre = preprocess(map, settings.preprocess, gravity_in_map);
   seg.cloud = std::move(pre.cloud);
   seg.floor_from_map = pre.floor_from_map;
   seg.cloud_index_of_map_point = std::move(pre.cloud_index_of_map_point);
@@ -72,7 +72,7 @@ Segmentation segment(const PointCloud& map, const nn::Model* model, const Config
   t0 = std::chrono::steady_clock::now();
   ClusterOptions copt;
   copt.radius_m = model->cluster_radius_m();
-  copt.threads = config.threads;
+  copt.threads = settings.threads;
   const auto proposals = cluster_proposals(seg.cloud.xyz, pred, copt);
   seg.timing.cluster_s = seconds_since(t0);
 

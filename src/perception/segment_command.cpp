@@ -7,7 +7,7 @@
 #include <optional>
 
 #include "hida/core/cli.hpp"
-#include "hida/core/config.hpp"
+#include "hida/config/config.hpp"
 #include "hida/core/error.hpp"
 #include "hida/core/files.hpp"
 #include "hida/core/labels.hpp"

@@ -7,20 +7,24 @@
 
 namespace hida::sensor {
 
-CameraOptions camera_options(const Config::Sensor& c) {
-  CameraOptions o;
-  o.width = c.width;
-  o.height = c.height;
-  o.fps = c.fps;
-  o.disable_free_fall = c.disable_free_fall_detection;
-  return o;
+settings::Section settings_section(Settings& s) {
+  using namespace settings;
+  return {"sensor",
+          {{"source", s.source, Choices{}},
+           {"width", s.camera.width, IntRange{16, 4096}},
+           {"height", s.camera.height, IntRange{16, 4096}},
+           {"fps", s.camera.fps, IntRange{1, 120}},
+           {"ring_capacity", s.ring_capacity, IntRange{2, 256}},
+           {"stall_timeout_s", s.stall_timeout_s, RealRange{0.05, 60}},
+           {"reconnect_max_s", s.reconnect_max_s, RealRange{0.1, 600}},
+           {"disable_free_fall_detection", s.camera.disable_free_fall}}};
 }
 
-SensorThreadOptions thread_options(const Config::Sensor& c) {
+SensorThreadOptions thread_options(const Settings& c) {
   SensorThreadOptions o;
   o.ring_capacity = size_t(std::max(1, c.ring_capacity));
-  o.width = c.width;
-  o.height = c.height;
+  o.width = c.camera.width;
+  o.height = c.camera.height;
   o.stall_timeout = std::chrono::milliseconds(std::llround(c.stall_timeout_s * 1000));
   o.reconnect_max = std::chrono::milliseconds(std::llround(c.reconnect_max_s * 1000));
   return o;

@@ -12,7 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hida/core/config.hpp"
+#include "hida/core/settings.hpp"
 #include "hida/core/error.hpp"
 #include "hida/core/files.hpp"
 #include "hida/sim/sim.hpp"

@@ -6,7 +6,7 @@
 #include <CLI/CLI.hpp>
 
 #include "hida/core/cli.hpp"
-#include "hida/core/config.hpp"
+#include "hida/config/config.hpp"
 #include "hida/core/error.hpp"
 #include "hida/core/log.hpp"
 #include "hida/core/point_cloud.hpp"
@@ -33,7 +33,7 @@ int run(int argc, char** argv) {
   if (verbose) hida::log::set_level(hida::log::Level::debug);
 
   const hida::Config config = config_path.empty() ? hida::Config{} : hida::load_config(config_path);
-  hida::tracking::Tracker tracker(hida::tracking::TrackingConfig::from(config.tracking));
+  hida::tracking::Tracker tracker(config.tracking);
   auto src = hida::sensor::open_source(source);
   const hida::sensor::SourceInfo info = src->info();
 

@@ -14,16 +14,16 @@
 
 namespace hida::tracking {
 
-TrackingConfig TrackingConfig::from(const Config::Tracking& c) {
-  TrackingConfig t;
-  t.pyramid_levels = c.pyramid_levels;
-  t.icp_iterations = c.icp_iterations;
-  t.max_depth_m = c.max_depth_m;
-  t.keyframe_translation_m = c.keyframe_translation_m;
-  t.keyframe_rotation_deg = c.keyframe_rotation_deg;
-  t.map_voxel_m = c.map_voxel_m;
-  t.loss_timeout_s = c.loss_timeout_s;
-  return t;
+settings::Section settings_section(Settings& s) {
+  using settings::IntRange, settings::RealRange;
+  return {"tracking",
+          {{"pyramid_levels", s.pyramid_levels, IntRange{1, 6}},
+           {"icp_iterations", s.icp_iterations, IntRange{1, 100}},
+           {"max_depth_m", s.max_depth_m, RealRange{0.5, 20}},
+           {"keyframe_translation_m", s.keyframe_translation_m, RealRange{0.001, 10}},
+           {"keyframe_rotation_deg", s.keyframe_rotation_deg, RealRange{0.1, 180}},
+           {"map_voxel_m", s.map_voxel_m, RealRange{0.005, 0.5}},
+           {"loss_timeout_s", s.loss_timeout_s, RealRange{0.05, 10}}}};
 }
 
 int Coverage::count() const { return int(std::count(seen.begin(), seen.end(), true)); }
@@ -86,10 +86,10 @@ struct FrameRecord {
 }  // namespace
 
 struct Tracker::Impl {
-  explicit Impl(const TrackingConfig& c)
+  explicit Impl(const Settings& c)
       : cfg(c), builder(c.min_depth_m, c.max_depth_m), map(c.map_voxel_m) {}
 
-  TrackingConfig cfg;
+  Settings cfg;
   mutable PyramidBuilder builder;  // map() rebuilds pyramids of evicted keyframes
   std::vector<Keyframe> keyframes;
   std::vector<PoseGraphEdge> edges;
@@ -729,7 +729,7 @@ struct Tracker::Impl {
   }
 };
 
-Tracker::Tracker(const TrackingConfig& config) : impl_(std::make_unique<Impl>(config)) {}
+Tracker::Tracker(const Settings& config) : impl_(std::make_unique<Impl>(config)) {}
 Tracker::~Tracker() = default;
 Pose Tracker::track(const DepthFrame& frame, std::span<const ImuSample> imu) { return impl_->track(frame, imu); }
 Quality Tracker::quality() const { return impl_->quality; }

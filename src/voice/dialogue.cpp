@@ -35,7 +35,6 @@
 #include <cmath>
 #include <limits>
 
-#include "hida/core/config.hpp"
 #include "hida/core/error.hpp"
 #include "hida/voice/voice.hpp"
 
@@ -295,7 +294,7 @@ State Dialogue::on_command(State s, const Event& e, std::vector<Action>& out) {
     case CommandKind::set_range: {
       // What is spoken is what is applied: a range outside the config's bounds is clamped and
       // the wearer hears the value used.
-      const double applied = std::clamp(c.range_m, Config::Guidance::kMinRangeM, Config::Guidance::kMaxRangeM);
+      const double applied = std::clamp(c.range_m, settings::kObstacleRangeM.lo, settings::kObstacleRangeM.hi);
       out.push_back(value_action(Action::Kind::set_range, applied));
       speak(out, "Range " + metres(applied) + (applied == 1 ? " meter" : " meters") +
                      (applied != c.range_m ? ", the nearest range I use." : "."));

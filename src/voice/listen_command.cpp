@@ -6,7 +6,7 @@
 #include <cstdio>
 
 #include "hida/core/cli.hpp"
-#include "hida/core/config.hpp"
+#include "hida/config/config.hpp"
 #include "hida/core/error.hpp"
 #include "hida/core/files.hpp"
 #include "hida/voice/voice.hpp"
@@ -17,30 +17,22 @@ int run(int argc, char** argv) {
   CLI::App app{"Print the wake words and commands heard in a recording"};
   std::string file, config_path, grammar_path;
   bool commands_only = false;
-  hida::voice::RecognizerConfig rc;
+  std::string phrase;
+  double threshold = 0, check = 0;
   app.add_option("file", file, "16 kHz mono .raw, or any WAV")->required();
   app.add_option("--config", config_path, "hida.yaml to take voice.* from");
   app.add_option("--grammar", grammar_path, "JSGF file instead of HIDA's command grammar");
   app.add_flag("--commands", commands_only, "no wake word: every utterance is a command");
-  auto* phrase = app.add_option("--wake-phrase", rc.wake_phrase, "keyword to spot");
-  auto* threshold = app.add_option("--threshold", rc.wake_threshold, "keyword spotting threshold");
-  double check_value = -100;
-  auto* check = app.add_option("--check", check_value, "wake check threshold (log-likelihood ratio per frame; -100 = none)");
+  auto* phrase_option = app.add_option("--wake-phrase", phrase, "keyword to spot (default: voice.wake_phrase)");
+  auto* threshold_option = app.add_option("--threshold", threshold, "keyword spotting threshold (default: voice.wake_threshold)");
+  auto* check_option = app.add_option("--check", check, "wake check threshold (log-likelihood ratio per frame; -100 = none)");
   HIDA_CLI_PARSE(app, argc, argv);
 
-  if (!config_path.empty()) {
-    const hida::Config cfg = hida::load_config(config_path);
-    if (!phrase->count()) rc.wake_phrase = cfg.voice.wake_phrase;
-    if (!threshold->count()) rc.wake_threshold = cfg.voice.wake_threshold;
-    if (!check->count()) check_value = cfg.voice.wake_check;
-    rc.command_timeout_s = cfg.voice.listen_timeout_s;
-  } else {
-    const hida::Config defaults;
-    if (!phrase->count()) rc.wake_phrase = defaults.voice.wake_phrase;
-    if (!threshold->count()) rc.wake_threshold = defaults.voice.wake_threshold;
-    if (!check->count()) check_value = defaults.voice.wake_check;
-  }
-  rc.wake_check = hida::voice::RecognizerConfig::wake_check_from_config(check_value);
+  hida::voice::Settings voice = config_path.empty() ? hida::voice::Settings{} : hida::load_config(config_path).voice;
+  if (phrase_option->count()) voice.wake_phrase = phrase;
+  if (threshold_option->count()) voice.wake_threshold = threshold;
+  if (check_option->count()) voice.wake_check = check;
+  hida::voice::RecognizerConfig rc = hida::voice::RecognizerConfig::from(voice);
   if (!grammar_path.empty()) rc.grammar = hida::read_text_file(grammar_path);
 
   const hida::voice::Audio audio = hida::voice::resample(hida::voice::read_audio(file), hida::voice::kCaptureRate);

@@ -4,7 +4,6 @@
 #include <cstdio>
 
 #include "hida/core/cli.hpp"
-#include "hida/core/config.hpp"
 #include "hida/core/error.hpp"
 #include "hida/voice/voice.hpp"
 
@@ -13,7 +12,7 @@ namespace {
 int run(int argc, char** argv) {
   CLI::App app{"Speak a sentence (or play an earcon) on the headset or into a WAV file"};
   std::string text, out, device, earcon;
-  hida::Config::Voice defaults;
+  const hida::voice::Settings defaults;
   hida::voice::SpeechStyle style;
   style.rate_wpm = defaults.speech_rate_wpm;
   double volume = defaults.volume;

@@ -22,7 +22,7 @@
 #include <thread>
 
 #include "hida/core/cli.hpp"
-#include "hida/core/config.hpp"
+#include "hida/config/config.hpp"
 #include "hida/core/error.hpp"
 #include "hida/voice/voice.hpp"
 
@@ -398,12 +398,8 @@ int run(int argc, char** argv) {
     return 0;
   }
 
-  const hida::Config cfg = config_path.empty() ? hida::Config{} : hida::load_config(config_path);
-  RecognizerConfig rc;
-  rc.wake_phrase = cfg.voice.wake_phrase;
-  rc.wake_threshold = cfg.voice.wake_threshold;
-  rc.wake_check = RecognizerConfig::wake_check_from_config(cfg.voice.wake_check);
-  rc.command_timeout_s = cfg.voice.listen_timeout_s;
+  const RecognizerConfig rc =
+      RecognizerConfig::from(config_path.empty() ? Settings{} : hida::load_config(config_path).voice);
   std::printf("voice bench: wake '%s' at %g, check %g (nan = none), %d %s variants (voices x speeds), %s noise at %.0f dB SNR\n",
               rc.wake_phrase.c_str(), rc.wake_threshold, rc.wake_check.value_or(NAN), n_variants, split.c_str(), color.c_str(), snr_db);
   const auto variants = make_variants(n_variants);

@@ -1,5 +1,5 @@
 hida_add_test(test_core
-  SOURCES test_config.cpp test_geometry.cpp test_io.cpp test_cli.cpp test_command_lines.cpp
+  SOURCES test_geometry.cpp test_io.cpp test_cli.cpp test_command_lines.cpp
   LIBS hida::core
   LABELS core)
 target_compile_definitions(test_core PRIVATE HIDA_EXE="$<TARGET_FILE:hida>"

@@ -2,7 +2,7 @@
 if(TARGET hidad)
   hida_add_test(test_e2e_daemon
     SOURCES test_daemon_replay.cpp test_daemon_faults.cpp
-    LIBS hida::daemon hida::guidance nlohmann_json::nlohmann_json
+    LIBS hida::daemon hida::guidance hida::voice nlohmann_json::nlohmann_json
     LABELS e2e daemon
     TIMEOUT 900)
   target_compile_definitions(test_e2e_daemon PRIVATE

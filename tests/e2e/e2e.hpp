@@ -15,7 +15,7 @@
 #include <unistd.h>
 #include <vector>
 
-#include "hida/core/config.hpp"
+#include "hida/voice/voice.hpp"
 #include "run_command.hpp"
 
 namespace e2e {
@@ -61,7 +61,7 @@ inline const std::string& spoken_script() {
     locked(w, [&] {
       if (fs::exists(w)) return;
       const CommandResult r = run_command("bash " HIDA_SOURCE_DIR "/scripts/make_spoken_script.sh " + w + ".tmp.wav '" +
-                           hida::Config{}.voice.wake_phrase + "' && mv " + w + ".tmp.wav " + w);
+                           hida::voice::Settings{}.wake_phrase + "' && mv " + w + ".tmp.wav " + w);
       if (r.code != 0) ADD_FAILURE() << r.output;
     });
     return w;

@@ -34,7 +34,7 @@ struct SceneBuilder {
     synthetic::add_floor(cloud, {-half, -half}, {half, half}, 0.04, std::move(keep));
     return *this;
   }
-  SceneModel build(const Config::Guidance& config = {}) const {
+  SceneModel build(const Settings& config = {}) const {
     return build_scene(cloud, instances_from_labels(cloud), Eigen::Vector3d::Zero(), config);
   }
 };
@@ -77,7 +77,7 @@ int count_saying(const std::vector<Sentence>& said, const std::string& part,
 }
 
 // The scene's objects with these scores by instance id (ground truth has score 1).
-SceneModel with_scores(const PointCloud& cloud, const std::map<int, float>& score_of, const Config::Guidance& config = {}) {
+SceneModel with_scores(const PointCloud& cloud, const std::map<int, float>& score_of, const Settings& config = {}) {
   std::vector<Instance> instances = instances_from_labels(cloud);
   for (Instance& i : instances)
     if (auto it = score_of.find(cloud.instance[i.points.front()]); it != score_of.end()) i.score = it->second;
@@ -593,6 +593,14 @@ TEST(Confidence, OnlyAMaybeIsSaidAsMaybe) {
 
 // Thresholds: the config's list wins over the model's, the model's over the default; a maybe
 // threshold above the certain one is lowered to it; bad lists are named config errors.
+// The guidance section of a config file, read as the config loader reads it.
+Settings parse_guidance(const std::string& yaml) {
+  Settings s;
+  std::vector<hida::settings::Section> sections{settings_section(s)};
+  hida::settings::parse_sections(yaml, "t.yaml", sections);
+  return s;
+}
+
 TEST(Confidence, ThresholdsComeFromConfigElseModelElseDefault) {
   std::vector<float> model_certain(kNumClasses, 0.7f), model_maybe(kNumClasses, 0.4f);
   model_certain[cls("bed")] = 1.5f;  // never certain
@@ -614,14 +622,13 @@ TEST(Confidence, ThresholdsComeFromConfigElseModelElseDefault) {
   std::string yaml = "guidance:\n  certain_thresholds: [";
   for (int c = 0; c < kNumClasses; ++c) yaml += std::string(c ? ", " : "") + (c == cls("chair") ? "0.95" : "0.6");
   yaml += "]\n";
-  const Config config = parse_config(yaml, "t.yaml");
-  const Confidence mixed = resolve_confidence(config.guidance, model_certain, model_maybe);
+  const Confidence mixed = resolve_confidence(parse_guidance(yaml), model_certain, model_maybe);
   EXPECT_EQ(mixed.source, "config/model");
   EXPECT_EQ(mixed.of(cls("chair"), 0.9f), Certainty::maybe);
   EXPECT_EQ(mixed.of(cls("bed"), 0.9f), Certainty::certain);
   auto error_of = [](const std::string& text) {
     try {
-      parse_config(text, "t.yaml");
+      parse_guidance(text);
     } catch (const Error& e) {
       return std::string(e.what());
     }

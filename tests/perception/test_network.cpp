@@ -16,7 +16,7 @@ std::string fixture(const std::string& name) { return std::string(HIDA_SOURCE_DI
 TEST(Network, EveryStageRunsOnTheRealRoom) {
   const hida::nn::Model model = hida::nn::Model::load(fixture("ddunet_tiny.safetensors"), 0);
   const hida::PointCloud room = read_cloud(std::string(HIDA_SHARED_DIR) + "/data/scannet_scene0000/scene0000_00");
-  const Segmentation seg = segment(room, &model, hida::Config::Perception{});
+  const Segmentation seg = segment(room, &model, hida::perception::Settings{});
   ASSERT_EQ(seg.cloud.semantic.size(), seg.cloud.size());
   for (int32_t id : seg.cloud.semantic) ASSERT_GE(hida::class_from_nyu40(id), 0);
   float last = 2.f;
@@ -32,11 +32,11 @@ TEST(Network, EveryStageRunsOnTheRealRoom) {
               seg.instances.size(), seg.timing.pre_s, seg.timing.backbone_s, seg.timing.cluster_s, seg.timing.score_nms_s);
   // An empty map gives an empty result; one voxel's worth of points, or NaNs among them, run
   // through every stage without a crash.
-  EXPECT_TRUE(segment(hida::PointCloud{}, &model, hida::Config::Perception{}).instances.empty());
+  EXPECT_TRUE(segment(hida::PointCloud{}, &model, hida::perception::Settings{}).instances.empty());
   hida::PointCloud one;
   for (int i = 0; i < 500; ++i) one.xyz.push_back({0.5f, 0.5f, 0.5f});
   one.xyz.push_back({NAN, 0, 0});
-  const Segmentation tiny = segment(one, &model, hida::Config::Perception{});
+  const Segmentation tiny = segment(one, &model, hida::perception::Settings{});
   EXPECT_EQ(tiny.cloud.size(), 500u);
   EXPECT_EQ(tiny.cloud_index_of_map_point[500], -1);
 }

@@ -139,7 +139,7 @@ TEST(Preprocess, FiveMillionPointsComeDownToTheLimit) {
 
 TEST(Segment, GeometryOnlyLevelsTheRealRoomAndKeepsItsLabels) {
   const hida::PointCloud room = read_cloud(std::string(HIDA_SHARED_DIR) + "/data/scannet_scene0000/scene0000_00");
-  const Segmentation seg = segment(room, nullptr, hida::Config::Perception{});
+  const Segmentation seg = segment(room, nullptr, hida::perception::Settings{});
   EXPECT_TRUE(seg.instances.empty());
   ASSERT_EQ(seg.cloud_index_of_map_point.size(), room.size());
   EXPECT_GT(seg.cloud.size(), room.size() * 99 / 100);

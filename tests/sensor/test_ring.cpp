@@ -141,16 +141,12 @@ TEST(FrameRing, PushCopiesAForeignFrame) {
 }
 
 TEST(SensorOptions, FollowTheConfigSensorSection) {
-  Config::Sensor c;
-  c.width = 1024;
-  c.height = 768;
+  Settings c;
+  c.camera.width = 1024;
+  c.camera.height = 768;
   c.ring_capacity = 5;
   c.stall_timeout_s = 0.5;
   c.reconnect_max_s = 2.0;
-  c.disable_free_fall_detection = false;
-  const CameraOptions cam = camera_options(c);
-  EXPECT_EQ(cam.width, 1024);
-  EXPECT_FALSE(cam.disable_free_fall);
   const SensorThreadOptions t = thread_options(c);
   EXPECT_EQ(t.ring_capacity, 5u);
   EXPECT_EQ(t.stall_timeout, std::chrono::milliseconds(500));

@@ -5,12 +5,10 @@
 #include <algorithm>
 #include <cmath>
 
-#include "hida/core/config.hpp"
 #include "hida/voice/voice.hpp"
 
 using namespace hida::voice;
 using K = Action::Kind;
-using hida::Config;
 
 namespace {
 
@@ -299,7 +297,7 @@ TEST(Dialogue, SettingsActAndConfirm) {
   EXPECT_EQ(spoken(r), "Range 3 meters.");
   // Typed values below the shortest range are clamped, and the value applied is the one spoken.
   auto near = d.handle(cmd("set range 0.1", 1));
-  EXPECT_EQ(find(near, K::set_range)->value, Config::Guidance::kMinRangeM);
+  EXPECT_EQ(find(near, K::set_range)->value, hida::settings::kObstacleRangeM.lo);
   EXPECT_EQ(spoken(near), "Range 0.3 meters, the nearest range I use.");
   EXPECT_EQ(find(d.handle(cmd("brief", 2)), K::set_verbosity)->text, "brief");
   EXPECT_EQ(find(d.handle(cmd("detailed", 3)), K::set_verbosity)->text, "detailed");

@@ -6,7 +6,6 @@
 #include <limits>
 #include <sstream>
 
-#include "hida/core/config.hpp"
 #include "hida/core/error.hpp"
 #include "hida/voice/voice.hpp"
 
@@ -16,14 +15,7 @@ namespace {
 
 const std::string kDir = std::string(HIDA_SHARED_DIR) + "/data/speech_cmusphinx";
 
-RecognizerConfig defaults() {
-  const hida::Config c;
-  RecognizerConfig rc;
-  rc.wake_phrase = c.voice.wake_phrase;
-  rc.wake_threshold = c.voice.wake_threshold;
-  rc.wake_check = RecognizerConfig::wake_check_from_config(c.voice.wake_check);
-  return rc;
-}
+RecognizerConfig defaults() { return RecognizerConfig::from(Settings{}); }
 
 std::vector<Recognition> run(Recognizer& rec, const Audio& a) {
   std::vector<Recognition> out;
@@ -209,7 +201,10 @@ TEST(Recognizer, BadConfigurationIsAnError) {
 }
 
 TEST(Recognizer, ConfiguredWakeCheckOffOrThreshold) {
-  EXPECT_FALSE(RecognizerConfig::wake_check_from_config(-100).has_value());
-  EXPECT_FALSE(RecognizerConfig::wake_check_from_config(hida::Config{}.voice.wake_check).has_value());
-  EXPECT_EQ(RecognizerConfig::wake_check_from_config(-2.5), std::optional<double>(-2.5));
+  Settings s;
+  EXPECT_FALSE(RecognizerConfig::from(s).wake_check.has_value());
+  s.wake_check = -100;
+  EXPECT_FALSE(RecognizerConfig::from(s).wake_check.has_value());
+  s.wake_check = -2.5;
+  EXPECT_EQ(RecognizerConfig::from(s).wake_check, std::optional<double>(-2.5));
 }

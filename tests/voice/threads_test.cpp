@@ -16,7 +16,6 @@
 #include <mutex>
 #include <thread>
 
-#include "hida/core/config.hpp"
 #include "hida/core/error.hpp"
 #include "hida/voice/voice.hpp"
 
@@ -33,13 +32,7 @@ std::string tmp_dir(const std::string& name) {
   return d;
 }
 
-RecognizerConfig defaults() {
-  const hida::Config c;
-  RecognizerConfig rc;
-  rc.wake_phrase = c.voice.wake_phrase;
-  rc.wake_threshold = c.voice.wake_threshold;
-  return rc;
-}
+RecognizerConfig defaults() { return {}; }
 
 // Wake phrase, pause, command, pause: what a wearer says, with a faint noise floor.
 Audio wake_and_command() {

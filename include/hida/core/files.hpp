@@ -28,6 +28,10 @@ std::string read_text_file(const std::string& path, uint64_t max_bytes = kMaxRea
 int open_regular_file(const std::string& path, uint64_t& size);
 std::vector<uint8_t> read_binary_file(const std::string& path, uint64_t max_bytes = kMaxReadBytes);
 
+// A data file named in the config (the model): a relative path is looked for in the working
+// directory (a source checkout), then in the install's data directory (/usr/share/hida).
+std::string resolve_data_path(const std::string& path);
+
 // Calls `write` with a FILE* opened on a temp file next to `path`, then fsyncs and renames it
 // over `path`. On any failure (including a full disk) the temp file is removed, `path` is left
 // as it was, and hida::Error is thrown.

@@ -13,8 +13,19 @@
 #include <vector>
 
 #include "hida/core/heartbeat.hpp"
+#include "hida/core/settings.hpp"
 
 namespace hida::daemon {
+
+// The daemon section of config/hida.yaml.
+struct Settings {
+  std::string state_dir = "/var/lib/hida";             // saved scans go to <state_dir>/scans
+  std::string control_socket = "/run/hida/control.sock";
+  int max_saved_scans = 20;                            // oldest removed beyond this count ...
+  int max_saved_scans_mb = 500;                        // ... or this size
+  std::string log_level = "warning";
+};
+settings::Section settings_section(Settings& s);
 
 // ---------------------------------------------------------------------------------------------
 // Saved scans: <root>/<id>/ with the labelled cloud, top view, JSON summary and trajectory.

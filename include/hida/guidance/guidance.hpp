@@ -19,7 +19,7 @@
 #include <vector>
 #include <Eigen/Geometry>
 
-#include "hida/core/config.hpp"
+#include "hida/core/settings.hpp"
 #include "hida/core/instance.hpp"
 #include "hida/core/labels.hpp"
 #include "hida/core/point_cloud.hpp"
@@ -70,6 +70,22 @@ enum class Certainty : uint8_t { unnamed, maybe, certain };
 inline constexpr float kDefaultCertainScore = 0.5f;
 inline constexpr float kDefaultMaybeScore = 0.2f;
 
+// The guidance section of config/hida.yaml.
+struct Settings {
+  double range_m = 2.0;           // obstacle-avoidance range, within settings::kObstacleRangeM
+  double body_width_m = 0.6;      // narrowest gap worth suggesting
+  double ankle_height_m = 0.10;   // occupancy band above the floor ...
+  double head_height_m = 1.90;    // ... that a walking person collides with
+  std::string wording = "clock";  // "clock" (two o'clock) or "relative" (ahead / left / ...)
+  std::string verbosity = "normal";  // "brief" | "normal" | "detailed"
+  // Per class (kClasses order): the instance score above which an object is named as certain,
+  // and the lower one above which it is said as "maybe". Empty: the model's own (its weights
+  // file's metadata), else kDefaultCertainScore / kDefaultMaybeScore.
+  std::vector<double> certain_thresholds;
+  std::vector<double> maybe_thresholds;
+};
+settings::Section settings_section(Settings& s);
+
 struct Confidence {
   std::array<float, kNumClasses> certain, maybe;  // per class: score > certain[c] is certain
   std::string source = "default";                 // "config", "model", "default" or a mix
@@ -79,7 +95,7 @@ struct Confidence {
 // The thresholds in force: each list from the config where it sets one, else the model's
 // metadata (nn::Model::certain_thresholds), else the default. A maybe threshold above its
 // certain one is lowered to it. Logs once per process when the model has none to give.
-Confidence resolve_confidence(const Config::Guidance& config, const std::vector<float>& model_certain,
+Confidence resolve_confidence(const Settings& config, const std::vector<float>& model_certain,
                               const std::vector<float>& model_maybe);
 
 // One recognised object seen from above.
@@ -101,7 +117,7 @@ struct SceneModel {
   OccupancyGrid grid;
   std::vector<SceneObject> objects;
   Eigen::Vector3d scan_origin = Eigen::Vector3d::Zero();
-  Config::Guidance config;
+  Settings config;
   Confidence confidence;
 };
 
@@ -109,9 +125,9 @@ struct SceneModel {
 // index outside the cloud or a cloud with non-finite coordinates only. Without `confidence`,
 // the config's thresholds or the default (ground truth, score 1, is certain either way).
 SceneModel build_scene(const PointCloud& cloud, const std::vector<Instance>& instances,
-                       const Eigen::Vector3d& scan_origin, const Config::Guidance& config);
+                       const Eigen::Vector3d& scan_origin, const Settings& config);
 SceneModel build_scene(const PointCloud& cloud, const std::vector<Instance>& instances,
-                       const Eigen::Vector3d& scan_origin, const Config::Guidance& config,
+                       const Eigen::Vector3d& scan_origin, const Settings& config,
                        const Confidence& confidence);
 
 // An object as the wearer sees it from one pose (wearer frame, the paper's five points).

@@ -16,7 +16,7 @@
 #include <vector>
 #include <Eigen/Geometry>
 
-#include "hida/core/config.hpp"
+#include "hida/core/settings.hpp"
 #include "hida/core/instance.hpp"
 #include "hida/core/point_cloud.hpp"
 
@@ -47,13 +47,6 @@ struct Segmentation {
   StageTiming timing;
 };
 
-// Runs the whole pipeline. `model` null: geometry only (levelled cloud, no instances).
-// `gravity_in_map`: the direction gravity pulls in the map frame (any length), from the IMU;
-// null: the floor plane alone decides which way is up (map +z taken as the rough prior).
-// Throws hida::Error for a model whose outputs do not fit the cloud.
-Segmentation segment(const PointCloud& map, const nn::Model* model, const Config::Perception& config,
-                     const Eigen::Vector3d* gravity_in_map = nullptr);
-
 // ---- Stage 1: pre-processing ----------------------------------------------------------------
 
 struct PreprocessOptions {
@@ -66,7 +59,21 @@ struct PreprocessOptions {
   double floor_max_tilt_deg = 20.0;      // the floor's normal may be this far off the prior
   double floor_min_share = 0.02;         // a plane with fewer inliers than this is no floor
 };
-PreprocessOptions preprocess_options(const Config::Perception& config);
+
+// The perception section of config/hida.yaml.
+struct Settings {
+  std::string model = "models/hida-ddunet-s.safetensors";  // resolve_data_path() finds it
+  PreprocessOptions preprocess;   // perception.max_points, voxel_m
+  int threads = 0;                // the network's worker threads; 0 = one per core
+};
+settings::Section settings_section(Settings& s);
+
+// Runs the whole pipeline. `model` null: geometry only (levelled cloud, no instances).
+// `gravity_in_map`: the direction gravity pulls in the map frame (any length), from the IMU;
+// null: the floor plane alone decides which way is up (map +z taken as the rough prior).
+// Throws hida::Error for a model whose outputs do not fit the cloud.
+Segmentation segment(const PointCloud& map, const nn::Model* model, const Settings& settings,
+                     const Eigen::Vector3d* gravity_in_map = nullptr);
 
 struct Preprocessed {
   PointCloud cloud;                         // levelled, every optional array of the map kept

@@ -20,7 +20,7 @@
 #include <thread>
 #include <vector>
 
-#include "hida/core/config.hpp"
+#include "hida/core/settings.hpp"
 #include "hida/core/frame.hpp"
 #include "hida/core/intrinsics.hpp"
 
@@ -52,11 +52,21 @@ class FrameSource {
   virtual std::string last_fault() const = 0;
 };
 
-// What a live camera is asked for (Config::Sensor carries the same fields).
+// What a live camera is asked for.
 struct CameraOptions {
   int width = 640, height = 480, fps = 30;  // L515: 1024x768, 640x480 or 320x240 at 30 Hz
   bool disable_free_fall = true;            // belt-worn: walking jolts must not shut the laser
 };
+
+// The sensor section of config/hida.yaml.
+struct Settings {
+  std::string source = "auto";    // "auto" = first camera found, else a recording path
+  CameraOptions camera;           // sensor.width, height, fps, disable_free_fall_detection
+  int ring_capacity = 8;          // frames held between sensor and tracking threads
+  double stall_timeout_s = 1.0;   // no frame for this long = stalled stream
+  double reconnect_max_s = 5.0;   // cap of the reconnect back-off
+};
+settings::Section settings_section(Settings& s);
 
 // uri: a TUM/sim/ICL folder, a .bag, a .sens, or "live" / "auto" / "l515" / "d400" for a camera.
 // `realtime` paces a recording at its own frame rate; otherwise it plays as fast as read.
@@ -156,9 +166,8 @@ struct SensorThreadOptions {
   size_t event_capacity = 32;                       // oldest event dropped beyond this
 };
 
-// The config file's sensor section as the two option sets above.
-CameraOptions camera_options(const Config::Sensor& config);
-SensorThreadOptions thread_options(const Config::Sensor& config);
+// How the sensor settings configure the read loop (its ring is preallocated at the camera's size).
+SensorThreadOptions thread_options(const Settings& settings);
 
 // Runs the read loop on its own thread: source -> ring. A fault (or a live stall) closes the
 // source, queues an event and reopens with exponential back-off; the end of a recording closes

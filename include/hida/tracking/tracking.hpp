@@ -22,14 +22,15 @@
 #include <span>
 #include <vector>
 
-#include "hida/core/config.hpp"
+#include "hida/core/settings.hpp"
 #include "hida/core/frame.hpp"
 #include "hida/core/point_cloud.hpp"
 #include "hida/core/pose.hpp"
 
 namespace hida::tracking {
 
-struct TrackingConfig {
+// The tracker's parameters; settings_section() lists those config/hida.yaml sets (tracking:).
+struct Settings {
   int pyramid_levels = 3;              // level l has the resolution of the input / 2^l
   int icp_iterations = 12;             // at most, per level (stops earlier when converged)
   double min_depth_m = 0.2;
@@ -44,9 +45,8 @@ struct TrackingConfig {
   double relocalise_inlier_share = 0.35;  // a relocalisation must reach this to be trusted
   double relocalise_yaw_range_deg = 90;   // yaw hypotheses around the prior, each side
   int max_cached_keyframes = 6;        // keyframe pyramids kept in memory (others rebuilt)
-
-  static TrackingConfig from(const Config::Tracking&);
 };
+settings::Section settings_section(Settings& s);
 
 struct Quality {
   float inlier_share = 0;  // inlier correspondences / valid points of the frame, last ICP level
@@ -68,7 +68,7 @@ struct Coverage {
 
 class Tracker {
  public:
-  explicit Tracker(const TrackingConfig& config = {});
+  explicit Tracker(const Settings& config = {});
   ~Tracker();
   Tracker(const Tracker&) = delete;
   Tracker& operator=(const Tracker&) = delete;

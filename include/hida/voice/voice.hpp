@@ -18,6 +18,8 @@
 #include <string_view>
 #include <vector>
 
+#include "hida/core/settings.hpp"
+
 struct sf_private_tag;  // libsndfile's SNDFILE (WavFileSink)
 
 namespace hida::voice {
@@ -102,22 +104,37 @@ std::vector<std::string> command_phrases();
 // Recognition (pocketsphinx 5prealpha): keyword spotting for the wake phrase, a JSGF search for
 // the command that follows it. Not thread-safe: one Recognizer per audio-in thread.
 
+// The voice section of config/hida.yaml: what the recogniser, the dialogue and the speaker are
+// built from (RecognizerConfig::from, DialogueConfig::from), and the defaults of both.
+struct Settings {
+  std::string wake_phrase = "okay hida";  // chosen by `hida bench voice --sweep`
+  double wake_threshold = 1e-20;
+  double wake_check = -100;        // RecognizerConfig::wake_check; -100 = no check
+  std::string capture_device = "default";
+  std::string playback_device = "default";
+  std::string button_device = "";  // /dev/input/event* of the headset, "" = none
+  double volume = 1.0;
+  int speech_rate_wpm = 175;
+  double listen_timeout_s = 5.0;   // waiting for a command after the wake word
+  double scan_duration_s = 20.0;   // a scan ends after this long, or when coverage is complete
+};
+settings::Section settings_section(Settings& s);
+
 struct RecognizerConfig {
   std::string model_dir = "/usr/share/pocketsphinx/model/en-us";
-  std::string wake_phrase = "hida";
-  double wake_threshold = 1e-20;
+  std::string wake_phrase = Settings{}.wake_phrase;
+  double wake_threshold = Settings{}.wake_threshold;
   // Wake check: each spotted wake phrase is decoded again, as the phrase and as any phones; a
   // hit whose log-likelihood ratio per frame is below this is not a wake (-inf: every hit is, but
   // each is scored). None: no check (the default: it has not yet earned its latency, see
   // config/hida.yaml).
   std::optional<double> wake_check;
-  // voice.wake_check as configured: -100 or less = no check.
-  static std::optional<double> wake_check_from_config(double v) {
-    return v <= -100 ? std::nullopt : std::optional<double>(v);
-  }
   std::string grammar;              // JSGF text; empty = command_grammar()
-  double command_timeout_s = 5.0;   // no speech after the wake word for this long = no command
+  double command_timeout_s = Settings{}.listen_timeout_s;  // no speech after the wake word = no command
   bool suppress_noise = true;       // commands: decode again on noise-suppressed audio
+
+  // The voice settings' wake phrase, threshold, check (-100 or less: none) and timeout.
+  static RecognizerConfig from(const Settings& settings);
 };
 
 struct Recognition {
@@ -359,14 +376,17 @@ struct Action {
 const char* action_name(Action::Kind kind);
 
 struct DialogueConfig {
-  double listen_timeout_s = 5.0;      // listening: no command after the wake
-  double scan_max_s = 20.0;           // scanning: stop and process what was seen
+  double listen_timeout_s = Settings{}.listen_timeout_s;  // listening: no command after the wake
+  double scan_max_s = Settings{}.scan_duration_s;         // scanning: stop and process what was seen
   double keep_turning_s = 4.0;        // scanning: no new sector for this long = "keep turning"
   double processing_timeout_s = 30.0; // processing: perception never answered = error
   double answer_timeout_s = 20.0;     // answering: no answer / speech done = back to ready
   double ready_timeout_s = 300.0;     // ready: quiet for this long = idle (the scene is kept)
   double error_timeout_s = 3.0;       // error: then idle
-  std::string wake_phrase = "hida";   // named by the help text
+  std::string wake_phrase = Settings{}.wake_phrase;  // named by the help text
+
+  // The voice settings' listen timeout, scan duration and wake phrase.
+  static DialogueConfig from(const Settings& settings);
 };
 
 class Dialogue {

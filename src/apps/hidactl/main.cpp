@@ -5,7 +5,6 @@
 #include <filesystem>
 #include <sstream>
 
-#include "hida/core/config.hpp"
 #include "hida/core/cli.hpp"
 #include "hida/core/error.hpp"
 #include "hida/daemon/daemon.hpp"
@@ -43,7 +42,7 @@ int export_scan(const std::string& socket, const std::string& id, const std::str
 int main(int argc, char** argv) {
   CLI::App app{"Control a running hidad: status, say \"find a chair\", scans, export N DIR, "
                "set range 2, set verbosity brief|normal|detailed, help"};
-  std::string socket = hida::Config{}.daemon.control_socket;
+  std::string socket = hida::daemon::Settings{}.control_socket;
   double timeout = 30;
   std::vector<std::string> words;
   app.add_option("--socket", socket, "control socket of the daemon")->capture_default_str();

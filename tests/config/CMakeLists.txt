@@ -1,0 +1,1 @@
+hida_add_test(test_config SOURCES test_config.cpp LIBS hida::config LABELS core)
