@@ -1,0 +1,28 @@
+#include "answers.hpp"
+
+#include "hida/core/labels.hpp"
+#include "hida/core/log.hpp"
+
+namespace hida::daemon {
+
+std::string answer_words(const Scene* scene, const Pose& camera, const voice::UserCommand& command,
+                         const guidance::Settings& settings, guidance::Speech& speech) {
+  using voice::CommandKind;
+  if (!scene) return voice::kNoSceneYet;
+  if (command.kind == CommandKind::more) return speech.more();
+  if (command.kind == CommandKind::repeat) return speech.repeat();
+  const guidance::WearerPose pose =
+      guidance::wearer_pose_from_camera(scene->segmentation.floor_from_map * camera.world_from_sensor);
+  const auto wording = guidance::parse_wording(settings.wording);
+  if (command.kind != CommandKind::find) {
+    const auto report = guidance::avoid_obstacles(scene->model, pose, settings.range_m);
+    return speech.say(guidance::describe(scene->model, report, wording));
+  }
+  if (!scene->recognised) return "I cannot recognise objects now. Say obstacles for what is around you.";
+  const std::string name(kClasses[size_t(command.class_index)].name);
+  const auto found = guidance::find_object(scene->model, pose, name);
+  log::info("find %s: %s", name.c_str(), guidance::to_json(scene->model, found).c_str());
+  return speech.say(guidance::describe(scene->model, found, wording));
+}
+
+}  // namespace hida::daemon

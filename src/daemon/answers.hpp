@@ -1,0 +1,18 @@
+#pragma once
+
+#include <string>
+
+#include "hida/core/pose.hpp"
+#include "hida/guidance/guidance.hpp"
+#include "hida/voice/voice.hpp"
+#include "scan.hpp"
+
+namespace hida::daemon {
+
+// What answers a query (find, obstacles, more, repeat) on the last scene, for the wearer where
+// they stand and look now (`camera`, the tracker's latest pose in the map frame), not where the
+// scan began. `scene` null: no scan yet. `speech` keeps what "more" and "repeat" go on with.
+std::string answer_words(const Scene* scene, const Pose& camera, const voice::UserCommand& command,
+                         const guidance::Settings& settings, guidance::Speech& speech);
+
+}  // namespace hida::daemon

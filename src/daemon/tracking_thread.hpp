@@ -1,0 +1,54 @@
+// hidad's tracking thread: the sensor thread's frames through the tracker while a scan runs
+// (and, between scans, at a lower rate, so that directions follow where the wearer turns), the
+// finished map to perception. It owns the sensor and the tracker; everything else sees a
+// snapshot.
+#pragma once
+
+#include <condition_variable>
+#include <functional>
+#include <mutex>
+#include <stop_token>
+#include <string>
+#include <thread>
+
+#include "hida/config/config.hpp"
+#include "hida/core/heartbeat.hpp"
+#include "hida/daemon/daemon.hpp"
+#include "scan.hpp"
+#include "scan_archive.hpp"
+
+namespace hida::daemon {
+
+enum class ScanCommand { none, start, stop_keep, stop_discard };
+
+class TrackingThread {
+ public:
+  struct Hooks {
+    std::function<Config()> config;                   // the settings in force when a scan starts
+    std::function<void(double coverage)> coverage;    // share of the 12 sectors seen; 1 = complete
+    std::function<void(const std::string&)> notice;   // camera faults, said by main
+    std::function<bool(MapJob&&)> map_done;           // to perception; false: it has no room
+    std::function<bool()> perception_busy;
+  };
+  TrackingThread(const DaemonOptions& options, ScanArchive& archive, Hooks hooks);
+  ~TrackingThread();  // stops and joins; a scan still running is saved unsegmented
+
+  void command(ScanCommand c);
+  TrackingSnapshot snapshot() const;
+  double stalled_s() const { return beat_.age_s(); }
+
+ private:
+  void loop(std::stop_token stop);
+
+  const DaemonOptions options_;
+  ScanArchive& archive_;
+  const Hooks hooks_;
+  mutable std::mutex mutex_;
+  std::condition_variable_any cv_;
+  ScanCommand command_ = ScanCommand::none;  // guarded by mutex_
+  TrackingSnapshot snapshot_;                // guarded by mutex_
+  Heartbeat beat_;
+  std::jthread thread_;  // last: started once everything above exists
+};
+
+}  // namespace hida::daemon
