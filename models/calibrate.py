@@ -2,7 +2,7 @@
 """Per-class score thresholds for guidance, chosen on validation rooms and written into the weights:
 
     /usr/bin/python3 models/calibrate.py --hida build/src/apps/hida --rooms VAL_DIR [--rooms ...] \
-        [--scannet /work/shared/data/scannet_scene0000/scene0000_01] \
+        [--scannet ../shared/data/scannet_scene0000/scene0000_01] \
         [--weights models/hida-ddunet-s.safetensors] [--write] [--json out.json]
 
 Each room (ROOM/scan.ply, as scripts/make_training_data.sh writes them; TRACKED=1 for the
@@ -122,7 +122,8 @@ def main():
     p.add_argument("--hida", required=True)
     p.add_argument("--weights", default=os.path.join(ROOT, "models", "hida-ddunet-s.safetensors"))
     p.add_argument("--rooms", action="append", default=[], help="folder of room*/scan.ply (repeatable)")
-    p.add_argument("--scannet", default="/work/shared/data/scannet_scene0000/scene0000_01")
+    p.add_argument("--scannet", default=os.path.join(os.path.dirname(ROOT), "shared", "data", "scannet_scene0000",
+                                                     "scene0000_01"))
     p.add_argument("--precision", type=float, default=0.9)
     p.add_argument("--maybe-precision", type=float, default=0.5)
     p.add_argument("--min-support", type=int, default=5)

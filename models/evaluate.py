@@ -2,7 +2,7 @@
 """Evaluate trained DD-UNet weights in PyTorch: semantic accuracy / mIoU and ScanNet instance AP.
 
     /usr/bin/python3 models/evaluate.py --weights models/hida-ddunet-s.safetensors \
-        --rooms models/train-data/heldout [--scannet /work/shared/data/scannet_scene0000/scene0000_00]
+        --rooms models/train-data/heldout [--scannet ../shared/data/scannet_scene0000/scene0000_00]
 
 This is the PyTorch-side measurement (models/reference network, no test-time augmentation).
 Instances use models/clusters.py (vectorised approximation of PointGroup's ball-query BFS on the

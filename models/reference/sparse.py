@@ -4,7 +4,7 @@ Everything here is ordinary torch (sorting, searchsorted, gather, matmul, index_
 on CPU or CUDA, supports autograd (it is usable for training), and is independent of the C++
 engine's hash tables and micro-kernels.
 
-Conventions follow spconv 1.x exactly (see /work/shared/design/network.md sections 2 and 6):
+Conventions follow spconv 1.x exactly (see docs/network.md, sections 2 and 6):
 
 * A sparse tensor has int64 coordinates [M, 4] = (batch, x, y, z), features [M, C], a spatial
   shape (Sx, Sy, Sz) and a batch size.

@@ -5,7 +5,7 @@
 // spoken, and the stage times of the close and of perception.
 //
 // No baseline runs beside it: the research system (ROS, RTAB-Map, a GPU) is not here. Its 8.8 s
-// from scan end to the result (hida-paper.tex, runtime table, with a GPU) is quoted for the
+// from scan end to the result (the HIDA research paper's runtime table, with a GPU) is quoted for the
 // ratio.
 #include <CLI/CLI.hpp>
 #include <algorithm>

@@ -206,7 +206,7 @@ void print_by_class(const char* what, const std::map<std::string, Counts>& by) {
 
 int run(int argc, char** argv) {
   CLI::App app{"Guidance: are the objects it names as certain real, and does find answer right?"};
-  std::string rooms_dir, scannet = "/work/shared/data/scannet_scene0000/scene0000_00", weights, config_path;
+  std::string rooms_dir, scannet = HIDA_SHARED_DIR "/data/scannet_scene0000/scene0000_00", weights, config_path;
   int poses_per_room = 4;
   uint64_t seed = 1;
   app.add_option("--rooms", rooms_dir, "held-out rooms: a folder of room*/scan.ply (labelled maps)")->required();

@@ -1,5 +1,5 @@
 // pocketsphinx 5prealpha behind hida::voice::Recognizer. This is the only translation unit that
-// sees sphinxbase: its prim_type.h typedefs int64 differently from OpenCV (platform-notes.md).
+// sees sphinxbase: its prim_type.h typedefs int64 differently from OpenCV.
 #include <pocketsphinx.h>
 #include <sphinxbase/err.h>
 #include <sphinxbase/fsg_model.h>

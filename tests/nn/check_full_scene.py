@@ -3,7 +3,7 @@
 
     /usr/bin/python3 tests/nn/check_full_scene.py HIDA_EXE WORKDIR [SCENE_NPY]
 
-On the real ScanNet room (/work/shared/data/scannet_scene0000, 81 369 points; not copied):
+On the real ScanNet room (../shared/data/scannet_scene0000, 81 369 points; not copied):
 1. DD-UNet-S with random weights and BatchNorm statistics, saved as a zip-format .pth;
 2. PointGroup (7 levels, m=16) with PointGroup's exact state-dict names and spconv 1.x shapes,
    saved in the legacy (pre-1.6) torch format with a 'module.' prefix;
@@ -26,7 +26,8 @@ try:
     import numpy as np
     import torch
 except ImportError:
-    sys.exit(77)
+    # CI (CI=true) installs python3-torch: there a missing one is a failure, not a skip.
+    sys.exit(1 if os.environ.get("CI") == "true" else 77)
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 sys.path.insert(0, ROOT)
@@ -52,8 +53,8 @@ def main():
     exe, work = sys.argv[1], sys.argv[2]
     scene = sys.argv[3] if len(sys.argv) > 3 else DEFAULT_SCENE
     if not os.path.exists(scene):
-        print(f"skipped: {scene} not found")
-        return 77
+        print(f"{scene} not found (the shared data folder)")
+        return 1 if os.environ.get("CI") == "true" else 77
     os.makedirs(work, exist_ok=True)
     torch.set_num_threads(1)
     v = np.load(scene)

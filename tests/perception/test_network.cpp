@@ -2,6 +2,7 @@
 // every stage on the real room; weights that are not a network are refused by name.
 #include <gtest/gtest.h>
 
+#include "shared_data.hpp"
 #include "hida/core/error.hpp"
 #include "hida/core/labels.hpp"
 #include "hida/perception/perception.hpp"
@@ -14,6 +15,7 @@ std::string fixture(const std::string& name) { return std::string(HIDA_SOURCE_DI
 }  // namespace
 
 TEST(Network, EveryStageRunsOnTheRealRoom) {
+  HIDA_REQUIRE_SHARED_DATA("scannet_scene0000");
   const hida::nn::Model model = hida::nn::Model::load(fixture("ddunet_tiny.safetensors"), 0);
   const hida::PointCloud room = read_cloud(std::string(HIDA_SHARED_DIR) + "/data/scannet_scene0000/scene0000_00");
   const Segmentation seg = segment(room, &model, hida::perception::Settings{});

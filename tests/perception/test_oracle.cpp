@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "shared_data.hpp"
 #include "hida/core/labels.hpp"
 #include "hida/perception/perception.hpp"
 #include "hida/perception/scannet_eval.hpp"
@@ -14,6 +15,7 @@ namespace fs = std::filesystem;
 using namespace hida::perception;
 
 TEST(Oracle, RealRoomInstancesAreRecovered) {
+  HIDA_REQUIRE_SHARED_DATA("scannet_scene0000");
   const std::string scene_dir = std::string(HIDA_SHARED_DIR) + "/data/scannet_scene0000/scene0000_00";
   const hida::PointCloud room = read_cloud(scene_dir);
   Preprocessed pre = preprocess(room, {});

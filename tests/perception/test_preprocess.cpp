@@ -5,6 +5,7 @@
 #include <cmath>
 #include <random>
 
+#include "shared_data.hpp"
 #include "hida/core/error.hpp"
 #include "hida/perception/perception.hpp"
 
@@ -138,6 +139,7 @@ TEST(Preprocess, FiveMillionPointsComeDownToTheLimit) {
 }
 
 TEST(Segment, GeometryOnlyLevelsTheRealRoomAndKeepsItsLabels) {
+  HIDA_REQUIRE_SHARED_DATA("scannet_scene0000");
   const hida::PointCloud room = read_cloud(std::string(HIDA_SHARED_DIR) + "/data/scannet_scene0000/scene0000_00");
   const Segmentation seg = segment(room, nullptr, hida::perception::Settings{});
   EXPECT_TRUE(seg.instances.empty());

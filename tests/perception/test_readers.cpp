@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "shared_data.hpp"
 #include "hida/core/error.hpp"
 #include "hida/core/files.hpp"
 #include "hida/perception/perception.hpp"
@@ -40,6 +41,7 @@ Stats stats(const hida::PointCloud& c) {
 }  // namespace
 
 TEST(Readers, ScanNetNpyLayoutWithLabelsMatchesTheMmdetFixture) {
+  HIDA_REQUIRE_SHARED_DATA("scannet_scene0000");
   const hida::PointCloud room = read_cloud(kData + "/scannet_scene0000/scene0000_00/scene0000_00_vert_all.npy");
   ASSERT_EQ(room.size(), 81369u);
   ASSERT_TRUE(room.has_labels());
@@ -71,6 +73,7 @@ TEST(Readers, ScanNetNpyLayoutWithLabelsMatchesTheMmdetFixture) {
 }
 
 TEST(Readers, PcdBinaryCompressedAndAsciiMatchOpen3d) {
+  HIDA_REQUIRE_SHARED_DATA("pcl_clouds");
   // Figures from Open3D 0.16's reader on the same files.
   hida::PointCloud c = read_cloud(kData + "/pcl_clouds/table_scene_mug_stereo_textured.pcd");
   ASSERT_EQ(c.size(), 307200u);
@@ -104,6 +107,7 @@ TEST(Readers, LabelledPlyRoundTrips) {
 }
 
 TEST(Readers, BrokenFilesAreNamedNeverTrusted) {
+  HIDA_REQUIRE_SHARED_DATA("scannet_scene0000");
   // A valid version-1 header claiming 6 x 10^9 floats, and no data.
   const std::string dict = "{'descr': '<f4', 'fortran_order': False, 'shape': (1000000000, 6), }";
   std::string padded = std::string("\x93NUMPY\x01\x00", 8) + char(0x46) + char(0) + dict;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "shared_data.hpp"
 #include "bag_writer.hpp"
 #include "fixtures.hpp"
 #include "hida/core/error.hpp"
@@ -42,6 +43,7 @@ std::string write_fixture(const L515Fixture& fx, const std::string& name) {
 }  // namespace
 
 TEST(BagSource, RealD435RecordingMatchesProvenance) {
+  HIDA_REQUIRE_SHARED_DATA("realsense_d435_bag");
   auto src = open_source(kD435);
   const SourceInfo info = src->info();
   EXPECT_EQ(info.kind, "bag");

@@ -1,6 +1,7 @@
 // The V4L2 driver against the scripted fake camera (tests/sensor/fake_v4l2.hpp).
 #include <gtest/gtest.h>
 
+#include "shared_data.hpp"
 #include "fake_v4l2.hpp"
 #include "fixtures.hpp"
 #include "hida/core/error.hpp"
@@ -308,6 +309,7 @@ TEST(SensorThread, RefusedFormatIsASpeakableEvent) {
 }
 
 TEST(SensorThread, RecordingEndsTheRingAndStopIsPrompt) {
+  HIDA_REQUIRE_SHARED_DATA("tum_rgbd");
   SensorThread t([] { return open_source(HIDA_SHARED_DIR "/data/tum_rgbd/fr1_xyz"); });
   t.start();
   DepthFrame f;

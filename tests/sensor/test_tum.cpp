@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "shared_data.hpp"
 #include "fixtures.hpp"
 #include "hida/core/error.hpp"
 #include "sensor/image_codec.hpp"
@@ -44,6 +45,7 @@ double median_m(const DepthFrame& f) {
 }  // namespace
 
 TEST(TumSource, RealFreiburg1MatchesProvenance) {
+  HIDA_REQUIRE_SHARED_DATA("tum_rgbd");
   auto src = open_source(kShared + "/tum_rgbd/fr1_xyz");
   const SourceInfo info = src->info();
   EXPECT_EQ(info.kind, "tum");
@@ -66,6 +68,7 @@ TEST(TumSource, RealFreiburg1MatchesProvenance) {
 }
 
 TEST(TumSource, RealFreiburg3UsesItsIntrinsics) {
+  HIDA_REQUIRE_SHARED_DATA("tum_rgbd");
   auto src = open_source(kShared + "/tum_rgbd/fr3_long_office_household");
   EXPECT_NEAR(src->info().intrinsics.fx, 535.4, 1e-9);
   EXPECT_EQ(src->info().intrinsics.distortion, CameraIntrinsics::Distortion::none);
@@ -76,6 +79,7 @@ TEST(TumSource, RealFreiburg3UsesItsIntrinsics) {
 }
 
 TEST(TumSource, IclNuimRedwoodLayouts) {
+  HIDA_REQUIRE_SHARED_DATA("icl_nuim_livingroom1");
   auto micro = open_source(kShared + "/icl_nuim_livingroom1/micro_211frames");
   EXPECT_EQ(micro->info().frame_count, 211);
   EXPECT_FLOAT_EQ(micro->info().depth_unit, 0.001f);

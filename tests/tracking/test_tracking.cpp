@@ -9,6 +9,7 @@
 #include <limits>
 #include <sstream>
 
+#include "shared_data.hpp"
 #include "hida/sensor/sensor.hpp"
 #include "hida/sim/sim.hpp"
 #include "hida/tracking/tracking.hpp"
@@ -415,6 +416,7 @@ std::vector<Eigen::Isometry3d> read_redwood_log(const std::string& path) {
 }  // namespace
 
 TEST(Tracking, RealFramesMatchTheirGroundTruth) {
+  HIDA_REQUIRE_SHARED_DATA("icl_nuim_livingroom1");
   // ICL-NUIM living room 1, five frames with Kinect-like noise and a rendered ground truth.
   const std::string dir = std::string(HIDA_SHARED_DIR) + "/data/icl_nuim_livingroom1/open3d_testdata_5frames";
   const auto gt = read_redwood_log(dir + "/trajectory.log");

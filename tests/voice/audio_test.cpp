@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "shared_data.hpp"
 #include "hida/core/error.hpp"
 #include "hida/voice/voice.hpp"
 
@@ -45,6 +46,7 @@ TEST(Audio, WavRoundTrip) {
 }
 
 TEST(Audio, RealRawRecordingReads) {
+  HIDA_REQUIRE_SHARED_DATA("speech_cmusphinx");
   const Audio a = read_audio(std::string(HIDA_SHARED_DIR) + "/data/speech_cmusphinx/goforward.raw");
   EXPECT_EQ(a.rate, 16000);
   EXPECT_NEAR(a.duration_s(), 2.8, 0.1);  // PROVENANCE.md

@@ -6,6 +6,7 @@
 #include <limits>
 #include <sstream>
 
+#include "shared_data.hpp"
 #include "hida/core/error.hpp"
 #include "hida/voice/voice.hpp"
 
@@ -46,6 +47,7 @@ const SpeechStyle kClear{"en-us", 150, 50};
 }  // namespace
 
 TEST(Recognizer, RealRecordingWithItsGrammar) {
+  HIDA_REQUIRE_SHARED_DATA("speech_cmusphinx");
   std::ifstream g(kDir + "/goforward.gram");
   std::stringstream ss;
   ss << g.rdbuf();
@@ -114,6 +116,7 @@ TEST(Recognizer, WakeThenCommandInOneStream) {
 }
 
 TEST(Recognizer, NoWakeInRealSpeech) {
+  HIDA_REQUIRE_SHARED_DATA("speech_cmusphinx");
   Recognizer rec(defaults());
   for (const char* f : {"/numbers.raw", "/something.raw", "/goforward.raw"})
     for (const auto& r : run(rec, read_audio(kDir + f))) EXPECT_NE(r.kind, Recognition::Kind::wake) << f;
@@ -122,6 +125,7 @@ TEST(Recognizer, NoWakeInRealSpeech) {
 // The spotter runs at a threshold that also fires on look-alike speech; the wake check is what
 // keeps those from waking the headset, and it must not cost the phrase itself.
 TEST(Recognizer, WakeCheckDropsLookAlikesKeepsThePhrase) {
+  HIDA_REQUIRE_SHARED_DATA("speech_cmusphinx");
   RecognizerConfig unchecked = defaults();
   unchecked.wake_threshold = 1e-40;  // more sensitive than the default
   unchecked.wake_check = -std::numeric_limits<double>::infinity();

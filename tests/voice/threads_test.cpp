@@ -1,6 +1,6 @@
 // The audio threads: speaker (queue, priority, barge-in, WAV and ALSA file sinks), listener
 // (file and ALSA capture, reconnect), headset button. No sound card: ALSA's file PCM under a
-// temporary HOME stands in for the headset (platform-notes.md).
+// temporary HOME stands in for the headset.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <linux/input.h>

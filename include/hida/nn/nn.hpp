@@ -3,7 +3,7 @@
 //
 // Weights come from a safetensors file written by models/convert.py; the network is built from
 // the hyper-parameters in its metadata and every tensor's name, shape and dtype is checked.
-// The maths is spconv 1.x's exactly (docs: /work/shared/design/network.md); the reference is
+// The maths is spconv 1.x's exactly (docs/network.md); the reference is
 // models/reference/ (pure PyTorch).
 #pragma once
 
