@@ -28,6 +28,7 @@ constexpr std::array kPhrases{
     Phrase{"repeat", CommandKind::repeat},         Phrase{"say again", CommandKind::repeat},
     Phrase{"more", CommandKind::more},             Phrase{"tell me more", CommandKind::more},
     Phrase{"brief", CommandKind::brief},           Phrase{"detailed", CommandKind::detailed},
+    Phrase{"normal", CommandKind::normal},
     Phrase{"louder", CommandKind::louder},         Phrase{"quieter", CommandKind::quieter},
     // "help" alone is short for a recogniser in noise; the longer forms are what it hears best.
     Phrase{"help", CommandKind::help},             Phrase{"help me", CommandKind::help},
@@ -141,6 +142,7 @@ const char* command_name(CommandKind kind) {
     case CommandKind::repeat: return "repeat";
     case CommandKind::more: return "more";
     case CommandKind::brief: return "brief";
+    case CommandKind::normal: return "normal";
     case CommandKind::detailed: return "detailed";
     case CommandKind::louder: return "louder";
     case CommandKind::quieter: return "quieter";
@@ -213,7 +215,7 @@ std::vector<std::string> command_phrases() {
 // "start" and "stop" often are not (hida bench voice, 10 dB: 19+ and 20 of 20 against 11 and 6).
 std::string help_text(std::string_view wake_phrase) {
   return "Say " + std::string(wake_phrase) + ", then: scan, cancel, find and an object, obstacles, where can I go, "
-         "set range and a number, repeat, more, brief, detailed, louder or quieter.";
+         "set range and a number, repeat, more, brief, normal, detailed, louder or quieter.";
 }
 
 }  // namespace hida::voice

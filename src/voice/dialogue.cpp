@@ -15,8 +15,8 @@
 //                                                find/obstacles/more: with a scene run_query ->
 //                                                      answering; scanning/processing: "still
 //                                                      scanning"; no scene: "say scan"
-//                                                set range / brief / detailed / louder / quieter /
-//                                                repeat / help / unknown: act + speak, stay
+//                                                set range / brief / normal / detailed / louder /
+//                                                quieter / repeat / help / unknown: act + speak, stay
 //  scanning    coverage              scanning    "half way" once; all 12 sectors: stop_scan(1),
 //                                    processing  earcon scan_done, speak "done"
 //  scanning    timeout               scanning    no new sector for keep_turning_s: "keep turning"
@@ -32,6 +32,7 @@
 //  ready       timeout               idle        (scene kept)
 //  error       timeout               ready|idle
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <limits>
 
@@ -301,11 +302,14 @@ State Dialogue::on_command(State s, const Event& e, std::vector<Action>& out) {
       return s;
     }
     case CommandKind::brief:
+    case CommandKind::normal:
     case CommandKind::detailed: {
       Action a{Action::Kind::set_verbosity};
-      a.text = c.kind == CommandKind::brief ? "brief" : "detailed";
+      a.text = command_name(c.kind);  // the verbosity's name: "brief", "normal", "detailed"
       out.push_back(a);
-      speak(out, c.kind == CommandKind::brief ? "Brief." : "Detailed.");
+      std::string said = a.text + ".";
+      said[0] = char(std::toupper(static_cast<unsigned char>(said[0])));
+      speak(out, said);
       return s;
     }
     case CommandKind::louder:

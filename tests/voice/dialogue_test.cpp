@@ -301,6 +301,7 @@ TEST(Dialogue, SettingsActAndConfirm) {
   EXPECT_EQ(spoken(near), "Range 0.3 meters, the nearest range I use.");
   EXPECT_EQ(find(d.handle(cmd("brief", 2)), K::set_verbosity)->text, "brief");
   EXPECT_EQ(find(d.handle(cmd("detailed", 3)), K::set_verbosity)->text, "detailed");
+  EXPECT_EQ(find(d.handle(cmd("normal", 3.5)), K::set_verbosity)->text, "normal");
   EXPECT_GT(find(d.handle(cmd("louder", 4)), K::change_volume)->value, 1);
   EXPECT_LT(find(d.handle(cmd("quieter", 5)), K::change_volume)->value, 1);
   EXPECT_NE(spoken(d.handle(cmd("help", 6))).find("find"), std::string::npos);

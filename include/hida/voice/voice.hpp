@@ -79,7 +79,7 @@ class NoiseSuppressor {
 // become the same UserCommand.
 
 enum class CommandKind {
-  unknown, start_scan, stop, find, obstacles, set_range, repeat, more, brief, detailed,
+  unknown, start_scan, stop, find, obstacles, set_range, repeat, more, brief, normal, detailed,
   louder, quieter, help,
 };
 const char* command_name(CommandKind kind);
@@ -363,7 +363,7 @@ struct Action {
     stop_scan,           // value = 1: keep the map and process it; 0: discard
     run_query,           // command (find / obstacles / more)
     set_range,           // value (metres)
-    set_verbosity,       // text: "brief" | "detailed"
+    set_verbosity,       // text: "brief" | "normal" | "detailed"
     change_volume,       // value: gain factor
   } kind;
   std::string text{};
