@@ -43,16 +43,35 @@ Level parse_level(std::string_view name) {
        int(name.size()), name.data());
 }
 
-void write(Level l, const char* fmt, ...) {
+static void write_line(Level l, const char* fmt, va_list args) {
   char body[2048];
-  va_list args;
-  va_start(args, fmt);
   std::vsnprintf(body, sizeof body, fmt, args);
-  va_end(args);
   // One fputs per line: stdio locks the stream, so lines from threads never interleave.
   std::string line = under_journald() ? strprintf("<%d>%s\n", int(l), body)
                                       : strprintf("hida[%s]: %s\n", level_name(l), body);
   std::fputs(line.c_str(), stderr);
 }
+
+void write(Level l, const char* fmt, ...) {
+  va_list args;
+  va_start(args, fmt);
+  write_line(l, fmt, args);
+  va_end(args);
+}
+
+#define HIDA_LOG_FN(name, lvl)                   \
+  void name(const char* fmt, ...) {              \
+    if (!enabled(Level::lvl)) return;            \
+    va_list args;                                \
+    va_start(args, fmt);                         \
+    write_line(Level::lvl, fmt, args);           \
+    va_end(args);                                \
+  }
+HIDA_LOG_FN(error, error)
+HIDA_LOG_FN(warn, warning)
+HIDA_LOG_FN(notice, notice)
+HIDA_LOG_FN(info, info)
+HIDA_LOG_FN(debug, debug)
+#undef HIDA_LOG_FN
 
 }  // namespace hida::log

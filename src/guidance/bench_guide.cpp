@@ -7,6 +7,7 @@
 // Task 2 (find a chair): a simulated room (hida::sim), a random start and heading. Pass: the
 // reported direction is within one sector and the distance within 0.2 m of the ground-truth box
 // of the chair found; every ground-truth object in the body-wide corridor must be named.
+#include <numbers>
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -29,7 +30,6 @@ namespace {
 using namespace hida;
 using namespace hida::guidance;
 using Clock = std::chrono::steady_clock;
-constexpr double kDeg = kPi / 180;
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
@@ -206,9 +206,9 @@ Task2Result run_task2(uint64_t seed, const Settings& config, const std::string& 
       if (ok && !is_stuff(o) && o.nyu40_id != sim::kNyuWall) ok = synthetic::distance_to_footprint(box_of(o), p) > 0.4;
     // Away from the walls too: probe the footprint polygon around the start.
     for (int k = 0; ok && k < 8; ++k)
-      ok = room.contains_xy(p + 0.4 * Eigen::Vector2d(std::cos(k * kPi / 4), std::sin(k * kPi / 4)));
+      ok = room.contains_xy(p + 0.4 * Eigen::Vector2d(std::cos(k * std::numbers::pi / 4), std::sin(k * std::numbers::pi / 4)));
     if (ok || attempt > 10000) {
-      pose = {p.x(), p.y(), uni(-kPi, kPi)};
+      pose = {p.x(), p.y(), uni(-std::numbers::pi, std::numbers::pi)};
       break;
     }
   }

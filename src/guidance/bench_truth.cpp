@@ -12,6 +12,7 @@
 //     distance and sector are within 0.3 m and one sector of that ground-truth object's;
 //   * "find X" where X is absent (no ground-truth point of X): right unless it names an X as
 //     certain (a "maybe", or "no table, but a desk", says no).
+#include <numbers>
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cmath>
@@ -123,7 +124,7 @@ std::vector<WearerPose> standing_points(const SceneModel& scene, int want, uint6
         clear = !g.contains(x + dx, y + dy) || !(g.flags[g.index(x + dx, y + dy)] & OccupancyGrid::kOccupied);
     if (!clear) continue;
     const Eigen::Vector2d p = g.center_of(x, y);
-    out.push_back({p.x(), p.y(), std::uniform_real_distribution<double>(-kPi, kPi)(rng)});
+    out.push_back({p.x(), p.y(), std::uniform_real_distribution<double>(-std::numbers::pi, std::numbers::pi)(rng)});
   }
   return out;
 }

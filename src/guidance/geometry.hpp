@@ -1,6 +1,7 @@
 // Small geometry shared by the guidance sources: angle wrapping and the floor <-> wearer frame.
 #pragma once
 
+#include <numbers>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -11,13 +12,12 @@
 
 namespace hida::guidance {
 
-inline constexpr double kPi = 3.14159265358979323846;
 
 // Into (-pi, pi].
 inline double wrap_angle(double a) {
-  a = std::fmod(a + kPi, 2 * kPi);
-  if (a < 0) a += 2 * kPi;
-  return a - kPi == -kPi ? kPi : a - kPi;
+  a = std::fmod(a + std::numbers::pi, 2 * std::numbers::pi);
+  if (a < 0) a += 2 * std::numbers::pi;
+  return a - std::numbers::pi == -std::numbers::pi ? std::numbers::pi : a - std::numbers::pi;
 }
 
 struct WearerFrame {
@@ -53,7 +53,7 @@ std::pair<int, int> sector_span(const Points& points, ToWearer to_wearer) {
   int any = -1;
   for (const auto& p : points) {
     const Eigen::Vector2d q = to_wearer(p);
-    const int b = static_cast<int>(std::floor((std::atan2(q.y(), q.x()) + kPi) / (2 * kPi) * kBins));
+    const int b = static_cast<int>(std::floor((std::atan2(q.y(), q.x()) + std::numbers::pi) / (2 * std::numbers::pi) * kBins));
     any = std::clamp(b, 0, kBins - 1);
     hit[any] = true;
   }
@@ -69,7 +69,7 @@ std::pair<int, int> sector_span(const Points& points, ToWearer to_wearer) {
     if (run > best_len) best_len = run, best_start = run_start;
   }
   if (best_len == 0) return {0, kSectors - 1};  // all around
-  auto bearing = [](int b) { return (b + 0.5) * (2 * kPi / kBins) - kPi; };
+  auto bearing = [](int b) { return (b + 0.5) * (2 * std::numbers::pi / kBins) - std::numbers::pi; };
   const int leftmost = (best_start + kBins - 1) % kBins, rightmost = (best_start + best_len) % kBins;
   return {sector_of_bearing(bearing(leftmost)), sector_of_bearing(bearing(rightmost))};
 }

@@ -1,5 +1,6 @@
 // `hida guide SCENE.ply --pose x,y,yaw --ask "find a chair"|"obstacles"`: what the wearer would
 // hear at that pose, and the JSON behind it.
+#include <numbers>
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
@@ -22,7 +23,7 @@ WearerPose parse_pose(const std::string& text) {
   if (std::sscanf(text.c_str(), "%lf,%lf,%lf%c", &x, &y, &yaw_deg, &tail) != 3 || !std::isfinite(x) ||
       !std::isfinite(y) || !std::isfinite(yaw_deg))
     fail("--pose: expected x,y,yaw (metres, metres, degrees), got '%s'", text.c_str());
-  return {x, y, yaw_deg * 3.14159265358979323846 / 180};
+  return {x, y, yaw_deg * std::numbers::pi / 180};
 }
 
 int run(int argc, char** argv) {

@@ -2,6 +2,7 @@
 // urgent first, a short and a long form each), and handing them out within a word budget.
 // The users of the original system found its speech too long: brief and normal answers use
 // the short forms only.
+#include <numbers>
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -299,7 +300,7 @@ std::vector<Sentence> describe(const SceneModel& scene, const ObstacleReport& re
   if (!rep.free.empty()) {
     for (size_t i = 0; i < rep.free.size() && i < 3; ++i) {
       const std::string dir = direction_words(rep.free[i].sector, wording);
-      const bool everywhere = rep.free[i].width_rad >= 2 * kPi - 1e-9;
+      const bool everywhere = rep.free[i].width_rad >= 2 * std::numbers::pi - 1e-9;
       if (everywhere) {
         out.push_back({"All clear within " + range + ".", "Nothing in the way within " + range + "."});
       } else if (i == 0) {

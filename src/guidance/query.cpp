@@ -1,5 +1,6 @@
 // Per-pose questions on the scene model: which way is free, which directions were never
 // scanned, and the way to the nearest object of a class.
+#include <numbers>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -15,20 +16,20 @@ namespace hida::guidance {
 namespace {
 
 constexpr int kBins = 360;              // 1-degree bearings for the passability profile
-constexpr double kBinRad = 2 * kPi / kBins;
+constexpr double kBinRad = 2 * std::numbers::pi / kBins;
 constexpr int kRaysPerSector = 10;      // scan-coverage rays
 constexpr double kNearBlindM = 0.5;     // a belt camera never sees the floor at its feet
 constexpr double kCoverageReachM = 3.0; // how far out "unscanned" is judged (at least)
-constexpr double kGapMarginRad = 5 * kPi / 180;  // keep off a gap's edges by up to this
+constexpr double kGapMarginRad = 5 * std::numbers::pi / 180;  // keep off a gap's edges by up to this
 constexpr int kMinGapBins = 3;          // narrower free slivers are discretisation noise
 constexpr int kBridge = 2;              // cells: gaps this small do not split an obstacle
 constexpr int kWallClass = 0;           // kClasses[0]
 
 int bin_of(double bearing) {
-  const int b = static_cast<int>(std::floor((wrap_angle(bearing) + kPi) / kBinRad));
+  const int b = static_cast<int>(std::floor((wrap_angle(bearing) + std::numbers::pi) / kBinRad));
   return std::clamp(b, 0, kBins - 1);
 }
-double bearing_of_bin(int b) { return (b + 0.5) * kBinRad - kPi; }
+double bearing_of_bin(int b) { return (b + 0.5) * kBinRad - std::numbers::pi; }
 
 // Body half-width plus half a cell: cells are tested by their centres.
 double clearance_m(const SceneModel& scene) { return scene.config.body_width_m / 2 + kCellM / 2; }
@@ -295,7 +296,7 @@ ObstacleReport avoid_obstacles(const SceneModel& scene, const WearerPose& pose, 
       const Eigen::Vector2d q = frame.to_wearer(g.center_of(x, y));
       const double d = q.norm();
       if (d > range_m || d < 1e-6) continue;
-      const double half = d <= clearance ? kPi / 2 : std::asin(clearance / d);
+      const double half = d <= clearance ? std::numbers::pi / 2 : std::asin(clearance / d);
       const int b0 = bin_of(std::atan2(q.y(), q.x()) - half);
       const int span = static_cast<int>(std::ceil(2 * half / kBinRad)) + 1;
       for (int i = 0; i < span; ++i) blocked[(b0 + i) % kBins] = true;
@@ -322,7 +323,7 @@ ObstacleReport avoid_obstacles(const SceneModel& scene, const WearerPose& pose, 
   for (int b = 0; b < kBins; ++b)
     if (!passable[b]) start = b;
   if (start < 0) {
-    rep.free.push_back({0.0, 0, 2 * kPi});  // nothing anywhere within range
+    rep.free.push_back({0.0, 0, 2 * std::numbers::pi});  // nothing anywhere within range
   } else {
     for (int i = 1; i <= kBins; ++i) {
       const int b = (start + i) % kBins;

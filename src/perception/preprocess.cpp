@@ -1,6 +1,7 @@
 // Pre-processing: drop non-finite points, downsample evenly (voxel grid, only above
 // max_points), remove isolated points (neighbour count on a voxel hash), find the floor and
 // level the cloud so that z is up and the floor is z = 0.
+#include <numbers>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -225,8 +226,8 @@ Floor find_floor(const std::vector<Eigen::Vector3f>& xyz, const PreprocessOption
     for (size_t i = 0; i < band.size(); i += stride) band[j++] = band[i];
     band.resize(j);
   }
-  const double tilt = opt.floor_max_tilt_deg * M_PI / 180.0;
-  PlaneFit plane = fit_plane_near_axis(band, up, gravity ? std::min(tilt, 5 * M_PI / 180.0) : tilt, opt.floor_inlier_m);
+  const double tilt = opt.floor_max_tilt_deg * std::numbers::pi / 180.0;
+  PlaneFit plane = fit_plane_near_axis(band, up, gravity ? std::min(tilt, 5 * std::numbers::pi / 180.0) : tilt, opt.floor_inlier_m);
   Eigen::Vector3d normal = up;
   double offset = -lowest;  // fallback: the lowest layer is the floor
   if (plane.found) {

@@ -1,5 +1,6 @@
 #include "iio.hpp"
 
+#include <numbers>
 #include <fcntl.h>
 
 #include <algorithm>
@@ -44,7 +45,7 @@ IioImu::IioImu(Sys& sys, const std::string& accel_dir, const std::string& gyro_d
   try {
     // accel: 0.001 g per count; gyro: 0.1 deg/s per count (LRS motion-transform).
     open_channel(accel_, accel_dir, "accel", 0.001 * 9.80665);
-    open_channel(gyro_, gyro_dir, "anglvel", 0.1 * M_PI / 180.0);
+    open_channel(gyro_, gyro_dir, "anglvel", 0.1 * std::numbers::pi / 180.0);
   } catch (...) {
     if (accel_.fd >= 0) sys_.close(accel_.fd);
     if (gyro_.fd >= 0) sys_.close(gyro_.fd);

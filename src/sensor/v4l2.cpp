@@ -1,5 +1,6 @@
 #include "v4l2.hpp"
 
+#include <numbers>
 #include <dirent.h>
 #include <fcntl.h>
 #include <linux/usb/video.h>
@@ -507,8 +508,8 @@ class LiveCamera final : public FrameSource {
       unit_ = 0.001f;
       k_.width = opt.width;
       k_.height = opt.height;
-      k_.fx = opt.width / 2.0 / std::tan(87.0 * M_PI / 360.0);
-      k_.fy = opt.height / 2.0 / std::tan(58.0 * M_PI / 360.0);
+      k_.fx = opt.width / 2.0 / std::tan(87.0 * std::numbers::pi / 360.0);
+      k_.fy = opt.height / 2.0 / std::tan(58.0 * std::numbers::pi / 360.0);
       k_.cx = (opt.width - 1) / 2.0;
       k_.cy = (opt.height - 1) / 2.0;
       log::warn("%s: D400 intrinsics are nominal (87x58 deg field of view), not calibrated", nodes.depth.c_str());

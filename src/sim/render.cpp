@@ -3,6 +3,7 @@
 // no return at grazing incidence or when too little light comes back (dark, distant, specular
 // surfaces), flying pixels between foreground and background at depth edges, and sunlight
 // washing out the returns in sunlit patches near windows.
+#include <numbers>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -88,7 +89,7 @@ struct Renderer::Impl {
       s.half_h = float(w->half_extents.z());
       // Sun elevation 30–50 degrees, azimuth within 35 degrees of the window normal.
       const double r1 = to_unit(splitmix64(uint64_t(id) * 7919u)), r2 = to_unit(splitmix64(uint64_t(id) * 104729u));
-      const float elev = float((30 + 20 * r1) * M_PI / 180), az = float((r2 - 0.5) * 70 * M_PI / 180);
+      const float elev = float((30 + 20 * r1) * std::numbers::pi / 180), az = float((r2 - 0.5) * 70 * std::numbers::pi / 180);
       s.to_room = (std::cos(elev) * (std::cos(az) * s.inward + std::sin(az) * s.along) -
                    std::sin(elev) * Eigen::Vector3f::UnitZ()).normalized();
       sun.push_back(s);

@@ -7,6 +7,7 @@
 // With catalogue furniture the layout is the same one the seed gives procedurally; then each
 // furniture piece is replaced, with its own random stream, by a Sweet Home 3D model of its class
 // scaled into the same box (so no placement check changes), and clutter is added on top.
+#include <numbers>
 #include <algorithm>
 #include <cmath>
 #include <functional>
@@ -21,7 +22,6 @@ namespace hida::sim {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kWallThickness = 0.12;
 
 struct Material {
@@ -584,7 +584,7 @@ bool RoomBuilder::place_free(const Group& g, int tries, double margin) {
   const Eigen::AlignedBox3d b = room_.bounds();
   for (int t = 0; t < tries; ++t) {
     const double x = rng_.uniform(b.min().x(), b.max().x()), y = rng_.uniform(b.min().y(), b.max().y());
-    const double yaw = rng_.integer(0, 3) * kPi / 2 + rng_.uniform(-0.08, 0.08);
+    const double yaw = rng_.integer(0, 3) * std::numbers::pi / 2 + rng_.uniform(-0.08, 0.08);
     if (place(g, x, y, yaw, margin)) return true;
   }
   return false;
@@ -705,7 +705,7 @@ void RoomBuilder::add_catalogue_clutter() {
       auto [item, ok] = pick(small);
       if (!ok) continue;
       const Eigen::Vector3d sz = item.bounds().sizes();
-      const double yaw = o.yaw + cad_rng_.uniform(-kPi, kPi);
+      const double yaw = o.yaw + cad_rng_.uniform(-std::numbers::pi, std::numbers::pi);
       const double r = 0.5 * std::hypot(sz.x(), sz.y());  // any yaw fits within this
       if (r >= std::min(o.half_extents.x(), o.half_extents.y())) continue;
       const double lx = cad_rng_.uniform(-o.half_extents.x() + r, o.half_extents.x() - r),
@@ -875,7 +875,7 @@ void RoomBuilder::make_shell() {
   const bool hinge_low = rng_.chance(0.5);
   const double hinge_s = hinge_low ? ds0 - 0.02 : ds0 + door_w + 0.02;
   const Eigen::Vector2d hinge = door_edge.a + door_edge.dir * hinge_s + door_edge.inward * (door_w / 2);
-  const double leaf_yaw = std::atan2(door_edge.dir.y(), door_edge.dir.x()) * 1.0 + (hinge_low ? 0 : kPi);
+  const double leaf_yaw = std::atan2(door_edge.dir.y(), door_edge.dir.x()) * 1.0 + (hinge_low ? 0 : std::numbers::pi);
   commit({{door_leaf(rng_, door_w, door_h - 0.02), 0, 0, 0, 0}}, hinge.x(), hinge.y(), leaf_yaw);
   make_corridor(door_edge, ds0, ds0 + door_w);
   // Keep the wearer's spot and the way in clear.
@@ -915,7 +915,7 @@ Group RoomBuilder::desk_with_chair() {
   const double tuck = slack > 0 ? rng_.uniform(0.08, 0.16) : -0.03;
   const double turn = slack > 0 ? rng_.uniform(-1, 1) * std::min(0.15, 0.4 * slack / cs.x()) : rng_.uniform(-0.3, 0.3);
   const double y = ds.knee_y + (slack > 0 ? rng_.uniform(-0.25, 0.25) * slack : 0);
-  g.push_back({c, ds.depth / 2 + cs.x() / 2 - tuck, y, kPi + turn, 0});
+  g.push_back({c, ds.depth / 2 + cs.x() / 2 - tuck, y, std::numbers::pi + turn, 0});
   return g;
 }
 
@@ -926,16 +926,16 @@ Group RoomBuilder::table_with_chairs(double length, double width, bool round) {
   const Eigen::Vector3d cs = c.bounds().sizes();
   // Chairs tuck in between the legs when there is room there, else stand pulled out.
   auto add_chair = [&](double x, double y, double yaw, double max_tuck) {
-    const Eigen::Vector2d out(std::cos(yaw + kPi), std::sin(yaw + kPi));  // from the table to the chair
+    const Eigen::Vector2d out(std::cos(yaw + std::numbers::pi), std::sin(yaw + std::numbers::pi));  // from the table to the chair
     const double tuck = std::min(max_tuck, rng_.uniform(0.08, 0.18));
     g.push_back({c, x + out.x() * (cs.x() / 2 - tuck), y + out.y() * (cs.x() / 2 - tuck), yaw + rng_.uniform(-0.05, 0.05), 0});
   };
   if (round) {
     const int n = rng_.integer(3, 4);
     for (int i = 0; i < n; ++i) {
-      const double a = 2 * kPi * i / n;
+      const double a = 2 * std::numbers::pi * i / n;
       // The chair's legs stay clear of the pedestal's foot (radius 0.25).
-      add_chair(std::cos(a) * length / 2, std::sin(a) * length / 2, a + kPi, std::max(-0.03, length / 2 - 0.29));
+      add_chair(std::cos(a) * length / 2, std::sin(a) * length / 2, a + std::numbers::pi, std::max(-0.03, length / 2 - 0.29));
     }
     return g;
   }
@@ -945,9 +945,9 @@ Group RoomBuilder::table_with_chairs(double length, double width, bool round) {
   for (int side : {-1, 1})
     for (int i = 0; i < per_side; ++i) {
       if (rng_.chance(0.2)) continue;  // an empty place
-      add_chair(-between_legs / 2 + between_legs * (i + 0.5) / per_side, side * width / 2, side > 0 ? -kPi / 2 : kPi / 2, max_tuck);
+      add_chair(-between_legs / 2 + between_legs * (i + 0.5) / per_side, side * width / 2, side > 0 ? -std::numbers::pi / 2 : std::numbers::pi / 2, max_tuck);
     }
-  if (length > 1.5 && rng_.chance(0.5)) add_chair(length / 2, 0, kPi, width - 0.24 >= pitch ? 1.0 : -0.03);
+  if (length > 1.5 && rng_.chance(0.5)) add_chair(length / 2, 0, std::numbers::pi, width - 0.24 >= pitch ? 1.0 : -0.03);
   return g;
 }
 
@@ -1029,7 +1029,7 @@ void RoomBuilder::furnish_living_room() {
   const double sw = s.bounds().sizes().y();
   Group g{{s, 0, 0, 0, 0}};
   Design ct = table(rng_, std::min(1.2, sw * 0.6), rng_.uniform(0.5, 0.65), rng_.uniform(0.4, 0.46));
-  g.push_back({ct, sd / 2 + 0.4 + ct.bounds().sizes().y() / 2, 0, kPi / 2, 0});
+  g.push_back({ct, sd / 2 + 0.4 + ct.bounds().sizes().y() / 2, 0, std::numbers::pi / 2, 0});
   if (!place_against_wall(g, 40)) place_against_wall({g[0]}, 40);
   const int armchairs = rng_.integer(0, 2);
   for (int i = by_area(armchairs, 25); i > 0; --i) place_free({{chair(rng_), 0, 0, 0, 0}}, 30, 0.4);
@@ -1051,7 +1051,7 @@ void RoomBuilder::furnish_office() {
     for (Member m : other) {
       m.x = -m.x - (d0 + d1) / 2 - 0.02;
       m.y = -m.y;
-      m.yaw += kPi;
+      m.yaw += std::numbers::pi;
       pair.push_back(m);
     }
     place_free(pair, 40, 0.5);
@@ -1215,9 +1215,9 @@ PointCloud Room::surface_samples(double spacing) const {
         }
     } else {
       const double r = h.x();
-      const int na = std::max(6, int(std::ceil(2 * kPi * r / spacing))), nz = std::max(1, int(std::ceil(2 * h.z() / spacing)));
+      const int na = std::max(6, int(std::ceil(2 * std::numbers::pi * r / spacing))), nz = std::max(1, int(std::ceil(2 * h.z() / spacing)));
       for (int i = 0; i < na; ++i) {
-        const double a = 2 * kPi * (i + 0.5) / na;
+        const double a = 2 * std::numbers::pi * (i + 0.5) / na;
         const Eigen::Vector3d n(std::cos(a), std::sin(a), 0);
         for (int j = 0; j < nz; ++j)
           emit(p, p.center + Eigen::Vector3d(r * n.x(), r * n.y(), -h.z() + 2 * h.z() * (j + 0.5) / nz), n);

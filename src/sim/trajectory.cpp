@@ -3,6 +3,7 @@
 // or walking on top; the camera rides on the belt 15 cm ahead of the body's turning axis,
 // pitched down so the floor ahead is in view. The IMU is the finite-difference derivative of
 // that exact motion at the IMU's mounting point, plus bias and noise.
+#include <numbers>
 #include <algorithm>
 #include <cmath>
 #include <queue>
@@ -15,7 +16,6 @@ namespace hida::sim {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kTickHz = 600;
 constexpr double kImuHz = 200;
 constexpr double kGravity = 9.80665;
@@ -38,11 +38,11 @@ Eigen::Matrix3d body_from_optical() {
 // Raised-cosine bump of half-width w centred at c, and its integral from -inf.
 double bump(double t, double c, double w) {
   const double s = (t - c) / w;
-  return std::abs(s) >= 1 ? 0 : 0.5 * (1 + std::cos(kPi * s));
+  return std::abs(s) >= 1 ? 0 : 0.5 * (1 + std::cos(std::numbers::pi * s));
 }
 double bump_integral(double t, double c, double w) {
   const double s = std::clamp((t - c) / w, -1.0, 1.0);
-  return 0.5 * w * ((s + 1) + std::sin(kPi * s) / kPi);
+  return 0.5 * w * ((s + 1) + std::sin(std::numbers::pi * s) / std::numbers::pi);
 }
 
 // Turning on the spot: bursts of turning of irregular size and speed, with pauses between.
@@ -59,11 +59,11 @@ std::vector<BodyState> plan_spin(const Room& room, double duration, Rng& rng) {
   }
   double total = 0;
   for (const Burst& b : bs) total += b.a * b.w;  // integral of a bump = a * w
-  const double turn = 2 * kPi * rng.uniform(1.0, 1.06) * (rng.chance(0.5) ? 1 : -1);
+  const double turn = 2 * std::numbers::pi * rng.uniform(1.0, 1.06) * (rng.chance(0.5) ? 1 : -1);
   for (Burst& b : bs) b.a *= turn / total;
   const Eigen::Vector3d start = room.doorway.translation();
   const double yaw0 = std::atan2(room.doorway.rotation()(1, 0), room.doorway.rotation()(0, 0));
-  const double drift_a = rng.uniform(0.02, 0.05), drift_f = rng.uniform(0.05, 0.12), drift_p = rng.uniform(0, 2 * kPi);
+  const double drift_a = rng.uniform(0.02, 0.05), drift_f = rng.uniform(0.05, 0.12), drift_p = rng.uniform(0, 2 * std::numbers::pi);
   double peak = 0;
   for (const Burst& b : bs) peak = std::max(peak, std::abs(b.a));
   const int n = int(std::ceil(duration * kTickHz)) + 2;
@@ -75,7 +75,7 @@ std::vector<BodyState> plan_spin(const Room& room, double duration, Rng& rng) {
     for (const Burst& b : bs) yaw += b.a * bump_integral(t, b.c, b.w), rate += b.a * bump(t, b.c, b.w);
     phase += std::abs(rate) / (peak > 0 ? peak : 1) * 1.6 / kTickHz;  // little steps while turning
     // The turning axis wanders a few centimetres (people shuffle as they turn).
-    const double dx = drift_a * std::sin(2 * kPi * drift_f * t + drift_p), dy = drift_a * 0.6 * std::sin(2 * kPi * drift_f * 1.7 * t);
+    const double dx = drift_a * std::sin(2 * std::numbers::pi * drift_f * t + drift_p), dy = drift_a * 0.6 * std::sin(2 * std::numbers::pi * drift_f * 1.7 * t);
     out[size_t(i)] = {start.x() + dx, start.y() + dy, yaw, std::abs(rate) / (peak > 0 ? peak : 1), phase};
   }
   return out;
@@ -212,7 +212,7 @@ std::vector<BodyState> plan_walk(const Room& room, double duration, Rng& rng) {
       while (along + 1 < path.size() && (path[along] - p).norm() < 0.35) ++along;  // look-ahead point
       const Eigen::Vector2d d = path[along] - p;
       double err = std::atan2(d.y(), d.x()) - yaw;
-      err = std::remainder(err, 2 * kPi);
+      err = std::remainder(err, 2 * std::numbers::pi);
       w_cmd = std::clamp(2.5 * err, -1.6, 1.6);
       const double to_end = (path.back() - p).norm();
       v_cmd = v_max * std::pow(std::max(0.0, std::cos(err)), 2) * std::min(1.0, to_end / 1.0 + 0.1);
@@ -231,10 +231,10 @@ Eigen::Isometry3d camera_pose(const BodyState& b, double t, double belt, double 
   // Gait: a bob per step, a sideways sway per stride, roll and pitch wobble; a standing person
   // sways a little too.
   const double gait = std::min(1.0, b.speed);
-  const double bob = (0.004 + 0.014 * gait) * std::sin(2 * kPi * b.phase);
-  const double side = (0.008 + 0.02 * gait) * std::sin(kPi * b.phase + sway[0]) + 0.006 * std::sin(2 * kPi * sway[1] * t);
-  const double roll = (0.01 + 0.025 * gait) * std::sin(kPi * b.phase + sway[2]) + 0.01 * std::sin(2 * kPi * sway[3] * t);
-  const double nod = 0.02 * std::sin(2 * kPi * sway[4] * t + sway[5]) + 0.015 * gait * std::sin(2 * kPi * b.phase + 1.0);
+  const double bob = (0.004 + 0.014 * gait) * std::sin(2 * std::numbers::pi * b.phase);
+  const double side = (0.008 + 0.02 * gait) * std::sin(std::numbers::pi * b.phase + sway[0]) + 0.006 * std::sin(2 * std::numbers::pi * sway[1] * t);
+  const double roll = (0.01 + 0.025 * gait) * std::sin(std::numbers::pi * b.phase + sway[2]) + 0.01 * std::sin(2 * std::numbers::pi * sway[3] * t);
+  const double nod = 0.02 * std::sin(2 * std::numbers::pi * sway[4] * t + sway[5]) + 0.015 * gait * std::sin(2 * std::numbers::pi * b.phase + 1.0);
   const Eigen::Vector3d left(-std::sin(b.yaw), std::cos(b.yaw), 0);
   Eigen::Isometry3d body = Eigen::Isometry3d::Identity();
   body.translation() = Eigen::Vector3d(b.x, b.y, 0) + side * left + Eigen::Vector3d(0, 0, bob);
@@ -260,7 +260,7 @@ float quantise(double v, double unit) { return float(std::round(v / unit) * unit
 Motion make_motion(const Room& room, const SimOptions& options) {
   validate(options);
   Rng rng(mix(options.seed, 0x4d4f544e /* MOTN */));
-  const double belt = rng.uniform(0.95, 1.05), pitch = rng.uniform(10, 20) * kPi / 180;
+  const double belt = rng.uniform(0.95, 1.05), pitch = rng.uniform(10, 20) * std::numbers::pi / 180;
   double sway[6];
   for (double& s : sway) s = rng.uniform(0.15, 0.5);
   sway[0] *= 4, sway[2] *= 4, sway[5] *= 4;  // phases
@@ -302,7 +302,7 @@ Motion make_motion(const Room& room, const SimOptions& options) {
         gyro_bias[a] += noise.normal(0, 1e-4 * std::sqrt(1 / kImuHz));
         // BMI085 noise densities (~0.014 deg/s/sqrt(Hz), ~175 ug/sqrt(Hz)) at 200 Hz, quantised to
         // the L515's report units (0.1 deg/s, 0.001 g).
-        s.gyro[a] = quantise(gyro[a] + gyro_bias[a] + noise.normal(0, 0.0035), 0.1 * kPi / 180);
+        s.gyro[a] = quantise(gyro[a] + gyro_bias[a] + noise.normal(0, 0.0035), 0.1 * std::numbers::pi / 180);
         s.accel[a] = quantise(specific[a] + accel_bias[a] + noise.normal(0, 0.025), 0.001 * kGravity);
       }
     } else {

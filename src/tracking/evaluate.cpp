@@ -1,5 +1,6 @@
 // Trajectory error metrics (Sturm et al. 2012, "A benchmark for the evaluation of RGB-D SLAM
 // systems": absolute trajectory error after alignment, relative pose error).
+#include <numbers>
 #include <algorithm>
 #include <cmath>
 #include <Eigen/Geometry>
@@ -10,7 +11,6 @@ namespace hida::tracking {
 
 namespace {
 
-constexpr double kDeg = M_PI / 180;
 
 // Ground truth at time t: interpolated between the samples around it (slerp), or false when
 // no sample lies within max_dt.
@@ -81,8 +81,8 @@ TrajectoryError evaluate_trajectory(const std::vector<Pose>& estimate, const std
   const Eigen::Vector3d u = G.back().linear().transpose() * Eigen::Vector3d::UnitZ();
   const Eigen::Quaterniond q(E.linear());
   double twist = 2 * std::atan2(q.vec().dot(u), q.w());
-  if (twist > M_PI) twist -= 2 * M_PI;
-  if (twist < -M_PI) twist += 2 * M_PI;
+  if (twist > std::numbers::pi) twist -= 2 * std::numbers::pi;
+  if (twist < -std::numbers::pi) twist += 2 * std::numbers::pi;
   err.final_yaw_error_deg = std::abs(twist) / kDeg;
   return err;
 }

@@ -1,5 +1,6 @@
 #include "icp.hpp"
 
+#include <numbers>
 #include <algorithm>
 #include <cmath>
 #include <Eigen/Cholesky>
@@ -195,7 +196,7 @@ Matrix6d measurement_information(const IcpResult& r, const std::array<double, 2>
   if (!r.solved) return measurement_information_blind();
   // Strongest direction of each block: what a well-textured view pins between keyframes
   // (measured on the simulated spins: under 0.1 mm and 0.05 degrees, with margin).
-  constexpr double strong_sigma[2] = {0.05 * M_PI / 180, 0.001};
+  constexpr double strong_sigma[2] = {0.05 * std::numbers::pi / 180, 0.001};
   const Matrix6d blind = measurement_information_blind();
   for (int b = 0; b < 2; ++b) {
     const auto es = schur_block(r.hessian, 3 * b);
@@ -215,7 +216,7 @@ Matrix6d measurement_information_blind() {
   // What the motion model holds between keyframes where the geometry says nothing: the gyro's
   // rotation and the standing model's translation, which a wearer's sway and shuffle beat by
   // centimetres (measured: up to 3 cm per keyframe in the simulated spins).
-  constexpr double sigma_r = 0.5 * M_PI / 180, sigma_t = 0.02;
+  constexpr double sigma_r = 0.5 * std::numbers::pi / 180, sigma_t = 0.02;
   Eigen::Matrix<double, 6, 1> d;
   d << Eigen::Vector3d::Constant(1 / (sigma_r * sigma_r)), Eigen::Vector3d::Constant(1 / (sigma_t * sigma_t));
   return d.asDiagonal();

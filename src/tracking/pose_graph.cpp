@@ -1,5 +1,6 @@
 #include "pose_graph.hpp"
 
+#include <numbers>
 #include <cmath>
 #include <Eigen/Cholesky>
 #include <Eigen/Sparse>
@@ -12,7 +13,7 @@ namespace {
 using Vector6d = Eigen::Matrix<double, 6, 1>;
 
 constexpr double kSigmaT = 0.005;              // metres
-constexpr double kSigmaR = 0.25 * M_PI / 180;  // radians
+constexpr double kSigmaR = 0.25 * std::numbers::pi / 180;  // radians
 
 // Whitened residual: `sqrt_info` (upper triangular, U^T U = information) times xi(E).
 Vector6d residual(const Eigen::Isometry3d& Ti, const Eigen::Isometry3d& Tj, const Eigen::Isometry3d& Z,

@@ -1,5 +1,6 @@
 // The tracking loop: prediction (gyro or constant velocity), ICP against the reference keyframe,
 // keyframe selection and revisits (loop edges), loss and relocalisation, coverage.
+#include <numbers>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -37,7 +38,6 @@ std::vector<int> Coverage::missing() const {
 
 namespace {
 
-constexpr double kDeg = M_PI / 180;
 // Forgetting of the pivot fit per turning frame (~20 frames). The pivot is fixed in the camera
 // frame, but a longer memory (0.99) measured worse on the simulated spins.
 constexpr double kPivotMemory = 0.95;
@@ -49,7 +49,7 @@ constexpr double kBeltLever = 0.15;  // metres from the camera back to the body'
 constexpr double kGyroRotationRatio = 0.3;
 // Largest disagreement between the gyro's and the tracked turn over a keyframe interval for its
 // accelerometer term to be used (the gyro's bias turns it by 0.3 degrees in 1.5 s at most).
-constexpr double kInertialMaxSlip = 0.75 * M_PI / 180;
+constexpr double kInertialMaxSlip = 0.75 * std::numbers::pi / 180;
 constexpr double kBeltPrior = 0.1;   // its weight: some fifty frames of a brisk turn's (I - R)^2 (0.02 to 0.5 measured)
 // A relocalised pose is trusted when nearly all of what the frame and the map both see lies at
 // the map's depth (a wrong pose shows as conflicts), over a little of the frame: a wearer who
@@ -547,7 +547,7 @@ struct Tracker::Impl {
     }
     // The yaw found, the pose comes from the keyframe looking most that way, at full ICP
     // resolution: the 2 cm map alone left it a degree off.
-    const int k = nearest_keyframe(best->pose, -1, M_PI, std::numeric_limits<double>::infinity());
+    const int k = nearest_keyframe(best->pose, -1, std::numbers::pi, std::numeric_limits<double>::infinity());
     const Eigen::Isometry3d& kf = keyframes[size_t(k)].world_from_camera;
     const IcpResult r = align(src, *pyramid_of(k), kf.inverse() * best->pose, options(best->pose, full.finest_level, coarsest));
     if (!r.solved) return false;

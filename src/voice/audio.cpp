@@ -1,4 +1,5 @@
 // Audio buffers: file I/O, resampling, levels and test noise.
+#include <numbers>
 #include <sndfile.h>
 
 #include <algorithm>
@@ -89,8 +90,8 @@ Audio resample(const Audio& in, int rate) {
     const double d = double(k - table_half) / kSteps;  // input samples from the centre
     const double u = std::clamp(d / half_width, -1.0, 1.0);
     const double x = d * cutoff;
-    const double sinc = std::abs(x) < 1e-9 ? 1.0 : std::sin(M_PI * x) / (M_PI * x);
-    kernel[size_t(k)] = float(sinc * (0.42 + 0.5 * std::cos(M_PI * u) + 0.08 * std::cos(2 * M_PI * u)));
+    const double sinc = std::abs(x) < 1e-9 ? 1.0 : std::sin(std::numbers::pi * x) / (std::numbers::pi * x);
+    kernel[size_t(k)] = float(sinc * (0.42 + 0.5 * std::cos(std::numbers::pi * u) + 0.08 * std::cos(2 * std::numbers::pi * u)));
   }
   Audio out;
   out.rate = rate;

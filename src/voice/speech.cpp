@@ -1,5 +1,6 @@
 // Speech out: espeak-ng synthesis to memory, generated earcons, the WAV file sink, and the
 // speaker thread (a small priority queue played in 20 ms periods so barge-in is immediate).
+#include <numbers>
 #include <espeak-ng/speak_lib.h>
 #include <fcntl.h>
 #include <sndfile.h>
@@ -153,9 +154,9 @@ Audio make_earcon(Earcon e, int rate) {
     const size_t ramp = std::max<size_t>(1, size_t(0.008 * rate));  // 8 ms: no clicks
     for (size_t i = 0; i < n; ++i) {
       const double env = std::min({1.0, double(i) / ramp, double(n - 1 - i) / ramp});
-      const double s = t.hz > 0 ? std::sin(2 * M_PI * t.hz * double(i) / rate) : 0.0;
+      const double s = t.hz > 0 ? std::sin(2 * std::numbers::pi * t.hz * double(i) / rate) : 0.0;
       // a quieter third harmonic makes the tone carry through bone conduction
-      const double h = t.hz > 0 ? 0.25 * std::sin(6 * M_PI * t.hz * double(i) / rate) : 0.0;
+      const double h = t.hz > 0 ? 0.25 * std::sin(6 * std::numbers::pi * t.hz * double(i) / rate) : 0.0;
       a.samples.push_back(static_cast<int16_t>(std::lround(9000 * env * (s + h))));
     }
   }

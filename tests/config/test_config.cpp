@@ -130,7 +130,7 @@ bool change(settings::Key& key) {
   std::string scores = "[";
   for (int i = 0; i < kNumClasses; ++i) scores += i ? ", 0.5" : "0.5";
   scores += "]";
-  for (const std::string& v : {"1", "2", "3", "100", "5000", "0.5", "0.1", "-50", "1e-30", "false", "true", "relative", "brief", "info",
+  for (const std::string v : {"1", "2", "3", "100", "5000", "0.5", "0.1", "-50", "1e-30", "false", "true", "relative", "brief", "info",
                                "/tmp/hida-elsewhere", "some text", scores.c_str(), "[]"})
     if (key.assign(v).empty() && key.value_text() != before) return true;
   return false;
@@ -143,8 +143,11 @@ TEST(Config, EveryKeyChangesWhatAComponentIsBuiltFrom) {
   for (const std::string& name : config_keys()) {
     Config c;
     for (settings::Section& s : config_sections(c))
-      for (settings::Key& k : s.keys)
-        if (s.name + "." + k.name() == name) ASSERT_TRUE(change(k)) << name << ": no other valid value found";
+      for (settings::Key& k : s.keys) {
+        if (s.name + "." + k.name() == name) {
+          ASSERT_TRUE(change(k)) << name << ": no other valid value found";
+        }
+      }
     EXPECT_NE(built_from(c), defaults) << name << " is read by nothing";
   }
 }

@@ -1,4 +1,5 @@
 // Guidance on simulated rooms (ground-truth segmentation): what it says matches the boxes.
+#include <numbers>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -57,7 +58,7 @@ TEST(SimRooms, FoundObjectsMatchTheirBoxesFromTheDoorway) {
     // From the doorway, the room is ahead: obstacle avoidance finds a way in, not out the door.
     const ObstacleReport obstacles = avoid_obstacles(scene, pose, 2.0);
     ASSERT_FALSE(obstacles.free.empty()) << seed;
-    EXPECT_TRUE(std::abs(obstacles.free[0].bearing_rad) < kPi / 2) << seed;
+    EXPECT_TRUE(std::abs(obstacles.free[0].bearing_rad) < std::numbers::pi / 2) << seed;
     for (const Sentence& s : describe(scene, obstacles, Wording::relative))
       EXPECT_LE(count_words(s.brief), word_budget(Verbosity::brief)) << s.brief;
   }

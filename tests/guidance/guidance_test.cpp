@@ -12,13 +12,13 @@
 #include "guidance/synthetic.hpp"
 #include "hida/core/error.hpp"
 #include "hida/core/labels.hpp"
+#include "hida/core/pose.hpp"
 #include "hida/guidance/guidance.hpp"
 
 namespace hida::guidance {
 namespace {
 
 using synthetic::Box;
-constexpr double kDeg = 3.14159265358979323846 / 180;
 constexpr int32_t kChair = 5, kTable = 7, kDesk = 14, kWall = 1;
 constexpr double kSpacing = 0.02;
 

@@ -1,5 +1,6 @@
 // Pre-processing: downsampling bounds, outlier removal, floor levelling with and without
 // gravity, and the bad inputs a map can bring (empty, one voxel, NaN, millions of points).
+#include <numbers>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -62,7 +63,7 @@ TEST(Preprocess, GravityDecidesUpWhenTheMapIsOnItsSide) {
   // A camera-frame map: y down. Without gravity the wall would look like the floor.
   const hida::PointCloud r = room();
   Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
-  T.linear() = Eigen::AngleAxisf(float(M_PI / 2), Eigen::Vector3f::UnitX()).toRotationMatrix();  // z -> y
+  T.linear() = Eigen::AngleAxisf(float(std::numbers::pi / 2), Eigen::Vector3f::UnitX()).toRotationMatrix();  // z -> y
   const hida::PointCloud sideways = transformed(r, T);
   const Eigen::Vector3d gravity = (T.linear() * Eigen::Vector3f(0, 0, -9.81f)).cast<double>();
   const Preprocessed pre = preprocess(sideways, {}, &gravity);

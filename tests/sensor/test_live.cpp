@@ -1,4 +1,5 @@
 // The V4L2 driver against the scripted fake camera (tests/sensor/fake_v4l2.hpp).
+#include <numbers>
 #include <gtest/gtest.h>
 
 #include "shared_data.hpp"
@@ -210,9 +211,9 @@ TEST(LiveCamera, ImuFromIioIsScaledFlippedAndStamped) {
   ASSERT_EQ(src->read(f, imu, 100ms), ReadStatus::frame);
   ASSERT_EQ(imu.size(), 1u);
   EXPECT_EQ(imu[0].timestamp_ns, 99'000'000'000);
-  EXPECT_NEAR(imu[0].gyro.x(), -10 * M_PI / 180, 1e-5);   // x flipped
-  EXPECT_NEAR(imu[0].gyro.y(), 20 * M_PI / 180, 1e-5);
-  EXPECT_NEAR(imu[0].gyro.z(), -30 * M_PI / 180, 1e-5);   // z flipped
+  EXPECT_NEAR(imu[0].gyro.x(), -10 * std::numbers::pi / 180, 1e-5);   // x flipped
+  EXPECT_NEAR(imu[0].gyro.y(), 20 * std::numbers::pi / 180, 1e-5);
+  EXPECT_NEAR(imu[0].gyro.z(), -30 * std::numbers::pi / 180, 1e-5);   // z flipped
   EXPECT_NEAR(imu[0].accel.x(), -9.80665, 1e-4);
   src.reset();
   EXPECT_EQ(cam.open_fds(), 0);

@@ -1,5 +1,6 @@
 // The simulator's promises: geometry that matches the ground truth within the L515 noise
 // model, labels on the right pixels, determinism, and clear errors for bad input.
+#include <numbers>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -183,7 +184,7 @@ TEST(SimRoom, RoomsAreValidFurnishedAndFreeOfInterpenetration) {
         if (std::abs(a.center.z() - b.center.z()) >= a.half_extents.z() + b.half_extents.z() - 1e-3) continue;
         const Eigen::Vector2d d = (b.center - a.center).head<2>();
         bool separated = false;
-        for (double yaw : {a.yaw, a.yaw + M_PI / 2, b.yaw, b.yaw + M_PI / 2}) {
+        for (double yaw : {a.yaw, a.yaw + std::numbers::pi / 2, b.yaw, b.yaw + std::numbers::pi / 2}) {
           const Eigen::Vector2d axis(std::cos(yaw), std::sin(yaw));
           auto radius = [&](const Primitive& p) {
             return p.half_extents.x() * std::abs(axis.dot(Eigen::Vector2d(std::cos(p.yaw), std::sin(p.yaw)))) +
@@ -299,8 +300,8 @@ TEST(SimMotion, SpinTurnsOnceAtBeltHeightAndImuAgrees) {
     const Eigen::Matrix3d R = m.camera[std::min(m.camera.size() - 1, size_t(s * m.camera.size()))].world_from_sensor.rotation();
     yaw += (R * w).z() * t;
   }
-  EXPECT_GT(std::abs(yaw), 2 * M_PI * 0.99);
-  EXPECT_LT(std::abs(yaw), 2 * M_PI * 1.08);
+  EXPECT_GT(std::abs(yaw), 2 * std::numbers::pi * 0.99);
+  EXPECT_LT(std::abs(yaw), 2 * std::numbers::pi * 1.08);
   for (const Pose& p : m.camera) {
     EXPECT_NEAR(p.world_from_sensor.translation().z(), 1.0, 0.1);
     EXPECT_LT((p.world_from_sensor.translation() - room.doorway.translation()).head<2>().norm(), 0.3);

@@ -20,7 +20,6 @@ using namespace hida::tracking;
 
 namespace {
 
-constexpr double kDeg = M_PI / 180;
 
 // A 20 s doorway spin at 10 Hz (1.8 degrees per frame at the sim's pace): every frame the
 // tracker sees, at a third of the tests' cost.

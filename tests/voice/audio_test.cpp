@@ -1,4 +1,5 @@
 // Audio files, resampling, synthesis and earcons.
+#include <numbers>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -23,7 +24,7 @@ Audio tone(double hz, double seconds, int rate) {
   Audio a;
   a.rate = rate;
   for (int i = 0; i < int(seconds * rate); ++i)
-    a.samples.push_back(int16_t(10000 * std::sin(2 * M_PI * hz * i / rate)));
+    a.samples.push_back(int16_t(10000 * std::sin(2 * std::numbers::pi * hz * i / rate)));
   return a;
 }
 

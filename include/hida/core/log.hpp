@@ -17,18 +17,12 @@ bool enabled(Level level);
 // Parses "error" | "warning" | "notice" | "info" | "debug"; throws hida::Error otherwise.
 Level parse_level(std::string_view name);
 
+// printf-style, checked by the compiler; a line below the level in force is not formatted.
 void write(Level level, const char* fmt, ...) __attribute__((format(printf, 2, 3)));
-
-#define HIDA_LOG_FN(name, lvl)                                                        \
-  template <typename... Args>                                                         \
-  inline void name(const char* fmt, Args... args) {                                   \
-    if (enabled(Level::lvl)) write(Level::lvl, fmt, args...);                          \
-  }
-HIDA_LOG_FN(error, error)
-HIDA_LOG_FN(warn, warning)
-HIDA_LOG_FN(notice, notice)
-HIDA_LOG_FN(info, info)
-HIDA_LOG_FN(debug, debug)
-#undef HIDA_LOG_FN
+void error(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
+void warn(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
+void notice(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
+void info(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
+void debug(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
 
 }  // namespace hida::log

@@ -1,11 +1,14 @@
 // Timestamped SE(3) poses and TUM trajectory files ("timestamp tx ty tz qx qy qz qw").
 #pragma once
 
+#include <numbers>
 #include <string>
 #include <vector>
 #include <Eigen/Geometry>
 
 namespace hida {
+
+inline constexpr double kDeg = std::numbers::pi / 180;  // radians per degree
 
 struct Pose {
   double timestamp = 0;  // seconds

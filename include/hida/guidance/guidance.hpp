@@ -12,6 +12,7 @@
 // only read the model, so any number of threads may ask at once.
 #pragma once
 
+#include <numbers>
 #include <array>
 #include <cstdint>
 #include <string>
@@ -27,7 +28,7 @@
 namespace hida::guidance {
 
 inline constexpr int kSectors = 12;
-inline constexpr double kSectorRad = 3.14159265358979323846 / 6;
+inline constexpr double kSectorRad = std::numbers::pi / 6;
 inline constexpr double kCellM = 0.05;  // occupancy grid resolution
 
 // Where the wearer stands and looks, in the floor frame.
