@@ -3,7 +3,7 @@ pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 find_package(PNG REQUIRED)
 
 hida_add_module(sim
-  SOURCES geometry.cpp furniture.cpp room.cpp render.cpp trajectory.cpp sim.cpp
+  SOURCES geometry.cpp furniture.cpp designs.cpp room.cpp room_surface.cpp render.cpp trajectory.cpp sim.cpp
   PUBLIC_LIBS hida::core Eigen3::Eigen
   PRIVATE_LIBS PNG::PNG nlohmann_json::nlohmann_json Threads::Threads PkgConfig::LIBZIP)
 
