@@ -4,19 +4,19 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc)
 find_package(PNG REQUIRED)
 
 hida_add_module(guidance
-  SOURCES scene.cpp confidence.cpp query.cpp phrasing.cpp summary.cpp json.cpp topview.cpp synthetic.cpp
+  SOURCES scene.cpp confidence.cpp query.cpp phrasing.cpp summary.cpp json.cpp topview.cpp
   PUBLIC_LIBS hida::core Eigen3::Eigen
   PRIVATE_LIBS nlohmann_json::nlohmann_json opencv_core opencv_imgproc PNG::PNG)
 target_include_directories(hida_guidance PRIVATE ${OpenCV_INCLUDE_DIRS})
 
+# Synthetic scenes with known answers (boxes in a room, a wearer's pose): a fixture of the
+# bench and the tests, not part of the library hidad links.
+add_library(hida_guidance_synthetic STATIC synthetic.cpp)
+target_include_directories(hida_guidance_synthetic PUBLIC ${HIDA_SOURCE_DIR}/src)
+target_link_libraries(hida_guidance_synthetic PUBLIC hida::guidance)
+
 hida_add_command(guide SOURCES guide_command.cpp LIBS hida::guidance hida::config)
 # The bench's second task runs on simulated rooms.
-if(TARGET hida_sim)
-  hida_add_bench(guide SOURCES bench_guide.cpp LIBS hida::guidance hida::sim)
-else()
-  message(STATUS "guidance: hida::sim not built yet; no `hida bench guide`")
-endif()
+hida_add_bench(guide SOURCES bench_guide.cpp LIBS hida::guidance hida_guidance_synthetic hida::sim)
 # Is what it says as certain true? The shipped model's own segmentation of held-out rooms.
-if(TARGET hida_perception AND TARGET hida_nn)
-  hida_add_bench(truth SOURCES bench_truth.cpp LIBS hida::guidance hida::perception hida::nn hida::config)
-endif()
+hida_add_bench(truth SOURCES bench_truth.cpp LIBS hida::guidance hida::perception hida::nn hida::config)

@@ -3,8 +3,6 @@ hida_add_test(test_daemon_parts
   LIBS hida::daemon
   LABELS daemon threads)
 
-if(TARGET hidad)
-  hida_add_test(test_systemd_unit SOURCES test_systemd_unit.cpp LIBS hida::core LABELS daemon)
-  target_compile_definitions(test_systemd_unit PRIVATE HIDAD_EXE="$<TARGET_FILE:hidad>")
-  add_dependencies(test_systemd_unit hidad)
-endif()
+hida_add_test(test_systemd_unit SOURCES test_systemd_unit.cpp LIBS hida::core LABELS daemon)
+target_compile_definitions(test_systemd_unit PRIVATE HIDAD_EXE="$<TARGET_FILE:hidad>")
+add_dependencies(test_systemd_unit hidad)

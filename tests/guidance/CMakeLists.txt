@@ -1,9 +1,7 @@
 find_package(PNG REQUIRED)  # the top-view test decodes the PNG it wrote
-hida_add_test(guidance_test SOURCES guidance_test.cpp LIBS hida::guidance PNG::PNG LABELS guidance TIMEOUT 120)
+hida_add_test(guidance_test SOURCES guidance_test.cpp LIBS hida::guidance hida_guidance_synthetic PNG::PNG LABELS guidance TIMEOUT 120)
 # With the simulator: guidance on generated rooms against their ground-truth boxes.
-if(TARGET hida_sim)
-  hida_add_test(guidance_sim_test SOURCES guidance_sim_test.cpp LIBS hida::guidance hida::sim LABELS guidance TIMEOUT 120)
-endif()
+hida_add_test(guidance_sim_test SOURCES guidance_sim_test.cpp LIBS hida::guidance hida_guidance_synthetic hida::sim LABELS guidance TIMEOUT 120)
 # `hida guide` itself: options, errors, output.
-hida_add_test(guidance_command_test SOURCES guidance_command_test.cpp LIBS hida::guidance hida_cmd_guide LABELS guidance TIMEOUT 60)
-hida_add_fuzzer(guidance_request SOURCES ${HIDA_SOURCE_DIR}/tests/fuzz/guidance_request.cpp LIBS hida::guidance)
+hida_add_test(guidance_command_test SOURCES guidance_command_test.cpp LIBS hida::guidance hida_guidance_synthetic hida_cmd_guide LABELS guidance TIMEOUT 60)
+hida_add_fuzzer(guidance_request SOURCES ${HIDA_SOURCE_DIR}/tests/fuzz/guidance_request.cpp LIBS hida::guidance hida_guidance_synthetic)

@@ -18,7 +18,5 @@ foreach(f sensor_bag sensor_sens sensor_image sensor_tum)
   hida_add_fuzzer(${f} SOURCES ${HIDA_SOURCE_DIR}/tests/fuzz/${f}.cpp LIBS hida::sensor)
 endforeach()
 
-# Contract with the simulator's recordings, when the sim module is part of the build.
-if(TARGET hida::sim)
-  hida_add_test(test_sensor_sim SOURCES test_sim_replay.cpp LIBS hida::sensor hida::sim LABELS sensor)
-endif()
+# Contract with the simulator's recordings.
+hida_add_test(test_sensor_sim SOURCES test_sim_replay.cpp LIBS hida::sensor hida::sim LABELS sensor)
