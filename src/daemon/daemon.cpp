@@ -29,6 +29,7 @@
 #include "answers.hpp"
 #include "audio_io.hpp"
 #include "perception_worker.hpp"
+#include "preferences.hpp"
 #include "scan_archive.hpp"
 #include "tracking_thread.hpp"
 
@@ -128,6 +129,7 @@ Config Daemon::read_config() const {
   if (!options_.state_dir.empty()) c.daemon.state_dir = options_.state_dir;
   if (!options_.control_socket.empty()) c.daemon.control_socket = options_.control_socket;
   if (!options_.replay.empty()) c.sensor.source = options_.replay;
+  apply_preferences(c, preferences_path(c.daemon));
   return c;
 }
 
@@ -369,20 +371,24 @@ void Daemon::execute(const voice::Action& a, std::string* reply) {
       }
       break;
     case K::run_query: answer_query(a, reply); break;
-    case K::set_range: {
+    case K::set_range:
+    case K::set_verbosity:
+    case K::change_volume: {
       std::lock_guard lock(shared_mutex_);
-      // The dialogue clamped and spoke this value already; the clamp here keeps the invariant.
-      config_.guidance.range_m = std::clamp(a.value, settings::kObstacleRangeM.lo, settings::kObstacleRangeM.hi);
-      log::notice("guidance: range %.1f m", config_.guidance.range_m);
+      if (a.kind == K::set_range) {
+        // The dialogue clamped and spoke this value already; the clamp here keeps the invariant.
+        config_.guidance.range_m = std::clamp(a.value, settings::kObstacleRangeM.lo, settings::kObstacleRangeM.hi);
+        log::notice("guidance: range %.1f m", config_.guidance.range_m);
+      } else if (a.kind == K::set_verbosity) {
+        config_.guidance.verbosity = a.text;
+        speech_.set_verbosity(guidance::parse_verbosity(a.text));
+      } else {
+        speaker_->set_volume(speaker_->volume() * a.value);
+        config_.voice.volume = speaker_->volume();
+      }
+      save_preferences(config_, preferences_path(config_.daemon));
       break;
     }
-    case K::set_verbosity: {
-      std::lock_guard lock(shared_mutex_);
-      config_.guidance.verbosity = a.text;
-      speech_.set_verbosity(guidance::parse_verbosity(a.text));
-      break;
-    }
-    case K::change_volume: speaker_->set_volume(speaker_->volume() * a.value); break;
   }
 }
 

@@ -6,3 +6,4 @@ hida_add_test(test_daemon_parts
 hida_add_test(test_systemd_unit SOURCES test_systemd_unit.cpp LIBS hida::core LABELS daemon)
 target_compile_definitions(test_systemd_unit PRIVATE HIDAD_EXE="$<TARGET_FILE:hidad>")
 add_dependencies(test_systemd_unit hidad)
+hida_add_test(test_preferences SOURCES test_preferences.cpp LIBS hida_daemon_runtime hida::config LABELS daemon)
