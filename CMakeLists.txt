@@ -5,6 +5,12 @@ project(hida VERSION 0.1.0 LANGUAGES C CXX)
 # One static library per module (src/<module>), executables on top (src/apps). Modules are
 # discovered, so adding one means adding src/<module>/CMakeLists.txt and nothing else here.
 
+# The package (cpack -G DEB) installs under /usr, and its configuration under /etc (GNUInstallDirs
+# puts SYSCONFDIR there for the /usr prefix): the default, so that a plain configure builds it.
+if(CMAKE_INSTALL_PREFIX_INITIALIZED_TO_DEFAULT)
+  set(CMAKE_INSTALL_PREFIX /usr CACHE PATH "install prefix" FORCE)
+endif()
+
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
@@ -79,17 +85,24 @@ install(DIRECTORY models/ DESTINATION ${CMAKE_INSTALL_DATADIR}/hida/models
 install(FILES systemd/hida.service DESTINATION lib/systemd/system)
 install(FILES systemd/hida.sysusers DESTINATION lib/sysusers.d RENAME hida.conf)
 install(FILES systemd/99-hida-realsense.rules systemd/99-hida-button.rules DESTINATION lib/udev/rules.d)
-install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(FILES README.md systemd/debian/copyright DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(FILES docs/man/hida.1 docs/man/hidactl.1 DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
+install(FILES docs/man/hidad.8 DESTINATION ${CMAKE_INSTALL_MANDIR}/man8)
 
 # `cpack -G DEB` in the build folder makes hida_<version>_<arch>.deb.
 set(CPACK_GENERATOR DEB)
 set(CPACK_PACKAGE_NAME hida)
-set(CPACK_PACKAGE_CONTACT "HIDA developers <hida@localhost>")
+# Who answers for the package: set it when building one to hand out (-DHIDA_MAINTAINER=...).
+set(HIDA_MAINTAINER "HIDA developers <hida@localhost>" CACHE STRING "the .deb's Maintainer field")
+set(CPACK_PACKAGE_CONTACT "${HIDA_MAINTAINER}")
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "Wearable assistive 3D scene understanding: depth camera in, speech out")
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
-set(CPACK_DEBIAN_PACKAGE_DEPENDS "espeak-ng-data, pocketsphinx-en-us")
+# espeak-ng: hidad runs its program for every utterance (voice/speech.cpp).
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "espeak-ng, espeak-ng-data, pocketsphinx-en-us")
 set(CPACK_DEBIAN_PACKAGE_SECTION misc)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
-set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${CMAKE_CURRENT_SOURCE_DIR}/systemd/debian/postinst)
+set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA
+  ${CMAKE_CURRENT_SOURCE_DIR}/systemd/debian/postinst ${CMAKE_CURRENT_SOURCE_DIR}/systemd/debian/prerm
+  ${CMAKE_CURRENT_SOURCE_DIR}/systemd/debian/postrm ${CMAKE_CURRENT_SOURCE_DIR}/systemd/debian/conffiles)
 include(CPack)

@@ -12,7 +12,7 @@ packages=(
   liblz4-dev libbz2-dev zlib1g-dev libpng-dev libjpeg-dev
   clang libclang-rt-14-dev
   python3-torch python3-numpy libopenblas0-pthread python3-open3d
-  systemd bc
+  systemd bc man-db dpkg-dev
   libzip-dev sweethome3d sweethome3d-furniture
 )
 
