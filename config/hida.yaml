@@ -63,4 +63,4 @@ daemon:
   control_socket: /run/hida/control.sock  # hidactl's Unix socket
   max_saved_scans: 20          # oldest saved scans are deleted beyond this count ...
   max_saved_scans_mb: 500      # ... or this total size
-  log_level: warning           # error | warning | notice | info | debug
+  log_level: notice            # error | warning | notice (one line per event) | info | debug

@@ -23,7 +23,7 @@ struct Settings {
   std::string control_socket = "/run/hida/control.sock";
   int max_saved_scans = 20;                            // oldest removed beyond this count ...
   int max_saved_scans_mb = 500;                        // ... or this size
-  std::string log_level = "warning";
+  std::string log_level = "notice";  // one line per event: the story of each scan in the journal
 };
 settings::Section settings_section(Settings& s);
 
