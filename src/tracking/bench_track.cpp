@@ -147,19 +147,26 @@ const char* verdict(bool ok) { return ok ? "ok" : "short"; }
 
 int run(int argc, char** argv) {
   CLI::App app{"Tracking benchmark: speed, memory, accuracy, and Open3D RGB-D odometry as the peer"};
-  int seeds = 3, peer_frames = 40;
+  // The tracker's parameters were tuned on the spins and walks of seeds 1-3: accuracy counts only
+  // on seeds no tuning saw, from 101 on.
+  int spins = 20, walks = 10, first_seed = 101, peer_frames = 40;
   bool quick = false;
-  app.add_option("--seeds", seeds, "simulated spins (and walks) per setting")->check(CLI::Range(1, 10));
+  app.add_option("--spins", spins, "simulated spins at 640x480")->check(CLI::Range(1, 100))->capture_default_str();
+  app.add_option("--walks", walks, "simulated walks at 640x480")->check(CLI::Range(1, 100))->capture_default_str();
+  app.add_option("--first-seed", first_seed, "the first simulated room (1-3: the tuning seeds)")
+      ->check(CLI::Range(1, 100000))->capture_default_str();
   app.add_option("--peer-frames", peer_frames, "frames of the simulated spin given to both trackers")
       ->check(CLI::Range(2, 600));
-  app.add_flag("--quick", quick, "one seed, no 1024x768 run, 10 peer frames");
+  app.add_flag("--quick", quick, "one spin and one walk, no 1024x768 run, 10 peer frames");
   HIDA_CLI_PARSE(app, argc, argv);
-  if (quick) seeds = 1, peer_frames = 10;
+  if (quick) spins = walks = 1, peer_frames = 10;
   const std::string shared = HIDA_SHARED_DIR;
   const fs::path tmp = fs::temp_directory_path() / strprintf("hida-bench-track-%d", int(getpid()));
   fs::create_directories(tmp);
 
-  std::printf("hida bench track (single thread; sim: 20 s, 30 Hz, noise on)\n\n");
+  std::printf("hida bench track (single thread; sim: 20 s, 30 Hz, noise on; seeds %d..%d%s)\n\n", first_seed,
+              first_seed + std::max(spins, walks) - 1,
+              first_seed > 3 ? ", held out from tuning (seeds 1-3)" : ", INCLUDING THE TUNING SEEDS 1-3");
   double fps = 0, cpu_fps = 0, worst_ate = 0, worst_yaw = 0;
   sim::Recording first_spin;
   std::printf("%-26s %6s %5s %4s %4s %9s %9s %9s %9s %7s %7s\n", "sequence", "frames", "lost", "kf", "loop",
@@ -172,11 +179,11 @@ int run(int argc, char** argv) {
     std::fflush(stdout);
     return e;
   };
-  struct Setting { const char* path; int width, height; };
-  std::vector<Setting> settings = {{"spin", 640, 480}, {"walk", 640, 480}};
-  if (!quick) settings.push_back({"spin", 1024, 768});
+  struct Setting { const char* path; int width, height, count; };
+  std::vector<Setting> settings = {{"spin", 640, 480, spins}, {"walk", 640, 480, walks}};
+  if (!quick) settings.push_back({"spin", 1024, 768, 1});
   for (const Setting& s : settings)
-    for (int seed = 1; seed <= (s.width == 1024 ? 1 : seeds); ++seed) {
+    for (int seed = first_seed; seed < first_seed + s.count; ++seed) {
       sim::SimOptions o;
       o.seed = uint64_t(seed);
       o.path = s.path;
@@ -189,7 +196,7 @@ int run(int argc, char** argv) {
         worst_ate = std::max(worst_ate, e.ate_rmse_m);
         worst_yaw = std::max(worst_yaw, e.final_yaw_error_deg);
       }
-      if (seed == 1 && s.width == 640 && std::string(s.path) == "spin") {
+      if (seed == first_seed && s.width == 640 && std::string(s.path) == "spin") {
         fps = 1.0 / r.seconds_per_frame();
         cpu_fps = 1.0 / r.cpu_seconds_per_frame();
         std::printf("  -> 640x480 speed %.1f fps wall, %.1f fps of thread CPU; 20 s scan: %d keyframes, map %zu points, tracker memory %.1f MB\n",
@@ -227,7 +234,7 @@ int run(int argc, char** argv) {
   sim::write_recording(prefix, sim_dir);
   struct PeerCase { std::string name, folder; std::vector<Pose> gt; double scale; };
   const std::vector<PeerCase> cases = {
-      {strprintf("sim spin seed 1, %zu frames", n), sim_dir, prefix.groundtruth, 5000},
+      {strprintf("sim spin seed %d, %zu frames", first_seed, n), sim_dir, prefix.groundtruth, 5000},
       {"TUM fr1_xyz pair", tum, tum_gt, 5000},
       {"ICL-NUIM lr1 5 frames", icl, icl_gt, 1000}};
   double ate_ratio = 0, speedup = 0;
@@ -255,11 +262,12 @@ int run(int argc, char** argv) {
   fs::remove_all(tmp);
 
   std::printf("\n");
+  const char* which = first_seed > 3 ? "held-out" : "tuning-seed";
   // One core's worth: thread CPU time, which background load does not inflate; wall beside it.
   std::printf("goal track_fps_640x480: %.1f fps of thread CPU, wall %.1f (target >= 60) %s\n", cpu_fps, fps,
               verdict(cpu_fps >= 60));
-  std::printf("goal spin_ate_rmse: %.4f m worst of the spins (target <= 0.01) %s\n", worst_ate, verdict(worst_ate <= 0.01));
-  std::printf("goal spin_final_yaw_error: %.3f deg worst of the spins (target <= 0.5) %s\n", worst_yaw,
+  std::printf("goal spin_ate_rmse: %.4f m worst of %d %s spins (target <= 0.01) %s\n", worst_ate, spins, which, verdict(worst_ate <= 0.01));
+  std::printf("goal spin_final_yaw_error: %.3f deg worst of %d %s spins (target <= 0.5) %s\n", worst_yaw, spins, which,
               verdict(worst_yaw <= 0.5));
   if (peer_ok) {
     std::printf("goal ate_vs_open3d: %.2f ours / theirs (target <= 1) %s\n", ate_ratio, verdict(ate_ratio <= 1));

@@ -2,6 +2,7 @@
 // ratios against a baseline measured in the same run and ends with `goal ...` lines.
 #include <cstdio>
 #include <cstring>
+#include <string>
 
 #include "hida/core/cli.hpp"
 
@@ -20,7 +21,12 @@ int run(int argc, char** argv) {
     return argc < 2 ? 2 : 0;
   }
   for (const auto* const* b = kBenches; *b; ++b)
-    if (!std::strcmp((*b)->name, argv[1])) return hida::cli::run_guarded(**b, argc - 1, argv + 1);
+    if (!std::strcmp((*b)->name, argv[1])) {
+      // The area's argv[0] names it in its usage line: "Usage: hida bench track".
+      std::string name = std::string("bench ") + argv[1];
+      argv[1] = name.data();
+      return hida::cli::run_guarded(**b, argc - 1, argv + 1);
+    }
   std::fprintf(stderr, "hida bench: unknown area '%s'\n", argv[1]);
   usage(stderr);
   return 2;
