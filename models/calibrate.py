@@ -17,9 +17,12 @@ validation source (the simulated rooms pooled; the real scene on its own):
   * certain: the lowest threshold t such that the predictions scored above t are right at least
     --precision (0.9) of the time. In the simulated pool at least --min-support (5) predictions
     must lie above t, else the class is never certain (threshold 1.01). The real scene only
-    raises thresholds: above its t, that scene's predictions of the class are right often enough
-    (none above t is fine). The class's threshold is the larger of the two.
-  * maybe: the same with --maybe-precision (0.5), never above the certain threshold.
+    raises thresholds: above its t, that scene's predictions of the class are right often enough,
+    and at least --real-support (1) of them lie above it: a class the model has not once been
+    right about in a real room is never named as certain there. The class's threshold is the
+    larger of the two.
+  * maybe: the same with --maybe-precision (0.5) and no real support needed (none above t is
+    fine), never above the certain threshold.
 
 --write stores them as JSON lists of 20 floats (kClasses order) in the weights file's metadata
 (certain_thresholds, maybe_thresholds, thresholds_chosen_on); the tensors are written back
@@ -97,11 +100,11 @@ def lowest_threshold(samples: List[Tuple[float, bool]], precision: float, min_su
 
 
 def choose(sim: List[Tuple[int, float, bool]], real: List[Tuple[int, float, bool]],
-           precision: float, min_support: int) -> List[float]:
+           precision: float, min_support: int, real_support: int) -> List[float]:
     out = []
     for c in range(dataset.NUM_CLASSES):
         t = lowest_threshold([(s, ok) for k, s, ok in sim if k == c], precision, min_support)
-        t_real = lowest_threshold([(s, ok) for k, s, ok in real if k == c], precision, 0)
+        t_real = lowest_threshold([(s, ok) for k, s, ok in real if k == c], precision, real_support)
         # Rounded up: "score > t" must keep excluding the prediction t was taken from.
         out.append(math.ceil(float(max(t, t_real)) * 1e4) / 1e4)
     return out
@@ -127,6 +130,8 @@ def main():
     p.add_argument("--precision", type=float, default=0.9)
     p.add_argument("--maybe-precision", type=float, default=0.5)
     p.add_argument("--min-support", type=int, default=5)
+    p.add_argument("--real-support", type=int, default=1,
+                   help="right predictions in the real scene a class needs to be certain (with --scannet)")
     p.add_argument("--write", action="store_true", help="store the thresholds in --weights")
     p.add_argument("--json", default="")
     args = p.parse_args()
@@ -148,8 +153,8 @@ def main():
         print(f"{os.path.basename(os.path.normpath(args.scannet))}: {len(real)} predictions, "
               f"{sum(r for _, _, r in real)} right", flush=True)
 
-    certain = choose(sim, real, args.precision, args.min_support)
-    maybe = [min(m, c) for m, c in zip(choose(sim, real, args.maybe_precision, args.min_support), certain)]
+    certain = choose(sim, real, args.precision, args.min_support, args.real_support if args.scannet else 0)
+    maybe = [min(m, c) for m, c in zip(choose(sim, real, args.maybe_precision, args.min_support, 0), certain)]
     report: Dict[str, object] = {"weights": args.weights, "rooms": [os.path.dirname(r) for r in rooms],
                                  "scannet": args.scannet, "certain": certain, "maybe": maybe,
                                  "per_class": {}}
@@ -172,7 +177,7 @@ def main():
                      f"{os.path.basename(os.path.dirname(rooms[-1])) if rooms else '-'}) and "
                      f"{os.path.basename(os.path.normpath(args.scannet)) if args.scannet else 'no real scene'}; "
                      f"precision {args.precision} (maybe {args.maybe_precision}), IoU >= {IOU_RIGHT}, "
-                     f"min support {args.min_support}")
+                     f"min support {args.min_support}, real support {args.real_support}")
         write_thresholds(args.weights, certain, maybe, chosen_on)
         print(f"wrote the thresholds into {args.weights}")
 
