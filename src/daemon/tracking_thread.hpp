@@ -14,6 +14,7 @@
 #include "hida/config/config.hpp"
 #include "hida/core/heartbeat.hpp"
 #include "hida/daemon/daemon.hpp"
+#include "hida/sensor/sensor.hpp"
 #include "scan.hpp"
 #include "scan_archive.hpp"
 
@@ -39,6 +40,12 @@ class TrackingThread {
 
  private:
   void loop(std::stop_token stop);
+  void wait_for_command(std::unique_lock<std::mutex>& lock, std::stop_token stop);
+  void open_sensor();
+  void start_scan();
+  void stop_scan(bool keep);  // keep: the map goes to perception
+  void pass_on_sensor_events();
+  void track(const DepthFrame& frame, const std::vector<ImuSample>& imu);
 
   const DaemonOptions options_;
   ScanArchive& archive_;
@@ -48,6 +55,16 @@ class TrackingThread {
   ScanCommand command_ = ScanCommand::none;  // guarded by mutex_
   TrackingSnapshot snapshot_;                // guarded by mutex_
   Heartbeat beat_;
+  // Touched by the tracking thread only.
+  Config config_;  // the settings of the scan in progress
+  std::unique_ptr<sensor::SensorThread> sensor_;
+  std::unique_ptr<tracking::Tracker> tracker_;
+  bool scanning_ = false;
+  int coverage_count_ = 0;  // sectors seen in this scan
+  bool was_lost_ = false;
+  Clock::time_point fps_window_start_ = Clock::now();
+  uint64_t fps_window_frames_ = 0;
+
   std::jthread thread_;  // last: started once everything above exists
 };
 
