@@ -373,7 +373,9 @@ void Daemon::execute(const voice::Action& a, std::string* reply) {
     case K::run_query: answer_query(a, reply); break;
     case K::set_range:
     case K::set_verbosity:
-    case K::change_volume: {
+    case K::change_volume:
+    case K::set_rate:
+    case K::change_rate: {
       std::lock_guard lock(shared_mutex_);
       if (a.kind == K::set_range) {
         // The dialogue clamped and spoke this value already; the clamp here keeps the invariant.
@@ -382,9 +384,12 @@ void Daemon::execute(const voice::Action& a, std::string* reply) {
       } else if (a.kind == K::set_verbosity) {
         config_.guidance.verbosity = a.text;
         speech_.set_verbosity(guidance::parse_verbosity(a.text));
-      } else {
+      } else if (a.kind == K::change_volume) {
         speaker_->set_volume(speaker_->volume() * a.value);
         config_.voice.volume = speaker_->volume();
+      } else {
+        speaker_->set_rate(a.kind == K::set_rate ? int(a.value) : speaker_->rate() + int(a.value));
+        config_.voice.speech_rate_wpm = speaker_->rate();
       }
       save_preferences(config_, preferences_path(config_.daemon));
       break;

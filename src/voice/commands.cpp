@@ -30,6 +30,7 @@ constexpr std::array kPhrases{
     Phrase{"brief", CommandKind::brief},           Phrase{"detailed", CommandKind::detailed},
     Phrase{"normal", CommandKind::normal},
     Phrase{"louder", CommandKind::louder},         Phrase{"quieter", CommandKind::quieter},
+    Phrase{"faster", CommandKind::faster},         Phrase{"slower", CommandKind::slower},
     // "help" alone is short for a recogniser in noise; the longer forms are what it hears best.
     Phrase{"help", CommandKind::help},             Phrase{"help me", CommandKind::help},
     Phrase{"what can i say", CommandKind::help},
@@ -146,6 +147,9 @@ const char* command_name(CommandKind kind) {
     case CommandKind::detailed: return "detailed";
     case CommandKind::louder: return "louder";
     case CommandKind::quieter: return "quieter";
+    case CommandKind::faster: return "faster";
+    case CommandKind::slower: return "slower";
+    case CommandKind::set_rate: return "set_rate";
     case CommandKind::help: return "help";
   }
   return "unknown";
@@ -174,6 +178,15 @@ UserCommand parse_command(std::string_view text) {
         cmd.class_index = *class_from_name(o.class_name);
         return cmd;
       }
+    return cmd;
+  }
+  // set rate <words per minute>: typed only (hidactl set rate 200); spoken, "faster" / "slower"
+  if (t.size() == 3 && t[0] == "set" && t[1] == "rate") {
+    const double v = parse_number(t[2]);
+    if (v > 0 && v < 100000) {
+      cmd.kind = CommandKind::set_rate;
+      cmd.rate_wpm = int(std::lround(v));
+    }
     return cmd;
   }
   // set range <n> [meter | meters | metres | m]
@@ -215,7 +228,7 @@ std::vector<std::string> command_phrases() {
 // "start" and "stop" often are not (hida bench voice, 10 dB: 19+ and 20 of 20 against 11 and 6).
 std::string help_text(std::string_view wake_phrase) {
   return "Say " + std::string(wake_phrase) + ", then: scan, cancel, find and an object, obstacles, where can I go, "
-         "set range and a number, repeat, more, brief, normal, detailed, louder or quieter.";
+         "set range and a number, repeat, more, brief, normal, detailed, louder, quieter, faster or slower.";
 }
 
 }  // namespace hida::voice

@@ -15,8 +15,9 @@
 //                                                find/obstacles/more: with a scene run_query ->
 //                                                      answering; scanning/processing: "still
 //                                                      scanning"; no scene: "say scan"
-//                                                set range / brief / normal / detailed / louder /
-//                                                quieter / repeat / help / unknown: act + speak, stay
+//                                                set range / set rate / brief / normal / detailed /
+//                                                louder / quieter / faster / slower / repeat / help /
+//                                                unknown: act + speak, stay
 //  scanning    coverage              scanning    "half way" once; all 12 sectors: stop_scan(1),
 //                                    processing  earcon scan_done, speak "done"
 //  scanning    timeout               scanning    no new sector for keep_turning_s: "keep turning"
@@ -89,6 +90,8 @@ const char* action_name(Action::Kind k) {
     case Action::Kind::set_range: return "set_range";
     case Action::Kind::set_verbosity: return "set_verbosity";
     case Action::Kind::change_volume: return "change_volume";
+    case Action::Kind::set_rate: return "set_rate";
+    case Action::Kind::change_rate: return "change_rate";
   }
   return "?";
 }
@@ -310,6 +313,19 @@ State Dialogue::on_command(State s, const Event& e, std::vector<Action>& out) {
       std::string said = a.text + ".";
       said[0] = char(std::toupper(static_cast<unsigned char>(said[0])));
       speak(out, said);
+      return s;
+    }
+    case CommandKind::faster:
+    case CommandKind::slower:
+      out.push_back(value_action(Action::Kind::change_rate, c.kind == CommandKind::faster ? 25 : -25));
+      speak(out, c.kind == CommandKind::faster ? "Faster." : "Slower.");
+      return s;
+    case CommandKind::set_rate: {
+      // As with the range: what is spoken is what is applied.
+      const int applied = std::clamp(c.rate_wpm, kMinRateWpm, kMaxRateWpm);
+      out.push_back(value_action(Action::Kind::set_rate, applied));
+      speak(out, "Rate " + std::to_string(applied) + " words a minute" +
+                     (applied != c.rate_wpm ? ", the nearest rate I use." : "."));
       return s;
     }
     case CommandKind::louder:

@@ -88,7 +88,7 @@ void check_voice(const std::string& voice) {
 // give the same samples, whatever was said before. It costs ~10 ms of CPU per utterance.
 Audio synthesize(std::string_view text, const SpeechStyle& style) {
   check_voice(style.voice);
-  std::string voice = style.voice, rate = std::to_string(std::clamp(style.rate_wpm, 80, 450)),
+  std::string voice = style.voice, rate = std::to_string(std::clamp(style.rate_wpm, kMinRateWpm, kMaxRateWpm)),
               pitch = std::to_string(std::clamp(style.pitch, 0, 100)), words(text);
   std::string prog = "espeak-ng", out_flag = "--stdout", v = "-v", s = "-s", p = "-p", end = "--";
   // "--": text that starts with '-' is spoken, not read as an option.
@@ -203,6 +203,7 @@ struct Speaker::Impl {
   bool stop = false;
   std::atomic<bool> interrupt{false};
   std::atomic<double> volume{1.0};
+  std::atomic<int> rate_wpm{175};  // style.rate_wpm as set_rate() last changed it
   uint64_t dropped = 0;
   std::function<void()> on_idle;
   Heartbeat progress;  // beaten per period written while playing
@@ -210,7 +211,9 @@ struct Speaker::Impl {
 
   Audio render(const Item& item) {
     if (const auto* e = std::get_if<Earcon>(&item.what)) return make_earcon(*e, sink->rate());
-    return resample(synthesize(std::get<std::string>(item.what), style), sink->rate());
+    SpeechStyle now = style;
+    now.rate_wpm = rate_wpm.load();
+    return resample(synthesize(std::get<std::string>(item.what), now), sink->rate());
   }
 
   void play(const Audio& a) {
@@ -289,6 +292,7 @@ Speaker::Speaker(std::unique_ptr<AudioSink> sink, SpeechStyle style, double volu
   if (!sink) fail("speaker: no audio sink");
   impl_->sink = std::move(sink);
   impl_->style = std::move(style);
+  impl_->rate_wpm = std::clamp(impl_->style.rate_wpm, kMinRateWpm, kMaxRateWpm);
   set_volume(volume);
   impl_->thread = std::thread([this] { impl_->run(); });
 }
@@ -314,6 +318,8 @@ void Speaker::stop_all() {
 
 void Speaker::set_volume(double v) { impl_->volume = std::clamp(v, 0.05, 2.0); }
 double Speaker::volume() const { return impl_->volume.load(); }
+void Speaker::set_rate(int wpm) { impl_->rate_wpm = std::clamp(wpm, kMinRateWpm, kMaxRateWpm); }
+int Speaker::rate() const { return impl_->rate_wpm.load(); }
 
 void Speaker::set_on_idle(std::function<void()> f) {
   std::lock_guard lock(impl_->mu);

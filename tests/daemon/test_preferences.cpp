@@ -26,12 +26,14 @@ TEST(Preferences, WhatTheWearerSetComesBackAfterARestart) {
   set.guidance.range_m = 3.5;
   set.guidance.verbosity = "brief";
   set.voice.volume = 1.44;
+  set.voice.speech_rate_wpm = 230;
   daemon::save_preferences(set, path);
   Config restarted;
   daemon::apply_preferences(restarted, path);
   EXPECT_DOUBLE_EQ(restarted.guidance.range_m, 3.5);
   EXPECT_EQ(restarted.guidance.verbosity, "brief");
   EXPECT_NEAR(restarted.voice.volume, 1.44, 1e-9);
+  EXPECT_EQ(restarted.voice.speech_rate_wpm, 230);
   // Everything else is the config's.
   EXPECT_EQ(restarted.voice.wake_phrase, Config{}.voice.wake_phrase);
 }

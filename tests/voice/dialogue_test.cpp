@@ -302,6 +302,13 @@ TEST(Dialogue, SettingsActAndConfirm) {
   EXPECT_EQ(find(d.handle(cmd("brief", 2)), K::set_verbosity)->text, "brief");
   EXPECT_EQ(find(d.handle(cmd("detailed", 3)), K::set_verbosity)->text, "detailed");
   EXPECT_EQ(find(d.handle(cmd("normal", 3.5)), K::set_verbosity)->text, "normal");
+  EXPECT_EQ(find(d.handle(cmd("faster", 3.6)), K::change_rate)->value, 25);
+  EXPECT_EQ(find(d.handle(cmd("slower", 3.7)), K::change_rate)->value, -25);
+  // A typed rate outside espeak-ng's range is clamped, and the wearer hears the rate applied.
+  const auto fast = d.handle(cmd("set rate 9999", 3.8));
+  EXPECT_EQ(find(fast, K::set_rate)->value, kMaxRateWpm);
+  EXPECT_EQ(spoken(fast), "Rate 450 words a minute, the nearest rate I use.");
+  EXPECT_EQ(spoken(d.handle(cmd("set rate 200", 3.9))), "Rate 200 words a minute.");
   EXPECT_GT(find(d.handle(cmd("louder", 4)), K::change_volume)->value, 1);
   EXPECT_LT(find(d.handle(cmd("quieter", 5)), K::change_volume)->value, 1);
   EXPECT_NE(spoken(d.handle(cmd("help", 6))).find("find"), std::string::npos);

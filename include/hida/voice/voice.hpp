@@ -80,7 +80,7 @@ class NoiseSuppressor {
 
 enum class CommandKind {
   unknown, start_scan, stop, find, obstacles, set_range, repeat, more, brief, normal, detailed,
-  louder, quieter, help,
+  louder, quieter, faster, slower, set_rate, help,
 };
 const char* command_name(CommandKind kind);
 
@@ -88,6 +88,7 @@ struct UserCommand {
   CommandKind kind = CommandKind::unknown;
   int class_index = -1;   // find: index into hida::kClasses
   double range_m = 0.0;   // set_range
+  int rate_wpm = 0;       // set_rate (typed only: "set rate 200"; spoken, "faster" and "slower")
   bool operator==(const UserCommand&) const = default;
 };
 
@@ -172,6 +173,9 @@ class Recognizer {
 // ---------------------------------------------------------------------------------------------
 // Speech synthesis and earcons
 
+// The speaking rates espeak-ng is asked for (voice.speech_rate_wpm, "faster", "set rate").
+inline constexpr int kMinRateWpm = 80, kMaxRateWpm = 450;
+
 struct SpeechStyle {
   std::string voice = "en-us";  // espeak-ng voice, optionally "+variant" (e.g. "en-us+f3")
   int rate_wpm = 175;
@@ -251,6 +255,9 @@ class Speaker {
   // Gain on every sample, clamped to [0.05, 2]; louder/quieter scale it.
   void set_volume(double volume);
   double volume() const;
+  // Words per minute of the utterances synthesised from now on, clamped to [kMinRateWpm, kMaxRateWpm].
+  void set_rate(int wpm);
+  int rate() const;
   // Called on the audio-out thread each time the queue runs empty after playing something
   // (the dialogue's "speech done"). Set it before the first say().
   void set_on_idle(std::function<void()> on_idle);
@@ -365,6 +372,8 @@ struct Action {
     set_range,           // value (metres)
     set_verbosity,       // text: "brief" | "normal" | "detailed"
     change_volume,       // value: gain factor
+    set_rate,            // value: words per minute, within [kMinRateWpm, kMaxRateWpm]
+    change_rate,         // value: words per minute to add (negative: slower)
   } kind;
   std::string text{};
   Priority priority = Priority::normal;

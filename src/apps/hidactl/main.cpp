@@ -41,7 +41,7 @@ int export_scan(const std::string& socket, const std::string& id, const std::str
 
 int main(int argc, char** argv) {
   CLI::App app{"Control a running hidad: status, say \"find a chair\", scans, export N DIR, "
-               "set range 2, set verbosity brief|normal|detailed, help"};
+               "set range 2, set verbosity brief|normal|detailed, set rate 200, help"};
   std::string socket = hida::daemon::Settings{}.control_socket;
   double timeout = 30;
   std::vector<std::string> words;
