@@ -86,8 +86,8 @@ float* Arena::alloc(size_t floats) {
     }
   }
   // Grow by a quarter of what is held, not by doubling the last block: a pass slightly bigger
-  // than the last would otherwise add a block as big as everything held (a 263 MB block beside
-  // a 130 MB one was seen in the daemon's soak).
+  // than the last would otherwise add a block as big as everything held (seen in the daemon's
+  // soak, scripts/soak.sh).
   Block nb;
   nb.floats = std::max({floats, size_t{1} << 20, capacity_floats() / 4});
   nb.begin = blocks_.empty() ? 0 : std::max(used_, blocks_.back().begin + blocks_.back().floats);

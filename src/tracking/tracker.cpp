@@ -43,9 +43,9 @@ namespace {
 constexpr double kPivotMemory = 0.95;
 constexpr double kBeltLever = 0.15;  // metres from the camera back to the body's turning axis
 // With a gyro, rotation directions weaker than this share of the strongest keep the gyro's turn.
-// At ICP's own 0.03 a view of a wall and a strip of floor turned 0.1-0.4 degrees a frame away
-// from the gyro for 1.5 s (seed-3 spin); 0.1 / 0.3 / 0.5 / 1.0 measured 1.07 / 0.89 / 0.91 /
-// 0.88 cm worst spin ATE over seeds 1-4 (with the accelerometer terms).
+// At ICP's own degeneracy cut a view of a wall and a strip of floor turned a fraction of a degree
+// a frame away from the gyro; 0.3 was chosen on the tuning spins (seeds 1-4, figures in the commit
+// history) and is checked on held-out seeds by `hida bench track`.
 constexpr double kGyroRotationRatio = 0.3;
 // Largest disagreement between the gyro's and the tracked turn over a keyframe interval for its
 // accelerometer term to be used (the gyro's bias turns it by 0.3 degrees in 1.5 s at most).
@@ -275,7 +275,7 @@ struct Tracker::Impl {
       if (f.keyframe < 0) f.relative = G * f.relative;
     pose = G * pose;
     // Re-fused now, while there are a keyframe or two: left stale, the whole map was fused again
-    // when the scan ended, 650 ms of the wearer's wait for the result (demo, seed 7).
+    // when the scan ended, while the wearer waits for the result.
     map_stale = map_stale || !keyframes.empty();
     refresh_map();
     gravity = true;

@@ -43,8 +43,7 @@ struct ObjectWord {
 
 // What people call the ScanNet classes. The wall is findable ("find the wall": a wall to trail
 // along). The floor is not: it is where the wearer stands, and as a grammar word it took "door",
-// which people do ask for (bench tune split, white noise 10 dB: 'find the door' 0 -> 3 of 10,
-// all commands 83.0 -> 83.9 %).
+// which people do ask for (`hida bench voice` heard "find the door" far less with it).
 constexpr std::array kObjectWords{
     ObjectWord{"wall", "wall"},
     ObjectWord{"cabinet", "cabinet"},     ObjectWord{"cupboard", "cabinet"},
@@ -59,11 +58,9 @@ constexpr std::array kObjectWords{
     ObjectWord{"bookcase", "bookshelf"},  ObjectWord{"shelf", "bookshelf"},
     ObjectWord{"picture", "picture"},     ObjectWord{"painting", "picture"},
     ObjectWord{"poster", "picture"},      ObjectWord{"counter", "counter"},
-    // "desk" alone is heard as "bed" (its /s k/ is masked: 0 of 20 on both bench splits); the
-    // two-word names are heard (tune split, white noise 10 dB: 20 of 20 each). A grammar prior
-    // does not rescue it: JSGF weights of 0.5 or 0.1 on "bed" (and on "help", which takes
-    // "stop") changed no result; 1e-20 gave "desk" 2 of 20 (the rest heard as "bath") and "bed"
-    // 4 of 20. The acoustic margin is far larger than any prior that keeps the other word usable.
+    // "desk" alone is heard as "bed" (its /s k/ is masked in noise); the two-word names are
+    // heard. A grammar prior does not rescue it: JSGF weights that leave "bed" usable change
+    // nothing, and the acoustic margin is far larger than any prior that keeps the other word.
     ObjectWord{"desk", "desk"},           ObjectWord{"office desk", "desk"},
     ObjectWord{"writing desk", "desk"},   ObjectWord{"computer desk", "desk"},
     ObjectWord{"curtain", "curtain"},
@@ -225,7 +222,7 @@ std::vector<std::string> command_phrases() {
 }
 
 // It teaches the words the recogniser hears best: "scan" and "cancel" are heard in noise where
-// "start" and "stop" often are not (hida bench voice, 10 dB: 19+ and 20 of 20 against 11 and 6).
+// "start" and "stop" often are not (`hida bench voice` per phrase).
 std::string help_text(std::string_view wake_phrase) {
   return "Say " + std::string(wake_phrase) + ", then: scan, cancel, find and an object, obstacles, where can I go, "
          "set range and a number, repeat, more, brief, normal, detailed, louder, quieter, faster or slower.";

@@ -18,8 +18,7 @@ constexpr size_t kHop = kFrame / 2;       // 50 % overlap: sqrt-Hann in and out 
 constexpr size_t kBins = kFrame / 2 + 1;
 constexpr double kPowerSmoothing = 0.85;  // of |X|^2 before the minimum search
 // Minimum search over 6 x 40 frames of 16 ms ~ 3.8 s: a sentence can keep a band busy for a
-// second or two, and a shorter window took that speech for noise (measured: 13 dB output SNR
-// on 38 dB input with 1.2 s).
+// second or two, and a shorter window takes that speech for noise.
 constexpr int kSubWindowFrames = 40;
 constexpr int kSubWindows = 6;
 constexpr double kMinimumBias = 1.8;      // the minimum of a smoothed periodogram underestimates

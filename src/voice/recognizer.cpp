@@ -35,25 +35,15 @@ const std::map<std::string, std::string>& extra_words() {
   return words;
 }
 
-// Second pronunciations of command words, added to every decoder. "help" with its /l/ vocalised
-// and its /p/ unreleased (as in much of England, and as espeak-ng's dark /l/ sounds to the
-// acoustic model). Measured on the bench's tune split at 10 dB SNR (10 variants): "help" 1 -> 10
-// (was heard as "detailed"), "tell me more" 10 -> 9; with the /p/ kept, "tell me more" fell to 7.
-// "shelf" and "bath" with their voiceless final fricative lost in the noise (the /th/ also
-// backed, as espeak-ng's en-gb says it): tune split, 20 variants, "find the shelf" 1 -> 9,
-// "find the bath" 7 -> 11, all 72 commands 84.9 -> 85.9 %; then the test split (other voices):
-// shelf 5 -> 11, bath 7 -> 11, all 85.7 -> 86.2 % (hida bench voice --commands-only).
-// Tried and left out: "start", "stop", "exit" and "desk" without their /s/, /t/ or /k/.
-// Non-rhotic forms, as in England (the CMU dictionary is American; espeak-ng's "en" and en-gb
-// voices say them so): final "-er" as /ah/, "four" without its /r/, and "door" with the long
-// /ow/ it has there. Tune split, all commands 85.9 -> 88.5 % ("find the door" 8 -> 16, "poster"
-// 12 -> 17, "set range four meters" 12 -> 17); test split 86.2 -> 88.3 % (door 13 -> 16, poster
-// 12 -> 20, cupboard 12 -> 18, furniture 14 -> 17; "find the tub" 13 -> 10, toilet 20 -> 18).
-// Left out: "more" and "wardrobe" without /r/ (no change on the tune split).
-// Then "start" without its /r/ and "tell" with the vocalised /l/ of "help" above: tune split
-// 88.5 -> 89.7 % ("start" 3 -> 12, "tell me more" 12 -> 19+, but "stop" 6 -> 3), test split
-// 88.3 -> 89.6 % ("start" 5 -> 11, "start scan" 16 -> 19+, "tell me more" 9 -> 19+, "stop" 6 -> 6).
-// Left out: "detailed", "obstacles", "wall" with a vocalised /l/, "ten" without its /n/.
+// Second pronunciations of command words, added to every decoder: the CMU dictionary is
+// American, and voices of England (espeak-ng's "en" and en-gb among them) say these words in ways
+// its acoustic model misses:
+// - "help" and "tell" with a vocalised /l/ and an unreleased /p/ ("help" was heard as "detailed");
+// - "shelf" and "bath" with the final voiceless fricative lost in noise (and /th/ backed);
+// - non-rhotic forms: final "-er" as /ah/, "four" and "start" without /r/, "door" with /ow/.
+// Each was kept only where it raised the commands heard on both splits of `hida bench voice`
+// (the figures are in the commit history of this table); forms that did not ("stop", "exit" and
+// "desk" without their final consonants, "more", "wardrobe", "detailed", "wall") are left out.
 constexpr std::pair<const char*, const char*> kAlternatePronunciations[] = {
     {"help(2)", "HH EH OW"},
     {"tell(2)", "T EH OW"},
@@ -89,12 +79,11 @@ struct Decoder {
   // dither: digital silence (a muted or dropped headset, the pause around a file's speech, the
   // suppressor's output in a pause) gives the front end log(0) energies that throw its noise and
   // mean tracking off: clean "help" was heard as "detailed". Half a bit of dither, from a fixed
-  // seed so decoding stays reproducible. Only on the second pass: on the wake spotter it turned 0
-  // false accepts on the real speech into 1 in 233 s (measured, hida bench voice).
+  // seed so decoding stays reproducible. Only on the second pass: on the wake spotter it caused
+  // false wakes in the real speech of `hida bench voice`.
   // pocketsphinx's default -topn 4 (Gaussians scored exactly per senone) stays, on both passes:
-  // 16 on the second pass lifted commands at 10 dB SNR (bench, 20 variants) from 89.7 to 90.7 %
-  // on the tune split and 89.6 to 90.3 % on the test split, but any value from 8 up turns a
-  // clean "help" in digital silence into "detailed" (Recognizer.CommandsInDigitalSilence).
+  // a larger one heard slightly more commands in noise, but from 8 up it turns a clean "help" in
+  // digital silence into "detailed" (Recognizer.CommandsInDigitalSilence).
   explicit Decoder(const std::string& model_dir, bool checker = false, bool dither = false) {
     const std::string hmm = model_dir + "/en-us";
     const std::string dict = model_dir + "/cmudict-en-us.dict";
