@@ -9,4 +9,5 @@ hida_add_module(sensor
   PRIVATE_LIBS PkgConfig::HIDA_SENSOR_DEPS BZip2::BZip2 JPEG::JPEG nlohmann_json::nlohmann_json)
 
 hida_add_command(replay SOURCES replay_command.cpp LIBS hida::sensor)
+hida_add_command(devices SOURCES devices_command.cpp LIBS hida::sensor)
 hida_add_bench(sensor SOURCES bench_sensor.cpp LIBS hida::sensor)

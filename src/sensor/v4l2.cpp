@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cstring>
 #include <fstream>
@@ -98,6 +99,25 @@ std::optional<CameraFamily> camera_family(uint16_t pid) {
   }
 }
 
+const char* camera_model(uint16_t pid) {
+  switch (pid) {
+    case 0x0B64: return "L515";
+    case 0x0B3D: return "L515 (pre-production)";
+    case 0x0B0D: return "L500";
+    case 0x0B68: return "L535";
+    case 0x0AD3: return "D415";
+    case 0x0AD4: return "D430";
+    case 0x0AD6: return "D4xx (USB 2)";
+    case 0x0B07: return "D435";
+    case 0x0B3A: return "D435i";
+    case 0x0B5C: return "D455";
+    case 0x0B5B: return "D405";
+    case 0x0B4B: return "D430i";
+    case 0x0B6B: return "D421";
+    default: return "unknown";
+  }
+}
+
 namespace {
 
 int video_index(const std::string& name) {
@@ -131,8 +151,12 @@ std::vector<uint32_t> node_formats(Sys& sys, const std::string& dev) {
 
 }  // namespace
 
-CameraNodes find_camera(Sys& sys, const std::string& which) {
-  const std::string root = "/sys/class/video4linux/";
+namespace {
+const std::string kVideoRoot = "/sys/class/video4linux/";
+}  // namespace
+
+std::vector<CameraNodes> find_cameras(Sys& sys) {
+  const std::string& root = kVideoRoot;
   std::vector<std::pair<int, std::string>> nodes;
   for (const std::string& n : sys.list_dir(root))
     if (int i = video_index(n); i >= 0) nodes.emplace_back(i, n);
@@ -151,7 +175,13 @@ CameraNodes find_camera(Sys& sys, const std::string& which) {
     const std::string usb = bus + "-" + devpath;
     auto it = std::find_if(found.begin(), found.end(), [&](const CameraNodes& c) { return c.usb == usb; });
     if (it == found.end()) {
-      found.push_back({*family, uint16_t(pid), usb, "", "", "", ""});
+      CameraNodes c;
+      c.family = *family;
+      c.pid = uint16_t(pid);
+      c.usb = usb;
+      sys.read_file(root + name + "/device/../serial", c.serial);
+      sys.read_file(root + name + "/device/../speed", c.usb_speed);
+      found.push_back(c);
       it = found.end() - 1;
     }
     const std::string dev = "/dev/" + name;
@@ -162,21 +192,27 @@ CameraNodes find_camera(Sys& sys, const std::string& which) {
   }
   found.erase(std::remove_if(found.begin(), found.end(), [](const CameraNodes& c) { return c.depth.empty(); }),
               found.end());
+  std::stable_sort(found.begin(), found.end(), [](const CameraNodes& a, const CameraNodes& b) {
+    return a.family == CameraFamily::l500 && b.family != CameraFamily::l500;
+  });
+  for (CameraNodes& c : found) {
+    find_iio_imu(sys, c);
+    for (std::string* s : {&c.serial, &c.usb_speed})  // sysfs attributes end in a newline
+      while (!s->empty() && std::isspace(static_cast<unsigned char>(s->back()))) s->pop_back();
+  }
+  return found;
+}
+
+CameraNodes find_camera(Sys& sys, const std::string& which) {
   auto want = [&](const CameraNodes& c) {
     if (which == "l515") return c.family == CameraFamily::l500;
     if (which == "d400") return c.family == CameraFamily::d400;
     return true;
   };
-  std::stable_sort(found.begin(), found.end(), [](const CameraNodes& a, const CameraNodes& b) {
-    return a.family == CameraFamily::l500 && b.family != CameraFamily::l500;
-  });
-  for (CameraNodes& c : found) {
-    if (!want(c)) continue;
-    find_iio_imu(sys, c);
-    return c;
-  }
+  for (const CameraNodes& c : find_cameras(sys))
+    if (want(c)) return c;
   fail("no RealSense camera found (%s): no Intel L5xx/D4xx video node with a Z16 format under %s",
-       which.c_str(), root.c_str());
+       which.c_str(), kVideoRoot.c_str());
 }
 
 // ---------------------------------------------------------------------------------------------

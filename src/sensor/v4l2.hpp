@@ -44,6 +44,8 @@ Sys& real_sys();
 
 enum class CameraFamily { l500, d400 };
 std::optional<CameraFamily> camera_family(uint16_t usb_pid);
+// "L515", "D435", ... for a RealSense USB product id of camera_family().
+const char* camera_model(uint16_t usb_pid);
 
 struct CameraNodes {
   CameraFamily family = CameraFamily::l500;
@@ -51,7 +53,11 @@ struct CameraNodes {
   std::string usb;          // "bus-devpath", to tell two cameras apart
   std::string depth, ir;    // /dev/videoN of the Z16 and GREY pins ("" when absent)
   std::string accel, gyro;  // /sys/bus/iio/devices/iio:deviceN ("" when absent)
+  std::string serial;       // the USB device's serial number ("" when sysfs has none)
+  std::string usb_speed;    // Mb/s as sysfs says it ("5000": USB 3; "480": USB 2, too slow for depth + colour)
 };
+// Every connected camera with a depth node, L5xx first, each with its IMU nodes.
+std::vector<CameraNodes> find_cameras(Sys& sys);
 // `which`: "live"/"auto" (first L5xx, else first D4xx), "l515" or "d400".
 // Throws hida::Error("no RealSense camera found ...") when there is none.
 CameraNodes find_camera(Sys& sys, const std::string& which);

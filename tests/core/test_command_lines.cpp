@@ -9,7 +9,7 @@
 
 TEST(CommandLines, EveryToolAnswersVersion) {
   const std::string expected = std::string("hida ") + hida::cli::version();
-  for (const std::string tool : {std::string(HIDA_EXE), std::string(HIDA_EXE) + " track",
+  for (const std::string& tool : {std::string(HIDA_EXE), std::string(HIDA_EXE) + " track",
                                  std::string(HIDA_EXE) + " sim", std::string(HIDAD_EXE), std::string(HIDACTL_EXE)}) {
     const CommandResult r = run_command(tool + " --version");
     EXPECT_EQ(r.code, 0) << tool << ": " << r.output;
@@ -22,6 +22,7 @@ TEST(CommandLines, UsageErrorsExitTwoAndNameTheTool) {
   const Case cases[] = {
       {std::string(HIDA_EXE) + " track --no-such-option", "hida track"},
       {std::string(HIDA_EXE) + " segment", "hida segment"},
+      {std::string(HIDA_EXE) + " bench track --no-such-option", "hida bench track"},
       {std::string(HIDAD_EXE) + " --no-such-option", "hidad"},
       {std::string(HIDACTL_EXE) + " --no-such-option", "hidactl"},
   };
@@ -34,4 +35,13 @@ TEST(CommandLines, UsageErrorsExitTwoAndNameTheTool) {
     EXPECT_EQ(help.code, 0) << tool;
     EXPECT_NE(help.output.find("Usage: " + c.usage), std::string::npos) << tool << ": " << help.output;
   }
+}
+
+TEST(CommandLines, DevicesListsTheCamerasOrSaysThereIsNone) {
+  // This machine may or may not have a camera: either way the answer is a line and exit 0.
+  const CommandResult r = run_command(std::string(HIDA_EXE) + " devices");
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(r.output.find("no RealSense camera connected") != std::string::npos ||
+              r.output.find("serial") != std::string::npos)
+      << r.output;
 }

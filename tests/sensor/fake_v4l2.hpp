@@ -198,6 +198,8 @@ class FakeCamera : public Sys {
     }
     if (path.find("/device/../busnum") != std::string::npos) return out = "2", true;
     if (path.find("/device/../devpath") != std::string::npos) return out = "1.4", true;
+    if (path.find("/device/../serial") != std::string::npos) return out = "f0245678\n", true;
+    if (path.find("/device/../speed") != std::string::npos) return out = "5000\n", true;
     if (path.find("/sys/bus/iio/devices/iio:device") == 0 && with_imu) {
       if (path.size() > 5 && path.compare(path.size() - 5, 5, "/name") == 0)
         return out = path.find("device0") != std::string::npos ? "accel_3d" : "gyro_3d", true;

@@ -44,6 +44,22 @@ TEST(LiveDiscovery, FindsTheL515PinsBySysfsIdAndFourcc) {
   EXPECT_NE(error_of([&] { find_camera(other, "live"); }).find("no RealSense camera found"), std::string::npos);
 }
 
+TEST(LiveDiscovery, ListsEveryCameraWithModelSerialSpeedAndNodes) {
+  FakeCamera cam;
+  cam.with_imu = true;
+  const std::vector<CameraNodes> all = find_cameras(cam);
+  ASSERT_EQ(all.size(), 1u);
+  EXPECT_STREQ(camera_model(all[0].pid), "L515");
+  EXPECT_EQ(all[0].serial, "f0245678");  // the sysfs newline dropped
+  EXPECT_EQ(all[0].usb_speed, "5000");
+  EXPECT_EQ(all[0].depth, "/dev/video0");
+  EXPECT_FALSE(all[0].accel.empty());
+  EXPECT_EQ(cam.open_fds(), 0);
+  FakeCamera none;
+  none.pid = 0x1234;
+  EXPECT_TRUE(find_cameras(none).empty());
+}
+
 TEST(LiveCamera, L515StreamsRemappedFramesWithCalibrationFromHwm) {
   FakeCamera cam;
   {
