@@ -1,6 +1,8 @@
 #include "hida/core/log.hpp"
 
 #include <atomic>
+#include <chrono>
+#include <ctime>
 #include <cstdarg>
 #include <cstdio>
 #include <cstdlib>
@@ -46,9 +48,21 @@ Level parse_level(std::string_view name) {
 static void write_line(Level l, const char* fmt, va_list args) {
   char body[2048];
   std::vsnprintf(body, sizeof body, fmt, args);
-  // One fputs per line: stdio locks the stream, so lines from threads never interleave.
-  std::string line = under_journald() ? strprintf("<%d>%s\n", int(l), body)
-                                      : strprintf("hida[%s]: %s\n", level_name(l), body);
+  // One fputs per line: stdio locks the stream, so lines from threads never interleave. journald
+  // stamps its entries itself; a terminal or a file gets the local time to the millisecond.
+  std::string line;
+  if (under_journald()) {
+    line = strprintf("<%d>%s\n", int(l), body);
+  } else {
+    const auto now = std::chrono::system_clock::now();
+    const std::time_t t = std::chrono::system_clock::to_time_t(now);
+    const int ms = int(std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() % 1000);
+    std::tm local{};
+    localtime_r(&t, &local);
+    char stamp[32];
+    std::strftime(stamp, sizeof stamp, "%F %T", &local);
+    line = strprintf("%s.%03d hida[%s]: %s\n", stamp, ms, level_name(l), body);
+  }
   std::fputs(line.c_str(), stderr);
 }
 

@@ -1,5 +1,7 @@
 #include "answers.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include "hida/core/labels.hpp"
 #include "hida/core/log.hpp"
 
@@ -21,7 +23,8 @@ std::string answer_words(const Scene* scene, const Pose& camera, const voice::Us
   if (!scene->recognised) return "I cannot recognise objects now. Say obstacles for what is around you.";
   const std::string name(kClasses[size_t(command.class_index)].name);
   const auto found = guidance::find_object(scene->model, pose, name);
-  log::info("find %s: %s", name.c_str(), guidance::to_json(scene->model, found).c_str());
+  // One log line: the journal shows each line as an entry.
+  log::info("find %s: %s", name.c_str(), nlohmann::json::parse(guidance::to_json(scene->model, found)).dump().c_str());
   return speech.say(guidance::describe(scene->model, found, wording));
 }
 

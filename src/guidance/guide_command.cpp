@@ -30,6 +30,7 @@ int run(int argc, char** argv) {
   CLI::App app{"Say what guidance would say at a pose in a labelled scan"};
   std::string scene_path, pose_text, ask = "obstacles", png, config_path, wording, verbosity;
   double range = -1;
+  bool json_only = false;
   app.add_option("scene", scene_path, "labelled PLY in the floor frame (z up, floor z = 0)")->required();
   app.add_option("--pose", pose_text, "wearer pose x,y,yaw (metres, metres, degrees)")->required();
   app.add_option("--ask", ask, "\"obstacles\", \"find a chair\", \"where is the fridge\", ...");
@@ -39,6 +40,7 @@ int run(int argc, char** argv) {
   app.add_option("--config", config_path, "hida.yaml (default: built-in defaults)");
   app.add_option("--wording", wording, "clock | relative (default guidance.wording)");
   app.add_option("--verbosity", verbosity, "brief | normal | detailed (default guidance.verbosity)");
+  app.add_flag("--json", json_only, "print the answer as JSON (what the daemon saves) instead of the sentences");
   HIDA_CLI_PARSE(app, argc, argv);
 
   Config config = config_path.empty() ? Config{} : load_config(config_path);
@@ -74,10 +76,13 @@ int run(int argc, char** argv) {
     default:
       fail("--ask: '%s' is neither \"obstacles\" nor \"find <object>\"", ask.c_str());
   }
-  Speech speech(level);
-  std::printf("say: %s\n", speech.say(sentences).c_str());
-  while (speech.has_more()) std::printf("more: %s\n", speech.more().c_str());
-  std::printf("%s\n", json.c_str());
+  if (json_only) {
+    std::printf("%s\n", json.c_str());
+  } else {
+    Speech speech(level);
+    std::printf("say: %s\n", speech.say(sentences).c_str());
+    while (speech.has_more()) std::printf("more: %s\n", speech.more().c_str());
+  }
   if (!png.empty()) write_top_view(png, scene, pose, is_find ? nullptr : &obstacles, is_find ? &found : nullptr);
   return 0;
 }

@@ -50,13 +50,17 @@ TEST(GuideCommand, FindsTheCouchAndPrintsJson) {
   const GuideRun r = guide({ply, "--pose", "0,0,0", "--ask", "find the couch", "--verbosity", "brief", "--png", png});
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.out.rfind("say: Sofa, 1.6 metres, nine o'clock.\n", 0), 0u) << r.out;
-  EXPECT_NE(r.out.find("\"instance_id\": 1"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("instance_id"), std::string::npos) << "JSON only with --json:\n" << r.out;
   EXPECT_TRUE(std::filesystem::exists(png));
+  const GuideRun json = guide({ply, "--pose", "0,0,0", "--ask", "find the couch", "--json"});
+  ASSERT_EQ(json.code, 0) << json.err;
+  EXPECT_EQ(json.out.rfind("{", 0), 0u) << json.out;  // nothing but the JSON
+  EXPECT_NE(json.out.find("\"instance_id\": 1"), std::string::npos) << json.out;
   // Facing the sofa (yaw 90 degrees) it is ahead, said relatively.
   const GuideRun ahead = guide({ply, "--pose", "0,0,90", "--ask", "where is the sofa", "--wording", "relative"});
   ASSERT_EQ(ahead.code, 0) << ahead.err;
   EXPECT_EQ(ahead.out.rfind("say: Sofa, 1.6 metres, ahead.", 0), 0u) << ahead.out;
-  const GuideRun obstacles = guide({ply, "--pose", "0,0,90", "--ask", "obstacles", "--range", "2"});
+  const GuideRun obstacles = guide({ply, "--pose", "0,0,90", "--ask", "obstacles", "--range", "2", "--json"});
   ASSERT_EQ(obstacles.code, 0) << obstacles.err;
   EXPECT_NE(obstacles.out.find("\"query\": \"obstacles\""), std::string::npos);
 }
