@@ -23,6 +23,8 @@ constexpr auto kRequestDeadline = std::chrono::seconds(2);
 constexpr size_t kMaxClients = 64;
 // The poll timeout when no client is waiting: the watchdog's heartbeat period.
 constexpr int kIdleBeatMs = 500;
+// Published lines not yet sent to the watchers; the oldest go beyond this.
+constexpr size_t kMaxPublished = 256;
 
 using Clock = std::chrono::steady_clock;
 
@@ -44,6 +46,18 @@ void send_now(int fd, const std::string& text) {
     if (n <= 0) return;
     off += size_t(n);
   }
+}
+
+// All of `text` or nothing more: false when the socket would block (its reader is behind).
+bool send_whole(int fd, const std::string& text) {
+  size_t off = 0;
+  while (off < text.size()) {
+    const ssize_t n = ::send(fd, text.data() + off, text.size() - off, MSG_NOSIGNAL | MSG_DONTWAIT);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    off += size_t(n);
+  }
+  return true;
 }
 
 void write_all(int fd, const std::string& text) {
@@ -106,10 +120,13 @@ ControlServer::ControlServer(std::string path, Handler handler)
     ::close(listen_fd_);
     fail("%s: cannot listen: %s", path_.c_str(), std::strerror(e));
   }
-  if (::pipe2(wake_fd_, O_CLOEXEC) != 0) {
+  if (::pipe2(wake_fd_, O_CLOEXEC) != 0 || ::pipe2(publish_fd_, O_CLOEXEC | O_NONBLOCK) != 0) {
+    const int e = errno;
+    for (int fd : {wake_fd_[0], wake_fd_[1]})
+      if (fd >= 0) ::close(fd);
     ::close(listen_fd_);
     ::unlink(path_.c_str());
-    fail("control socket: pipe: %s", std::strerror(errno));
+    fail("control socket: pipe: %s", std::strerror(e));
   }
   thread_ = std::thread([this] { serve(); });
 }
@@ -119,9 +136,19 @@ ControlServer::~ControlServer() {
   [[maybe_unused]] auto n = ::write(wake_fd_[1], &x, 1);
   if (thread_.joinable()) thread_.join();
   ::close(listen_fd_);
-  ::close(wake_fd_[0]);
-  ::close(wake_fd_[1]);
+  for (int fd : {wake_fd_[0], wake_fd_[1], publish_fd_[0], publish_fd_[1]}) ::close(fd);
   ::unlink(path_.c_str());
+}
+
+void ControlServer::publish(const std::string& line) {
+  {
+    std::lock_guard lock(published_mutex_);
+    if (published_.size() >= kMaxPublished) published_.pop_front();
+    published_.push_back(line + "\n");
+  }
+  // A full pipe already holds a wake-up: the byte is not needed.
+  const char x = 1;
+  [[maybe_unused]] auto n = ::write(publish_fd_[1], &x, 1);
 }
 
 // One connection being served: what it sent so far and when its time is up.
@@ -129,7 +156,8 @@ struct ControlServer::Client {
   int fd = -1;
   std::string line;
   Clock::time_point deadline;
-  bool done = false;  // a whole line, EOF or too long: answer it
+  bool done = false;      // a whole line, EOF or too long: answer it
+  bool watching = false;  // asked "watch": gets the published lines, no deadline
 };
 
 // Returns false when accepting failed for want of descriptors or memory: the connection stays
@@ -193,6 +221,28 @@ std::string ControlServer::reply_to(std::string line) {
   return reply;
 }
 
+// Every waiting published line to every watcher; a watcher that cannot take one whole is dropped.
+void ControlServer::send_published(std::vector<Client>& clients) {
+  char drain[256];
+  while (::read(publish_fd_[0], drain, sizeof drain) > 0) {
+  }
+  std::deque<std::string> lines;
+  {
+    std::lock_guard lock(published_mutex_);
+    lines.swap(published_);
+  }
+  for (Client& c : clients) {
+    if (!c.watching || c.fd < 0) continue;
+    for (const std::string& l : lines)
+      if (!send_whole(c.fd, l)) {
+        log::warn("control socket: %s does not read what it watches; dropped", peer_name(c.fd).c_str());
+        ::close(c.fd);
+        c.fd = -1;
+        break;
+      }
+  }
+}
+
 // Clients are served side by side: one poll over the listening socket and every connection,
 // each connection with its own whole-request deadline, so a client that trickles bytes or says
 // nothing delays nobody else. Handlers run on this thread one at a time.
@@ -207,9 +257,10 @@ void ControlServer::serve() {
     const bool accepting = now >= accept_paused_until;
     if (!accepting) timeout_ms = 100;  // the pause is 100 ms: look again then
     for (const Client& c : clients)
-      timeout_ms = std::min<int>(
-          timeout_ms, int(std::max<int64_t>(0, std::chrono::duration_cast<std::chrono::milliseconds>(c.deadline - now).count() + 1)));
-    fds.assign({{listen_fd_, short(accepting ? POLLIN : 0), 0}, {wake_fd_[0], POLLIN, 0}});
+      if (!c.watching)
+        timeout_ms = std::min<int>(
+            timeout_ms, int(std::max<int64_t>(0, std::chrono::duration_cast<std::chrono::milliseconds>(c.deadline - now).count() + 1)));
+    fds.assign({{listen_fd_, short(accepting ? POLLIN : 0), 0}, {wake_fd_[0], POLLIN, 0}, {publish_fd_[0], POLLIN, 0}});
     for (const Client& c : clients) fds.push_back({c.fd, POLLIN, 0});
     if (::poll(fds.data(), nfds_t(fds.size()), timeout_ms) < 0) {
       if (errno == EINTR) continue;
@@ -218,9 +269,20 @@ void ControlServer::serve() {
     }
     if (fds[1].revents) break;
     for (size_t k = 0; k < clients.size(); ++k)
-      if (fds[k + 2].revents) read_client(clients[k]);
+      if (fds[k + 3].revents) read_client(clients[k]);
     for (Client& c : clients) {
-      if (c.done) {
+      if (c.watching) {
+        if (!c.done) continue;  // it hung up (or sent more): done with it
+      } else if (c.done) {
+        std::string line = c.line;
+        if (!line.empty() && line.back() == '\r') line.pop_back();
+        if (line == "watch") {
+          c.watching = true;
+          c.done = false;
+          c.line.clear();
+          send_now(c.fd, "ok: watching\n");
+          continue;
+        }
         send_now(c.fd, reply_to(c.line));
       } else if (Clock::now() >= c.deadline) {
         log::warn("control socket: %s sent no complete request within 2 s; dropped", peer_name(c.fd).c_str());
@@ -231,11 +293,41 @@ void ControlServer::serve() {
       ::close(c.fd);
       c.fd = -1;
     }
+    if (fds[2].revents) send_published(clients);
     std::erase_if(clients, [](const Client& c) { return c.fd < 0; });
     if ((fds[0].revents & POLLIN) && !accept_clients(clients))
       accept_paused_until = Clock::now() + std::chrono::milliseconds(100);
   }
   for (const Client& c : clients) ::close(c.fd);
+}
+
+void control_watch(const std::string& socket_path, const std::function<bool(const std::string&)>& line) {
+  const sockaddr_un addr = socket_address(socket_path);
+  const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) fail("socket: %s", std::strerror(errno));
+  if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
+    const int e = errno;
+    ::close(fd);
+    fail("cannot reach hidad at %s: %s (is the service running?)", socket_path.c_str(), std::strerror(e));
+  }
+  write_all(fd, "watch\n");
+  std::string pending;
+  char buf[4096];
+  for (;;) {
+    const ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    pending.append(buf, size_t(n));
+    for (size_t nl; (nl = pending.find('\n')) != std::string::npos;) {
+      const std::string l = pending.substr(0, nl);
+      pending.erase(0, nl + 1);
+      if (!line(l)) {
+        ::close(fd);
+        return;
+      }
+    }
+  }
+  ::close(fd);
 }
 
 std::string control_request(const std::string& socket_path, const std::string& line, double timeout_s) {

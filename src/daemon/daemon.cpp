@@ -10,119 +10,23 @@
 // and reads shared state only through small mutex-protected snapshots.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <future>
 #include <mutex>
-#include <optional>
 
-#include "control_protocol.hpp"
-#include "hida/config/config.hpp"
-#include "hida/core/bounded_queue.hpp"
-#include "hida/core/error.hpp"
-#include "hida/core/labels.hpp"
-#include "hida/core/log.hpp"
-#include "hida/daemon/daemon.hpp"
-#include "hida/guidance/guidance.hpp"
-#include "hida/voice/voice.hpp"
 #include "allocator.hpp"
 #include "answers.hpp"
 #include "audio_io.hpp"
-#include "perception_worker.hpp"
+#include "daemon_root.hpp"
+#include "hida/core/log.hpp"
 #include "preferences.hpp"
-#include "scan_archive.hpp"
-#include "tracking_thread.hpp"
 
 namespace hida::daemon {
 
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
-
-namespace {
-
-// One item of the main thread's inbox: an event for the dialogue, optionally with a reply
-// channel (hidactl waits for what its command made the daemon say).
-struct InboxItem {
-  voice::Event event;
-  std::shared_ptr<std::promise<std::string>> reply;
-};
-
-class Daemon {
- public:
-  Daemon(const DaemonOptions& options, DaemonSignals& signals) : options_(options), signals_(signals) {
-    apply_config(read_config());
-    dialogue_ = voice::Dialogue(voice::DialogueConfig::from(config_.voice));
-    start_ = Clock::now();
-  }
-
-  int run();
-
- private:
-  // --- setup ---
-  Config read_config() const;  // the file and the command line's overrides; throws hida::Error
-  void apply_config(const Config& c);
-  void set_model(LoadedModel loaded);
-  void reload();
-  void start_threads();
-  void start_voice();
-  // --- main thread ---
-  void handle(InboxItem item);
-  void execute(const voice::Action& a, std::string* reply);
-  void answer_query(const voice::Action& a, std::string* reply);
-  void speak(const std::string& text, voice::Priority priority, std::string* reply);
-  voice::Event event(voice::Event::Kind kind) const {
-    voice::Event e{kind};
-    e.t = now_s();
-    return e;
-  }
-  double now_s() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
-  std::string control(const std::string& line);
-  StatusView status_view() const;
-  void feed_watchdog();
-  bool replay_finished();
-
-  const DaemonOptions options_;
-  DaemonSignals& signals_;
-  Clock::time_point start_;
-
-  // The config and the model are replaced on SIGHUP by main while other threads use them:
-  // they take copies under `shared_mutex_`.
-  mutable std::mutex shared_mutex_;
-  Config config_;
-  std::shared_ptr<const nn::Model> model_;
-  std::string model_description_;  // architecture, or why objects cannot be recognised
-  Config shared_config() const {
-    std::lock_guard lock(shared_mutex_);
-    return config_;
-  }
-  std::shared_ptr<const nn::Model> model() const {
-    std::lock_guard lock(shared_mutex_);
-    return model_;
-  }
-
-  BoundedQueue<InboxItem> inbox_{64};
-  BoundedQueue<std::string> notices_{8};  // camera and storage notices from other threads, said by main
-  voice::Dialogue dialogue_;
-  std::atomic<voice::State> state_{voice::State::idle};  // dialogue_.state() for other threads
-  guidance::Speech speech_;
-  std::unique_ptr<voice::Speaker> speaker_;
-  std::unique_ptr<voice::Listener> listener_;
-  std::unique_ptr<voice::ButtonWatcher> button_;
-  std::atomic<bool> audio_in_ended_{false};
-  std::FILE* transcript_ = nullptr;
-  // When the last scan ended: the wearer's wait is measured to the first word after it (the
-  // acknowledgement) and to the spoken result.
-  std::optional<Clock::time_point> scan_end_;
-  bool first_word_logged_ = false;
-
-  // The tracking thread hands maps to the perception worker and both save through the archive:
-  // run() stops them in that order.
-  std::unique_ptr<ScanArchive> archive_;
-  std::unique_ptr<PerceptionWorker> perception_;
-  std::unique_ptr<TrackingThread> tracking_;
-  std::unique_ptr<ControlServer> control_;
-  Clock::time_point last_watchdog_{};
-};
 
 Config Daemon::read_config() const {
   Config c = options_.config_path.empty() ? Config{} : hida::load_config(options_.config_path);
@@ -235,6 +139,7 @@ int Daemon::run() {
   notify_status("idle");
 
   voice::State last_state = dialogue_.state();
+  int last_saved_scan = 0;
   while (!signals_.terminate) {
     if (signals_.reload.exchange(false)) reload();
     const double wait = std::clamp(dialogue_.deadline() - now_s(), 0.0, 0.1);
@@ -245,7 +150,12 @@ int Daemon::run() {
     if (dialogue_.state() != last_state) {
       log::notice("dialogue: %s -> %s", voice::state_name(last_state), voice::state_name(dialogue_.state()));
       notify_status(voice::state_name(dialogue_.state()));
+      publish({{"event", "state"}, {"state", voice::state_name(dialogue_.state())}});
       last_state = dialogue_.state();
+    }
+    if (const int id = perception_->saved_scan(); id != last_saved_scan) {
+      publish({{"event", "scan_saved"}, {"id", id}});
+      last_saved_scan = id;
     }
     feed_watchdog();
     if (options_.exit_when_done && replay_finished()) {
@@ -344,6 +254,7 @@ void Daemon::speak(const std::string& text, voice::Priority priority, std::strin
     first_word_logged_ = true;
   }
   log::notice("say: %s", text.c_str());
+  publish({{"event", "say"}, {"text", text}});
   if (transcript_) {
     std::fprintf(transcript_, "%.2f %s\n", now_s(), text.c_str());
     std::fflush(transcript_);
@@ -436,8 +347,6 @@ std::string Daemon::control(const std::string& line) {
   };
   return control_reply(line, h);
 }
-
-}  // namespace
 
 int run_daemon(const DaemonOptions& options, DaemonSignals& signals) {
   tune_allocator_for_scans();

@@ -2,6 +2,8 @@
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
+#include <mutex>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -178,4 +180,59 @@ TEST(Notify, ReadyAndWatchdogReachTheNotifySocket) {
   n = ::recv(fd, buf, sizeof buf, 0);
   EXPECT_EQ(std::string(buf, size_t(n)), "WATCHDOG=1");
   ::close(fd);
+}
+
+TEST(ControlServer, AWatcherGetsThePublishedLinesInOrder) {
+  ControlServer server(socket_path("watch"), [](const std::string&) { return "ok"; });
+  std::mutex m;
+  std::condition_variable cv;
+  std::vector<std::string> got;
+  std::thread watcher([&] {
+    control_watch(server.path(), [&](const std::string& l) {
+      std::lock_guard lock(m);
+      got.push_back(l);
+      cv.notify_all();
+      return got.size() < 3;
+    });
+  });
+  auto wait_for = [&](size_t n) {
+    std::unique_lock lock(m);
+    return cv.wait_for(lock, std::chrono::seconds(5), [&] { return got.size() >= n; });
+  };
+  ASSERT_TRUE(wait_for(1));  // registered: what is published from now on reaches it
+  server.publish(R"({"event":"state","state":"scanning"})");
+  server.publish(R"({"event":"say","text":"Half way."})");
+  ASSERT_TRUE(wait_for(3));
+  watcher.join();
+  EXPECT_EQ(got, (std::vector<std::string>{"ok: watching", R"({"event":"state","state":"scanning"})",
+                                           R"({"event":"say","text":"Half way."})"}));
+  // Requests are still answered beside watchers.
+  EXPECT_EQ(control_request(server.path(), "status", 5.0), "ok\n");
+}
+
+TEST(ControlServer, AWatcherThatDoesNotReadIsDroppedAndDelaysNobody) {
+  ControlServer server(socket_path("slow-watch"), [](const std::string&) { return "ok"; });
+  const int slow = connect_to(server.path());
+  ASSERT_GE(slow, 0);
+  ASSERT_EQ(::send(slow, "watch\n", 6, MSG_NOSIGNAL), 6);
+  char first[64];
+  pollfd p{slow, POLLIN, 0};
+  ASSERT_EQ(::poll(&p, 1, 3000), 1);
+  ASSERT_GT(::read(slow, first, sizeof first), 0);  // "ok: watching"
+  // Far more than a socket buffer holds, never read.
+  const std::string big(4000, 'x');
+  for (int i = 0; i < 2000; ++i) server.publish(big);
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_EQ(control_request(server.path(), "status", 5.0), "ok\n");
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(1));
+  // The server closed it: reading what was queued ends in EOF.
+  char buf[65536];
+  ssize_t n = 1;
+  for (int reads = 0; n > 0 && reads < 100000; ++reads) {
+    pollfd q{slow, POLLIN, 0};
+    if (::poll(&q, 1, 3000) != 1) break;
+    n = ::read(slow, buf, sizeof buf);
+  }
+  EXPECT_EQ(n, 0) << "the slow watcher was not dropped";
+  ::close(slow);
 }

@@ -4,6 +4,8 @@
 #pragma once
 
 #include <atomic>
+#include <deque>
+#include <mutex>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -68,6 +70,11 @@ class ScanStore {
 // connecting to send its whole line (a trickling or silent client is dropped then and delays
 // no other), and at most 64 are open at once. The path must be free or a stale socket: a
 // regular file there, or a socket another hidad answers on, is refused.
+//
+// The request "watch" keeps its connection open: the server answers "ok: watching" and then sends
+// every line given to publish() until the client hangs up. A watcher that does not read what it
+// is sent (its socket buffer full) is dropped; published lines wait in a queue of at most 256,
+// the oldest dropped beyond that, so a flood never grows memory or delays requests.
 
 class ControlServer {
  public:
@@ -79,6 +86,8 @@ class ControlServer {
   const std::string& path() const { return path_; }
   // Seconds since the serving thread last came round its loop (at least every 0.5 s when well).
   double stalled_s() const { return beat_.age_s(); }
+  // Sends `line` (one line of text, no newline) to every watcher. Never blocks; any thread.
+  void publish(const std::string& line);
 
  private:
   struct Client;
@@ -86,13 +95,21 @@ class ControlServer {
   bool accept_clients(std::vector<Client>& clients);
   void read_client(Client& c);
   std::string reply_to(std::string line);
+  void send_published(std::vector<Client>& clients);
   std::string path_;
   Handler handler_;
   Heartbeat beat_;
   int listen_fd_ = -1;
-  int wake_fd_[2] = {-1, -1};
+  int wake_fd_[2] = {-1, -1};     // written once: stop
+  int publish_fd_[2] = {-1, -1};  // a byte per publish(): lines are waiting
+  std::mutex published_mutex_;
+  std::deque<std::string> published_;  // guarded by published_mutex_, at most kMaxPublished
   std::thread thread_;
 };
+
+// Follows a hidad's published events (the "watch" request): calls `line` for each until the
+// daemon closes the connection or `line` returns false. Throws hida::Error if it is not there.
+void control_watch(const std::string& socket_path, const std::function<bool(const std::string&)>& line);
 
 // Refuses (hida::Error) a socket path that is not free: a regular file or anything else that is
 // not a socket, or a socket another process answers on. True when a stale socket is there.

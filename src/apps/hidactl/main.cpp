@@ -41,7 +41,7 @@ int export_scan(const std::string& socket, const std::string& id, const std::str
 
 int main(int argc, char** argv) {
   CLI::App app{"Control a running hidad: status, say \"find a chair\", scans, export N DIR, "
-               "set range 2, set verbosity brief|normal|detailed, set rate 200, help"};
+               "set range 2, set verbosity brief|normal|detailed, set rate 200, help; watch follows its events"};
   std::string socket = hida::daemon::Settings{}.control_socket;
   double timeout = 30;
   std::vector<std::string> words;
@@ -53,6 +53,14 @@ int main(int argc, char** argv) {
   for (const auto& w : words) line += (line.empty() ? "" : " ") + w;
   try {
     if (words.size() == 3 && words[0] == "export") return export_scan(socket, words[1], words[2], timeout);
+    if (line == "watch") {  // one JSON line per event until the daemon stops or hidactl is killed
+      hida::daemon::control_watch(socket, [](const std::string& l) {
+        std::printf("%s\n", l.c_str());
+        std::fflush(stdout);
+        return !std::ferror(stdout);
+      });
+      return 0;
+    }
     const std::string reply = hida::daemon::control_request(socket, line, timeout);
     std::fputs(reply.c_str(), stdout);
     return reply.rfind("error", 0) == 0 ? 1 : 0;
