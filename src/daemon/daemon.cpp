@@ -81,7 +81,7 @@ void Daemon::start_voice() {
   speaker_->set_on_idle([this] { inbox_.push({event(voice::Event::Kind::speech_done), nullptr}); });
 
   listener_ = std::make_unique<voice::Listener>(
-      audio_input(options_.audio_in, config_.voice.capture_device), voice::RecognizerConfig::from(config_.voice),
+      audio_input(options_.audio_in, config_.voice.capture_device), voice::RecognizerOptions::from(config_.voice),
       [this](const voice::Recognition& r) {
         if (r.kind == voice::Recognition::Kind::wake) {
           log::notice("voice: wake word (score %.1f)", r.score);

@@ -38,7 +38,7 @@ class Daemon {
  public:
   Daemon(const DaemonOptions& options, DaemonSignals& signals) : options_(options), signals_(signals) {
     apply_config(read_config());
-    dialogue_ = voice::Dialogue(voice::DialogueConfig::from(config_.voice));
+    dialogue_ = voice::Dialogue(voice::DialogueOptions::from(config_.voice));
     start_ = Clock::now();
   }
 

@@ -8,4 +8,4 @@ hida_add_module(sim
   PRIVATE_LIBS PNG::PNG nlohmann_json::nlohmann_json Threads::Threads PkgConfig::LIBZIP)
 
 hida_add_command(sim SOURCES sim_command.cpp LIBS hida::sim)
-hida_add_bench(sim SOURCES sim_bench.cpp LIBS hida::sim)
+hida_add_bench(sim SOURCES bench_sim.cpp LIBS hida::sim)

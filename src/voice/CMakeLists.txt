@@ -25,4 +25,4 @@ hida_add_module(voice
 
 hida_add_command(listen SOURCES listen_command.cpp LIBS hida::voice hida::config)
 hida_add_command(say SOURCES say_command.cpp LIBS hida::voice)
-hida_add_bench(voice SOURCES voice_bench.cpp LIBS hida::voice hida::config)
+hida_add_bench(voice SOURCES bench_voice.cpp LIBS hida::voice hida::config)

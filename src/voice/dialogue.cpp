@@ -96,7 +96,7 @@ const char* action_name(Action::Kind k) {
   return "?";
 }
 
-Dialogue::Dialogue(DialogueConfig config) : config_(config) {}
+Dialogue::Dialogue(DialogueOptions config) : config_(config) {}
 
 double Dialogue::deadline() const {
   if (state_ == State::listening) return std::min(deadline_, resume_deadline_);

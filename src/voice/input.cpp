@@ -97,7 +97,7 @@ struct Listener::Impl {
   Heartbeat alive;
   std::thread thread;
 
-  Impl(Opener o, const RecognizerConfig& c, std::function<void(const Recognition&)> r,
+  Impl(Opener o, const RecognizerOptions& c, std::function<void(const Recognition&)> r,
        std::function<void(const ListenerStatus&)> s, double max_s)
       : open(std::move(o)), recognizer(c), on_recognition(std::move(r)), on_status(std::move(s)),
         reconnect_max_s(max_s) {}
@@ -157,7 +157,7 @@ struct Listener::Impl {
   }
 };
 
-Listener::Listener(Opener open, const RecognizerConfig& config,
+Listener::Listener(Opener open, const RecognizerOptions& config,
                    std::function<void(const Recognition&)> on_recognition,
                    std::function<void(const ListenerStatus&)> on_status, double reconnect_max_s)
     : impl_(std::make_unique<Impl>(std::move(open), config, std::move(on_recognition),

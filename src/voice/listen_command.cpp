@@ -32,7 +32,7 @@ int run(int argc, char** argv) {
   if (phrase_option->count()) voice.wake_phrase = phrase;
   if (threshold_option->count()) voice.wake_threshold = threshold;
   if (check_option->count()) voice.wake_check = check;
-  hida::voice::RecognizerConfig rc = hida::voice::RecognizerConfig::from(voice);
+  hida::voice::RecognizerOptions rc = hida::voice::RecognizerOptions::from(voice);
   if (!grammar_path.empty()) rc.grammar = hida::read_text_file(grammar_path);
 
   const hida::voice::Audio audio = hida::voice::resample(hida::voice::read_audio(file), hida::voice::kCaptureRate);

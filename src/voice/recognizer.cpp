@@ -341,7 +341,7 @@ struct Recognizer::Impl {
   }
 };
 
-Recognizer::Recognizer(const RecognizerConfig& config) : impl_(std::make_unique<Impl>(config.model_dir)) {
+Recognizer::Recognizer(const RecognizerOptions& config) : impl_(std::make_unique<Impl>(config.model_dir)) {
   Impl& m = *impl_;
   m.command_timeout_s = config.command_timeout_s;
   m.wake_check = config.wake_check;

@@ -18,8 +18,8 @@ settings::Section settings_section(Settings& s) {
            {"scan_duration_s", s.scan_duration_s, RealRange{2, 120}}}};
 }
 
-RecognizerConfig RecognizerConfig::from(const Settings& s) {
-  RecognizerConfig rc;
+RecognizerOptions RecognizerOptions::from(const Settings& s) {
+  RecognizerOptions rc;
   rc.wake_phrase = s.wake_phrase;
   rc.wake_threshold = s.wake_threshold;
   if (s.wake_check > -100) rc.wake_check = s.wake_check;
@@ -27,8 +27,8 @@ RecognizerConfig RecognizerConfig::from(const Settings& s) {
   return rc;
 }
 
-DialogueConfig DialogueConfig::from(const Settings& s) {
-  DialogueConfig dc;
+DialogueOptions DialogueOptions::from(const Settings& s) {
+  DialogueOptions dc;
   dc.listen_timeout_s = s.listen_timeout_s;
   dc.scan_max_s = s.scan_duration_s;
   dc.wake_phrase = s.wake_phrase;

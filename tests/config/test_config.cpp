@@ -96,7 +96,7 @@ namespace {
 
 // What the components are built from, as text: the sections each component takes as they are
 // (tracking, perception, guidance, daemon) and what the voice and sensor settings are turned into
-// (RecognizerConfig::from, DialogueConfig::from, thread_options). A key that changes none of it
+// (RecognizerOptions::from, DialogueOptions::from, thread_options). A key that changes none of it
 // reaches nothing.
 std::string built_from(const Config& c) {
   std::ostringstream o;
@@ -112,8 +112,8 @@ std::string built_from(const Config& c) {
   const auto& g = c.guidance;
   o << g.range_m << ' ' << g.body_width_m << ' ' << g.ankle_height_m << ' ' << g.head_height_m << ' ' << g.wording
     << ' ' << g.verbosity << ' ' << g.certain_thresholds.size() << ' ' << g.maybe_thresholds.size() << '\n';
-  const auto rc = voice::RecognizerConfig::from(c.voice);
-  const auto dc = voice::DialogueConfig::from(c.voice);
+  const auto rc = voice::RecognizerOptions::from(c.voice);
+  const auto dc = voice::DialogueOptions::from(c.voice);
   o << rc.wake_phrase << ' ' << rc.wake_threshold << ' ' << rc.wake_check.value_or(1) << ' ' << rc.command_timeout_s
     << ' ' << dc.listen_timeout_s << ' ' << dc.scan_max_s << ' ' << dc.wake_phrase << ' ' << c.voice.capture_device
     << ' ' << c.voice.playback_device << ' ' << c.voice.button_device << ' ' << c.voice.volume << ' '
@@ -158,8 +158,8 @@ TEST(Config, VoiceSettingsReachTheRecogniserAndTheDialogue) {
   // duration was read by nothing.
   const Config c = parse_config("voice:\n  wake_phrase: hey hida\n  wake_check: -3\n  listen_timeout_s: 7\n"
                                 "  scan_duration_s: 12\n", "t");
-  const auto rc = voice::RecognizerConfig::from(c.voice);
-  const auto dc = voice::DialogueConfig::from(c.voice);
+  const auto rc = voice::RecognizerOptions::from(c.voice);
+  const auto dc = voice::DialogueOptions::from(c.voice);
   EXPECT_EQ(rc.wake_phrase, "hey hida");
   EXPECT_EQ(rc.wake_check, std::optional<double>(-3));
   EXPECT_DOUBLE_EQ(rc.command_timeout_s, 7);

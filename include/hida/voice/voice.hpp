@@ -106,11 +106,11 @@ std::vector<std::string> command_phrases();
 // the command that follows it. Not thread-safe: one Recognizer per audio-in thread.
 
 // The voice section of config/hida.yaml: what the recogniser, the dialogue and the speaker are
-// built from (RecognizerConfig::from, DialogueConfig::from), and the defaults of both.
+// built from (RecognizerOptions::from, DialogueOptions::from), and the defaults of both.
 struct Settings {
   std::string wake_phrase = "okay hida";  // chosen by `hida bench voice --sweep`
   double wake_threshold = 1e-20;
-  double wake_check = -100;        // RecognizerConfig::wake_check; -100 = no check
+  double wake_check = -100;        // RecognizerOptions::wake_check; -100 = no check
   std::string capture_device = "default";
   std::string playback_device = "default";
   std::string button_device = "";  // /dev/input/event* of the headset, "" = none
@@ -121,7 +121,7 @@ struct Settings {
 };
 settings::Section settings_section(Settings& s);
 
-struct RecognizerConfig {
+struct RecognizerOptions {
   std::string model_dir = "/usr/share/pocketsphinx/model/en-us";
   std::string wake_phrase = Settings{}.wake_phrase;
   double wake_threshold = Settings{}.wake_threshold;
@@ -135,7 +135,7 @@ struct RecognizerConfig {
   bool suppress_noise = true;       // commands: decode again on noise-suppressed audio
 
   // The voice settings' wake phrase, threshold, check (-100 or less: none) and timeout.
-  static RecognizerConfig from(const Settings& settings);
+  static RecognizerOptions from(const Settings& settings);
 };
 
 struct Recognition {
@@ -150,7 +150,7 @@ struct Recognition {
 class Recognizer {
  public:
   enum class Mode { wake, command };
-  explicit Recognizer(const RecognizerConfig& config);
+  explicit Recognizer(const RecognizerOptions& config);
   ~Recognizer();
   Recognizer(const Recognizer&) = delete;
   Recognizer& operator=(const Recognizer&) = delete;
@@ -301,7 +301,7 @@ class Listener {
   using Opener = std::function<std::unique_ptr<AudioSource>()>;  // may throw hida::Error
   // Starts the audio-in thread. On a fault it reopens the source with back-off (0.2 s doubling
   // up to `reconnect_max_s`). Callbacks run on the audio-in thread and must not block.
-  Listener(Opener open, const RecognizerConfig& config,
+  Listener(Opener open, const RecognizerOptions& config,
            std::function<void(const Recognition&)> on_recognition,
            std::function<void(const ListenerStatus&)> on_status, double reconnect_max_s = 5.0);
   ~Listener();
@@ -384,7 +384,7 @@ struct Action {
 };
 const char* action_name(Action::Kind kind);
 
-struct DialogueConfig {
+struct DialogueOptions {
   double listen_timeout_s = Settings{}.listen_timeout_s;  // listening: no command after the wake
   double scan_max_s = Settings{}.scan_duration_s;         // scanning: stop and process what was seen
   double keep_turning_s = 4.0;        // scanning: no new sector for this long = "keep turning"
@@ -395,12 +395,12 @@ struct DialogueConfig {
   std::string wake_phrase = Settings{}.wake_phrase;  // named by the help text
 
   // The voice settings' listen timeout, scan duration and wake phrase.
-  static DialogueConfig from(const Settings& settings);
+  static DialogueOptions from(const Settings& settings);
 };
 
 class Dialogue {
  public:
-  explicit Dialogue(DialogueConfig config = {});
+  explicit Dialogue(DialogueOptions config = {});
   std::vector<Action> handle(const Event& event);
   State state() const { return state_; }
   // The state a listening dialogue returns to.
@@ -415,7 +415,7 @@ class Dialogue {
   State enter(State s, double t);
   void speak(std::vector<Action>& out, std::string text, Priority p = Priority::normal);
 
-  DialogueConfig config_;
+  DialogueOptions config_;
   State state_ = State::idle;
   State resume_ = State::idle;
   double deadline_ = std::numeric_limits<double>::infinity();         // of state_

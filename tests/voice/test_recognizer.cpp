@@ -16,7 +16,7 @@ namespace {
 
 const std::string kDir = std::string(HIDA_SHARED_DIR) + "/data/speech_cmusphinx";
 
-RecognizerConfig defaults() { return RecognizerConfig::from(Settings{}); }
+RecognizerOptions defaults() { return RecognizerOptions::from(Settings{}); }
 
 std::vector<Recognition> run(Recognizer& rec, const Audio& a) {
   std::vector<Recognition> out;
@@ -51,7 +51,7 @@ TEST(Recognizer, RealRecordingWithItsGrammar) {
   std::ifstream g(kDir + "/goforward.gram");
   std::stringstream ss;
   ss << g.rdbuf();
-  RecognizerConfig rc = defaults();
+  RecognizerOptions rc = defaults();
   rc.grammar = ss.str();
   Recognizer rec(rc);
   rec.set_mode(Recognizer::Mode::command);
@@ -126,10 +126,10 @@ TEST(Recognizer, NoWakeInRealSpeech) {
 // keeps those from waking the headset, and it must not cost the phrase itself.
 TEST(Recognizer, WakeCheckDropsLookAlikesKeepsThePhrase) {
   HIDA_REQUIRE_SHARED_DATA("speech_cmusphinx");
-  RecognizerConfig unchecked = defaults();
+  RecognizerOptions unchecked = defaults();
   unchecked.wake_threshold = 1e-40;  // more sensitive than the default
   unchecked.wake_check = -std::numeric_limits<double>::infinity();
-  RecognizerConfig checked = unchecked;
+  RecognizerOptions checked = unchecked;
   checked.wake_check = -2.5;  // measured on the bench's tune split
   Audio talk;
   for (const char* f : {"/numbers.raw", "/something.raw", "/goforward.raw"}) {
@@ -141,7 +141,7 @@ TEST(Recognizer, WakeCheckDropsLookAlikesKeepsThePhrase) {
     const Audio a = speech(s);
     talk.samples.insert(talk.samples.end(), a.samples.begin(), a.samples.end());
   }
-  auto wakes = [&](const RecognizerConfig& rc, const Audio& a, std::vector<double>* checks = nullptr) {
+  auto wakes = [&](const RecognizerOptions& rc, const Audio& a, std::vector<double>* checks = nullptr) {
     Recognizer rec(rc);
     int n = 0;
     for (size_t i = 0; i < a.samples.size(); i += 320)
@@ -159,9 +159,9 @@ TEST(Recognizer, WakeCheckDropsLookAlikesKeepsThePhrase) {
   for (double c : look_alike_checks) EXPECT_LT(c, *checked.wake_check);
   // The phrase said clearly, with the default threshold: the check keeps the wakes (how many of
   // all voices' wakes it keeps is measured by hida bench voice).
-  RecognizerConfig spotter = defaults();
+  RecognizerOptions spotter = defaults();
   spotter.wake_check.reset();
-  RecognizerConfig spotter_checked = spotter;
+  RecognizerOptions spotter_checked = spotter;
   spotter_checked.wake_check = checked.wake_check;
   int spotted = 0;
   for (const SpeechStyle& style : {kClear, SpeechStyle{"en-us+f2", 160, 50}}) {
@@ -176,7 +176,7 @@ TEST(Recognizer, WakeCheckDropsLookAlikesKeepsThePhrase) {
 }
 
 TEST(Recognizer, WakeWithoutCommandTimesOut) {
-  RecognizerConfig rc = defaults();
+  RecognizerOptions rc = defaults();
   rc.command_timeout_s = 1.0;
   Recognizer rec(rc);
   Audio a = speech("good morning");
@@ -193,7 +193,7 @@ TEST(Recognizer, WakeWithoutCommandTimesOut) {
 }
 
 TEST(Recognizer, BadConfigurationIsAnError) {
-  RecognizerConfig rc = defaults();
+  RecognizerOptions rc = defaults();
   rc.wake_phrase = "zxqv";
   EXPECT_THROW(Recognizer{rc}, hida::Error);
   rc = defaults();
@@ -206,9 +206,9 @@ TEST(Recognizer, BadConfigurationIsAnError) {
 
 TEST(Recognizer, ConfiguredWakeCheckOffOrThreshold) {
   Settings s;
-  EXPECT_FALSE(RecognizerConfig::from(s).wake_check.has_value());
+  EXPECT_FALSE(RecognizerOptions::from(s).wake_check.has_value());
   s.wake_check = -100;
-  EXPECT_FALSE(RecognizerConfig::from(s).wake_check.has_value());
+  EXPECT_FALSE(RecognizerOptions::from(s).wake_check.has_value());
   s.wake_check = -2.5;
-  EXPECT_EQ(RecognizerConfig::from(s).wake_check, std::optional<double>(-2.5));
+  EXPECT_EQ(RecognizerOptions::from(s).wake_check, std::optional<double>(-2.5));
 }

@@ -94,7 +94,7 @@ TEST(Dialogue, ButtonWakeTellsTheRecogniserToListen) {
 }
 
 TEST(Dialogue, ListeningTimesOutBackToWhereItWas) {
-  DialogueConfig c;
+  DialogueOptions c;
   c.listen_timeout_s = 5;
   Dialogue d(c);
   d.handle(wake(1));
@@ -136,7 +136,7 @@ TEST(Dialogue, CoverageGuidanceHalfWayOnceThenDone) {
 }
 
 TEST(Dialogue, ScanningSaysKeepTurningWhenCoverageStalls) {
-  DialogueConfig c;
+  DialogueOptions c;
   c.keep_turning_s = 4;
   c.scan_max_s = 20;
   Dialogue d(c);
@@ -150,7 +150,7 @@ TEST(Dialogue, ScanningSaysKeepTurningWhenCoverageStalls) {
 }
 
 TEST(Dialogue, ScanningTimesOutIntoProcessing) {
-  DialogueConfig c;
+  DialogueOptions c;
   c.keep_turning_s = 100;
   c.scan_max_s = 20;
   Dialogue d(c);
@@ -174,7 +174,7 @@ TEST(Dialogue, ProcessingResultLeadsToReadyWithSummary) {
 }
 
 TEST(Dialogue, ProcessingFailureAndTimeoutAreErrors) {
-  DialogueConfig c;
+  DialogueOptions c;
   c.processing_timeout_s = 30;
   c.error_timeout_s = 3;
   Dialogue d(c);
@@ -200,7 +200,7 @@ TEST(Dialogue, ErrorTimesOutToReadyWhenAScanExists) {
   Dialogue d = ready_dialogue();
   d.handle(Event{Event::Kind::fault, 11, {}, false, false, 0, true, "Camera lost."});
   EXPECT_EQ(d.state(), State::error);
-  d.handle(tick(11 + DialogueConfig{}.error_timeout_s));
+  d.handle(tick(11 + DialogueOptions{}.error_timeout_s));
   EXPECT_EQ(d.state(), State::ready);
 }
 
@@ -251,7 +251,7 @@ TEST(Dialogue, QueryAnswerSpeechDoneBackToReady) {
 }
 
 TEST(Dialogue, AnsweringTimesOut) {
-  DialogueConfig c;
+  DialogueOptions c;
   c.answer_timeout_s = 20;
   Dialogue d = ready_dialogue();
   d.handle(cmd("obstacles", 11));
@@ -264,7 +264,7 @@ TEST(Dialogue, AnsweringTimesOut) {
 
 TEST(Dialogue, ReadyTimesOutToIdleKeepingTheScene) {
   Dialogue d = ready_dialogue();
-  d.handle(tick(10 + DialogueConfig{}.ready_timeout_s));
+  d.handle(tick(10 + DialogueOptions{}.ready_timeout_s));
   EXPECT_EQ(d.state(), State::idle);
   EXPECT_TRUE(d.has_scene());
   EXPECT_TRUE(has(d.handle(cmd("obstacles", 1000)), K::run_query));
@@ -352,7 +352,7 @@ TEST(Dialogue, BargeInDuringAnswerResumesToReady) {
 }
 
 TEST(Dialogue, ScanKeepsRunningWhileListening) {
-  DialogueConfig c;
+  DialogueOptions c;
   c.listen_timeout_s = 5;
   c.keep_turning_s = 100;
   c.scan_max_s = 20;
@@ -373,7 +373,7 @@ TEST(Dialogue, ScanKeepsRunningWhileListening) {
 }
 
 TEST(Dialogue, ResumedDeadlineFiresWhileListening) {
-  DialogueConfig c;
+  DialogueOptions c;
   c.listen_timeout_s = 5;
   c.keep_turning_s = 100;
   c.scan_max_s = 3;
@@ -400,7 +400,7 @@ TEST(Dialogue, StartDuringProcessingRestarts) {
 }
 
 TEST(Dialogue, EveryStateHasANameAndEveryWaitingStateATimeout) {
-  DialogueConfig c;
+  DialogueOptions c;
   for (State s : {State::idle, State::listening, State::scanning, State::processing, State::ready,
                   State::answering, State::error})
     EXPECT_STRNE(state_name(s), "?");

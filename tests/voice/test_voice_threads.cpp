@@ -32,7 +32,7 @@ std::string tmp_dir(const std::string& name) {
   return d;
 }
 
-RecognizerConfig defaults() { return {}; }
+RecognizerOptions defaults() { return {}; }
 
 // Wake phrase, pause, command, pause: what a wearer says, with a faint noise floor.
 Audio wake_and_command() {

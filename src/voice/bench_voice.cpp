@@ -200,7 +200,7 @@ Audio real_speech(const Noise& noise) {
 }
 
 // The wake check score of every wake in `a` (one stream).
-std::vector<double> wake_checks(const Audio& a, RecognizerConfig rc, double* cpu_s = nullptr) {
+std::vector<double> wake_checks(const Audio& a, RecognizerOptions rc, double* cpu_s = nullptr) {
   Recognizer rec(rc);
   const double c0 = thread_cpu_s();
   std::vector<double> checks;
@@ -235,7 +235,7 @@ std::vector<WakeClip> wake_clips(const std::string& phrase, int n, const Noise& 
 
 // Per clip, the best wake check score of the wakes inside it (none: not detected), on one
 // recogniser in stream order.
-std::vector<std::optional<double>> detect_wakes(const std::vector<WakeClip>& clips, const RecognizerConfig& rc) {
+std::vector<std::optional<double>> detect_wakes(const std::vector<WakeClip>& clips, const RecognizerOptions& rc) {
   Recognizer rec(rc);
   std::vector<std::optional<double>> best;
   for (const WakeClip& c : clips) {
@@ -294,7 +294,7 @@ struct CommandRates {
 
 // Every phrase in every variant through recognise_command, on `threads` recognisers.
 CommandRates measure_commands(const std::vector<std::string>& phrases, const std::vector<Variant>& variants,
-                              const RecognizerConfig& rc, const Noise& snr, int threads, bool print_misses) {
+                              const RecognizerOptions& rc, const Noise& snr, int threads, bool print_misses) {
   CommandRates r{std::vector<int>(phrases.size(), 0), variants.size()};
   std::vector<std::unique_ptr<Recognizer>> recs;
   for (int w = 0; w < threads; ++w) recs.push_back(std::make_unique<Recognizer>(rc));
@@ -342,7 +342,7 @@ void sweep(const std::vector<std::string>& phrases, const std::vector<double>& t
   for (const auto& p : phrases) clips.push_back(wake_clips(p, n_variants, snr));
   parallel_for(int(jobs.size()), threads, [&](int i, int) {
     Job& j = jobs[size_t(i)];
-    RecognizerConfig rc;
+    RecognizerOptions rc;
     rc.wake_phrase = j.phrase;
     rc.wake_threshold = j.threshold;
     rc.wake_check = -std::numeric_limits<double>::infinity();
@@ -398,8 +398,8 @@ int run(int argc, char** argv) {
     return 0;
   }
 
-  const RecognizerConfig rc =
-      RecognizerConfig::from(config_path.empty() ? Settings{} : hida::load_config(config_path).voice);
+  const RecognizerOptions rc =
+      RecognizerOptions::from(config_path.empty() ? Settings{} : hida::load_config(config_path).voice);
   std::printf("voice bench: wake '%s' at %g, check %g (nan = none), %d %s variants (voices x speeds), %s noise at %.0f dB SNR\n",
               rc.wake_phrase.c_str(), rc.wake_threshold, rc.wake_check.value_or(NAN), n_variants, split.c_str(), color.c_str(), snr_db);
   const auto variants = make_variants(n_variants);
@@ -416,7 +416,7 @@ int run(int argc, char** argv) {
   }
   double base_error = NAN;
   if (!no_baseline) {
-    RecognizerConfig raw = rc;
+    RecognizerOptions raw = rc;
     raw.suppress_noise = false;
     const CommandRates base = measure_commands(phrases, variants, raw, snr, threads, false);
     base_error = 100 - base.overall_percent();
@@ -458,7 +458,7 @@ int run(int argc, char** argv) {
   bool goforward_ok = false;
   {
     std::ifstream g(kSpeechDir + "/goforward.gram");
-    RecognizerConfig grc = rc;
+    RecognizerOptions grc = rc;
     grc.grammar.assign(std::istreambuf_iterator<char>(g), {});
     Recognizer rec(grc);
     const std::string heard = recognise_command(rec, read_audio(kSpeechDir + "/goforward.raw"));
