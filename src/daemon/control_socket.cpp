@@ -301,7 +301,8 @@ void ControlServer::serve() {
   for (const Client& c : clients) ::close(c.fd);
 }
 
-void control_watch(const std::string& socket_path, const std::function<bool(const std::string&)>& line) {
+// A connected stream socket to the daemon at `socket_path`; throws hida::Error if it is not there.
+static int connect_to_daemon(const std::string& socket_path) {
   const sockaddr_un addr = socket_address(socket_path);
   const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
   if (fd < 0) fail("socket: %s", std::strerror(errno));
@@ -310,6 +311,11 @@ void control_watch(const std::string& socket_path, const std::function<bool(cons
     ::close(fd);
     fail("cannot reach hidad at %s: %s (is the service running?)", socket_path.c_str(), std::strerror(e));
   }
+  return fd;
+}
+
+void control_watch(const std::string& socket_path, const std::function<bool(const std::string&)>& line) {
+  const int fd = connect_to_daemon(socket_path);
   write_all(fd, "watch\n");
   std::string pending;
   char buf[4096];
@@ -331,14 +337,7 @@ void control_watch(const std::string& socket_path, const std::function<bool(cons
 }
 
 std::string control_request(const std::string& socket_path, const std::string& line, double timeout_s) {
-  const sockaddr_un addr = socket_address(socket_path);
-  const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  if (fd < 0) fail("socket: %s", std::strerror(errno));
-  if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
-    const int e = errno;
-    ::close(fd);
-    fail("cannot reach hidad at %s: %s (is the service running?)", socket_path.c_str(), std::strerror(e));
-  }
+  const int fd = connect_to_daemon(socket_path);
   write_all(fd, line + "\n");
   ::shutdown(fd, SHUT_WR);
   std::string reply;
