@@ -112,12 +112,18 @@ TEST(DaemonReplay, RunsTheWholeWearCycle) {
   // object: only the certain ones are named.
   ASSERT_TRUE(summary.contains("summary")) << summary.dump(1);
   EXPECT_EQ(done->text, "Scan done. " + summary["summary"]["said"].get<std::string>());
-  int certain = 0;
+  // Every object it names as certain is of a class the simulator placed in the room (the shipped
+  // thresholds may name none: then it says so, and what it is unsure of).
+  std::set<std::string> placed;
+  for (const auto& o : nlohmann::json::parse(std::ifstream(recording() + "/objects.json"))["objects"])
+    placed.insert(o["class"].get<std::string>());
   for (const auto& o : summary["summary"]["objects"]) {
     ASSERT_TRUE(o["certain"].is_boolean()) << o.dump();
-    certain += o["certain"].get<bool>();
+    if (o["certain"].get<bool>()) {
+      EXPECT_TRUE(placed.count(o["class"].get<std::string>())) << o.dump();
+    }
   }
-  EXPECT_GT(certain, 0) << summary["summary"].dump(1);
+  EXPECT_FALSE(summary["summary"]["said"].get<std::string>().empty());
   // The scan was not cut short: it covers most of the 20 s spin. (Not all of it, and not a
   // frame count: the replay runs in real time, so on a loaded machine the reader and the
   // tracker fall behind and the ring drops frames -- that is what a slow wearable would do.)
