@@ -54,9 +54,10 @@ std::vector<Item> certain_items(const SceneModel& scene, const WearerPose& pose,
   std::vector<Item> items;
   for (const auto& [key, k] : nearest_of) {
     const char* region = region_words(views[k].sector);
+    const int class_index = key.second;  // a local: clang 14 cannot capture a structured binding
     auto it = std::find_if(items.begin(), items.end(),
-                           [&](const Item& i) { return i.class_index == key.second && i.region == region; });
-    if (it == items.end()) it = items.insert(items.end(), Item{key.second, region});
+                           [&](const Item& i) { return i.class_index == class_index && i.region == region; });
+    if (it == items.end()) it = items.insert(items.end(), Item{class_index, region});
     ++it->count;
     it->nearest_m = std::min(it->nearest_m, views[k].distance_m);
   }
