@@ -23,8 +23,10 @@ std::string answer_words(const Scene* scene, const Pose& camera, const voice::Us
   if (!scene->recognised) return "I cannot recognise objects now. Say obstacles for what is around you.";
   const std::string name(kClasses[size_t(command.class_index)].name);
   const auto found = guidance::find_object(scene->model, pose, name);
-  // One log line: the journal shows each line as an entry.
-  log::info("find %s: %s", name.c_str(), nlohmann::json::parse(guidance::to_json(scene->model, found)).dump().c_str());
+  // One log line: the journal shows each line as an entry. Built only when info is logged: the
+  // arguments are evaluated before log::info looks at the level.
+  if (log::enabled(log::Level::info))
+    log::info("find %s: %s", name.c_str(), nlohmann::json::parse(guidance::to_json(scene->model, found)).dump().c_str());
   return speech.say(guidance::describe(scene->model, found, wording));
 }
 
