@@ -57,6 +57,10 @@ voice:
   speech_rate_wpm: 175         # speaking rate, words per minute
   listen_timeout_s: 5.0        # how long to wait for a command after the wake word
   scan_duration_s: 20.0        # a scan ends after this long, or when coverage is complete
+  confirm_margin: 0.0          # a spoken command whose words beat every other command by less than this
+                               # (log-likelihood) is asked back ("Find the desk?") before it is acted on;
+                               # at 0, those a rival beat. Chosen on the tune split of `hida bench voice`:
+                               # higher values ask much more for few fewer wrong commands
 
 daemon:
   state_dir: /var/lib/hida     # saved scans (systemd's StateDirectory)

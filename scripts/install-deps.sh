@@ -8,7 +8,8 @@ packages=(
   libeigen3-dev libpcl-dev libopencv-dev libusb-1.0-0-dev libv4l-dev
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libgtest-dev libgmock-dev
   libsystemd-dev libasound2-dev libpocketsphinx-dev libsphinxbase-dev pocketsphinx-en-us
-  libespeak-ng-dev espeak-ng libsndfile1-dev sox
+  libespeak-ng-dev espeak-ng libsndfile1-dev sox libspeexdsp-dev
+  flite festival festvox-kallpc16k festvox-kdlpc16k festvox-us-slt-hts
   liblz4-dev libbz2-dev zlib1g-dev libpng-dev libjpeg-dev
   clang libclang-rt-14-dev
   python3-torch python3-numpy libopenblas0-pthread python3-open3d

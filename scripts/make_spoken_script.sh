@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Makes the spoken script of the bundled wear cycle: the wake word and "start", a pause for the
+# Makes the spoken script of the bundled wear cycle: the wake word and "scan", a pause for the
 # 20 s spin, then "find a chair" and "obstacles", each after the wake word. espeak-ng speaks,
 # sox assembles at 16 kHz mono over a faint noise floor (pure digital silence is not what a
 # headset microphone hears, and it hurts recognition). Deterministic.
@@ -18,7 +18,7 @@ gap() {  # seconds file
   sox -q -R -D -n -r 16000 -c 1 -b 16 "$2" trim 0 "$1"
 }
 say "$wake" "$tmp/wake.wav"
-say "start" "$tmp/start.wav"
+say "scan" "$tmp/start.wav"
 say "find a chair" "$tmp/find.wav"
 say "obstacles" "$tmp/obstacles.wav"
 gap 0.8 "$tmp/g08.wav"

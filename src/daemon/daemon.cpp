@@ -87,10 +87,11 @@ void Daemon::start_voice() {
           log::notice("voice: wake word (score %.1f)", r.score);
           inbox_.push({event(voice::Event::Kind::wake), nullptr});
         } else if (r.kind == voice::Recognition::Kind::command) {
-          log::notice("voice: command '%s' (score %.1f)", r.words.c_str(), r.score);
+          log::notice("voice: command '%s' (score %.1f, margin %.1f)", r.words.c_str(), r.score, r.margin);
           voice::Event e = event(voice::Event::Kind::command);
           e.command = voice::parse_command(r.words);
           e.spoken = true;
+          e.margin = r.margin;
           inbox_.push({e, nullptr});
         }
       },
@@ -271,6 +272,7 @@ void Daemon::execute(const voice::Action& a, std::string* reply) {
     case K::stop_speech: speaker_->stop_all(); break;
     case K::listen_for_command: listener_->listen_for_command(); break;
     case K::listen_for_wake: listener_->listen_for_wake(); break;
+    case K::listen_for_answer: listener_->listen_for_answer(); break;
     case K::start_scan:
       tracking_->command(ScanCommand::start);
       break;

@@ -151,8 +151,8 @@ void PerceptionWorker::process(const MapJob& job) {
   }
   // Speak first, save after: the wearer should not wait for the disk.
   hooks_.result(true, scene->recognised  // what is certain, around where the wearer stands now
-                          ? "Scan done. " + guidance::summary_words(scene->model, wearer_at_end(seg, job))
-                          : "Scan done. Say obstacles for what is around you.");
+                          ? "Ready. " + guidance::summary_words(scene->model, wearer_at_end(seg, job))
+                          : "Ready. Say obstacles for what is around you.");
   if (const auto id = archive_.save_scene(*scene, job, config.guidance.range_m)) saved_scan_ = *id;
 }
 

@@ -37,7 +37,7 @@ class PerceptionWorker {
   struct Hooks {
     std::function<Config()> config;
     std::function<std::shared_ptr<const nn::Model>()> model;  // null: geometry only
-    // The spoken result ("Scan done. ..."), or ok = false and why not.
+    // The spoken result ("Ready. ...": "Done. Thinking." has already told the scan is over), or ok = false and why not.
     std::function<void(bool ok, const std::string& text)> result;
   };
   // `warmed`: the model warm_up() already ran on (a different one is warmed before its first use).

@@ -3,6 +3,7 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ALSA REQUIRED IMPORTED_TARGET alsa)
 pkg_check_modules(SNDFILE REQUIRED IMPORTED_TARGET sndfile)
+pkg_check_modules(SPEEXDSP REQUIRED IMPORTED_TARGET speexdsp)
 
 # Debian's pocketsphinx.pc names include directories that do not exist, so
 # an IMPORTED_TARGET from it fails: build the interface target from the directories that do.
@@ -21,7 +22,7 @@ find_library(ESPEAK_NG_LIBRARY espeak-ng REQUIRED)
 hida_add_module(voice
   SOURCES audio.cpp commands.cpp denoise.cpp recognizer.cpp speech.cpp alsa.cpp input.cpp dialogue.cpp settings.cpp
   PUBLIC_LIBS hida::core Threads::Threads
-  PRIVATE_LIBS hida_pocketsphinx PkgConfig::ALSA PkgConfig::SNDFILE ${ESPEAK_NG_LIBRARY})
+  PRIVATE_LIBS hida_pocketsphinx PkgConfig::ALSA PkgConfig::SNDFILE PkgConfig::SPEEXDSP ${ESPEAK_NG_LIBRARY})
 
 hida_add_command(listen SOURCES listen_command.cpp LIBS hida::voice hida::config)
 hida_add_command(say SOURCES say_command.cpp LIBS hida::voice)

@@ -123,7 +123,10 @@ double rms_dbfs(std::span<const int16_t> s) {
   return rms > 0 ? 20 * std::log10(rms) : -std::numeric_limits<double>::infinity();
 }
 
-void add_noise(Audio& audio, double snr_db, uint64_t seed, NoiseColor color) {
+namespace {
+
+// Adds `noise` (one value per sample) scaled to `snr_db` below the speech level of `audio`.
+void mix_at_snr(Audio& audio, const std::vector<double>& noise, double snr_db) {
   // Pauses between words would make the SNR look better than what the recogniser hears, so the
   // signal level counts only the 20 ms blocks within 30 dB of the loudest.
   const size_t block = size_t(std::max(1, audio.rate / 50));
@@ -139,7 +142,16 @@ void add_noise(Audio& audio, double snr_db, uint64_t seed, NoiseColor color) {
   for (double p : powers)
     if (p > peak * 1e-3) sum += p, ++n;
   const double signal = n ? sum / n : 100.0;  // silence: a faint floor (~-50 dBFS)
+  double noise_power = 0;
+  for (double v : noise) noise_power += v * v;
+  noise_power = noise.empty() ? 1 : noise_power / double(noise.size());
+  const double scale = std::sqrt(signal / std::pow(10.0, snr_db / 10) / std::max(noise_power, 1e-12));
+  for (size_t i = 0; i < noise.size(); ++i) audio.samples[i] = clip16(audio.samples[i] + scale * noise[i]);
+}
 
+}  // namespace
+
+void add_noise(Audio& audio, double snr_db, uint64_t seed, NoiseColor color) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> gauss(0.0, 1.0);
   std::vector<double> noise(audio.samples.size());
@@ -155,11 +167,38 @@ void add_noise(Audio& audio, double snr_db, uint64_t seed, NoiseColor color) {
       v = b0 + b1 + b2 + w * 0.1848;
     }
   }
-  double noise_power = 0;
-  for (double v : noise) noise_power += v * v;
-  noise_power = noise.empty() ? 1 : noise_power / double(noise.size());
-  const double scale = std::sqrt(signal / std::pow(10.0, snr_db / 10) / std::max(noise_power, 1e-12));
-  for (size_t i = 0; i < noise.size(); ++i) audio.samples[i] = clip16(audio.samples[i] + scale * noise[i]);
+  if (color == NoiseColor::fan) {
+    // A fan: the pink rush, darkened further (one pole at ~300 Hz), and the hum of its motor at
+    // the mains frequency of the seed (50 or 60 Hz) with its first harmonics, at a random phase.
+    const double mains = rng() % 2 ? 50.0 : 60.0;
+    const double pole = std::exp(-2 * std::numbers::pi * 300.0 / audio.rate);
+    std::uniform_real_distribution<double> phase(0, 2 * std::numbers::pi);
+    const double p1 = phase(rng), p2 = phase(rng), p3 = phase(rng);
+    double lp = 0;
+    for (size_t i = 0; i < noise.size(); ++i) {
+      lp = pole * lp + (1 - pole) * noise[i];
+      const double t = 2 * std::numbers::pi * mains * double(i) / audio.rate;
+      noise[i] = 4 * lp + 0.5 * std::sin(t + p1) + 0.35 * std::sin(2 * t + p2) + 0.2 * std::sin(3 * t + p3);
+    }
+  }
+  mix_at_snr(audio, noise, snr_db);
+}
+
+void add_babble(Audio& audio, double snr_db, uint64_t seed, std::span<const Audio> talkers, int voices) {
+  if (talkers.empty()) fail("add_babble: no talkers");
+  std::mt19937_64 rng(seed);
+  std::vector<double> noise(audio.samples.size(), 0.0);
+  for (int k = 0; k < voices; ++k) {
+    // Each voice a talker from a random point, looped: overlapping speech with no gaps.
+    const Audio& t = talkers[rng() % talkers.size()];
+    if (t.samples.empty()) continue;
+    size_t at = rng() % t.samples.size();
+    for (double& v : noise) {
+      v += t.samples[at];
+      if (++at == t.samples.size()) at = 0;
+    }
+  }
+  mix_at_snr(audio, noise, snr_db);
 }
 
 }  // namespace hida::voice

@@ -1,7 +1,8 @@
 // `hida bench voice`: recognition rates, false accepts, latency and speed of the voice path.
 //
-// Speech comes from espeak-ng in several voices and speeds with white (or pink) noise at --snr dB, so the
-// figures are for synthetic voices (a floor check, not field accuracy); the real CMU Sphinx
+// Speech comes from Debian's English synthesisers (espeak-ng, flite, festival) in several voices
+// and speeds, with white noise, babble (the shared LibriVox reader four times over) or a fan at
+// --snr dB, so the figures are for synthetic voices (a floor check, not field accuracy); the real CMU Sphinx
 // recordings in shared/data/speech_cmusphinx are the real-voice checks. `--sweep` measures
 // candidate wake phrases x thresholds (how the default in config/hida.yaml was chosen).
 #include <CLI/CLI.hpp>
@@ -13,8 +14,9 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <limits>
 #include <fstream>
+#include <limits>
+#include <map>
 #include <mutex>
 #include <numeric>
 #include <optional>
@@ -34,46 +36,97 @@ using Clock = std::chrono::steady_clock;
 
 const std::string kSpeechDir = std::string(HIDA_SHARED_DIR) + "/data/speech_cmusphinx";
 
+// The noise a variant is heard in. Babble is the shared LibriVox reader, four times over from
+// random points; fan is a darker rush with a motor's hum (add_noise).
+enum class NoiseKind { white, pink, fan, babble };
+const char* noise_name(NoiseKind k) {
+  switch (k) {
+    case NoiseKind::white: return "white";
+    case NoiseKind::pink: return "pink";
+    case NoiseKind::fan: return "fan";
+    case NoiseKind::babble: return "babble";
+  }
+  return "?";
+}
+
 struct Variant {
   SpeechStyle style;
   uint64_t seed;
+  NoiseKind noise;
 };
 
 struct Noise {
   double snr_db;
-  NoiseColor color;
+  std::optional<NoiseKind> kind;  // none: each variant's own (white, babble and fan in turn)
 };
 
 // Which voices, speeds and noise seeds: `test` is what the goals are measured on; `tune` has
 // other voices, speeds and seeds, for choosing thresholds and parameters without fitting them to
-// the test utterances.
+// the test utterances. Both draw on espeak-ng, flite and festival (Debian's English
+// synthesisers), no voice in both.
 enum class Split { test, tune };
 Split g_split = Split::test;
 constexpr double kNearCleanSnrDb = 40;
 size_t g_max_misses = 12;  // command misses printed
 
-// voices x speeds x noise seeds, in a fixed order so runs are comparable.
+std::vector<std::string> split_voices() {
+  return g_split == Split::test
+             ? std::vector<std::string>{"en-us", "en-us+m3", "en-us+f2", "en", "en-us+f4", "flite:slt", "flite:rms",
+                                        "festival:kal_diphone", "festival:cmu_us_slt_arctic_hts"}
+             : std::vector<std::string>{"en-us+m1", "en-us+f1", "en-gb-x-rp", "en-us+m5", "en-us+f3", "flite:awb",
+                                        "flite:kal16", "festival:ked_diphone"};
+}
+
+// voices x speeds x noise seeds, in a fixed order so runs are comparable. Round r gives voice j
+// the noise (j + r) mod 3, so every voice meets every noise within three rounds.
 std::vector<Variant> make_variants(int n) {
   const bool test = g_split == Split::test;
-  const std::vector<std::string> voices =
-      test ? std::vector<std::string>{"en-us", "en-us+m3", "en-us+f2", "en", "en-us+f4"}
-           : std::vector<std::string>{"en-us+m1", "en-us+f1", "en-gb-x-rp", "en-us+m5", "en-us+f3"};
+  const std::vector<std::string> voices = split_voices();
   const std::vector<int> speeds = test ? std::vector<int>{150, 190} : std::vector<int>{160, 200};
+  const NoiseKind noises[] = {NoiseKind::white, NoiseKind::babble, NoiseKind::fan};
   const uint64_t prime = test ? 7919 : 104729;
   std::vector<Variant> out;
-  for (uint64_t seed = 1; int(out.size()) < n; ++seed)
-    for (int wpm : speeds)
-      for (const std::string& v : voices)
-        if (int(out.size()) < n) out.push_back({{v, wpm, 50}, seed * prime + out.size()});
+  for (size_t i = 0; int(out.size()) < n; ++i) {
+    const size_t round = i / voices.size(), j = i % voices.size();
+    out.push_back({{voices[j], speeds[round % speeds.size()], 50}, (round + 1) * prime + i, noises[(j + round) % 3]});
+  }
   return out;
+}
+
+// The shared LibriVox recordings, each resampled to 16 kHz: the babble's talkers.
+const std::vector<Audio>& babble_talkers() {
+  static const std::vector<Audio> talkers = [] {
+    std::vector<std::string> files;
+    for (const auto& e : fs::directory_iterator(kSpeechDir + "/librivox"))
+      if (e.path().extension() == ".wav") files.push_back(e.path().string());
+    std::sort(files.begin(), files.end());
+    std::vector<Audio> out;
+    for (const auto& f : files) out.push_back(resample(read_audio(f), kCaptureRate));
+    return out;
+  }();
+  return talkers;
+}
+
+// Synthesis of each text and style once: the same utterance is heard by several passes.
+Audio synthesize_cached(const std::string& text, const SpeechStyle& style) {
+  static std::mutex mu;
+  static std::map<std::string, Audio> cache;
+  const std::string key = style.voice + "|" + std::to_string(style.rate_wpm) + "|" + text;
+  {
+    std::lock_guard lock(mu);
+    if (auto it = cache.find(key); it != cache.end()) return it->second;
+  }
+  Audio a = resample(synthesize(text, style), kCaptureRate);
+  std::lock_guard lock(mu);
+  return cache.emplace(key, std::move(a)).first->second;
 }
 
 // Speech of `text` at 16 kHz with `lead_s` / `tail_s` of pause around it and noise on all of it.
 // `speech_end` receives the sample where the speech (not the pause) ends.
 Audio render(const std::string& text, const Variant& v, const Noise& noise, double lead_s, double tail_s,
              size_t* speech_end = nullptr) {
-  Audio speech = resample(synthesize(text, v.style), kCaptureRate);
-  // espeak pads with silence: trim to the audible part so lead/tail mean what they say.
+  const Audio speech = synthesize_cached(text, v.style);
+  // Synthesisers pad with silence: trim to the audible part so lead/tail mean what they say.
   auto loud = [](int16_t s) { return std::abs(int(s)) > 300; };
   auto first = std::find_if(speech.samples.begin(), speech.samples.end(), loud);
   auto last = std::find_if(speech.samples.rbegin(), speech.samples.rend(), loud).base();
@@ -82,7 +135,12 @@ Audio render(const std::string& text, const Variant& v, const Noise& noise, doub
   if (first < last) a.samples.insert(a.samples.end(), first, last);
   if (speech_end) *speech_end = a.samples.size();
   a.samples.resize(a.samples.size() + size_t(tail_s * kCaptureRate), 0);
-  add_noise(a, noise.snr_db, v.seed, noise.color);
+  switch (noise.kind.value_or(v.noise)) {
+    case NoiseKind::white: add_noise(a, noise.snr_db, v.seed, NoiseColor::white); break;
+    case NoiseKind::pink: add_noise(a, noise.snr_db, v.seed, NoiseColor::pink); break;
+    case NoiseKind::fan: add_noise(a, noise.snr_db, v.seed, NoiseColor::fan); break;
+    case NoiseKind::babble: add_babble(a, noise.snr_db, v.seed, babble_talkers()); break;
+  }
   return a;
 }
 
@@ -112,17 +170,23 @@ void feed_all(Recognizer& rec, const Audio& a, std::vector<Recognition>& out) {
   }
 }
 
-// First command the recogniser hears in `a` when told to listen for one.
-std::string recognise_command(Recognizer& rec, const Audio& a) {
-  rec.set_mode(Recognizer::Mode::command);
+struct Heard {
+  std::string words;  // empty: no command
+  double margin = 0;
+};
+
+// First command the recogniser hears in `a` when told to listen for one (or, in answer mode,
+// for a command, "yes" or "no").
+Heard recognise_command(Recognizer& rec, const Audio& a, Recognizer::Mode mode = Recognizer::Mode::command) {
+  rec.set_mode(mode);
   std::vector<Recognition> events;
   feed_all(rec, a, events);
   auto tail = rec.finish();
   events.insert(events.end(), tail.begin(), tail.end());
   rec.set_mode(Recognizer::Mode::wake);
   for (const auto& e : events)
-    if (e.kind == Recognition::Kind::command) return e.words;
-  return "";
+    if (e.kind == Recognition::Kind::command) return {e.words, e.margin};
+  return {};
 }
 
 // Everything that is not the wake phrase: everyday talk, near-misses of "hida" and the commands
@@ -162,7 +226,10 @@ std::vector<std::string> conversation_sentences() {
 
 Audio synthetic_conversation(double seconds, const Noise& noise, uint64_t seed) {
   const auto sentences = conversation_sentences();
-  const auto variants = make_variants(10);
+  // festival's voices are left out of the hour of talk: at ~1 s a sentence they alone would
+  // take twenty minutes to synthesise.
+  auto variants = make_variants(18);
+  std::erase_if(variants, [](const Variant& v) { return v.style.voice.starts_with("festival:"); });
   std::mt19937_64 rng(seed);
   Audio a;
   while (a.duration_s() < seconds) {
@@ -192,7 +259,12 @@ Audio real_speech(const Noise& noise) {
         Audio a = resample(read_audio(f), kCaptureRate);
         Audio s = resample(Audio{int(std::lround(kCaptureRate * speed)), a.samples}, kCaptureRate);
         s.rate = kCaptureRate;
-        if (noisy) add_noise(s, noise.snr_db, ++seed, noise.color);
+        if (noisy) {
+          // Babble from the same reader would be the recording itself: white or fan instead.
+          const NoiseKind k = noise.kind.value_or(seed % 2 ? NoiseKind::fan : NoiseKind::white);
+          add_noise(s, noise.snr_db, ++seed, k == NoiseKind::pink ? NoiseColor::pink
+                                              : k == NoiseKind::fan ? NoiseColor::fan : NoiseColor::white);
+        }
         all.samples.insert(all.samples.end(), s.samples.begin(), s.samples.end());
         all.samples.insert(all.samples.end(), kCaptureRate / 2, 0);
       }
@@ -280,10 +352,18 @@ class TimingSink final : public AudioSink {
   std::optional<Clock::time_point> first;
 };
 
+// One phrase said in one variant, and what was heard.
+struct Trial {
+  size_t phrase, variant;
+  UserCommand heard;
+  double margin;
+};
+
 struct CommandRates {
   std::vector<int> correct;  // per phrase, of the variants
   size_t variants = 0;
   double cpu_s = 0, audio_s = 0;
+  std::vector<Trial> trials;
   size_t worst() const { return size_t(std::min_element(correct.begin(), correct.end()) - correct.begin()); }
   // The goal: every phrase recognised in 95 % of the variants.
   bool under_goal(size_t phrase) const { return correct[phrase] < 0.95 * double(variants); }
@@ -295,7 +375,7 @@ struct CommandRates {
 // Every phrase in every variant through recognise_command, on `threads` recognisers.
 CommandRates measure_commands(const std::vector<std::string>& phrases, const std::vector<Variant>& variants,
                               const RecognizerOptions& rc, const Noise& snr, int threads, bool print_misses) {
-  CommandRates r{std::vector<int>(phrases.size(), 0), variants.size()};
+  CommandRates r{std::vector<int>(phrases.size(), 0), variants.size(), 0, 0, {}};
   std::vector<std::unique_ptr<Recognizer>> recs;
   for (int w = 0; w < threads; ++w) recs.push_back(std::make_unique<Recognizer>(rc));
   std::mutex mu;
@@ -304,11 +384,13 @@ CommandRates measure_commands(const std::vector<std::string>& phrases, const std
     const size_t p = size_t(i) / variants.size(), v = size_t(i) % variants.size();
     const Audio a = render(phrases[p], variants[v], snr, 0.5, 0.8);
     const double c0 = thread_cpu_s();
-    const std::string heard = recognise_command(*recs[size_t(w)], a);
+    const Heard h = recognise_command(*recs[size_t(w)], a);
+    const std::string& heard = h.words;
     const double cpu = thread_cpu_s() - c0;
     std::lock_guard lock(mu);
     r.cpu_s += cpu;
     r.audio_s += a.duration_s();
+    r.trials.push_back({p, v, parse_command(heard), h.margin});
     if (parse_command(heard) == parse_command(phrases[p])) {
       ++r.correct[p];
     } else if (misses.size() < g_max_misses) {
@@ -318,7 +400,106 @@ CommandRates measure_commands(const std::vector<std::string>& phrases, const std
   });
   if (print_misses)
     for (const auto& m : misses) std::printf("  miss: %s\n", m.c_str());
+  std::sort(r.trials.begin(), r.trials.end(), [](const Trial& a, const Trial& b) {
+    return std::tie(a.phrase, a.variant) < std::tie(b.phrase, b.variant);
+  });
   return r;
+}
+
+// What the dialogue makes of one spoken command at a confirmation margin: acted on at once, or
+// asked back; asked back, the wearer answers "yes" when the question names what they said and
+// "no" otherwise, in the same voice and noise, heard by the recogniser in answer mode.
+struct ConfirmationRates {
+  int trials = 0, asked = 0, wrong_acted = 0, right_acted = 0;
+  double percent(int n) const { return trials ? 100.0 * n / trials : 0; }
+};
+
+ConfirmationRates measure_confirmation(const std::vector<std::string>& phrases, const std::vector<Variant>& variants,
+                                       const CommandRates& cmd, const RecognizerOptions& rc, const Noise& snr,
+                                       double confirm_margin, int threads) {
+  DialogueOptions options;
+  options.confirm_margin = confirm_margin;
+  const Dialogue dialogue(options);
+  ConfirmationRates out;
+  std::vector<std::unique_ptr<Recognizer>> recs;
+  for (int w = 0; w < threads; ++w) recs.push_back(std::make_unique<Recognizer>(rc));
+  std::mutex mu;
+  parallel_for(int(cmd.trials.size()), threads, [&](int i, int w) {
+    const Trial& t = cmd.trials[size_t(i)];
+    const UserCommand said = parse_command(phrases[t.phrase]);
+    Event heard{Event::Kind::command};
+    heard.command = t.heard;
+    heard.spoken = true;
+    heard.margin = t.margin;
+    bool acted = t.heard.kind != CommandKind::unknown, asked = false;
+    if (acted && dialogue.needs_confirmation(heard)) {
+      asked = true;
+      const bool right = t.heard == said;
+      const Audio a = render(right ? "yes" : "no", variants[t.variant], snr, 0.5, 0.8);
+      const Heard h = recognise_command(*recs[size_t(w)], a, Recognizer::Mode::answer);
+      Event answer{Event::Kind::command};
+      answer.command = parse_command(h.words);
+      answer.spoken = true;
+      answer.margin = h.margin;
+      acted = answer.command.kind == CommandKind::yes && !dialogue.needs_confirmation(answer);
+    }
+    std::lock_guard lock(mu);
+    ++out.trials;
+    out.asked += asked;
+    if (acted) ++(t.heard == said ? out.right_acted : out.wrong_acted);
+  });
+  return out;
+}
+
+// Commands heard as another command (not as nothing): what would be acted on wrongly without
+// confirmation.
+int wrong_heard(const std::vector<std::string>& phrases, const CommandRates& cmd) {
+  return int(std::count_if(cmd.trials.begin(), cmd.trials.end(), [&](const Trial& t) {
+    return t.heard.kind != CommandKind::unknown && t.heard != parse_command(phrases[t.phrase]);
+  }));
+}
+
+// Commands heard per voice and per noise: which synthesiser or noise the misses come from.
+void print_per_voice(const std::vector<std::string>& phrases, const std::vector<Variant>& variants,
+                     const CommandRates& cmd) {
+  std::map<std::string, std::pair<int, int>> by_voice, by_noise;  // right, all
+  for (const Trial& t : cmd.trials) {
+    const bool right = t.heard == parse_command(phrases[t.phrase]);
+    const Variant& v = variants[t.variant];
+    auto& a = by_voice[v.style.voice + " " + std::to_string(v.style.rate_wpm)];
+    auto& b = by_noise[noise_name(v.noise)];
+    a.first += right, ++a.second, b.first += right, ++b.second;
+  }
+  std::string line = "commands heard per voice:";
+  for (const auto& [k, n] : by_voice) line += hida::strprintf(" %s %.0f%%,", k.c_str(), 100.0 * n.first / n.second);
+  std::printf("%s\n", line.c_str());
+  line = "commands heard per noise (of its variants):";
+  for (const auto& [k, n] : by_noise) line += hida::strprintf(" %s %.1f%%,", k.c_str(), 100.0 * n.first / n.second);
+  std::printf("%s\n", line.c_str());
+}
+
+// Per margin threshold, without answers: the commands asked back and the wrong ones acted on at
+// once. The shipped voice.confirm_margin is chosen from this table on the tune split.
+void print_calibration(const std::vector<std::string>& phrases, const CommandRates& cmd) {
+  std::printf("confirmation margin calibration (%zu commands): threshold, asked back %%, wrong acted on at once %%\n",
+              cmd.trials.size());
+  for (double threshold : {0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0, 50.0}) {
+    DialogueOptions options;
+    options.confirm_margin = threshold;
+    const Dialogue dialogue(options);
+    int asked = 0, wrong = 0;
+    for (const Trial& t : cmd.trials) {
+      Event e{Event::Kind::command};
+      e.command = t.heard;
+      e.spoken = true;
+      e.margin = t.margin;
+      if (t.heard.kind == CommandKind::unknown) continue;
+      if (dialogue.needs_confirmation(e)) ++asked;
+      else wrong += t.heard != parse_command(phrases[t.phrase]);
+    }
+    std::printf("  %5.1f %6.1f %6.2f\n", threshold, 100.0 * asked / double(cmd.trials.size()),
+                100.0 * wrong / double(cmd.trials.size()));
+  }
 }
 
 // Every hit is kept (no wake check) and its check score recorded, so each check threshold's
@@ -364,7 +545,7 @@ int run(int argc, char** argv) {
   CLI::App app{"Voice: command and wake recognition, false accepts, latency, speed"};
   std::string config_path;
   double snr_db = 10, minutes = 60;
-  std::string color = "white";
+  std::string color = "mixed";
   int n_variants = 20, threads = 2;
   bool do_sweep = false;
   std::vector<std::string> sweep_phrases{"hida", "okay hida", "hello hida", "hey hida"};
@@ -372,7 +553,8 @@ int run(int argc, char** argv) {
   std::vector<double> sweep_checks{-std::numeric_limits<double>::infinity()};
   app.add_option("--config", config_path, "hida.yaml to take voice.* from");
   app.add_option("--snr", snr_db, "noise level, dB below speech")->capture_default_str();
-  app.add_option("--noise", color, "white | pink")->check(CLI::IsMember({"white", "pink"}))->capture_default_str();
+  app.add_option("--noise", color, "white | pink | fan | babble | mixed (white, babble and fan in turn)")
+      ->check(CLI::IsMember({"white", "pink", "fan", "babble", "mixed"}))->capture_default_str();
   app.add_option("--variants", n_variants, "voice x speed x noise variants per phrase")->capture_default_str();
   app.add_option("--minutes", minutes, "synthetic conversation for false accepts")->capture_default_str();
   app.add_option("--threads", threads, "recognisers run in parallel")->capture_default_str();
@@ -391,15 +573,18 @@ int run(int argc, char** argv) {
   app.add_option("--thresholds", sweep_thresholds, "sweep: thresholds");
   app.add_option("--checks", sweep_checks, "sweep: wake check thresholds (log-likelihood ratio per frame)");
   HIDA_CLI_PARSE(app, argc, argv);
-  const Noise snr{snr_db, color == "pink" ? NoiseColor::pink : NoiseColor::white};
+  const std::map<std::string, NoiseKind> kinds{{"white", NoiseKind::white}, {"pink", NoiseKind::pink},
+                                               {"fan", NoiseKind::fan}, {"babble", NoiseKind::babble}};
+  const Noise snr{snr_db, color == "mixed" ? std::nullopt : std::optional(kinds.at(color))};
   g_split = split == "tune" ? Split::tune : Split::test;
   if (do_sweep) {
     sweep(sweep_phrases, sweep_thresholds, sweep_checks, minutes, snr, n_variants, threads);
     return 0;
   }
 
-  const RecognizerOptions rc =
-      RecognizerOptions::from(config_path.empty() ? Settings{} : hida::load_config(config_path).voice);
+  const Settings voice_settings = config_path.empty() ? Settings{} : hida::load_config(config_path).voice;
+  const RecognizerOptions rc = RecognizerOptions::from(voice_settings);
+  const double confirm_margin = DialogueOptions::from(voice_settings).confirm_margin;
   std::printf("voice bench: wake '%s' at %g, check %g (nan = none), %d %s variants (voices x speeds), %s noise at %.0f dB SNR\n",
               rc.wake_phrase.c_str(), rc.wake_threshold, rc.wake_check.value_or(NAN), n_variants, split.c_str(), color.c_str(), snr_db);
   const auto variants = make_variants(n_variants);
@@ -426,7 +611,7 @@ int run(int argc, char** argv) {
     // is a mismatch between pocketsphinx's model and espeak-ng's formant voices that no noise
     // handling can recover (and a little noise, not digital silence, so the endpointing is the
     // noisy runs').
-    const Noise quiet{kNearCleanSnrDb, snr.color};
+    const Noise quiet{kNearCleanSnrDb, snr.kind};
     const CommandRates clean = measure_commands(phrases, variants, rc, quiet, threads, false);
     size_t below = 0;
     for (size_t p = 0; p < phrases.size(); ++p) below += clean.under_goal(p);
@@ -446,11 +631,26 @@ int run(int argc, char** argv) {
     if (cmd.under_goal(p))
       below += hida::strprintf(" '%s' %d,", phrases[p].c_str(), cmd.correct[p]);
   if (!below.empty()) std::printf("commands under 95 %% (of %zu):%s\n", variants.size(), below.c_str());
+  print_per_voice(phrases, variants, cmd);
   const double cmd_rt = cmd.cpu_s / cmd.audio_s;
   const double worst_rate = 100.0 * cmd.correct[worst] / double(variants.size());
+
+  // 1b. Confirmation: what the dialogue acts on at voice.confirm_margin, answers included.
+  print_calibration(phrases, cmd);
+  const ConfirmationRates conf = measure_confirmation(phrases, variants, cmd, rc, snr, confirm_margin, threads);
+  std::printf("confirmation at margin %.1f: %.1f %% asked back; acted on: %.1f %% right, %.2f %% wrong "
+              "(without confirmation: %.1f %% right, %.2f %% wrong)\n", confirm_margin, conf.percent(conf.asked),
+              conf.percent(conf.right_acted), conf.percent(conf.wrong_acted), cmd.overall_percent(),
+              100.0 * wrong_heard(phrases, cmd) / double(cmd.trials.size()));
+  auto print_command_goals = [&] {
+    hida::cli::print_goal("command_recognition", cmd.overall_percent(), "%", ">=", 90);
+    hida::cli::print_goal("command_recognition_worst", worst_rate, "%", ">=", 95);
+    hida::cli::print_goal("wrong_commands_acted_on", conf.percent(conf.wrong_acted), "%", "<=", 1);
+    hida::cli::print_goal("commands_confirmed", conf.percent(conf.asked), "%", "<=", 10);
+  };
   if (commands_only) {
     std::printf("recogniser cost: commands %.3f x real time (one core)\n", cmd_rt);
-    hida::cli::print_goal("command_recognition_worst", worst_rate, "%", ">=", 95);
+    print_command_goals();
     return 0;
   }
 
@@ -461,7 +661,7 @@ int run(int argc, char** argv) {
     RecognizerOptions grc = rc;
     grc.grammar.assign(std::istreambuf_iterator<char>(g), {});
     Recognizer rec(grc);
-    const std::string heard = recognise_command(rec, read_audio(kSpeechDir + "/goforward.raw"));
+    const std::string heard = recognise_command(rec, read_audio(kSpeechDir + "/goforward.raw")).words;
     goforward_ok = heard == "go forward ten meters";
     std::printf("goforward.raw: heard '%s'\n", heard.c_str());
   }
@@ -471,6 +671,17 @@ int run(int argc, char** argv) {
   const auto detected = detect_wakes(clips, rc);
   const int hits = int(std::count_if(detected.begin(), detected.end(), [](auto c) { return c.has_value(); }));
   std::printf("wake: %d/%d synthetic variants detected\n", hits, n_variants);
+  {
+    std::map<std::string, std::pair<int, int>> by_voice;  // detected, all
+    for (size_t i = 0; i < detected.size(); ++i) {
+      auto& n = by_voice[variants[i].style.voice + " " + std::to_string(variants[i].style.rate_wpm) + " " +
+                         noise_name(snr.kind.value_or(variants[i].noise))];
+      n.first += detected[i].has_value(), ++n.second;
+    }
+    std::string line = "wake per voice, speed and noise:";
+    for (const auto& [k, n] : by_voice) line += hida::strprintf(" %s %d/%d,", k.c_str(), n.first, n.second);
+    std::printf("%s\n", line.c_str());
+  }
 
   // 4. False accepts: real speech, and synthetic conversation with noise.
   const Audio real = real_speech(snr);
@@ -533,7 +744,7 @@ int run(int argc, char** argv) {
   std::printf("recogniser cost: commands %.3f x real time, keyword spotting %.3f x real time (one core each)\n",
               cmd_rt, kws_rt);
 
-  hida::cli::print_goal("command_recognition_worst", worst_rate, "%", ">=", 95);
+  print_command_goals();
   hida::cli::print_goal("goforward_real", goforward_ok ? 1 : 0, "recognised", ">=", 1);
   hida::cli::print_goal("wake_detection", 100.0 * hits / n_variants, "%", ">=", 95);
   hida::cli::print_goal("false_accepts_real", fa_real * 3600 / real.duration_s(), "per hour", "<=", 1);

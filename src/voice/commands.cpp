@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -20,7 +21,7 @@ struct Phrase {
 
 // Every fixed phrase. Words must be in the CMU dictionary (the recogniser rejects others).
 constexpr std::array kPhrases{
-    Phrase{"start", CommandKind::start_scan},      Phrase{"scan", CommandKind::start_scan},
+    Phrase{"scan", CommandKind::start_scan},       Phrase{"start", CommandKind::start_scan},
     Phrase{"start scan", CommandKind::start_scan}, Phrase{"scan the room", CommandKind::start_scan},
     Phrase{"stop", CommandKind::stop},             Phrase{"cancel", CommandKind::stop},
     Phrase{"obstacles", CommandKind::obstacles},   Phrase{"what is around", CommandKind::obstacles},
@@ -35,6 +36,9 @@ constexpr std::array kPhrases{
     Phrase{"help", CommandKind::help},             Phrase{"help me", CommandKind::help},
     Phrase{"what can i say", CommandKind::help},
 };
+
+// The answers to a confirmation ("Find the desk?"): in the grammar only while one is asked.
+constexpr std::array kAnswers{Phrase{"yes", CommandKind::yes}, Phrase{"no", CommandKind::no}};
 
 struct ObjectWord {
   std::string_view word;
@@ -148,6 +152,8 @@ const char* command_name(CommandKind kind) {
     case CommandKind::slower: return "slower";
     case CommandKind::set_rate: return "set_rate";
     case CommandKind::help: return "help";
+    case CommandKind::yes: return "yes";
+    case CommandKind::no: return "no";
   }
   return "unknown";
 }
@@ -157,11 +163,12 @@ UserCommand parse_command(std::string_view text) {
   UserCommand cmd;
   if (t.empty()) return cmd;
   const std::string all = join(t, 0, t.size());
-  for (const Phrase& p : kPhrases)
-    if (all == p.words) {
-      cmd.kind = p.kind;
-      return cmd;
-    }
+  for (std::span<const Phrase> table : {std::span<const Phrase>(kPhrases), std::span<const Phrase>(kAnswers)})
+    for (const Phrase& p : table)
+      if (all == p.words) {
+        cmd.kind = p.kind;
+        return cmd;
+      }
   // find [the|a|an] <object>  |  where is [the|a|an] <object>
   for (std::string_view lead : kFindLeads) {
     const std::string prefix = std::string(lead) + " ";
@@ -199,17 +206,25 @@ UserCommand parse_command(std::string_view text) {
   return cmd;
 }
 
-std::string command_grammar() {
-  std::vector<std::string_view> simple, objects;
-  for (const Phrase& p : kPhrases) simple.push_back(p.words);
-  for (const ObjectWord& o : kObjectWords) objects.push_back(o.word);
+std::string command_grammar(const UserCommand& except, bool answers) {
+  std::vector<std::string_view> simple, objects, numbers;
+  for (const Phrase& p : kPhrases)
+    if (p.kind != except.kind) simple.push_back(p.words);
+  for (const ObjectWord& o : kObjectWords)
+    if (except.kind != CommandKind::find || *class_from_name(o.class_name) != except.class_index)
+      objects.push_back(o.word);
+  for (size_t i = 0; i < kNumbers.size(); ++i)
+    if (except.kind != CommandKind::set_range || double(i + 1) != except.range_m) numbers.push_back(kNumbers[i]);
   std::string g = "#JSGF V1.0;\ngrammar hida;\n";
+  if (answers)
+    for (const Phrase& p : kAnswers)
+      if (p.kind != except.kind) simple.push_back(p.words);
   g += "public <command> = <simple> | <find> | <range>;\n";
   g += "<simple> = " + grammar_alternatives(simple) + ";\n";
   g += "<find> = (" + grammar_alternatives(kFindLeads) + ") [the] <object>;\n";
   g += "<object> = " + grammar_alternatives(objects) + ";\n";
   g += "<range> = set range <number> [meter | meters];\n";
-  g += "<number> = " + grammar_alternatives(kNumbers) + ";\n";
+  g += "<number> = " + grammar_alternatives(numbers) + ";\n";
   return g;
 }
 
@@ -219,6 +234,25 @@ std::vector<std::string> command_phrases() {
   for (const ObjectWord& o : kObjectWords) out.push_back("find the " + std::string(o.word));
   for (std::string_view n : kNumbers) out.push_back("set range " + std::string(n) + " meters");
   return out;
+}
+
+std::string command_words(const UserCommand& c) {
+  switch (c.kind) {
+    case CommandKind::find:
+      for (const ObjectWord& o : kObjectWords)
+        if (*class_from_name(o.class_name) == c.class_index) return "find the " + std::string(o.word);
+      return "";
+    case CommandKind::set_range: {
+      const double whole = std::round(c.range_m);
+      if (whole != c.range_m || whole < 1 || whole > double(kNumbers.size())) return "";
+      return "set range " + std::string(kNumbers[size_t(whole) - 1]) + (whole == 1 ? " meter" : " meters");
+    }
+    default:
+      for (std::span<const Phrase> table : {std::span<const Phrase>(kPhrases), std::span<const Phrase>(kAnswers)})
+        for (const Phrase& p : table)
+          if (p.kind == c.kind) return std::string(p.words);
+      return "";
+  }
 }
 
 // It teaches the words the recogniser hears best: "scan" and "cancel" are heard in noise where

@@ -5,8 +5,17 @@
 //  any         fault                 error       stop_scan(0) if scanning, earcon error, speak
 //  any         wake (voice/button)   listening   stop_speech, earcon listening,
 //                                                button: listen_for_command; remembers `resume`
-//  listening   command (spoken)      per cmd     as a typed command in `resume` (below)
+//  listening   command (spoken)      per cmd     as a typed command in `resume` (below); unsure
+//                                                (margin < confirm_margin, not stop):
+//                                    confirming  ask it back ("Find the desk?")
 //  listening   timeout               resume      listen_for_wake
+//  confirming  speech_done           confirming  listen_for_answer (the question has been asked)
+//  confirming  yes, button, the same command again
+//                                    per cmd     the command asked back, in `resume`
+//  confirming  no / timeout          resume      speak "cancelled", listen_for_wake
+//  confirming  yes / no unsure       confirming  speak "say yes or no"
+//  confirming  another command       per cmd     as in listening (typed: acted on)
+//  confirming  coverage/result/answer            as in listening: `resume` takes them
 //  listening   coverage/result/answer/speech_done/resume timeout
 //                                    listening   handled as in `resume`; `resume` takes the result
 //  any other   command (typed)       per cmd     start: earcon scan_start, start_scan -> scanning
@@ -68,6 +77,7 @@ const char* state_name(State s) {
   switch (s) {
     case State::idle: return "idle";
     case State::listening: return "listening";
+    case State::confirming: return "confirming";
     case State::scanning: return "scanning";
     case State::processing: return "processing";
     case State::ready: return "ready";
@@ -84,6 +94,7 @@ const char* action_name(Action::Kind k) {
     case Action::Kind::stop_speech: return "stop_speech";
     case Action::Kind::listen_for_command: return "listen_for_command";
     case Action::Kind::listen_for_wake: return "listen_for_wake";
+    case Action::Kind::listen_for_answer: return "listen_for_answer";
     case Action::Kind::start_scan: return "start_scan";
     case Action::Kind::stop_scan: return "stop_scan";
     case Action::Kind::run_query: return "run_query";
@@ -99,7 +110,7 @@ const char* action_name(Action::Kind k) {
 Dialogue::Dialogue(DialogueOptions config) : config_(config) {}
 
 double Dialogue::deadline() const {
-  if (state_ == State::listening) return std::min(deadline_, resume_deadline_);
+  if (state_ == State::listening || state_ == State::confirming) return std::min(deadline_, resume_deadline_);
   return deadline_;
 }
 
@@ -116,6 +127,7 @@ State Dialogue::enter(State s, double t) {
   switch (s) {
     case State::idle: deadline_ = kNever; break;
     case State::listening: deadline_ = t + config_.listen_timeout_s; break;
+    case State::confirming: deadline_ = t + config_.confirm_timeout_s; break;
     case State::scanning:
       coverage_ = 0;
       coverage_progress_t_ = t;
@@ -143,29 +155,44 @@ std::vector<Action> Dialogue::handle(const Event& e) {
     return out;
   }
   if (e.kind == K::wake) {
+    if (state_ == State::confirming && e.button) {  // the headset button answers yes
+      Event yes = e;
+      yes.kind = K::command;
+      yes.command = {CommandKind::yes};
+      on_answer(yes, out);
+      return out;
+    }
     out.push_back(act(Action::Kind::stop_speech));
     out.push_back(earcon(Earcon::listening));
     if (e.button) out.push_back(act(Action::Kind::listen_for_command));
-    if (state_ != State::listening) {
+    if (state_ != State::listening && state_ != State::confirming) {
       resume_ = state_;
       resume_deadline_ = deadline_;
     }
     state_ = enter(State::listening, e.t);
     return out;
   }
-  if (state_ != State::listening) {
+  if (state_ != State::listening && state_ != State::confirming) {
     state_ = step(state_, e, out);
     return out;
   }
-  // Listening: commands and our own timeout end it; everything else belongs to `resume_`.
+  // Listening or confirming: commands and our own timeout end it; everything else belongs to
+  // `resume_`.
   if (e.kind == K::command) {
-    state_ = on_command(resume_, e, out);
+    if (state_ == State::confirming) on_answer(e, out);
+    else on_heard(e, out);
+    return out;
+  }
+  if (state_ == State::confirming && e.kind == K::speech_done) {
+    // The question has been asked: the answer is listened for from now on, so HIDA's own
+    // voice asking "Find the desk?" is never taken for the wearer saying it.
+    out.push_back(act(Action::Kind::listen_for_answer));
+    deadline_ = e.t + config_.listen_timeout_s;
     return out;
   }
   if (e.kind == K::tick && e.t >= deadline_) {
-    out.push_back(act(Action::Kind::listen_for_wake));
-    state_ = resume_;
-    deadline_ = resume_deadline_;
+    if (state_ == State::confirming) speak(out, "Cancelled.");
+    end_listening(out);
     state_ = step(state_, e, out);  // the resumed state may be due too
     return out;
   }
@@ -180,6 +207,58 @@ std::vector<Action> Dialogue::handle(const Event& e) {
     deadline_ = resume_deadline_;
   }
   return out;
+}
+
+void Dialogue::end_listening(std::vector<Action>& out) {
+  out.push_back(act(Action::Kind::listen_for_wake));
+  state_ = resume_;
+  deadline_ = resume_deadline_;
+}
+
+bool Dialogue::needs_confirmation(const Event& e) const {
+  const CommandKind k = e.command.kind;
+  // "stop" is never asked back: stopping must be immediate, and a wrong stop costs a scan at
+  // most. Nothing is known to ask about an unknown command.
+  return e.kind == Event::Kind::command && e.spoken && e.margin < config_.confirm_margin &&
+         k != CommandKind::stop && k != CommandKind::unknown && !command_words(e.command).empty();
+}
+
+void Dialogue::on_heard(const Event& e, std::vector<Action>& out) {
+  if (needs_confirmation(e)) {
+    ask(e, out);
+    return;
+  }
+  state_ = on_command(resume_, e, out);
+}
+
+void Dialogue::ask(const Event& e, std::vector<Action>& out) {
+  pending_ = e.command;
+  std::string question = command_words(e.command) + "?";
+  question[0] = char(std::toupper(static_cast<unsigned char>(question[0])));
+  speak(out, question);
+  state_ = enter(State::confirming, e.t);
+}
+
+void Dialogue::on_answer(const Event& e, std::vector<Action>& out) {
+  const CommandKind k = e.command.kind;
+  const bool answer = k == CommandKind::yes || k == CommandKind::no;
+  if (answer && needs_confirmation(e)) {
+    speak(out, "Say yes or no.");
+    deadline_ = e.t + config_.confirm_timeout_s;
+    return;
+  }
+  if (k == CommandKind::no) {
+    speak(out, "Cancelled.");
+    end_listening(out);
+    return;
+  }
+  if (k == CommandKind::yes || (e.spoken && e.command == pending_)) {
+    Event confirmed = e;
+    confirmed.command = pending_;
+    state_ = on_command(resume_, confirmed, out);
+    return;
+  }
+  on_heard(e, out);  // another command: the wearer changed their mind
 }
 
 // The table for every state but listening (which handle() resolves first).
@@ -249,6 +328,7 @@ State Dialogue::step(State s, const Event& e, std::vector<Action>& out) {
     case State::error:
       return due ? enter(has_scene_ ? State::ready : State::idle, e.t) : s;
     case State::listening:
+    case State::confirming:
       break;  // resolved in handle()
   }
   return s;
@@ -344,6 +424,10 @@ State Dialogue::on_command(State s, const Event& e, std::vector<Action>& out) {
       return s;
     case CommandKind::help:
       speak(out, help_text(config_.wake_phrase));
+      return s;
+    case CommandKind::yes:
+    case CommandKind::no:
+      speak(out, "Nothing to answer.");
       return s;
     case CommandKind::unknown:
       speak(out, "Say help.");

@@ -172,6 +172,7 @@ Listener::~Listener() {
 
 void Listener::listen_for_command() { impl_->requested_mode = int(Recognizer::Mode::command); }
 void Listener::listen_for_wake() { impl_->requested_mode = int(Recognizer::Mode::wake); }
+void Listener::listen_for_answer() { impl_->requested_mode = int(Recognizer::Mode::answer); }
 double Listener::stalled_s() const { return impl_->alive.age_s(); }
 
 // ---------------------------------------------------------------------------------------------

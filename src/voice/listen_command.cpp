@@ -43,7 +43,7 @@ int run(int argc, char** argv) {
     for (const auto& r : events) {
       using K = hida::voice::Recognition::Kind;
       if (r.kind == K::wake) std::printf("%.2f wake %.1f\n", r.time_s, r.score);
-      if (r.kind == K::command) std::printf("%.2f command %s %.1f\n", r.time_s, r.words.c_str(), r.score);
+      if (r.kind == K::command) std::printf("%.2f command %s %.1f margin %.1f\n", r.time_s, r.words.c_str(), r.score, r.margin);
       if (r.kind == K::no_command) std::printf("%.2f nomatch\n", r.time_s);
       if (commands_only) rec.set_mode(Mode::command);
     }

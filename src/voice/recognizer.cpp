@@ -117,10 +117,10 @@ struct Decoder {
     return true;
   }
 
-  void set_grammar(const std::string& grammar) {
-    if (!set_jsgf("command", grammar))
+  // The command search, and the answer search (the same grammar and "yes" / "no").
+  void set_grammars(const std::string& command, const std::string& answer) {
+    if (!set_jsgf("command", command) || !set_jsgf("answer", answer))
       fail("voice: the command grammar does not compile (a word outside the dictionary?)");
-    if (ps_set_search(ps, "command") < 0) fail("pocketsphinx: cannot switch search");
   }
 
   // ps_set_jsgf_string without its leak: pocketsphinx 5prealpha never frees the parsed grammar
@@ -156,17 +156,24 @@ struct Decoder {
     }
   }
 
-  // Decodes `audio` as one utterance with `search`; the acoustic score of the best path (natural
-  // log, relative to the best senone of each frame: pocketsphinx normalises them so) and its
-  // frame count, or nothing when the search found no path.
-  std::optional<std::pair<double, int>> acoustic_score(const char* search, std::span<const int16_t> audio) {
+  // Decodes `audio` as one utterance with `search`: the best path's words and path score
+  // (pocketsphinx's log units), or nothing when the search found no path.
+  std::optional<std::pair<std::string, int32>> decode(const char* search, std::span<const int16_t> audio) {
     if (ps_set_search(ps, search) < 0) fail("pocketsphinx: cannot switch search");
     ps_start_utt(ps);
     ps_process_raw(ps, audio.data(), audio.size(), FALSE, TRUE);
     ps_end_utt(ps);
-    int32 path = 0;
-    const char* hyp = ps_get_hyp(ps, &path);
+    int32 score = 0;
+    const char* hyp = ps_get_hyp(ps, &score);
     if (!hyp || !*hyp) return std::nullopt;
+    return std::pair{std::string(hyp), score};
+  }
+
+  // Decodes `audio` as one utterance with `search`; the acoustic score of the best path (natural
+  // log, relative to the best senone of each frame: pocketsphinx normalises them so) and its
+  // frame count, or nothing when the search found no path.
+  std::optional<std::pair<double, int>> acoustic_score(const char* search, std::span<const int16_t> audio) {
+    if (!decode(search, audio)) return std::nullopt;
     double ascr = 0;
     for (ps_seg_t* seg = ps_seg_iter(ps); seg; seg = ps_seg_next(seg)) {
       int32 a = 0, l = 0, b = 0;
@@ -215,7 +222,7 @@ struct Recognizer::Impl {
   // decoder holds its own acoustic model (~37 MB).
   std::optional<Decoder> checker;
   std::optional<double> wake_check;
-  History raw{4.0};
+  History raw{kMaxCommandSeconds + 1};
   // Second pass: the suppressor runs over the whole stream (its noise estimate needs the pauses),
   // and a command, once the first pass has found and endpointed it, is decoded again from the
   // suppressed audio as one utterance, by a decoder of its own (pocketsphinx's -remove_noise
@@ -231,6 +238,7 @@ struct Recognizer::Impl {
   History cleaned{kMaxCommandSeconds + 1};  // the suppressed stream
   std::vector<int16_t> cleaned_chunk;
   double command_timeout_s = 5;
+  bool own_grammar = true;  // command_grammar(), not RecognizerOptions::grammar: rivals are known
   Mode mode = Mode::wake;
   int64_t samples_fed = 0;        // stream position
   int64_t utt_start_sample = 0;   // stream position of the current utterance's first sample
@@ -244,9 +252,9 @@ struct Recognizer::Impl {
 
   // Starts an utterance in mode m; `fresh` = a new wait for a command begins now.
   void start(Mode m, bool fresh = true) {
-    if (m == Mode::command && fresh) command_start_sample = samples_fed;
+    if (m != Mode::wake && fresh) command_start_sample = samples_fed;
     mode = m;
-    if (ps_set_search(ps, m == Mode::wake ? "wake" : "command") < 0) fail("pocketsphinx: cannot switch search");
+    if (ps_set_search(ps, search_name(m)) < 0) fail("pocketsphinx: cannot switch search");
     ps_start_utt(ps);
     utt_start_sample = samples_fed;
     heard_speech = false;
@@ -255,6 +263,15 @@ struct Recognizer::Impl {
 
   double to_ln(int32 score) { return logmath_log_to_ln(ps_get_logmath(ps), score); }
 
+  static const char* search_name(Mode m) {
+    switch (m) {
+      case Mode::wake: return "wake";
+      case Mode::command: return "command";
+      case Mode::answer: return "answer";
+    }
+    return "wake";
+  }
+
   // Closes the command utterance and reports it (empty hypothesis = no command).
   void finish_command(std::vector<Recognition>& out) {
     ps_end_utt(ps);
@@ -262,11 +279,13 @@ struct Recognizer::Impl {
     const char* hyp = ps_get_hyp(ps, &score);
     if (hyp && *hyp) {
       std::string words = hyp;
-      if (suppressor) second_pass(words, score);
-      out.push_back({Recognition::Kind::command, now(), words, to_ln(score)});
+      // Without the second pass there is no decoder to weigh rivals on: the margin is unknown.
+      double margin = std::numeric_limits<double>::infinity();
+      if (suppressor) second_pass(words, score, margin);
+      out.push_back({Recognition::Kind::command, now(), words, to_ln(score), 0, margin});
     } else if (command_time() < command_timeout_s) {
       // A cough or the tail of the wake word: keep waiting for the command itself.
-      start(Mode::command, false);
+      start(mode, false);
       return;
     } else {
       out.push_back({Recognition::Kind::no_command, now(), "", 0});
@@ -275,17 +294,29 @@ struct Recognizer::Impl {
   }
 
   // Decodes the just-ended command utterance again from the suppressed audio; keeps the first
-  // pass's words when the second pass finds nothing.
-  void second_pass(std::string& words, int32& score) {
+  // pass's words when the second pass finds nothing (then the margin is 0: unsure).
+  void second_pass(std::string& words, int32& score, double& margin) {
+    margin = 0;
     const std::span<const int16_t> audio = cleaned.since(utt_start_sample);
     if (audio.empty()) return;
-    ps_decoder_t* d = clean->ps;
-    ps_start_utt(d);
-    ps_process_raw(d, audio.data(), audio.size(), FALSE, TRUE);
-    ps_end_utt(d);
-    int32 s = 0;
-    const char* hyp = ps_get_hyp(d, &s);
-    if (hyp && *hyp) words = hyp, score = s;
+    const auto best = clean->decode(search_name(mode), audio);
+    if (!best) return;
+    words = best->first;
+    score = best->second;
+    margin = rival_margin(audio, best->second, words);
+  }
+
+  // How much better the heard command fits `audio` than the best of its rivals (every other
+  // command the grammar can say, and in answer mode "yes" and "no"): the difference of their
+  // path scores, in natural-log units of acoustic likelihood. Infinite when the grammar is not
+  // HIDA's own (no rivals known) or nothing else fits at all.
+  double rival_margin(std::span<const int16_t> audio, int32 best_score, const std::string& words) {
+    if (!own_grammar) return std::numeric_limits<double>::infinity();
+    if (!clean->set_jsgf("rivals", command_grammar(parse_command(words), mode == Mode::answer)))
+      fail("voice: the rivals of '%s' do not compile", words.c_str());
+    const auto rival = clean->decode("rivals", audio);
+    if (!rival) return std::numeric_limits<double>::infinity();
+    return (to_ln(best_score) - to_ln(rival->second)) * double(1 << kSenoneScoreShift);
   }
 
   // The wake check's score for a hit that began at stream position `from` (see wake_check).
@@ -360,12 +391,15 @@ Recognizer::Recognizer(const RecognizerOptions& config) : impl_(std::make_unique
     if (!m.checker->set_phone_loop("phones", phone_lm))
       fail("pocketsphinx: cannot load the phone language model %s", phone_lm.c_str());
   }
-  const std::string grammar = config.grammar.empty() ? command_grammar() : config.grammar;
-  m.decoder.set_grammar(grammar);
+  m.own_grammar = config.grammar.empty();
+  const std::string grammar = m.own_grammar ? command_grammar() : config.grammar;
+  // A grammar of the caller's own has no answers: answer mode listens to it unchanged.
+  const std::string answer_grammar = m.own_grammar ? command_grammar({}, true) : grammar;
+  m.decoder.set_grammars(grammar, answer_grammar);
   if (config.suppress_noise) {
     m.suppressor.emplace();
     m.clean.emplace(config.model_dir, false, true);
-    m.clean->set_grammar(grammar);
+    m.clean->set_grammars(grammar, answer_grammar);
   }
   m.start(Mode::wake);
 }
@@ -395,7 +429,7 @@ std::vector<Recognition> Recognizer::feed(std::span<const int16_t> samples) {
 std::vector<Recognition> Recognizer::finish() {
   std::vector<Recognition> out;
   Impl& m = *impl_;
-  if (m.mode == Mode::command && m.heard_speech) {
+  if (m.mode != Mode::wake && m.heard_speech) {
     m.finish_command(out);
   } else {
     ps_end_utt(m.ps);

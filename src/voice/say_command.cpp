@@ -19,7 +19,7 @@ int run(int argc, char** argv) {
   app.add_option("text", text, "what to say");
   app.add_option("--out", out, "write a WAV file instead of playing");
   app.add_option("--device", device, "ALSA playback device")->default_val(defaults.playback_device);
-  app.add_option("--voice", style.voice, "espeak-ng voice")->capture_default_str();
+  app.add_option("--voice", style.voice, "espeak-ng voice (en-us, en-us+f2, ...), flite:NAME or festival:NAME")->capture_default_str();
   app.add_option("--rate", style.rate_wpm, "words per minute")->capture_default_str();
   app.add_option("--volume", volume, "gain")->capture_default_str();
   app.add_option("--earcon", earcon, "listening | scan_start | scan_done | error");

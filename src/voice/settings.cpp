@@ -15,7 +15,8 @@ settings::Section settings_section(Settings& s) {
            {"volume", s.volume, RealRange{0, 2}},
            {"speech_rate_wpm", s.speech_rate_wpm, IntRange{80, 450}},
            {"listen_timeout_s", s.listen_timeout_s, RealRange{0.5, 60}},
-           {"scan_duration_s", s.scan_duration_s, RealRange{2, 120}}}};
+           {"scan_duration_s", s.scan_duration_s, RealRange{2, 120}},
+           {"confirm_margin", s.confirm_margin, RealRange{-1000, 1000}}}};
 }
 
 RecognizerOptions RecognizerOptions::from(const Settings& s) {
@@ -32,6 +33,7 @@ DialogueOptions DialogueOptions::from(const Settings& s) {
   dc.listen_timeout_s = s.listen_timeout_s;
   dc.scan_max_s = s.scan_duration_s;
   dc.wake_phrase = s.wake_phrase;
+  dc.confirm_margin = s.confirm_margin;
   return dc;
 }
 

@@ -15,6 +15,8 @@
 #include <condition_variable>
 #include <cstring>
 #include <deque>
+#include <filesystem>
+#include <sstream>
 #include <mutex>
 #include <set>
 #include <thread>
@@ -36,11 +38,12 @@ uint32_t le32(const std::string& b, size_t at) {
 }
 uint16_t le16(const std::string& b, size_t at) { return uint16_t(uint8_t(b[at]) | uint8_t(b[at + 1]) << 8); }
 
-// The 16-bit mono PCM in the WAV that `espeak-ng --stdout` writes. Streamed to a pipe, its RIFF
-// and data sizes are placeholders (0x7ffff000), so the data runs to the end of the bytes.
-Audio parse_espeak_wav(const std::string& b) {
+// The 16-bit mono PCM of a WAV written to a pipe. Streamed, its RIFF and data sizes are
+// placeholders (espeak-ng: 0x7ffff000; festival: 0, it cannot seek back), so the data runs to
+// the end of the bytes whenever the size says more or nothing.
+Audio parse_piped_wav(const std::string& b, const char* engine) {
   if (b.size() < 12 || b.compare(0, 4, "RIFF") != 0 || b.compare(8, 4, "WAVE") != 0)
-    fail("espeak-ng: its output is not a WAV file (%zu bytes)", b.size());
+    fail("%s: its output is not a WAV file (%zu bytes)", engine, b.size());
   Audio a;
   a.rate = 0;
   for (size_t at = 12; at + 8 <= b.size();) {
@@ -48,82 +51,155 @@ Audio parse_espeak_wav(const std::string& b) {
     const size_t size = le32(b, at + 4), body = at + 8;
     if (id == "fmt " && body + 16 <= b.size()) {
       if (le16(b, body) != 1 || le16(b, body + 2) != 1 || le16(b, body + 14) != 16)
-        fail("espeak-ng: expected 16-bit mono PCM");
+        fail("%s: expected 16-bit mono PCM", engine);
       a.rate = int(le32(b, body + 4));
     } else if (id == "data") {
-      if (a.rate <= 0) fail("espeak-ng: WAV data before its format");
-      const size_t n = std::min(size, b.size() - body) / 2;
+      if (a.rate <= 0) fail("%s: WAV data before its format", engine);
+      const size_t n = (size == 0 ? b.size() - body : std::min(size, b.size() - body)) / 2;
       a.samples.resize(n);
       for (size_t i = 0; i < n; ++i) a.samples[i] = int16_t(le16(b, body + 2 * i));
       return a;
     }
     at = body + size + (size & 1);
   }
-  fail("espeak-ng: its WAV output has no data");
+  fail("%s: its WAV output has no data", engine);
+}
+
+// Runs `argv` with `input` on its standard input and returns its standard output. Throws
+// hida::Error when it cannot run or exits with an error.
+std::string run_program(std::vector<std::string> argv, const std::string& input) {
+  std::vector<char*> args;
+  for (std::string& a : argv) args.push_back(a.data());
+  args.push_back(nullptr);
+  int out_fds[2], in_fds[2];
+  // Close-on-exec: a child spawned by another thread at the same time must not hold a write
+  // end open (the read below would never see the end of the file).
+  if (pipe2(out_fds, O_CLOEXEC) != 0) fail("%s: cannot make a pipe: %s", argv[0].c_str(), std::strerror(errno));
+  if (pipe2(in_fds, O_CLOEXEC) != 0) {
+    close(out_fds[0]);
+    close(out_fds[1]);
+    fail("%s: cannot make a pipe: %s", argv[0].c_str(), std::strerror(errno));
+  }
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_adddup2(&actions, out_fds[1], STDOUT_FILENO);
+  posix_spawn_file_actions_adddup2(&actions, in_fds[0], STDIN_FILENO);
+  posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, "/dev/null", O_WRONLY, 0);
+  pid_t pid = 0;
+  const int spawned = posix_spawnp(&pid, argv[0].c_str(), &actions, nullptr, args.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  close(out_fds[1]);
+  close(in_fds[0]);
+  if (spawned != 0) {
+    close(out_fds[0]);
+    close(in_fds[1]);
+    fail("%s: cannot run it (%s); is its package installed?", argv[0].c_str(), std::strerror(spawned));
+  }
+  // Text for one utterance fits the pipe's buffer, so writing it all before reading cannot
+  // deadlock against a program that starts writing only after its input ends.
+  for (size_t done = 0; done < input.size();) {
+    const ssize_t n = write(in_fds[1], input.data() + done, input.size() - done);
+    if (n > 0) done += size_t(n);
+    else if (errno != EINTR) break;
+  }
+  close(in_fds[1]);
+  std::string bytes;
+  char buf[1 << 16];
+  for (;;) {
+    const ssize_t n = read(out_fds[0], buf, sizeof buf);
+    if (n > 0) bytes.append(buf, size_t(n));
+    else if (n == 0 || errno != EINTR) break;
+  }
+  close(out_fds[0]);
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {}
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) fail("%s: it failed", argv[0].c_str());
+  return bytes;
+}
+
+// Which synthesiser a SpeechStyle::voice names, and its voice there.
+struct VoiceName {
+  enum class Engine { espeak, flite, festival } engine;
+  std::string voice;
+};
+VoiceName parse_voice(const std::string& v) {
+  if (v.starts_with("flite:")) return {VoiceName::Engine::flite, v.substr(6)};
+  if (v.starts_with("festival:")) return {VoiceName::Engine::festival, v.substr(9)};
+  return {VoiceName::Engine::espeak, v};
 }
 
 }  // namespace
 
 // espeak-ng's own voice lookup, not its program's: that falls back to a language that merely
-// starts the name ("no-such-voice" speaks Norwegian) instead of failing.
-void check_voice(const std::string& voice) {
+// starts the name ("no-such-voice" speaks Norwegian) instead of failing. flite's and festival's
+// voices are looked up in what the installed packages list.
+void check_voice(const std::string& name) {
   static std::mutex mu;
   static std::set<std::string> known;
   static bool initialised = false;
   std::lock_guard lock(mu);
-  if (known.count(voice)) return;
-  if (!initialised) {
-    // Only to look voices up: nothing is synthesised in this process.
-    if (espeak_Initialize(AUDIO_OUTPUT_RETRIEVAL, 0, nullptr, espeakINITIALIZE_DONT_EXIT) <= 0)
-      fail("espeak-ng: cannot initialise (is espeak-ng-data installed?)");
-    initialised = true;
+  if (known.count(name)) return;
+  const VoiceName v = parse_voice(name);
+  switch (v.engine) {
+    case VoiceName::Engine::espeak:
+      if (!initialised) {
+        // Only to look voices up: nothing is synthesised in this process.
+        if (espeak_Initialize(AUDIO_OUTPUT_RETRIEVAL, 0, nullptr, espeakINITIALIZE_DONT_EXIT) <= 0)
+          fail("espeak-ng: cannot initialise (is espeak-ng-data installed?)");
+        initialised = true;
+      }
+      if (espeak_SetVoiceByName(v.voice.c_str()) != EE_OK) fail("espeak-ng: unknown voice '%s'", v.voice.c_str());
+      break;
+    case VoiceName::Engine::flite: {
+      // "Voices available: kal awb_time kal16 awb rms slt"
+      std::istringstream list(run_program({"flite", "-lv"}, ""));
+      bool found = false;
+      for (std::string w; list >> w;) found = found || w == v.voice;
+      if (!found) fail("flite: unknown voice '%s' (flite -lv lists them)", v.voice.c_str());
+      break;
+    }
+    case VoiceName::Engine::festival: {
+      bool found = false;
+      std::error_code ec;
+      for (const auto& lang : std::filesystem::directory_iterator("/usr/share/festival/voices", ec))
+        found = found || std::filesystem::is_directory(lang.path() / v.voice, ec);
+      if (!found) fail("festival: unknown voice '%s' (none under /usr/share/festival/voices)", v.voice.c_str());
+      break;
+    }
   }
-  if (espeak_SetVoiceByName(voice.c_str()) != EE_OK) fail("espeak-ng: unknown voice '%s'", voice.c_str());
-  known.insert(voice);
+  known.insert(name);
 }
 
-// espeak-ng keeps synthesis state from one utterance to the next inside a process (measured: the
-// same phrase came out 8 % longer after another voice, and never twice the same samples), so
-// each utterance is synthesised by a fresh `espeak-ng --stdout`: the same text and style always
-// give the same samples, whatever was said before. It costs ~10 ms of CPU per utterance.
+// Each utterance is synthesised by a fresh process: espeak-ng keeps synthesis state from one
+// utterance to the next inside a process (measured: the same phrase came out 8 % longer after
+// another voice, and never twice the same samples), so the same text and style always give the
+// same samples, whatever was said before. espeak-ng costs ~10 ms of CPU per utterance; flite
+// and festival (voices for `hida bench voice`) more.
 Audio synthesize(std::string_view text, const SpeechStyle& style) {
   check_voice(style.voice);
-  std::string voice = style.voice, rate = std::to_string(std::clamp(style.rate_wpm, kMinRateWpm, kMaxRateWpm)),
-              pitch = std::to_string(std::clamp(style.pitch, 0, 100)), words(text);
-  std::string prog = "espeak-ng", out_flag = "--stdout", v = "-v", s = "-s", p = "-p", end = "--";
-  // "--": text that starts with '-' is spoken, not read as an option.
-  char* argv[] = {prog.data(), out_flag.data(), v.data(), voice.data(), s.data(), rate.data(),
-                  p.data(),    pitch.data(),    end.data(), words.data(), nullptr};
-  int pipe_fds[2];
-  // Close-on-exec: a child spawned by another thread at the same time must not hold the write
-  // end open (the read below would never see the end of the file).
-  if (pipe2(pipe_fds, O_CLOEXEC) != 0) fail("espeak-ng: cannot make a pipe: %s", std::strerror(errno));
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_adddup2(&actions, pipe_fds[1], STDOUT_FILENO);
-  posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, "/dev/null", O_WRONLY, 0);
-  pid_t pid = 0;
-  const int spawned = posix_spawnp(&pid, prog.c_str(), &actions, nullptr, argv, environ);
-  posix_spawn_file_actions_destroy(&actions);
-  close(pipe_fds[1]);
-  if (spawned != 0) {
-    close(pipe_fds[0]);
-    fail("espeak-ng: cannot run it (%s); is the espeak-ng package installed?", std::strerror(spawned));
+  const VoiceName v = parse_voice(style.voice);
+  const int wpm = std::clamp(style.rate_wpm, kMinRateWpm, kMaxRateWpm);
+  // flite and festival have no rate in words per minute: their durations are stretched from
+  // their own pace, taken as 175 wpm (espeak-ng's default).
+  const std::string stretch = strprintf("%.3f", 175.0 / wpm);
+  std::string words(text);
+  switch (v.engine) {
+    case VoiceName::Engine::espeak:
+      // "--": text that starts with '-' is spoken, not read as an option.
+      return parse_piped_wav(run_program({"espeak-ng", "--stdout", "-v", v.voice, "-s", std::to_string(wpm), "-p",
+                                          std::to_string(std::clamp(style.pitch, 0, 100)), "--", words}, ""),
+                             "espeak-ng");
+    case VoiceName::Engine::flite:
+      return parse_piped_wav(run_program({"flite", "-voice", v.voice, "--setf", "duration_stretch=" + stretch,
+                                          "-o", "/dev/stdout", "-t", words}, ""),
+                             "flite");
+    case VoiceName::Engine::festival: {
+      // The text goes in on standard input, so nothing in it is read as Scheme.
+      const std::string setup = "(begin (voice_" + v.voice + ") (Parameter.set 'Duration_Stretch " + stretch + "))";
+      return parse_piped_wav(run_program({"text2wave", "-eval", setup, "-o", "/dev/stdout"}, words), "festival");
+    }
   }
-  std::string bytes;
-  char buf[1 << 16];
-  for (;;) {
-    const ssize_t n = read(pipe_fds[0], buf, sizeof buf);
-    if (n > 0) bytes.append(buf, size_t(n));
-    else if (n == 0 || errno != EINTR) break;
-  }
-  close(pipe_fds[0]);
-  int status = 0;
-  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {}
-  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
-    fail("espeak-ng: synthesis failed for voice '%s' (unknown voice?)", voice.c_str());
-  return parse_espeak_wav(bytes);
+  fail("synthesize: unknown engine");
 }
 
 const char* earcon_name(Earcon e) {

@@ -115,7 +115,7 @@ std::string built_from(const Config& c) {
   const auto rc = voice::RecognizerOptions::from(c.voice);
   const auto dc = voice::DialogueOptions::from(c.voice);
   o << rc.wake_phrase << ' ' << rc.wake_threshold << ' ' << rc.wake_check.value_or(1) << ' ' << rc.command_timeout_s
-    << ' ' << dc.listen_timeout_s << ' ' << dc.scan_max_s << ' ' << dc.wake_phrase << ' ' << c.voice.capture_device
+    << ' ' << dc.listen_timeout_s << ' ' << dc.scan_max_s << ' ' << dc.wake_phrase << ' ' << dc.confirm_margin << ' ' << c.voice.capture_device
     << ' ' << c.voice.playback_device << ' ' << c.voice.button_device << ' ' << c.voice.volume << ' '
     << c.voice.speech_rate_wpm << '\n';
   const auto& d = c.daemon;

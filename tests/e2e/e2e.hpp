@@ -59,7 +59,9 @@ inline const std::string& spoken_script() {
   static const std::string wav = [] {
     const std::string w = tmp("script.wav");
     locked(w, [&] {
-      if (fs::exists(w)) return;
+      // Made again when the script has changed since (the build tree outlives a checkout).
+      const fs::path script = HIDA_SOURCE_DIR "/scripts/make_spoken_script.sh";
+      if (fs::exists(w) && fs::last_write_time(w) >= fs::last_write_time(script)) return;
       const CommandResult r = run_command("bash " HIDA_SOURCE_DIR "/scripts/make_spoken_script.sh " + w + ".tmp.wav '" +
                            hida::voice::Settings{}.wake_phrase + "' && mv " + w + ".tmp.wav " + w);
       if (r.code != 0) ADD_FAILURE() << r.output;

@@ -151,7 +151,7 @@ TEST(DaemonFaults, ACorruptModelStillGivesObstacleWarnings) {
                     "/out --exit-when-done");
   ASSERT_TRUE(eventually([&] { return transcript_has(d.transcript(), "cannot recognise objects"); }, 10s))
       << d.log();
-  ASSERT_TRUE(eventually([&] { return transcript_has(d.transcript(), "Scan done"); }, 120s)) << d.log();
+  ASSERT_TRUE(eventually([&] { return transcript_has(d.transcript(), "Ready."); }, 120s)) << d.log();
   // "find a chair" is answered honestly, "obstacles" from raw geometry.
   EXPECT_TRUE(eventually([&] { return transcript_has(d.transcript(), "cannot recognise objects now"); }, 60s))
       << d.log();

@@ -1,5 +1,5 @@
 // The README's main job as a test: hidad replays the bundled simulated doorway spin with the
-// bundled spoken script (wake, "start", spin, "find a chair", "obstacles") and must scan, answer
+// bundled spoken script (wake, "scan", spin, "find a chair", "obstacles") and must scan, answer
 // and save the scan, writing what it says as speech.wav and transcript.txt.
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -91,7 +91,7 @@ TEST(DaemonReplay, RunsTheWholeWearCycle) {
   ASSERT_TRUE(contains(log, "perception: warmed up")) << log;
   EXPECT_LT(log.find("perception: warmed up"), log.find("hidad: ready")) << log;
 
-  const Utterance* done = said(c.transcript, "Scan done");
+  const Utterance* done = said(c.transcript, "Ready.");
   ASSERT_TRUE(done) << transcript_text(c.transcript);
   // After the result: the answer to "find a chair" and to "obstacles", in that order.
   const Utterance* find = said(c.transcript, "hair", done->t);
@@ -111,7 +111,7 @@ TEST(DaemonReplay, RunsTheWholeWearCycle) {
   // What the wearer heard of the scan is the saved summary's, and it says how sure it is of each
   // object: only the certain ones are named.
   ASSERT_TRUE(summary.contains("summary")) << summary.dump(1);
-  EXPECT_EQ(done->text, "Scan done. " + summary["summary"]["said"].get<std::string>());
+  EXPECT_EQ(done->text, "Ready. " + summary["summary"]["said"].get<std::string>());
   // Every object it names as certain is of a class the simulator placed in the room (the shipped
   // thresholds may name none: then it says so, and what it is unsure of).
   std::set<std::string> placed;
@@ -141,7 +141,7 @@ TEST(DaemonReplay, RunsTheWholeWearCycle) {
 TEST(DaemonReplay, FindsTheChairTheSimulatorPlacedInTheRightDirection) {
   const Cycle& c = default_cycle();
   ASSERT_EQ(c.result.code, 0);
-  const Utterance* done = said(c.transcript, "Scan done");
+  const Utterance* done = said(c.transcript, "Ready.");
   ASSERT_TRUE(done);
   const Utterance* find = said(c.transcript, "hair", done->t);
   ASSERT_TRUE(find);

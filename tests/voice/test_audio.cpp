@@ -118,6 +118,29 @@ TEST(Audio, NoiseHitsTheRequestedSnr) {
   EXPECT_LT(hf(pink) - rms_dbfs(pink.samples), hf(white) - rms_dbfs(white.samples) - 6);
 }
 
+// The bench's other noises: a fan is darker than white noise and hums at the mains frequency;
+// babble is speech (its level follows the talkers' syllables), both at the requested SNR.
+TEST(Audio, FanAndBabbleHitTheRequestedSnr) {
+  const Audio a = tone(300, 2.0, 16000);
+  const double before = rms_dbfs(a.samples);
+  Audio talker = resample(synthesize("the kettle is boiling, do you want tea", {"en-us", 175, 50}), 16000);
+  for (int kind = 0; kind < 2; ++kind) {
+    Audio noisy = a;
+    if (kind == 0) add_noise(noisy, 10, 3, NoiseColor::fan);
+    else add_babble(noisy, 10, 3, std::span<const Audio>(&talker, 1));
+    std::vector<int16_t> diff(a.samples.size());
+    for (size_t i = 0; i < diff.size(); ++i) diff[i] = int16_t(noisy.samples[i] - a.samples[i]);
+    EXPECT_NEAR(before - rms_dbfs(diff), 10, 0.5) << kind;
+    if (kind == 0) {
+      std::vector<int16_t> d(diff.size() - 1);  // first difference: the high band
+      for (size_t i = 0; i + 1 < diff.size(); ++i) d[i] = int16_t((diff[i + 1] - diff[i]) / 2);
+      EXPECT_LT(rms_dbfs(d), rms_dbfs(diff) - 15);
+    }
+  }
+  Audio none = a;
+  EXPECT_THROW(add_babble(none, 10, 1, {}), hida::Error);
+}
+
 TEST(Speech, SynthesisIsNonSilentAndAsLongAsExpected) {
   const std::string text = "The chair is at two o'clock, three meters away.";  // 9 words
   SpeechStyle style;
@@ -134,6 +157,22 @@ TEST(Speech, SynthesisIsNonSilentAndAsLongAsExpected) {
   EXPECT_THROW(synthesize(text, style), hida::Error);
   EXPECT_THROW(check_voice("no-such-voice"), hida::Error);
   EXPECT_NO_THROW(check_voice("en-us+f2"));
+}
+
+// flite's and festival's voices (the bench's other synthesisers): speech, at the rate asked
+// for, and a clear error for a voice they lack.
+TEST(Speech, FliteAndFestivalVoicesSpeakAtTheRateAskedFor) {
+  for (const char* voice : {"flite:slt", "festival:kal_diphone"}) {
+    SpeechStyle style{voice, 175, 50};
+    const Audio a = synthesize("find the chair", style);
+    EXPECT_EQ(a.rate, 16000) << voice;
+    EXPECT_GT(rms_dbfs(a.samples), -30) << voice;
+    EXPECT_GT(a.duration_s(), 0.5) << voice;
+    style.rate_wpm = 350;
+    EXPECT_LT(synthesize("find the chair", style).duration_s(), a.duration_s() * 0.75) << voice;
+  }
+  EXPECT_THROW(check_voice("flite:no-such-voice"), hida::Error);
+  EXPECT_THROW(check_voice("festival:no_such_voice"), hida::Error);
 }
 
 // The bench's figures and the speaker's timing rest on this: what was said before (another

@@ -71,3 +71,28 @@ TEST(Commands, GrammarNamesEveryPhraseWord) {
       EXPECT_NE(g.find(p.substr(b, e - b)), std::string::npos) << p;
     }
 }
+
+TEST(Commands, EveryPhraseIsAskedBackAsWordsThatMeanIt) {
+  for (const std::string& p : command_phrases()) {
+    const UserCommand c = parse_command(p);
+    EXPECT_EQ(parse_command(command_words(c)), c) << p;
+  }
+  EXPECT_EQ(command_words(parse_command("where is the couch")), "find the sofa");
+  EXPECT_EQ(command_words(parse_command("set rate 200")), "");  // typed only: never asked back
+}
+
+TEST(Commands, RivalGrammarLeavesOutEveryWayOfSayingTheCommand) {
+  const std::string all = command_grammar();
+  EXPECT_EQ(all.find("yes"), std::string::npos);  // answers only while a question waits
+  EXPECT_NE(command_grammar({}, true).find("yes | no"), std::string::npos);
+  const std::string rivals = command_grammar(parse_command("find the sofa"));
+  EXPECT_EQ(rivals.find("couch"), std::string::npos);
+  EXPECT_EQ(rivals.find("sofa"), std::string::npos);
+  EXPECT_NE(rivals.find("chair"), std::string::npos);
+  const std::string no_start = command_grammar(parse_command("scan"));
+  EXPECT_EQ(no_start.find("start"), std::string::npos);
+  EXPECT_NE(no_start.find("stop"), std::string::npos);
+  const std::string no_four = command_grammar(parse_command("set range four"));
+  EXPECT_EQ(no_four.find("four"), std::string::npos);
+  EXPECT_NE(no_four.find("five"), std::string::npos);
+}

@@ -411,3 +411,117 @@ TEST(Dialogue, EveryStateHasANameAndEveryWaitingStateATimeout) {
   d.handle(wake(12));
   EXPECT_FALSE(std::isinf(d.deadline()));  // listening
 }
+
+// ---- confirmation: a spoken command heard with a small rival margin is asked back
+
+namespace {
+
+Event unsure(const char* text, double t) {
+  Event e = cmd(text, t, true);
+  e.margin = DialogueOptions{}.confirm_margin - 10;
+  return e;
+}
+
+// Ready, woken at 11, and "find the chair" heard unsure at 12.
+Dialogue asked_find_chair(std::vector<Action>* asked = nullptr) {
+  Dialogue d = ready_dialogue();
+  d.handle(wake(11));
+  auto a = d.handle(unsure("find the chair", 12));
+  if (asked) *asked = a;
+  return d;
+}
+
+}  // namespace
+
+TEST(Dialogue, AnUnsureCommandIsAskedBackNotActedOn) {
+  std::vector<Action> a;
+  Dialogue d = asked_find_chair(&a);
+  EXPECT_EQ(d.state(), State::confirming);
+  EXPECT_EQ(spoken(a), "Find the chair?");
+  EXPECT_FALSE(has(a, K::run_query));
+  // The answer is listened for once the question has been said, not while HIDA says it.
+  EXPECT_FALSE(has(a, K::listen_for_answer));
+  EXPECT_TRUE(has(d.handle(ev(Event::Kind::speech_done, 13)), K::listen_for_answer));
+}
+
+TEST(Dialogue, YesActsOnTheCommandAskedBack) {
+  Dialogue d = asked_find_chair();
+  d.handle(ev(Event::Kind::speech_done, 13));
+  auto a = d.handle(cmd("yes", 14, true));
+  const Action* q = find(a, K::run_query);
+  ASSERT_NE(q, nullptr);
+  EXPECT_EQ(q->command, parse_command("find the chair"));
+  EXPECT_EQ(d.state(), State::answering);
+}
+
+TEST(Dialogue, NoAndSilenceCancelAndReturnToTheStateBefore) {
+  Dialogue d = asked_find_chair();
+  auto a = d.handle(cmd("no", 14, true));
+  EXPECT_EQ(spoken(a), "Cancelled.");
+  EXPECT_TRUE(has(a, K::listen_for_wake));
+  EXPECT_FALSE(has(a, K::run_query));
+  EXPECT_EQ(d.state(), State::ready);
+
+  Dialogue quiet = asked_find_chair();
+  quiet.handle(ev(Event::Kind::speech_done, 13));
+  EXPECT_TRUE(quiet.handle(tick(13 + DialogueOptions{}.listen_timeout_s - 0.1)).empty());
+  a = quiet.handle(tick(13 + DialogueOptions{}.listen_timeout_s));
+  EXPECT_EQ(spoken(a), "Cancelled.");
+  EXPECT_EQ(quiet.state(), State::ready);
+}
+
+TEST(Dialogue, SayingTheCommandAgainOrTheButtonConfirmsIt) {
+  Dialogue again = asked_find_chair();
+  EXPECT_TRUE(has(again.handle(unsure("find the chair", 14)), K::run_query));
+
+  Dialogue button = asked_find_chair();
+  EXPECT_TRUE(has(button.handle(wake(14, true)), K::run_query));
+}
+
+TEST(Dialogue, AnotherCommandReplacesTheQuestion) {
+  Dialogue d = asked_find_chair();
+  // Sure of the new one: acted on.
+  EXPECT_TRUE(has(d.handle(cmd("find the door", 14, true)), K::run_query));
+  // Unsure of it: that one is asked back instead.
+  Dialogue e = asked_find_chair();
+  EXPECT_EQ(spoken(e.handle(unsure("find the door", 14))), "Find the door?");
+  EXPECT_EQ(spoken(e.handle(cmd("yes", 15, true))), "");
+  EXPECT_EQ(e.state(), State::answering);
+}
+
+TEST(Dialogue, AnUnsureAnswerIsAskedAgain) {
+  Dialogue d = asked_find_chair();
+  auto a = d.handle(unsure("yes", 14));
+  EXPECT_EQ(spoken(a), "Say yes or no.");
+  EXPECT_FALSE(has(a, K::run_query));
+  EXPECT_EQ(d.state(), State::confirming);
+}
+
+TEST(Dialogue, StopAndTypedCommandsAreNeverAskedBack) {
+  Dialogue d;
+  d.handle(cmd("start", 0));
+  d.handle(wake(1));
+  Event stop = unsure("stop", 2);
+  stop.margin = -1000;
+  EXPECT_TRUE(has(d.handle(stop), K::stop_scan));
+
+  Dialogue r = ready_dialogue();
+  Event typed = cmd("find the chair", 11);
+  typed.margin = -1000;  // a typed command's words are what was meant
+  EXPECT_TRUE(has(r.handle(typed), K::run_query));
+  EXPECT_EQ(spoken(r.handle(cmd("yes", 12))), "Nothing to answer.");
+}
+
+TEST(Dialogue, AScanGoesOnWhileAQuestionWaits) {
+  Dialogue d;
+  d.handle(cmd("start", 0));
+  d.handle(wake(1));
+  d.handle(unsure("louder", 2));
+  ASSERT_EQ(d.state(), State::confirming);
+  auto a = d.handle(coverage(1.0, 3));  // the scan, resumed underneath, completes
+  EXPECT_TRUE(has(a, K::stop_scan));
+  EXPECT_EQ(d.state(), State::confirming);
+  a = d.handle(cmd("yes", 4, true));
+  EXPECT_TRUE(has(a, K::change_volume));
+  EXPECT_EQ(d.state(), State::processing);
+}

@@ -7,7 +7,6 @@
 #pragma once
 
 #include <chrono>
-#include <complex>
 #include <cstdint>
 #include <functional>
 #include <limits>
@@ -21,6 +20,7 @@
 #include "hida/core/settings.hpp"
 
 struct sf_private_tag;  // libsndfile's SNDFILE (WavFileSink)
+struct SpeexPreprocessState_;  // speexdsp's SpeexPreprocessState (NoiseSuppressor)
 
 namespace hida::voice {
 
@@ -49,27 +49,31 @@ Audio resample(const Audio& audio, int rate);
 double rms_dbfs(std::span<const int16_t> samples);
 // Adds Gaussian noise at `snr_db` below the signal's active speech level (its RMS over the 20 ms
 // blocks within 30 dB of the loudest), deterministic per seed: white (flat, the harshest for a
-// recogniser) or pink (-3 dB/octave, closer to room noise). Used by the benchmark and tests.
-enum class NoiseColor { white, pink };
+// recogniser), pink (-3 dB/octave, closer to room noise) or fan (a darker rush and the hum of
+// its motor at 50 or 60 Hz with harmonics). Used by the benchmark and tests.
+enum class NoiseColor { white, pink, fan };
 void add_noise(Audio& audio, double snr_db, uint64_t seed, NoiseColor color = NoiseColor::white);
+// Babble at `snr_db`, measured as add_noise does: `voices` talkers, each one of `talkers` (16 kHz
+// recordings, resampled by the caller) from a random point, looped, summed.
+void add_babble(Audio& audio, double snr_db, uint64_t seed, std::span<const Audio> talkers, int voices = 4);
 
-// Streaming noise suppression for 16 kHz speech (short-time Wiener filter, minimum-statistics
-// noise estimate): steady noise is lowered, speech kept. Output sample i is input sample i,
-// given once the input is delay_samples() past it (in 16 ms steps).
+// Streaming noise suppression for 16 kHz speech (speexdsp's preprocessor, denoising only):
+// noise is lowered, speech kept. Output sample i is input sample i, given once the input is
+// delay_samples() past it (in 20 ms frames).
 class NoiseSuppressor {
  public:
-  // gain_floor: the least a frequency bin is scaled by (a higher floor distorts speech less).
-  explicit NoiseSuppressor(double gain_floor = 0.2);
+  // max_attenuation_db: the most noise is lowered by (more distorts speech more).
+  explicit NoiseSuppressor(int max_attenuation_db = 15);
+  ~NoiseSuppressor();
+  NoiseSuppressor(const NoiseSuppressor&) = delete;
+  NoiseSuppressor& operator=(const NoiseSuppressor&) = delete;
   // Appends to `out` (cleared first) every sample that is complete after `in`.
   void process(std::span<const int16_t> in, std::vector<int16_t>& out);
   static size_t delay_samples();
 
  private:
-  void process_frame(std::vector<int16_t>& out);
-  double gain_floor_;
-  std::vector<double> window_, input_, overlap_, smoothed_, window_min_, sub_mins_, prev_clean_;
-  std::vector<std::complex<double>> spectrum_;
-  size_t filled_ = 0;
+  ::SpeexPreprocessState_* state_;
+  std::vector<int16_t> pending_;
   int64_t frames_ = 0;
 };
 
@@ -80,7 +84,7 @@ class NoiseSuppressor {
 
 enum class CommandKind {
   unknown, start_scan, stop, find, obstacles, set_range, repeat, more, brief, normal, detailed,
-  louder, quieter, faster, slower, set_rate, help,
+  louder, quieter, faster, slower, set_rate, help, yes, no,
 };
 const char* command_name(CommandKind kind);
 
@@ -95,8 +99,10 @@ struct UserCommand {
 // Case, punctuation and digits are forgiven ("Find the Couch!", "set range 3 m"); anything the
 // grammar cannot say gives CommandKind::unknown.
 UserCommand parse_command(std::string_view text);
-// JSGF text of the command grammar (public rule <command>).
-std::string command_grammar();
+// JSGF text of the command grammar (public rule <command>); with `except`, every way of saying
+// that command is left out (its rivals: what the recogniser weighs a heard command against).
+// `answers` adds "yes" and "no" (a confirmation's answer grammar).
+std::string command_grammar(const UserCommand& except = {}, bool answers = false);
 // One phrase per distinct way the grammar can be said, modulo optional words (the benchmark
 // synthesises each): every simple command, find + every object word, set range + every number.
 std::vector<std::string> command_phrases();
@@ -118,6 +124,8 @@ struct Settings {
   int speech_rate_wpm = 175;
   double listen_timeout_s = 5.0;   // waiting for a command after the wake word
   double scan_duration_s = 20.0;   // a scan ends after this long, or when coverage is complete
+  double confirm_margin = 0.0;     // DialogueOptions::confirm_margin; chosen on the tune split of
+                                   // `hida bench voice` (its calibration table)
 };
 settings::Section settings_section(Settings& s);
 
@@ -145,11 +153,15 @@ struct Recognition {
   std::string words;   // command: the grammar's words
   double score = 0;    // wake / command: the decoder's path score (natural log, higher = better)
   double check = 0;    // wake: the wake check's log-likelihood ratio per frame (<= ~0; 0 unchecked)
+  // command: how much better the words fit than the best rival command (natural-log
+  // likelihood; Recognizer::Impl::rival_margin); <= 0 = unsure, infinity = no rival fits at all
+  // or the grammar is not HIDA's
+  double margin = std::numeric_limits<double>::infinity();
 };
 
 class Recognizer {
  public:
-  enum class Mode { wake, command };
+  enum class Mode { wake, command, answer };
   explicit Recognizer(const RecognizerOptions& config);
   ~Recognizer();
   Recognizer(const Recognizer&) = delete;
@@ -160,7 +172,8 @@ class Recognizer {
   std::vector<Recognition> feed(std::span<const int16_t> samples);
   // End of stream: decodes what is pending (a command still being spoken).
   std::vector<Recognition> finish();
-  // ListenForCommand (headset button) / ListenForWake (dialogue timeout).
+  // ListenForCommand (headset button) / ListenForWake (dialogue timeout) / ListenForAnswer (a
+  // confirmation question: the commands, "yes" and "no").
   void set_mode(Mode mode);
   Mode mode() const;
   double stream_time_s() const;
@@ -177,14 +190,16 @@ class Recognizer {
 inline constexpr int kMinRateWpm = 80, kMaxRateWpm = 450;
 
 struct SpeechStyle {
-  std::string voice = "en-us";  // espeak-ng voice, optionally "+variant" (e.g. "en-us+f3")
+  // espeak-ng voice, optionally "+variant" (e.g. "en-us+f3"); "flite:NAME" (flite -lv) or
+  // "festival:NAME" (a folder under /usr/share/festival/voices) for those synthesisers.
+  std::string voice = "en-us";
   int rate_wpm = 175;
   int pitch = 50;               // 0..100
 };
-// espeak-ng to memory at its native 22050 Hz, by a fresh espeak-ng process: the same text and
-// style always give the same samples. Thread-safe.
+// Speech to memory at the synthesiser's native rate, by a fresh process of it: the same text
+// and style always give the same samples. Thread-safe.
 Audio synthesize(std::string_view text, const SpeechStyle& style = {});
-// Throws hida::Error unless espeak-ng has the voice `voice` ("en-us", "en-us+f2", ...).
+// Throws hida::Error unless the synthesiser has the voice ("en-us", "en-us+f2", "flite:slt", ...).
 void check_voice(const std::string& voice);
 
 enum class Earcon { listening, scan_start, scan_done, error };
@@ -309,6 +324,7 @@ class Listener {
   Listener& operator=(const Listener&) = delete;
   void listen_for_command();
   void listen_for_wake();
+  void listen_for_answer();
   // Seconds since the audio-in thread last came round its loop (reads time out after 200 ms;
   // a reconnect back-off sleeps at most reconnect_max_s).
   double stalled_s() const;
@@ -335,7 +351,7 @@ class ButtonWatcher {
 // ---------------------------------------------------------------------------------------------
 // The dialogue state machine (see the transition table in src/voice/dialogue.cpp).
 
-enum class State { idle, listening, scanning, processing, ready, answering, error };
+enum class State { idle, listening, confirming, scanning, processing, ready, answering, error };
 const char* state_name(State state);
 
 struct Event {
@@ -357,6 +373,7 @@ struct Event {
   bool ok = true;
   std::string text{};
   Priority priority = Priority::normal;
+  double margin = std::numeric_limits<double>::infinity();  // spoken command: Recognition::margin
 };
 
 struct Action {
@@ -366,6 +383,7 @@ struct Action {
     stop_speech,         // barge-in
     listen_for_command,  // recogniser: switch to the command grammar now (button wake)
     listen_for_wake,     // recogniser: back to the wake phrase
+    listen_for_answer,   // recogniser: the commands, "yes" and "no" (a question was asked)
     start_scan,
     stop_scan,           // value = 1: keep the map and process it; 0: discard
     run_query,           // command (find / obstacles / more)
@@ -392,9 +410,14 @@ struct DialogueOptions {
   double answer_timeout_s = 20.0;     // answering: no answer / speech done = back to ready
   double ready_timeout_s = 300.0;     // ready: quiet for this long = idle (the scene is kept)
   double error_timeout_s = 3.0;       // error: then idle
+  // A spoken command heard with a rival margin (Recognition::margin) below this is asked back
+  // ("Find the desk?") before it is acted on; "stop" never is. A negative margin means a rival
+  // command fitted the audio better than the words heard (the first search pruned it).
+  double confirm_margin = Settings{}.confirm_margin;
+  double confirm_timeout_s = 8.0;     // confirming: no answer this long = cancelled
   std::string wake_phrase = Settings{}.wake_phrase;  // named by the help text
 
-  // The voice settings' listen timeout, scan duration and wake phrase.
+  // The voice settings' listen timeout, scan duration, wake phrase and confirmation margin.
   static DialogueOptions from(const Settings& settings);
 };
 
@@ -408,10 +431,19 @@ class Dialogue {
   bool has_scene() const { return has_scene_; }
   // When the next tick can change something (infinity when nothing waits).
   double deadline() const;
+  // Whether a command event would be asked back before it is acted on: spoken, a rival margin
+  // under confirm_margin, and neither "stop" nor unknown (an answer "yes" or "no" under the
+  // margin is asked again).
+  bool needs_confirmation(const Event& e) const;
 
  private:
   State step(State s, const Event& e, std::vector<Action>& out);  // the transition table
   State on_command(State s, const Event& e, std::vector<Action>& out);
+  // A command after a wake or in answer to a question: acted on, or asked back when unsure.
+  void on_heard(const Event& e, std::vector<Action>& out);
+  void on_answer(const Event& e, std::vector<Action>& out);
+  void ask(const Event& e, std::vector<Action>& out);
+  void end_listening(std::vector<Action>& out);  // back to `resume_`, the recogniser to the wake
   State enter(State s, double t);
   void speak(std::vector<Action>& out, std::string text, Priority p = Priority::normal);
 
@@ -425,10 +457,14 @@ class Dialogue {
   double coverage_progress_t_ = 0;  // when coverage last grew (or the scan started)
   double scan_end_t_ = 0;           // scanning: when scan_max_s runs out
   bool said_half_way_ = false;
+  UserCommand pending_;             // confirming: the command asked back
   std::string last_spoken_;
 };
 
 // What "help" speaks.
 std::string help_text(std::string_view wake_phrase);
+// The grammar's words for `command` ("find the chair", "set range four meters"), for asking it
+// back; "" for the typed-only and unknown ones.
+std::string command_words(const UserCommand& command);
 
 }  // namespace hida::voice
