@@ -546,7 +546,7 @@ int run(int argc, char** argv) {
   std::string config_path;
   double snr_db = 10, minutes = 60;
   std::string color = "mixed";
-  int n_variants = 20, threads = 2;
+  int n_variants = 27, threads = 2;  // 27: each test voice in each noise
   bool do_sweep = false;
   std::vector<std::string> sweep_phrases{"hida", "okay hida", "hello hida", "hey hida"};
   std::vector<double> sweep_thresholds{1e-10, 1e-15, 1e-20, 1e-25, 1e-30};
