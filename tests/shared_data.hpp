@@ -11,7 +11,9 @@
 
 namespace hida::test {
 
-inline std::string shared_data(const std::string& relative) { return std::string(HIDA_SHARED_DIR) + "/data/" + relative; }
+inline std::string shared_data(const std::string& relative) {
+  return std::string(HIDA_SHARED_DIR) + "/data/" + relative;
+}
 
 inline bool in_ci() {
   const char* ci = std::getenv("CI");
@@ -20,8 +22,8 @@ inline bool in_ci() {
 
 }  // namespace hida::test
 
-#define HIDA_REQUIRE_SHARED_DATA(relative)                                                   \
-  if (!std::filesystem::exists(::hida::test::shared_data(relative))) {                       \
+#define HIDA_REQUIRE_SHARED_DATA(relative)                                                     \
+  if (!std::filesystem::exists(::hida::test::shared_data(relative))) {                         \
     if (::hida::test::in_ci()) FAIL() << ::hida::test::shared_data(relative) << " is missing"; \
-    GTEST_SKIP() << "needs the shared data folder " << ::hida::test::shared_data(relative);  \
+    GTEST_SKIP() << "needs the shared data folder " << ::hida::test::shared_data(relative);    \
   }

@@ -72,17 +72,21 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--tracked") == 0) tracked = true;
     else if (std::strcmp(argv[i], "--kind") == 0) kind_only = true;
-    else if (std::strcmp(argv[i], "--catalogue") == 0) o.furniture = hida::sim::Furniture::catalogue;
+    else if (std::strcmp(argv[i], "--catalogue") == 0)
+      o.furniture = hida::sim::Furniture::catalogue;
     else if (std::strcmp(argv[i], "--walk") == 0) o.path = "walk";
     else args.push_back(argv[i]);
   }
   if (kind_only && !args.empty()) {
-    std::printf("%s\n", hida::sim::generate_room(std::strtoull(args[0], nullptr, 10), o.furniture).kind.c_str());
+    std::printf(
+        "%s\n",
+        hida::sim::generate_room(std::strtoull(args[0], nullptr, 10), o.furniture).kind.c_str());
     return 0;
   }
   if (args.size() < 2) {
-    std::fprintf(stderr, "usage: sim_scan SEED OUT_DIR [DURATION_S] [--tracked] [--catalogue] [--walk] | "
-                         "sim_scan SEED --kind [--catalogue]\n");
+    std::fprintf(stderr,
+                 "usage: sim_scan SEED OUT_DIR [DURATION_S] [--tracked] [--catalogue] [--walk] | "
+                 "sim_scan SEED --kind [--catalogue]\n");
     return 2;
   }
   try {
@@ -94,7 +98,8 @@ int main(int argc, char** argv) {
     rec.intrinsics = hida::sim::l515_intrinsics(o.width, o.height);
     const hida::sim::Motion motion = hida::sim::make_motion(rec.room, o);
     const hida::sim::Renderer renderer(rec.room, rec.intrinsics);
-    const size_t fuse_stride = size_t(std::max(1L, std::lround(o.fps / 6)));  // fuse_ground_truth's rate
+    const size_t fuse_stride =
+        size_t(std::max(1L, std::lround(o.fps / 6)));  // fuse_ground_truth's rate
     const size_t stride = tracked ? 1 : fuse_stride;
     hida::tracking::Tracker tracker;
     size_t imu_next = 0;
@@ -102,12 +107,16 @@ int main(int argc, char** argv) {
     hida::DepthFrame frame;
     std::vector<uint16_t> instance;
     for (size_t k = 0; k < motion.camera.size(); k += stride) {
-      renderer.render(motion.camera[k].world_from_sensor, o.noise, o.seed * 1000003ULL + k, frame, instance);
-      frame.timestamp_ns = std::llround(motion.camera[k].timestamp * 1e6) * 1000;  // hida sim's frame clock
+      renderer.render(motion.camera[k].world_from_sensor, o.noise, o.seed * 1000003ULL + k, frame,
+                      instance);
+      frame.timestamp_ns =
+          std::llround(motion.camera[k].timestamp * 1e6) * 1000;  // hida sim's frame clock
       frame.sequence = k;
       if (tracked) {
         imu.clear();
-        for (; imu_next < motion.imu.size() && motion.imu[imu_next].timestamp_ns <= frame.timestamp_ns; ++imu_next)
+        for (; imu_next < motion.imu.size() &&
+               motion.imu[imu_next].timestamp_ns <= frame.timestamp_ns;
+             ++imu_next)
           imu.push_back(motion.imu[imu_next]);
         tracker.track(frame, imu);
       }
@@ -125,7 +134,9 @@ int main(int argc, char** argv) {
       // The tracker's world is fixed only once it has adopted gravity, so the first frame's pose
       // is taken from the final trajectory.
       const Eigen::Isometry3f truth_from_tracker =
-          (motion.camera[0].world_from_sensor * tracker.trajectory().front().world_from_sensor.inverse()).cast<float>();
+          (motion.camera[0].world_from_sensor *
+           tracker.trajectory().front().world_from_sensor.inverse())
+              .cast<float>();
       for (size_t i = 0; i < map.size(); ++i) {
         map.xyz[i] = truth_from_tracker * map.xyz[i];
         map.normals[i] = truth_from_tracker.linear() * map.normals[i];
@@ -138,7 +149,8 @@ int main(int argc, char** argv) {
     // new rooms while it trains, never reads a half-written map.
     hida::write_ply(std::string(args[1]) + "/scan.ply", scan);
     std::printf("seed %s: %s, %zu frames %s, %zu points\n", args[0], rec.room.kind.c_str(),
-                tracked ? motion.camera.size() : rec.frames.size(), tracked ? "tracked" : "fused", scan.size());
+                tracked ? motion.camera.size() : rec.frames.size(), tracked ? "tracked" : "fused",
+                scan.size());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "sim_scan: error: %s\n", e.what());
     return 1;

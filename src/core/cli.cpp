@@ -48,7 +48,8 @@ int run_guarded(const Command& command, int argc, char** argv) {
 
 void print_goal(const char* name, double value, const char* unit, const char* op, double target) {
   const bool ok = std::strcmp(op, ">=") == 0 ? value >= target : value <= target;
-  std::printf("goal %s: %.4g %s (target %s %g) %s\n", name, value, unit, op, target, ok ? "ok" : "short");
+  std::printf("goal %s: %.4g %s (target %s %g) %s\n", name, value, unit, op, target,
+              ok ? "ok" : "short");
 }
 
 ProcessMemory process_memory() {
@@ -60,7 +61,8 @@ ProcessMemory process_memory() {
     std::fclose(f);
   }
   rusage ru{};
-  if (getrusage(RUSAGE_SELF, &ru) == 0) m.peak_mb = double(ru.ru_maxrss) / 1024;  // ru_maxrss is in KiB
+  if (getrusage(RUSAGE_SELF, &ru) == 0)
+    m.peak_mb = double(ru.ru_maxrss) / 1024;  // ru_maxrss is in KiB
   return m;
 }
 

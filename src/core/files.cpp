@@ -32,8 +32,8 @@ std::vector<uint8_t> read_binary_file(const std::string& path, uint64_t max_byte
   const int fd = open_regular_file(path, size);
   if (size > max_bytes) {
     ::close(fd);
-    fail("%s: %llu bytes, more than the %llu this reader accepts", path.c_str(), (unsigned long long)size,
-         (unsigned long long)max_bytes);
+    fail("%s: %llu bytes, more than the %llu this reader accepts", path.c_str(),
+         (unsigned long long)size, (unsigned long long)max_bytes);
   }
   // Exactly the size fstat gave: a file that grows meanwhile is read as it was, one that
   // shrinks is an error, so the allocation is bounded before the first byte is read.
@@ -65,7 +65,9 @@ bool is_full(int err) { return err == ENOSPC || err == EDQUOT; }
 
 // Throws StorageFull for a full disk (named as such), hida::Error otherwise.
 [[noreturn]] void fail_write(const std::string& path, const char* what, int err) {
-  if (is_full(err)) throw StorageFull(strprintf("%s: storage full: %s: %s", path.c_str(), what, std::strerror(err)));
+  if (is_full(err))
+    throw StorageFull(
+        strprintf("%s: storage full: %s: %s", path.c_str(), what, std::strerror(err)));
   fail("%s: %s: %s", path.c_str(), what, std::strerror(err));
 }
 
@@ -76,7 +78,8 @@ mode_t created_file_mode() {
   std::ifstream in("/proc/self/status");
   std::string line;
   while (std::getline(in, line))
-    if (line.rfind("Umask:", 0) == 0) return 0666 & ~mode_t(std::strtoul(line.c_str() + 6, nullptr, 8));
+    if (line.rfind("Umask:", 0) == 0)
+      return 0666 & ~mode_t(std::strtoul(line.c_str() + 6, nullptr, 8));
   return 0644;  // kernels before 4.7 do not show it: the usual umask 022
 }
 
@@ -101,7 +104,8 @@ void write_file_atomically(const std::string& path, const std::function<void(std
     const bool full = std::ferror(f) && is_full(err);
     std::fclose(f);
     ::unlink(tmp.c_str());
-    if (full && !dynamic_cast<const StorageFull*>(&e)) throw StorageFull(std::string(e.what()) + ": " + std::strerror(err));
+    if (full && !dynamic_cast<const StorageFull*>(&e))
+      throw StorageFull(std::string(e.what()) + ": " + std::strerror(err));
     throw;
   } catch (...) {
     std::fclose(f);
@@ -126,7 +130,8 @@ void write_file_atomically(const std::string& path, const std::function<void(std
 
 void write_text_file_atomically(const std::string& path, const std::string& text) {
   write_file_atomically(path, [&](std::FILE* f) {
-    if (std::fwrite(text.data(), 1, text.size(), f) != text.size()) fail("%s: short write", path.c_str());
+    if (std::fwrite(text.data(), 1, text.size(), f) != text.size())
+      fail("%s: short write", path.c_str());
   });
 }
 

@@ -56,7 +56,9 @@ static void write_line(Level l, const char* fmt, va_list args) {
   } else {
     const auto now = std::chrono::system_clock::now();
     const std::time_t t = std::chrono::system_clock::to_time_t(now);
-    const int ms = int(std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() % 1000);
+    const int ms =
+        int(std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() %
+            1000);
     std::tm local{};
     localtime_r(&t, &local);
     char stamp[32];
@@ -73,13 +75,13 @@ void write(Level l, const char* fmt, ...) {
   va_end(args);
 }
 
-#define HIDA_LOG_FN(name, lvl)                   \
-  void name(const char* fmt, ...) {              \
-    if (!enabled(Level::lvl)) return;            \
-    va_list args;                                \
-    va_start(args, fmt);                         \
-    write_line(Level::lvl, fmt, args);           \
-    va_end(args);                                \
+#define HIDA_LOG_FN(name, lvl)         \
+  void name(const char* fmt, ...) {    \
+    if (!enabled(Level::lvl)) return;  \
+    va_list args;                      \
+    va_start(args, fmt);               \
+    write_line(Level::lvl, fmt, args); \
+    va_end(args);                      \
   }
 HIDA_LOG_FN(error, error)
 HIDA_LOG_FN(warn, warning)

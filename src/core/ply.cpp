@@ -19,11 +19,14 @@ namespace {
 enum class Type { i8, u8, i16, u16, i32, u32, f32, f64 };
 
 bool parse_type(const std::string& s, Type& t) {
-  static const struct { const char* name; Type type; } names[] = {
-      {"char", Type::i8},    {"int8", Type::i8},     {"uchar", Type::u8},   {"uint8", Type::u8},
-      {"short", Type::i16},  {"int16", Type::i16},   {"ushort", Type::u16}, {"uint16", Type::u16},
-      {"int", Type::i32},    {"int32", Type::i32},   {"uint", Type::u32},   {"uint32", Type::u32},
-      {"float", Type::f32},  {"float32", Type::f32}, {"double", Type::f64}, {"float64", Type::f64},
+  static const struct {
+    const char* name;
+    Type type;
+  } names[] = {
+      {"char", Type::i8},   {"int8", Type::i8},     {"uchar", Type::u8},   {"uint8", Type::u8},
+      {"short", Type::i16}, {"int16", Type::i16},   {"ushort", Type::u16}, {"uint16", Type::u16},
+      {"int", Type::i32},   {"int32", Type::i32},   {"uint", Type::u32},   {"uint32", Type::u32},
+      {"float", Type::f32}, {"float32", Type::f32}, {"double", Type::f64}, {"float64", Type::f64},
   };
   for (const auto& n : names)
     if (s == n.name) return t = n.type, true;
@@ -32,9 +35,13 @@ bool parse_type(const std::string& s, Type& t) {
 
 size_t type_size(Type t) {
   switch (t) {
-    case Type::i8: case Type::u8: return 1;
-    case Type::i16: case Type::u16: return 2;
-    case Type::i32: case Type::u32: case Type::f32: return 4;
+    case Type::i8:
+    case Type::u8: return 1;
+    case Type::i16:
+    case Type::u16: return 2;
+    case Type::i32:
+    case Type::u32:
+    case Type::f32: return 4;
     case Type::f64: return 8;
   }
   return 0;
@@ -42,14 +49,42 @@ size_t type_size(Type t) {
 
 double load(Type t, const uint8_t* p) {
   switch (t) {
-    case Type::i8: { int8_t v; std::memcpy(&v, p, 1); return v; }
+    case Type::i8: {
+      int8_t v;
+      std::memcpy(&v, p, 1);
+      return v;
+    }
     case Type::u8: return *p;
-    case Type::i16: { int16_t v; std::memcpy(&v, p, 2); return v; }
-    case Type::u16: { uint16_t v; std::memcpy(&v, p, 2); return v; }
-    case Type::i32: { int32_t v; std::memcpy(&v, p, 4); return v; }
-    case Type::u32: { uint32_t v; std::memcpy(&v, p, 4); return v; }
-    case Type::f32: { float v; std::memcpy(&v, p, 4); return v; }
-    case Type::f64: { double v; std::memcpy(&v, p, 8); return v; }
+    case Type::i16: {
+      int16_t v;
+      std::memcpy(&v, p, 2);
+      return v;
+    }
+    case Type::u16: {
+      uint16_t v;
+      std::memcpy(&v, p, 2);
+      return v;
+    }
+    case Type::i32: {
+      int32_t v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
+    case Type::u32: {
+      uint32_t v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
+    case Type::f32: {
+      float v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
+    case Type::f64: {
+      double v;
+      std::memcpy(&v, p, 8);
+      return v;
+    }
   }
   return 0;
 }
@@ -71,15 +106,30 @@ struct Element {
 enum class Slot { none, x, y, z, r, g, b, nx, ny, nz, intensity, semantic, instance };
 
 Slot slot_of(const std::string& n) {
-  static const struct { const char* name; Slot slot; } names[] = {
-      {"x", Slot::x}, {"y", Slot::y}, {"z", Slot::z},
-      {"red", Slot::r}, {"green", Slot::g}, {"blue", Slot::b},
-      {"r", Slot::r}, {"g", Slot::g}, {"b", Slot::b},
-      {"nx", Slot::nx}, {"ny", Slot::ny}, {"nz", Slot::nz},
+  static const struct {
+    const char* name;
+    Slot slot;
+  } names[] = {
+      {"x", Slot::x},
+      {"y", Slot::y},
+      {"z", Slot::z},
+      {"red", Slot::r},
+      {"green", Slot::g},
+      {"blue", Slot::b},
+      {"r", Slot::r},
+      {"g", Slot::g},
+      {"b", Slot::b},
+      {"nx", Slot::nx},
+      {"ny", Slot::ny},
+      {"nz", Slot::nz},
       {"intensity", Slot::intensity},
-      {"label", Slot::semantic}, {"semantic", Slot::semantic}, {"semantic_id", Slot::semantic},
+      {"label", Slot::semantic},
+      {"semantic", Slot::semantic},
+      {"semantic_id", Slot::semantic},
       {"nyu40", Slot::semantic},
-      {"instance", Slot::instance}, {"instance_id", Slot::instance}, {"objectId", Slot::instance},
+      {"instance", Slot::instance},
+      {"instance_id", Slot::instance},
+      {"objectId", Slot::instance},
   };
   for (const auto& s : names)
     if (n == s.name) return s.slot;
@@ -100,8 +150,10 @@ void check_count_fits(const std::string& path, const Element& e, bool binary, si
   const size_t each = min_element_bytes(e, binary);
   if (each == 0) return;
   if (e.count > (avail + (binary ? 0 : 1)) / each)
-    fail("%s: header says %zu %s elements but the file is too short for them (the %zu bytes after the header "
-         "hold at most %zu)", path.c_str(), e.count, e.name.c_str(), avail, (avail + (binary ? 0 : 1)) / each);
+    fail(
+        "%s: header says %zu %s elements but the file is too short for them (the %zu bytes after the header "
+        "hold at most %zu)",
+        path.c_str(), e.count, e.name.c_str(), avail, (avail + (binary ? 0 : 1)) / each);
 }
 
 }  // namespace
@@ -134,8 +186,9 @@ PointCloud read_ply(const std::string& path) {
       ss >> fmt;
       if (fmt == "binary_little_endian") binary = true;
       else if (fmt == "ascii") binary = false;
-      else fail("%s: unsupported PLY format '%s' (ascii and binary_little_endian are read)",
-                path.c_str(), fmt.c_str());
+      else
+        fail("%s: unsupported PLY format '%s' (ascii and binary_little_endian are read)",
+             path.c_str(), fmt.c_str());
     } else if (word == "element") {
       Element e;
       long long count = -1;
@@ -144,7 +197,8 @@ PointCloud read_ply(const std::string& path) {
       e.count = size_t(count);
       elements.push_back(e);
     } else if (word == "property") {
-      if (elements.empty()) fail("%s: property before any element at byte %zu", path.c_str(), line_start);
+      if (elements.empty())
+        fail("%s: property before any element at byte %zu", path.c_str(), line_start);
       Property p;
       std::string type;
       ss >> type;
@@ -157,7 +211,8 @@ PointCloud read_ply(const std::string& path) {
       } else {
         ss >> p.name;
         if (!parse_type(type, p.type))
-          fail("%s: unknown property type '%s' at byte %zu", path.c_str(), type.c_str(), line_start);
+          fail("%s: unknown property type '%s' at byte %zu", path.c_str(), type.c_str(),
+               line_start);
       }
       elements.back().props.push_back(p);
     } else if (word != "comment" && word != "obj_info" && !word.empty()) {
@@ -180,7 +235,8 @@ PointCloud read_ply(const std::string& path) {
       return v;
     }
     double v;
-    if (!(ascii >> v)) fail("%s: truncated or malformed ASCII PLY body (reading %s)", path.c_str(), what);
+    if (!(ascii >> v))
+      fail("%s: truncated or malformed ASCII PLY body (reading %s)", path.c_str(), what);
     return v;
   };
 
@@ -194,7 +250,8 @@ PointCloud read_ply(const std::string& path) {
       for (size_t i = 0; i < e.count; ++i)
         for (const Property& p : e.props) {
           const double n = p.is_list ? read_value(p.count_type, e.name.c_str()) : 1;
-          if (!(n >= 0 && n < 1e6)) fail("%s: bad list length in element '%s'", path.c_str(), e.name.c_str());
+          if (!(n >= 0 && n < 1e6))
+            fail("%s: bad list length in element '%s'", path.c_str(), e.name.c_str());
           for (int k = 0; k < int(n); ++k) read_value(p.type, e.name.c_str());
         }
       continue;
@@ -228,12 +285,24 @@ PointCloud read_ply(const std::string& path) {
           case Slot::x: cloud.xyz[i].x() = float(v); break;
           case Slot::y: cloud.xyz[i].y() = float(v); break;
           case Slot::z: cloud.xyz[i].z() = float(v); break;
-          case Slot::r: if (rgb) cloud.rgb[i][0] = uint8_t(std::clamp(v, 0.0, 255.0)); break;
-          case Slot::g: if (rgb) cloud.rgb[i][1] = uint8_t(std::clamp(v, 0.0, 255.0)); break;
-          case Slot::b: if (rgb) cloud.rgb[i][2] = uint8_t(std::clamp(v, 0.0, 255.0)); break;
-          case Slot::nx: if (normals) cloud.normals[i].x() = float(v); break;
-          case Slot::ny: if (normals) cloud.normals[i].y() = float(v); break;
-          case Slot::nz: if (normals) cloud.normals[i].z() = float(v); break;
+          case Slot::r:
+            if (rgb) cloud.rgb[i][0] = uint8_t(std::clamp(v, 0.0, 255.0));
+            break;
+          case Slot::g:
+            if (rgb) cloud.rgb[i][1] = uint8_t(std::clamp(v, 0.0, 255.0));
+            break;
+          case Slot::b:
+            if (rgb) cloud.rgb[i][2] = uint8_t(std::clamp(v, 0.0, 255.0));
+            break;
+          case Slot::nx:
+            if (normals) cloud.normals[i].x() = float(v);
+            break;
+          case Slot::ny:
+            if (normals) cloud.normals[i].y() = float(v);
+            break;
+          case Slot::nz:
+            if (normals) cloud.normals[i].z() = float(v);
+            break;
           case Slot::intensity: cloud.intensity[i] = float(v); break;
           case Slot::semantic: cloud.semantic[i] = int32_t(v); break;
           case Slot::instance: cloud.instance[i] = int32_t(v); break;
@@ -264,7 +333,10 @@ void write_ply(const std::string& path, const PointCloud& cloud) {
                         (cloud.instance.empty() ? 0 : 4);
   body.resize(stride * cloud.size());
   uint8_t* p = body.data();
-  auto put = [&p](const void* v, size_t n) { std::memcpy(p, v, n); p += n; };
+  auto put = [&p](const void* v, size_t n) {
+    std::memcpy(p, v, n);
+    p += n;
+  };
   for (size_t i = 0; i < cloud.size(); ++i) {
     put(cloud.xyz[i].data(), 12);
     if (cloud.has_rgb()) put(cloud.rgb[i].data(), 3);

@@ -11,19 +11,23 @@ namespace hida::settings {
 
 namespace {
 
-std::string scalar_text(const YAML::Node& n) { return n.IsScalar() ? n.Scalar() : "(not a scalar)"; }
+std::string scalar_text(const YAML::Node& n) {
+  return n.IsScalar() ? n.Scalar() : "(not a scalar)";
+}
 
 // Each pair of field and rule a Key can be built from: the value in `n`, or why it is invalid.
 std::string assign(int* out, const YAML::Node& n, IntRange r) {
   long long v;
   if (!n.IsScalar() || !YAML::convert<long long>::decode(n, v) || v < r.lo || v > r.hi)
-    return strprintf("expected an integer in [%lld, %lld], got '%s'", r.lo, r.hi, scalar_text(n).c_str());
+    return strprintf("expected an integer in [%lld, %lld], got '%s'", r.lo, r.hi,
+                     scalar_text(n).c_str());
   *out = int(v);
   return {};
 }
 std::string assign(double* out, const YAML::Node& n, RealRange r) {
   double v;
-  if (!n.IsScalar() || !YAML::convert<double>::decode(n, v) || !std::isfinite(v) || v < r.lo || v > r.hi)
+  if (!n.IsScalar() || !YAML::convert<double>::decode(n, v) || !std::isfinite(v) || v < r.lo ||
+      v > r.hi)
     return strprintf("expected a number in [%g, %g], got '%s'", r.lo, r.hi, scalar_text(n).c_str());
   *out = v;
   return {};
@@ -38,11 +42,13 @@ std::string assign(bool* out, const YAML::Node& n, std::monostate) {
 std::string assign(std::vector<double>* out, const YAML::Node& n, ClassScores r) {
   if (!n.IsSequence() || (n.size() != 0 && n.size() != r.count))
     return strprintf("expected [] or a list of %zu scores (one per class), got %s", r.count,
-                     n.IsSequence() ? strprintf("%zu values", n.size()).c_str() : ("'" + scalar_text(n) + "'").c_str());
+                     n.IsSequence() ? strprintf("%zu values", n.size()).c_str()
+                                    : ("'" + scalar_text(n) + "'").c_str());
   std::vector<double> v;
   for (const YAML::Node& e : n) {
     double x;
-    if (!e.IsScalar() || !YAML::convert<double>::decode(e, x) || !std::isfinite(x) || x < 0 || x > 2)
+    if (!e.IsScalar() || !YAML::convert<double>::decode(e, x) || !std::isfinite(x) || x < 0 ||
+        x > 2)
       return strprintf("expected scores in [0, 2], got '%s'", scalar_text(e).c_str());
     v.push_back(x);
   }
@@ -72,13 +78,17 @@ std::string assign(Field*, const YAML::Node&, const Rule&) {
 }
 
 // A mapping key as text; YAML allows keys that are mappings or sequences, which no HIDA key is.
-std::string key_text(const YAML::Node& key) { return key.IsScalar() ? key.Scalar() : "(not a name)"; }
+std::string key_text(const YAML::Node& key) {
+  return key.IsScalar() ? key.Scalar() : "(not a name)";
+}
 
 }  // namespace
 
 struct KeyAccess {
   static std::string assign(Key& k, const YAML::Node& n) {
-    return std::visit([&](auto* field, const auto& rule) { return settings::assign(field, n, rule); }, k.field_, k.rule_);
+    return std::visit(
+        [&](auto* field, const auto& rule) { return settings::assign(field, n, rule); }, k.field_,
+        k.rule_);
   }
 };
 
@@ -92,27 +102,26 @@ std::string Key::value_text() const {
 std::string Key::assign(const std::string& yaml_value) {
   try {
     return KeyAccess::assign(*this, YAML::Load(yaml_value));
-  } catch (const YAML::Exception& e) {
-    return std::string("not valid YAML: ") + e.what();
-  }
+  } catch (const YAML::Exception& e) { return std::string("not valid YAML: ") + e.what(); }
 }
 
-static void parse_checked(const std::string& text, const std::string& origin, std::vector<Section>& sections) {
+static void parse_checked(const std::string& text, const std::string& origin,
+                          std::vector<Section>& sections) {
   YAML::Node root;
   try {
     root = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    fail("%s: not valid YAML: %s", origin.c_str(), e.what());
-  }
+  } catch (const YAML::Exception& e) { fail("%s: not valid YAML: %s", origin.c_str(), e.what()); }
   if (root.IsNull()) return;
-  if (!root.IsMap()) fail("%s: expected a mapping of sections (sensor:, tracking:, ...)", origin.c_str());
+  if (!root.IsMap())
+    fail("%s: expected a mapping of sections (sensor:, tracking:, ...)", origin.c_str());
 
   std::vector<std::string> problems;
   std::set<std::string> seen_sections;
   std::vector<std::pair<Key*, std::string>> before;  // every key's value, restored on error
   for (const auto& entry : root) {
     const std::string name = key_text(entry.first);
-    const auto section = std::find_if(sections.begin(), sections.end(), [&](const Section& s) { return s.name == name; });
+    const auto section = std::find_if(sections.begin(), sections.end(),
+                                      [&](const Section& s) { return s.name == name; });
     if (section == sections.end()) {
       problems.push_back(strprintf("unknown section '%s'", name.c_str()));
       continue;
@@ -130,7 +139,8 @@ static void parse_checked(const std::string& text, const std::string& origin, st
     for (const auto& kv : entry.second) {
       const std::string key = key_text(kv.first);
       const std::string full = name + "." + key;
-      auto k = std::find_if(section->keys.begin(), section->keys.end(), [&](const Key& x) { return x.name() == key; });
+      auto k = std::find_if(section->keys.begin(), section->keys.end(),
+                            [&](const Key& x) { return x.name() == key; });
       if (k == section->keys.end()) {
         problems.push_back(strprintf("unknown key '%s'", full.c_str()));
       } else if (!seen.insert(key).second) {
@@ -151,7 +161,8 @@ static void parse_checked(const std::string& text, const std::string& origin, st
   }
 }
 
-void parse_sections(const std::string& text, const std::string& origin, std::vector<Section>& sections) {
+void parse_sections(const std::string& text, const std::string& origin,
+                    std::vector<Section>& sections) {
   try {
     parse_checked(text, origin, sections);
   } catch (const YAML::Exception& e) {

@@ -13,20 +13,22 @@ std::string answer_words(const Scene* scene, const Pose& camera, const voice::Us
   if (!scene) return voice::kNoSceneYet;
   if (command.kind == CommandKind::more) return speech.more();
   if (command.kind == CommandKind::repeat) return speech.repeat();
-  const guidance::WearerPose pose =
-      guidance::wearer_pose_from_camera(scene->segmentation.floor_from_map * camera.world_from_sensor);
+  const guidance::WearerPose pose = guidance::wearer_pose_from_camera(
+      scene->segmentation.floor_from_map * camera.world_from_sensor);
   const auto wording = guidance::parse_wording(settings.wording);
   if (command.kind != CommandKind::find) {
     const auto report = guidance::avoid_obstacles(scene->model, pose, settings.range_m);
     return speech.say(guidance::describe(scene->model, report, wording));
   }
-  if (!scene->recognised) return "I cannot recognise objects now. Say obstacles for what is around you.";
+  if (!scene->recognised)
+    return "I cannot recognise objects now. Say obstacles for what is around you.";
   const std::string name(kClasses[size_t(command.class_index)].name);
   const auto found = guidance::find_object(scene->model, pose, name);
   // One log line: the journal shows each line as an entry. Built only when info is logged: the
   // arguments are evaluated before log::info looks at the level.
   if (log::enabled(log::Level::info))
-    log::info("find %s: %s", name.c_str(), nlohmann::json::parse(guidance::to_json(scene->model, found)).dump().c_str());
+    log::info("find %s: %s", name.c_str(),
+              nlohmann::json::parse(guidance::to_json(scene->model, found)).dump().c_str());
   return speech.say(guidance::describe(scene->model, found, wording));
 }
 

@@ -28,7 +28,8 @@ SpeechOutput open_speech_output(const std::string& dir, const std::string& playb
 
 voice::Listener::Opener audio_input(const std::string& file, const std::string& capture_device) {
   return [file, capture_device]() -> std::unique_ptr<voice::AudioSource> {
-    return file.empty() ? voice::open_alsa_capture(capture_device) : voice::open_file_capture(file, true);
+    return file.empty() ? voice::open_alsa_capture(capture_device)
+                        : voice::open_file_capture(file, true);
   };
 }
 

@@ -65,40 +65,49 @@ int run(int argc, char** argv) {
   CLI::App app{"The wearer's wait end to end: hidad on the bundled replayed wear cycle"};
   int cycles = 3;
   std::string hidad = find_hidad();
-  app.add_option("--cycles", cycles, "wear cycles (about 50 s each, in real time)")->check(CLI::Range(1, 20));
+  app.add_option("--cycles", cycles, "wear cycles (about 50 s each, in real time)")
+      ->check(CLI::Range(1, 20));
   app.add_option("--hidad", hidad, "the daemon to run");
   HIDA_CLI_PARSE(app, argc, argv);
 
   const fs::path tmp = fs::temp_directory_path() / strprintf("hida-bench-daemon-%d", int(getpid()));
   fs::create_directories(tmp);
-  std::printf("hida bench daemon (%s, %u cores)\n", hidad.c_str(), std::thread::hardware_concurrency());
+  std::printf("hida bench daemon (%s, %u cores)\n", hidad.c_str(),
+              std::thread::hardware_concurrency());
   sim::SimOptions sim;
   sim.seed = 7;
   sim::simulate_to_folder(sim, (tmp / "recording").string());
   const std::string src = HIDA_SOURCE_DIR;
-  auto [out, ok] = shell(strprintf("bash '%s/scripts/make_spoken_script.sh' '%s' '%s'", src.c_str(),
-                                   (tmp / "script.wav").c_str(), voice::Settings{}.wake_phrase.c_str()));
+  auto [out, ok] =
+      shell(strprintf("bash '%s/scripts/make_spoken_script.sh' '%s' '%s'", src.c_str(),
+                      (tmp / "script.wav").c_str(), voice::Settings{}.wake_phrase.c_str()));
   if (!ok) throw Error("could not make the spoken script: " + out);
-  std::ofstream(tmp / "hida.yaml") << "perception:\n  model: " << src << "/models/hida-ddunet-s.safetensors\n"
-                                   << "daemon:\n  log_level: info\n";
+  std::ofstream(tmp / "hida.yaml")
+      << "perception:\n  model: " << src << "/models/hida-ddunet-s.safetensors\n"
+      << "daemon:\n  log_level: info\n";
 
   std::vector<double> first_word, result;
-  std::printf("%-6s %12s %12s %10s  %s\n", "cycle", "first word s", "result s", "close ms", "perception");
+  std::printf("%-6s %12s %12s %10s  %s\n", "cycle", "first word s", "result s", "close ms",
+              "perception");
   for (int c = 1; c <= cycles; ++c) {
     const fs::path run = tmp / strprintf("cycle%d", c);
     fs::create_directories(run);
     const std::string cmd = strprintf(
         "'%s' --config '%s' --replay '%s' --audio-in '%s' --audio-out '%s' --state-dir '%s' --socket '%s' "
         "--exit-when-done",
-        hidad.c_str(), (tmp / "hida.yaml").c_str(), (tmp / "recording").c_str(), (tmp / "script.wav").c_str(),
-        (run / "speech").c_str(), (run / "state").c_str(), (run / "control.sock").c_str());
+        hidad.c_str(), (tmp / "hida.yaml").c_str(), (tmp / "recording").c_str(),
+        (tmp / "script.wav").c_str(), (run / "speech").c_str(), (run / "state").c_str(),
+        (run / "control.sock").c_str());
     const auto [log, exited] = shell(cmd);
     std::ofstream(run / "hidad.log") << log;
-    const double w = number_after(log, "scan end to first word"), r = number_after(log, "scan end to result spoken");
+    const double w = number_after(log, "scan end to first word"),
+                 r = number_after(log, "scan end to result spoken");
     std::smatch stages;
     const bool has_stages = std::regex_search(log, stages, std::regex("perception: (PRE[^;\n]*)"));
-    std::printf("%-6d %12.2f %12.2f %10.0f  %s%s\n", c, w, r, number_after(log, "ms to close: loop [0-9]+, map"),
-                has_stages ? stages[1].str().c_str() : "-", exited ? "" : "  (hidad failed: see its log)");
+    std::printf("%-6d %12.2f %12.2f %10.0f  %s%s\n", c, w, r,
+                number_after(log, "ms to close: loop [0-9]+, map"),
+                has_stages ? stages[1].str().c_str() : "-",
+                exited ? "" : "  (hidad failed: see its log)");
     std::fflush(stdout);
     if (!exited || w < 0 || r < 0) {
       std::printf("cycle %d did not complete; log: %s\n", c, (run / "hidad.log").c_str());
@@ -107,12 +116,15 @@ int run(int argc, char** argv) {
     first_word.push_back(w), result.push_back(r);
   }
   const double mw = median(first_word), mr = median(result);
-  std::printf("\nmedian of %zu cycles: first word %.2f s, result %.2f s; the paper's result %.1f s (quoted, "
-              "GPU): %.1fx\n", result.size(), mw, mr, kPaperSeconds, mr > 0 ? kPaperSeconds / mr : 0.0);
+  std::printf(
+      "\nmedian of %zu cycles: first word %.2f s, result %.2f s; the paper's result %.1f s (quoted, "
+      "GPU): %.1fx\n",
+      result.size(), mw, mr, kPaperSeconds, mr > 0 ? kPaperSeconds / mr : 0.0);
   std::error_code ec;
   fs::remove_all(tmp, ec);
   auto goal = [](const char* name, double v, double target) {
-    std::printf("goal %s: %.2f s (target <= %.1f) %s\n", name, v, target, v >= 0 && v <= target ? "ok" : "short");
+    std::printf("goal %s: %.2f s (target <= %.1f) %s\n", name, v, target,
+                v >= 0 && v <= target ? "ok" : "short");
   };
   goal("scan_end_to_first_word", mw, 1.0);
   goal("scan_end_to_result", mr, 1.0);
@@ -122,4 +134,5 @@ int run(int argc, char** argv) {
 }  // namespace
 
 extern const hida::cli::Command hida_bench_daemon;
-const hida::cli::Command hida_bench_daemon = {"daemon", "the wearer's wait end to end (hidad, replayed)", &run};
+const hida::cli::Command hida_bench_daemon = {
+    "daemon", "the wearer's wait end to end (hidad, replayed)", &run};

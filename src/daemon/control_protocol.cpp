@@ -27,7 +27,8 @@ std::string class_list(const std::vector<Instance>& instances) {
     auto [c, n] = sorted[k];
     const std::string name(kClasses[size_t(c)].name);
     std::string item;
-    if (name == "otherfurniture") item = n == 1 ? "a piece of furniture" : std::to_string(n) + " pieces of furniture";
+    if (name == "otherfurniture")
+      item = n == 1 ? "a piece of furniture" : std::to_string(n) + " pieces of furniture";
     else if (n == 1) item = "a " + name;
     else if (name == "bookshelf") item = std::to_string(n) + " bookshelves";
     else item = std::to_string(n) + " " + name + "s";
@@ -49,8 +50,10 @@ std::string status_text(const StatusView& v) {
   j["frames"] = s.frames;
   j["fps"] = s.fps;
   j["dropped_frames"] = s.dropped;
-  j["tracking"] = {{"lost", s.quality.lost}, {"inlier_share", s.quality.inlier_share},
-                   {"residual_m", s.quality.residual_m}, {"coverage_sectors", s.coverage.count()}};
+  j["tracking"] = {{"lost", s.quality.lost},
+                   {"inlier_share", s.quality.inlier_share},
+                   {"residual_m", s.quality.residual_m},
+                   {"coverage_sectors", s.coverage.count()}};
   j["model"] = v.model;
   if (v.scene) {
     j["last_scene"] = {{"instances", v.scene->segmentation.instances.size()},
@@ -72,7 +75,8 @@ std::string control_reply(const std::string& line, const ControlHandlers& h) {
     const auto s = h.archive->find(id);
     if (!s) return strprintf("error: no saved scan %d\n", id);
     std::string out;
-    for (const auto& e : std::filesystem::directory_iterator(s->dir)) out += e.path().string() + "\n";
+    for (const auto& e : std::filesystem::directory_iterator(s->dir))
+      out += e.path().string() + "\n";
     return out;
   }
   // "say find a chair" is the typed twin of saying it; "set verbosity brief" of saying "brief".

@@ -93,13 +93,15 @@ bool check_socket_path(const std::string& path) {
     if (errno == ENOENT) return false;
     fail("%s: cannot inspect the socket path: %s", path.c_str(), std::strerror(errno));
   }
-  if (!S_ISSOCK(st.st_mode)) fail("%s: exists and is not a socket; refusing to replace it", path.c_str());
+  if (!S_ISSOCK(st.st_mode))
+    fail("%s: exists and is not a socket; refusing to replace it", path.c_str());
   const int probe = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
   if (probe < 0) fail("control socket: %s", std::strerror(errno));
   const bool live = ::connect(probe, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) == 0;
   const int err = errno;
   ::close(probe);
-  if (live) fail("%s: another hidad is listening on this socket; refusing to take it", path.c_str());
+  if (live)
+    fail("%s: another hidad is listening on this socket; refusing to take it", path.c_str());
   if (err != ECONNREFUSED)
     fail("%s: cannot tell whether the socket is in use: %s", path.c_str(), std::strerror(err));
   return true;
@@ -166,12 +168,14 @@ bool ControlServer::accept_clients(std::vector<Client>& clients) {
   for (;;) {
     const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC | SOCK_NONBLOCK);
     if (fd < 0) {
-      if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR || errno == ECONNABORTED) return true;
+      if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR || errno == ECONNABORTED)
+        return true;
       log::error("control socket: accept: %s; pausing new connections", std::strerror(errno));
       return false;
     }
     if (clients.size() >= kMaxClients) {
-      log::warn("control socket: %s refused: %zu connections open already", peer_name(fd).c_str(), clients.size());
+      log::warn("control socket: %s refused: %zu connections open already", peer_name(fd).c_str(),
+                clients.size());
       send_now(fd, strprintf("error: busy (%zu connections open); try again\n", kMaxClients));
       ::close(fd);
       continue;
@@ -214,9 +218,7 @@ std::string ControlServer::reply_to(std::string line) {
   std::string reply;
   try {
     reply = handler_(line);
-  } catch (const std::exception& e) {
-    reply = std::string("error: ") + e.what();
-  }
+  } catch (const std::exception& e) { reply = std::string("error: ") + e.what(); }
   if (reply.empty() || reply.back() != '\n') reply += '\n';
   return reply;
 }
@@ -224,8 +226,7 @@ std::string ControlServer::reply_to(std::string line) {
 // Every waiting published line to every watcher; a watcher that cannot take one whole is dropped.
 void ControlServer::send_published(std::vector<Client>& clients) {
   char drain[256];
-  while (::read(publish_fd_[0], drain, sizeof drain) > 0) {
-  }
+  while (::read(publish_fd_[0], drain, sizeof drain) > 0) {}
   std::deque<std::string> lines;
   {
     std::lock_guard lock(published_mutex_);
@@ -235,7 +236,8 @@ void ControlServer::send_published(std::vector<Client>& clients) {
     if (!c.watching || c.fd < 0) continue;
     for (const std::string& l : lines)
       if (!send_whole(c.fd, l)) {
-        log::warn("control socket: %s does not read what it watches; dropped", peer_name(c.fd).c_str());
+        log::warn("control socket: %s does not read what it watches; dropped",
+                  peer_name(c.fd).c_str());
         ::close(c.fd);
         c.fd = -1;
         break;
@@ -259,8 +261,13 @@ void ControlServer::serve() {
     for (const Client& c : clients)
       if (!c.watching)
         timeout_ms = std::min<int>(
-            timeout_ms, int(std::max<int64_t>(0, std::chrono::duration_cast<std::chrono::milliseconds>(c.deadline - now).count() + 1)));
-    fds.assign({{listen_fd_, short(accepting ? POLLIN : 0), 0}, {wake_fd_[0], POLLIN, 0}, {publish_fd_[0], POLLIN, 0}});
+            timeout_ms,
+            int(std::max<int64_t>(
+                0, std::chrono::duration_cast<std::chrono::milliseconds>(c.deadline - now).count() +
+                       1)));
+    fds.assign({{listen_fd_, short(accepting ? POLLIN : 0), 0},
+                {wake_fd_[0], POLLIN, 0},
+                {publish_fd_[0], POLLIN, 0}});
     for (const Client& c : clients) fds.push_back({c.fd, POLLIN, 0});
     if (::poll(fds.data(), nfds_t(fds.size()), timeout_ms) < 0) {
       if (errno == EINTR) continue;
@@ -285,7 +292,8 @@ void ControlServer::serve() {
         }
         send_now(c.fd, reply_to(c.line));
       } else if (Clock::now() >= c.deadline) {
-        log::warn("control socket: %s sent no complete request within 2 s; dropped", peer_name(c.fd).c_str());
+        log::warn("control socket: %s sent no complete request within 2 s; dropped",
+                  peer_name(c.fd).c_str());
         send_now(c.fd, "error: no complete request within 2 s\n");
       } else {
         continue;
@@ -309,12 +317,14 @@ static int connect_to_daemon(const std::string& socket_path) {
   if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
     const int e = errno;
     ::close(fd);
-    fail("cannot reach hidad at %s: %s (is the service running?)", socket_path.c_str(), std::strerror(e));
+    fail("cannot reach hidad at %s: %s (is the service running?)", socket_path.c_str(),
+         std::strerror(e));
   }
   return fd;
 }
 
-void control_watch(const std::string& socket_path, const std::function<bool(const std::string&)>& line) {
+void control_watch(const std::string& socket_path,
+                   const std::function<bool(const std::string&)>& line) {
   const int fd = connect_to_daemon(socket_path);
   write_all(fd, "watch\n");
   std::string pending;
@@ -336,7 +346,8 @@ void control_watch(const std::string& socket_path, const std::function<bool(cons
   ::close(fd);
 }
 
-std::string control_request(const std::string& socket_path, const std::string& line, double timeout_s) {
+std::string control_request(const std::string& socket_path, const std::string& line,
+                            double timeout_s) {
   const int fd = connect_to_daemon(socket_path);
   write_all(fd, line + "\n");
   ::shutdown(fd, SHUT_WR);

@@ -81,13 +81,15 @@ void Daemon::start_voice() {
   speaker_->set_on_idle([this] { inbox_.push({event(voice::Event::Kind::speech_done), nullptr}); });
 
   listener_ = std::make_unique<voice::Listener>(
-      audio_input(options_.audio_in, config_.voice.capture_device), voice::RecognizerOptions::from(config_.voice),
+      audio_input(options_.audio_in, config_.voice.capture_device),
+      voice::RecognizerOptions::from(config_.voice),
       [this](const voice::Recognition& r) {
         if (r.kind == voice::Recognition::Kind::wake) {
           log::notice("voice: wake word (score %.1f)", r.score);
           inbox_.push({event(voice::Event::Kind::wake), nullptr});
         } else if (r.kind == voice::Recognition::Kind::command) {
-          log::notice("voice: command '%s' (score %.1f, margin %.1f)", r.words.c_str(), r.score, r.margin);
+          log::notice("voice: command '%s' (score %.1f, margin %.1f)", r.words.c_str(), r.score,
+                      r.margin);
           voice::Event e = event(voice::Event::Kind::command);
           e.command = voice::parse_command(r.words);
           e.spoken = true;
@@ -117,7 +119,8 @@ void Daemon::start_voice() {
 int Daemon::run() {
   // Before the model's seconds of loading: a second hidad on this socket stops at once.
   check_socket_path(config_.daemon.control_socket);
-  archive_ = std::make_unique<ScanArchive>(config_.daemon, [this](const std::string& s) { notices_.push(s); });
+  archive_ = std::make_unique<ScanArchive>(config_.daemon,
+                                           [this](const std::string& s) { notices_.push(s); });
   try {
     set_model(load_model(config_.perception));
   } catch (const std::exception& e) {
@@ -134,8 +137,9 @@ int Daemon::run() {
   log::notice("hidad: ready (model: %s, state: %s, socket: %s)", model_description_.c_str(),
               config_.daemon.state_dir.c_str(), config_.daemon.control_socket.c_str());
   if (!model_)
-    speak("I cannot recognise objects: the model file is missing or damaged. Obstacle warnings still work.",
-          voice::Priority::normal, nullptr);
+    speak(
+        "I cannot recognise objects: the model file is missing or damaged. Obstacle warnings still work.",
+        voice::Priority::normal, nullptr);
   notify_ready();
   notify_status("idle");
 
@@ -144,12 +148,14 @@ int Daemon::run() {
   while (!signals_.terminate) {
     if (signals_.reload.exchange(false)) reload();
     const double wait = std::clamp(dialogue_.deadline() - now_s(), 0.0, 0.1);
-    if (auto item = inbox_.pop(std::chrono::milliseconds(int(wait * 1000) + 1))) handle(std::move(*item));
+    if (auto item = inbox_.pop(std::chrono::milliseconds(int(wait * 1000) + 1)))
+      handle(std::move(*item));
     handle({event(voice::Event::Kind::tick), nullptr});
     while (auto notice = notices_.try_pop()) speak(*notice, voice::Priority::urgent, nullptr);
     state_ = dialogue_.state();
     if (dialogue_.state() != last_state) {
-      log::notice("dialogue: %s -> %s", voice::state_name(last_state), voice::state_name(dialogue_.state()));
+      log::notice("dialogue: %s -> %s", voice::state_name(last_state),
+                  voice::state_name(dialogue_.state()));
       notify_status(voice::state_name(dialogue_.state()));
       publish({{"event", "state"}, {"state", voice::state_name(dialogue_.state())}});
       last_state = dialogue_.state();
@@ -206,26 +212,29 @@ void Daemon::start_threads() {
 bool Daemon::replay_finished() {
   using voice::State;
   const State s = dialogue_.state();
-  return audio_in_ended_ && (s == State::idle || s == State::ready) && !perception_->busy() && speaker_->idle() &&
-         inbox_.size() == 0;
+  return audio_in_ended_ && (s == State::idle || s == State::ready) && !perception_->busy() &&
+         speaker_->idle() && inbox_.size() == 0;
 }
 
 void Daemon::feed_watchdog() {
   const double interval = watchdog_interval_s();
-  if (interval <= 0 || Clock::now() - last_watchdog_ < std::chrono::duration<double>(interval / 2)) return;
+  if (interval <= 0 || Clock::now() - last_watchdog_ < std::chrono::duration<double>(interval / 2))
+    return;
   // A thread that stopped beating (stuck, or died) starves the watchdog and systemd restarts us.
   // The perception worker may be busy for seconds on a big map; allow it more. Audio in sleeps
   // up to its reconnect back-off between attempts; audio out only counts while it plays.
-  const double listener_s = listener_ && !audio_in_ended_ ? listener_->stalled_s() : 0.0;  // a replayed file ends
+  const double listener_s =
+      listener_ && !audio_in_ended_ ? listener_->stalled_s() : 0.0;  // a replayed file ends
   const double speaker_s = speaker_ ? speaker_->stalled_s() : 0.0;
   const double listener_limit = shared_config().sensor.reconnect_max_s + 5.0;
   // The control socket's handler may wait up to 10 s for main's answer to a typed command.
   const double control_s = control_ ? control_->stalled_s() : 0.0;
-  if (tracking_->stalled_s() > 2.0 || perception_->stalled_s() > 30.0 || listener_s > listener_limit ||
-      speaker_s > 10.0 || control_s > 15.0) {
-    log::error("watchdog: a thread is stuck (tracking %.1f s, perception %.1f s, audio in %.1f s, audio out %.1f s, "
-               "control socket %.1f s)",
-               tracking_->stalled_s(), perception_->stalled_s(), listener_s, speaker_s, control_s);
+  if (tracking_->stalled_s() > 2.0 || perception_->stalled_s() > 30.0 ||
+      listener_s > listener_limit || speaker_s > 10.0 || control_s > 15.0) {
+    log::error(
+        "watchdog: a thread is stuck (tracking %.1f s, perception %.1f s, audio in %.1f s, audio out %.1f s, "
+        "control socket %.1f s)",
+        tracking_->stalled_s(), perception_->stalled_s(), listener_s, speaker_s, control_s);
     return;
   }
   notify_watchdog();
@@ -273,9 +282,7 @@ void Daemon::execute(const voice::Action& a, std::string* reply) {
     case K::listen_for_command: listener_->listen_for_command(); break;
     case K::listen_for_wake: listener_->listen_for_wake(); break;
     case K::listen_for_answer: listener_->listen_for_answer(); break;
-    case K::start_scan:
-      tracking_->command(ScanCommand::start);
-      break;
+    case K::start_scan: tracking_->command(ScanCommand::start); break;
     case K::stop_scan:
       tracking_->command(a.value > 0 ? ScanCommand::stop_keep : ScanCommand::stop_discard);
       if (a.value > 0) {
@@ -292,7 +299,8 @@ void Daemon::execute(const voice::Action& a, std::string* reply) {
       std::lock_guard lock(shared_mutex_);
       if (a.kind == K::set_range) {
         // The dialogue clamped and spoke this value already; the clamp here keeps the invariant.
-        config_.guidance.range_m = std::clamp(a.value, settings::kObstacleRangeM.lo, settings::kObstacleRangeM.hi);
+        config_.guidance.range_m =
+            std::clamp(a.value, settings::kObstacleRangeM.lo, settings::kObstacleRangeM.hi);
         log::notice("guidance: range %.1f m", config_.guidance.range_m);
       } else if (a.kind == K::set_verbosity) {
         config_.guidance.verbosity = a.text;
@@ -312,7 +320,8 @@ void Daemon::execute(const voice::Action& a, std::string* reply) {
 
 void Daemon::answer_query(const voice::Action& a, std::string* reply) {
   voice::Event answer = event(voice::Event::Kind::answer);
-  answer.text = answer_words(perception_->scene().get(), tracking_->snapshot().pose, a.command, config_.guidance, speech_);
+  answer.text = answer_words(perception_->scene().get(), tracking_->snapshot().pose, a.command,
+                             config_.guidance, speech_);
   for (const voice::Action& b : dialogue_.handle(answer)) execute(b, reply);
 }
 
@@ -343,9 +352,7 @@ std::string Daemon::control(const std::string& line) {
     if (answer.wait_for(10s) != std::future_status::ready) return "error: no answer within 10 s";
     try {
       return answer.get();
-    } catch (const std::future_error&) {
-      return "error: the daemon is busy";
-    }
+    } catch (const std::future_error&) { return "error: the daemon is busy"; }
   };
   return control_reply(line, h);
 }

@@ -36,7 +36,8 @@ struct InboxItem {
 
 class Daemon {
  public:
-  Daemon(const DaemonOptions& options, DaemonSignals& signals) : options_(options), signals_(signals) {
+  Daemon(const DaemonOptions& options, DaemonSignals& signals)
+      : options_(options), signals_(signals) {
     apply_config(read_config());
     dialogue_ = voice::Dialogue(voice::DialogueOptions::from(config_.voice));
     start_ = Clock::now();
@@ -94,7 +95,8 @@ class Daemon {
   }
 
   BoundedQueue<InboxItem> inbox_{64};
-  BoundedQueue<std::string> notices_{8};  // camera and storage notices from other threads, said by main
+  BoundedQueue<std::string> notices_{
+      8};  // camera and storage notices from other threads, said by main
   voice::Dialogue dialogue_;
   std::atomic<voice::State> state_{voice::State::idle};  // dialogue_.state() for other threads
   guidance::Speech speech_;

@@ -20,13 +20,15 @@ void check_model_outputs(const nn::Model& model, const std::string& path) {
   std::vector<Eigen::Vector3f> xyz;
   for (int i = 0; i < 8; ++i)
     for (int j = 0; j < 8; ++j)
-      for (int k = 0; k < 8; ++k) xyz.emplace_back(0.1f * float(i), 0.1f * float(j), 0.1f * float(k));
+      for (int k = 0; k < 8; ++k)
+        xyz.emplace_back(0.1f * float(i), 0.1f * float(j), 0.1f * float(k));
   const nn::PointOutputs out = model.forward(xyz, {});
   auto finite = [](const std::vector<float>& v) {
     return std::all_of(v.begin(), v.end(), [](float x) { return std::isfinite(x); });
   };
   if (!finite(out.semantic_logits) || !finite(out.offsets) || !finite(out.features))
-    fail("%s: the model gives non-finite outputs (NaN or infinite weights); not used", path.c_str());
+    fail("%s: the model gives non-finite outputs (NaN or infinite weights); not used",
+         path.c_str());
 }
 
 // A box-shaped room, 4 x 5 x 2.5 m, with two boxes on its floor, sampled every 1.5 cm: more
@@ -34,7 +36,8 @@ void check_model_outputs(const nn::Model& model, const std::string& path) {
 // cluster and score.
 PointCloud warm_up_room() {
   PointCloud room;
-  auto face = [&](Eigen::Vector3f origin, Eigen::Vector3f u, Eigen::Vector3f v, std::array<uint8_t, 3> rgb) {
+  auto face = [&](Eigen::Vector3f origin, Eigen::Vector3f u, Eigen::Vector3f v,
+                  std::array<uint8_t, 3> rgb) {
     const float step = 0.015f;
     for (float a = 0; a < u.norm(); a += step)
       for (float b = 0; b < v.norm(); b += step) {
@@ -42,10 +45,13 @@ PointCloud warm_up_room() {
         room.rgb.push_back(rgb);
       }
   };
-  const Eigen::Vector3f x = Eigen::Vector3f::UnitX(), y = Eigen::Vector3f::UnitY(), z = Eigen::Vector3f::UnitZ();
+  const Eigen::Vector3f x = Eigen::Vector3f::UnitX(), y = Eigen::Vector3f::UnitY(),
+                        z = Eigen::Vector3f::UnitZ();
   face({0, 0, 0}, 4 * x, 5 * y, {150, 120, 90});  // floor
-  for (const auto& [o, u] : {std::pair{Eigen::Vector3f(0, 0, 0), 4 * x}, {Eigen::Vector3f(0, 5, 0), 4 * x},
-                             {Eigen::Vector3f(0, 0, 0), 5 * y}, {Eigen::Vector3f(4, 0, 0), 5 * y}})
+  for (const auto& [o, u] : {std::pair{Eigen::Vector3f(0, 0, 0), 4 * x},
+                             {Eigen::Vector3f(0, 5, 0), 4 * x},
+                             {Eigen::Vector3f(0, 0, 0), 5 * y},
+                             {Eigen::Vector3f(4, 0, 0), 5 * y}})
     face(o, u, 2.5f * z, {220, 220, 210});  // walls
   for (const Eigen::Vector3f& corner : {Eigen::Vector3f(1, 1, 0), Eigen::Vector3f(2.5f, 3, 0)}) {
     const Eigen::Vector3f size(0.8f, 0.6f, 0.75f);  // a table-sized box: its top and four sides
@@ -73,15 +79,18 @@ void warm_up(const nn::Model& model, const perception::Settings& settings) {
   try {
     const PointCloud room = warm_up_room();
     const perception::Segmentation seg = perception::segment(room, &model, settings);
-    log::info("perception: warmed up on a built-in room (%zu points, %zu instances) in %.2f s", room.size(),
-              seg.instances.size(), std::chrono::duration<double>(Clock::now() - t0).count());
+    log::info("perception: warmed up on a built-in room (%zu points, %zu instances) in %.2f s",
+              room.size(), seg.instances.size(),
+              std::chrono::duration<double>(Clock::now() - t0).count());
   } catch (const std::exception& e) {
     log::warn("perception: warm-up failed (the first scan will take longer): %s", e.what());
   }
 }
 
-PerceptionWorker::PerceptionWorker(ScanArchive& archive, Hooks hooks, std::shared_ptr<const nn::Model> warmed)
-    : archive_(archive), hooks_(std::move(hooks)),
+PerceptionWorker::PerceptionWorker(ScanArchive& archive, Hooks hooks,
+                                   std::shared_ptr<const nn::Model> warmed)
+    : archive_(archive),
+      hooks_(std::move(hooks)),
       thread_([this, warmed](std::stop_token s) { loop(s, warmed); }) {}
 
 PerceptionWorker::~PerceptionWorker() {
@@ -89,7 +98,8 @@ PerceptionWorker::~PerceptionWorker() {
   thread_.request_stop();
   thread_.join();
   // A scan still queued at shutdown is saved as it is; the next start can segment it offline.
-  while (auto job = jobs_.try_pop()) archive_.save_unprocessed(*job, "the daemon stopped before segmenting it");
+  while (auto job = jobs_.try_pop())
+    archive_.save_unprocessed(*job, "the daemon stopped before segmenting it");
 }
 
 std::shared_ptr<const Scene> PerceptionWorker::scene() const {
@@ -127,32 +137,36 @@ void PerceptionWorker::process(const MapJob& job) {
   const Eigen::Vector3d down =
       job.gravity_aligned || job.trajectory.empty()
           ? Eigen::Vector3d(0, 0, -1)
-          : Eigen::Vector3d(job.trajectory.front().world_from_sensor.linear() * Eigen::Vector3d::UnitY());
+          : Eigen::Vector3d(job.trajectory.front().world_from_sensor.linear() *
+                            Eigen::Vector3d::UnitY());
   scene->segmentation = perception::segment(job.map, model.get(), config.perception, &down);
   scene->recognised = model != nullptr;
   const auto& seg = scene->segmentation;
   const auto t0 = Clock::now();
   // The model's own score thresholds (its metadata) unless the config overrides them.
   const guidance::Confidence confidence =
-      model ? guidance::resolve_confidence(config.guidance, model->certain_thresholds(), model->maybe_thresholds())
+      model ? guidance::resolve_confidence(config.guidance, model->certain_thresholds(),
+                                           model->maybe_thresholds())
             : guidance::Confidence();
-  scene->model = guidance::build_scene(seg.cloud, seg.instances, seg.floor_from_map * job.scan_origin,
-                                       config.guidance, confidence);
+  scene->model = guidance::build_scene(
+      seg.cloud, seg.instances, seg.floor_from_map * job.scan_origin, config.guidance, confidence);
   const double scene_s = std::chrono::duration<double>(Clock::now() - t0).count();
-  log::notice("perception: PRE %.3f s, BB %.3f s, CL %.3f s, S&P %.3f s, scene %.3f s; %zu instances",
-              seg.timing.pre_s, seg.timing.backbone_s, seg.timing.cluster_s, seg.timing.score_nms_s, scene_s,
-              seg.instances.size());
+  log::notice(
+      "perception: PRE %.3f s, BB %.3f s, CL %.3f s, S&P %.3f s, scene %.3f s; %zu instances",
+      seg.timing.pre_s, seg.timing.backbone_s, seg.timing.cluster_s, seg.timing.score_nms_s,
+      scene_s, seg.instances.size());
   for (const Instance& i : seg.instances)
-    log::info("perception: %s score %.2f, %zu points", std::string(kClasses[size_t(i.class_index)].name).c_str(),
-              i.score, i.points.size());
+    log::info("perception: %s score %.2f, %zu points",
+              std::string(kClasses[size_t(i.class_index)].name).c_str(), i.score, i.points.size());
   {
     std::lock_guard lock(scene_mutex_);
     scene_ = scene;
   }
   // Speak first, save after: the wearer should not wait for the disk.
-  hooks_.result(true, scene->recognised  // what is certain, around where the wearer stands now
-                          ? "Ready. " + guidance::summary_words(scene->model, wearer_at_end(seg, job))
-                          : "Ready. Say obstacles for what is around you.");
+  hooks_.result(true,
+                scene->recognised  // what is certain, around where the wearer stands now
+                    ? "Ready. " + guidance::summary_words(scene->model, wearer_at_end(seg, job))
+                    : "Ready. Say obstacles for what is around you.");
   if (const auto id = archive_.save_scene(*scene, job, config.guidance.range_m)) saved_scan_ = *id;
 }
 

@@ -9,7 +9,9 @@
 
 namespace hida::daemon {
 
-std::string preferences_path(const daemon::Settings& settings) { return settings.state_dir + "/preferences.yaml"; }
+std::string preferences_path(const daemon::Settings& settings) {
+  return settings.state_dir + "/preferences.yaml";
+}
 
 void apply_preferences(Config& config, const std::string& path) {
   if (!std::filesystem::exists(path)) return;
@@ -20,9 +22,9 @@ void apply_preferences(Config& config, const std::string& path) {
                                             voice::settings_section(merged.voice)};
     settings::parse_sections(read_text_file(path), path, sections);
     config = merged;
-    log::notice("preferences: %s (range %.1f m, verbosity %s, volume %.2f, rate %d wpm)", path.c_str(),
-                config.guidance.range_m, config.guidance.verbosity.c_str(), config.voice.volume,
-                config.voice.speech_rate_wpm);
+    log::notice("preferences: %s (range %.1f m, verbosity %s, volume %.2f, rate %d wpm)",
+                path.c_str(), config.guidance.range_m, config.guidance.verbosity.c_str(),
+                config.voice.volume, config.voice.speech_rate_wpm);
   } catch (const std::exception& e) {
     log::error("preferences: ignored, the config's values stay: %s", e.what());
   }
@@ -36,9 +38,7 @@ void save_preferences(const Config& config, const std::string& path) {
                         "  speech_rate_wpm: %d\n",
                         config.guidance.range_m, config.guidance.verbosity.c_str(),
                         std::clamp(config.voice.volume, 0.0, 2.0), config.voice.speech_rate_wpm));
-  } catch (const std::exception& e) {
-    log::error("preferences: not saved: %s", e.what());
-  }
+  } catch (const std::exception& e) { log::error("preferences: not saved: %s", e.what()); }
 }
 
 }  // namespace hida::daemon

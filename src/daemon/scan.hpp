@@ -46,7 +46,8 @@ struct Scene {
 // Where the wearer stands when the scan ends: the last camera pose, in the floor frame.
 inline guidance::WearerPose wearer_at_end(const perception::Segmentation& seg, const MapJob& job) {
   return guidance::wearer_pose_from_camera(
-      seg.floor_from_map * (job.trajectory.empty() ? Eigen::Isometry3d::Identity() : job.trajectory.back().world_from_sensor));
+      seg.floor_from_map * (job.trajectory.empty() ? Eigen::Isometry3d::Identity()
+                                                   : job.trajectory.back().world_from_sensor));
 }
 
 }  // namespace hida::daemon

@@ -16,9 +16,10 @@ namespace {
 // to its folder and its summary. Failures are logged: a scan that cannot be saved must not
 // stop the daemon, and the store keeps what it had (ScanStore writes atomically). A full disk
 // affects the wearer, who is told through `notice`.
-std::optional<SavedScan> store_scan(ScanStore& store, const std::function<void(const std::string&)>& notice,
-                                    const PointCloud& cloud, const MapJob& job,
-                                    const std::function<void(const std::string&, nlohmann::json&)>& add) {
+std::optional<SavedScan> store_scan(
+    ScanStore& store, const std::function<void(const std::string&)>& notice,
+    const PointCloud& cloud, const MapJob& job,
+    const std::function<void(const std::string&, nlohmann::json&)>& add) {
   try {
     auto saved = store.save([&](const std::string& dir) {
       write_ply(dir + "/cloud.ply", cloud);
@@ -30,7 +31,8 @@ std::optional<SavedScan> store_scan(ScanStore& store, const std::function<void(c
       write_text_file_atomically(dir + "/summary.json", json_text(j, 2) + "\n");
     });
     if (saved.removed_for_space > 0) {
-      log::warn("scans: storage full, %d oldest scans removed to save scan %d", saved.removed_for_space, saved.id);
+      log::warn("scans: storage full, %d oldest scans removed to save scan %d",
+                saved.removed_for_space, saved.id);
       notice("Storage full, oldest scans removed.");
     }
     return saved;
@@ -47,48 +49,60 @@ std::optional<SavedScan> store_scan(ScanStore& store, const std::function<void(c
 }  // namespace
 
 ScanArchive::ScanArchive(const Settings& settings, std::function<void(const std::string&)> notice)
-    : store_(settings.state_dir + "/scans", settings.max_saved_scans, uint64_t(settings.max_saved_scans_mb) << 20),
+    : store_(settings.state_dir + "/scans", settings.max_saved_scans,
+             uint64_t(settings.max_saved_scans_mb) << 20),
       notice_(std::move(notice)) {}
 
 std::optional<int> ScanArchive::save_scene(const Scene& scene, const MapJob& job, double range_m) {
   std::lock_guard lock(mutex_);
   const auto& seg = scene.segmentation;
-  const auto saved = store_scan(store_, notice_, seg.cloud, job, [&](const std::string& dir, nlohmann::json& j) {
-    const Eigen::Isometry3d floor_from_start =
-        seg.floor_from_map * (job.trajectory.empty() ? Eigen::Isometry3d::Identity()
-                                                     : job.trajectory.front().world_from_sensor);
-    const guidance::WearerPose start = guidance::wearer_pose_from_camera(floor_from_start);
-    const auto report = guidance::avoid_obstacles(scene.model, start, range_m);
-    guidance::write_top_view(dir + "/topview.png", scene.model, start, &report, nullptr);
-    j["instances"] = nlohmann::json::array();
-    for (const Instance& i : seg.instances)
-      j["instances"].push_back({{"class", kClasses[size_t(i.class_index)].name}, {"score", i.score},
-                                {"points", i.points.size()}});
-    j["timing_s"] = {{"pre", seg.timing.pre_s}, {"backbone", seg.timing.backbone_s},
-                     {"cluster", seg.timing.cluster_s}, {"score_nms", seg.timing.score_nms_s}};
-    j["segmented"] = true;
-    j["recognised"] = scene.recognised;
-    j["obstacles"] = nlohmann::json::parse(guidance::to_json(scene.model, report));
-    j["summary"] = nlohmann::json::parse(guidance::summary_json(scene.model, wearer_at_end(seg, job)));
-  });
+  const auto saved =
+      store_scan(store_, notice_, seg.cloud, job, [&](const std::string& dir, nlohmann::json& j) {
+        const Eigen::Isometry3d floor_from_start =
+            seg.floor_from_map * (job.trajectory.empty()
+                                      ? Eigen::Isometry3d::Identity()
+                                      : job.trajectory.front().world_from_sensor);
+        const guidance::WearerPose start = guidance::wearer_pose_from_camera(floor_from_start);
+        const auto report = guidance::avoid_obstacles(scene.model, start, range_m);
+        guidance::write_top_view(dir + "/topview.png", scene.model, start, &report, nullptr);
+        j["instances"] = nlohmann::json::array();
+        for (const Instance& i : seg.instances)
+          j["instances"].push_back({{"class", kClasses[size_t(i.class_index)].name},
+                                    {"score", i.score},
+                                    {"points", i.points.size()}});
+        j["timing_s"] = {{"pre", seg.timing.pre_s},
+                         {"backbone", seg.timing.backbone_s},
+                         {"cluster", seg.timing.cluster_s},
+                         {"score_nms", seg.timing.score_nms_s}};
+        j["segmented"] = true;
+        j["recognised"] = scene.recognised;
+        j["obstacles"] = nlohmann::json::parse(guidance::to_json(scene.model, report));
+        j["summary"] =
+            nlohmann::json::parse(guidance::summary_json(scene.model, wearer_at_end(seg, job)));
+      });
   if (!saved) return std::nullopt;
-  log::notice("scans: saved scan %d (%llu bytes) in %s", saved->id, (unsigned long long)saved->bytes, saved->dir.c_str());
+  log::notice("scans: saved scan %d (%llu bytes) in %s", saved->id,
+              (unsigned long long)saved->bytes, saved->dir.c_str());
   return saved->id;
 }
 
 void ScanArchive::save_unprocessed(const MapJob& job, const char* why) {
   std::lock_guard lock(mutex_);
-  const auto saved = store_scan(store_, notice_, job.map, job, [&](const std::string&, nlohmann::json& j) {
-    j["segmented"] = false;
-    j["why"] = why;
-  });
-  if (saved) log::notice("scans: saved unsegmented scan %d (%zu points): %s", saved->id, job.map.size(), why);
+  const auto saved =
+      store_scan(store_, notice_, job.map, job, [&](const std::string&, nlohmann::json& j) {
+        j["segmented"] = false;
+        j["why"] = why;
+      });
+  if (saved)
+    log::notice("scans: saved unsegmented scan %d (%zu points): %s", saved->id, job.map.size(),
+                why);
 }
 
 std::string ScanArchive::list_text() const {
   std::lock_guard lock(mutex_);
   std::string out;
-  for (const SavedScan& s : store_.list()) out += strprintf("%d %s %llu\n", s.id, s.dir.c_str(), (unsigned long long)s.bytes);
+  for (const SavedScan& s : store_.list())
+    out += strprintf("%d %s %llu\n", s.id, s.dir.c_str(), (unsigned long long)s.bytes);
   return out.empty() ? "no saved scans\n" : out;
 }
 

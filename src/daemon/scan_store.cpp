@@ -27,7 +27,8 @@ constexpr int kMaxScanId = 999'999'999;
 
 std::optional<int> scan_id(const fs::path& p) {
   const std::string name = p.filename().string();
-  if (name.empty() || name.size() > 9 || !std::all_of(name.begin(), name.end(), ::isdigit)) return std::nullopt;
+  if (name.empty() || name.size() > 9 || !std::all_of(name.begin(), name.end(), ::isdigit))
+    return std::nullopt;
   return std::stoi(name);
 }
 
@@ -57,7 +58,8 @@ std::vector<SavedScan> ScanStore::list() const {
   for (const auto& e : fs::directory_iterator(root_, ec))
     if (auto id = scan_id(e.path()); id && e.is_directory(ec))
       out.push_back({*id, e.path().string(), folder_bytes(e.path())});
-  std::sort(out.begin(), out.end(), [](const SavedScan& a, const SavedScan& b) { return a.id < b.id; });
+  std::sort(out.begin(), out.end(),
+            [](const SavedScan& a, const SavedScan& b) { return a.id < b.id; });
   return out;
 }
 
@@ -72,13 +74,15 @@ std::optional<SavedScan> ScanStore::find(int id) const {
 int ScanStore::next_id() {
   auto scans = list();
   if (!scans.empty() && scans.back().id >= kMaxScanId) {
-    log::notice("scans: ids reached %d, renumbering the %zu saved scans from 1", scans.back().id, scans.size());
+    log::notice("scans: ids reached %d, renumbering the %zu saved scans from 1", scans.back().id,
+                scans.size());
     for (size_t k = 0; k < scans.size(); ++k) {
       const fs::path to = fs::path(root_) / std::to_string(k + 1);
       if (scans[k].id == int(k + 1)) continue;
       std::error_code ec;
       fs::rename(scans[k].dir, to, ec);  // ids only shrink, so `to` is free or a non-scan
-      if (ec) fail("%s: cannot renumber scan %d: %s", root_.c_str(), scans[k].id, ec.message().c_str());
+      if (ec)
+        fail("%s: cannot renumber scan %d: %s", root_.c_str(), scans[k].id, ec.message().c_str());
     }
     scans = list();
   }
@@ -120,13 +124,10 @@ SavedScan ScanStore::save(const std::function<void(const std::string& dir)>& wri
       // only the newest saved scan is left, which is kept: a scan too big for the disk must not
       // cost every scan already saved.
       const auto scans = list();
-      if (scans.size() <= 1)
-        throw StorageFull(strprintf("scan %d not saved: %s", id, e.what()));
+      if (scans.size() <= 1) throw StorageFull(strprintf("scan %d not saved: %s", id, e.what()));
       remove_scan(scans.front(), "storage full");
       ++removed;
-    } catch (const std::exception& e) {
-      fail("scan %d not saved: %s", id, e.what());
-    }
+    } catch (const std::exception& e) { fail("scan %d not saved: %s", id, e.what()); }
   }
   prune();
   const fs::path final_dir = fs::path(root_) / std::to_string(id);

@@ -16,8 +16,9 @@ MapJob map_job(const tracking::Tracker& tracker) {
   job.map = tracker.map();
   job.gravity_aligned = tracker.gravity_aligned();
   job.trajectory = tracker.trajectory();
-  job.scan_origin = job.trajectory.empty() ? Eigen::Vector3d::Zero()
-                                           : Eigen::Vector3d(job.trajectory.front().world_from_sensor.translation());
+  job.scan_origin = job.trajectory.empty()
+                        ? Eigen::Vector3d::Zero()
+                        : Eigen::Vector3d(job.trajectory.front().world_from_sensor.translation());
   job.scan_end = Clock::now();
   return job;
 }
@@ -25,7 +26,9 @@ MapJob map_job(const tracking::Tracker& tracker) {
 }  // namespace
 
 TrackingThread::TrackingThread(const DaemonOptions& options, ScanArchive& archive, Hooks hooks)
-    : options_(options), archive_(archive), hooks_(std::move(hooks)),
+    : options_(options),
+      archive_(archive),
+      hooks_(std::move(hooks)),
       thread_([this](std::stop_token s) { loop(s); }) {}
 
 TrackingThread::~TrackingThread() {
@@ -84,15 +87,17 @@ void TrackingThread::stop_scan(bool keep) {
   MapJob job = map_job(*tracker_);
   const auto t2 = Clock::now();
   auto ms = [](Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); };
-  log::notice("scan: done, %zu frames, %d keyframes, %d loop closures, map %zu points, tracker %.0f MB "
-              "(%.0f ms to close: loop %.0f, map %.0f)",
-              job.trajectory.size(), tracker_->keyframe_count(), tracker_->loop_closures(), job.map.size(),
-              double(tracker_->memory_bytes()) / (1 << 20), ms(t2 - t0), ms(t1 - t0), ms(t2 - t1));
+  log::notice(
+      "scan: done, %zu frames, %d keyframes, %d loop closures, map %zu points, tracker %.0f MB "
+      "(%.0f ms to close: loop %.0f, map %.0f)",
+      job.trajectory.size(), tracker_->keyframe_count(), tracker_->loop_closures(), job.map.size(),
+      double(tracker_->memory_bytes()) / (1 << 20), ms(t2 - t0), ms(t1 - t0), ms(t2 - t1));
   if (!hooks_.map_done(std::move(job))) {
     // Perception still works on the previous scan and the refused job is gone: the tracker
     // still holds the map.
     log::warn("perception: busy, scan saved unsegmented");
-    archive_.save_unprocessed(map_job(*tracker_), "perception was still busy with the previous scan");
+    archive_.save_unprocessed(map_job(*tracker_),
+                              "perception was still busy with the previous scan");
   }
 }
 
@@ -159,7 +164,8 @@ void TrackingThread::loop(std::stop_token stop) {
       command = std::exchange(command_, ScanCommand::none);
     }
     if (command == ScanCommand::start) start_scan();
-    else if ((command == ScanCommand::stop_keep || command == ScanCommand::stop_discard) && scanning_)
+    else if ((command == ScanCommand::stop_keep || command == ScanCommand::stop_discard) &&
+             scanning_)
       stop_scan(command == ScanCommand::stop_keep);
     if (!sensor_) continue;
 
@@ -184,7 +190,8 @@ void TrackingThread::loop(std::stop_token stop) {
     imu.clear();
   }
   // Stopped mid-scan (SIGTERM, shutdown): what the wearer scanned so far is kept, unsegmented.
-  if (scanning_ && tracker_) archive_.save_unprocessed(map_job(*tracker_), "the daemon stopped during the scan");
+  if (scanning_ && tracker_)
+    archive_.save_unprocessed(map_job(*tracker_), "the daemon stopped during the scan");
 }
 
 }  // namespace hida::daemon

@@ -25,10 +25,10 @@ enum class ScanCommand { none, start, stop_keep, stop_discard };
 class TrackingThread {
  public:
   struct Hooks {
-    std::function<Config()> config;                   // the settings in force when a scan starts
-    std::function<void(double coverage)> coverage;    // share of the 12 sectors seen; 1 = complete
-    std::function<void(const std::string&)> notice;   // camera faults, said by main
-    std::function<bool(MapJob&&)> map_done;           // to perception; false: it has no room
+    std::function<Config()> config;                  // the settings in force when a scan starts
+    std::function<void(double coverage)> coverage;   // share of the 12 sectors seen; 1 = complete
+    std::function<void(const std::string&)> notice;  // camera faults, said by main
+    std::function<bool(MapJob&&)> map_done;          // to perception; false: it has no room
     std::function<bool()> perception_busy;
   };
   TrackingThread(const DaemonOptions& options, ScanArchive& archive, Hooks hooks);

@@ -31,7 +31,9 @@ using namespace hida;
 using namespace hida::guidance;
 using Clock = std::chrono::steady_clock;
 
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 // CPU time of this thread: on a machine shared with builds, wall time mostly measures the queue.
 double thread_cpu_s() {
@@ -59,7 +61,8 @@ std::pair<double, double> bearing_extent(const synthetic::Box& b) {
     for (int sy : {-1, 1}) {
       const double c = std::cos(b.yaw), s = std::sin(b.yaw);
       const Eigen::Vector2d corner =
-          b.center + Eigen::Vector2d(c * sx * b.half.x() - s * sy * b.half.y(), s * sx * b.half.x() + c * sy * b.half.y());
+          b.center + Eigen::Vector2d(c * sx * b.half.x() - s * sy * b.half.y(),
+                                     s * sx * b.half.x() + c * sy * b.half.y());
       const double a = std::atan2(corner.y(), corner.x());
       lo = std::min(lo, a), hi = std::max(hi, a);
     }
@@ -87,8 +90,11 @@ Task1Layout make_task1(uint64_t seed) {
     int32_t nyu40;
     double half_w, half_d, height;
   };
-  const Kind kinds[] = {{5, 0.24, 0.24, 0.9}, {7, 0.6, 0.4, 0.75}, {3, 0.45, 0.25, 1.1},
-                        {10, 0.45, 0.2, 1.8}, {29, 0.3, 0.3, 0.5}};
+  const Kind kinds[] = {{5, 0.24, 0.24, 0.9},
+                        {7, 0.6, 0.4, 0.75},
+                        {3, 0.45, 0.25, 1.1},
+                        {10, 0.45, 0.2, 1.8},
+                        {29, 0.3, 0.3, 0.5}};
   auto place = [&](double bearing, double radius, const Kind& k, double yaw_jitter) {
     synthetic::Box b;
     b.center = radius * Eigen::Vector2d(std::cos(bearing), std::sin(bearing));
@@ -181,17 +187,20 @@ struct Task2Result {
   std::string missed;  // ground-truth corridor objects not named
 };
 
-Task2Result run_task2(uint64_t seed, const Settings& config, const std::string& png_dir, double* build_s) {
+Task2Result run_task2(uint64_t seed, const Settings& config, const std::string& png_dir,
+                      double* build_s) {
   Task2Result r;
   const sim::Room room = sim::generate_room(seed);
   const int chair_class = *class_from_name("chair");
-  if (std::none_of(room.objects.begin(), room.objects.end(),
-                   [&](const sim::RoomObject& o) { return class_from_nyu40(o.nyu40_id) == chair_class; }))
+  if (std::none_of(room.objects.begin(), room.objects.end(), [&](const sim::RoomObject& o) {
+        return class_from_nyu40(o.nyu40_id) == chair_class;
+      }))
     return r;
   r.has_chair = true;
   const PointCloud cloud = room.surface_samples(0.02);
   const auto t0 = Clock::now();
-  const SceneModel scene = build_scene(cloud, instances_from_labels(cloud), Eigen::Vector3d::Zero(), config);
+  const SceneModel scene =
+      build_scene(cloud, instances_from_labels(cloud), Eigen::Vector3d::Zero(), config);
   *build_s += seconds_since(t0);
 
   // A start inside the room, clear of every object by half a body plus a margin.
@@ -199,14 +208,19 @@ Task2Result run_task2(uint64_t seed, const Settings& config, const std::string& 
   const Eigen::AlignedBox3d bounds = room.bounds();
   WearerPose pose;
   for (int attempt = 0;; ++attempt) {
-    auto uni = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
-    const Eigen::Vector2d p(uni(bounds.min().x(), bounds.max().x()), uni(bounds.min().y(), bounds.max().y()));
+    auto uni = [&](double a, double b) {
+      return std::uniform_real_distribution<double>(a, b)(rng);
+    };
+    const Eigen::Vector2d p(uni(bounds.min().x(), bounds.max().x()),
+                            uni(bounds.min().y(), bounds.max().y()));
     bool ok = room.contains_xy(p);
     for (const sim::RoomObject& o : room.objects)
-      if (ok && !is_stuff(o) && o.nyu40_id != sim::kNyuWall) ok = synthetic::distance_to_footprint(box_of(o), p) > 0.4;
+      if (ok && !is_stuff(o) && o.nyu40_id != sim::kNyuWall)
+        ok = synthetic::distance_to_footprint(box_of(o), p) > 0.4;
     // Away from the walls too: probe the footprint polygon around the start.
     for (int k = 0; ok && k < 8; ++k)
-      ok = room.contains_xy(p + 0.4 * Eigen::Vector2d(std::cos(k * std::numbers::pi / 4), std::sin(k * std::numbers::pi / 4)));
+      ok = room.contains_xy(p + 0.4 * Eigen::Vector2d(std::cos(k * std::numbers::pi / 4),
+                                                      std::sin(k * std::numbers::pi / 4)));
     if (ok || attempt > 10000) {
       pose = {p.x(), p.y(), uni(-std::numbers::pi, std::numbers::pi)};
       break;
@@ -218,18 +232,21 @@ Task2Result run_task2(uint64_t seed, const Settings& config, const std::string& 
   const sim::RoomObject* target = room.object(scene.objects[rep.object].instance_id);
   if (!target) return r;
   const WearerFrame frame(pose);
-  const Eigen::Vector2d truth_floor = synthetic::nearest_on_footprint(box_of(*target), {pose.x, pose.y});
+  const Eigen::Vector2d truth_floor =
+      synthetic::nearest_on_footprint(box_of(*target), {pose.x, pose.y});
   const Eigen::Vector2d truth = frame.to_wearer(truth_floor);
   r.distance_error = std::abs(rep.view.distance_m - truth.norm());
   r.distance_ok = r.distance_error <= 0.2;
-  r.direction_ok = sector_distance(rep.view.sector, sector_of_bearing(std::atan2(truth.y(), truth.x()))) <= 1;
+  r.direction_ok =
+      sector_distance(rep.view.sector, sector_of_bearing(std::atan2(truth.y(), truth.x()))) <= 1;
 
   // The straight walk the wearer was told about: a body-wide rectangle from the start to the
   // point of the chair that was reported (any point of the chair is a fine goal, and a chair's
   // legs and its box need not agree on which is nearest). Which ground-truth objects stand in it?
   const Eigen::Vector2d start(pose.x, pose.y);
   const Eigen::Vector2d along = frame.to_floor(rep.view.nearest) - start;
-  const OrientedRect corridor{start + along / 2, {along.norm() / 2, config.body_width_m / 2},
+  const OrientedRect corridor{start + along / 2,
+                              {along.norm() / 2, config.body_width_m / 2},
                               std::atan2(along.y(), along.x())};
   for (const sim::RoomObject& o : room.objects) {
     if (o.instance_id == target->instance_id || is_stuff(o)) continue;
@@ -241,20 +258,23 @@ Task2Result run_task2(uint64_t seed, const Settings& config, const std::string& 
     // Recognised objects are matched by instance (any of those merged into one obstacle);
     // unclaimed geometry by a blob whose nearest point is on the object, or one of the same kind
     // (walls meeting at a corner are one blob).
-    const bool named = std::any_of(rep.on_the_way.begin(), rep.on_the_way.end(), [&](const Obstacle& ob) {
-      if (ob.object >= 0)
-        return std::any_of(ob.objects.begin(), ob.objects.end(),
-                           [&](int k) { return scene.objects[k].instance_id == o.instance_id; });
-      return synthetic::distance_to_footprint(b, frame.to_floor(ob.nearest)) < 0.1 ||
-             ob.class_index == class_from_nyu40(o.nyu40_id);
-    });
+    const bool named =
+        std::any_of(rep.on_the_way.begin(), rep.on_the_way.end(), [&](const Obstacle& ob) {
+          if (ob.object >= 0)
+            return std::any_of(ob.objects.begin(), ob.objects.end(), [&](int k) {
+              return scene.objects[k].instance_id == o.instance_id;
+            });
+          return synthetic::distance_to_footprint(b, frame.to_floor(ob.nearest)) < 0.1 ||
+                 ob.class_index == class_from_nyu40(o.nyu40_id);
+        });
     r.corridor_named += named;
     if (!named) r.missed += o.class_name + " " + std::to_string(o.instance_id) + " ";
   }
   r.named_extra = std::max(0, static_cast<int>(rep.on_the_way.size()) - r.corridor_named);
   const bool pass = r.direction_ok && r.distance_ok && r.corridor_named == r.corridor_truth;
   if (!png_dir.empty() && !pass)
-    write_top_view(png_dir + "/task2-seed" + std::to_string(seed) + ".png", scene, pose, nullptr, &rep);
+    write_top_view(png_dir + "/task2-seed" + std::to_string(seed) + ".png", scene, pose, nullptr,
+                   &rep);
   return r;
 }
 
@@ -270,8 +290,8 @@ double paper_extraction(const PointCloud& cloud, const std::vector<int32_t>& own
     if (k < 0) continue;
     const Eigen::Vector2d q = frame.to_wearer(cloud.xyz[i].head<2>().cast<double>());
     nearest[k] = std::min(nearest[k], q.squaredNorm());
-    ext[k] = Eigen::Vector4d(std::min(ext[k][0], q.x()), std::max(ext[k][1], q.x()), std::min(ext[k][2], q.y()),
-                             std::max(ext[k][3], q.y()));
+    ext[k] = Eigen::Vector4d(std::min(ext[k][0], q.x()), std::max(ext[k][1], q.x()),
+                             std::min(ext[k][2], q.y()), std::max(ext[k][3], q.y()));
   }
   double sink = 0;
   for (int k = 0; k < instances; ++k) sink += nearest[k] + ext[k].sum();
@@ -285,7 +305,8 @@ int run(int argc, char** argv) {
   app.add_option("--layouts", layouts, "layouts per task")->check(CLI::PositiveNumber);
   app.add_option("--seed", seed, "first seed");
   std::string png_dir;
-  app.add_option("--png-dir", png_dir, "write top views of the layouts that fail here (an existing folder)");
+  app.add_option("--png-dir", png_dir,
+                 "write top views of the layouts that fail here (an existing folder)");
   HIDA_CLI_PARSE(app, argc, argv);
   Settings config;
   int max_brief_words = 0;
@@ -299,7 +320,8 @@ int run(int argc, char** argv) {
   int t1_sector = 0, t1_in_gap = 0;
   for (int i = 0; i < layouts; ++i) {
     const Task1Layout L = make_task1(seed + i);
-    const SceneModel scene = build_scene(L.cloud, instances_from_labels(L.cloud), Eigen::Vector3d::Zero(), config);
+    const SceneModel scene =
+        build_scene(L.cloud, instances_from_labels(L.cloud), Eigen::Vector3d::Zero(), config);
     const ObstacleReport rep = avoid_obstacles(scene, {0, 0, 0}, 3.0);
     check_brief(describe(scene, rep, Wording::clock));
     const int truth = sector_of_bearing((L.gap_lo + L.gap_hi) / 2);
@@ -308,20 +330,26 @@ int run(int argc, char** argv) {
       t1_in_gap += rep.free[0].bearing_rad > L.gap_lo && rep.free[0].bearing_rad < L.gap_hi;
     }
     if ((rep.free.empty() || rep.free[0].sector != truth) && !png_dir.empty())
-      write_top_view(png_dir + "/task1-layout" + std::to_string(i) + ".png", scene, {0, 0, 0}, &rep, nullptr);
+      write_top_view(png_dir + "/task1-layout" + std::to_string(i) + ".png", scene, {0, 0, 0}, &rep,
+                     nullptr);
     if (rep.free.empty() || rep.free[0].sector != truth)
       std::printf("task1 layout %d: gap %.0f..%.0f deg (sector %d), first %s\n", i, L.gap_lo / kDeg,
                   L.gap_hi / kDeg, truth,
-                  rep.free.empty() ? "none" : strprintf("%.0f deg (sector %d)", rep.free[0].bearing_rad / kDeg,
-                                                        rep.free[0].sector).c_str());
+                  rep.free.empty() ? "none"
+                                   : strprintf("%.0f deg (sector %d)",
+                                               rep.free[0].bearing_rad / kDeg, rep.free[0].sector)
+                                         .c_str());
   }
-  std::printf("task 1: gap sector first in %d / %d layouts; first direction inside the gap in %d / %d\n",
-              t1_sector, layouts, t1_in_gap, layouts);
+  std::printf(
+      "task 1: gap sector first in %d / %d layouts; first direction inside the gap in %d / %d\n",
+      t1_sector, layouts, t1_in_gap, layouts);
 
   // Task 2.
-  int t2_rooms = 0, t2_ok = 0, t2_found = 0, corridor_truth = 0, corridor_named = 0, extra = 0, all_named = 0;
+  int t2_rooms = 0, t2_ok = 0, t2_found = 0, corridor_truth = 0, corridor_named = 0, extra = 0,
+      all_named = 0;
   double build_s = 0, worst_error = 0;
-  for (uint64_t s = seed; t2_rooms < layouts && s < seed + 20 * static_cast<uint64_t>(layouts); ++s) {
+  for (uint64_t s = seed; t2_rooms < layouts && s < seed + 20 * static_cast<uint64_t>(layouts);
+       ++s) {
     const Task2Result r = run_task2(s, config, png_dir, &build_s);
     if (!r.has_chair) continue;
     ++t2_rooms;
@@ -333,13 +361,16 @@ int run(int argc, char** argv) {
     all_named += r.corridor_named == r.corridor_truth;
     extra += r.named_extra;
     if (!(r.direction_ok && r.distance_ok) || r.corridor_named != r.corridor_truth)
-      std::printf("task2 room seed %llu: found %d direction %d distance error %.2f m, corridor %d / %d named%s%s\n",
-                  static_cast<unsigned long long>(s), r.found, r.direction_ok, r.distance_error, r.corridor_named,
-                  r.corridor_truth, r.missed.empty() ? "" : ", missed: ", r.missed.c_str());
+      std::printf(
+          "task2 room seed %llu: found %d direction %d distance error %.2f m, corridor %d / %d named%s%s\n",
+          static_cast<unsigned long long>(s), r.found, r.direction_ok, r.distance_error,
+          r.corridor_named, r.corridor_truth,
+          r.missed.empty() ? "" : ", missed: ", r.missed.c_str());
   }
-  std::printf("task 2: %d rooms with a chair, found %d, direction and distance right in %d (worst distance error "
-              "%.2f m); corridor objects named %d / %d (all named in %d rooms), %d extra named\n",
-              t2_rooms, t2_found, t2_ok, worst_error, corridor_named, corridor_truth, all_named, extra);
+  std::printf(
+      "task 2: %d rooms with a chair, found %d, direction and distance right in %d (worst distance error "
+      "%.2f m); corridor objects named %d / %d (all named in %d rooms), %d extra named\n",
+      t2_rooms, t2_found, t2_ok, worst_error, corridor_named, corridor_truth, all_named, extra);
 
   // Extraction on 200k points of a furnished simulated room (the first from `seed` with at least
   // 12 objects), against the paper's way: a pass over the points for every pose.
@@ -354,7 +385,8 @@ int run(int argc, char** argv) {
   const PointCloud dense = room.surface_samples(0.01);
   PointCloud cloud;
   const size_t want = 200000, step = std::max<size_t>(1, dense.size() / want);
-  for (size_t i = 0; i < dense.size() && cloud.size() < want; i += step) cloud.push_back_from(dense, i);
+  for (size_t i = 0; i < dense.size() && cloud.size() < want; i += step)
+    cloud.push_back_from(dense, i);
   const std::vector<Instance> instances = instances_from_labels(cloud);
   std::vector<double> build_times, build_cpu;
   SceneModel scene;
@@ -373,7 +405,9 @@ int run(int argc, char** argv) {
     for (uint32_t i : instances[k].points) owner[i] = static_cast<int32_t>(k);
 
   const Eigen::Vector3d c = room.bounds().center();
-  auto pose_at = [&](int i) { return WearerPose{c.x() + 0.3 * std::cos(i * 0.1), c.y() + 0.3 * std::sin(i * 0.1), i * 0.05}; };
+  auto pose_at = [&](int i) {
+    return WearerPose{c.x() + 0.3 * std::cos(i * 0.1), c.y() + 0.3 * std::sin(i * 0.1), i * 0.05};
+  };
   constexpr int kPoses = 200;
   double sink = 0;
   auto t0 = Clock::now();
@@ -393,21 +427,27 @@ int run(int argc, char** argv) {
   constexpr int kFinds = 20;
   for (int i = 0; i < kFinds; ++i) sink += find_object(scene, pose_at(i), "chair").walking_m;
   const double find_s = seconds_since(t0) / kFinds;
-  std::printf("extraction (%s, %zu points, %zu instances, grid %dx%d), 21 runs: CPU %.2f ms median; wall %.2f ms "
-              "median, %.2f ms best\n",
-              room.kind.c_str(), cloud.size(), instances.size(), scene.grid.width, scene.grid.height, build_ms,
-              build_times[10] * 1e3, build_times[0] * 1e3);
-  std::printf("per pose: five points of every object %.3f ms, the paper's pass over the points %.3f ms (%.0fx); "
-              "with obstacle avoidance %.3f ms (%.0f Hz); find a chair %.2f ms%s\n",
-              views_s * 1e3, paper_s * 1e3, paper_s / views_s, pose_s * 1e3, 1 / pose_s, find_s * 1e3,
-              sink == 0 ? " (nothing computed?)" : "");
+  std::printf(
+      "extraction (%s, %zu points, %zu instances, grid %dx%d), 21 runs: CPU %.2f ms median; wall %.2f ms "
+      "median, %.2f ms best\n",
+      room.kind.c_str(), cloud.size(), instances.size(), scene.grid.width, scene.grid.height,
+      build_ms, build_times[10] * 1e3, build_times[0] * 1e3);
+  std::printf(
+      "per pose: five points of every object %.3f ms, the paper's pass over the points %.3f ms (%.0fx); "
+      "with obstacle avoidance %.3f ms (%.0f Hz); find a chair %.2f ms%s\n",
+      views_s * 1e3, paper_s * 1e3, paper_s / views_s, pose_s * 1e3, 1 / pose_s, find_s * 1e3,
+      sink == 0 ? " (nothing computed?)" : "");
 
   hida::cli::print_goal("task1_gap_sector_first", 100.0 * t1_sector / layouts, "%", ">=", 95);
-  hida::cli::print_goal("task2_direction_and_distance", t2_rooms ? 100.0 * t2_ok / t2_rooms : 0, "%", ">=", 95);
-  hida::cli::print_goal("task2_corridor_objects_named", corridor_truth ? 100.0 * corridor_named / corridor_truth : 100, "%", ">=", 100);
+  hida::cli::print_goal("task2_direction_and_distance", t2_rooms ? 100.0 * t2_ok / t2_rooms : 0,
+                        "%", ">=", 95);
+  hida::cli::print_goal("task2_corridor_objects_named",
+                        corridor_truth ? 100.0 * corridor_named / corridor_truth : 100, "%",
+                        ">=", 100);
   hida::cli::print_goal("extraction_200k_points", build_ms, "ms", "<=", 5);
   hida::cli::print_goal("pose_update_rate", 1 / pose_s, "Hz", ">=", 100);
-  hida::cli::print_goal("brief_words", max_brief_words, "words", "<=", word_budget(Verbosity::brief));
+  hida::cli::print_goal("brief_words", max_brief_words, "words",
+                        "<=", word_budget(Verbosity::brief));
   return 0;
 }
 
@@ -415,4 +455,5 @@ int run(int argc, char** argv) {
 
 // A namespace-scope const has internal linkage: the extern declaration exports it.
 extern const hida::cli::Command hida_bench_guide;
-const hida::cli::Command hida_bench_guide = {"guide", "guidance: the paper's two tasks, extraction time", &run};
+const hida::cli::Command hida_bench_guide = {
+    "guide", "guidance: the paper's two tasks, extraction time", &run};

@@ -42,7 +42,7 @@ using namespace hida::guidance;
 constexpr double kRightIou = 0.25;
 constexpr size_t kPresentPoints = 100;  // perception drops smaller instances: unfindable slivers
 constexpr double kDistanceTolM = 0.3;
-constexpr double kStandClearM = 0.4;    // a standing point this far from anything occupied
+constexpr double kStandClearM = 0.4;  // a standing point this far from anything occupied
 
 int sector_distance(int a, int b) {
   const int d = std::abs(a - b) % kSectors;
@@ -60,9 +60,9 @@ struct Room {
   std::string name;
   perception::Segmentation seg;
   SceneModel scene;
-  std::vector<Instance> truth;                        // over the map's points
-  std::vector<std::vector<Eigen::Vector2d>> truth_xy; // floor-frame xy of each one's points
-  std::vector<int> match;                             // per predicted instance: truth index, -1 unreal
+  std::vector<Instance> truth;                         // over the map's points
+  std::vector<std::vector<Eigen::Vector2d>> truth_xy;  // floor-frame xy of each one's points
+  std::vector<int> match;  // per predicted instance: truth index, -1 unreal
 };
 
 // The ground-truth instance of the same class that overlaps each prediction most, if by IoU >=
@@ -76,7 +76,8 @@ std::vector<int> match_predictions(const Room& r, size_t map_points) {
   for (size_t k = 0; k < predicted.size(); ++k) {
     std::map<int, size_t> inter;
     for (uint32_t i : predicted[k])
-      if (owner[i] >= 0 && r.truth[owner[i]].class_index == r.seg.instances[k].class_index) ++inter[owner[i]];
+      if (owner[i] >= 0 && r.truth[owner[i]].class_index == r.seg.instances[k].class_index)
+        ++inter[owner[i]];
     double best = kRightIou;
     for (const auto& [g, n] : inter) {
       const double iou = double(n) / double(predicted[k].size() + r.truth[g].points.size() - n);
@@ -89,19 +90,22 @@ std::vector<int> match_predictions(const Room& r, size_t map_points) {
 Room load_room(const std::string& cloud_path, const nn::Model& model, const Config& config) {
   Room r;
   r.name = perception::scene_name(cloud_path);
-  if (r.name == "scan") r.name = std::filesystem::path(cloud_path).parent_path().filename().string();
+  if (r.name == "scan")
+    r.name = std::filesystem::path(cloud_path).parent_path().filename().string();
   const PointCloud map = perception::read_cloud(cloud_path);
   if (!map.has_labels()) fail("%s: no ground-truth labels", cloud_path.c_str());
   r.seg = perception::segment(map, &model, config.perception);
   const Confidence confidence =
       resolve_confidence(config.guidance, model.certain_thresholds(), model.maybe_thresholds());
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();  // the grid is bounded around the scan's origin
-  for (const Eigen::Vector3f& p : r.seg.cloud.xyz) centre += p.cast<double>() / double(r.seg.cloud.size());
+  for (const Eigen::Vector3f& p : r.seg.cloud.xyz)
+    centre += p.cast<double>() / double(r.seg.cloud.size());
   r.scene = build_scene(r.seg.cloud, r.seg.instances, centre, config.guidance, confidence);
   r.truth = instances_from_labels(map);
   for (const Instance& t : r.truth) {
     std::vector<Eigen::Vector2d> xy;
-    for (uint32_t i : t.points) xy.push_back((r.seg.floor_from_map * map.xyz[i].cast<double>()).head<2>());
+    for (uint32_t i : t.points)
+      xy.push_back((r.seg.floor_from_map * map.xyz[i].cast<double>()).head<2>());
     r.truth_xy.push_back(std::move(xy));
   }
   r.match = match_predictions(r, map.size());
@@ -121,10 +125,13 @@ std::vector<WearerPose> standing_points(const SceneModel& scene, int want, uint6
     bool clear = true;
     for (int dy = -r; clear && dy <= r; ++dy)
       for (int dx = -r; clear && dx <= r; ++dx)
-        clear = !g.contains(x + dx, y + dy) || !(g.flags[g.index(x + dx, y + dy)] & OccupancyGrid::kOccupied);
+        clear = !g.contains(x + dx, y + dy) ||
+                !(g.flags[g.index(x + dx, y + dy)] & OccupancyGrid::kOccupied);
     if (!clear) continue;
     const Eigen::Vector2d p = g.center_of(x, y);
-    out.push_back({p.x(), p.y(), std::uniform_real_distribution<double>(-std::numbers::pi, std::numbers::pi)(rng)});
+    out.push_back(
+        {p.x(), p.y(),
+         std::uniform_real_distribution<double>(-std::numbers::pi, std::numbers::pi)(rng)});
   }
   return out;
 }
@@ -158,14 +165,17 @@ void count_claims(const Room& r, const std::vector<WearerPose>& poses, Tally& t)
   for (size_t k = 0; k < named.size(); ++k)
     if (named[k]) {
       t.certain.add(r.match[k] >= 0);
-      t.certain_by_class[std::string(kClasses[r.scene.objects[k].class_index].name)].add(r.match[k] >= 0);
+      t.certain_by_class[std::string(kClasses[r.scene.objects[k].class_index].name)].add(
+          r.match[k] >= 0);
     }
 }
 
 // The find answer against the ground truth: of the asked class (certain, or also a maybe),
 // real, and where it is.
-bool found_right(const Room& r, const WearerPose& pose, const FindReport& f, int cls, Certainty at_least) {
-  if (f.object < 0 || f.certainty < at_least || f.found_class != cls || r.match[f.object] < 0) return false;
+bool found_right(const Room& r, const WearerPose& pose, const FindReport& f, int cls,
+                 Certainty at_least) {
+  if (f.object < 0 || f.certainty < at_least || f.found_class != cls || r.match[f.object] < 0)
+    return false;
   const WearerFrame frame(pose);
   Eigen::Vector2d nearest(1e9, 1e9);
   for (const Eigen::Vector2d& p : r.truth_xy[r.match[f.object]]) {
@@ -173,12 +183,14 @@ bool found_right(const Room& r, const WearerPose& pose, const FindReport& f, int
     if (q.squaredNorm() < nearest.squaredNorm()) nearest = q;
   }
   return std::abs(f.view.distance_m - nearest.norm()) <= kDistanceTolM &&
-         sector_distance(f.view.sector, sector_of_bearing(std::atan2(nearest.y(), nearest.x()))) <= 1;
+         sector_distance(f.view.sector, sector_of_bearing(std::atan2(nearest.y(), nearest.x()))) <=
+             1;
 }
 
 void count_finds(const Room& r, const std::vector<WearerPose>& poses, Tally& t) {
   std::vector<size_t> largest(kNumClasses, 0);
-  for (const Instance& g : r.truth) largest[g.class_index] = std::max(largest[g.class_index], g.points.size());
+  for (const Instance& g : r.truth)
+    largest[g.class_index] = std::max(largest[g.class_index], g.points.size());
   for (int c = 2; c < kNumClasses; ++c) {
     const bool present = largest[c] >= kPresentPoints, absent = largest[c] == 0;
     if (!present && !absent) continue;
@@ -207,10 +219,12 @@ void print_by_class(const char* what, const std::map<std::string, Counts>& by) {
 
 int run(int argc, char** argv) {
   CLI::App app{"Guidance: are the objects it names as certain real, and does find answer right?"};
-  std::string rooms_dir, scannet = HIDA_SHARED_DIR "/data/scannet_scene0000/scene0000_00", weights, config_path;
+  std::string rooms_dir, scannet = HIDA_SHARED_DIR "/data/scannet_scene0000/scene0000_00", weights,
+                         config_path;
   int poses_per_room = 4;
   uint64_t seed = 1;
-  app.add_option("--rooms", rooms_dir, "held-out rooms: a folder of room*/scan.ply (labelled maps)")->required();
+  app.add_option("--rooms", rooms_dir, "held-out rooms: a folder of room*/scan.ply (labelled maps)")
+      ->required();
   app.add_option("--scannet", scannet, "real labelled scan (\"\" to skip)");
   app.add_option("--model", weights, "weights (default: perception.model of the config)");
   app.add_option("--config", config_path, "hida.yaml (default: built-in defaults)");
@@ -220,12 +234,15 @@ int run(int argc, char** argv) {
   const Config config = config_path.empty() ? Config{} : load_config(config_path);
   if (weights.empty()) weights = resolve_data_path(config.perception.model);
   const nn::Model model = nn::Model::load(weights, config.perception.threads);
-  std::printf("model %s; thresholds from %s\n", weights.c_str(),
-              resolve_confidence(config.guidance, model.certain_thresholds(), model.maybe_thresholds()).source.c_str());
+  std::printf(
+      "model %s; thresholds from %s\n", weights.c_str(),
+      resolve_confidence(config.guidance, model.certain_thresholds(), model.maybe_thresholds())
+          .source.c_str());
 
   std::vector<std::string> clouds;
   for (const auto& e : std::filesystem::directory_iterator(rooms_dir))
-    if (std::filesystem::exists(e.path() / "scan.ply")) clouds.push_back((e.path() / "scan.ply").string());
+    if (std::filesystem::exists(e.path() / "scan.ply"))
+      clouds.push_back((e.path() / "scan.ply").string());
   std::sort(clouds.begin(), clouds.end());
   if (clouds.empty()) fail("%s: no room*/scan.ply", rooms_dir.c_str());
   Tally sim;
@@ -235,32 +252,38 @@ int run(int argc, char** argv) {
     const Tally before = sim;
     count_claims(r, poses, sim);
     count_finds(r, poses, sim);
-    std::printf("%s: %zu instances, certain %d/%d real, find present %d/%d, absent %d/%d say no\n", r.name.c_str(),
-                r.seg.instances.size(), sim.certain.right - before.certain.right, sim.certain.total - before.certain.total,
-                sim.present.right - before.present.right, sim.present.total - before.present.total,
-                sim.absent.right - before.absent.right, sim.absent.total - before.absent.total);
+    std::printf("%s: %zu instances, certain %d/%d real, find present %d/%d, absent %d/%d say no\n",
+                r.name.c_str(), r.seg.instances.size(), sim.certain.right - before.certain.right,
+                sim.certain.total - before.certain.total, sim.present.right - before.present.right,
+                sim.present.total - before.present.total, sim.absent.right - before.absent.right,
+                sim.absent.total - before.absent.total);
   }
-  std::printf("held out from the threshold choice: %zu rooms in %s\n", clouds.size(), rooms_dir.c_str());
+  std::printf("held out from the threshold choice: %zu rooms in %s\n", clouds.size(),
+              rooms_dir.c_str());
   print_by_class("certain real by class", sim.certain_by_class);
   print_by_class("find present right by class", sim.present_by_class);
   print_by_class("find absent says no by class", sim.absent_by_class);
-  std::printf("certain claims as said (each time named): %d/%d real\n", sim.certain_said.right, sim.certain_said.total);
-  std::printf("certain claims (each object once): %d/%d real\n", sim.certain.right, sim.certain.total);
-  std::printf("find present: right and certain %d/%d; right, certain or maybe %d/%d\n", sim.present.right,
-              sim.present.total, sim.present_or_maybe.right, sim.present_or_maybe.total);
+  std::printf("certain claims as said (each time named): %d/%d real\n", sim.certain_said.right,
+              sim.certain_said.total);
+  std::printf("certain claims (each object once): %d/%d real\n", sim.certain.right,
+              sim.certain.total);
+  std::printf("find present: right and certain %d/%d; right, certain or maybe %d/%d\n",
+              sim.present.right, sim.present.total, sim.present_or_maybe.right,
+              sim.present_or_maybe.total);
 
   Tally real;
   if (!scannet.empty()) {
     const Room r = load_room(scannet, model, config);
     count_claims(r, standing_points(r.scene, poses_per_room, seed), real);
-    std::printf("%s: %zu instances, certain %d/%d real\n", r.name.c_str(), r.seg.instances.size(), real.certain.right,
-                real.certain.total);
+    std::printf("%s: %zu instances, certain %d/%d real\n", r.name.c_str(), r.seg.instances.size(),
+                real.certain.right, real.certain.total);
     print_by_class("scannet certain real by class", real.certain_by_class);
   }
   cli::print_goal("certain_claims_real", sim.certain.percent(), "%", ">=", 95);
   cli::print_goal("find_present_right", sim.present.percent(), "%", ">=", 90);
   cli::print_goal("find_absent_says_no", sim.absent.percent(), "%", ">=", 95);
-  if (!scannet.empty()) cli::print_goal("scannet_certain_claims_real", real.certain.percent(), "%", ">=", 80);
+  if (!scannet.empty())
+    cli::print_goal("scannet_certain_claims_real", real.certain.percent(), "%", ">=", 80);
   return 0;
 }
 
@@ -268,4 +291,5 @@ int run(int argc, char** argv) {
 
 // A namespace-scope const has internal linkage: the extern declaration exports it.
 extern const hida::cli::Command hida_bench_truth;
-const hida::cli::Command hida_bench_truth = {"truth", "guidance: are certain claims real, does find answer right", &run};
+const hida::cli::Command hida_bench_truth = {
+    "truth", "guidance: are certain claims real, does find answer right", &run};

@@ -13,7 +13,8 @@ namespace {
 // One list of per-class thresholds: the config's where it has one, else the model's, else
 // `fallback` for every class. Returns where it came from.
 template <typename ConfigList, typename ModelList>
-const char* pick(std::array<float, kNumClasses>& out, const ConfigList& config, const ModelList& model, float fallback) {
+const char* pick(std::array<float, kNumClasses>& out, const ConfigList& config,
+                 const ModelList& model, float fallback) {
   if (config.size() == static_cast<size_t>(kNumClasses)) {
     std::copy(config.begin(), config.end(), out.begin());
     return "config";
@@ -34,7 +35,8 @@ void clamp_maybe(Confidence& c) {
 Confidence from_lists(const Settings& config, const std::vector<float>& model_certain,
                       const std::vector<float>& model_maybe) {
   Confidence c;
-  const std::string certain = pick(c.certain, config.certain_thresholds, model_certain, kDefaultCertainScore);
+  const std::string certain =
+      pick(c.certain, config.certain_thresholds, model_certain, kDefaultCertainScore);
   const std::string maybe = pick(c.maybe, config.maybe_thresholds, model_maybe, kDefaultMaybeScore);
   c.source = certain == maybe ? certain : certain + "/" + maybe;
   clamp_maybe(c);
@@ -60,10 +62,11 @@ Confidence resolve_confidence(const Settings& config, const std::vector<float>& 
   Confidence c = from_lists(config, model_certain, model_maybe);
   static std::atomic<bool> said{false};
   if (c.source.find("default") != std::string::npos && !said.exchange(true))
-    log::warn("guidance: the model's weights carry no score thresholds (metadata certain_thresholds / "
-              "maybe_thresholds) and the config sets none: an object is certain above %.2f and maybe above "
-              "%.2f, whatever its class",
-              kDefaultCertainScore, kDefaultMaybeScore);
+    log::warn(
+        "guidance: the model's weights carry no score thresholds (metadata certain_thresholds / "
+        "maybe_thresholds) and the config sets none: an object is certain above %.2f and maybe above "
+        "%.2f, whatever its class",
+        kDefaultCertainScore, kDefaultMaybeScore);
   return c;
 }
 

@@ -12,7 +12,6 @@
 
 namespace hida::guidance {
 
-
 // Into (-pi, pi].
 inline double wrap_angle(double a) {
   a = std::fmod(a + std::numbers::pi, 2 * std::numbers::pi);
@@ -53,7 +52,8 @@ std::pair<int, int> sector_span(const Points& points, ToWearer to_wearer) {
   int any = -1;
   for (const auto& p : points) {
     const Eigen::Vector2d q = to_wearer(p);
-    const int b = static_cast<int>(std::floor((std::atan2(q.y(), q.x()) + std::numbers::pi) / (2 * std::numbers::pi) * kBins));
+    const int b = static_cast<int>(
+        std::floor((std::atan2(q.y(), q.x()) + std::numbers::pi) / (2 * std::numbers::pi) * kBins));
     any = std::clamp(b, 0, kBins - 1);
     hit[any] = true;
   }
@@ -69,8 +69,11 @@ std::pair<int, int> sector_span(const Points& points, ToWearer to_wearer) {
     if (run > best_len) best_len = run, best_start = run_start;
   }
   if (best_len == 0) return {0, kSectors - 1};  // all around
-  auto bearing = [](int b) { return (b + 0.5) * (2 * std::numbers::pi / kBins) - std::numbers::pi; };
-  const int leftmost = (best_start + kBins - 1) % kBins, rightmost = (best_start + best_len) % kBins;
+  auto bearing = [](int b) {
+    return (b + 0.5) * (2 * std::numbers::pi / kBins) - std::numbers::pi;
+  };
+  const int leftmost = (best_start + kBins - 1) % kBins,
+            rightmost = (best_start + best_len) % kBins;
   return {sector_of_bearing(bearing(leftmost)), sector_of_bearing(bearing(rightmost))};
 }
 

@@ -20,8 +20,8 @@ using namespace hida::guidance;
 WearerPose parse_pose(const std::string& text) {
   double x = 0, y = 0, yaw_deg = 0;
   char tail = 0;
-  if (std::sscanf(text.c_str(), "%lf,%lf,%lf%c", &x, &y, &yaw_deg, &tail) != 3 || !std::isfinite(x) ||
-      !std::isfinite(y) || !std::isfinite(yaw_deg))
+  if (std::sscanf(text.c_str(), "%lf,%lf,%lf%c", &x, &y, &yaw_deg, &tail) != 3 ||
+      !std::isfinite(x) || !std::isfinite(y) || !std::isfinite(yaw_deg))
     fail("--pose: expected x,y,yaw (metres, metres, degrees), got '%s'", text.c_str());
   return {x, y, yaw_deg * std::numbers::pi / 180};
 }
@@ -31,7 +31,8 @@ int run(int argc, char** argv) {
   std::string scene_path, pose_text, ask = "obstacles", png, config_path, wording, verbosity;
   double range = -1;
   bool json_only = false;
-  app.add_option("scene", scene_path, "labelled PLY in the floor frame (z up, floor z = 0)")->required();
+  app.add_option("scene", scene_path, "labelled PLY in the floor frame (z up, floor z = 0)")
+      ->required();
   app.add_option("--pose", pose_text, "wearer pose x,y,yaw (metres, metres, degrees)")->required();
   app.add_option("--ask", ask, "\"obstacles\", \"find a chair\", \"where is the fridge\", ...");
   app.add_option("--range", range, "obstacle range in metres (default guidance.range_m)")
@@ -39,8 +40,10 @@ int run(int argc, char** argv) {
   app.add_option("--png", png, "write the top view here");
   app.add_option("--config", config_path, "hida.yaml (default: built-in defaults)");
   app.add_option("--wording", wording, "clock | relative (default guidance.wording)");
-  app.add_option("--verbosity", verbosity, "brief | normal | detailed (default guidance.verbosity)");
-  app.add_flag("--json", json_only, "print the answer as JSON (what the daemon saves) instead of the sentences");
+  app.add_option("--verbosity", verbosity,
+                 "brief | normal | detailed (default guidance.verbosity)");
+  app.add_flag("--json", json_only,
+               "print the answer as JSON (what the daemon saves) instead of the sentences");
   HIDA_CLI_PARSE(app, argc, argv);
 
   Config config = config_path.empty() ? Config{} : load_config(config_path);
@@ -52,8 +55,10 @@ int run(int argc, char** argv) {
   const WearerPose pose = parse_pose(pose_text);
 
   const PointCloud cloud = read_ply(scene_path);
-  if (!cloud.has_labels()) fail("%s: no per-point semantic and instance labels", scene_path.c_str());
-  const SceneModel scene = build_scene(cloud, instances_from_labels(cloud), {pose.x, pose.y, 0}, config.guidance);
+  if (!cloud.has_labels())
+    fail("%s: no per-point semantic and instance labels", scene_path.c_str());
+  const SceneModel scene =
+      build_scene(cloud, instances_from_labels(cloud), {pose.x, pose.y, 0}, config.guidance);
 
   const Request request = parse_request(ask);
   std::vector<Sentence> sentences;
@@ -73,8 +78,7 @@ int run(int argc, char** argv) {
       json = to_json(scene, found);
       is_find = true;
       break;
-    default:
-      fail("--ask: '%s' is neither \"obstacles\" nor \"find <object>\"", ask.c_str());
+    default: fail("--ask: '%s' is neither \"obstacles\" nor \"find <object>\"", ask.c_str());
   }
   if (json_only) {
     std::printf("%s\n", json.c_str());
@@ -83,7 +87,8 @@ int run(int argc, char** argv) {
     std::printf("say: %s\n", speech.say(sentences).c_str());
     while (speech.has_more()) std::printf("more: %s\n", speech.more().c_str());
   }
-  if (!png.empty()) write_top_view(png, scene, pose, is_find ? nullptr : &obstacles, is_find ? &found : nullptr);
+  if (!png.empty())
+    write_top_view(png, scene, pose, is_find ? nullptr : &obstacles, is_find ? &found : nullptr);
   return 0;
 }
 
@@ -91,4 +96,5 @@ int run(int argc, char** argv) {
 
 // A namespace-scope const has internal linkage: the extern declaration exports it.
 extern const hida::cli::Command hida_command_guide;
-const hida::cli::Command hida_command_guide = {"guide", "what guidance says at a pose in a labelled scan", &run};
+const hida::cli::Command hida_command_guide = {
+    "guide", "what guidance says at a pose in a labelled scan", &run};

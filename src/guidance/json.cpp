@@ -14,7 +14,9 @@ using nlohmann::json;
 
 json xy(const Eigen::Vector2d& p) { return json::array({p.x(), p.y()}); }
 
-std::string class_name(int c) { return c >= 0 && c < kNumClasses ? std::string(kClasses[c].name) : "unknown"; }
+std::string class_name(int c) {
+  return c >= 0 && c < kNumClasses ? std::string(kClasses[c].name) : "unknown";
+}
 
 json pose_json(const WearerPose& p) { return {{"x", p.x}, {"y", p.y}, {"yaw", p.yaw}}; }
 
@@ -65,7 +67,8 @@ std::string to_json(const SceneModel& scene, const ObstacleReport& rep) {
   for (const Obstacle& o : rep.obstacles) j["obstacles"].push_back(obstacle_json(scene, o));
   j["free"] = json::array();
   for (const FreeDirection& f : rep.free)
-    j["free"].push_back({{"sector", f.sector}, {"bearing_rad", f.bearing_rad}, {"width_rad", f.width_rad}});
+    j["free"].push_back(
+        {{"sector", f.sector}, {"bearing_rad", f.bearing_rad}, {"width_rad", f.width_rad}});
   j["blocked_sectors"] = sectors_json(rep.blocked);
   j["unscanned_sectors"] = sectors_json(rep.unscanned);
   j["unscanned_fallback"] = rep.unscanned_fallback;
@@ -88,7 +91,8 @@ std::string to_json(const SceneModel& scene, const FindReport& rep) {
                         {"centroid_floor", xy(o.centroid.cast<double>())}});
     j["walking_m"] = rep.walking_m;
     j["straight"] = rep.straight;
-    j["first_leg"] = {{"sector", rep.first_leg_sector}, {"bearing_rad", rep.first_leg_bearing},
+    j["first_leg"] = {{"sector", rep.first_leg_sector},
+                      {"bearing_rad", rep.first_leg_bearing},
                       {"distance_m", rep.first_leg_m}};
     j["on_the_way"] = json::array();
     for (const Obstacle& ob : rep.on_the_way) j["on_the_way"].push_back(obstacle_json(scene, ob));
@@ -102,13 +106,17 @@ std::string to_json(const SceneModel& scene, const FindReport& rep) {
 }
 
 std::string summary_json(const SceneModel& scene, const WearerPose& pose) {
-  json j = {{"query", "summary"}, {"pose", pose_json(pose)}, {"said", summary_words(scene, pose)},
+  json j = {{"query", "summary"},
+            {"pose", pose_json(pose)},
+            {"said", summary_words(scene, pose)},
             {"thresholds", scene.confidence.source}};
   j["objects"] = json::array();
   for (const ObjectView& v : view_objects(scene, pose)) {
     if (scene.objects[v.object].footprint.empty()) continue;
     json o = object_json(scene, v.object);
-    o.update({{"group", scene.objects[v.object].group}, {"distance_m", v.distance_m}, {"sector", v.sector},
+    o.update({{"group", scene.objects[v.object].group},
+              {"distance_m", v.distance_m},
+              {"sector", v.sector},
               {"where", region_words(v.sector)}});
     j["objects"].push_back(o);
   }

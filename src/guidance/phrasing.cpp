@@ -47,19 +47,45 @@ struct Synonym {
 };
 // Everyday words for the benchmark classes (singular; plurals are reduced before lookup).
 constexpr Synonym kSynonyms[] = {
-    {"couch", "sofa"},           {"settee", "sofa"},           {"loveseat", "sofa"},
-    {"fridge", "refrigerator"},  {"freezer", "refrigerator"},  {"bookcase", "bookshelf"},
-    {"book shelf", "bookshelf"}, {"shelf", "bookshelf"},       {"shelving", "bookshelf"},
-    {"seat", "chair"},           {"stool", "chair"},           {"armchair", "chair"},
-    {"cupboard", "cabinet"},     {"wardrobe", "cabinet"},      {"dresser", "cabinet"},
-    {"drawer", "cabinet"},       {"chest of drawer", "cabinet"}, {"nightstand", "cabinet"},
-    {"closet", "cabinet"},       {"worktop", "counter"},       {"countertop", "counter"},
-    {"drape", "curtain"},        {"blind", "curtain"},         {"shower", "shower curtain"},
-    {"loo", "toilet"},           {"wc", "toilet"},             {"lavatory", "toilet"},
-    {"basin", "sink"},           {"washbasin", "sink"},        {"wash basin", "sink"},
-    {"bath", "bathtub"},         {"tub", "bathtub"},           {"bath tub", "bathtub"},
-    {"doorway", "door"},         {"exit", "door"},             {"painting", "picture"},
-    {"poster", "picture"},       {"photo", "picture"},         {"workstation", "desk"},
+    {"couch", "sofa"},
+    {"settee", "sofa"},
+    {"loveseat", "sofa"},
+    {"fridge", "refrigerator"},
+    {"freezer", "refrigerator"},
+    {"bookcase", "bookshelf"},
+    {"book shelf", "bookshelf"},
+    {"shelf", "bookshelf"},
+    {"shelving", "bookshelf"},
+    {"seat", "chair"},
+    {"stool", "chair"},
+    {"armchair", "chair"},
+    {"cupboard", "cabinet"},
+    {"wardrobe", "cabinet"},
+    {"dresser", "cabinet"},
+    {"drawer", "cabinet"},
+    {"chest of drawer", "cabinet"},
+    {"nightstand", "cabinet"},
+    {"closet", "cabinet"},
+    {"worktop", "counter"},
+    {"countertop", "counter"},
+    {"drape", "curtain"},
+    {"blind", "curtain"},
+    {"shower", "shower curtain"},
+    {"loo", "toilet"},
+    {"wc", "toilet"},
+    {"lavatory", "toilet"},
+    {"basin", "sink"},
+    {"washbasin", "sink"},
+    {"wash basin", "sink"},
+    {"bath", "bathtub"},
+    {"tub", "bathtub"},
+    {"bath tub", "bathtub"},
+    {"doorway", "door"},
+    {"exit", "door"},
+    {"painting", "picture"},
+    {"poster", "picture"},
+    {"photo", "picture"},
+    {"workstation", "desk"},
     {"furniture", "otherfurniture"},
 };
 
@@ -81,11 +107,11 @@ std::vector<std::string> singulars(const std::string& w) {
   return out;
 }
 
-constexpr std::string_view kHours[] = {"twelve", "one", "two", "three", "four", "five",
-                                       "six", "seven", "eight", "nine", "ten", "eleven"};
+constexpr std::string_view kHours[] = {"twelve", "one",   "two",   "three", "four", "five",
+                                       "six",    "seven", "eight", "nine",  "ten",  "eleven"};
 constexpr std::string_view kRelative[] = {
-    "ahead", "slightly right", "half right", "right", "sharp right", "behind right",
-    "behind", "behind left", "sharp left", "left", "half left", "slightly left"};
+    "ahead",  "slightly right", "half right", "right", "sharp right", "behind right",
+    "behind", "behind left",    "sharp left", "left",  "half left",   "slightly left"};
 
 std::string capitalised(std::string s) {
   if (!s.empty()) s[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(s[0])));
@@ -108,7 +134,8 @@ std::string obstacle_name(const SceneModel& scene, const Obstacle& o, bool full,
     if (level == Certainty::maybe && !full) break;
     for (int k : o.objects) {
       const SceneObject& m = scene.objects[k];
-      const std::string n = (level == Certainty::maybe ? "maybe a " : "") + class_words(m.class_index);
+      const std::string n =
+          (level == Certainty::maybe ? "maybe a " : "") + class_words(m.class_index);
       if (m.certainty == level && std::find(names.begin(), names.end(), n) == names.end() &&
           std::find(names.begin(), names.end(), class_words(m.class_index)) == names.end())
         names.push_back(n);
@@ -125,7 +152,8 @@ std::string obstacle_name(const SceneModel& scene, const Obstacle& o, bool full,
 std::string span_words(int first, int last, Wording wording) {
   if (first == last) return "";
   if (wording == Wording::clock)
-    return "between " + std::string(kHours[first]) + " and " + std::string(kHours[last]) + " o'clock";
+    return "between " + std::string(kHours[first]) + " and " + std::string(kHours[last]) +
+           " o'clock";
   return "from " + std::string(kRelative[first]) + " to " + std::string(kRelative[last]);
 }
 
@@ -134,7 +162,8 @@ std::string sectors_words(const std::vector<int>& sectors, Wording wording) {
   std::string out;
   for (size_t i = 0; i < sectors.size(); ++i) {
     if (i) out += ", ";
-    out += wording == Wording::clock ? std::string(kHours[sectors[i]]) : std::string(kRelative[sectors[i]]);
+    out += wording == Wording::clock ? std::string(kHours[sectors[i]])
+                                     : std::string(kRelative[sectors[i]]);
   }
   return wording == Wording::clock ? out + " o'clock" : out;
 }
@@ -142,7 +171,8 @@ std::string sectors_words(const std::vector<int>& sectors, Wording wording) {
 // Keeps as many leading sectors as fit a brief sentence built by `make`.
 std::string fit_brief(std::vector<int> sectors, Wording wording,
                       const std::function<std::string(const std::string&)>& make) {
-  while (sectors.size() > 1 && count_words(make(sectors_words(sectors, wording))) > word_budget(Verbosity::brief))
+  while (sectors.size() > 1 &&
+         count_words(make(sectors_words(sectors, wording))) > word_budget(Verbosity::brief))
     sectors.pop_back();
   return make(sectors_words(sectors, wording));
 }
@@ -178,15 +208,18 @@ std::string brief_naming(const SceneModel& scene, const Obstacle& o, Make make) 
   return s;
 }
 
-Sentence obstacle_sentence(const SceneModel& scene, const Obstacle& o, Wording wording, const std::string& lead) {
+Sentence obstacle_sentence(const SceneModel& scene, const Obstacle& o, Wording wording,
+                           const std::string& lead) {
   const std::string full_name = obstacle_name(scene, o, true);
   const std::string dir = direction_words(o.sector, wording);
   const std::string span = span_words(o.span_first, o.span_last, wording);
   Sentence s;
   s.brief = brief_naming(scene, o, [&](const std::string& name) {
-    return lead + (lead.empty() ? capitalised(name) : name) + ", " + metres_words(o.distance_m) + ", " + dir + ".";
+    return lead + (lead.empty() ? capitalised(name) : name) + ", " + metres_words(o.distance_m) +
+           ", " + dir + ".";
   });
-  s.full = lead + (lead.empty() ? capitalised(full_name) : full_name) + " at " + dir + ", " + metres_words(o.distance_m) + (span.empty() ? "" : ", " + span) + ".";
+  s.full = lead + (lead.empty() ? capitalised(full_name) : full_name) + " at " + dir + ", " +
+           metres_words(o.distance_m) + (span.empty() ? "" : ", " + span) + ".";
   return s;
 }
 
@@ -194,8 +227,8 @@ Sentence obstacle_sentence(const SceneModel& scene, const Obstacle& o, Wording w
 
 int class_from_spoken(std::string_view text) {
   std::vector<std::string> words = split_words(normalise(text));
-  constexpr std::string_view kFillers[] = {"a", "an", "the", "my", "some", "any", "me", "nearest",
-                                           "closest", "next", "please"};
+  constexpr std::string_view kFillers[] = {"a",  "an",      "the",     "my",   "some",  "any",
+                                           "me", "nearest", "closest", "next", "please"};
   std::erase_if(words, [&](const std::string& w) {
     return std::find(std::begin(kFillers), std::end(kFillers), w) != std::end(kFillers);
   });
@@ -216,7 +249,9 @@ Request parse_request(std::string_view text) {
   const std::vector<std::string> words = split_words(s);
   Request r;
   if (words.empty()) return r;
-  auto has = [&](std::string_view w) { return std::find(words.begin(), words.end(), w) != words.end(); };
+  auto has = [&](std::string_view w) {
+    return std::find(words.begin(), words.end(), w) != words.end();
+  };
   if (has("repeat") || s == "again" || s == "say again" || s == "say that again") {
     r.kind = Request::Kind::repeat;
   } else if (has("more") || s == "continue" || s == "next" || s == "go on") {
@@ -225,8 +260,8 @@ Request parse_request(std::string_view text) {
              (words[0] == "look" && words.size() > 2 && words[1] == "for") ||
              (words[0] == "where" && words.size() > 2)) {
     size_t from = words[0] == "look" ? 2 : 1;
-    while (from < words.size() && (words[from] == "is" || words[from] == "are" || words[from] == "s" ||
-                                   words[from] == "for"))
+    while (from < words.size() && (words[from] == "is" || words[from] == "are" ||
+                                   words[from] == "s" || words[from] == "for"))
       ++from;
     r.kind = Request::Kind::find;
     r.name = join(words, from, words.size());
@@ -242,13 +277,15 @@ Verbosity parse_verbosity(std::string_view v) {
   if (v == "brief") return Verbosity::brief;
   if (v == "normal") return Verbosity::normal;
   if (v == "detailed") return Verbosity::detailed;
-  fail("guidance.verbosity: expected brief, normal or detailed, got '%.*s'", static_cast<int>(v.size()), v.data());
+  fail("guidance.verbosity: expected brief, normal or detailed, got '%.*s'",
+       static_cast<int>(v.size()), v.data());
 }
 
 Wording parse_wording(std::string_view v) {
   if (v == "clock") return Wording::clock;
   if (v == "relative") return Wording::relative;
-  fail("guidance.wording: expected clock or relative, got '%.*s'", static_cast<int>(v.size()), v.data());
+  fail("guidance.wording: expected clock or relative, got '%.*s'", static_cast<int>(v.size()),
+       v.data());
 }
 
 int word_budget(Verbosity v) {
@@ -273,18 +310,22 @@ int count_words(std::string_view text) {
 
 std::string direction_words(int sector, Wording wording) {
   sector = ((sector % kSectors) + kSectors) % kSectors;
-  return wording == Wording::clock ? std::string(kHours[sector]) + " o'clock" : std::string(kRelative[sector]);
+  return wording == Wording::clock ? std::string(kHours[sector]) + " o'clock"
+                                   : std::string(kRelative[sector]);
 }
 
 std::string metres_words(double metres) {
   // Under a metre a tenth of a metre is easier heard as centimetres; 0.95 m is a metre.
-  if (metres < 0.95) return strprintf("%d centimetres", std::max(10, static_cast<int>(std::lround(metres * 10)) * 10));
+  if (metres < 0.95)
+    return strprintf("%d centimetres",
+                     std::max(10, static_cast<int>(std::lround(metres * 10)) * 10));
   std::string n = strprintf("%.1f", metres);
   if (n.ends_with(".0")) n.resize(n.size() - 2);
   return n + (n == "1" ? " metre" : " metres");
 }
 
-std::vector<Sentence> describe(const SceneModel& scene, const ObstacleReport& rep, Wording wording) {
+std::vector<Sentence> describe(const SceneModel& scene, const ObstacleReport& rep,
+                               Wording wording) {
   std::vector<Sentence> out;
   // Walls are everywhere in a room: name them only when they are what is ahead.
   std::vector<const Obstacle*> named;
@@ -302,28 +343,34 @@ std::vector<Sentence> describe(const SceneModel& scene, const ObstacleReport& re
       const std::string dir = direction_words(rep.free[i].sector, wording);
       const bool everywhere = rep.free[i].width_rad >= 2 * std::numbers::pi - 1e-9;
       if (everywhere) {
-        out.push_back({"All clear within " + range + ".", "Nothing in the way within " + range + "."});
+        out.push_back(
+            {"All clear within " + range + ".", "Nothing in the way within " + range + "."});
       } else if (i == 0) {
-        out.push_back({"Free at " + dir + ".", "The way is free at " + dir + ", clear for " + range + "."});
+        out.push_back(
+            {"Free at " + dir + ".", "The way is free at " + dir + ", clear for " + range + "."});
       } else {
         out.push_back({"Also free at " + dir + ".", "Also free at " + dir + "."});
       }
     }
   } else if (!rep.unscanned_fallback.empty()) {
-    out.push_back({fit_brief(rep.unscanned_fallback, wording,
-                             [](const std::string& d) { return "No free way; unscanned at " + d + "."; }),
-                   "No free way within " + range + "; not scanned, maybe passable: " +
-                       sectors_words(rep.unscanned_fallback, wording) + "."});
+    out.push_back(
+        {fit_brief(rep.unscanned_fallback, wording,
+                   [](const std::string& d) { return "No free way; unscanned at " + d + "."; }),
+         "No free way within " + range + "; not scanned, maybe passable: " +
+             sectors_words(rep.unscanned_fallback, wording) + "."});
   } else {
-    out.push_back({"No free way within " + range + ".", "Blocked all around within " + range + "."});
+    out.push_back(
+        {"No free way within " + range + ".", "Blocked all around within " + range + "."});
   }
-  for (size_t i = first_other; i < named.size(); ++i) out.push_back(obstacle_sentence(scene, *named[i], wording, ""));
+  for (size_t i = first_other; i < named.size(); ++i)
+    out.push_back(obstacle_sentence(scene, *named[i], wording, ""));
   if (!rep.free.empty()) {
     std::vector<int> unscanned;
     for (int s = 0; s < kSectors; ++s)
       if (rep.unscanned[s]) unscanned.push_back(s);
     if (!unscanned.empty())
-      out.push_back({fit_brief(unscanned, wording, [](const std::string& d) { return "Unscanned: " + d + "."; }),
+      out.push_back({fit_brief(unscanned, wording,
+                               [](const std::string& d) { return "Unscanned: " + d + "."; }),
                      "Not scanned: " + sectors_words(unscanned, wording) + "."});
   }
   return out;
@@ -333,14 +380,16 @@ namespace {
 
 // "No chair in the scanned area", and which part of the room was not scanned.
 std::vector<Sentence> not_found_sentences(const FindReport& rep, const std::string& wanted) {
-  std::vector<Sentence> out{{"No " + wanted + " in the scanned area.", "No " + wanted + " in the scanned area."}};
+  std::vector<Sentence> out{
+      {"No " + wanted + " in the scanned area.", "No " + wanted + " in the scanned area."}};
   const std::string region = unscanned_region_words(rep.unscanned);
   if (!region.empty()) {
     out.back().full.pop_back();
     out.back().full += "; the part " + region + " is unscanned.";
     std::string brief = "The part " + region + " is unscanned.";
     if (count_words(brief) > word_budget(Verbosity::brief)) brief = "Unscanned: " + region + ".";
-    if (count_words(brief) > word_budget(Verbosity::brief)) brief = "Most of the room is unscanned.";
+    if (count_words(brief) > word_budget(Verbosity::brief))
+      brief = "Most of the room is unscanned.";
     out.push_back({brief, ""});  // the long form said it already
   }
   return out;
@@ -348,16 +397,22 @@ std::vector<Sentence> not_found_sentences(const FindReport& rep, const std::stri
 
 // One warning per physical obstacle in the corridor to the target; two doors at the same
 // distance are one warning in the short form, the long form names each one's direction.
-void add_warnings(const SceneModel& scene, const FindReport& rep, Wording wording, std::vector<Sentence>& out) {
+void add_warnings(const SceneModel& scene, const FindReport& rep, Wording wording,
+                  std::vector<Sentence>& out) {
   for (const Obstacle& o : rep.on_the_way) {
-    Sentence warning{brief_naming(scene, o, [&](const std::string& name) {
-                       return "Attention, " + name + " on the way, " + metres_words(o.distance_m) + ".";
+    Sentence warning{
+        brief_naming(scene, o,
+                     [&](const std::string& name) {
+                       return "Attention, " + name + " on the way, " + metres_words(o.distance_m) +
+                              ".";
                      }),
-                     "Attention, " + std::string(o.certainty == Certainty::maybe ? "" : "a ") +
-                         obstacle_name(scene, o, true) + " in this direction, " + metres_words(o.distance_m) +
-                         (o.sector != rep.view.sector ? ", at " + direction_words(o.sector, wording) : "") + "."};
+        "Attention, " + std::string(o.certainty == Certainty::maybe ? "" : "a ") +
+            obstacle_name(scene, o, true) + " in this direction, " + metres_words(o.distance_m) +
+            (o.sector != rep.view.sector ? ", at " + direction_words(o.sector, wording) : "") +
+            "."};
     auto said = [&](auto field) {
-      return std::any_of(out.begin(), out.end(), [&](const Sentence& s) { return s.*field == warning.*field; });
+      return std::any_of(out.begin(), out.end(),
+                         [&](const Sentence& s) { return s.*field == warning.*field; });
     };
     if (said(&Sentence::brief)) warning.brief.clear();
     if (said(&Sentence::full)) warning.full.clear();
@@ -387,23 +442,27 @@ std::vector<Sentence> describe(const SceneModel& scene, const FindReport& rep, W
   if (maybe)
     out.push_back({"No certain " + wanted + ".", "I found no " + wanted + " I am sure of."});
   else if (rep.found_class != rep.asked_class)
-    out.push_back({"No " + wanted + ", but a " + found + ".", "No " + wanted + ", but a " + found + "."});
+    out.push_back(
+        {"No " + wanted + ", but a " + found + ".", "No " + wanted + ", but a " + found + "."});
   const std::string dir = direction_words(rep.view.sector, wording);
   const std::string dist = metres_words(rep.view.distance_m);
   if (maybe)
     out.push_back({"Maybe a " + found + ", " + dist + ", " + dir + ".",
                    "Maybe a " + found + ", " + dist + ", at " + dir + "."});
   else
-    out.push_back({capitalised(found) + ", " + dist + ", " + dir + ".", "Found a " + found + ", " + dist + ", at " + dir + "."});
+    out.push_back({capitalised(found) + ", " + dist + ", " + dir + ".",
+                   "Found a " + found + ", " + dist + ", at " + dir + "."});
   if (!rep.straight && rep.first_leg_sector != rep.view.sector) {  // a detour worth naming
     const std::string leg = direction_words(rep.first_leg_sector, wording);
     out.push_back({"Go " + leg + " first, " + metres_words(rep.first_leg_m) + ".",
-                   "Go around: head " + leg + " first for " + metres_words(rep.first_leg_m) + ", then ask again.",
+                   "Go around: head " + leg + " first for " + metres_words(rep.first_leg_m) +
+                       ", then ask again.",
                    true});
   }
   add_warnings(scene, rep, wording, out);
   if (rep.walking_m > 0 && rep.walking_m > rep.view.distance_m + 0.5)
-    out.push_back({metres_words(rep.walking_m) + " to walk.", "About " + metres_words(rep.walking_m) + " to walk."});
+    out.push_back({metres_words(rep.walking_m) + " to walk.",
+                   "About " + metres_words(rep.walking_m) + " to walk."});
   return out;
 }
 
@@ -424,7 +483,8 @@ std::string Speech::next_chunk() {
   std::string chunk;
   int words = 0;
   while (next_ < sentences_.size()) {
-    const std::string& s = verbosity_ == Verbosity::detailed ? sentences_[next_].full : sentences_[next_].brief;
+    const std::string& s =
+        verbosity_ == Verbosity::detailed ? sentences_[next_].full : sentences_[next_].brief;
     const int n = count_words(s);
     if (n == 0) {  // said within another sentence's long form
       ++next_;

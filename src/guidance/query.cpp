@@ -15,15 +15,16 @@ namespace hida::guidance {
 
 namespace {
 
-constexpr int kBins = 360;              // 1-degree bearings for the passability profile
+constexpr int kBins = 360;  // 1-degree bearings for the passability profile
 constexpr double kBinRad = 2 * std::numbers::pi / kBins;
-constexpr int kRaysPerSector = 10;      // scan-coverage rays
-constexpr double kNearBlindM = 0.5;     // a belt camera never sees the floor at its feet
-constexpr double kCoverageReachM = 3.0; // how far out "unscanned" is judged (at least)
-constexpr double kGapMarginRad = 5 * std::numbers::pi / 180;  // keep off a gap's edges by up to this
-constexpr int kMinGapBins = 3;          // narrower free slivers are discretisation noise
-constexpr int kBridge = 2;              // cells: gaps this small do not split an obstacle
-constexpr int kWallClass = 0;           // kClasses[0]
+constexpr int kRaysPerSector = 10;       // scan-coverage rays
+constexpr double kNearBlindM = 0.5;      // a belt camera never sees the floor at its feet
+constexpr double kCoverageReachM = 3.0;  // how far out "unscanned" is judged (at least)
+constexpr double kGapMarginRad =
+    5 * std::numbers::pi / 180;  // keep off a gap's edges by up to this
+constexpr int kMinGapBins = 3;   // narrower free slivers are discretisation noise
+constexpr int kBridge = 2;       // cells: gaps this small do not split an obstacle
+constexpr int kWallClass = 0;    // kClasses[0]
 
 int bin_of(double bearing) {
   const int b = static_cast<int>(std::floor((wrap_angle(bearing) + std::numbers::pi) / kBinRad));
@@ -38,7 +39,8 @@ double clearance_m(const SceneModel& scene) { return scene.config.body_width_m /
 struct Window {
   int x0, y0, x1, y1;
 };
-Window window_around(const OccupancyGrid& g, const Eigen::Vector2d& lo_xy, const Eigen::Vector2d& hi_xy) {
+Window window_around(const OccupancyGrid& g, const Eigen::Vector2d& lo_xy,
+                     const Eigen::Vector2d& hi_xy) {
   const Eigen::Vector2i lo = g.cell_of(lo_xy), hi = g.cell_of(hi_xy);
   return {std::max(lo.x(), 0), std::max(lo.y(), 0), std::min(hi.x(), g.width - 1),
           std::min(hi.y(), g.height - 1)};
@@ -74,7 +76,8 @@ std::array<bool, kSectors> unscanned_sectors(const SceneModel& scene, const Wear
 }
 
 // Nearest point, sector and clockwise span of a set of wearer-frame points.
-Obstacle obstacle_from_points(const std::vector<Eigen::Vector2d>& pts, int object, int class_index) {
+Obstacle obstacle_from_points(const std::vector<Eigen::Vector2d>& pts, int object,
+                              int class_index) {
   Obstacle o;
   o.object = object;
   o.class_index = class_index;
@@ -83,7 +86,8 @@ Obstacle obstacle_from_points(const std::vector<Eigen::Vector2d>& pts, int objec
     if (q.squaredNorm() < best) best = q.squaredNorm(), o.nearest = q;
   o.distance_m = std::sqrt(best);
   o.sector = sector_of_bearing(std::atan2(o.nearest.y(), o.nearest.x()));
-  std::tie(o.span_first, o.span_last) = sector_span(pts, [](const Eigen::Vector2d& q) { return q; });
+  std::tie(o.span_first, o.span_last) =
+      sector_span(pts, [](const Eigen::Vector2d& q) { return q; });
   return o;
 }
 
@@ -156,7 +160,8 @@ std::vector<Obstacle> unclaimed_blobs(const SceneModel& scene, const WearerPose&
     }
     // Only walls keep their name: any other class would be said from the semantic head alone,
     // with no instance score to say how sure it is.
-    const int label = static_cast<int>(std::max_element(votes.begin(), votes.end()) - votes.begin()) - 1;
+    const int label =
+        static_cast<int>(std::max_element(votes.begin(), votes.end()) - votes.begin()) - 1;
     blobs.push_back(obstacle_from_points(pts, -1, label == kWallClass ? kWallClass : -1));
     if (label != kWallClass) blobs.back().certainty = Certainty::unnamed;
   }
@@ -164,19 +169,22 @@ std::vector<Obstacle> unclaimed_blobs(const SceneModel& scene, const WearerPose&
 }
 
 void sort_nearest_first(std::vector<Obstacle>& obstacles) {
-  std::stable_sort(obstacles.begin(), obstacles.end(),
-                   [](const Obstacle& a, const Obstacle& b) { return a.distance_m < b.distance_m; });
+  std::stable_sort(obstacles.begin(), obstacles.end(), [](const Obstacle& a, const Obstacle& b) {
+    return a.distance_m < b.distance_m;
+  });
 }
 
 // One obstacle per physical thing: recognised obstacles of one group (SceneObject::group)
 // become one at the nearest one's distance and sector, spanning them all, named anew. Keeps
 // the nearest-first order of `obstacles`.
-std::vector<Obstacle> merge_physical(const SceneModel& scene, const WearerPose& pose, std::vector<Obstacle> obstacles) {
+std::vector<Obstacle> merge_physical(const SceneModel& scene, const WearerPose& pose,
+                                     std::vector<Obstacle> obstacles) {
   std::vector<Obstacle> out;
   const WearerFrame frame(pose);
   for (Obstacle& o : obstacles) {
     auto same = std::find_if(out.begin(), out.end(), [&](const Obstacle& m) {
-      return o.object >= 0 && m.object >= 0 && scene.objects[m.object].group == scene.objects[o.object].group;
+      return o.object >= 0 && m.object >= 0 &&
+             scene.objects[m.object].group == scene.objects[o.object].group;
     });
     if (same == out.end()) {
       out.push_back(std::move(o));
@@ -184,9 +192,10 @@ std::vector<Obstacle> merge_physical(const SceneModel& scene, const WearerPose& 
     }
     same->objects.insert(same->objects.end(), o.objects.begin(), o.objects.end());
     std::vector<Eigen::Vector2f> hulls;
-    for (int k : same->objects) hulls.insert(hulls.end(), scene.objects[k].hull.begin(), scene.objects[k].hull.end());
-    std::tie(same->span_first, same->span_last) =
-        sector_span(hulls, [&](const Eigen::Vector2f& f) { return frame.to_wearer(f.cast<double>()); });
+    for (int k : same->objects)
+      hulls.insert(hulls.end(), scene.objects[k].hull.begin(), scene.objects[k].hull.end());
+    std::tie(same->span_first, same->span_last) = sector_span(
+        hulls, [&](const Eigen::Vector2f& f) { return frame.to_wearer(f.cast<double>()); });
     name_obstacle(scene, *same);
   }
   return out;
@@ -212,7 +221,8 @@ std::vector<uint8_t> inflated_grid(const SceneModel& scene, const std::vector<in
                                    double clearance) {
   const OccupancyGrid& g = scene.grid;
   std::vector<uint8_t> occupied(g.flags.size(), 0);
-  for (size_t c = 0; c < g.flags.size(); ++c) occupied[c] = (g.flags[c] & OccupancyGrid::kOccupied) != 0;
+  for (size_t c = 0; c < g.flags.size(); ++c)
+    occupied[c] = (g.flags[c] & OccupancyGrid::kOccupied) != 0;
   // A cell shared with an excluded object's footprint is that object's, not an obstacle.
   for (int k : exclude)
     for (const Eigen::Vector2f& f : scene.objects[k].footprint) {
@@ -230,7 +240,8 @@ std::vector<uint8_t> inflated_grid(const SceneModel& scene, const std::vector<in
       if (!occupied[g.index(x, y)]) continue;
       // Interior cells of a blob only re-mark what their neighbours mark: skip them.
       if (x > 0 && y > 0 && x + 1 < g.width && y + 1 < g.height && occupied[g.index(x - 1, y)] &&
-          occupied[g.index(x + 1, y)] && occupied[g.index(x, y - 1)] && occupied[g.index(x, y + 1)]) {
+          occupied[g.index(x + 1, y)] && occupied[g.index(x, y - 1)] &&
+          occupied[g.index(x, y + 1)]) {
         out[g.index(x, y)] = 1;
         continue;
       }
@@ -271,7 +282,8 @@ bool in_corridor(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const Eigen
   if (len <= 0) return false;
   const Eigen::Vector2d u = ab / len, ap = p - a;
   const double along = ap.dot(u);
-  return along > 0 && along <= len + kCellM && std::abs(u.x() * ap.y() - u.y() * ap.x()) <= half_width;
+  return along > 0 && along <= len + kCellM &&
+         std::abs(u.x() * ap.y() - u.y() * ap.x()) <= half_width;
 }
 
 }  // namespace
@@ -307,14 +319,16 @@ ObstacleReport avoid_obstacles(const SceneModel& scene, const WearerPose& pose, 
   // two out, so a short range alone would find nothing scanned.
   const double reach = std::max(range_m, kCoverageReachM);
   std::array<bool, kBins / 3> seen{};
-  for (int r = 0; r < kBins / 3; ++r) seen[r] = ray_seen(g, frame, bearing_of_bin(3 * r + 1), reach);
+  for (int r = 0; r < kBins / 3; ++r)
+    seen[r] = ray_seen(g, frame, bearing_of_bin(3 * r + 1), reach);
   rep.unscanned = unscanned_sectors(scene, pose, reach);
 
   std::array<bool, kBins> passable{};
   for (int b = 0; b < kBins; ++b) passable[b] = !blocked[b] && seen[b / 3];
   for (int s = 0; s < kSectors; ++s) {
     bool any = false;
-    for (int i = -15; i < 15; ++i) any |= !blocked[bin_of(bearing_of_sector(s) + (i + 0.5) * kBinRad)];
+    for (int i = -15; i < 15; ++i)
+      any |= !blocked[bin_of(bearing_of_sector(s) + (i + 0.5) * kBinRad)];
     rep.blocked[s] = !any;
   }
 
@@ -352,9 +366,8 @@ ObstacleReport avoid_obstacles(const SceneModel& scene, const WearerPose& pose, 
       rep.obstacles.push_back(obstacle_from_view(scene, v));
   sort_nearest_first(rep.obstacles);
   rep.obstacles = merge_physical(scene, pose, std::move(rep.obstacles));
-  for (Obstacle& o : unclaimed_blobs(scene, pose, w, [&](const Eigen::Vector2d& p) {
-         return (p - at).norm() <= range_m;
-       }))
+  for (Obstacle& o : unclaimed_blobs(
+           scene, pose, w, [&](const Eigen::Vector2d& p) { return (p - at).norm() <= range_m; }))
     rep.obstacles.push_back(o);
   sort_nearest_first(rep.obstacles);
   return rep;
@@ -377,8 +390,8 @@ std::vector<int> candidates_of(const SceneModel& scene, int cls, Certainty level
 // at a high price (the wearer may start in such a spot, and a slightly narrow passage beats
 // none). The candidates' cells are the goals. Walled off: the nearest by straight line, said
 // without a route.
-void route_to_nearest(const SceneModel& scene, const WearerPose& pose, const std::vector<int>& candidates,
-                      FindReport& rep) {
+void route_to_nearest(const SceneModel& scene, const WearerPose& pose,
+                      const std::vector<int>& candidates, FindReport& rep) {
   const OccupancyGrid& g = scene.grid;
   const std::vector<uint8_t> inflated = inflated_grid(scene, candidates, clearance_m(scene));
   std::vector<int> goal_of(g.flags.size(), -1);
@@ -424,11 +437,13 @@ void route_to_nearest(const SceneModel& scene, const WearerPose& pose, const std
   }
   if (goal >= 0) {
     rep.object = goal_of[goal];
-    for (int c = goal; c >= 0; c = parent[c]) rep.path.push_back(g.center_of(c % g.width, c / g.width));
+    for (int c = goal; c >= 0; c = parent[c])
+      rep.path.push_back(g.center_of(c % g.width, c / g.width));
     std::reverse(rep.path.begin(), rep.path.end());
     rep.path.front() = at;
     rep.walking_m = 0;
-    for (size_t i = 1; i < rep.path.size(); ++i) rep.walking_m += (rep.path[i] - rep.path[i - 1]).norm();
+    for (size_t i = 1; i < rep.path.size(); ++i)
+      rep.walking_m += (rep.path[i] - rep.path[i - 1]).norm();
     return;
   }
   double best = std::numeric_limits<double>::max();
@@ -453,11 +468,16 @@ void plan_walk(const SceneModel& scene, const WearerPose& pose, FindReport& rep)
 
   for (size_t k = 0; k < scene.objects.size(); ++k) {
     const SceneObject& o = scene.objects[k];
-    if (static_cast<int>(k) == rep.object || !o.in_band || fragment_of(o, scene.objects[rep.object])) continue;
-    const bool hit = std::any_of(o.footprint.begin(), o.footprint.end(), [&](const Eigen::Vector2f& f) {
-      return in_corridor(f.cast<double>(), at, target, clearance);
-    });
-    if (hit) rep.on_the_way.push_back(obstacle_from_view(scene, view_object(scene, pose, static_cast<int>(k))));
+    if (static_cast<int>(k) == rep.object || !o.in_band ||
+        fragment_of(o, scene.objects[rep.object]))
+      continue;
+    const bool hit =
+        std::any_of(o.footprint.begin(), o.footprint.end(), [&](const Eigen::Vector2f& f) {
+          return in_corridor(f.cast<double>(), at, target, clearance);
+        });
+    if (hit)
+      rep.on_the_way.push_back(
+          obstacle_from_view(scene, view_object(scene, pose, static_cast<int>(k))));
   }
   sort_nearest_first(rep.on_the_way);
   rep.on_the_way = merge_physical(scene, pose, std::move(rep.on_the_way));

@@ -73,7 +73,8 @@ void group_touching(SceneModel& scene, const std::vector<std::vector<int32_t>>& 
     for (int32_t c : cells_of[k]) stamp[c] = k;
   }
   std::vector<int> smallest(n, n);
-  for (int k = 0; k < n; ++k) smallest[find_root(parent, k)] = std::min(smallest[find_root(parent, k)], k);
+  for (int k = 0; k < n; ++k)
+    smallest[find_root(parent, k)] = std::min(smallest[find_root(parent, k)], k);
   for (int k = 0; k < n; ++k) scene.objects[k].group = smallest[find_root(parent, k)];
 }
 
@@ -150,15 +151,18 @@ SceneModel build_scene(const PointCloud& cloud, const std::vector<Instance>& ins
   float lox = static_cast<float>(scan_origin.x()), hix = lox;
   float loy = static_cast<float>(scan_origin.y()), hiy = loy;
   for (const Eigen::Vector3f& p : cloud.xyz) {
-    const bool finite = std::abs(p.x()) < 1e30f && std::abs(p.y()) < 1e30f && std::abs(p.z()) < 1e30f;
+    const bool finite =
+        std::abs(p.x()) < 1e30f && std::abs(p.y()) < 1e30f && std::abs(p.z()) < 1e30f;
     lox = std::min(lox, finite ? p.x() : lox);
     hix = std::max(hix, finite ? p.x() : hix);
     loy = std::min(loy, finite ? p.y() : loy);
     hiy = std::max(hiy, finite ? p.y() : hiy);
   }
   const Eigen::Vector2d origin_xy(scan_origin.x(), scan_origin.y());
-  const Eigen::Vector2d lo = Eigen::Vector2d(lox, loy).cwiseMax((origin_xy.array() - kMaxReachM).matrix());
-  const Eigen::Vector2d hi = Eigen::Vector2d(hix, hiy).cwiseMin((origin_xy.array() + kMaxReachM).matrix());
+  const Eigen::Vector2d lo =
+      Eigen::Vector2d(lox, loy).cwiseMax((origin_xy.array() - kMaxReachM).matrix());
+  const Eigen::Vector2d hi =
+      Eigen::Vector2d(hix, hiy).cwiseMin((origin_xy.array() + kMaxReachM).matrix());
   OccupancyGrid& grid = scene.grid;
   grid.origin = lo.array() - kMarginM;
   grid.width = static_cast<int>(std::ceil((hi.x() - lo.x() + 2 * kMarginM) / kCellM)) + 1;
@@ -194,7 +198,8 @@ SceneModel build_scene(const PointCloud& cloud, const std::vector<Instance>& ins
     const Eigen::Vector3f& p = cloud.xyz[i];
     // Cell coordinates; NaN fails both tests, points beyond the reach fall outside.
     const float fx = (p.x() - ox) * inv, fy = (p.y() - oy) * inv;
-    if (!(fx >= 0 && fy >= 0 && fx < grid.width && fy < grid.height) || !std::isfinite(p.z())) continue;
+    if (!(fx >= 0 && fy >= 0 && fx < grid.width && fy < grid.height) || !std::isfinite(p.z()))
+      continue;
     const int cx = static_cast<int>(fx), cy = static_cast<int>(fy);
     const int32_t c = grid.index(cx, cy);
     const int32_t k = owner[i];

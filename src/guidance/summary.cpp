@@ -27,7 +27,8 @@ struct Item {
 
 std::string plural(int class_index, int count) {
   const std::string name(kClasses[class_index].name);
-  constexpr const char* kCounts[] = {"no", "a", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten"};
+  constexpr const char* kCounts[] = {"no",  "a",     "two",   "three", "four", "five",
+                                     "six", "seven", "eight", "nine",  "ten"};
   const std::string n = count <= 10 ? kCounts[count] : std::to_string(count);
   if (name == "otherfurniture") return n + (count == 1 ? " piece" : " pieces") + " of furniture";
   if (count == 1) return n + " " + name;
@@ -47,7 +48,8 @@ std::vector<Item> certain_items(const SceneModel& scene, const WearerPose& pose,
     if (o.certainty == Certainty::maybe) unsure_of[key] = true;
     if (o.certainty != Certainty::certain) continue;
     auto [it, added] = nearest_of.emplace(key, static_cast<int>(k));
-    if (!added && views[k].distance_m < views[it->second].distance_m) it->second = static_cast<int>(k);
+    if (!added && views[k].distance_m < views[it->second].distance_m)
+      it->second = static_cast<int>(k);
   }
   *unsure = 0;
   for (const auto& [key, any] : unsure_of) *unsure += any && !nearest_of.count(key);
@@ -55,8 +57,9 @@ std::vector<Item> certain_items(const SceneModel& scene, const WearerPose& pose,
   for (const auto& [key, k] : nearest_of) {
     const char* region = region_words(views[k].sector);
     const int class_index = key.second;  // a local: clang 14 cannot capture a structured binding
-    auto it = std::find_if(items.begin(), items.end(),
-                           [&](const Item& i) { return i.class_index == class_index && i.region == region; });
+    auto it = std::find_if(items.begin(), items.end(), [&](const Item& i) {
+      return i.class_index == class_index && i.region == region;
+    });
     if (it == items.end()) it = items.insert(items.end(), Item{class_index, region});
     ++it->count;
     it->nearest_m = std::min(it->nearest_m, views[k].distance_m);
@@ -91,12 +94,15 @@ std::string summary_words(const SceneModel& scene, const WearerPose& pose) {
   const int door = *class_from_name("door");
   std::vector<std::string> doors, others;
   for (const Item& i : items)
-    (i.class_index == door ? doors : others).push_back(plural(i.class_index, i.count) + " " + i.region);
+    (i.class_index == door ? doors : others)
+        .push_back(plural(i.class_index, i.count) + " " + i.region);
   std::string out;
   for (const auto* part : {&doors, &others})
     if (!part->empty()) out += (out.empty() ? "" : " ") + sentence_of(*part);
   if (out.empty()) out = "Nothing recognised for certain.";
-  if (unsure > 0) out += " Unsure of " + std::to_string(unsure) + (unsure == 1 ? " more thing." : " more things.");
+  if (unsure > 0)
+    out +=
+        " Unsure of " + std::to_string(unsure) + (unsure == 1 ? " more thing." : " more things.");
   return out;
 }
 

@@ -15,7 +15,9 @@ Eigen::Vector2d rotate(const Eigen::Vector2d& v, double yaw) {
   const double c = std::cos(yaw), s = std::sin(yaw);
   return {c * v.x() - s * v.y(), s * v.x() + c * v.y()};
 }
-int steps(double length, double spacing) { return std::max(1, static_cast<int>(std::ceil(length / spacing))); }
+int steps(double length, double spacing) {
+  return std::max(1, static_cast<int>(std::ceil(length / spacing)));
+}
 }  // namespace
 
 void add_box(PointCloud& cloud, const Box& b, double spacing) {
@@ -26,7 +28,8 @@ void add_box(PointCloud& cloud, const Box& b, double spacing) {
     return Eigen::Vector3d(xy.x(), xy.y(), z);
   };
   for (int i = 0; i <= nx; ++i)
-    for (int j = 0; j <= ny; ++j) push(cloud, at(-1 + 2.0 * i / nx, -1 + 2.0 * j / ny, b.z1), b.nyu40, b.instance_id);
+    for (int j = 0; j <= ny; ++j)
+      push(cloud, at(-1 + 2.0 * i / nx, -1 + 2.0 * j / ny, b.z1), b.nyu40, b.instance_id);
   for (int k = 0; k < nz; ++k) {
     const double z = b.z0 + (b.z1 - b.z0) * k / nz;
     for (int i = 0; i <= nx; ++i) {
@@ -40,8 +43,8 @@ void add_box(PointCloud& cloud, const Box& b, double spacing) {
   }
 }
 
-void add_floor(PointCloud& cloud, const Eigen::Vector2d& lo, const Eigen::Vector2d& hi, double spacing,
-               const std::function<bool(const Eigen::Vector2d&)>& keep) {
+void add_floor(PointCloud& cloud, const Eigen::Vector2d& lo, const Eigen::Vector2d& hi,
+               double spacing, const std::function<bool(const Eigen::Vector2d&)>& keep) {
   for (double x = lo.x(); x <= hi.x(); x += spacing)
     for (double y = lo.y(); y <= hi.y(); y += spacing)
       if (!keep || keep({x, y})) push(cloud, {x, y, 0.0}, 2, 0);

@@ -22,8 +22,8 @@ struct Box {
 // Appends the box's top and four sides sampled every `spacing` metres (labels set).
 void add_box(PointCloud& cloud, const Box& box, double spacing);
 // Appends floor points (z = 0, NYU40 floor, no instance) on [lo, hi] where `keep` says so.
-void add_floor(PointCloud& cloud, const Eigen::Vector2d& lo, const Eigen::Vector2d& hi, double spacing,
-               const std::function<bool(const Eigen::Vector2d&)>& keep = {});
+void add_floor(PointCloud& cloud, const Eigen::Vector2d& lo, const Eigen::Vector2d& hi,
+               double spacing, const std::function<bool(const Eigen::Vector2d&)>& keep = {});
 // Distance from a point to the box's footprint (0 inside).
 double distance_to_footprint(const Box& box, const Eigen::Vector2d& p);
 // The footprint point nearest to p.

@@ -35,8 +35,7 @@ double cpu_now() {
 }
 
 double now() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
 struct Cloud {
@@ -55,7 +54,8 @@ Cloud load_scannet(const std::string& path) {
   for (int64_t i = 0; i < a.shape[0]; ++i) {
     const float* p = &a.data[i * 6];
     c.xyz.emplace_back(p[0], p[1], p[2]);
-    c.rgb.push_back({uint8_t(std::lround(p[3])), uint8_t(std::lround(p[4])), uint8_t(std::lround(p[5]))});
+    c.rgb.push_back(
+        {uint8_t(std::lround(p[3])), uint8_t(std::lround(p[4])), uint8_t(std::lround(p[5]))});
   }
   return c;
 }
@@ -68,7 +68,8 @@ void save_npy(const Cloud& c, const std::string& path) {
   }
   const auto bytes = npy_bytes(a);
   FILE* f = std::fopen(path.c_str(), "wb");
-  if (!f || std::fwrite(bytes.data(), 1, bytes.size(), f) != bytes.size()) hida::fail("cannot write %s", path.c_str());
+  if (!f || std::fwrite(bytes.data(), 1, bytes.size(), f) != bytes.size())
+    hida::fail("cannot write %s", path.c_str());
   std::fclose(f);
 }
 
@@ -102,8 +103,8 @@ struct GemmShape {
 };
 
 struct OpenBlas {
-  using Sgemm = void (*)(int, int, int, int, int, int, float, const float*, int, const float*,
-                         int, float, float*, int);
+  using Sgemm = void (*)(int, int, int, int, int, int, float, const float*, int, const float*, int,
+                         float, float*, int);
   Sgemm sgemm = nullptr;
   void (*set_threads)(int) = nullptr;
   char* (*corename)() = nullptr;
@@ -124,7 +125,8 @@ struct OpenBlas {
   double gflops_per_core(const GemmShape& g) const {
     if (!sgemm || g.m <= 0) return 0;
     if (set_threads) set_threads(1);
-    std::vector<float> a(size_t(g.m) * g.k, 0.5f), b(size_t(g.k) * g.n, 0.25f), c(size_t(g.m) * g.n);
+    std::vector<float> a(size_t(g.m) * g.k, 0.5f), b(size_t(g.k) * g.n, 0.25f),
+        c(size_t(g.m) * g.n);
     double best = 1e30;
     for (int rep = 0; rep < 5; ++rep) {
       const double t0 = cpu_now();
@@ -148,7 +150,8 @@ int run_sgemm_child(const std::vector<int>& mkn) {
 
 // The parent's side: every shape measured in one clean child; the kernel it ran is printed.
 std::map<GemmShape, double> sgemm_baseline(const std::vector<GemmShape>& shapes) {
-  std::string cmd = hida::strprintf("%s /proc/%d/exe bench engine --sgemm-child", kCleanBlasEnv, int(getpid()));
+  std::string cmd =
+      hida::strprintf("%s /proc/%d/exe bench engine --sgemm-child", kCleanBlasEnv, int(getpid()));
   for (const GemmShape& g : shapes) cmd += hida::strprintf(" %d %d %d", g.m, g.k, g.n);
   std::map<GemmShape, double> out;
   FILE* p = popen(cmd.c_str(), "r");
@@ -162,15 +165,16 @@ std::map<GemmShape, double> sgemm_baseline(const std::vector<GemmShape>& shapes)
                   int(std::strcspn(line, "\n")), line);
   }
   if (!p || pclose(p) != 0 || out.size() != shapes.size())
-    std::printf("  SGEMM baseline incomplete (%zu of %zu shapes): %s\n", out.size(), shapes.size(), cmd.c_str());
+    std::printf("  SGEMM baseline incomplete (%zu of %zu shapes): %s\n", out.size(), shapes.size(),
+                cmd.c_str());
   return out;
 }
 
 struct RunResult {
-  double total_s = 1e30;   // best backbone + heads (input path included)
-  double cpu_s = 1e30;     // least CPU time (all threads) of a run: the work, free of
-                           // time-slicing by other processes on a shared machine
-  Profile profile;         // of the best run
+  double total_s = 1e30;  // best backbone + heads (input path included)
+  double cpu_s = 1e30;    // least CPU time (all threads) of a run: the work, free of
+                          // time-slicing by other processes on a shared machine
+  Profile profile;        // of the best run
   size_t voxels = 0, arena_bytes = 0;
 };
 
@@ -204,8 +208,9 @@ double conv_flops(const ConvRecord& r) { return 2.0 * double(r.pairs) * r.cin * 
 double run_pytorch_once(const std::string& weights, const Cloud& c, int threads, int blas_threads) {
   const std::string cmd = hida::strprintf(
       "%s OMP_NUM_THREADS=%d OPENBLAS_NUM_THREADS=%d /usr/bin/python3 %s/models/reference/bench.py time %s %s "
-      "--threads %d --repeats 1 2>/dev/null", kCleanBlasEnv, threads, blas_threads, HIDA_SOURCE_DIR, weights.c_str(),
-      c.npy.c_str(), threads);
+      "--threads %d --repeats 1 2>/dev/null",
+      kCleanBlasEnv, threads, blas_threads, HIDA_SOURCE_DIR, weights.c_str(), c.npy.c_str(),
+      threads);
   FILE* p = popen(cmd.c_str(), "r");
   std::string out;
   char buf[512];
@@ -242,7 +247,8 @@ int run(int argc, char** argv) {
   app.add_option("--tmp", tmp, "scratch folder");
   app.add_flag("--no-pytorch", skip_pytorch, "skip the PyTorch baseline");
   std::vector<int> sgemm_child;
-  app.add_option("--sgemm-child", sgemm_child, "internal: measure SGEMM on M K N triplets and print them")
+  app.add_option("--sgemm-child", sgemm_child,
+                 "internal: measure SGEMM on M K N triplets and print them")
       ->group("");
   HIDA_CLI_PARSE(app, argc, argv);
   if (!sgemm_child.empty()) return run_sgemm_child(sgemm_child);
@@ -250,16 +256,19 @@ int run(int argc, char** argv) {
   std::filesystem::create_directories(tmp);
   if (weights.empty()) {
     weights = tmp + "/ddunet-s-random.safetensors";
-    const std::string cmd = hida::strprintf("/usr/bin/python3 %s/models/reference/bench.py make-weights %s",
-                                            HIDA_SOURCE_DIR, weights.c_str());
+    const std::string cmd =
+        hida::strprintf("/usr/bin/python3 %s/models/reference/bench.py make-weights %s",
+                        HIDA_SOURCE_DIR, weights.c_str());
     if (std::system(cmd.c_str()) != 0) hida::fail("could not make weights: %s", cmd.c_str());
   }
   const std::string shared = HIDA_SHARED_DIR;
-  const Cloud scannet = load_scannet(shared + "/data/scannet_scene0000/scene0000_00/scene0000_00_vert_all.npy");
+  const Cloud scannet =
+      load_scannet(shared + "/data/scannet_scene0000/scene0000_00/scene0000_00_vert_all.npy");
   const Cloud large = large_room(shared, scannet, tmp);
   const Model model = Model::load(weights, threads);
   std::printf("engine: %s, %d threads, kernels %s (best on this CPU), %ld online cores\n",
-              model.architecture().c_str(), threads, isa_name(best_isa()), sysconf(_SC_NPROCESSORS_ONLN));
+              model.architecture().c_str(), threads, isa_name(best_isa()),
+              sysconf(_SC_NPROCESSORS_ONLN));
 
   double large_s = 0, large_ratio_torch = 0, overall_vs_sgemm = 0;
   for (const Cloud* c : {&scannet, &large}) {
@@ -267,12 +276,18 @@ int run(int argc, char** argv) {
     const RunResult r = time_forward(model, *c, repeats);
     std::printf("\n== %s: %zu points, %zu voxels ==\n", c->name.c_str(), c->xyz.size(), r.voxels);
     const Profile& p = r.profile;
-    std::printf("  total %.3f s wall (input path %.3f, rulebooks %.3f, heads %.3f); %.3f s CPU "
-                "(all threads)\n", p.total_s, p.voxelise_s, p.rulebook_s, p.heads_s, r.cpu_s);
+    std::printf(
+        "  total %.3f s wall (input path %.3f, rulebooks %.3f, heads %.3f); %.3f s CPU "
+        "(all threads)\n",
+        p.total_s, p.voxelise_s, p.rulebook_s, p.heads_s, r.cpu_s);
     for (size_t l = 0; l < p.level_s.size(); ++l)
       std::printf("  level %zu: %.3f s wall, %.3f s CPU\n", l + 1, p.level_s[l], p.level_cpu_s[l]);
     // per conv shape: engine vs SGEMM of (pairs x cin) * (cin x cout), both per core (CPU time)
-    struct Agg { double flops = 0, wall = 0, cpu = 0; int count = 0, cin = 0, cout = 0; size_t pairs = 0; };
+    struct Agg {
+      double flops = 0, wall = 0, cpu = 0;
+      int count = 0, cin = 0, cout = 0;
+      size_t pairs = 0;
+    };
     std::map<std::string, Agg> shapes;
     for (const ConvRecord& cr : p.convs) {
       Agg& a = shapes[hida::strprintf("L%d %-5s %3d->%-3d", cr.level, cr.kind, cr.cin, cr.cout)];
@@ -302,10 +317,12 @@ int run(int argc, char** argv) {
       if (sg > 0) sgemm_cpu += a.flops / (sg * 1e9);
     }
     const double vs_sgemm = conv_cpu > 0 ? sgemm_cpu / conv_cpu : 0;
-    std::printf("  convs: %.2f GFLOP, %.3f s wall (%.1f GFLOP/s on %d threads), %.3f s CPU "
-                "(%.1f GFLOP/s per core); SGEMM on the same shapes %.1f GFLOP/s per core; "
-                "ratio %.2f\n", flops / 1e9, conv_wall, flops / conv_wall / 1e9, threads, conv_cpu,
-                flops / conv_cpu / 1e9, flops / sgemm_cpu / 1e9, vs_sgemm);
+    std::printf(
+        "  convs: %.2f GFLOP, %.3f s wall (%.1f GFLOP/s on %d threads), %.3f s CPU "
+        "(%.1f GFLOP/s per core); SGEMM on the same shapes %.1f GFLOP/s per core; "
+        "ratio %.2f\n",
+        flops / 1e9, conv_wall, flops / conv_wall / 1e9, threads, conv_cpu, flops / conv_cpu / 1e9,
+        flops / sgemm_cpu / 1e9, vs_sgemm);
     std::printf("  arena high water %.1f MB, process peak RSS %.0f MB\n", r.arena_bytes / 1e6,
                 hida::cli::process_memory().peak_mb);
     double avx2_s = 0;
@@ -313,7 +330,8 @@ int run(int argc, char** argv) {
       set_isa(Isa::avx2);
       avx2_s = time_forward(model, *c, repeats).total_s;
       set_isa(best_isa());
-      std::printf("  AVX2-only: %.3f s (%.2fx the %s time)\n", avx2_s, avx2_s / p.total_s, isa_name(best_isa()));
+      std::printf("  AVX2-only: %.3f s (%.2fx the %s time)\n", avx2_s, avx2_s / p.total_s,
+                  isa_name(best_isa()));
     }
     double torch_s = 0;
     if (!skip_pytorch) {

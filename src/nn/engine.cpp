@@ -92,8 +92,8 @@ float* Arena::alloc(size_t floats) {
   nb.floats = std::max({floats, size_t{1} << 20, capacity_floats() / 4});
   nb.begin = blocks_.empty() ? 0 : std::max(used_, blocks_.back().begin + blocks_.back().floats);
   nb.data.reset(new float[nb.floats + 16]);
-  nb.base = reinterpret_cast<float*>((reinterpret_cast<uintptr_t>(nb.data.get()) + 63) &
-                                     ~uintptr_t{63});
+  nb.base =
+      reinterpret_cast<float*>((reinterpret_cast<uintptr_t>(nb.data.get()) + 63) & ~uintptr_t{63});
   used_ = nb.begin + floats;
   high_water_ = std::max(high_water_, used_);
   blocks_.push_back(std::move(nb));
@@ -129,14 +129,13 @@ Matrix make_matrix(Arena& arena, int rows, int cols) {
 
 uint64_t pack_key(int b, int x, int y, int z, const std::array<int, 3>& s) {
   return ((static_cast<uint64_t>(b) * (s[0] + 2) + (x + 1)) * (s[1] + 2) + (y + 1)) *
-             static_cast<uint64_t>(s[2] + 2) + (z + 1);
+             static_cast<uint64_t>(s[2] + 2) +
+         (z + 1);
 }
 
 // At least 4 chunks per thread for balance; 128..1024 rows keeps a chunk's outputs in L2 and
 // the per-(chunk, K) pair lists long enough to fill the micro-kernel's row tiles.
-int chunk_rows(int n, int threads) {
-  return std::clamp(n / std::max(1, threads * 4), 128, 1024);
-}
+int chunk_rows(int n, int threads) { return std::clamp(n / std::max(1, threads * 4), 128, 1024); }
 
 size_t Rulebook::pairs() const {
   size_t total = centre >= 0 ? static_cast<size_t>(n_out) : 0;
@@ -376,8 +375,8 @@ void conv(const Rulebook& rb, const Matrix& in, const ConvWeights& w, const Matr
         p.in[i] = in.row(src[i]);
         p.out[i] = out.row(dst[i]);
       }
-      gemm_rows(p.in.data(), p.out.data(), static_cast<int>(src.size()), w.offset(k), w.cin,
-                w.cout, true);
+      gemm_rows(p.in.data(), p.out.data(), static_cast<int>(src.size()), w.offset(k), w.cin, w.cout,
+                true);
     }
     const float* bias = w.bias.empty() ? nullptr : w.bias.data();
     const float* scale = ep.post.channels ? ep.post.scale : nullptr;
@@ -396,8 +395,7 @@ void conv(const Rulebook& rb, const Matrix& in, const ConvWeights& w, const Matr
   });
 }
 
-void affine(const Matrix& in, const AffineRef& a, bool relu, const Matrix& out,
-            ThreadPool& pool) {
+void affine(const Matrix& in, const AffineRef& a, bool relu, const Matrix& out, ThreadPool& pool) {
   if (in.cols != a.channels || out.cols != in.cols || out.rows != in.rows)
     fail("affine: shapes disagree (%d x %d, %d channels, out %d x %d)", in.rows, in.cols,
          a.channels, out.rows, out.cols);

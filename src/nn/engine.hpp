@@ -69,7 +69,11 @@ class Arena {
   size_t capacity_bytes() const { return capacity_floats() * sizeof(float); }
 
  private:
-  struct Block { std::unique_ptr<float[]> data; float* base = nullptr; size_t floats = 0, begin = 0; };
+  struct Block {
+    std::unique_ptr<float[]> data;
+    float* base = nullptr;
+    size_t floats = 0, begin = 0;
+  };
   size_t capacity_floats() const;
   std::vector<Block> blocks_;
   size_t used_ = 0, high_water_ = 0;
@@ -77,7 +81,7 @@ class Arena {
 
 // ---- sparse levels and rulebooks ------------------------------------------------------------
 
-struct Matrix {                     // a row-major view with row stride ld (floats)
+struct Matrix {  // a row-major view with row stride ld (floats)
   float* data = nullptr;
   int rows = 0, cols = 0, ld = 0;
   float* row(int r) const { return data + static_cast<size_t>(r) * ld; }
@@ -86,23 +90,23 @@ struct Matrix {                     // a row-major view with row stride ld (floa
 Matrix make_matrix(Arena&, int rows, int cols);
 
 struct Rulebook {
-  int kvol = 0;              // 27 subm, 8 strided / inverse
-  int centre = -1;           // subm: K of the (o, o) pairs, handled as a dense GEMM
+  int kvol = 0;     // 27 subm, 8 strided / inverse
+  int centre = -1;  // subm: K of the (o, o) pairs, handled as a dense GEMM
   int n_out = 0, chunk = 0, n_chunks = 0;
   // [chunk * kvol + K]; entries past n_chunks * kvol are spare capacity from earlier passes
   std::vector<std::vector<int32_t>> src, dst;
-  size_t pairs() const;      // including the implicit centre pairs
+  size_t pairs() const;  // including the implicit centre pairs
 };
 
 struct Level {
   int n = 0;
-  std::array<int, 3> shape{};       // spatial shape S per axis
+  std::array<int, 3> shape{};  // spatial shape S per axis
   int batch = 1;
-  std::vector<int32_t> coords;      // n x 4 (b, x, y, z), rows sorted by key
-  std::vector<uint64_t> keys;       // packed linear key per row (strictly ascending)
-  Rulebook subm;                    // 3x3x3 submanifold
-  Rulebook down, up;                // strided conv to the next level, and its inverse
-  std::vector<int32_t> parent;      // per row: row in the next level, -1 if dropped
+  std::vector<int32_t> coords;  // n x 4 (b, x, y, z), rows sorted by key
+  std::vector<uint64_t> keys;   // packed linear key per row (strictly ascending)
+  Rulebook subm;                // 3x3x3 submanifold
+  Rulebook down, up;            // strided conv to the next level, and its inverse
+  std::vector<int32_t> parent;  // per row: row in the next level, -1 if dropped
 };
 
 uint64_t pack_key(int b, int x, int y, int z, const std::array<int, 3>& shape);
@@ -111,9 +115,8 @@ int chunk_rows(int n, int threads);
 // Points (n x 4 int coords b, x, y, z inside `shape`) to the sites of `level`, sorted by key;
 // point_site[i] = row of point i's site. Returns nothing allocated after warm-up when the
 // vectors passed in keep their capacity.
-void voxelise(const int32_t* point_coords, int n_points, const std::array<int, 3>& shape,
-              int batch, Level& level, std::vector<int32_t>& point_site,
-              std::vector<uint64_t>& scratch);
+void voxelise(const int32_t* point_coords, int n_points, const std::array<int, 3>& shape, int batch,
+              Level& level, std::vector<int32_t>& point_site, std::vector<uint64_t>& scratch);
 // Mean of each site's point features (rows in point order within a site, as PointGroup).
 void site_means(const Matrix& point_features, const std::vector<int32_t>& point_site,
                 const Matrix& out);
@@ -125,22 +128,20 @@ void build_coarse_level(Level& fine, Level& coarse, ThreadPool& pool);
 
 // ---- ops ------------------------------------------------------------------------------------
 
-
-
 struct ConvWeights {
   int kvol = 0, cin = 0, cout = 0;
-  std::vector<float> w;             // [kvol][cin][cout]
-  std::vector<float> bias;          // empty or [cout] (a folded BatchNorm's shift)
+  std::vector<float> w;     // [kvol][cin][cout]
+  std::vector<float> bias;  // empty or [cout] (a folded BatchNorm's shift)
   const float* offset(int k) const { return w.data() + static_cast<size_t>(k) * cin * cout; }
 };
 
-struct AffineRef {                  // y = x * scale + shift per channel
+struct AffineRef {  // y = x * scale + shift per channel
   const float* scale = nullptr;
   const float* shift = nullptr;
   int channels = 0;
 };
 
-struct Affine {                     // an inference BatchNorm, folded
+struct Affine {  // an inference BatchNorm, folded
   std::vector<float> scale, shift;
   int channels() const { return static_cast<int>(scale.size()); }
   AffineRef ref(int c0 = 0, int c1 = -1) const {
@@ -157,7 +158,7 @@ struct Epilogue {
   const Matrix* residual = nullptr;
   const Matrix* shortcut_in[2] = {nullptr, nullptr};
   const float* shortcut_w[2] = {nullptr, nullptr};  // [cin_part][cout]
-  AffineRef post;                   // channels 0: none
+  AffineRef post;                                   // channels 0: none
   bool relu = false;
 };
 

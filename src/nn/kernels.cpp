@@ -76,8 +76,8 @@ using vec2 = __m256;
 #include "nn/kernels_tile.inc"
 
 // ---- scalar: the portable fallback and a third opinion in tests -----------------------------
-void gemm_rows_scalar(const float* const* in, float* const* out, int rows, const float* w,
-                      int cin, int cout, bool accumulate) {
+void gemm_rows_scalar(const float* const* in, float* const* out, int rows, const float* w, int cin,
+                      int cout, bool accumulate) {
   float acc[kMaxChannels];
   for (int p = 0; p < rows; ++p) {
     for (int c = 0; c < cout; ++c) acc[c] = 0.f;
@@ -126,11 +126,14 @@ void gemm_rows(const float* const* in_rows, float* const* out_rows, int rows, co
                int cin, int cout, bool accumulate) {
   if (rows <= 0) return;
   if (cin > kMaxChannels || cout > kMaxChannels)
-    fail("gemm_rows: %d -> %d channels exceeds the engine's limit of %d", cin, cout,
-         kMaxChannels);
+    fail("gemm_rows: %d -> %d channels exceeds the engine's limit of %d", cin, cout, kMaxChannels);
   switch (active_isa()) {
-    case Isa::avx512: avx512::gemm_rows(in_rows, out_rows, rows, w, cin, cout, accumulate, kZeroRow); break;
-    case Isa::avx2: avx2::gemm_rows(in_rows, out_rows, rows, w, cin, cout, accumulate, kZeroRow); break;
+    case Isa::avx512:
+      avx512::gemm_rows(in_rows, out_rows, rows, w, cin, cout, accumulate, kZeroRow);
+      break;
+    case Isa::avx2:
+      avx2::gemm_rows(in_rows, out_rows, rows, w, cin, cout, accumulate, kZeroRow);
+      break;
     default: gemm_rows_scalar(in_rows, out_rows, rows, w, cin, cout, accumulate); break;
   }
 }

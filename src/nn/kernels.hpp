@@ -9,9 +9,9 @@ namespace hida::nn {
 enum class Isa { scalar, avx2, avx512 };
 
 const char* isa_name(Isa);
-Isa best_isa();            // what this CPU supports
-Isa active_isa();          // what the kernels use now (best_isa() unless overridden)
-void set_isa(Isa);         // for tests and the benchmark; throws hida::Error if unsupported
+Isa best_isa();     // what this CPU supports
+Isa active_isa();   // what the kernels use now (best_isa() unless overridden)
+void set_isa(Isa);  // for tests and the benchmark; throws hida::Error if unsupported
 
 // The one GEMM micro-kernel everything runs on (sparse convs, centre offsets, 1x1 convs,
 // linear heads): for p < rows,

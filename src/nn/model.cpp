@@ -23,7 +23,9 @@ Model Model::load(const std::string& path, int threads) {
 std::string Model::architecture() const { return impl_->net.display_name(); }
 int Model::channels() const { return impl_->net.m; }
 float Model::cluster_radius_m() const { return impl_->net.cluster_radius; }
-const std::vector<float>& Model::certain_thresholds() const { return impl_->net.certain_thresholds; }
+const std::vector<float>& Model::certain_thresholds() const {
+  return impl_->net.certain_thresholds;
+}
 const std::vector<float>& Model::maybe_thresholds() const { return impl_->net.maybe_thresholds; }
 
 Model::Impl::Impl(Network n, int threads) : net(std::move(n)), pool(threads) {}
@@ -106,8 +108,8 @@ std::vector<float> Model::score_clusters(const PointOutputs& po,
   Impl& im = *impl_;
   const int m = im.net.m;
   if (po.n != static_cast<int>(xyz.size()) || po.features.size() != size_t(po.n) * m)
-    fail("score_clusters: outputs for %d points (%zu features, m = %d) but %zu points given",
-         po.n, po.features.size(), m, xyz.size());
+    fail("score_clusters: outputs for %d points (%zu features, m = %d) but %zu points given", po.n,
+         po.features.size(), m, xyz.size());
   if (clusters.empty()) return {};
   std::lock_guard<std::mutex> lock(im.mu);
   // Only the score workspace: the backbone's may already have been released.
@@ -118,8 +120,8 @@ std::vector<float> Model::score_clusters(const PointOutputs& po,
   for (const auto& p : xyz)
     for (int a = 0; a < 3; ++a) mean[a] += p[a];
   for (double& v : mean) v /= static_cast<double>(xyz.size());
-  constexpr int kGrid = 14;         // score_fullscale
-  constexpr float kScale = 50.f;    // score_scale
+  constexpr int kGrid = 14;       // score_fullscale
+  constexpr float kScale = 50.f;  // score_scale
   size_t total = 0;
   for (const auto& c : clusters) total += c.size();
   ws.point_coords.resize(total * 4);
@@ -128,12 +130,14 @@ std::vector<float> Model::score_clusters(const PointOutputs& po,
   for (size_t ci = 0; ci < clusters.size(); ++ci) {
     const auto& idx = clusters[ci];
     if (idx.empty()) fail("score_clusters: cluster %zu is empty", ci);
-    float cm[3] = {0, 0, 0}, lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    float cm[3] = {0, 0, 0}, lo[3] = {INFINITY, INFINITY, INFINITY},
+          hi[3] = {-INFINITY, -INFINITY, -INFINITY};
     auto middle = [&](uint32_t p, int a) {
       return static_cast<float>(double(xyz[p][a]) - mean[a]);
     };
     for (uint32_t p : idx) {
-      if (p >= xyz.size()) fail("score_clusters: cluster %zu has point %u of %zu", ci, p, xyz.size());
+      if (p >= xyz.size())
+        fail("score_clusters: cluster %zu has point %u of %zu", ci, p, xyz.size());
       for (int a = 0; a < 3; ++a) cm[a] += middle(p, a);
     }
     for (float& v : cm) v /= static_cast<float>(idx.size());

@@ -46,8 +46,10 @@ int run(int argc, char** argv) {
       ->required();
   app.add_option("--cloud", cloud_path, "input cloud: .ply, or an N x 6 .npy (x y z r g b)")
       ->required();
-  app.add_option("--out", out, "output .npz: semantic_logits [N,20], offsets [N,3] (float32, "
-                               "input order)")->required();
+  app.add_option("--out", out,
+                 "output .npz: semantic_logits [N,20], offsets [N,3] (float32, "
+                 "input order)")
+      ->required();
   app.add_flag("--features", features, "also write features [N,m] (ScoreNet input)");
   app.add_option("--threads", threads, "worker threads (0 = one per core)");
   HIDA_CLI_PARSE(app, argc, argv);
@@ -62,7 +64,9 @@ int run(int argc, char** argv) {
   const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const int64_t n = po.n;
   std::vector<hida::nn::NpyArray> arrays = {
-      {"semantic_logits", {n, static_cast<int64_t>(po.semantic_logits.size() / n)}, po.semantic_logits},
+      {"semantic_logits",
+       {n, static_cast<int64_t>(po.semantic_logits.size() / n)},
+       po.semantic_logits},
       {"offsets", {n, 3}, po.offsets}};
   if (features) arrays.push_back({"features", {n, model.channels()}, po.features});
   hida::nn::write_npz(out, arrays);

@@ -15,8 +15,7 @@ namespace {
 using Shape = std::vector<int64_t>;
 
 double now() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
 double cpu_now() {
@@ -54,12 +53,14 @@ std::vector<float> meta_class_scores(const SafeTensors& st, const std::string& k
   const char* f = st.label().c_str();
   nlohmann::json j = nlohmann::json::parse(it->second, nullptr, false);
   if (!j.is_array() || static_cast<int>(j.size()) != classes)
-    fail("%s: metadata '%s' is not a JSON list of %d numbers (one per class)", f, key.c_str(), classes);
+    fail("%s: metadata '%s' is not a JSON list of %d numbers (one per class)", f, key.c_str(),
+         classes);
   std::vector<float> out;
   for (const auto& v : j) {
     const double x = v.is_number() ? v.get<double>() : -1;
     if (!(x >= 0 && x <= 2))
-      fail("%s: metadata '%s' holds '%s', expected scores in [0, 2]", f, key.c_str(), v.dump().c_str());
+      fail("%s: metadata '%s' holds '%s', expected scores in [0, 2]", f, key.c_str(),
+           v.dump().c_str());
     out.push_back(static_cast<float>(x));
   }
   return out;
@@ -77,7 +78,8 @@ class Loader {
     a.scale.resize(c);
     a.shift.resize(c);
     for (int i = 0; i < c; ++i) {
-      if (var[i] < 0) fail("%s: '%s.running_var'[%d] is negative", st_.label().c_str(), p.c_str(), i);
+      if (var[i] < 0)
+        fail("%s: '%s.running_var'[%d] is negative", st_.label().c_str(), p.c_str(), i);
       const double s = double(w[i]) / std::sqrt(double(var[i]) + eps_);
       a.scale[i] = static_cast<float>(s);
       a.shift[i] = static_cast<float>(double(b[i]) - double(mean[i]) * s);
@@ -101,7 +103,8 @@ class Loader {
     b = st_.f32(p + ".bias", {out});
     w.assign(static_cast<size_t>(in) * out, 0.f);
     for (int o = 0; o < out; ++o)
-      for (int i = 0; i < in; ++i) w[static_cast<size_t>(i) * out + o] = src[static_cast<size_t>(o) * in + i];
+      for (int i = 0; i < in; ++i)
+        w[static_cast<size_t>(i) * out + o] = src[static_cast<size_t>(o) * in + i];
   }
 
   ResBlock block(const std::string& p, int cin, int cout) const {
@@ -180,8 +183,10 @@ Network Network::load(const SafeTensors& st) {
          n.architecture.c_str());
   auto layout = st.metadata().find("weight_layout");
   if (layout != st.metadata().end() && layout->second != "RSCK")
-    fail("%s: weight_layout '%s'; the engine reads spconv 1.x RSCK [k,k,k,Cin,Cout] "
-         "(models/convert.py writes it)", f, layout->second.c_str());
+    fail(
+        "%s: weight_layout '%s'; the engine reads spconv 1.x RSCK [k,k,k,Cin,Cout] "
+        "(models/convert.py writes it)",
+        f, layout->second.c_str());
   n.m = meta_int(st, "m", 1, kMaxChannels / 8);
   n.levels = meta_int(st, "levels", 2, 10);
   n.in_channels = meta_int(st, "in_channels", 1, kMaxChannels);
@@ -199,12 +204,12 @@ Network Network::load(const SafeTensors& st) {
   n.use_coords = coords == st.metadata().end() || coords->second == "1";
   const int expected_in = n.use_coords ? 6 : 3;
   if (n.in_channels != expected_in)
-    fail("%s: in_channels %d, but the input path gives %d (rgb%s)", f, n.in_channels,
-         expected_in, n.use_coords ? " + xyz" : "");
+    fail("%s: in_channels %d, but the input path gives %d (rgb%s)", f, n.in_channels, expected_in,
+         n.use_coords ? " + xyz" : "");
 
   const bool dual = n.architecture == "ddunet";
-  const std::vector<std::string> suffixes = dual ? std::vector<std::string>{"_sem", "_off"}
-                                                 : std::vector<std::string>{""};
+  const std::vector<std::string> suffixes =
+      dual ? std::vector<std::string>{"_sem", "_off"} : std::vector<std::string>{""};
   n.semantic_decoder = 0;
   n.offset_decoder = dual ? 1 : 0;
   n.score_decoder = 0;
@@ -247,8 +252,8 @@ class Runner {
 
   Matrix alloc(int rows, int cols) { return make_matrix(ws_.arena, rows, cols); }
 
-  void conv(int level, const char* kind, const Rulebook& rb, const Matrix& in,
-            const ConvWeights& w, const Matrix& out, const Epilogue& ep) {
+  void conv(int level, const char* kind, const Rulebook& rb, const Matrix& in, const ConvWeights& w,
+            const Matrix& out, const Epilogue& ep) {
     const double t0 = ws_.profile ? now() : 0, c0 = ws_.profile ? cpu_now() : 0;
     nn::conv(rb, in, w, out, ep, pool_);
     if (ws_.profile) {
@@ -322,8 +327,8 @@ class Runner {
     const bool deepest = l + 1 == static_cast<int>(u.levels.size());
     const bool in_place = x.cols == lv.channels && lv.blocks.front().shortcut.empty();
     Matrix skip = deepest && posts.size() == 1 && posts[0].channels == 0 ? outs[0]
-                  : in_place                                              ? x
-                                                                          : alloc(x.rows, lv.channels);
+                  : in_place                                             ? x
+                             : alloc(x.rows, lv.channels);
     blocks(lvl, lv.blocks, {&x}, skip, {});
     if (deepest) {
       for (size_t d = 0; d < outs.size(); ++d)
@@ -434,7 +439,8 @@ std::vector<float> run_score(const Network& net, Workspace& ws, const Matrix& fe
   std::vector<float> scores(clusters);
   for (int c = 0; c < clusters; ++c) {
     double s = net.score_b[0];
-    for (int j = 0; j < net.m; ++j) s += double(pooled[static_cast<size_t>(c) * net.m + j]) * net.score_w[j];
+    for (int j = 0; j < net.m; ++j)
+      s += double(pooled[static_cast<size_t>(c) * net.m + j]) * net.score_w[j];
     scores[c] = static_cast<float>(1.0 / (1.0 + std::exp(-s)));
   }
   return scores;

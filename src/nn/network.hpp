@@ -20,17 +20,17 @@ struct ResBlock {
   std::vector<float> shortcut;  // i_branch.0 [cin][cout]; empty = identity
 };
 
-struct Decoder {                // one decoder's part of a level
-  Affine bn;                    // deconv.0 (applied to the coarse decoder output)
-  ConvWeights up;               // deconv.2, inverse conv C_{l+1} -> C_l
-  std::vector<ResBlock> tail;   // blocks_tail: [2C -> C, C -> C, ...]
+struct Decoder {               // one decoder's part of a level
+  Affine bn;                   // deconv.0 (applied to the coarse decoder output)
+  ConvWeights up;              // deconv.2, inverse conv C_{l+1} -> C_l
+  std::vector<ResBlock> tail;  // blocks_tail: [2C -> C, C -> C, ...]
 };
 
 struct UNetLevel {
   int channels = 0;
   std::vector<ResBlock> blocks;
-  Affine down_bn;               // conv.0
-  ConvWeights down;             // conv.2, strided C_l -> C_{l+1}
+  Affine down_bn;                 // conv.0
+  ConvWeights down;               // conv.2, strided C_l -> C_{l+1}
   std::vector<Decoder> decoders;  // empty at the deepest level
 };
 
@@ -40,7 +40,7 @@ struct UNet {
 };
 
 struct Network {
-  std::string architecture;     // "pointgroup" | "ddunet"
+  std::string architecture;  // "pointgroup" | "ddunet"
   int m = 0, levels = 0, in_channels = 0, classes = 0, block_reps = 0;
   int semantic_decoder = 0, offset_decoder = 0, score_decoder = 0;
   float bn_eps = 1e-4f, input_scale = 50.f;
@@ -51,26 +51,26 @@ struct Network {
   bool use_coords = true;
   ConvWeights input_conv;
   UNet unet;
-  std::vector<Affine> output_layers;  // per decoder
-  std::vector<float> linear_w, linear_b;        // [m][classes]
-  std::vector<float> offset_w, offset_b;        // [m][m], offset.1 folded in
+  std::vector<Affine> output_layers;                    // per decoder
+  std::vector<float> linear_w, linear_b;                // [m][classes]
+  std::vector<float> offset_w, offset_b;                // [m][m], offset.1 folded in
   std::vector<float> offset_linear_w, offset_linear_b;  // [m][3]
   UNet score_unet;
   Affine score_output;
-  std::vector<float> score_w, score_b;          // [m][1]
+  std::vector<float> score_w, score_b;  // [m][1]
 
   static Network load(const SafeTensors& st);
-  std::string display_name() const;             // "ddunet-s", "pointgroup", ...
+  std::string display_name() const;  // "ddunet-s", "pointgroup", ...
 };
 
 // One conv's measurement, for the benchmark.
 struct ConvRecord {
   int level = 0;
-  const char* kind = "";        // "subm", "down", "up", "input"
+  const char* kind = "";  // "subm", "down", "up", "input"
   int cin = 0, cout = 0;
   size_t pairs = 0;
-  double seconds = 0;           // wall
-  double cpu_seconds = 0;       // CPU time of all threads (the work, on a shared machine)
+  double seconds = 0;      // wall
+  double cpu_seconds = 0;  // CPU time of all threads (the work, on a shared machine)
 };
 
 struct Profile {
@@ -85,10 +85,10 @@ struct Workspace {
   Arena arena;
   std::vector<int32_t> point_coords, point_site;
   std::vector<uint64_t> sort_scratch;
-  Profile* profile = nullptr;   // set by the benchmark
+  Profile* profile = nullptr;  // set by the benchmark
 };
 
-struct VoxelOutputs {           // per-site results at level 1
+struct VoxelOutputs {  // per-site results at level 1
   Matrix logits, offsets, features;
 };
 

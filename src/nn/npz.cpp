@@ -38,7 +38,8 @@ std::vector<uint8_t> npy_bytes(const NpyArray& a) {
   int64_t count = 1;
   std::string shape = "(";
   for (size_t i = 0; i < a.shape.size(); ++i) {
-    shape += std::to_string(a.shape[i]) + (a.shape.size() == 1 || i + 1 < a.shape.size() ? "," : "");
+    shape +=
+        std::to_string(a.shape[i]) + (a.shape.size() == 1 || i + 1 < a.shape.size() ? "," : "");
     if (i + 1 < a.shape.size()) shape += " ";
     count *= a.shape[i];
   }
@@ -67,10 +68,10 @@ void write_npz(const std::string& path, const std::vector<NpyArray>& arrays) {
     const uint32_t crc = crc32(body.data(), body.size());
     const uint32_t offset = static_cast<uint32_t>(zip.size());
     auto common = [&](std::vector<uint8_t>& b) {
-      put16(b, 20);  // version needed
-      put16(b, 0);   // flags
-      put16(b, 0);   // store
-      put16(b, 0);   // time
+      put16(b, 20);    // version needed
+      put16(b, 0);     // flags
+      put16(b, 0);     // store
+      put16(b, 0);     // time
       put16(b, 0x21);  // date 1980-01-01
       put32(b, crc);
       put32(b, static_cast<uint32_t>(body.size()));
@@ -125,7 +126,8 @@ NpyArray read_npy(const std::string& path) {
     fail("%s: unsupported .npy version %d", f, major);
   }
   if (start + hlen > b.size()) fail("%s: header of %zu bytes exceeds the file", f, hlen);
-  const std::string h(b.begin() + static_cast<long>(start), b.begin() + static_cast<long>(start + hlen));
+  const std::string h(b.begin() + static_cast<long>(start),
+                      b.begin() + static_cast<long>(start + hlen));
   size_t item = 0;
   if (h.find("'<f4'") != std::string::npos) item = 4;
   else if (h.find("'<f8'") != std::string::npos) item = 8;

@@ -9,9 +9,9 @@
 namespace hida::nn {
 
 struct NpyArray {
-  std::string name;                // member name without ".npy"
+  std::string name;  // member name without ".npy"
   std::vector<int64_t> shape;
-  std::vector<float> data;         // float32, C order
+  std::vector<float> data;  // float32, C order
 };
 
 // Bytes of a version 1.0 .npy file holding a little-endian float32 array.

@@ -79,29 +79,33 @@ SafeTensors SafeTensors::parse(std::vector<uint8_t> bytes, const std::string& la
     if (!v.is_object() || !v.contains("dtype") || !v.contains("shape") ||
         !v.contains("data_offsets") || !v["dtype"].is_string() || !v["shape"].is_array() ||
         !v["data_offsets"].is_array() || v["data_offsets"].size() != 2)
-      fail("%s: tensor '%s' needs dtype (string), shape (array) and data_offsets ([begin, end])",
-           f, t);
+      fail("%s: tensor '%s' needs dtype (string), shape (array) and data_offsets ([begin, end])", f,
+           t);
     TensorInfo info;
     info.dtype = v["dtype"].get<std::string>();
     const size_t item = dtype_size(info.dtype);
     if (!item) fail("%s: tensor '%s' has unknown dtype '%s'", f, t, info.dtype.c_str());
     double count = 1;
     for (const auto& s : v["shape"]) {
-      if (!s.is_number_unsigned()) fail("%s: tensor '%s' has a non-integer or negative dimension", f, t);
+      if (!s.is_number_unsigned())
+        fail("%s: tensor '%s' has a non-integer or negative dimension", f, t);
       info.shape.push_back(s.get<int64_t>());
       count *= double(info.shape.back());
     }
     for (const auto& o : v["data_offsets"])
-      if (!o.is_number_unsigned()) fail("%s: tensor '%s' has a negative or non-integer offset", f, t);
+      if (!o.is_number_unsigned())
+        fail("%s: tensor '%s' has a negative or non-integer offset", f, t);
     info.begin = v["data_offsets"][0].get<size_t>();
     info.end = v["data_offsets"][1].get<size_t>();
     if (info.begin > info.end || info.end > buffer)
-      fail("%s: tensor '%s' offsets [%zu, %zu] lie outside the %zu-byte data buffer "
-           "(file offset %zu)", f, t, info.begin, info.end, buffer, st.data_start_);
+      fail(
+          "%s: tensor '%s' offsets [%zu, %zu] lie outside the %zu-byte data buffer "
+          "(file offset %zu)",
+          f, t, info.begin, info.end, buffer, st.data_start_);
     if (count * double(item) != double(info.end - info.begin))
-      fail("%s: tensor '%s' is %s %s (%.0f bytes) but its offsets [%zu, %zu] hold %zu bytes", f,
-           t, info.dtype.c_str(), shape_string(info.shape).c_str(), count * double(item),
-           info.begin, info.end, info.end - info.begin);
+      fail("%s: tensor '%s' is %s %s (%.0f bytes) but its offsets [%zu, %zu] hold %zu bytes", f, t,
+           info.dtype.c_str(), shape_string(info.shape).c_str(), count * double(item), info.begin,
+           info.end, info.end - info.begin);
     starts.emplace_back(info.begin, name);
     st.tensors_[name] = info;
     st.used_[name] = false;
@@ -111,8 +115,8 @@ SafeTensors SafeTensors::parse(std::vector<uint8_t> bytes, const std::string& la
     const TensorInfo& prev = st.tensors_[starts[i - 1].second];
     const TensorInfo& cur = st.tensors_[starts[i].second];
     if (cur.begin < prev.end && cur.end > cur.begin && prev.end > prev.begin)
-      fail("%s: tensors '%s' and '%s' overlap in the data buffer", f,
-           starts[i - 1].second.c_str(), starts[i].second.c_str());
+      fail("%s: tensors '%s' and '%s' overlap in the data buffer", f, starts[i - 1].second.c_str(),
+           starts[i].second.c_str());
   }
   st.bytes_ = std::move(bytes);
   return st;
@@ -156,8 +160,8 @@ void SafeTensors::check_all_used() const {
   for (const auto& [name, used] : used_)
     if (!used && ++count <= 5) unused += (unused.empty() ? "" : ", ") + name;
   if (count)
-    fail("%s: %d tensor(s) not part of the network described by its metadata: %s%s",
-         label_.c_str(), count, unused.c_str(), count > 5 ? ", ..." : "");
+    fail("%s: %d tensor(s) not part of the network described by its metadata: %s%s", label_.c_str(),
+         count, unused.c_str(), count > 5 ? ", ..." : "");
 }
 
 }  // namespace hida::nn

@@ -12,9 +12,9 @@
 namespace hida::nn {
 
 struct TensorInfo {
-  std::string dtype;               // "F32", "I64", ...
+  std::string dtype;  // "F32", "I64", ...
   std::vector<int64_t> shape;
-  size_t begin = 0, end = 0;       // byte offsets in the data buffer
+  size_t begin = 0, end = 0;  // byte offsets in the data buffer
   int64_t numel() const;
 };
 

@@ -17,7 +17,8 @@ namespace hida::perception {
 namespace {
 
 bool ends_with(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 std::string lower_extension(const fs::path& p) {
@@ -36,7 +37,8 @@ PointCloud read_npy_cloud(const std::string& path) {
   const bool colour = cols >= 6;
   if (colour) cloud.rgb.resize(n);
   for (size_t i = 0; i < n; ++i) {
-    cloud.xyz[i] = Eigen::Vector3f(float(a.get(i * cols)), float(a.get(i * cols + 1)), float(a.get(i * cols + 2)));
+    cloud.xyz[i] = Eigen::Vector3f(float(a.get(i * cols)), float(a.get(i * cols + 1)),
+                                   float(a.get(i * cols + 2)));
     if (colour)
       for (int c = 0; c < 3; ++c) {
         const double v = a.get(i * cols + 3 + c);
@@ -51,7 +53,8 @@ PointCloud read_npy_cloud(const std::string& path) {
       cloud.semantic = read_npy_labels(sem);
       cloud.instance = read_npy_labels(ins);
       if (cloud.semantic.size() != n || cloud.instance.size() != n)
-        fail("%s / %s: %zu and %zu labels for %zu points", sem.c_str(), ins.c_str(), cloud.semantic.size(), cloud.instance.size(), n);
+        fail("%s / %s: %zu and %zu labels for %zu points", sem.c_str(), ins.c_str(),
+             cloud.semantic.size(), cloud.instance.size(), n);
     }
   }
   return cloud;
@@ -63,8 +66,11 @@ PointCloud read_cloud(const std::string& path) {
   if (fs::is_directory(path)) {
     std::vector<std::string> found;
     for (const auto& e : fs::directory_iterator(path))
-      if (ends_with(e.path().filename().string(), "_vert_all.npy")) found.push_back(e.path().string());
-    if (found.size() != 1) fail("%s: a cloud folder must hold exactly one <scene>_vert_all.npy (found %zu)", path.c_str(), found.size());
+      if (ends_with(e.path().filename().string(), "_vert_all.npy"))
+        found.push_back(e.path().string());
+    if (found.size() != 1)
+      fail("%s: a cloud folder must hold exactly one <scene>_vert_all.npy (found %zu)",
+           path.c_str(), found.size());
     return read_npy_cloud(found[0]);
   }
   if (!fs::exists(path)) fail("%s: no such file", path.c_str());
@@ -78,7 +84,8 @@ PointCloud read_cloud(const std::string& path) {
   } else if (ext == ".npy") {
     cloud = read_npy_cloud(path);
   } else {
-    fail("%s: unknown point-cloud format '%s' (expected .ply, .pcd or .npy)", path.c_str(), ext.c_str());
+    fail("%s: unknown point-cloud format '%s' (expected .ply, .pcd or .npy)", path.c_str(),
+         ext.c_str());
   }
   cloud.validate();
   return cloud;
@@ -108,9 +115,11 @@ std::vector<std::vector<uint32_t>> instance_vertices(const Segmentation& seg) {
   return out;
 }
 
-void write_submission(const std::string& dir, const std::string& scene, const Segmentation& seg, size_t map_vertex_count) {
+void write_submission(const std::string& dir, const std::string& scene, const Segmentation& seg,
+                      size_t map_vertex_count) {
   if (seg.cloud_index_of_map_point.size() != map_vertex_count)
-    fail("write_submission: the segmentation maps %zu points, the map has %zu", seg.cloud_index_of_map_point.size(), map_vertex_count);
+    fail("write_submission: the segmentation maps %zu points, the map has %zu",
+         seg.cloud_index_of_map_point.size(), map_vertex_count);
   fs::create_directories(fs::path(dir) / "pred_mask");
   const auto masks = instance_vertices(seg);
   std::string list;
@@ -120,7 +129,8 @@ void write_submission(const std::string& dir, const std::string& scene, const Se
     for (uint32_t v : masks[k]) mask[2 * size_t(v)] = '1';
     const std::string rel = "pred_mask/" + scene + "_" + std::to_string(k) + ".txt";
     write_text_file_atomically((fs::path(dir) / rel).string(), mask);
-    list += strprintf("%s %d %.6f\n", rel.c_str(), kClasses[seg.instances[k].class_index].nyu40_id, seg.instances[k].score);
+    list += strprintf("%s %d %.6f\n", rel.c_str(), kClasses[seg.instances[k].class_index].nyu40_id,
+                      seg.instances[k].score);
   }
   write_text_file_atomically((fs::path(dir) / (scene + ".txt")).string(), list);
 }

@@ -17,8 +17,9 @@ namespace {
 // not wall/floor, in ascending index order. Each candidate's neighbours are the candidates
 // within radius (strict), the first max_neighbours of them in index order (PointGroup's cap,
 // which matters on the shifted set where points pile up at the centres).
-std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f>& pts, const std::vector<int8_t>& cls,
-                                               float radius_m, const ClusterOptions& opt) {
+std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f>& pts,
+                                               const std::vector<int8_t>& cls, float radius_m,
+                                               const ClusterOptions& opt) {
   std::vector<uint32_t> cand;  // candidate k -> point index
   for (size_t i = 0; i < pts.size(); ++i)
     if (cls[i] >= 0 && is_instance_class(cls[i])) cand.push_back(uint32_t(i));
@@ -53,7 +54,8 @@ std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f
   std::vector<uint8_t> visited(n, 0);
   std::vector<uint32_t> live(n), live_pos(n), unvisited_in_cell(b.cells.size());
   for (size_t s = 0; s < n; ++s) live[s] = live_pos[s] = uint32_t(s);
-  for (size_t id = 0; id < b.cells.size(); ++id) unvisited_in_cell[id] = b.start[id + 1] - b.start[id];
+  for (size_t id = 0; id < b.cells.size(); ++id)
+    unvisited_in_cell[id] = b.start[id + 1] - b.start[id];
   auto visit = [&](uint32_t k) {
     visited[k] = 1;
     const size_t id = size_t(b.cell_of_point[k]);
@@ -70,7 +72,10 @@ std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f
   // whether a point is a hit is unpredictable, and mispredicted branches cost more than tests.
   std::vector<uint32_t> hits(n + 1);  // room for every candidate
   size_t n_hits = 0;
-  struct Range { uint32_t begin, end; int32_t cell; };  // slots [begin, end) of one cell
+  struct Range {
+    uint32_t begin, end;
+    int32_t cell;
+  };  // slots [begin, end) of one cell
   Range ranges[8];
   // A dense query's hits, remembered when every point it tested lay within the radius: the next
   // query of the same class that selects the same cells, and whose ball holds the box of those
@@ -92,7 +97,8 @@ std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f
   for (auto& ids : search_cells) ids[0] = kNotLookedUp;
   auto keep_lowest_cap = [&] {  // PointGroup's first `cap` neighbours in index order
     if (n_hits <= cap) return;
-    std::nth_element(hits.begin(), hits.begin() + std::ptrdiff_t(cap), hits.begin() + std::ptrdiff_t(n_hits));
+    std::nth_element(hits.begin(), hits.begin() + std::ptrdiff_t(cap),
+                     hits.begin() + std::ptrdiff_t(n_hits));
     n_hits = cap;
   };
   auto neighbours = [&](uint32_t k, int8_t label) {
@@ -107,8 +113,9 @@ std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f
       int step[3];
       for (int a = 0; a < 3; ++a) step[a] = octant & (1 << a) ? 1 : -1;
       for (int m = 0; m < 8; ++m)
-        ids[size_t(m)] = b.map.find(cell_key(c.x + ((m & 1) ? step[0] : 0), c.y + ((m & 2) ? step[1] : 0),
-                                             c.z + ((m & 4) ? step[2] : 0)));
+        ids[size_t(m)] =
+            b.map.find(cell_key(c.x + ((m & 1) ? step[0] : 0), c.y + ((m & 2) ? step[1] : 0),
+                                c.z + ((m & 4) ? step[2] : 0)));
     }
     int n_ranges = 0;
     size_t total = 0;
@@ -224,9 +231,10 @@ std::vector<std::vector<uint32_t>> cluster_set(const std::vector<Eigen::Vector3f
 // Linking the shifted points across classes instead (class-agnostic BFS) also bridges
 // neighbouring objects through their stray points; centres lie apart unless the fragments
 // belong together. Measured in MODEL_CARD.md, "Merged fragments".
-std::vector<std::vector<uint32_t>> merged_fragments(const std::vector<std::vector<uint32_t>>& shifted_set,
-                                                    const std::vector<Eigen::Vector3f>& shifted, const PointPredictions& pred,
-                                                    float centre_distance_m) {
+std::vector<std::vector<uint32_t>> merged_fragments(
+    const std::vector<std::vector<uint32_t>>& shifted_set,
+    const std::vector<Eigen::Vector3f>& shifted, const PointPredictions& pred,
+    float centre_distance_m) {
   const size_t m = shifted_set.size();
   std::vector<Eigen::Vector3f> centre(m, Eigen::Vector3f::Zero());
   for (size_t k = 0; k < m; ++k) {
@@ -247,7 +255,8 @@ std::vector<std::vector<uint32_t>> merged_fragments(const std::vector<std::vecto
   for (size_t k = 0; k < m; ++k) ++fragments[root(k)];
   std::vector<std::vector<uint32_t>> group(m);  // only the groups that merge copy their points
   for (size_t k = 0; k < m; ++k)
-    if (fragments[root(k)] >= 2) group[root(k)].insert(group[root(k)].end(), shifted_set[k].begin(), shifted_set[k].end());
+    if (fragments[root(k)] >= 2)
+      group[root(k)].insert(group[root(k)].end(), shifted_set[k].begin(), shifted_set[k].end());
   std::vector<std::vector<uint32_t>> merged;
   for (size_t k = 0; k < m; ++k) {
     if (fragments[k] < 2) continue;
@@ -255,7 +264,8 @@ std::vector<std::vector<uint32_t>> merged_fragments(const std::vector<std::vecto
     for (uint32_t i : group[k]) ++votes[size_t(pred.class_index[i])];
     const auto winner = int8_t(std::max_element(votes.begin(), votes.end()) - votes.begin());
     auto& g = group[k];
-    std::swap(g.front(), *std::find_if(g.begin(), g.end(), [&](uint32_t i) { return pred.class_index[i] == winner; }));
+    std::swap(g.front(), *std::find_if(g.begin(), g.end(),
+                                       [&](uint32_t i) { return pred.class_index[i] == winner; }));
     merged.push_back(std::move(g));
   }
   return merged;
@@ -263,16 +273,19 @@ std::vector<std::vector<uint32_t>> merged_fragments(const std::vector<std::vecto
 
 void check_predictions(size_t n, const PointPredictions& pred) {
   if (pred.class_index.size() != n || pred.offsets.size() != n)
-    fail("perception: %zu classes and %zu offsets for %zu points", pred.class_index.size(), pred.offsets.size(), n);
+    fail("perception: %zu classes and %zu offsets for %zu points", pred.class_index.size(),
+         pred.offsets.size(), n);
   for (size_t i = 0; i < n; ++i) {
-    if (pred.class_index[i] >= kNumClasses) fail("perception: class %d at point %zu is out of range", pred.class_index[i], i);
+    if (pred.class_index[i] >= kNumClasses)
+      fail("perception: class %d at point %zu is out of range", pred.class_index[i], i);
     if (!pred.offsets[i].allFinite()) fail("perception: non-finite offset at point %zu", i);
   }
 }
 
 }  // namespace
 
-std::vector<std::vector<uint32_t>> cluster_proposals(const std::vector<Eigen::Vector3f>& xyz, const PointPredictions& pred,
+std::vector<std::vector<uint32_t>> cluster_proposals(const std::vector<Eigen::Vector3f>& xyz,
+                                                     const PointPredictions& pred,
                                                      const ClusterOptions& opt) {
   check_predictions(xyz.size(), pred);
   for (const auto& p : xyz)
@@ -283,7 +296,8 @@ std::vector<std::vector<uint32_t>> cluster_proposals(const std::vector<Eigen::Ve
   std::vector<std::vector<uint32_t>> original, moved;
   const bool parallel = opt.threads != 1 && std::thread::hardware_concurrency() > 1;
   if (parallel) {
-    std::thread worker([&] { moved = cluster_set(shifted, pred.class_index, opt.shifted_radius_m, opt); });
+    std::thread worker(
+        [&] { moved = cluster_set(shifted, pred.class_index, opt.shifted_radius_m, opt); });
     original = cluster_set(xyz, pred.class_index, opt.radius_m, opt);
     worker.join();
   } else {
@@ -297,13 +311,15 @@ std::vector<std::vector<uint32_t>> cluster_proposals(const std::vector<Eigen::Ve
   return original;
 }
 
-std::vector<float> geometric_scores(const std::vector<Eigen::Vector3f>& xyz, const PointPredictions& pred,
+std::vector<float> geometric_scores(const std::vector<Eigen::Vector3f>& xyz,
+                                    const PointPredictions& pred,
                                     const std::vector<std::vector<uint32_t>>& proposals) {
   check_predictions(xyz.size(), pred);
   // Shifted points per class, to count how many of a proposal's class pile up where it does.
   std::array<std::vector<Eigen::Vector3f>, kNumClasses> shifted_by_class;
   for (size_t i = 0; i < xyz.size(); ++i)
-    if (pred.class_index[i] >= 0) shifted_by_class[size_t(pred.class_index[i])].push_back(xyz[i] + pred.offsets[i]);
+    if (pred.class_index[i] >= 0)
+      shifted_by_class[size_t(pred.class_index[i])].push_back(xyz[i] + pred.offsets[i]);
   std::vector<float> scores;
   scores.reserve(proposals.size());
   for (const auto& prop : proposals) {
@@ -335,25 +351,29 @@ std::vector<float> geometric_scores(const std::vector<Eigen::Vector3f>& xyz, con
   return scores;
 }
 
-std::vector<Instance> select_instances(const std::vector<std::vector<uint32_t>>& proposals, const std::vector<float>& scores,
+std::vector<Instance> select_instances(const std::vector<std::vector<uint32_t>>& proposals,
+                                       const std::vector<float>& scores,
                                        const PointPredictions& pred, const SelectOptions& opt) {
-  if (scores.size() != proposals.size()) fail("perception: %zu scores for %zu proposals", scores.size(), proposals.size());
+  if (scores.size() != proposals.size())
+    fail("perception: %zu scores for %zu proposals", scores.size(), proposals.size());
   std::vector<uint32_t> order;
   for (size_t p = 0; p < proposals.size(); ++p) {
     if (proposals[p].empty()) continue;
-    if (proposals[p].front() >= pred.class_index.size()) fail("perception: proposal %zu points past the cloud", p);
+    if (proposals[p].front() >= pred.class_index.size())
+      fail("perception: proposal %zu points past the cloud", p);
     if (!(scores[p] > opt.score_threshold)) continue;  // NaN scores fail too
     if (!(proposals[p].size() > size_t(opt.min_points))) continue;
     order.push_back(uint32_t(p));
   }
-  std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return scores[a] > scores[b]; });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](uint32_t a, uint32_t b) { return scores[a] > scores[b]; });
 
   // Intersections of every overlapping pair, from the point side: proposals of one coordinate
   // set are disjoint, so a point lies in few proposals and this is linear in the points.
   const size_t n = pred.class_index.size();
-  std::vector<int32_t> head(n, -1), next;   // per point: linked list of (entry -> proposal)
+  std::vector<int32_t> head(n, -1), next;  // per point: linked list of (entry -> proposal)
   std::vector<uint32_t> entry_proposal;
-  std::vector<uint64_t> pairs;              // (lower proposal << 32 | higher), once per shared point
+  std::vector<uint64_t> pairs;  // (lower proposal << 32 | higher), once per shared point
   for (uint32_t p : order)
     for (uint32_t i : proposals[p]) {
       if (i >= n) fail("perception: proposal %u holds point %u of a %zu-point cloud", p, i, n);
@@ -366,7 +386,8 @@ std::vector<Instance> select_instances(const std::vector<std::vector<uint32_t>>&
       head[i] = int32_t(next.size() - 1);
     }
   std::sort(pairs.begin(), pairs.end());
-  std::vector<std::vector<std::pair<uint32_t, uint32_t>>> partners(proposals.size());  // (other, intersection)
+  std::vector<std::vector<std::pair<uint32_t, uint32_t>>> partners(
+      proposals.size());  // (other, intersection)
   for (size_t a = 0; a < pairs.size();) {
     size_t b = a;
     while (b < pairs.size() && pairs[b] == pairs[a]) ++b;
@@ -399,7 +420,8 @@ std::vector<Instance> select_instances(const std::vector<std::vector<uint32_t>>&
 }
 
 PointPredictions predictions_from_labels(const PointCloud& c) {
-  if (!c.has_labels()) fail("perception: the oracle needs a cloud with semantic and instance labels");
+  if (!c.has_labels())
+    fail("perception: the oracle needs a cloud with semantic and instance labels");
   PointPredictions p;
   p.class_index.resize(c.size());
   p.offsets.assign(c.size(), Eigen::Vector3f::Zero());
@@ -420,9 +442,11 @@ PointPredictions predictions_from_labels(const PointCloud& c) {
   return p;
 }
 
-void label_cloud(PointCloud& cloud, const PointPredictions& pred, const std::vector<Instance>& instances) {
+void label_cloud(PointCloud& cloud, const PointPredictions& pred,
+                 const std::vector<Instance>& instances) {
   const size_t n = cloud.size();
-  if (pred.class_index.size() != n) fail("perception: %zu classes for %zu points", pred.class_index.size(), n);
+  if (pred.class_index.size() != n)
+    fail("perception: %zu classes for %zu points", pred.class_index.size(), n);
   cloud.semantic.assign(n, 0);
   cloud.instance.assign(n, 0);
   for (size_t i = 0; i < n; ++i) {

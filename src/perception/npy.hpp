@@ -8,12 +8,12 @@
 namespace hida::perception {
 
 struct NpyArray {
-  char kind = 0;              // 'f' float, 'i' signed, 'u' unsigned, 'b' bool
-  int item_size = 0;          // bytes
+  char kind = 0;      // 'f' float, 'i' signed, 'u' unsigned, 'b' bool
+  int item_size = 0;  // bytes
   std::vector<size_t> shape;
-  std::vector<uint8_t> bytes; // raw little-endian data, product(shape) * item_size
+  std::vector<uint8_t> bytes;  // raw little-endian data, product(shape) * item_size
   size_t count() const;
-  double get(size_t i) const; // element i as double, whatever its dtype
+  double get(size_t i) const;  // element i as double, whatever its dtype
 };
 
 // Parses .npy bytes; `origin` names the file in errors. Throws hida::Error naming the offset of

@@ -21,21 +21,53 @@ struct Field {
 double read_value(const uint8_t* p, const Field& f) {
   switch (f.type) {
     case 'F':
-      if (f.size == 4) { float v; std::memcpy(&v, p, 4); return v; }
-      { double v; std::memcpy(&v, p, 8); return v; }
+      if (f.size == 4) {
+        float v;
+        std::memcpy(&v, p, 4);
+        return v;
+      }
+      {
+        double v;
+        std::memcpy(&v, p, 8);
+        return v;
+      }
     case 'U':
       switch (f.size) {
         case 1: return p[0];
-        case 2: { uint16_t v; std::memcpy(&v, p, 2); return v; }
-        case 4: { uint32_t v; std::memcpy(&v, p, 4); return v; }
-        default: { uint64_t v; std::memcpy(&v, p, 8); return double(v); }
+        case 2: {
+          uint16_t v;
+          std::memcpy(&v, p, 2);
+          return v;
+        }
+        case 4: {
+          uint32_t v;
+          std::memcpy(&v, p, 4);
+          return v;
+        }
+        default: {
+          uint64_t v;
+          std::memcpy(&v, p, 8);
+          return double(v);
+        }
       }
     default:
       switch (f.size) {
         case 1: return int8_t(p[0]);
-        case 2: { int16_t v; std::memcpy(&v, p, 2); return v; }
-        case 4: { int32_t v; std::memcpy(&v, p, 4); return v; }
-        default: { int64_t v; std::memcpy(&v, p, 8); return double(v); }
+        case 2: {
+          int16_t v;
+          std::memcpy(&v, p, 2);
+          return v;
+        }
+        case 4: {
+          int32_t v;
+          std::memcpy(&v, p, 4);
+          return v;
+        }
+        default: {
+          int64_t v;
+          std::memcpy(&v, p, 8);
+          return double(v);
+        }
       }
   }
 }
@@ -48,13 +80,15 @@ std::array<uint8_t, 3> unpack_rgb(const uint8_t* p) {
 }
 
 // liblzf's format, every read and write bounds-checked.
-void lzf_decompress(const uint8_t* in, size_t in_size, uint8_t* out, size_t out_size, const std::string& origin, size_t at) {
+void lzf_decompress(const uint8_t* in, size_t in_size, uint8_t* out, size_t out_size,
+                    const std::string& origin, size_t at) {
   size_t ip = 0, op = 0;
   while (ip < in_size) {
     const unsigned ctrl = in[ip++];
     if (ctrl < 32) {
       const size_t len = ctrl + 1;
-      if (ip + len > in_size || op + len > out_size) fail("%s: corrupt LZF data near offset %zu", origin.c_str(), at + ip);
+      if (ip + len > in_size || op + len > out_size)
+        fail("%s: corrupt LZF data near offset %zu", origin.c_str(), at + ip);
       std::memcpy(out + op, in + ip, len);
       ip += len;
       op += len;
@@ -67,11 +101,13 @@ void lzf_decompress(const uint8_t* in, size_t in_size, uint8_t* out, size_t out_
       if (ip >= in_size) fail("%s: truncated LZF data at offset %zu", origin.c_str(), at + ip);
       const size_t back = ((ctrl & 0x1f) << 8) + in[ip++] + 1;
       len += 2;
-      if (back > op || op + len > out_size) fail("%s: corrupt LZF back-reference near offset %zu", origin.c_str(), at + ip);
+      if (back > op || op + len > out_size)
+        fail("%s: corrupt LZF back-reference near offset %zu", origin.c_str(), at + ip);
       for (size_t k = 0; k < len; ++k, ++op) out[op] = out[op - back];
     }
   }
-  if (op != out_size) fail("%s: LZF data decompressed to %zu bytes, header says %zu", origin.c_str(), op, out_size);
+  if (op != out_size)
+    fail("%s: LZF data decompressed to %zu bytes, header says %zu", origin.c_str(), op, out_size);
 }
 
 }  // namespace
@@ -99,25 +135,32 @@ PointCloud parse_pcd(const uint8_t* data, size_t size, const std::string& origin
     auto to_size = [&](const std::string& v) {
       char* e = nullptr;
       const unsigned long long x = std::strtoull(v.c_str(), &e, 10);
-      if (v.empty() || *e || v[0] == '-' || x > (1ull << 40)) fail("%s: bad number '%s' in %s line at offset %zu", origin.c_str(), v.c_str(), key.c_str(), line_at);
+      if (v.empty() || *e || v[0] == '-' || x > (1ull << 40))
+        fail("%s: bad number '%s' in %s line at offset %zu", origin.c_str(), v.c_str(), key.c_str(),
+             line_at);
       return size_t(x);
     };
     if (key == "FIELDS" || key == "COLUMNS") {
       fields.clear();
       for (auto& v : vals) fields.push_back({v});
     } else if (key == "SIZE" || key == "TYPE" || key == "COUNT") {
-      if (vals.size() != fields.size()) fail("%s: %s has %zu entries for %zu fields (offset %zu)", origin.c_str(), key.c_str(), vals.size(), fields.size(), line_at);
+      if (vals.size() != fields.size())
+        fail("%s: %s has %zu entries for %zu fields (offset %zu)", origin.c_str(), key.c_str(),
+             vals.size(), fields.size(), line_at);
       for (size_t i = 0; i < vals.size(); ++i) {
         if (key == "TYPE") {
-          if (vals[i].size() != 1 || std::string("FUI").find(vals[i][0]) == std::string::npos) fail("%s: unknown TYPE '%s' (offset %zu)", origin.c_str(), vals[i].c_str(), line_at);
+          if (vals[i].size() != 1 || std::string("FUI").find(vals[i][0]) == std::string::npos)
+            fail("%s: unknown TYPE '%s' (offset %zu)", origin.c_str(), vals[i].c_str(), line_at);
           fields[i].type = vals[i][0];
         } else if (key == "SIZE") {
           const size_t s = to_size(vals[i]);
-          if (s != 1 && s != 2 && s != 4 && s != 8) fail("%s: SIZE %zu is not 1, 2, 4 or 8 (offset %zu)", origin.c_str(), s, line_at);
+          if (s != 1 && s != 2 && s != 4 && s != 8)
+            fail("%s: SIZE %zu is not 1, 2, 4 or 8 (offset %zu)", origin.c_str(), s, line_at);
           fields[i].size = int(s);
         } else {
           const size_t c = to_size(vals[i]);
-          if (c < 1 || c > 4096) fail("%s: COUNT %zu out of range (offset %zu)", origin.c_str(), c, line_at);
+          if (c < 1 || c > 4096)
+            fail("%s: COUNT %zu out of range (offset %zu)", origin.c_str(), c, line_at);
           fields[i].count = int(c);
         }
       }
@@ -135,22 +178,29 @@ PointCloud parse_pcd(const uint8_t* data, size_t size, const std::string& origin
     }
   }
   if (!have_points) {
-    if (height && width > (size_t(1) << 40) / height) fail("%s: WIDTH x HEIGHT overflows", origin.c_str());
+    if (height && width > (size_t(1) << 40) / height)
+      fail("%s: WIDTH x HEIGHT overflows", origin.c_str());
     points = width * height;
   }
   size_t record = 0;
   int ix = -1, iy = -1, iz = -1, irgb = -1, inx = -1, iny = -1, inz = -1, iint = -1, ilabel = -1;
   for (size_t i = 0; i < fields.size(); ++i) {
     Field& f = fields[i];
-    if (f.type == 'F' && f.size != 4 && f.size != 8) fail("%s: float field %s has SIZE %d", origin.c_str(), f.name.c_str(), f.size);
+    if (f.type == 'F' && f.size != 4 && f.size != 8)
+      fail("%s: float field %s has SIZE %d", origin.c_str(), f.name.c_str(), f.size);
     f.offset = record;
     record += size_t(f.size) * f.count;
     const std::string& n = f.name;
     const int k = int(i);
-    if (n == "x") ix = k; else if (n == "y") iy = k; else if (n == "z") iz = k;
+    if (n == "x") ix = k;
+    else if (n == "y") iy = k;
+    else if (n == "z") iz = k;
     else if ((n == "rgb" || n == "rgba") && f.size == 4) irgb = k;
-    else if (n == "normal_x") inx = k; else if (n == "normal_y") iny = k; else if (n == "normal_z") inz = k;
-    else if (n == "intensity") iint = k; else if (n == "label") ilabel = k;
+    else if (n == "normal_x") inx = k;
+    else if (n == "normal_y") iny = k;
+    else if (n == "normal_z") inz = k;
+    else if (n == "intensity") iint = k;
+    else if (n == "label") ilabel = k;
   }
   if (ix < 0 || iy < 0 || iz < 0) fail("%s: no x y z fields", origin.c_str());
   const bool has_normals = inx >= 0 && iny >= 0 && inz >= 0;
@@ -158,9 +208,11 @@ PointCloud parse_pcd(const uint8_t* data, size_t size, const std::string& origin
   // Never trust the header's point count further than the bytes present.
   const size_t remaining = pos <= size ? size - pos : 0;
   if (data_kind == "binary" && (record == 0 || points > remaining / record))
-    fail("%s: %zu points of %zu bytes need more than the %zu bytes after the header (offset %zu)", origin.c_str(), points, record, remaining, pos);
+    fail("%s: %zu points of %zu bytes need more than the %zu bytes after the header (offset %zu)",
+         origin.c_str(), points, record, remaining, pos);
   if (data_kind == "ascii" && points > remaining / 2 + 1)
-    fail("%s: %zu points cannot fit in the %zu bytes after the header (offset %zu)", origin.c_str(), points, remaining, pos);
+    fail("%s: %zu points cannot fit in the %zu bytes after the header (offset %zu)", origin.c_str(),
+         points, remaining, pos);
 
   PointCloud cloud;
   cloud.xyz.resize(points);
@@ -177,7 +229,8 @@ PointCloud parse_pcd(const uint8_t* data, size_t size, const std::string& origin
     auto value = [&](int f) { return read_value(at(i, f), fields[f]); };
     cloud.xyz[i] = Eigen::Vector3f(float(value(ix)), float(value(iy)), float(value(iz)));
     if (irgb >= 0) cloud.rgb[i] = unpack_rgb(at(i, irgb));
-    if (has_normals) cloud.normals[i] = Eigen::Vector3f(float(value(inx)), float(value(iny)), float(value(inz)));
+    if (has_normals)
+      cloud.normals[i] = Eigen::Vector3f(float(value(inx)), float(value(iny)), float(value(inz)));
     if (iint >= 0) cloud.intensity[i] = float(value(iint));
     if (ilabel >= 0) {
       const double v = value(ilabel);
@@ -187,17 +240,24 @@ PointCloud parse_pcd(const uint8_t* data, size_t size, const std::string& origin
 
   if (data_kind == "binary") {
     const uint8_t* base = data + pos;
-    for (size_t i = 0; i < points; ++i) store(i, [&](size_t j, int f) { return base + j * record + fields[f].offset; });
+    for (size_t i = 0; i < points; ++i)
+      store(i, [&](size_t j, int f) { return base + j * record + fields[f].offset; });
   } else if (data_kind == "binary_compressed") {
-    if (remaining < 8) fail("%s: truncated binary_compressed sizes at offset %zu", origin.c_str(), pos);
+    if (remaining < 8)
+      fail("%s: truncated binary_compressed sizes at offset %zu", origin.c_str(), pos);
     uint32_t compressed, uncompressed;
     std::memcpy(&compressed, data + pos, 4);
     std::memcpy(&uncompressed, data + pos + 4, 4);
-    if (compressed > remaining - 8) fail("%s: compressed block of %u bytes runs past the end of the file (offset %zu)", origin.c_str(), compressed, pos);
+    if (compressed > remaining - 8)
+      fail("%s: compressed block of %u bytes runs past the end of the file (offset %zu)",
+           origin.c_str(), compressed, pos);
     if (record == 0 || uncompressed != points * record)
-      fail("%s: uncompressed size %u does not match %zu points of %zu bytes (offset %zu)", origin.c_str(), uncompressed, points, record, pos + 4);
+      fail("%s: uncompressed size %u does not match %zu points of %zu bytes (offset %zu)",
+           origin.c_str(), uncompressed, points, record, pos + 4);
     // LZF expands at most ~ 264x (a 3-byte back-reference emits up to 264 bytes): a bigger claim is corrupt.
-    if (uint64_t(uncompressed) > uint64_t(compressed) * 270 + 64) fail("%s: implausible uncompressed size %u for %u compressed bytes", origin.c_str(), uncompressed, compressed);
+    if (uint64_t(uncompressed) > uint64_t(compressed) * 270 + 64)
+      fail("%s: implausible uncompressed size %u for %u compressed bytes", origin.c_str(),
+           uncompressed, compressed);
     std::vector<uint8_t> raw(uncompressed);
     lzf_decompress(data + pos + 8, compressed, raw.data(), raw.size(), origin, pos + 8);
     // Field-major: all points' values of field 0, then of field 1, ...
@@ -208,7 +268,9 @@ PointCloud parse_pcd(const uint8_t* data, size_t size, const std::string& origin
       acc += points * size_t(fields[f].size) * fields[f].count;
     }
     for (size_t i = 0; i < points; ++i)
-      store(i, [&](size_t j, int f) { return raw.data() + field_start[f] + j * size_t(fields[f].size) * fields[f].count; });
+      store(i, [&](size_t j, int f) {
+        return raw.data() + field_start[f] + j * size_t(fields[f].size) * fields[f].count;
+      });
   } else if (data_kind == "ascii") {
     const char* p = reinterpret_cast<const char*>(data + pos);
     const char* end = reinterpret_cast<const char*>(data + size);
@@ -219,14 +281,18 @@ PointCloud parse_pcd(const uint8_t* data, size_t size, const std::string& origin
           while (p < end && (*p == ' ' || *p == '\t' || *p == '\n' || *p == '\r')) ++p;
           const char* tok = p;
           while (p < end && !(*p == ' ' || *p == '\t' || *p == '\n' || *p == '\r')) ++p;
-          if (tok == p) fail("%s: ascii data ends after %zu of %zu points (offset %zu)", origin.c_str(), i, points, size_t(tok - reinterpret_cast<const char*>(data)));
+          if (tok == p)
+            fail("%s: ascii data ends after %zu of %zu points (offset %zu)", origin.c_str(), i,
+                 points, size_t(tok - reinterpret_cast<const char*>(data)));
           std::string t(tok, p);
           char* e = nullptr;
           uint8_t* dst = rec.data() + f.offset + size_t(c) * f.size;
           if (f.type == 'F') {
             const double v = std::strtod(t.c_str(), &e);
-            if (f.size == 4) { const float fv = float(v); std::memcpy(dst, &fv, 4); }
-            else std::memcpy(dst, &v, 8);
+            if (f.size == 4) {
+              const float fv = float(v);
+              std::memcpy(dst, &fv, 4);
+            } else std::memcpy(dst, &v, 8);
           } else if (f.type == 'U' && f.size == 4 && (f.name == "rgb" || f.name == "rgba")) {
             const uint32_t v = uint32_t(std::strtoul(t.c_str(), &e, 10));
             std::memcpy(dst, &v, 4);
@@ -234,7 +300,9 @@ PointCloud parse_pcd(const uint8_t* data, size_t size, const std::string& origin
             const long long v = std::strtoll(t.c_str(), &e, 10);
             std::memcpy(dst, &v, f.size);  // little-endian: the low bytes
           }
-          if (!e || *e) fail("%s: bad number '%s' at offset %zu", origin.c_str(), t.c_str(), size_t(tok - reinterpret_cast<const char*>(data)));
+          if (!e || *e)
+            fail("%s: bad number '%s' at offset %zu", origin.c_str(), t.c_str(),
+                 size_t(tok - reinterpret_cast<const char*>(data)));
         }
       }
       store(i, [&](size_t, int f) { return rec.data() + fields[f].offset; });

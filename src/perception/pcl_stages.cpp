@@ -16,14 +16,15 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl(const std::vector<Eigen::Vector3f>& p
   pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
   auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
   cloud->resize(points.size());
-  for (size_t i = 0; i < points.size(); ++i) (*cloud)[i] = pcl::PointXYZ(points[i].x(), points[i].y(), points[i].z());
+  for (size_t i = 0; i < points.size(); ++i)
+    (*cloud)[i] = pcl::PointXYZ(points[i].x(), points[i].y(), points[i].z());
   return cloud;
 }
 
 }  // namespace
 
-PlaneFit fit_plane_near_axis(const std::vector<Eigen::Vector3f>& points, const Eigen::Vector3d& axis,
-                             double max_tilt_rad, double inlier_m) {
+PlaneFit fit_plane_near_axis(const std::vector<Eigen::Vector3f>& points,
+                             const Eigen::Vector3d& axis, double max_tilt_rad, double inlier_m) {
   PlaneFit fit;
   if (points.size() < 3) return fit;
   const auto cloud = to_pcl(points);

@@ -45,7 +45,8 @@ struct CellSums {
 // into blocks of 32^3 cells (a few thousand blocks: that table stays in cache), then each
 // block's cells are numbered with a table of the block's size. Ids come out block by block,
 // so cells that are near in space are near in memory for the passes that follow.
-std::vector<int32_t> assign_cells(const std::vector<Eigen::Vector3f>& pts, float cell, size_t& cells) {
+std::vector<int32_t> assign_cells(const std::vector<Eigen::Vector3f>& pts, float cell,
+                                  size_t& cells) {
   const float inv = 1.0f / cell;
   constexpr int kBlockShift = 5;
   std::vector<Cell> cell_of(pts.size());
@@ -55,7 +56,8 @@ std::vector<int32_t> assign_cells(const std::vector<Eigen::Vector3f>& pts, float
   for (size_t k = 0; k < pts.size(); ++k) {
     const Cell c = hida::cell_of(pts[k], inv);
     cell_of[k] = c;
-    const int32_t b = blocks.find_or_insert(cell_key(c.x >> kBlockShift, c.y >> kBlockShift, c.z >> kBlockShift));
+    const int32_t b =
+        blocks.find_or_insert(cell_key(c.x >> kBlockShift, c.y >> kBlockShift, c.z >> kBlockShift));
     if (size_t(b) == block_start.size()) block_start.push_back(0);
     block_of[k] = b;
     ++block_start[size_t(b)];
@@ -92,8 +94,8 @@ std::vector<int32_t> assign_cells(const std::vector<Eigen::Vector3f>& pts, float
 // leaves at most max_points cells, at the mean of the cell's points (colour, intensity, normal
 // averaged; labels of its first point). The points are binned once at voxel_m; coarser grids
 // bin those cells' centroids (hundreds of thousands, not millions). `rep`: input index -> cell.
-PointCloud voxel_downsample(const PointCloud& in, const std::vector<uint32_t>& idx, double voxel_m, size_t max_points,
-                            std::vector<int32_t>& rep) {
+PointCloud voxel_downsample(const PointCloud& in, const std::vector<uint32_t>& idx, double voxel_m,
+                            size_t max_points, std::vector<int32_t>& rep) {
   std::vector<Eigen::Vector3f> pts(idx.size());
   for (size_t k = 0; k < idx.size(); ++k) pts[k] = in.xyz[idx[k]];
   size_t m = 0;
@@ -111,10 +113,13 @@ PointCloud voxel_downsample(const PointCloud& in, const std::vector<uint32_t>& i
   }
   double cell = voxel_m;
   for (int attempt = 0; sums.size() > max_points; ++attempt) {
-    if (attempt >= 30) fail("perception: could not downsample %zu points to %zu", idx.size(), max_points);
-    cell *= std::sqrt(double(sums.size()) / double(max_points)) * 1.02;  // occupied area ~ 1 / cell^2
+    if (attempt >= 30)
+      fail("perception: could not downsample %zu points to %zu", idx.size(), max_points);
+    cell *=
+        std::sqrt(double(sums.size()) / double(max_points)) * 1.02;  // occupied area ~ 1 / cell^2
     std::vector<Eigen::Vector3f> centroids(sums.size());
-    for (size_t c = 0; c < sums.size(); ++c) centroids[c] = (sums[c].xyz / double(sums[c].count)).cast<float>();
+    for (size_t c = 0; c < sums.size(); ++c)
+      centroids[c] = (sums[c].xyz / double(sums[c].count)).cast<float>();
     size_t coarse_n = 0;
     const std::vector<int32_t> coarse = assign_cells(centroids, float(cell), coarse_n);
     std::vector<CellSums> merged(coarse_n);
@@ -127,7 +132,8 @@ PointCloud voxel_downsample(const PointCloud& in, const std::vector<uint32_t>& i
     sums = std::move(merged);
   }
   for (size_t k = 0; k < idx.size(); ++k) rep[idx[k]] = cell_of_point[k];
-  log::info("perception: %zu points downsampled to %zu (%.3f m grid)", idx.size(), sums.size(), cell);
+  log::info("perception: %zu points downsampled to %zu (%.3f m grid)", idx.size(), sums.size(),
+            cell);
 
   PointCloud out;
   m = sums.size();
@@ -162,7 +168,8 @@ PointCloud subset(const PointCloud& in, const std::vector<uint32_t>& keep) {
 }
 
 // Points whose 3x3x3 block of cells holds fewer than `min_count` points (themselves included).
-std::vector<uint8_t> isolated_points(const std::vector<Eigen::Vector3f>& xyz, float cell, int min_count) {
+std::vector<uint8_t> isolated_points(const std::vector<Eigen::Vector3f>& xyz, float cell,
+                                     int min_count) {
   std::vector<uint32_t> all(xyz.size());
   for (size_t i = 0; i < all.size(); ++i) all[i] = uint32_t(i);
   CellBuckets b;
@@ -193,7 +200,8 @@ float quantile(std::vector<float>& v, double q) {
 
 // The rotation taking `from` onto +z with the least turn (keeps the map's heading).
 Eigen::Matrix3d rotation_to_z(const Eigen::Vector3d& from) {
-  return Eigen::Quaterniond::FromTwoVectors(from.normalized(), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  return Eigen::Quaterniond::FromTwoVectors(from.normalized(), Eigen::Vector3d::UnitZ())
+      .toRotationMatrix();
 }
 
 struct Floor {
@@ -201,7 +209,8 @@ struct Floor {
   bool found = false;
 };
 
-Floor find_floor(const std::vector<Eigen::Vector3f>& xyz, const PreprocessOptions& opt, const Eigen::Vector3d* gravity) {
+Floor find_floor(const std::vector<Eigen::Vector3f>& xyz, const PreprocessOptions& opt,
+                 const Eigen::Vector3d* gravity) {
   Floor f;
   Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
   if (gravity && gravity->allFinite() && gravity->norm() > 1e-9) up = -gravity->normalized();
@@ -227,7 +236,8 @@ Floor find_floor(const std::vector<Eigen::Vector3f>& xyz, const PreprocessOption
     band.resize(j);
   }
   const double tilt = opt.floor_max_tilt_deg * std::numbers::pi / 180.0;
-  PlaneFit plane = fit_plane_near_axis(band, up, gravity ? std::min(tilt, 5 * std::numbers::pi / 180.0) : tilt, opt.floor_inlier_m);
+  PlaneFit plane = fit_plane_near_axis(
+      band, up, gravity ? std::min(tilt, 5 * std::numbers::pi / 180.0) : tilt, opt.floor_inlier_m);
   Eigen::Vector3d normal = up;
   double offset = -lowest;  // fallback: the lowest layer is the floor
   if (plane.found) {
@@ -258,7 +268,9 @@ Floor find_floor(const std::vector<Eigen::Vector3f>& xyz, const PreprocessOption
       offset = -normal.dot(c);
     }
   }
-  if (!f.found) log::warn("perception: no floor plane found; levelled by the %s, floor = lowest layer", gravity ? "gravity vector" : "map's z axis");
+  if (!f.found)
+    log::warn("perception: no floor plane found; levelled by the %s, floor = lowest layer",
+              gravity ? "gravity vector" : "map's z axis");
   const Eigen::Matrix3d R = rotation_to_z(normal);
   f.floor_from_map.linear() = R;
   // Height along `normal` is invariant under R: z' = normal.p + offset.
@@ -277,7 +289,8 @@ settings::Section settings_section(Settings& s) {
            {"threads", s.threads, IntRange{0, kMaxThreads}}}};
 }
 
-Preprocessed preprocess(const PointCloud& map, const PreprocessOptions& opt, const Eigen::Vector3d* gravity) {
+Preprocessed preprocess(const PointCloud& map, const PreprocessOptions& opt,
+                        const Eigen::Vector3d* gravity) {
   map.validate();
   if (opt.max_points < 1) fail("perception: max_points must be positive (got %d)", opt.max_points);
   if (!(opt.voxel_m > 0)) fail("perception: voxel_m must be positive (got %g)", opt.voxel_m);
@@ -292,7 +305,8 @@ Preprocessed preprocess(const PointCloud& map, const PreprocessOptions& opt, con
   valid.reserve(map.size());
   for (size_t i = 0; i < map.size(); ++i)
     if (usable(map.xyz[i])) valid.push_back(uint32_t(i));
-  if (valid.size() < map.size()) log::info("perception: dropped %zu non-finite or absurd points", map.size() - valid.size());
+  if (valid.size() < map.size())
+    log::info("perception: dropped %zu non-finite or absurd points", map.size() - valid.size());
 
   // 1. Even downsampling, only when there are too many points: the grid grows (area scales
   //    with the square of the cell) until at most max_points cells are occupied.
@@ -309,7 +323,8 @@ Preprocessed preprocess(const PointCloud& map, const PreprocessOptions& opt, con
   const auto t1 = std::chrono::steady_clock::now();
 
   // 2. Isolated points (flying pixels, stray returns) out.
-  const std::vector<uint8_t> isolated = isolated_points(cloud.xyz, float(opt.outlier_cell_m), opt.outlier_min_neighbours);
+  const std::vector<uint8_t> isolated =
+      isolated_points(cloud.xyz, float(opt.outlier_cell_m), opt.outlier_min_neighbours);
   std::vector<uint32_t> keep;
   std::vector<int32_t> new_index(cloud.size(), -1);
   for (size_t i = 0; i < cloud.size(); ++i)
@@ -317,9 +332,7 @@ Preprocessed preprocess(const PointCloud& map, const PreprocessOptions& opt, con
       new_index[i] = int32_t(keep.size());
       keep.push_back(uint32_t(i));
     }
-  if (keep.size() < cloud.size()) {
-    cloud = subset(cloud, keep);
-  }
+  if (keep.size() < cloud.size()) { cloud = subset(cloud, keep); }
   for (size_t i = 0; i < map.size(); ++i)
     out.cloud_index_of_map_point[i] = rep[i] >= 0 ? new_index[size_t(rep[i])] : -1;
 
@@ -334,8 +347,9 @@ Preprocessed preprocess(const PointCloud& map, const PreprocessOptions& opt, con
   const Eigen::Vector3f t = floor.floor_from_map.translation().cast<float>();
   for (auto& p : cloud.xyz) p = R * p + t;
   for (auto& n : cloud.normals) n = R * n;
-  log::debug("perception: pre-processing %zu -> %zu points: downsample %.1f ms, outliers %.1f ms, floor + level %.1f ms",
-             map.size(), cloud.size(), downsample_ms, outlier_ms, ms_since(t2));
+  log::debug(
+      "perception: pre-processing %zu -> %zu points: downsample %.1f ms, outliers %.1f ms, floor + level %.1f ms",
+      map.size(), cloud.size(), downsample_ms, outlier_ms, ms_since(t2));
   out.cloud = std::move(cloud);
   return out;
 }

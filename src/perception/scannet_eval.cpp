@@ -22,7 +22,7 @@ namespace {
 
 constexpr int kNumEvalClasses = 18;  // kClasses without wall and floor
 constexpr int kMinRegionSize = 100;
-constexpr int kNumOverlaps = 10;     // 0.50, 0.55, ..., 0.90, then 0.25
+constexpr int kNumOverlaps = 10;  // 0.50, 0.55, ..., 0.90, then 0.25
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 int eval_class_of_nyu40(int64_t nyu40) {
@@ -76,7 +76,9 @@ double nanmean(std::vector<double> v) {
   return count ? numpy_sum(v.data(), v.size()) / double(count) : kNaN;
 }
 
-double mean(const std::vector<double>& v) { return numpy_sum(v.data(), v.size()) / double(v.size()); }
+double mean(const std::vector<double>& v) {
+  return numpy_sum(v.data(), v.size()) / double(v.size());
+}
 
 struct GtInstance {
   int64_t id;
@@ -89,7 +91,7 @@ struct PredInstance {
   double confidence;
   int vert_count;
   int void_intersection;
-  std::vector<std::pair<int, int>> matched_gt;    // (gt index, intersection), gt order
+  std::vector<std::pair<int, int>> matched_gt;  // (gt index, intersection), gt order
 };
 
 struct SceneMatches {
@@ -138,7 +140,9 @@ SceneMatches assign_instances(const EvalScene& scene, int& next_global_id) {
     PredInstance inst{next_global_id, p.confidence, int(p.vertices.size()), 0, {}};
     inter.assign(m.gt[c].size(), 0);
     for (uint32_t v : p.vertices) {
-      if (v >= ids.size()) fail("prediction %s: vertex %u beyond the %zu ground-truth vertices", p.id.c_str(), v, ids.size());
+      if (v >= ids.size())
+        fail("prediction %s: vertex %u beyond the %zu ground-truth vertices", p.id.c_str(), v,
+             ids.size());
       inst.void_intersection += is_void[v];
       if (vertex_class[v] == c) ++inter[vertex_gt[v]];
     }
@@ -282,7 +286,9 @@ EvalResult evaluate_instances(const std::vector<EvalScene>& scenes) {
 
 std::vector<int64_t> gt_ids_from_labels(const std::vector<int32_t>& semantic,
                                         const std::vector<int32_t>& instance) {
-  if (semantic.size() != instance.size()) fail("ground truth: %zu semantic labels but %zu instance ids", semantic.size(), instance.size());
+  if (semantic.size() != instance.size())
+    fail("ground truth: %zu semantic labels but %zu instance ids", semantic.size(),
+         instance.size());
   std::vector<int64_t> ids(semantic.size());
   for (size_t i = 0; i < ids.size(); ++i)
     ids[i] = instance[i] > 0 ? int64_t(semantic[i]) * 1000 + instance[i] : 0;
@@ -295,7 +301,9 @@ namespace {
 
 // Python int() of a line: optional surrounding whitespace, optional sign, digits.
 bool parse_int_line(std::string_view s, int64_t& out) {
-  auto is_space = [](char ch) { return ch == ' ' || ch == '\t' || ch == '\r' || ch == '\f' || ch == '\v'; };
+  auto is_space = [](char ch) {
+    return ch == ' ' || ch == '\t' || ch == '\r' || ch == '\f' || ch == '\v';
+  };
   while (!s.empty() && is_space(s.front())) s.remove_prefix(1);
   while (!s.empty() && is_space(s.back())) s.remove_suffix(1);
   if (s.empty()) return false;
@@ -337,7 +345,9 @@ std::vector<int64_t> load_ids(const std::string& path) {
   for (std::string_view line : split_lines(text)) {
     ++line_no;
     int64_t v;
-    if (!parse_int_line(line, v)) fail("%s:%d: expected one integer per line, got '%.*s'", path.c_str(), line_no, int(std::min<size_t>(line.size(), 40)), line.data());
+    if (!parse_int_line(line, v))
+      fail("%s:%d: expected one integer per line, got '%.*s'", path.c_str(), line_no,
+           int(std::min<size_t>(line.size(), 40)), line.data());
     ids.push_back(v);
   }
   return ids;
@@ -348,17 +358,21 @@ bool is_file(const fs::path& p) { return fs::is_regular_file(p); }
 std::vector<int64_t> load_ground_truth(const fs::path& gt_dir, const std::string& scene) {
   if (is_file(gt_dir / (scene + ".txt"))) return load_ids((gt_dir / (scene + ".txt")).string());
   for (const fs::path& dir : {gt_dir, gt_dir / scene}) {
-    const fs::path sem = dir / (scene + "_sem_label_all.npy"), ins = dir / (scene + "_ins_label_all.npy");
+    const fs::path sem = dir / (scene + "_sem_label_all.npy"),
+                   ins = dir / (scene + "_ins_label_all.npy");
     if (is_file(sem) && is_file(ins))
       return gt_ids_from_labels(read_npy_labels(sem.string()), read_npy_labels(ins.string()));
   }
   if (is_file(gt_dir / (scene + ".ply"))) {
     const PointCloud cloud = read_cloud((gt_dir / (scene + ".ply")).string());
-    if (!cloud.has_labels()) fail("%s: no semantic/instance labels", (gt_dir / (scene + ".ply")).c_str());
+    if (!cloud.has_labels())
+      fail("%s: no semantic/instance labels", (gt_dir / (scene + ".ply")).c_str());
     return gt_ids_from_labels(cloud.semantic, cloud.instance);
   }
-  fail("result file %s.txt does not match any ground truth in %s (looked for %s.txt, %s_sem_label_all.npy + "
-       "_ins_label_all.npy, %s.ply)", scene.c_str(), gt_dir.c_str(), scene.c_str(), scene.c_str(), scene.c_str());
+  fail(
+      "result file %s.txt does not match any ground truth in %s (looked for %s.txt, %s_sem_label_all.npy + "
+      "_ins_label_all.npy, %s.ply)",
+      scene.c_str(), gt_dir.c_str(), scene.c_str(), scene.c_str(), scene.c_str());
 }
 
 }  // namespace
@@ -376,7 +390,8 @@ std::vector<EvalScene> load_submission(const std::string& pred_dir, const std::s
   std::vector<fs::path> files;
   for (const auto& e : fs::directory_iterator(pred_dir)) {
     const std::string name = e.path().filename().string();
-    if (e.is_regular_file() && name.size() > 4 && name.ends_with(".txt") && name != "semantic_instance_evaluation.txt")
+    if (e.is_regular_file() && name.size() > 4 && name.ends_with(".txt") &&
+        name != "semantic_instance_evaluation.txt")
       files.push_back(e.path());
   }
   std::sort(files.begin(), files.end());
@@ -396,21 +411,28 @@ std::vector<EvalScene> load_submission(const std::string& pred_dir, const std::s
       size_t start = 0;
       while (true) {  // str.split(' '): every single space separates
         const size_t sp = line.find(' ', start);
-        parts.emplace_back(line.substr(start, sp == std::string_view::npos ? std::string_view::npos : sp - start));
+        parts.emplace_back(
+            line.substr(start, sp == std::string_view::npos ? std::string_view::npos : sp - start));
         if (sp == std::string_view::npos) break;
         start = sp + 1;
       }
       if (parts.size() != 3)
-        fail("%s:%d: invalid instance prediction file; expected per line: [rel path prediction] [label id] [confidence]", file.c_str(), line_no);
-      if (fs::path(parts[0]).is_absolute()) fail("%s:%d: the mask path must be relative", file.c_str(), line_no);
+        fail(
+            "%s:%d: invalid instance prediction file; expected per line: [rel path prediction] [label id] [confidence]",
+            file.c_str(), line_no);
+      if (fs::path(parts[0]).is_absolute())
+        fail("%s:%d: the mask path must be relative", file.c_str(), line_no);
       const std::string mask_s = abspath(file.parent_path() / parts[0]);
       if (mask_s.compare(0, root.size(), root) != 0)
-        fail("%s:%d: predicted mask %s points outside of the prediction path", file.c_str(), line_no, mask_s.c_str());
+        fail("%s:%d: predicted mask %s points outside of the prediction path", file.c_str(),
+             line_no, mask_s.c_str());
       char* end = nullptr;
       const double label = std::strtod(parts[1].c_str(), &end);
-      if (parts[1].empty() || *end || !std::isfinite(label)) fail("%s:%d: bad label id '%s'", file.c_str(), line_no, parts[1].c_str());
+      if (parts[1].empty() || *end || !std::isfinite(label))
+        fail("%s:%d: bad label id '%s'", file.c_str(), line_no, parts[1].c_str());
       const double conf = std::strtod(parts[2].c_str(), &end);
-      if (parts[2].empty() || *end || std::isnan(conf)) fail("%s:%d: bad confidence '%s'", file.c_str(), line_no, parts[2].c_str());
+      if (parts[2].empty() || *end || std::isnan(conf))
+        fail("%s:%d: bad confidence '%s'", file.c_str(), line_no, parts[2].c_str());
       EvalPrediction p;
       p.id = mask_s;
       p.nyu40_id = std::fabs(label) < 2e9 ? int32_t(label) : -1;  // int(float(x)) truncates
@@ -427,7 +449,8 @@ std::vector<EvalScene> load_submission(const std::string& pred_dir, const std::s
       if (eval_class_of_nyu40(p.nyu40_id) < 0) continue;  // never read, as in the script
       const std::vector<int64_t> mask = load_ids(p.id);
       if (mask.size() != scene.gt_ids.size())
-        fail("wrong number of lines in %s (%zu) vs #mesh vertices (%zu)", p.id.c_str(), mask.size(), scene.gt_ids.size());
+        fail("wrong number of lines in %s (%zu) vs #mesh vertices (%zu)", p.id.c_str(), mask.size(),
+             scene.gt_ids.size());
       for (size_t v = 0; v < mask.size(); ++v)
         if (mask[v] != 0) p.vertices.push_back(uint32_t(v));
     }
@@ -437,7 +460,9 @@ std::vector<EvalScene> load_submission(const std::string& pred_dir, const std::s
 }
 
 std::string format_eval_table(const EvalResult& r) {
-  auto num = [](double v) { return std::isnan(v) ? strprintf("%15s", "nan") : strprintf("%15.3f", v); };
+  auto num = [](double v) {
+    return std::isnan(v) ? strprintf("%15s", "nan") : strprintf("%15.3f", v);
+  };
   const std::string hashes(64, '#');
   std::string out = "\n" + hashes + "\n";
   out += strprintf("%-15s:%15s%15s%15s\n", "what", "AP", "AP_50%", "AP_25%");
@@ -458,7 +483,8 @@ std::string format_eval_json(const EvalResult& r) {
   j["scenes"] = r.scenes;
   nlohmann::json classes = nlohmann::json::object();
   for (const EvalClass& c : r.classes)
-    classes[c.name] = {{"nyu40_id", c.nyu40_id}, {"AP", val(c.ap)}, {"AP50", val(c.ap50)}, {"AP25", val(c.ap25)}};
+    classes[c.name] = {
+        {"nyu40_id", c.nyu40_id}, {"AP", val(c.ap)}, {"AP50", val(c.ap50)}, {"AP25", val(c.ap25)}};
   j["classes"] = classes;
   return j.dump();
 }

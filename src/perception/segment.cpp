@@ -17,9 +17,12 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 // The network's outputs as per-point class + offset, checked against the cloud they came from
 // (a model for another architecture or with corrupt weights must fail here, not later).
 PointPredictions predictions_from(const nn::PointOutputs& out, size_t n, const nn::Model& model) {
-  if (size_t(out.n) != n || out.semantic_logits.size() != n * kNumClasses || out.offsets.size() != n * 3)
-    fail("perception: model '%s' returned %d points, %zu logits, %zu offsets for %zu input points (expected %d classes)",
-         model.architecture().c_str(), out.n, out.semantic_logits.size(), out.offsets.size(), n, kNumClasses);
+  if (size_t(out.n) != n || out.semantic_logits.size() != n * kNumClasses ||
+      out.offsets.size() != n * 3)
+    fail(
+        "perception: model '%s' returned %d points, %zu logits, %zu offsets for %zu input points (expected %d classes)",
+        model.architecture().c_str(), out.n, out.semantic_logits.size(), out.offsets.size(), n,
+        kNumClasses);
   PointPredictions p;
   p.class_index.resize(n);
   p.offsets.resize(n);
@@ -28,10 +31,15 @@ PointPredictions predictions_from(const nn::PointOutputs& out, size_t n, const n
     int best = 0;
     for (int c = 1; c < kNumClasses; ++c)
       if (l[c] > l[best]) best = c;
-    if (!std::isfinite(l[best])) fail("perception: model '%s' produced non-finite logits at point %zu", model.architecture().c_str(), i);
+    if (!std::isfinite(l[best]))
+      fail("perception: model '%s' produced non-finite logits at point %zu",
+           model.architecture().c_str(), i);
     p.class_index[i] = int8_t(best);
-    p.offsets[i] = Eigen::Vector3f(out.offsets[3 * i], out.offsets[3 * i + 1], out.offsets[3 * i + 2]);
-    if (!p.offsets[i].allFinite()) fail("perception: model '%s' produced a non-finite offset at point %zu", model.architecture().c_str(), i);
+    p.offsets[i] =
+        Eigen::Vector3f(out.offsets[3 * i], out.offsets[3 * i + 1], out.offsets[3 * i + 2]);
+    if (!p.offsets[i].allFinite())
+      fail("perception: model '%s' produced a non-finite offset at point %zu",
+           model.architecture().c_str(), i);
   }
   return p;
 }
@@ -77,13 +85,17 @@ Segmentation segment(const PointCloud& map, const nn::Model* model, const Settin
   seg.timing.cluster_s = seconds_since(t0);
 
   t0 = std::chrono::steady_clock::now();
-  const std::vector<float> scores = proposals.empty() ? std::vector<float>{} : model->score_clusters(out, seg.cloud.xyz, proposals);
+  const std::vector<float> scores = proposals.empty()
+                                        ? std::vector<float>{}
+                                        : model->score_clusters(out, seg.cloud.xyz, proposals);
   if (scores.size() != proposals.size())
-    fail("perception: model '%s' scored %zu of %zu proposals", model->architecture().c_str(), scores.size(), proposals.size());
+    fail("perception: model '%s' scored %zu of %zu proposals", model->architecture().c_str(),
+         scores.size(), proposals.size());
   seg.instances = select_instances(proposals, scores, pred);
   label_cloud(seg.cloud, pred, seg.instances);
   seg.timing.score_nms_s = seconds_since(t0);
-  log::info("perception: %zu points, %zu proposals, %zu instances", n, proposals.size(), seg.instances.size());
+  log::info("perception: %zu points, %zu proposals, %zu instances", n, proposals.size(),
+            seg.instances.size());
   return seg;
 }
 

@@ -17,7 +17,8 @@
 namespace {
 
 // The HIDA paper's laptop (GPU), scan end to result, per stage.
-constexpr double kPaperPre = 2.48, kPaperBackbone = 1.50, kPaperCluster = 0.29, kPaperScoreNms = 0.37;
+constexpr double kPaperPre = 2.48, kPaperBackbone = 1.50, kPaperCluster = 0.29,
+                 kPaperScoreNms = 0.37;
 
 void print_timing(const hida::perception::StageTiming& t, bool with_model) {
   std::printf("%-6s %10s %12s\n", "stage", "here [s]", "paper [s]");
@@ -32,8 +33,8 @@ void print_timing(const hida::perception::StageTiming& t, bool with_model) {
   row("total", t.total_s(), kPaperPre + kPaperBackbone + kPaperCluster + kPaperScoreNms, true);
 }
 
-nlohmann::json summary(const hida::perception::Segmentation& seg, const std::string& input, size_t input_points,
-                       const std::string& model) {
+nlohmann::json summary(const hida::perception::Segmentation& seg, const std::string& input,
+                       size_t input_points, const std::string& model) {
   using nlohmann::json;
   json j;
   j["input"] = input;
@@ -47,8 +48,10 @@ nlohmann::json summary(const hida::perception::Segmentation& seg, const std::str
     m.push_back(row);
   }
   j["floor_from_map"] = m;
-  j["timing_s"] = {{"pre", seg.timing.pre_s}, {"backbone", seg.timing.backbone_s},
-                   {"cluster", seg.timing.cluster_s}, {"score_nms", seg.timing.score_nms_s}};
+  j["timing_s"] = {{"pre", seg.timing.pre_s},
+                   {"backbone", seg.timing.backbone_s},
+                   {"cluster", seg.timing.cluster_s},
+                   {"score_nms", seg.timing.score_nms_s}};
   json insts = json::array();
   for (size_t k = 0; k < seg.instances.size(); ++k) {
     const hida::Instance& inst = seg.instances[k];
@@ -59,25 +62,41 @@ nlohmann::json summary(const hida::perception::Segmentation& seg, const std::str
       sum += seg.cloud.xyz[i];
     }
     const Eigen::Vector3f c = sum / float(std::max<size_t>(inst.points.size(), 1));
-    insts.push_back({{"id", k + 1}, {"class", std::string(hida::kClasses[inst.class_index].name)},
-                     {"nyu40_id", hida::kClasses[inst.class_index].nyu40_id}, {"score", inst.score},
-                     {"points", inst.points.size()}, {"centre", {c.x(), c.y(), c.z()}},
-                     {"min", {lo.x(), lo.y(), lo.z()}}, {"max", {hi.x(), hi.y(), hi.z()}}});
+    insts.push_back({{"id", k + 1},
+                     {"class", std::string(hida::kClasses[inst.class_index].name)},
+                     {"nyu40_id", hida::kClasses[inst.class_index].nyu40_id},
+                     {"score", inst.score},
+                     {"points", inst.points.size()},
+                     {"centre", {c.x(), c.y(), c.z()}},
+                     {"min", {lo.x(), lo.y(), lo.z()}},
+                     {"max", {hi.x(), hi.y(), hi.z()}}});
   }
   j["instances"] = insts;
   return j;
 }
 
 int run(int argc, char** argv) {
-  CLI::App app{"Segment a scanned map into scored 3D instances (PointGroup pipeline)", "hida segment"};
+  CLI::App app{"Segment a scanned map into scored 3D instances (PointGroup pipeline)",
+               "hida segment"};
   std::string cloud_path, model_path, out_dir, config_path;
   std::vector<double> gravity;
   bool timing = false, no_model = false;
-  app.add_option("cloud", cloud_path, "map: .ply (ScanNet / simulator), .pcd, or a <scene>_vert_all.npy (or its folder)")->required();
-  app.add_option("--model", model_path, "network weights (.safetensors); default: perception.model of the config (the bundled model)");
-  app.add_flag("--no-model", no_model, "geometry only: pre-process and level the cloud, no network");
-  app.add_option("--out", out_dir, "output folder: <scene>.txt + pred_mask/ (ScanNet submission), <scene>_labelled.ply, <scene>.json")->required();
-  app.add_option("--gravity", gravity, "gravity direction in the map frame (3 numbers), e.g. from the IMU")->expected(3)->delimiter(',');
+  app.add_option("cloud", cloud_path,
+                 "map: .ply (ScanNet / simulator), .pcd, or a <scene>_vert_all.npy (or its folder)")
+      ->required();
+  app.add_option(
+      "--model", model_path,
+      "network weights (.safetensors); default: perception.model of the config (the bundled model)");
+  app.add_flag("--no-model", no_model,
+               "geometry only: pre-process and level the cloud, no network");
+  app.add_option(
+         "--out", out_dir,
+         "output folder: <scene>.txt + pred_mask/ (ScanNet submission), <scene>_labelled.ply, <scene>.json")
+      ->required();
+  app.add_option("--gravity", gravity,
+                 "gravity direction in the map frame (3 numbers), e.g. from the IMU")
+      ->expected(3)
+      ->delimiter(',');
   app.add_option("--config", config_path, "hida.yaml to take the perception section from");
   app.add_flag("--timing", timing, "print the PRE / BB / CL / S&P breakdown beside the paper's");
   HIDA_CLI_PARSE(app, argc, argv);
@@ -103,8 +122,8 @@ int run(int argc, char** argv) {
   hida::write_ply((std::filesystem::path(out_dir) / (scene + "_labelled.ply")).string(), seg.cloud);
   hida::write_text_file_atomically((std::filesystem::path(out_dir) / (scene + ".json")).string(),
                                    summary(seg, cloud_path, map.size(), model_path).dump(2) + "\n");
-  std::printf("%s: %zu points -> %zu levelled, %zu instances -> %s\n", scene.c_str(), map.size(), seg.cloud.size(),
-              seg.instances.size(), out_dir.c_str());
+  std::printf("%s: %zu points -> %zu levelled, %zu instances -> %s\n", scene.c_str(), map.size(),
+              seg.cloud.size(), seg.instances.size(), out_dir.c_str());
   if (timing) print_timing(seg.timing, !model_path.empty());
   return 0;
 }
@@ -112,4 +131,5 @@ int run(int argc, char** argv) {
 }  // namespace
 
 extern const hida::cli::Command hida_command_segment;
-const hida::cli::Command hida_command_segment = {"segment", "segment a map into scored 3D instances", &run};
+const hida::cli::Command hida_command_segment = {"segment",
+                                                 "segment a map into scored 3D instances", &run};

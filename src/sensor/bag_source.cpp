@@ -101,7 +101,10 @@ Eigen::Isometry3d read_transform(ByteCursor& c) {
 bool to_rgb(const RosImage& img, std::vector<uint8_t>& out) {
   const size_t w = img.width, h = img.height;
   const std::string& e = img.encoding;
-  const int bpp = (e == "rgb8" || e == "bgr8") ? 3 : (e == "rgba8" || e == "bgra8") ? 4 : e == "yuv422" ? 2 : 0;
+  const int bpp = (e == "rgb8" || e == "bgr8")     ? 3
+                  : (e == "rgba8" || e == "bgra8") ? 4
+                  : e == "yuv422"                  ? 2
+                                                   : 0;
   if (!bpp || img.step < w * bpp || uint64_t(img.step) * h > img.data.size()) return false;
   out.resize(w * h * 3);
   for (size_t y = 0; y < h; ++y) {
@@ -111,7 +114,9 @@ bool to_rgb(const RosImage& img, std::vector<uint8_t>& out) {
       if (bpp == 2) {  // UYVY: U Y0 V Y1 per pixel pair
         const uint8_t* q = row + (x & ~size_t(1)) * 2;
         const double Y = q[(x & 1) ? 3 : 1], U = q[0] - 128.0, V = q[2] - 128.0;
-        auto clamp = [](double v) { return uint8_t(std::min(255.0, std::max(0.0, std::round(v)))); };
+        auto clamp = [](double v) {
+          return uint8_t(std::min(255.0, std::max(0.0, std::round(v))));
+        };
         o[0] = clamp(Y + 1.402 * V);
         o[1] = clamp(Y - 0.344136 * U - 0.714136 * V);
         o[2] = clamp(Y + 1.772 * U);
@@ -131,15 +136,14 @@ struct Topic {
   int sensor = -1;
   std::string stream;  // "Depth", "Color", "Accel", ...
   int index = 0;
-  std::string rest;    // "image/data", "info/camera_info", "option/Depth Units/value", ...
+  std::string rest;  // "image/data", "info/camera_info", "option/Depth Units/value", ...
 };
 
 std::optional<Topic> parse_topic(const std::string& t) {
   static const std::regex stream_re(R"(^/device_\d+/sensor_(\d+)/([A-Za-z]+)_(\d+)/(.+)$)");
   static const std::regex option_re(R"(^/device_\d+/sensor_(\d+)/(option/.+)$)");
   std::smatch m;
-  if (std::regex_match(t, m, stream_re))
-    return Topic{std::stoi(m[1]), m[2], std::stoi(m[3]), m[4]};
+  if (std::regex_match(t, m, stream_re)) return Topic{std::stoi(m[1]), m[2], std::stoi(m[3]), m[4]};
   if (std::regex_match(t, m, option_re)) return Topic{std::stoi(m[1]), "", 0, m[2]};
   return std::nullopt;
 }
@@ -149,7 +153,8 @@ class BagSource final : public FrameSource {
   explicit BagSource(const std::string& path) : bag_(path) {
     // Classify connections by topic.
     std::map<uint32_t, Topic> topics;
-    std::optional<uint32_t> depth_conn, depth_info, depth_stream_info, units_conn, device_info, color_info, color_tf;
+    std::optional<uint32_t> depth_conn, depth_info, depth_stream_info, units_conn, device_info,
+        color_info, color_tf;
     int depth_sensor = -1;
     std::vector<std::string> other_streams;
     for (const auto& [id, c] : bag_.connections()) {
@@ -162,7 +167,8 @@ class BagSource final : public FrameSource {
         depth_sensor = t->sensor;
       }
     }
-    if (!depth_conn) fail("%s: no depth stream (no /device_0/sensor_K/Depth_N/image/data topic)", path.c_str());
+    if (!depth_conn)
+      fail("%s: no depth stream (no /device_0/sensor_K/Depth_N/image/data topic)", path.c_str());
     depth_conn_ = *depth_conn;
     const Topic& dt = topics[depth_conn_];
     for (const auto& [id, t] : topics) {
@@ -200,7 +206,8 @@ class BagSource final : public FrameSource {
       for (const BagMessage& m : bag_.messages()) {
         if (m.conn != *device_info) continue;
         ByteCursor c(bag_.read(m), path);
-        const std::string key = c.ros_string("KeyValue key"), value = c.ros_string("KeyValue value");
+        const std::string key = c.ros_string("KeyValue key"),
+                          value = c.ros_string("KeyValue value");
         if (key == "Name") device_name = value;
       }
     }
@@ -240,7 +247,8 @@ class BagSource final : public FrameSource {
       const RosImage img = read_image(c);
       if (img.depth_units > 0) unit_ = img.depth_units;
       if (!intrinsics_.valid()) {
-        log::warn("%s: no depth camera_info; using a nominal 90 degree field of view", path.c_str());
+        log::warn("%s: no depth camera_info; using a nominal 90 degree field of view",
+                  path.c_str());
         intrinsics_.width = int(img.width);
         intrinsics_.height = int(img.height);
         intrinsics_.fx = intrinsics_.fy = img.width / 2.0;
@@ -252,14 +260,16 @@ class BagSource final : public FrameSource {
     // Readers size their frame buffers by this: a damaged size must not exhaust memory unnamed.
     if (intrinsics_.width < 1 || intrinsics_.height < 1 || intrinsics_.width > kMaxImageSide ||
         intrinsics_.height > kMaxImageSide)
-      fail("%s: depth image size %dx%d outside 1..%d", path.c_str(), intrinsics_.width, intrinsics_.height,
-           kMaxImageSide);
+      fail("%s: depth image size %dx%d outside 1..%d", path.c_str(), intrinsics_.width,
+           intrinsics_.height, kMaxImageSide);
     const bool l500 = device_name.find("L5") != std::string::npos;
     if (!(unit_ > 0)) unit_ = l500 ? 0.00025f : 0.001f;  // LRS defaults (sensor.md 2.5, 8)
 
     const auto& msgs = bag_.messages();
-    const double span = (msgs[depth_messages_.back()].time_ns - msgs[depth_messages_.front()].time_ns) * 1e-9;
-    if (!(fps_ > 0)) fps_ = depth_messages_.size() > 1 && span > 0 ? (depth_messages_.size() - 1) / span : 30.0;
+    const double span =
+        (msgs[depth_messages_.back()].time_ns - msgs[depth_messages_.front()].time_ns) * 1e-9;
+    if (!(fps_ > 0))
+      fps_ = depth_messages_.size() > 1 && span > 0 ? (depth_messages_.size() - 1) / span : 30.0;
     info_.kind = "bag";
     info_.frame_count = int64_t(depth_messages_.size());
     info_.fps = fps_;
@@ -275,19 +285,23 @@ class BagSource final : public FrameSource {
     for (const auto& [id, t] : topics) {
       if (id == depth_conn_ || t.rest != "image/data") continue;
       if (id == color_conn_)
-        info_.streams.push_back(strprintf("%s_%d %dx%d, %zu frames, registered to depth through its extrinsics",
-                                          t.stream.c_str(), t.index, color_k_.width, color_k_.height, per_conn[id]));
+        info_.streams.push_back(
+            strprintf("%s_%d %dx%d, %zu frames, registered to depth through its extrinsics",
+                      t.stream.c_str(), t.index, color_k_.width, color_k_.height, per_conn[id]));
       else
-        info_.streams.push_back(strprintf("%s_%d %zu frames (not delivered)", t.stream.c_str(), t.index, per_conn[id]));
+        info_.streams.push_back(
+            strprintf("%s_%d %zu frames (not delivered)", t.stream.c_str(), t.index, per_conn[id]));
     }
-    if (accel_conn_) info_.streams.push_back(strprintf("accel %zu samples", per_conn[*accel_conn_]));
+    if (accel_conn_)
+      info_.streams.push_back(strprintf("accel %zu samples", per_conn[*accel_conn_]));
     if (gyro_conn_) info_.streams.push_back(strprintf("gyro %zu samples", per_conn[*gyro_conn_]));
   }
 
   SourceInfo info() const override { return info_; }
   std::string last_fault() const override { return ""; }
 
-  ReadStatus read(DepthFrame& frame, std::vector<ImuSample>& imu, std::chrono::milliseconds) override {
+  ReadStatus read(DepthFrame& frame, std::vector<ImuSample>& imu,
+                  std::chrono::milliseconds) override {
     const auto& msgs = bag_.messages();
     while (next_ < msgs.size()) {
       const BagMessage& m = msgs[next_++];
@@ -298,7 +312,8 @@ class BagSource final : public FrameSource {
       if (m.conn == color_conn_) {
         ByteCursor c(bag_.read(m), bag_.name());
         const RosImage img = read_image(c);
-        if (int(img.width) == color_k_.width && int(img.height) == color_k_.height && to_rgb(img, color_))
+        if (int(img.width) == color_k_.width && int(img.height) == color_k_.height &&
+            to_rgb(img, color_))
           have_color_ = true;
         continue;
       }
@@ -311,14 +326,14 @@ class BagSource final : public FrameSource {
       if (int(img.width) != intrinsics_.width || int(img.height) != intrinsics_.height ||
           img.step < img.width * 2 || uint64_t(img.step) * img.height > img.data.size())
         fail("%s: depth frame %u is %ux%u (step %u, %zu bytes), camera_info says %dx%d",
-             bag_.name().c_str(), img.header.seq, img.width, img.height, img.step,
-             img.data.size(), intrinsics_.width, intrinsics_.height);
+             bag_.name().c_str(), img.header.seq, img.width, img.height, img.step, img.data.size(),
+             intrinsics_.width, intrinsics_.height);
       frame.width = int(img.width);
       frame.height = int(img.height);
       frame.depth.resize(size_t(img.width) * img.height);
       for (uint32_t y = 0; y < img.height; ++y)
-        std::memcpy(frame.depth.data() + size_t(y) * img.width, img.data.data() + size_t(y) * img.step,
-                    size_t(img.width) * 2);
+        std::memcpy(frame.depth.data() + size_t(y) * img.width,
+                    img.data.data() + size_t(y) * img.step, size_t(img.width) * 2);
       if (img.big_endian)
         for (auto& d : frame.depth) d = uint16_t((d >> 8) | (d << 8));
       frame.rgb.clear();

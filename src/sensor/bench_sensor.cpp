@@ -13,7 +13,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 // Best of `reps` timings of fn(), in seconds.
 template <typename F>
@@ -47,24 +49,30 @@ int run(int argc, char** argv) {
   DepthFrame dst;
   dst.resize(W, H, true);
   const int n = 200;
-  const double t_memcpy = best_of(5, [&] {
-    for (int i = 0; i < n; ++i) {
-      std::memcpy(dst.depth.data(), src.depth.data(), src.depth.size() * 2);
-      std::memcpy(dst.rgb.data(), src.rgb.data(), src.rgb.size());
-    }
-  }) / n;
+  const double t_memcpy =
+      best_of(5,
+              [&] {
+                for (int i = 0; i < n; ++i) {
+                  std::memcpy(dst.depth.data(), src.depth.data(), src.depth.size() * 2);
+                  std::memcpy(dst.rgb.data(), src.rgb.data(), src.rgb.size());
+                }
+              }) /
+      n;
 
   // The ring's per-frame copy: push (into a slot) + pop (out of it), single thread.
   FrameRing ring(4, W, H, true);
   std::vector<ImuSample> imu;
-  const double t_ring = best_of(5, [&] {
-    for (int i = 0; i < n; ++i) {
-      ring.push(src);
-      ring.pop(dst, imu, std::chrono::milliseconds(0));
-    }
-  }) / n;
-  std::printf("copy per frame: memcpy %.3f ms (%.1f GB/s); ring push+pop %.3f ms = 2 copies, %.2fx memcpy per copy\n",
-              t_memcpy * 1e3, bytes / t_memcpy / 1e9, t_ring * 1e3, t_ring / 2 / t_memcpy);
+  const double t_ring = best_of(5,
+                                [&] {
+                                  for (int i = 0; i < n; ++i) {
+                                    ring.push(src);
+                                    ring.pop(dst, imu, std::chrono::milliseconds(0));
+                                  }
+                                }) /
+                        n;
+  std::printf(
+      "copy per frame: memcpy %.3f ms (%.1f GB/s); ring push+pop %.3f ms = 2 copies, %.2fx memcpy per copy\n",
+      t_memcpy * 1e3, bytes / t_memcpy / 1e9, t_ring * 1e3, t_ring / 2 / t_memcpy);
 
   // Throughput with a producer thread filling slots in place (as SensorThread's sources do) and
   // the consumer copying out, both flat out, over `duration` seconds.
@@ -94,21 +102,28 @@ int run(int argc, char** argv) {
   producer.join();
   const auto st = live.stats();
   const double fps = received / elapsed;
-  std::printf("ring throughput: %.0f frames/s delivered (%llu published, %llu dropped, exact: %s), %.1f GB/s\n",
-              fps, (unsigned long long)st.published, (unsigned long long)st.dropped,
-              st.published == st.popped + st.dropped ? "yes" : "NO", fps * bytes / 1e9);
+  std::printf(
+      "ring throughput: %.0f frames/s delivered (%llu published, %llu dropped, exact: %s), %.1f GB/s\n",
+      fps, (unsigned long long)st.published, (unsigned long long)st.dropped,
+      st.published == st.popped + st.dropped ? "yes" : "NO", fps * bytes / 1e9);
 
   // The driver's per-frame work on an L515 XGA frame: the portrait re-map vs a memcpy.
   std::vector<uint16_t> raw(size_t(W) * H), out(size_t(W) * H);
   for (size_t i = 0; i < raw.size(); ++i) raw[i] = uint16_t(i);
-  const double t_copy16 = best_of(5, [&] {
-    for (int i = 0; i < 50; ++i) std::memcpy(out.data(), raw.data(), raw.size() * 2);
-  }) / 50;
-  const double t_remap = best_of(5, [&] {
-    for (int i = 0; i < 50; ++i) remap_portrait(raw.data(), H, W, H, out.data());
-  }) / 50;
-  std::printf("portrait re-map 1024x768 z16: %.3f ms vs memcpy %.3f ms (%.2fx)\n", t_remap * 1e3, t_copy16 * 1e3,
-              t_remap / t_copy16);
+  const double t_copy16 = best_of(5,
+                                  [&] {
+                                    for (int i = 0; i < 50; ++i)
+                                      std::memcpy(out.data(), raw.data(), raw.size() * 2);
+                                  }) /
+                          50;
+  const double t_remap = best_of(5,
+                                 [&] {
+                                   for (int i = 0; i < 50; ++i)
+                                     remap_portrait(raw.data(), H, W, H, out.data());
+                                 }) /
+                         50;
+  std::printf("portrait re-map 1024x768 z16: %.3f ms vs memcpy %.3f ms (%.2fx)\n", t_remap * 1e3,
+              t_copy16 * 1e3, t_remap / t_copy16);
 
   // Targets: 10x the L515's 30 Hz through the ring; each copy and the re-map within 10 % of
   // the 33 ms frame period, so the sensor thread stays a small share of one core.
@@ -121,4 +136,5 @@ int run(int argc, char** argv) {
 }  // namespace
 
 extern const hida::cli::Command hida_bench_sensor;
-const hida::cli::Command hida_bench_sensor = {"sensor", "FrameRing throughput and copy cost at 1024x768", &run};
+const hida::cli::Command hida_bench_sensor = {
+    "sensor", "FrameRing throughput and copy cost at 1024x768", &run};

@@ -19,7 +19,7 @@ namespace hida::sensor {
 // reads from that.
 class RandomAccessFile {
  public:
-  explicit RandomAccessFile(const std::string& path);                 // throws hida::Error
+  explicit RandomAccessFile(const std::string& path);                  // throws hida::Error
   RandomAccessFile(std::span<const uint8_t> bytes, std::string name);  // `bytes` must outlive it
   ~RandomAccessFile();
   RandomAccessFile(const RandomAccessFile&) = delete;

@@ -21,7 +21,8 @@ const std::string kIioRoot = "/sys/bus/iio/devices/";
 bool parse_type(const std::string& t, bool& is_signed, int& storage_bytes) {
   char endian[3] = {}, sign = 0;
   int bits = 0, storage = 0, shift = 0;
-  if (std::sscanf(t.c_str(), "%2[bl]e:%c%d/%d>>%d", endian, &sign, &bits, &storage, &shift) < 4) return false;
+  if (std::sscanf(t.c_str(), "%2[bl]e:%c%d/%d>>%d", endian, &sign, &bits, &storage, &shift) < 4)
+    return false;
   if (endian[0] != 'l' || (storage != 16 && storage != 32 && storage != 64)) return false;
   is_signed = sign == 's';
   storage_bytes = storage / 8;
@@ -67,18 +68,24 @@ void IioImu::open_channel(Channel& c, const std::string& dir, const char* kind, 
   const std::string scan = dir + "/scan_elements/";
   sys_.write_file(dir + "/buffer/enable", "0");
   // Scan layout: enabled channels in index order, each aligned to its own size.
-  struct El { int index; std::string name; int bytes; };
+  struct El {
+    int index;
+    std::string name;
+    int bytes;
+  };
   std::vector<El> els;
   const char* axes[3] = {"x", "y", "z"};
   for (int i = 0; i < 4; ++i) {
     const std::string base = i < 3 ? strprintf("in_%s_%s", kind, axes[i]) : "in_timestamp";
     std::string type, index;
-    if (!sys_.write_file(scan + base + "_en", "1") || !sys_.read_file(scan + base + "_type", type) ||
+    if (!sys_.write_file(scan + base + "_en", "1") ||
+        !sys_.read_file(scan + base + "_type", type) ||
         !sys_.read_file(scan + base + "_index", index))
       fail("%s: no scan element %s", dir.c_str(), base.c_str());
     bool is_signed = true;
     int bytes = 0;
-    if (!parse_type(type, is_signed, bytes)) fail("%s: unsupported %s_type '%s'", dir.c_str(), base.c_str(), type.c_str());
+    if (!parse_type(type, is_signed, bytes))
+      fail("%s: unsupported %s_type '%s'", dir.c_str(), base.c_str(), type.c_str());
     if (i < 3) {
       c.bytes = bytes;
       c.is_signed = is_signed;
@@ -98,12 +105,14 @@ void IioImu::open_channel(Channel& c, const std::string& dir, const char* kind, 
   // 200 Hz: the HID hub takes the vendor selector 2, not Hz (sensor.md section 5).
   bool rate_set = false;
   for (const std::string& f : sys_.list_dir(dir))
-    if (f.find("sampling_frequency") != std::string::npos && f.find("available") == std::string::npos)
+    if (f.find("sampling_frequency") != std::string::npos &&
+        f.find("available") == std::string::npos)
       rate_set |= sys_.write_file(dir + "/" + f, "2");
   if (!rate_set) fail("%s: no sampling_frequency attribute", dir.c_str());
   sys_.write_file(dir + "/current_timestamp_clock", "monotonic");
   sys_.write_file(dir + "/buffer/length", "128");
-  if (!sys_.write_file(dir + "/buffer/enable", "1")) fail("%s: cannot enable the buffer", dir.c_str());
+  if (!sys_.write_file(dir + "/buffer/enable", "1"))
+    fail("%s: cannot enable the buffer", dir.c_str());
   const std::string dev = "/dev/" + dir.substr(dir.find_last_of('/') + 1);
   c.fd = sys_.open(dev, O_RDONLY | O_NONBLOCK);
   if (c.fd < 0) fail("%s: cannot open: %s", dev.c_str(), std::strerror(errno));
@@ -135,7 +144,8 @@ void IioImu::read_available(std::vector<ImuSample>& out) {
       for (size_t at = 0; at + c->record <= size_t(n); at += c->record) {
         const uint8_t* rec = buf_.data() + at;
         // Raw IMU axes to the depth camera frame: diag(-1, 1, -1).
-        const Eigen::Vector3f v(float(-axis(*c, rec, 0)), float(axis(*c, rec, 1)), float(-axis(*c, rec, 2)));
+        const Eigen::Vector3f v(float(-axis(*c, rec, 0)), float(axis(*c, rec, 1)),
+                                float(-axis(*c, rec, 2)));
         if (c == &accel_) {
           latest_accel_ = v;
           continue;

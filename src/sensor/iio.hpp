@@ -32,11 +32,11 @@ class IioImu {
   struct Channel {
     int fd = -1;
     std::string dir;
-    size_t record = 0;          // bytes per scan
+    size_t record = 0;  // bytes per scan
     size_t offset[3] = {}, ts_offset = 0;
-    int bytes = 4;              // storage of one axis (LRS: int16 in a 32-bit slot)
+    int bytes = 4;  // storage of one axis (LRS: int16 in a 32-bit slot)
     bool is_signed = true;
-    double scale = 0;           // raw -> SI
+    double scale = 0;  // raw -> SI
   };
   void open_channel(Channel& c, const std::string& dir, const char* kind, double scale);
   double axis(const Channel& c, const uint8_t* rec, int i) const;

@@ -75,8 +75,8 @@ bool png_decode_into(PngReadState* st, Image* out) {
   // Deflate expands at most ~1032:1, so a larger claim than that is a truncated/forged header;
   // refusing it keeps a tiny corrupt file from allocating hundreds of megabytes.
   if (double(w) * h * ch * (depth / 8) > double(st->size) * 1100.0) {
-    std::snprintf(st->message, sizeof st->message, "image size %dx%d exceeds what %zu bytes can hold",
-                  w, h, st->size);
+    std::snprintf(st->message, sizeof st->message,
+                  "image size %dx%d exceeds what %zu bytes can hold", w, h, st->size);
     png_longjmp(png, 1);
   }
   out->width = w;
@@ -159,7 +159,8 @@ void png_write_error(png_structp png, png_const_charp) { png_longjmp(png, 1); }
 
 bool png_encode_into(const void* pixels, int w, int h, int channels, int depth,
                      std::vector<uint8_t>* out) {
-  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, png_write_error, png_on_warning);
+  png_structp png =
+      png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, png_write_error, png_on_warning);
   if (!png) return false;
   png_infop info = png_create_info_struct(png);
   if (!info || setjmp(png_jmpbuf(png))) {
@@ -201,10 +202,8 @@ void decode_jpeg(std::span<const uint8_t> bytes, const std::string& name, Image&
 }
 
 void decode_image(std::span<const uint8_t> bytes, const std::string& name, Image& out) {
-  if (bytes.size() >= 2 && bytes[0] == 0xFF && bytes[1] == 0xD8)
-    decode_jpeg(bytes, name, out);
-  else
-    decode_png(bytes, name, out);
+  if (bytes.size() >= 2 && bytes[0] == 0xFF && bytes[1] == 0xD8) decode_jpeg(bytes, name, out);
+  else decode_png(bytes, name, out);
 }
 
 std::vector<uint8_t> encode_png_gray16(const uint16_t* pixels, int width, int height) {

@@ -17,10 +17,10 @@ constexpr uint64_t kMaxImageBytes = uint64_t(256) << 20;
 
 struct Image {
   int width = 0, height = 0;
-  int channels = 0;  // 1 (gray) or 3 (RGB)
-  int bit_depth = 0; // 8 or 16
-  std::vector<uint8_t> pixels8;   // bit_depth 8: width*height*channels
-  std::vector<uint16_t> pixels16; // bit_depth 16: width*height*channels, host order
+  int channels = 0;                // 1 (gray) or 3 (RGB)
+  int bit_depth = 0;               // 8 or 16
+  std::vector<uint8_t> pixels8;    // bit_depth 8: width*height*channels
+  std::vector<uint16_t> pixels16;  // bit_depth 16: width*height*channels, host order
 };
 
 // Decodes any PNG. 16-bit stays 16-bit; palette/gray-alpha/RGBA become 8-bit gray or RGB.

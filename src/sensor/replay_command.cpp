@@ -19,7 +19,8 @@ const char* distortion_name(hida::CameraIntrinsics::Distortion d) {
 }
 
 int run(int argc, char** argv) {
-  CLI::App app{"Replay a recording (TUM/sim folder, .bag, .sens) or a camera and print what it holds"};
+  CLI::App app{
+      "Replay a recording (TUM/sim folder, .bag, .sens) or a camera and print what it holds"};
   std::string uri;
   bool realtime = false;
   int64_t max_frames = -1;
@@ -27,13 +28,14 @@ int run(int argc, char** argv) {
   app.add_flag("--realtime", realtime, "pace frames at the recorded rate");
   app.add_option("--frames", max_frames, "stop after N frames");
   std::string resolution = "640x480";
-  app.add_option("--resolution", resolution, "live camera depth size: 1024x768, 640x480 or 320x240");
+  app.add_option("--resolution", resolution,
+                 "live camera depth size: 1024x768, 640x480 or 320x240");
   HIDA_CLI_PARSE(app, argc, argv);
 
   using namespace hida::sensor;
   CameraOptions camera;
-  if (std::sscanf(resolution.c_str(), "%dx%d", &camera.width, &camera.height) != 2 || camera.width <= 0 ||
-      camera.height <= 0)
+  if (std::sscanf(resolution.c_str(), "%dx%d", &camera.width, &camera.height) != 2 ||
+      camera.width <= 0 || camera.height <= 0)
     hida::fail("--resolution: expected WIDTHxHEIGHT, got '%s'", resolution.c_str());
   auto source = open_source(uri, realtime, camera);
   const SourceInfo info = source->info();
@@ -43,10 +45,11 @@ int run(int argc, char** argv) {
   if (info.frame_count >= 0) std::printf("frames:      %lld\n", (long long)info.frame_count);
   else std::printf("frames:      live\n");
   std::printf("fps:         %.3f\n", info.fps);
-  std::printf("intrinsics:  %dx%d fx %.3f fy %.3f cx %.3f cy %.3f distortion %s",
-              k.width, k.height, k.fx, k.fy, k.cx, k.cy, distortion_name(k.distortion));
+  std::printf("intrinsics:  %dx%d fx %.3f fy %.3f cx %.3f cy %.3f distortion %s", k.width, k.height,
+              k.fx, k.fy, k.cx, k.cy, distortion_name(k.distortion));
   if (k.distortion != hida::CameraIntrinsics::Distortion::none)
-    std::printf(" [%g %g %g %g %g]", k.coeffs[0], k.coeffs[1], k.coeffs[2], k.coeffs[3], k.coeffs[4]);
+    std::printf(" [%g %g %g %g %g]", k.coeffs[0], k.coeffs[1], k.coeffs[2], k.coeffs[3],
+                k.coeffs[4]);
   std::printf("\ndepth unit:  %.6g m\n", info.depth_unit);
   std::printf("duration:    %.3f s\nrgb:         %s\nimu:         %s\n", info.duration_s,
               info.has_rgb ? "yes" : "no", info.has_imu ? "yes" : "no");
@@ -57,11 +60,13 @@ int run(int argc, char** argv) {
   options.width = k.width;
   options.height = k.height;
   bool opened = false;
-  SensorThread thread([&]() -> std::unique_ptr<FrameSource> {
-    if (opened) return open_source(uri, realtime, camera);  // reconnect after a live fault
-    opened = true;
-    return std::move(source);
-  }, options);
+  SensorThread thread(
+      [&]() -> std::unique_ptr<FrameSource> {
+        if (opened) return open_source(uri, realtime, camera);  // reconnect after a live fault
+        opened = true;
+        return std::move(source);
+      },
+      options);
   thread.start();
   hida::DepthFrame frame;
   std::vector<hida::ImuSample> imu;
@@ -90,9 +95,10 @@ int run(int argc, char** argv) {
   thread.stop();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const auto st = thread.ring().stats();
-  std::printf("played:      %lld frames, %lld imu samples, %.3f s of recording in %.3f s wall (%.1f frames/s)\n",
-              (long long)frames, (long long)imu_count, (last_ns - first_ns) * 1e-9, wall,
-              wall > 0 ? frames / wall : 0.0);
+  std::printf(
+      "played:      %lld frames, %lld imu samples, %.3f s of recording in %.3f s wall (%.1f frames/s)\n",
+      (long long)frames, (long long)imu_count, (last_ns - first_ns) * 1e-9, wall,
+      wall > 0 ? frames / wall : 0.0);
   std::printf("valid depth: %.1f %% of pixels (mean over frames)\n",
               frames ? 100.0 * valid_share / double(frames) : 0.0);
   std::printf("ring:        %llu published, %llu delivered, %llu dropped\n",
@@ -108,4 +114,5 @@ int run(int argc, char** argv) {
 }  // namespace
 
 extern const hida::cli::Command hida_command_replay;
-const hida::cli::Command hida_command_replay = {"replay", "print and play a recording or camera", &run};
+const hida::cli::Command hida_command_replay = {"replay", "print and play a recording or camera",
+                                                &run};

@@ -28,8 +28,8 @@ void futex_wait(std::atomic<uint32_t>& word, uint32_t expected, std::chrono::nan
   timespec ts{};
   ts.tv_sec = timeout.count() / 1000000000;
   ts.tv_nsec = timeout.count() % 1000000000;
-  syscall(SYS_futex, reinterpret_cast<uint32_t*>(&word), FUTEX_WAIT_PRIVATE, expected, &ts,
-          nullptr, 0);
+  syscall(SYS_futex, reinterpret_cast<uint32_t*>(&word), FUTEX_WAIT_PRIVATE, expected, &ts, nullptr,
+          0);
 }
 
 void futex_wake(std::atomic<uint32_t>& word) {
@@ -50,7 +50,10 @@ const char* to_string(ReadStatus s) {
 }
 
 FrameRing::FrameRing(size_t capacity, int width, int height, bool with_rgb, size_t imu_capacity)
-    : capacity_(capacity), slots_(capacity + 2), queue_(capacity), free_(capacity + 2),
+    : capacity_(capacity),
+      slots_(capacity + 2),
+      queue_(capacity),
+      free_(capacity + 2),
       imu_(std::max<size_t>(imu_capacity, 1)) {
   if (capacity < 1) fail("FrameRing: capacity must be at least 1");
   for (auto& s : slots_) s.resize(width, height, with_rgb);
@@ -196,7 +199,8 @@ ReadStatus FrameRing::pop(DepthFrame& out, std::vector<ImuSample>& imu,
   // IMU samples up to this frame; later ones wait for the next frame.
   uint64_t h = imu_head_.load(std::memory_order_relaxed);
   const uint64_t t = imu_tail_.load(std::memory_order_acquire);
-  while (h != t && imu_[h % imu_.size()].timestamp_ns <= stamp) imu.push_back(imu_[h++ % imu_.size()]);
+  while (h != t && imu_[h % imu_.size()].timestamp_ns <= stamp)
+    imu.push_back(imu_[h++ % imu_.size()]);
   imu_head_.store(h, std::memory_order_release);
   return ReadStatus::frame;
 }

@@ -16,7 +16,11 @@ constexpr char kMagic[] = "#ROSBAG V2.0\n";
 constexpr size_t kMagicLen = sizeof(kMagic) - 1;
 
 enum Op : uint8_t {
-  kMessageData = 0x02, kBagHeader = 0x03, kIndexData = 0x04, kChunk = 0x05, kChunkInfo = 0x06,
+  kMessageData = 0x02,
+  kBagHeader = 0x03,
+  kIndexData = 0x04,
+  kChunk = 0x05,
+  kChunkInfo = 0x06,
   kConnection = 0x07,
 };
 
@@ -33,7 +37,8 @@ struct Fields {
   template <typename T>
   T num(const char* k, const ByteCursor& at) const {
     auto r = raw(k, at);
-    if (r.size() != sizeof(T)) at.fail_at(std::string("header field '") + k + "' has the wrong size");
+    if (r.size() != sizeof(T))
+      at.fail_at(std::string("header field '") + k + "' has the wrong size");
     T v;
     std::memcpy(&v, r.data(), sizeof(T));
     return v;
@@ -61,7 +66,8 @@ Fields parse_fields(std::span<const uint8_t> header, const std::string& name, ui
     auto field = c.take(len, "header field");
     auto eq = std::find(field.begin(), field.end(), uint8_t('='));
     if (eq == field.end())
-      fail("%s: header field without '=' at byte offset %llu", name.c_str(), (unsigned long long)at);
+      fail("%s: header field without '=' at byte offset %llu", name.c_str(),
+           (unsigned long long)at);
     f.values[std::string(field.begin(), eq)] = field.subspan(size_t(eq - field.begin()) + 1);
   }
   return f;
@@ -111,9 +117,9 @@ void decompress(const std::string& kind, std::span<const uint8_t> in, std::vecto
            name.c_str(), (unsigned long long)offset, out_pos, out.size());
   } else if (kind == "bz2") {
     unsigned int dst = unsigned(out.size());
-    const int rc = BZ2_bzBuffToBuffDecompress(reinterpret_cast<char*>(out.data()), &dst,
-                                              const_cast<char*>(reinterpret_cast<const char*>(in.data())),
-                                              unsigned(in.size()), 0, 0);
+    const int rc = BZ2_bzBuffToBuffDecompress(
+        reinterpret_cast<char*>(out.data()), &dst,
+        const_cast<char*>(reinterpret_cast<const char*>(in.data())), unsigned(in.size()), 0, 0);
     if (rc != BZ_OK || dst != out.size())
       fail("%s: bz2 chunk at byte offset %llu is corrupt or truncated (bzip2 code %d)",
            name.c_str(), (unsigned long long)offset, rc);
@@ -145,8 +151,8 @@ Record read_top_record(const RandomAccessFile& f, uint64_t& at, std::vector<uint
   data_size = dlen;
   if (r.op == kChunk) {
     if (dlen > f.size() - at)
-      fail("%s: truncated at byte offset %llu: need %u bytes for chunk data, %llu left", f.name().c_str(),
-           (unsigned long long)at, dlen, (unsigned long long)(f.size() - at));
+      fail("%s: truncated at byte offset %llu: need %u bytes for chunk data, %llu left",
+           f.name().c_str(), (unsigned long long)at, dlen, (unsigned long long)(f.size() - at));
     data.clear();
   } else {
     f.read(at, dlen, data, "record data");
@@ -208,9 +214,11 @@ void BagReader::index() {
         // Plausibility before anything is allocated: LZ4 expands at most ~255:1, and no
         // RealSense chunk is anywhere near 256 MiB (LRS writes 768 KiB chunks).
         if ((ch.compression == "none" && ch.raw_size != ch.data_size) ||
-            (ch.compression == "lz4" && uint64_t(ch.raw_size) > uint64_t(ch.data_size) * 256 + 1024) ||
+            (ch.compression == "lz4" &&
+             uint64_t(ch.raw_size) > uint64_t(ch.data_size) * 256 + 1024) ||
             ch.raw_size > (256u << 20))
-          at.fail_at("chunk claims an implausible uncompressed size " + std::to_string(ch.raw_size));
+          at.fail_at("chunk claims an implausible uncompressed size " +
+                     std::to_string(ch.raw_size));
         chunks_.push_back(ch);
         indexed.push_back(false);
         break;
@@ -222,7 +230,8 @@ void BagReader::index() {
         const uint32_t conn = r.fields.num<uint32_t>("conn", at);
         const uint32_t count = r.fields.num<uint32_t>("count", at);
         ByteCursor d(r.data, name_, r.data_offset);
-        if (uint64_t(count) * 12 != r.data.size()) at.fail_at("index record count does not match its size");
+        if (uint64_t(count) * 12 != r.data.size())
+          at.fail_at("index record count does not match its size");
         for (uint32_t i = 0; i < count; ++i) {
           BagMessage m;
           m.conn = conn;
@@ -243,8 +252,7 @@ void BagReader::index() {
         break;
       }
       case kChunkInfo:
-      case kBagHeader:
-        break;
+      case kBagHeader: break;
       default:
         // Unchunked message data at the top level is not written by any RealSense or rosbag
         // version we read; anything else is damage.
@@ -275,7 +283,8 @@ std::span<const uint8_t> BagReader::chunk_data(uint32_t chunk) {
 // A chunk with no index records: walk its records, taking connections and messages.
 void BagReader::scan_chunk(uint32_t chunk) {
   auto data = chunk_data(chunk);
-  const std::string inner = name_ + " (chunk at byte offset " + std::to_string(chunks_[chunk].data_offset) + ")";
+  const std::string inner =
+      name_ + " (chunk at byte offset " + std::to_string(chunks_[chunk].data_offset) + ")";
   ByteCursor c(data, inner);
   while (!c.done()) {
     const Record r = next_record(c, inner);
@@ -299,7 +308,8 @@ void BagReader::scan_chunk(uint32_t chunk) {
 
 std::span<const uint8_t> BagReader::read(const BagMessage& m) {
   auto data = chunk_data(m.chunk);
-  const std::string inner = name_ + " (chunk at byte offset " + std::to_string(chunks_[m.chunk].data_offset) + ")";
+  const std::string inner =
+      name_ + " (chunk at byte offset " + std::to_string(chunks_[m.chunk].data_offset) + ")";
   ByteCursor c(data, inner);
   c.seek(m.offset);
   const Record r = next_record(c, inner);

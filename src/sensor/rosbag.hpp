@@ -22,9 +22,9 @@ struct BagConnection {
 
 struct BagMessage {
   uint32_t conn = 0;
-  uint64_t time_ns = 0;   // record time
-  uint32_t chunk = 0;     // index into the chunk list
-  uint32_t offset = 0;    // of the message data record in the uncompressed chunk
+  uint64_t time_ns = 0;  // record time
+  uint32_t chunk = 0;    // index into the chunk list
+  uint32_t offset = 0;   // of the message data record in the uncompressed chunk
 };
 
 class RandomAccessFile;
@@ -44,7 +44,7 @@ class BagReader {
 
  private:
   struct Chunk {
-    uint64_t data_offset = 0;   // file offset of the compressed payload
+    uint64_t data_offset = 0;  // file offset of the compressed payload
     uint32_t data_size = 0;
     uint32_t raw_size = 0;
     std::string compression;

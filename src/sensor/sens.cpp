@@ -39,7 +39,8 @@ void put_matrix(std::vector<uint8_t>& out, const Eigen::Matrix4f& m) {
 
 }  // namespace
 
-SensReader::SensReader(const std::string& path) : file_(std::make_unique<RandomAccessFile>(path)), name_(path) {
+SensReader::SensReader(const std::string& path)
+    : file_(std::make_unique<RandomAccessFile>(path)), name_(path) {
   index();
 }
 
@@ -66,7 +67,8 @@ void SensReader::index() {
   ByteCursor c(head, name_);
   const uint32_t version = c.u32("version");
   if (version != 4)
-    fail("%s: not a ScanNet .sens version 4 file (version field %u at byte offset 0)", name_.c_str(), version);
+    fail("%s: not a ScanNet .sens version 4 file (version field %u at byte offset 0)",
+         name_.c_str(), version);
   const uint64_t name_len = c.u64("sensor name length");
   if (name_len > 4096) c.fail_at("implausible sensor name length " + std::to_string(name_len));
   auto sn = c.take(size_t(name_len), "sensor name");
@@ -80,7 +82,8 @@ void SensReader::index() {
   header_.depth_compression = SensDepth(c.i32("depth compression"));
   if (int(header_.color_compression) < -1 || int(header_.color_compression) > 2 ||
       int(header_.depth_compression) < -1 || int(header_.depth_compression) > 2)
-    fail("%s: unknown compression code at byte offset %llu", name_.c_str(), (unsigned long long)codes_at);
+    fail("%s: unknown compression code at byte offset %llu", name_.c_str(),
+         (unsigned long long)codes_at);
   header_.color_width = c.u32("color width");
   header_.color_height = c.u32("color height");
   header_.depth_width = c.u32("depth width");
@@ -92,7 +95,8 @@ void SensReader::index() {
   const uint64_t count = c.u64("frame count");
   uint64_t at = c.file_offset();
   // Each frame record is at least 96 bytes: a count the file cannot hold is damage.
-  if (count > (size - at) / kFrameRecordBytes) c.fail_at("frame count " + std::to_string(count) + " exceeds the file");
+  if (count > (size - at) / kFrameRecordBytes)
+    c.fail_at("frame count " + std::to_string(count) + " exceeds the file");
   frames_.reserve(size_t(count));
   std::vector<uint8_t> record;
   auto skip = [&](uint64_t n, const char* what) {
@@ -128,8 +132,8 @@ void SensReader::index() {
     std::memcpy(&n, record.data(), 8);
     at += 8;
     if (n > (size - at) / 128)
-      fail("%s: imu count %llu exceeds the file at byte offset %llu", name_.c_str(), (unsigned long long)n,
-           (unsigned long long)(at - 8));
+      fail("%s: imu count %llu exceeds the file at byte offset %llu", name_.c_str(),
+           (unsigned long long)n, (unsigned long long)(at - 8));
     file_->read(at, size_t(n) * 128, record, "imu frames");
     imu_.resize(size_t(n));
     for (size_t k = 0; k < imu_.size(); ++k) {
@@ -159,21 +163,22 @@ void SensReader::decode_depth(const SensFrame& f, std::vector<uint16_t>& out) co
       return;
     case SensDepth::zlib_ushort: {
       uLongf len = uLongf(n * 2);
-      const int rc = uncompress(reinterpret_cast<Bytef*>(out.data()), &len, depth.data(), uLong(depth.size()));
+      const int rc =
+          uncompress(reinterpret_cast<Bytef*>(out.data()), &len, depth.data(), uLong(depth.size()));
       if (rc != Z_OK || len != n * 2)
-        fail("%s: frame at byte offset %llu: zlib depth is corrupt or the wrong size (zlib %d, %lu of %zu bytes)",
-             name_.c_str(), (unsigned long long)f.offset, rc, (unsigned long)len, n * 2);
+        fail(
+            "%s: frame at byte offset %llu: zlib depth is corrupt or the wrong size (zlib %d, %lu of %zu bytes)",
+            name_.c_str(), (unsigned long long)f.offset, rc, (unsigned long)len, n * 2);
       return;
     }
     case SensDepth::occi_ushort:
       fail("%s: depth uses occi_ushort, which needs the proprietary uplink codec", name_.c_str());
-    default:
-      fail("%s: depth compression unknown (-1)", name_.c_str());
+    default: fail("%s: depth compression unknown (-1)", name_.c_str());
   }
 }
 
-void write_sens(const std::string& path, const SensHeader& h, const std::vector<SensFrameInput>& frames,
-                const std::vector<SensImu>& imu) {
+void write_sens(const std::string& path, const SensHeader& h,
+                const std::vector<SensFrameInput>& frames, const std::vector<SensImu>& imu) {
   std::vector<uint8_t> out;
   out.reserve(4096 + frames.size() * (size_t(h.depth_width) * h.depth_height * 2 +
                                       size_t(h.color_width) * h.color_height * 3 + 128));
@@ -223,7 +228,8 @@ void write_sens(const std::string& path, const SensHeader& h, const std::vector<
     out.insert(out.end(), p, p + sizeof(SensImu));
   }
   write_file_atomically(path, [&](std::FILE* file) {
-    if (std::fwrite(out.data(), 1, out.size(), file) != out.size()) fail("%s: write failed", path.c_str());
+    if (std::fwrite(out.data(), 1, out.size(), file) != out.size())
+      fail("%s: write failed", path.c_str());
   });
 }
 
@@ -244,7 +250,8 @@ class SensSource final : public FrameSource {
     const auto& fr = sens_.frames();
     if (fr.empty()) fail("%s: holds no frames", path.c_str());
     stamped_ = fr.back().depth_timestamp > fr.front().depth_timestamp;
-    const double span = stamped_ ? (fr.back().depth_timestamp - fr.front().depth_timestamp) * 1e-6 : 0;
+    const double span =
+        stamped_ ? (fr.back().depth_timestamp - fr.front().depth_timestamp) * 1e-6 : 0;
     fps_ = stamped_ && fr.size() > 1 ? (fr.size() - 1) / span : 30.0;
     rgb_ = h.color_width == h.depth_width && h.color_height == h.depth_height &&
            (h.color_compression == SensColor::raw || h.color_compression == SensColor::png ||
@@ -259,9 +266,9 @@ class SensSource final : public FrameSource {
     info_.depth_unit = unit_;
     info_.has_rgb = rgb_;
     info_.has_imu = !sens_.imu().empty();
-    info_.streams.push_back(strprintf("depth %ux%u %s, %zu frames (%s)", h.depth_width, h.depth_height,
-                                      depth_names[int(h.depth_compression) + 1], fr.size(),
-                                      h.sensor_name.c_str()));
+    info_.streams.push_back(strprintf("depth %ux%u %s, %zu frames (%s)", h.depth_width,
+                                      h.depth_height, depth_names[int(h.depth_compression) + 1],
+                                      fr.size(), h.sensor_name.c_str()));
     info_.streams.push_back(strprintf("color %ux%u %s%s", h.color_width, h.color_height,
                                       color_names[int(h.color_compression) + 1],
                                       rgb_ ? "" : " (not registered to depth; not delivered)"));
@@ -271,7 +278,8 @@ class SensSource final : public FrameSource {
   SourceInfo info() const override { return info_; }
   std::string last_fault() const override { return ""; }
 
-  ReadStatus read(DepthFrame& frame, std::vector<ImuSample>& imu, std::chrono::milliseconds) override {
+  ReadStatus read(DepthFrame& frame, std::vector<ImuSample>& imu,
+                  std::chrono::milliseconds) override {
     const auto& fr = sens_.frames();
     if (next_ >= fr.size()) return ReadStatus::end;
     const size_t i = next_++;
@@ -279,7 +287,8 @@ class SensSource final : public FrameSource {
     sens_.decode_depth(f, frame.depth);
     frame.width = k_.width;
     frame.height = k_.height;
-    frame.timestamp_ns = stamped_ ? int64_t(f.depth_timestamp) * 1000 : int64_t(std::llround(i * 1e9 / fps_));
+    frame.timestamp_ns =
+        stamped_ ? int64_t(f.depth_timestamp) * 1000 : int64_t(std::llround(i * 1e9 / fps_));
     frame.sequence = i;
     frame.depth_unit = unit_;
     frame.intrinsics = k_;
@@ -289,12 +298,14 @@ class SensSource final : public FrameSource {
       const std::string what = strprintf("%s (colour of frame %zu)", sens_.name().c_str(), i);
       if (h.color_compression == SensColor::raw) {
         if (f.color_size != uint64_t(k_.width) * k_.height * 3)
-          fail("%s: %llu bytes, expected %d", what.c_str(), (unsigned long long)f.color_size, k_.width * k_.height * 3);
+          fail("%s: %llu bytes, expected %d", what.c_str(), (unsigned long long)f.color_size,
+               k_.width * k_.height * 3);
         sens_.read_color(f, frame.rgb);
       } else {
         sens_.read_color(f, color_);
         decode_image(color_, what, image_);
-        if (image_.width != k_.width || image_.height != k_.height || image_.channels != 3 || image_.bit_depth != 8)
+        if (image_.width != k_.width || image_.height != k_.height || image_.channels != 3 ||
+            image_.bit_depth != 8)
           fail("%s: decoded image is not %dx%d RGB", what.c_str(), k_.width, k_.height);
         frame.rgb.swap(image_.pixels8);
       }
@@ -305,9 +316,12 @@ class SensSource final : public FrameSource {
       const SensImu& s = sens_.imu()[next_imu_++];
       ImuSample out;
       out.timestamp_ns = int64_t(s.timestamp) * 1000;
-      out.gyro = Eigen::Vector3d(s.rotation_rate[0], s.rotation_rate[1], s.rotation_rate[2]).cast<float>();
-      out.accel = (9.80665 * Eigen::Vector3d(s.acceleration[0] + s.gravity[0], s.acceleration[1] + s.gravity[1],
-                                             s.acceleration[2] + s.gravity[2])).cast<float>();
+      out.gyro =
+          Eigen::Vector3d(s.rotation_rate[0], s.rotation_rate[1], s.rotation_rate[2]).cast<float>();
+      out.accel = (9.80665 * Eigen::Vector3d(s.acceleration[0] + s.gravity[0],
+                                             s.acceleration[1] + s.gravity[1],
+                                             s.acceleration[2] + s.gravity[2]))
+                      .cast<float>();
       imu.push_back(out);
     }
     return ReadStatus::frame;

@@ -20,8 +20,10 @@ enum class SensDepth : int32_t { unknown = -1, raw_ushort = 0, zlib_ushort = 1, 
 struct SensHeader {
   std::string sensor_name;
   // 4x4, row-major in the file; intrinsic = [fx 0 cx 0; 0 fy cy 0; 0 0 1 0; 0 0 0 1].
-  Eigen::Matrix4f color_intrinsic = Eigen::Matrix4f::Identity(), color_extrinsic = Eigen::Matrix4f::Identity();
-  Eigen::Matrix4f depth_intrinsic = Eigen::Matrix4f::Identity(), depth_extrinsic = Eigen::Matrix4f::Identity();
+  Eigen::Matrix4f color_intrinsic = Eigen::Matrix4f::Identity(),
+                  color_extrinsic = Eigen::Matrix4f::Identity();
+  Eigen::Matrix4f depth_intrinsic = Eigen::Matrix4f::Identity(),
+                  depth_extrinsic = Eigen::Matrix4f::Identity();
   SensColor color_compression = SensColor::raw;
   SensDepth depth_compression = SensDepth::zlib_ushort;
   uint32_t color_width = 0, color_height = 0, depth_width = 0, depth_height = 0;
@@ -33,7 +35,7 @@ struct SensFrame {
   uint64_t color_timestamp = 0, depth_timestamp = 0;  // microseconds by convention
   uint64_t color_offset = 0, color_size = 0;          // compressed bytes, in the file
   uint64_t depth_offset = 0, depth_size = 0;
-  uint64_t offset = 0;                                // of the frame record in the file
+  uint64_t offset = 0;  // of the frame record in the file
 };
 
 struct SensImu {
@@ -45,7 +47,7 @@ class RandomAccessFile;
 
 class SensReader {
  public:
-  explicit SensReader(const std::string& path);                   // throws hida::Error
+  explicit SensReader(const std::string& path);                  // throws hida::Error
   SensReader(std::span<const uint8_t> bytes, std::string name);  // `bytes` must outlive it
   ~SensReader();
   const SensHeader& header() const { return header_; }

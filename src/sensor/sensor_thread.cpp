@@ -31,7 +31,8 @@ SensorThreadOptions thread_options(const Settings& c) {
 }
 
 SensorThread::SensorThread(Opener open, SensorThreadOptions options)
-    : open_(std::move(open)), options_(options),
+    : open_(std::move(open)),
+      options_(options),
       ring_(options.ring_capacity, options.width, options.height, options.with_rgb) {}
 
 SensorThread::~SensorThread() { stop(); }
@@ -154,9 +155,7 @@ void SensorThread::run(std::stop_token stop) {
         if (live && std::chrono::steady_clock::now() - last_frame > options_.stall_timeout)
           drop_source("stream stalled");
         break;
-      case ReadStatus::fault:
-        drop_source(source->last_fault());
-        break;
+      case ReadStatus::fault: drop_source(source->last_fault()); break;
       case ReadStatus::end:
         ring_.close();
         emit(SensorEvent::Kind::end, "end of recording");

@@ -26,20 +26,32 @@ CameraIntrinsics tum_intrinsics(int freiburg_id) {
   k.height = 480;
   switch (freiburg_id) {
     case 1:
-      k.fx = 517.306408; k.fy = 516.469215; k.cx = 318.643040; k.cy = 255.313989;
+      k.fx = 517.306408;
+      k.fy = 516.469215;
+      k.cx = 318.643040;
+      k.cy = 255.313989;
       k.distortion = CameraIntrinsics::Distortion::brown_conrady;
       k.coeffs = {0.262383, -0.953104, -0.005358, 0.002628, 1.163314};
       break;
     case 2:
-      k.fx = 520.908620; k.fy = 521.007327; k.cx = 325.141442; k.cy = 249.701764;
+      k.fx = 520.908620;
+      k.fy = 521.007327;
+      k.cx = 325.141442;
+      k.cy = 249.701764;
       k.distortion = CameraIntrinsics::Distortion::brown_conrady;
       k.coeffs = {0.231222, -0.784899, -0.003257, -0.000105, 0.917205};
       break;
     case 3:
-      k.fx = 535.4; k.fy = 539.2; k.cx = 320.1; k.cy = 247.6;
+      k.fx = 535.4;
+      k.fy = 539.2;
+      k.cx = 320.1;
+      k.cy = 247.6;
       break;
     default:
-      k.fx = 525.0; k.fy = 525.0; k.cx = 319.5; k.cy = 239.5;
+      k.fx = 525.0;
+      k.fy = 525.0;
+      k.cx = 319.5;
+      k.cy = 239.5;
   }
   return k;
 }
@@ -47,9 +59,9 @@ CameraIntrinsics tum_intrinsics(int freiburg_id) {
 namespace {
 
 struct Stamped {
-  double t;           // seconds, for association
-  int64_t ns;         // exact: a double cannot hold Unix time to the microsecond
-  std::string path;   // absolute
+  double t;          // seconds, for association
+  int64_t ns;        // exact: a double cannot hold Unix time to the microsecond
+  std::string path;  // absolute
 };
 
 // "1305031102.160407" -> 1305031102160407000 without going through a double.
@@ -95,7 +107,10 @@ std::vector<Stamped> read_list(const fs::path& file) {
 // Greedy closest-first pairing, each stamp used once, |dt| < max_dt (TUM associate.py).
 std::vector<int> associate(const std::vector<Stamped>& depth, const std::vector<Stamped>& rgb,
                            double max_dt) {
-  struct Cand { double d; int i, j; };
+  struct Cand {
+    double d;
+    int i, j;
+  };
   std::vector<Cand> cands;
   for (int i = 0; i < int(depth.size()); ++i) {
     // rgb lists are sorted: only neighbours within max_dt can pair.
@@ -134,9 +149,7 @@ void read_intrinsics_json(const fs::path& file, CameraIntrinsics& k, float& unit
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(read_text_file(file.string()));
-  } catch (const nlohmann::json::exception& e) {
-    fail("%s: %s", file.c_str(), e.what());
-  }
+  } catch (const nlohmann::json::exception& e) { fail("%s: %s", file.c_str(), e.what()); }
   if (j.contains("depth") && j["depth"].is_object()) j = j["depth"];
   auto num = [&](const char* key) -> double {
     if (!j.contains(key) || !j[key].is_number()) fail("%s: missing number '%s'", file.c_str(), key);
@@ -164,10 +177,12 @@ void read_intrinsics_json(const fs::path& file, CameraIntrinsics& k, float& unit
   else if (j.contains("depth_scale")) {
     const double scale = num("depth_scale");
     if (!(scale > 0) || !std::isfinite(scale))
-      fail("%s: depth_scale must be a positive number of counts per metre, got %g", file.c_str(), scale);
+      fail("%s: depth_scale must be a positive number of counts per metre, got %g", file.c_str(),
+           scale);
     unit = float(1.0 / scale);
   }
-  if (!(unit > 0) || !std::isfinite(unit)) fail("%s: depth unit must be a positive number of metres", file.c_str());
+  if (!(unit > 0) || !std::isfinite(unit))
+    fail("%s: depth unit must be a positive number of metres", file.c_str());
   if (!k.valid()) fail("%s: invalid intrinsics", file.c_str());
 }
 
@@ -259,8 +274,10 @@ class FolderSource final : public FrameSource {
       intrinsics_ = tum_intrinsics(0);
       unit_ = 1.0f / 1000.0f;
     }
-    if (depth_.empty()) fail("%s: no depth images (expected depth.txt or depth/*.png)", dir.c_str());
-    if (fs::exists(dir / "intrinsics.json")) read_intrinsics_json(dir / "intrinsics.json", intrinsics_, unit_);
+    if (depth_.empty())
+      fail("%s: no depth images (expected depth.txt or depth/*.png)", dir.c_str());
+    if (fs::exists(dir / "intrinsics.json"))
+      read_intrinsics_json(dir / "intrinsics.json", intrinsics_, unit_);
     if (fs::exists(dir / "imu.txt")) imu_ = read_imu(dir / "imu.txt");
 
     info_.kind = layout_ == "tum" ? "tum" : "redwood";
@@ -270,23 +287,24 @@ class FolderSource final : public FrameSource {
     info_.duration_s = span + 1.0 / info_.fps;
     info_.intrinsics = intrinsics_;
     info_.depth_unit = unit_;
-    const size_t with_rgb = size_t(std::count_if(rgb_.begin(), rgb_.end(), [](auto& s) { return !s.empty(); }));
+    const size_t with_rgb =
+        size_t(std::count_if(rgb_.begin(), rgb_.end(), [](auto& s) { return !s.empty(); }));
     info_.has_rgb = with_rgb > 0;
     info_.has_imu = !imu_.empty();
-    info_.streams.push_back(strprintf("depth %dx%d png16, %lld frames, unit %.6g m%s",
-                                      intrinsics_.width, intrinsics_.height,
-                                      (long long)depth_.size(), unit_,
-                                      freiburg ? strprintf(" (freiburg%d intrinsics)", freiburg).c_str() : ""));
+    info_.streams.push_back(
+        strprintf("depth %dx%d png16, %lld frames, unit %.6g m%s", intrinsics_.width,
+                  intrinsics_.height, (long long)depth_.size(), unit_,
+                  freiburg ? strprintf(" (freiburg%d intrinsics)", freiburg).c_str() : ""));
     if (info_.has_rgb)
       info_.streams.push_back(strprintf("rgb %zu frames, associated to depth", with_rgb));
-    if (info_.has_imu)
-      info_.streams.push_back(strprintf("imu %zu samples", imu_.size()));
+    if (info_.has_imu) info_.streams.push_back(strprintf("imu %zu samples", imu_.size()));
   }
 
   SourceInfo info() const override { return info_; }
   std::string last_fault() const override { return fault_; }
 
-  ReadStatus read(DepthFrame& frame, std::vector<ImuSample>& imu, std::chrono::milliseconds) override {
+  ReadStatus read(DepthFrame& frame, std::vector<ImuSample>& imu,
+                  std::chrono::milliseconds) override {
     if (next_ >= depth_.size()) return ReadStatus::end;
     // A frame that vanished (the drive holding the recording was unplugged) is a fault the
     // sensor thread recovers from by reopening, like an unplugged camera; a frame that is
@@ -296,7 +314,8 @@ class FolderSource final : public FrameSource {
     std::error_code ec;
     while (next_ < depth_.size() && !frame_exists(depth_[next_].path) &&
            fs::is_directory(fs::path(depth_[next_].path).parent_path(), ec)) {
-      if (!warned_missing_) log::warn("%s: missing, frame %zu skipped", depth_[next_].path.c_str(), next_);
+      if (!warned_missing_)
+        log::warn("%s: missing, frame %zu skipped", depth_[next_].path.c_str(), next_);
       warned_missing_ = true;
       ++next_;
     }
@@ -333,7 +352,8 @@ class FolderSource final : public FrameSource {
  private:
   void load_rgb(const std::string& path, DepthFrame& frame) {
     decode_image(read_binary_file(path, kMaxImageBytes), path, rgb_image_);
-    if (rgb_image_.width != frame.width || rgb_image_.height != frame.height || rgb_image_.bit_depth != 8) {
+    if (rgb_image_.width != frame.width || rgb_image_.height != frame.height ||
+        rgb_image_.bit_depth != 8) {
       if (!warned_rgb_)
         log::warn("%s: colour %dx%d does not match depth %dx%d; colour skipped", path.c_str(),
                   rgb_image_.width, rgb_image_.height, frame.width, frame.height);

@@ -32,7 +32,9 @@ namespace {
 
 class RealSys final : public Sys {
  public:
-  int open(const std::string& path, int flags) override { return ::open(path.c_str(), flags | O_CLOEXEC); }
+  int open(const std::string& path, int flags) override {
+    return ::open(path.c_str(), flags | O_CLOEXEC);
+  }
   int close(int fd) override { return ::close(fd); }
   int ioctl(int fd, unsigned long request, void* arg) override {
     int r;
@@ -89,13 +91,22 @@ Sys& real_sys() {
 
 std::optional<CameraFamily> camera_family(uint16_t pid) {
   switch (pid) {
-    case 0x0B64: case 0x0B3D: case 0x0B0D: case 0x0B68:  // L515, L515 pre-PRQ, L500, L535
+    case 0x0B64:
+    case 0x0B3D:
+    case 0x0B0D:
+    case 0x0B68:  // L515, L515 pre-PRQ, L500, L535
       return CameraFamily::l500;
-    case 0x0AD3: case 0x0AD4: case 0x0AD6: case 0x0B07: case 0x0B3A: case 0x0B5C: case 0x0B5B:
-    case 0x0B4B: case 0x0B6B:  // D415, D430, D4xx USB2, D435, D435i, D455, D405, D430i, D421
+    case 0x0AD3:
+    case 0x0AD4:
+    case 0x0AD6:
+    case 0x0B07:
+    case 0x0B3A:
+    case 0x0B5C:
+    case 0x0B5B:
+    case 0x0B4B:
+    case 0x0B6B:  // D415, D430, D4xx USB2, D435, D435i, D455, D405, D430i, D421
       return CameraFamily::d400;
-    default:
-      return std::nullopt;
+    default: return std::nullopt;
   }
 }
 
@@ -134,7 +145,8 @@ std::vector<uint32_t> node_formats(Sys& sys, const std::string& dev) {
   if (fd < 0) return out;
   v4l2_capability cap{};
   if (sys.ioctl(fd, VIDIOC_QUERYCAP, &cap) == 0) {
-    const uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
+    const uint32_t caps =
+        (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
     if ((caps & V4L2_CAP_VIDEO_CAPTURE) && !(caps & V4L2_CAP_META_CAPTURE)) {
       for (uint32_t i = 0; i < 64; ++i) {
         v4l2_fmtdesc d{};
@@ -173,7 +185,8 @@ std::vector<CameraNodes> find_cameras(Sys& sys) {
     sys.read_file(root + name + "/device/../busnum", bus);
     sys.read_file(root + name + "/device/../devpath", devpath);
     const std::string usb = bus + "-" + devpath;
-    auto it = std::find_if(found.begin(), found.end(), [&](const CameraNodes& c) { return c.usb == usb; });
+    auto it = std::find_if(found.begin(), found.end(),
+                           [&](const CameraNodes& c) { return c.usb == usb; });
     if (it == found.end()) {
       CameraNodes c;
       c.family = *family;
@@ -190,7 +203,8 @@ std::vector<CameraNodes> find_cameras(Sys& sys) {
       if (f == V4L2_PIX_FMT_GREY && it->ir.empty() && it->depth != dev) it->ir = dev;
     }
   }
-  found.erase(std::remove_if(found.begin(), found.end(), [](const CameraNodes& c) { return c.depth.empty(); }),
+  found.erase(std::remove_if(found.begin(), found.end(),
+                             [](const CameraNodes& c) { return c.depth.empty(); }),
               found.end());
   std::stable_sort(found.begin(), found.end(), [](const CameraNodes& a, const CameraNodes& b) {
     return a.family == CameraFamily::l500 && b.family != CameraFamily::l500;
@@ -234,9 +248,10 @@ float getf(const uint8_t* p) {
 
 }  // namespace
 
-std::vector<uint8_t> hwm_request(uint32_t opcode, uint32_t p1, uint32_t p2, uint32_t p3, uint32_t p4,
-                                 std::span<const uint8_t> data) {
-  if (data.size() > 1000) fail("HWM command 0x%X: %zu data bytes, at most 1000 fit", opcode, data.size());
+std::vector<uint8_t> hwm_request(uint32_t opcode, uint32_t p1, uint32_t p2, uint32_t p3,
+                                 uint32_t p4, std::span<const uint8_t> data) {
+  if (data.size() > 1000)
+    fail("HWM command 0x%X: %zu data bytes, at most 1000 fit", opcode, data.size());
   std::vector<uint8_t> pkt(kHwmPacket, 0);
   const uint16_t length = uint16_t(24 + data.size() - 4);  // total request length - 4
   const uint16_t magic = 0xCDAB;
@@ -271,7 +286,8 @@ std::span<const uint8_t> hwm_payload(std::span<const uint8_t> reply, uint32_t op
   // Valid reply = the first length + 4 bytes: the opcode echo, then `length` payload bytes.
   const uint32_t length = get32(reply.data() + 1020);
   if (uint64_t(length) + 4 > 1020)
-    fail("HWM reply to 0x%X: length field %u (byte offset 1020) is outside 0..1016", opcode, length);
+    fail("HWM reply to 0x%X: length field %u (byte offset 1020) is outside 0..1016", opcode,
+         length);
   const uint32_t echo = get32(reply.data());
   if (echo != opcode) {
     const int32_t code = int32_t(echo);
@@ -283,13 +299,19 @@ std::span<const uint8_t> hwm_payload(std::span<const uint8_t> reply, uint32_t op
 DepthCalibration parse_depth_intrinsics(std::span<const uint8_t> p, int width, int height) {
   if (p.size() < 16) fail("depth intrinsics table: %zu bytes, need at least 16", p.size());
   const int n = p[15];
-  if (n < 1 || n > 5) fail("depth intrinsics table: %d resolutions (byte offset 15), expected 1..5", n);
+  if (n < 1 || n > 5)
+    fail("depth intrinsics table: %d resolutions (byte offset 15), expected 1..5", n);
   if (p.size() < size_t(16 + n * 112))
-    fail("depth intrinsics table: %zu bytes for %d resolutions, need %d", p.size(), n, 16 + n * 112);
-  struct Model { uint32_t w, h; float fx, fy, ppx, ppy, k[5], zo[2], znorm; };
+    fail("depth intrinsics table: %zu bytes for %d resolutions, need %d", p.size(), n,
+         16 + n * 112);
+  struct Model {
+    uint32_t w, h;
+    float fx, fy, ppx, ppy, k[5], zo[2], znorm;
+  };
   auto model = [&](int i, bool world) {
     const uint8_t* m = p.data() + 16 + i * 112 + (world ? 56 : 0);
-    Model r{get32(m), get32(m + 4), getf(m + 8), getf(m + 12), getf(m + 16), getf(m + 20), {}, {}, 0};
+    Model r{get32(m), get32(m + 4), getf(m + 8), getf(m + 12), getf(m + 16), getf(m + 20), {}, {},
+            0};
     for (int k = 0; k < 5; ++k) r.k[k] = getf(m + 24 + 4 * k);
     r.zo[0] = getf(m + 44);
     r.zo[1] = getf(m + 48);
@@ -298,7 +320,8 @@ DepthCalibration parse_depth_intrinsics(std::span<const uint8_t> p, int width, i
   };
   DepthCalibration cal;
   const float znorm = model(0, true).znorm;
-  if (!(znorm > 0)) fail("depth intrinsics table: znorm %g of the first resolution is not positive", znorm);
+  if (!(znorm > 0))
+    fail("depth intrinsics table: znorm %g of the first resolution is not positive", znorm);
   cal.depth_unit = 0.001f / znorm;
   // LRS: the first entry whose world size matches, else whose raw size matches; a portrait match
   // is turned into the landscape image by the same anti-transpose as the pixels.
@@ -306,15 +329,22 @@ DepthCalibration parse_depth_intrinsics(std::span<const uint8_t> p, int width, i
     for (bool portrait : {false, true})
       for (int i = 0; i < n; ++i) {
         const Model m = model(i, world);
-        const bool hit = portrait ? (int(m.w) == height && int(m.h) == width) : (int(m.w) == width && int(m.h) == height);
+        const bool hit = portrait ? (int(m.w) == height && int(m.h) == width)
+                                  : (int(m.w) == width && int(m.h) == height);
         if (!hit) continue;
         CameraIntrinsics& k = cal.intrinsics;
         k.width = width;
         k.height = height;
         if (!portrait) {
-          k.fx = m.fx; k.fy = m.fy; k.cx = m.ppx; k.cy = m.ppy;
+          k.fx = m.fx;
+          k.fy = m.fy;
+          k.cx = m.ppx;
+          k.cy = m.ppy;
         } else {  // output x <-> raw row W-1-x, output y <-> raw column H-1-y
-          k.fx = m.fy; k.fy = m.fx; k.cx = width - 1 - m.ppy; k.cy = height - 1 - m.ppx;
+          k.fx = m.fy;
+          k.fy = m.fx;
+          k.cx = width - 1 - m.ppy;
+          k.cy = height - 1 - m.ppx;
         }
         // Depth is reported undistorted (LRS get_intrinsics: distortion NONE).
         if (!k.valid()) fail("depth intrinsics table: resolution %d has no focal length", i);
@@ -357,7 +387,8 @@ class Pin {
     fd_ = sys_.open(dev, O_RDWR | O_NONBLOCK);
     if (fd_ < 0) {
       const int e = errno;
-      fail("%s: %s (%s)", dev.c_str(), errno_fault(e) ? errno_fault(e) : "cannot open", std::strerror(e));
+      fail("%s: %s (%s)", dev.c_str(), errno_fault(e) ? errno_fault(e) : "cannot open",
+           std::strerror(e));
     }
     try {
       start(pixfmt, raw_w, raw_h, fps, buffers);
@@ -379,21 +410,26 @@ class Pin {
     b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     b.memory = V4L2_MEMORY_MMAP;
     if (sys_.ioctl(fd_, VIDIOC_DQBUF, &b) == 0) {
-      if (b.index >= maps_.size()) throw LiveFault{dev_ + ": driver returned buffer index out of range"};
+      if (b.index >= maps_.size())
+        throw LiveFault{dev_ + ": driver returned buffer index out of range"};
       return true;
     }
     const int e = errno;
     if (e == EAGAIN) return false;
-    throw LiveFault{errno_fault(e) ? std::string(errno_fault(e)) : dev_ + ": VIDIOC_DQBUF: " + std::strerror(e)};
+    throw LiveFault{errno_fault(e) ? std::string(errno_fault(e))
+                                   : dev_ + ": VIDIOC_DQBUF: " + std::strerror(e)};
   }
   void requeue(const v4l2_buffer& b) {
     v4l2_buffer q = b;
     if (sys_.ioctl(fd_, VIDIOC_QBUF, &q) != 0) {
       const int e = errno;
-      throw LiveFault{errno_fault(e) ? std::string(errno_fault(e)) : dev_ + ": VIDIOC_QBUF: " + std::strerror(e)};
+      throw LiveFault{errno_fault(e) ? std::string(errno_fault(e))
+                                     : dev_ + ": VIDIOC_QBUF: " + std::strerror(e)};
     }
   }
-  const uint8_t* data(const v4l2_buffer& b) const { return static_cast<const uint8_t*>(maps_[b.index].first); }
+  const uint8_t* data(const v4l2_buffer& b) const {
+    return static_cast<const uint8_t*>(maps_[b.index].first);
+  }
   size_t length(const v4l2_buffer& b) const { return maps_[b.index].second; }
   // Returns every filled buffer to the driver (for a pin nobody reads, like IR).
   void drain() {
@@ -419,16 +455,18 @@ class Pin {
     if (sys_.ioctl(fd_, VIDIOC_S_FMT, &f) != 0) {
       const int e = errno;
       if (errno_fault(e)) fail("%s: camera unplugged (VIDIOC_S_FMT)", dev_.c_str());
-      fail("%s: format refused: %.4s %dx%d (%s)", dev_.c_str(), reinterpret_cast<const char*>(&pixfmt), w, h,
-           std::strerror(e));
+      fail("%s: format refused: %.4s %dx%d (%s)", dev_.c_str(),
+           reinterpret_cast<const char*>(&pixfmt), w, h, std::strerror(e));
     }
     // S_FMT may adjust instead of failing: anything but exactly what we asked for is a refusal.
     if (f.fmt.pix.pixelformat != pixfmt || int(f.fmt.pix.width) != w || int(f.fmt.pix.height) != h)
       fail("%s: format refused: asked %.4s %dx%d, camera offers %.4s %ux%u", dev_.c_str(),
-           reinterpret_cast<const char*>(&pixfmt), w, h, reinterpret_cast<const char*>(&f.fmt.pix.pixelformat),
-           f.fmt.pix.width, f.fmt.pix.height);
+           reinterpret_cast<const char*>(&pixfmt), w, h,
+           reinterpret_cast<const char*>(&f.fmt.pix.pixelformat), f.fmt.pix.width,
+           f.fmt.pix.height);
     fmt_ = f.fmt.pix;
-    if (fmt_.bytesperline == 0) fmt_.bytesperline = uint32_t(w) * (pixfmt == V4L2_PIX_FMT_Z16 ? 2 : 1);
+    if (fmt_.bytesperline == 0)
+      fmt_.bytesperline = uint32_t(w) * (pixfmt == V4L2_PIX_FMT_Z16 ? 2 : 1);
     if (fmt_.sizeimage == 0) fmt_.sizeimage = fmt_.bytesperline * uint32_t(h);
 
     v4l2_streamparm parm{};
@@ -443,7 +481,8 @@ class Pin {
     req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     req.memory = V4L2_MEMORY_MMAP;
     check(sys_.ioctl(fd_, VIDIOC_REQBUFS, &req), "VIDIOC_REQBUFS");
-    if (req.count < 2) fail("%s: driver granted %u buffers, need at least 2", dev_.c_str(), req.count);
+    if (req.count < 2)
+      fail("%s: driver granted %u buffers, need at least 2", dev_.c_str(), req.count);
     requested_ = true;
     for (uint32_t i = 0; i < req.count; ++i) {
       v4l2_buffer b{};
@@ -452,7 +491,8 @@ class Pin {
       b.index = i;
       check(sys_.ioctl(fd_, VIDIOC_QUERYBUF, &b), "VIDIOC_QUERYBUF");
       void* p = sys_.mmap(b.length, fd_, off_t(b.m.offset));
-      if (p == MAP_FAILED) fail("%s: mmap of buffer %u failed: %s", dev_.c_str(), i, std::strerror(errno));
+      if (p == MAP_FAILED)
+        fail("%s: mmap of buffer %u failed: %s", dev_.c_str(), i, std::strerror(errno));
       maps_.emplace_back(p, b.length);
       check(sys_.ioctl(fd_, VIDIOC_QBUF, &b), "VIDIOC_QBUF");
     }
@@ -489,8 +529,8 @@ class Pin {
 
 // HWM over the depth node's extension unit. EIO/EAGAIN/EBUSY are retried (LRS retries XU
 // access 100 x 10 ms; a belt unit must not hang that long, so a few tries here).
-std::vector<uint8_t> hwm_transfer(Sys& sys, int fd, const std::string& dev, const std::vector<uint8_t>& request,
-                                  uint32_t opcode) {
+std::vector<uint8_t> hwm_transfer(Sys& sys, int fd, const std::string& dev,
+                                  const std::vector<uint8_t>& request, uint32_t opcode) {
   std::vector<uint8_t> reply(kHwmPacket, 0);
   for (uint8_t query : {uint8_t(UVC_SET_CUR), uint8_t(UVC_GET_CUR)}) {
     std::vector<uint8_t> buf = query == UVC_SET_CUR ? request : reply;
@@ -527,17 +567,20 @@ void wait_for_action_gap(std::chrono::milliseconds gap) {
 
 class LiveCamera final : public FrameSource {
  public:
-  LiveCamera(Sys& sys, const CameraNodes& nodes, const LiveOptions& opt) : sys_(sys), nodes_(nodes), opt_(opt) {
+  LiveCamera(Sys& sys, const CameraNodes& nodes, const LiveOptions& opt)
+      : sys_(sys), nodes_(nodes), opt_(opt) {
     const bool l500 = nodes.family == CameraFamily::l500;
     // L515 depth pins are portrait: ask for H wide x W tall.
     const int raw_w = l500 ? opt.height : opt.width, raw_h = l500 ? opt.width : opt.height;
     if (l500) wait_for_action_gap(opt.action_gap);
-    depth_ = std::make_unique<Pin>(sys, nodes.depth, V4L2_PIX_FMT_Z16, raw_w, raw_h, opt.fps, opt.buffers);
+    depth_ = std::make_unique<Pin>(sys, nodes.depth, V4L2_PIX_FMT_Z16, raw_w, raw_h, opt.fps,
+                                   opt.buffers);
     if (l500) {
       configure_l500();
       // LRS always streams IR with depth (the FW's depth improves with it); we drain and drop it.
       if (!nodes.ir.empty())
-        ir_ = std::make_unique<Pin>(sys, nodes.ir, V4L2_PIX_FMT_GREY, raw_w, raw_h, opt.fps, opt.buffers);
+        ir_ = std::make_unique<Pin>(sys, nodes.ir, V4L2_PIX_FMT_GREY, raw_w, raw_h, opt.fps,
+                                    opt.buffers);
     } else {
       // D400 depth units default to 1 mm; intrinsics come from a calibration table this driver
       // does not read yet, so a nominal D435 depth field of view (87 x 58 degrees) stands in.
@@ -548,14 +591,13 @@ class LiveCamera final : public FrameSource {
       k_.fy = opt.height / 2.0 / std::tan(58.0 * std::numbers::pi / 360.0);
       k_.cx = (opt.width - 1) / 2.0;
       k_.cy = (opt.height - 1) / 2.0;
-      log::warn("%s: D400 intrinsics are nominal (87x58 deg field of view), not calibrated", nodes.depth.c_str());
+      log::warn("%s: D400 intrinsics are nominal (87x58 deg field of view), not calibrated",
+                nodes.depth.c_str());
     }
     if (!nodes.accel.empty() && !nodes.gyro.empty()) {
       try {
         imu_ = std::make_unique<IioImu>(sys, nodes.accel, nodes.gyro);
-      } catch (const Error& e) {
-        log::warn("IMU unavailable: %s", e.what());
-      }
+      } catch (const Error& e) { log::warn("IMU unavailable: %s", e.what()); }
     }
     info_.kind = l500 ? "l515" : "d400";
     info_.frame_count = -1;
@@ -563,9 +605,10 @@ class LiveCamera final : public FrameSource {
     info_.intrinsics = k_;
     info_.depth_unit = unit_;
     info_.has_imu = imu_ != nullptr;
-    info_.streams.push_back(strprintf("depth %s %dx%d z16 @ %d Hz%s, USB %04x:%04x at %s", nodes.depth.c_str(),
-                                      opt.width, opt.height, opt.fps, l500 ? " (portrait raw, re-mapped)" : "",
-                                      0x8086, nodes.pid, nodes.usb.c_str()));
+    info_.streams.push_back(strprintf("depth %s %dx%d z16 @ %d Hz%s, USB %04x:%04x at %s",
+                                      nodes.depth.c_str(), opt.width, opt.height, opt.fps,
+                                      l500 ? " (portrait raw, re-mapped)" : "", 0x8086, nodes.pid,
+                                      nodes.usb.c_str()));
     if (ir_) info_.streams.push_back("ir " + nodes.ir + " (streamed with depth, not delivered)");
     if (imu_) info_.streams.push_back("imu " + nodes.accel + " + " + nodes.gyro);
   }
@@ -573,7 +616,8 @@ class LiveCamera final : public FrameSource {
   SourceInfo info() const override { return info_; }
   std::string last_fault() const override { return fault_; }
 
-  ReadStatus read(DepthFrame& frame, std::vector<ImuSample>& imu, std::chrono::milliseconds timeout) override {
+  ReadStatus read(DepthFrame& frame, std::vector<ImuSample>& imu,
+                  std::chrono::milliseconds timeout) override {
     if (!depth_) return ReadStatus::fault;
     try {
       const auto deadline = std::chrono::steady_clock::now() + timeout;
@@ -587,12 +631,15 @@ class LiveCamera final : public FrameSource {
           if (ok) return ReadStatus::frame;
           continue;  // a short payload is a lost frame, not a fault
         }
-        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+            deadline - std::chrono::steady_clock::now());
         if (left.count() <= 0) return ReadStatus::timeout;
         short revents = 0;
         const int r = sys_.poll(depth_->fd(), int(left.count()), revents);
-        if (r < 0 && errno != EINTR) throw LiveFault{errno_fault(errno) ? "camera unplugged" : "poll failed"};
-        if (r > 0 && (revents & (POLLERR | POLLHUP | POLLNVAL))) throw LiveFault{"camera unplugged"};
+        if (r < 0 && errno != EINTR)
+          throw LiveFault{errno_fault(errno) ? "camera unplugged" : "poll failed"};
+        if (r > 0 && (revents & (POLLERR | POLLHUP | POLLNVAL)))
+          throw LiveFault{"camera unplugged"};
         if (r == 0) return ReadStatus::timeout;
       }
     } catch (const LiveFault& f) {
@@ -618,10 +665,12 @@ class LiveCamera final : public FrameSource {
     const auto gvd = hwm_transfer(sys_, fd, dev, hwm_request(kHwmGvd), kHwmGvd);
     const auto gvd_payload = hwm_payload(gvd, kHwmGvd);
     if (gvd_payload.size() >= 16)
-      log::info("%s: L515 firmware %u.%u.%u.%u", dev.c_str(), gvd_payload[15], gvd_payload[14], gvd_payload[13],
-                gvd_payload[12]);
-    const auto table = hwm_transfer(sys_, fd, dev, hwm_request(kHwmDepthIntrinsics), kHwmDepthIntrinsics);
-    const DepthCalibration cal = parse_depth_intrinsics(hwm_payload(table, kHwmDepthIntrinsics), opt_.width, opt_.height);
+      log::info("%s: L515 firmware %u.%u.%u.%u", dev.c_str(), gvd_payload[15], gvd_payload[14],
+                gvd_payload[13], gvd_payload[12]);
+    const auto table =
+        hwm_transfer(sys_, fd, dev, hwm_request(kHwmDepthIntrinsics), kHwmDepthIntrinsics);
+    const DepthCalibration cal =
+        parse_depth_intrinsics(hwm_payload(table, kHwmDepthIntrinsics), opt_.width, opt_.height);
     k_ = cal.intrinsics;
     unit_ = cal.depth_unit;
     if (opt_.disable_free_fall) {
@@ -636,8 +685,8 @@ class LiveCamera final : public FrameSource {
     const size_t need = size_t(f.bytesperline) * f.height;
     if (b.bytesused < need || depth_->length(b) < need || (b.flags & V4L2_BUF_FLAG_ERROR)) {
       ++short_frames_;
-      log::debug("%s: frame %u has %u of %zu bytes; dropped (%llu so far)", nodes_.depth.c_str(), b.sequence,
-                 b.bytesused, need, (unsigned long long)short_frames_);
+      log::debug("%s: frame %u has %u of %zu bytes; dropped (%llu so far)", nodes_.depth.c_str(),
+                 b.sequence, b.bytesused, need, (unsigned long long)short_frames_);
       return false;
     }
     const auto* raw = reinterpret_cast<const uint16_t*>(depth_->data(b));
@@ -648,11 +697,12 @@ class LiveCamera final : public FrameSource {
       remap_portrait(raw, f.bytesperline / 2, opt_.width, opt_.height, frame.depth.data());
     } else {
       for (int y = 0; y < opt_.height; ++y)
-        std::memcpy(frame.depth.data() + size_t(y) * opt_.width, depth_->data(b) + size_t(y) * f.bytesperline,
-                    size_t(opt_.width) * 2);
+        std::memcpy(frame.depth.data() + size_t(y) * opt_.width,
+                    depth_->data(b) + size_t(y) * f.bytesperline, size_t(opt_.width) * 2);
     }
     frame.rgb.clear();
-    frame.timestamp_ns = int64_t(b.timestamp.tv_sec) * 1000000000 + int64_t(b.timestamp.tv_usec) * 1000;
+    frame.timestamp_ns =
+        int64_t(b.timestamp.tv_sec) * 1000000000 + int64_t(b.timestamp.tv_usec) * 1000;
     frame.sequence = b.sequence;
     frame.depth_unit = unit_;
     frame.intrinsics = k_;
@@ -673,7 +723,8 @@ class LiveCamera final : public FrameSource {
 
 }  // namespace
 
-std::unique_ptr<FrameSource> open_live_camera(Sys& sys, const CameraNodes& nodes, const LiveOptions& options) {
+std::unique_ptr<FrameSource> open_live_camera(Sys& sys, const CameraNodes& nodes,
+                                              const LiveOptions& options) {
   return std::make_unique<LiveCamera>(sys, nodes, options);
 }
 

@@ -32,11 +32,12 @@ class Sys {
   virtual int open(const std::string& path, int flags) = 0;
   virtual int close(int fd) = 0;
   virtual int ioctl(int fd, unsigned long request, void* arg) = 0;
-  virtual void* mmap(size_t length, int fd, off_t offset) = 0;  // shared read/write; MAP_FAILED on error
+  virtual void* mmap(size_t length, int fd,
+                     off_t offset) = 0;  // shared read/write; MAP_FAILED on error
   virtual int munmap(void* addr, size_t length) = 0;
   virtual int poll(int fd, int timeout_ms, short& revents) = 0;  // >0 ready, 0 timeout, -1 error
   virtual ssize_t read(int fd, void* buf, size_t n) = 0;
-  virtual bool read_file(const std::string& path, std::string& out) = 0;   // sysfs attribute
+  virtual bool read_file(const std::string& path, std::string& out) = 0;  // sysfs attribute
   virtual bool write_file(const std::string& path, const std::string& value) = 0;
   virtual std::vector<std::string> list_dir(const std::string& path) = 0;  // entry names
 };
@@ -54,7 +55,8 @@ struct CameraNodes {
   std::string depth, ir;    // /dev/videoN of the Z16 and GREY pins ("" when absent)
   std::string accel, gyro;  // /sys/bus/iio/devices/iio:deviceN ("" when absent)
   std::string serial;       // the USB device's serial number ("" when sysfs has none)
-  std::string usb_speed;    // Mb/s as sysfs says it ("5000": USB 3; "480": USB 2, too slow for depth + colour)
+  std::string
+      usb_speed;  // Mb/s as sysfs says it ("5000": USB 3; "480": USB 2, too slow for depth + colour)
 };
 // Every connected camera with a depth node, L5xx first, each with its IMU nodes.
 std::vector<CameraNodes> find_cameras(Sys& sys);
@@ -84,12 +86,13 @@ DepthCalibration parse_depth_intrinsics(std::span<const uint8_t> payload, int wi
 void remap_portrait(const uint16_t* raw, size_t raw_stride, int width, int height, uint16_t* out);
 
 struct LiveOptions : CameraOptions {
-  int buffers = 4;  // mmap'd V4L2 buffers per pin
+  int buffers = 4;                             // mmap'd V4L2 buffers per pin
   std::chrono::milliseconds action_gap{2000};  // L515: least time between stream start and stop
 };
 
 // Opens and starts streaming; throws hida::Error ("format refused: ...", "camera unplugged")
 // when the camera cannot be brought up. Faults during streaming come back as ReadStatus::fault.
-std::unique_ptr<FrameSource> open_live_camera(Sys& sys, const CameraNodes& nodes, const LiveOptions& options);
+std::unique_ptr<FrameSource> open_live_camera(Sys& sys, const CameraNodes& nodes,
+                                              const LiveOptions& options);
 
 }  // namespace hida::sensor

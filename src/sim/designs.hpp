@@ -33,9 +33,9 @@ inline Material mat(int r, int g, int b, float ir = 0.7f, bool specular = false)
 }
 
 inline const Material kWhite = mat(236, 234, 230, 0.85f), kBlack = mat(28, 28, 30, 0.05f),
-               kChrome = mat(205, 205, 210, 0.6f, true), kSteel = mat(150, 150, 155, 0.5f),
-               kCeramic = mat(242, 242, 240, 0.8f), kGlass = mat(160, 185, 200, 0.05f, true),
-               kCardboard = mat(176, 136, 92, 0.65f);
+                      kChrome = mat(205, 205, 210, 0.6f, true), kSteel = mat(150, 150, 155, 0.5f),
+                      kCeramic = mat(242, 242, 240, 0.8f), kGlass = mat(160, 185, 200, 0.05f, true),
+                      kCardboard = mat(176, 136, 92, 0.65f);
 
 inline Material wood(Rng& rng) {
   switch (rng.integer(0, 3)) {
@@ -47,7 +47,7 @@ inline Material wood(Rng& rng) {
 }
 
 inline Material fabric(Rng& rng) {
-  static const int kColours[][3] = {{122, 34, 38}, {44, 62, 112}, {92, 92, 98},  {152, 140, 118},
+  static const int kColours[][3] = {{122, 34, 38}, {44, 62, 112},   {92, 92, 98}, {152, 140, 118},
                                     {62, 102, 72}, {204, 184, 152}, {30, 30, 34}, {170, 90, 40}};
   const auto& c = kColours[rng.integer(0, 7)];
   const bool black = c[0] < 40;
@@ -63,10 +63,12 @@ struct Part {
   std::shared_ptr<const TriangleMesh> mesh = nullptr;  // Shape::mesh: in [-1, 1]^3, scaled by half
 };
 
-inline Part box(double cx, double cy, double z0, double sx, double sy, double sz, const Material& m) {
+inline Part box(double cx, double cy, double z0, double sx, double sy, double sz,
+                const Material& m) {
   return {Primitive::Shape::box, {cx, cy, z0 + sz / 2}, {sx / 2, sy / 2, sz / 2}, m};
 }
-inline Part cylinder(double cx, double cy, double z0, double radius, double height, const Material& m) {
+inline Part cylinder(double cx, double cy, double z0, double radius, double height,
+                     const Material& m) {
   return {Primitive::Shape::cylinder, {cx, cy, z0 + height / 2}, {radius, radius, height / 2}, m};
 }
 

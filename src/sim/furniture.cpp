@@ -19,8 +19,10 @@ namespace {
 // ---- text helpers --------------------------------------------------------------------------
 
 std::string_view trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t' || s.front() == '\r')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t' || s.front() == '\r'))
+    s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r'))
+    s.remove_suffix(1);
   return s;
 }
 
@@ -51,9 +53,7 @@ void for_each_line(std::string_view text, Fn&& fn) {
     ++line;
     try {
       fn(trim(text.substr(0, nl)));
-    } catch (const Error& e) {
-      fail("line %zu: %s", line, e.what());
-    }
+    } catch (const Error& e) { fail("line %zu: %s", line, e.what()); }
     if (nl == std::string_view::npos) break;
     text.remove_prefix(nl + 1);
   }
@@ -92,7 +92,8 @@ class ZipArchive {
 
   std::string read(const std::string& name) const {
     zip_stat_t st;
-    if (zip_stat(zip_, name.c_str(), 0, &st) != 0) fail("%s: no member %s", path_.c_str(), name.c_str());
+    if (zip_stat(zip_, name.c_str(), 0, &st) != 0)
+      fail("%s: no member %s", path_.c_str(), name.c_str());
     if (!(st.valid & ZIP_STAT_SIZE) || st.size > kMaxMember)
       fail("%s: member %s is too large or has no size", path_.c_str(), name.c_str());
     zip_file_t* f = zip_fopen(zip_, name.c_str(), 0);
@@ -100,7 +101,8 @@ class ZipArchive {
     std::string data(size_t(st.size), '\0');
     const zip_int64_t got = zip_fread(f, data.data(), st.size);
     zip_fclose(f);
-    if (got != zip_int64_t(st.size)) fail("%s: member %s is truncated or corrupt", path_.c_str(), name.c_str());
+    if (got != zip_int64_t(st.size))
+      fail("%s: member %s is truncated or corrupt", path_.c_str(), name.c_str());
     return data;
   }
 
@@ -160,13 +162,17 @@ std::map<std::string, std::string> parse_properties(std::string_view text) {
         c = logical[++i];
         if (c == 'u' && i + 4 < logical.size()) {
           unsigned code = 0;
-          const auto [end, ec] = std::from_chars(logical.data() + i + 1, logical.data() + i + 5, code, 16);
+          const auto [end, ec] =
+              std::from_chars(logical.data() + i + 1, logical.data() + i + 5, code, 16);
           if (ec == std::errc() && end == logical.data() + i + 5) {
             i += 4;
             // UTF-8 of a BMP code point (names are ASCII with a few accents).
             if (code < 0x80) dst += char(code);
-            else if (code < 0x800) dst += char(0xc0 | (code >> 6)), dst += char(0x80 | (code & 0x3f));
-            else dst += char(0xe0 | (code >> 12)), dst += char(0x80 | ((code >> 6) & 0x3f)), dst += char(0x80 | (code & 0x3f));
+            else if (code < 0x800)
+              dst += char(0xc0 | (code >> 6)), dst += char(0x80 | (code & 0x3f));
+            else
+              dst += char(0xe0 | (code >> 12)), dst += char(0x80 | ((code >> 6) & 0x3f)),
+                  dst += char(0x80 | (code & 0x3f));
             continue;
           }
         }
@@ -218,11 +224,13 @@ ObjModel parse_obj(std::string_view text) {
       }
       // A face of one or two vertices is a point or an edge (some exporters write lines so):
       // no surface. A fan: exact for the convex polygons CAD exporters write.
-      for (size_t i = 1; i + 1 < polygon.size(); ++i) current->push_back({polygon[0], polygon[i], polygon[i + 1]});
+      for (size_t i = 1; i + 1 < polygon.size(); ++i)
+        current->push_back({polygon[0], polygon[i], polygon[i + 1]});
     } else if (op == "usemtl") {
       current = &m.triangles_by_material[std::string(trim(rest))];
     } else if (op == "mtllib") {
-      for (std::string_view t = next_token(rest); !t.empty(); t = next_token(rest)) m.material_libraries.emplace_back(t);
+      for (std::string_view t = next_token(rest); !t.empty(); t = next_token(rest))
+        m.material_libraries.emplace_back(t);
     }
     // vt, vn, g, o, s, comments: not needed for geometry and colour.
   });
@@ -257,10 +265,12 @@ std::map<std::string, ObjMaterial> parse_mtl(std::string_view text) {
   return out;
 }
 
-std::vector<MeshPart> mesh_parts(const ObjModel& obj, const std::map<std::string, ObjMaterial>& materials,
+std::vector<MeshPart> mesh_parts(const ObjModel& obj,
+                                 const std::map<std::string, ObjMaterial>& materials,
                                  const std::array<float, 9>& rotation) {
   Eigen::Matrix3f R;
-  R << rotation[0], rotation[1], rotation[2], rotation[3], rotation[4], rotation[5], rotation[6], rotation[7], rotation[8];
+  R << rotation[0], rotation[1], rotation[2], rotation[3], rotation[4], rotation[5], rotation[6],
+      rotation[7], rotation[8];
   // Sweet Home 3D (x right, y up, z front) -> object frame (x front, y = its x, z up).
   Eigen::Matrix3f axes;
   axes << 0, 0, 1, 1, 0, 0, 0, 1, 0;
@@ -317,15 +327,17 @@ const FurnitureCatalogue& FurnitureCatalogue::installed() {
     const std::filesystem::path dir = env && *env ? env : "/usr/share/sweethome3d";
     std::vector<std::string> archives;
     std::error_code ec;
-    if (std::filesystem::is_regular_file(dir / "sweethome3d.jar", ec)) archives.push_back(dir / "sweethome3d.jar");
+    if (std::filesystem::is_regular_file(dir / "sweethome3d.jar", ec))
+      archives.push_back(dir / "sweethome3d.jar");
     std::vector<std::string> libraries;
     for (const auto& e : std::filesystem::directory_iterator(dir / "furniture", ec))
       if (e.path().extension() == ".sh3f") libraries.push_back(e.path());
     std::sort(libraries.begin(), libraries.end());  // the same order on every machine
     if (archives.empty() || libraries.empty())
-      fail("the simulator's CAD furniture is missing (%s/sweethome3d.jar and %s/furniture/*.sh3f): install the "
-           "Debian packages sweethome3d and sweethome3d-furniture (scripts/install-deps.sh)",
-           dir.c_str(), dir.c_str());
+      fail(
+          "the simulator's CAD furniture is missing (%s/sweethome3d.jar and %s/furniture/*.sh3f): install the "
+          "Debian packages sweethome3d and sweethome3d-furniture (scripts/install-deps.sh)",
+          dir.c_str(), dir.c_str());
     archives.insert(archives.end(), libraries.begin(), libraries.end());
     return FurnitureCatalogue(archives);
   }();
@@ -338,13 +350,17 @@ FurnitureCatalogue::FurnitureCatalogue(const std::vector<std::string>& archives)
     try {
       const ZipArchive zip(path);
       for (const std::string& member : zip.names()) {
-        if (member.size() < 27 || member.compare(member.size() - 27, 27, "FurnitureCatalog.properties") != 0) continue;
+        if (member.size() < 27 ||
+            member.compare(member.size() - 27, 27, "FurnitureCatalog.properties") != 0)
+          continue;
         const auto props = parse_properties(zip.read(member));
         auto get = [&](const std::string& key, int i) {
           const auto it = props.find(key + "#" + std::to_string(i));
           return it == props.end() ? std::string() : it->second;
         };
-        for (int i = 1; props.count("id#" + std::to_string(i)) || props.count("name#" + std::to_string(i)); ++i) {
+        for (int i = 1;
+             props.count("id#" + std::to_string(i)) || props.count("name#" + std::to_string(i));
+             ++i) {
           FurnitureModel m;
           m.archive = path;
           m.id = get("id", i).empty() ? get("name", i) : get("id", i);
@@ -357,7 +373,8 @@ FurnitureCatalogue::FurnitureCatalogue(const std::vector<std::string>& archives)
           if (!m.obj_path.empty() && m.obj_path[0] == '/') m.obj_path.erase(0, 1);
           try {
             // Catalogue sizes are centimetres: width (x), depth (z), height (y) in its frame.
-            const float w = parse_float(get("width", i), "width"), d = parse_float(get("depth", i), "depth"),
+            const float w = parse_float(get("width", i), "width"),
+                        d = parse_float(get("depth", i), "depth"),
                         h = parse_float(get("height", i), "height");
             if (!(w > 0 && d > 0 && h > 0)) fail("non-positive size");
             m.size_m = Eigen::Vector3d(d, w, h) / 100.0;
@@ -374,9 +391,7 @@ FurnitureCatalogue::FurnitureCatalogue(const std::vector<std::string>& archives)
           models_.push_back(std::move(m));
         }
       }
-    } catch (const Error& e) {
-      log::warn("furniture catalogue skipped: %s", e.what());
-    }
+    } catch (const Error& e) { log::warn("furniture catalogue skipped: %s", e.what()); }
   }
 }
 
@@ -387,7 +402,8 @@ std::vector<const FurnitureModel*> FurnitureCatalogue::with_nyu40(int32_t nyu40)
   return out;
 }
 
-std::shared_ptr<const std::vector<MeshPart>> FurnitureCatalogue::parts(const FurnitureModel& model) const {
+std::shared_ptr<const std::vector<MeshPart>> FurnitureCatalogue::parts(
+    const FurnitureModel& model) const {
   {
     const std::lock_guard lock(mutex_);
     const auto it = parts_.find(&model);
@@ -403,13 +419,15 @@ std::shared_ptr<const std::vector<MeshPart>> FurnitureCatalogue::parts(const Fur
       try {
         materials.merge(parse_mtl(zip.read(mtl_path)));
       } catch (const Error& e) {
-        log::warn("%s: %s: materials skipped, default grey: %s", model.archive.c_str(), mtl_path.c_str(), e.what());
+        log::warn("%s: %s: materials skipped, default grey: %s", model.archive.c_str(),
+                  mtl_path.c_str(), e.what());
       }
     }
     *parts = mesh_parts(obj, materials, model.rotation);
     if (parts->empty()) fail("no triangles");
   } catch (const Error& e) {
-    log::warn("%s: furniture %s (%s) skipped: %s", model.archive.c_str(), model.id.c_str(), model.obj_path.c_str(), e.what());
+    log::warn("%s: furniture %s (%s) skipped: %s", model.archive.c_str(), model.id.c_str(),
+              model.obj_path.c_str(), e.what());
     parts->clear();
   }
   const std::lock_guard lock(mutex_);

@@ -28,7 +28,7 @@ namespace hida::sim {
 
 struct ObjMaterial {
   std::array<float, 3> diffuse{0.7f, 0.7f, 0.7f};  // Kd, linear 0..1
-  float opacity = 1;                                 // d (or 1 - Tr)
+  float opacity = 1;                               // d (or 1 - Tr)
 };
 
 // Triangles of one OBJ file grouped by material name (fans of its polygons).
@@ -45,13 +45,14 @@ std::map<std::string, std::string> parse_properties(std::string_view text);
 // ---- the catalogue ------------------------------------------------------------------------
 
 struct FurnitureModel {
-  std::string archive;        // path of the .jar / .sh3f
-  std::string id, name;       // catalogue id and English name
-  std::string obj_path;       // inside the archive, no leading '/'
-  std::string raw_category;   // ScanNet's raw category it was labelled as
+  std::string archive;       // path of the .jar / .sh3f
+  std::string id, name;      // catalogue id and English name
+  std::string obj_path;      // inside the archive, no leading '/'
+  std::string raw_category;  // ScanNet's raw category it was labelled as
   int32_t nyu40 = 40;
-  Eigen::Vector3d size_m = Eigen::Vector3d::Ones();  // catalogue size: depth (x), width (y), height (z)
-  double elevation_m = 0;                            // catalogue drop height above the floor
+  Eigen::Vector3d size_m =
+      Eigen::Vector3d::Ones();  // catalogue size: depth (x), width (y), height (z)
+  double elevation_m = 0;       // catalogue drop height above the floor
   std::array<float, 9> rotation{1, 0, 0, 0, 1, 0, 0, 0, 1};  // modelRotation, row-major
 };
 
@@ -82,7 +83,8 @@ class FurnitureCatalogue {
 };
 
 // Normalises an OBJ model's material groups into MeshParts (exposed for tests and fuzzing).
-std::vector<MeshPart> mesh_parts(const ObjModel& obj, const std::map<std::string, ObjMaterial>& materials,
+std::vector<MeshPart> mesh_parts(const ObjModel& obj,
+                                 const std::map<std::string, ObjMaterial>& materials,
                                  const std::array<float, 9>& rotation);
 
 }  // namespace hida::sim

@@ -13,7 +13,8 @@ Eigen::AlignedBox3f primitive_bounds(const Primitive& p) {
   } else {
     const double c = std::abs(std::cos(p.yaw)), s = std::abs(std::sin(p.yaw));
     half = Eigen::Vector3f(float(c * p.half_extents.x() + s * p.half_extents.y()),
-                           float(s * p.half_extents.x() + c * p.half_extents.y()), float(p.half_extents.z()));
+                           float(s * p.half_extents.x() + c * p.half_extents.y()),
+                           float(p.half_extents.z()));
   }
   const Eigen::Vector3f c = p.center.cast<float>();
   return {c - half, c + half};
@@ -24,8 +25,8 @@ namespace {
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
 // Entry distance of a ray into an axis-aligned box, or +inf if it misses within [t_min, t_max].
-inline float slab_entry(const float lo[3], const float hi[3], const float o[3], const float inv[3], float t_min,
-                        float t_max) {
+inline float slab_entry(const float lo[3], const float hi[3], const float o[3], const float inv[3],
+                        float t_min, float t_max) {
   for (int a = 0; a < 3; ++a) {
     float t0 = (lo[a] - o[a]) * inv[a], t1 = (hi[a] - o[a]) * inv[a];
     if (t0 > t1) std::swap(t0, t1);
@@ -70,7 +71,8 @@ Bvh::Bvh(const std::vector<Primitive>& primitives) : tree_(primitive_boxes(primi
   shapes_.reserve(primitives.size());
   for (const Primitive& p : primitives) {
     Shape s;
-    for (int a = 0; a < 3; ++a) s.center[a] = float(p.center[a]), s.half[a] = float(p.half_extents[a]);
+    for (int a = 0; a < 3; ++a)
+      s.center[a] = float(p.center[a]), s.half[a] = float(p.half_extents[a]);
     s.cos_yaw = float(std::cos(p.yaw));
     s.sin_yaw = float(std::sin(p.yaw));
     s.kind = p.shape;
@@ -158,7 +160,8 @@ uint32_t BoxTree::build(size_t begin, size_t end, const std::vector<Eigen::Align
   } else {
     const float lo = centroids.min()[best_axis], extent = centroids.max()[best_axis] - lo;
     auto it = std::partition(ids.begin() + begin, ids.begin() + end, [&](uint32_t id) {
-      return std::min(kBins - 1, int((boxes[id].center()[best_axis] - lo) / extent * kBins)) <= best_split;
+      return std::min(kBins - 1, int((boxes[id].center()[best_axis] - lo) / extent * kBins)) <=
+             best_split;
     });
     mid = size_t(it - ids.begin());
     if (mid == begin || mid == end) mid = begin + count / 2;
@@ -178,10 +181,14 @@ namespace {
 // `test(item, t_min, t_max, t)` on each of their items; a test that returns true has found a hit
 // at t < t_max, and t_max shrinks to it. kAnyHit stops at the first hit.
 template <bool kAnyHit, class Test>
-bool walk(const BoxTree& tree, const float o[3], const float d[3], float t_min, float t_max, Test&& test) {
+bool walk(const BoxTree& tree, const float o[3], const float d[3], float t_min, float t_max,
+          Test&& test) {
   if (tree.nodes.empty()) return false;
   const float inv[3] = {1.0f / d[0], 1.0f / d[1], 1.0f / d[2]};
-  struct Entry { uint32_t node; float t; };
+  struct Entry {
+    uint32_t node;
+    float t;
+  };
   Entry stack[64];
   int top = 0;
   bool found = false;
@@ -223,30 +230,32 @@ bool walk(const BoxTree& tree, const float o[3], const float d[3], float t_min, 
 }  // namespace
 
 // Möller–Trumbore against the mesh's triangles, in the mesh's frame.
-bool Bvh::hit_mesh(const MeshTree& m, const float o[3], const float d[3], float t_min, float t_max, float& t,
-                   float n[3]) const {
+bool Bvh::hit_mesh(const MeshTree& m, const float o[3], const float d[3], float t_min, float t_max,
+                   float& t, float n[3]) const {
   const Eigen::Vector3f origin(o[0], o[1], o[2]), dir(d[0], d[1], d[2]);
   Eigen::Vector3f normal = Eigen::Vector3f::Zero();
-  const bool found = walk<false>(m.tree, o, d, t_min, t_max, [&](uint32_t i, float lo, float hi, float& ti) {
-    const auto& tri = m.mesh->triangles[i];
-    const Eigen::Vector3f& v0 = m.mesh->vertices[tri[0]];
-    const Eigen::Vector3f e1 = m.mesh->vertices[tri[1]] - v0, e2 = m.mesh->vertices[tri[2]] - v0;
-    const Eigen::Vector3f p = dir.cross(e2);
-    const float det = e1.dot(p);
-    if (std::abs(det) < 1e-12f) return false;
-    const float inv = 1.0f / det;
-    const Eigen::Vector3f s = origin - v0;
-    const float u = s.dot(p) * inv;
-    if (u < 0 || u > 1) return false;
-    const Eigen::Vector3f q = s.cross(e1);
-    const float v = dir.dot(q) * inv;
-    if (v < 0 || u + v > 1) return false;
-    ti = e2.dot(q) * inv;
-    if (!(ti > lo && ti < hi)) return false;
-    normal = e1.cross(e2);
-    t = ti;
-    return true;
-  });
+  const bool found =
+      walk<false>(m.tree, o, d, t_min, t_max, [&](uint32_t i, float lo, float hi, float& ti) {
+        const auto& tri = m.mesh->triangles[i];
+        const Eigen::Vector3f& v0 = m.mesh->vertices[tri[0]];
+        const Eigen::Vector3f e1 = m.mesh->vertices[tri[1]] - v0,
+                              e2 = m.mesh->vertices[tri[2]] - v0;
+        const Eigen::Vector3f p = dir.cross(e2);
+        const float det = e1.dot(p);
+        if (std::abs(det) < 1e-12f) return false;
+        const float inv = 1.0f / det;
+        const Eigen::Vector3f s = origin - v0;
+        const float u = s.dot(p) * inv;
+        if (u < 0 || u > 1) return false;
+        const Eigen::Vector3f q = s.cross(e1);
+        const float v = dir.dot(q) * inv;
+        if (v < 0 || u + v > 1) return false;
+        ti = e2.dot(q) * inv;
+        if (!(ti > lo && ti < hi)) return false;
+        normal = e1.cross(e2);
+        t = ti;
+        return true;
+      });
   if (!found) return false;
   normal.normalize();
   if (normal.dot(dir) > 0) normal = -normal;
@@ -254,19 +263,20 @@ bool Bvh::hit_mesh(const MeshTree& m, const float o[3], const float d[3], float 
   return true;
 }
 
-bool Bvh::hit_shape(const Shape& s, const float o[3], const float d[3], float t_min, float t_max, float& t,
-                    float n[3]) const {
+bool Bvh::hit_shape(const Shape& s, const float o[3], const float d[3], float t_min, float t_max,
+                    float& t, float n[3]) const {
   const float ox = o[0] - s.center[0], oy = o[1] - s.center[1], oz = o[2] - s.center[2];
   if (s.kind == Primitive::Shape::mesh) {
     // Into the mesh's frame: rotation by -yaw, then the half extents scaled to 1. An affine map
     // of origin and direction alike keeps t; normals go through the inverse transpose.
-    const float lo[3] = {(s.cos_yaw * ox + s.sin_yaw * oy) / s.half[0], (-s.sin_yaw * ox + s.cos_yaw * oy) / s.half[1],
-                         oz / s.half[2]};
+    const float lo[3] = {(s.cos_yaw * ox + s.sin_yaw * oy) / s.half[0],
+                         (-s.sin_yaw * ox + s.cos_yaw * oy) / s.half[1], oz / s.half[2]};
     const float ld[3] = {(s.cos_yaw * d[0] + s.sin_yaw * d[1]) / s.half[0],
                          (-s.sin_yaw * d[0] + s.cos_yaw * d[1]) / s.half[1], d[2] / s.half[2]};
     float mn[3];
     if (!hit_mesh(meshes_[size_t(s.mesh)], lo, ld, t_min, t_max, t, mn)) return false;
-    const Eigen::Vector3f ln = Eigen::Vector3f(mn[0] / s.half[0], mn[1] / s.half[1], mn[2] / s.half[2]).normalized();
+    const Eigen::Vector3f ln =
+        Eigen::Vector3f(mn[0] / s.half[0], mn[1] / s.half[1], mn[2] / s.half[2]).normalized();
     n[0] = s.cos_yaw * ln[0] - s.sin_yaw * ln[1];
     n[1] = s.sin_yaw * ln[0] + s.cos_yaw * ln[1];
     n[2] = ln[2];
@@ -275,7 +285,8 @@ bool Bvh::hit_shape(const Shape& s, const float o[3], const float d[3], float t_
   if (s.kind == Primitive::Shape::box) {
     // Into the box frame (rotation by -yaw).
     const float lo[3] = {s.cos_yaw * ox + s.sin_yaw * oy, -s.sin_yaw * ox + s.cos_yaw * oy, oz};
-    const float ld[3] = {s.cos_yaw * d[0] + s.sin_yaw * d[1], -s.sin_yaw * d[0] + s.cos_yaw * d[1], d[2]};
+    const float ld[3] = {s.cos_yaw * d[0] + s.sin_yaw * d[1], -s.sin_yaw * d[0] + s.cos_yaw * d[1],
+                         d[2]};
     float t_near = -kInf, t_far = kInf;
     int axis = 0;
     for (int a = 0; a < 3; ++a) {
@@ -331,8 +342,8 @@ bool Bvh::hit_shape(const Shape& s, const float o[3], const float d[3], float t_
 }
 
 template <bool kAnyHit>
-bool Bvh::traverse(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, float t_min, float t_max,
-                   RayHit* hit) const {
+bool Bvh::traverse(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, float t_min,
+                   float t_max, RayHit* hit) const {
   const float o[3] = {origin.x(), origin.y(), origin.z()};
   const float d[3] = {dir.x(), dir.y(), dir.z()};
   return walk<kAnyHit>(tree_, o, d, t_min, t_max, [&](uint32_t i, float lo, float hi, float& t) {
@@ -347,12 +358,13 @@ bool Bvh::traverse(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, fl
   });
 }
 
-bool Bvh::intersect(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, float t_min, float t_max,
-                    RayHit& hit) const {
+bool Bvh::intersect(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, float t_min,
+                    float t_max, RayHit& hit) const {
   return traverse<false>(origin, dir, t_min, t_max, &hit);
 }
 
-bool Bvh::occluded(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, float t_min, float t_max) const {
+bool Bvh::occluded(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, float t_min,
+                   float t_max) const {
   return traverse<true>(origin, dir, t_min, t_max, nullptr);
 }
 
@@ -364,8 +376,8 @@ bool Bvh::contains(const Eigen::Vector3f& p, float margin) const {
   while (top) {
     const uint32_t index = stack[--top];
     const BoxTree::Node& n = tree_.nodes[index];
-    if (p.x() < n.lo[0] || p.y() < n.lo[1] || p.z() < n.lo[2] || p.x() > n.hi[0] || p.y() > n.hi[1] ||
-        p.z() > n.hi[2])
+    if (p.x() < n.lo[0] || p.y() < n.lo[1] || p.z() < n.lo[2] || p.x() > n.hi[0] ||
+        p.y() > n.hi[1] || p.z() > n.hi[2])
       continue;
     if (!n.count) {
       if (top + 2 > 64) continue;

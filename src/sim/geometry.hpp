@@ -13,9 +13,9 @@
 namespace hida::sim {
 
 struct RayHit {
-  float t = 0;               // distance along the (not necessarily unit) direction
-  uint32_t primitive = 0;    // index into the primitive list the Bvh was built from
-  Eigen::Vector3f normal;    // world, unit, facing against the ray
+  float t = 0;             // distance along the (not necessarily unit) direction
+  uint32_t primitive = 0;  // index into the primitive list the Bvh was built from
+  Eigen::Vector3f normal;  // world, unit, facing against the ray
 };
 
 // A binned-SAH tree over axis-aligned boxes. Invariant: node 0 is the root; an inner node's
@@ -33,7 +33,8 @@ struct BoxTree {
   explicit BoxTree(const std::vector<Eigen::AlignedBox3f>& boxes, uint32_t leaf_size);
 
  private:
-  uint32_t build(size_t begin, size_t end, const std::vector<Eigen::AlignedBox3f>& boxes, uint32_t leaf_size);
+  uint32_t build(size_t begin, size_t end, const std::vector<Eigen::AlignedBox3f>& boxes,
+                 uint32_t leaf_size);
 };
 
 class Bvh {
@@ -41,10 +42,11 @@ class Bvh {
   explicit Bvh(const std::vector<Primitive>& primitives);
 
   // Nearest hit with t in (t_min, t_max).
-  bool intersect(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, float t_min, float t_max,
-                 RayHit& hit) const;
+  bool intersect(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, float t_min,
+                 float t_max, RayHit& hit) const;
   // Any hit with t in (t_min, t_max) (shadow rays).
-  bool occluded(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, float t_min, float t_max) const;
+  bool occluded(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, float t_min,
+                float t_max) const;
   // True if `p` lies strictly inside some box or cylinder (by more than `margin`). Meshes are
   // surfaces: nothing is inside them.
   bool contains(const Eigen::Vector3f& p, float margin) const;
@@ -62,10 +64,10 @@ class Bvh {
   template <bool kAnyHit>
   bool traverse(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, float t_min, float t_max,
                 RayHit* hit) const;
-  bool hit_shape(const Shape& s, const float o[3], const float d[3], float t_min, float t_max, float& t,
-                 float n[3]) const;
-  bool hit_mesh(const MeshTree& m, const float o[3], const float d[3], float t_min, float t_max, float& t,
-                float n[3]) const;
+  bool hit_shape(const Shape& s, const float o[3], const float d[3], float t_min, float t_max,
+                 float& t, float n[3]) const;
+  bool hit_mesh(const MeshTree& m, const float o[3], const float d[3], float t_min, float t_max,
+                float& t, float n[3]) const;
 
   std::vector<Shape> shapes_;
   std::vector<MeshTree> meshes_;

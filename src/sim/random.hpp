@@ -28,7 +28,9 @@ class Rng {
   uint64_t next() { return splitmix64(state_++); }
   double uniform() { return to_unit(next()); }
   double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
-  int integer(int lo, int hi_inclusive) { return lo + int(next() % uint64_t(hi_inclusive - lo + 1)); }
+  int integer(int lo, int hi_inclusive) {
+    return lo + int(next() % uint64_t(hi_inclusive - lo + 1));
+  }
   bool chance(double p) { return uniform() < p; }
   // Standard normal (Box-Muller; one value per call keeps the stream simple).
   double normal() {

@@ -25,7 +25,8 @@ CameraIntrinsics l515_intrinsics(int width, int height) {
   k.cy = 243.4;
   if (width == 640 && height == 480) return k;
   if (width == 1024 && height == 768) return k.scaled(1.6);
-  fail("unsupported L515 depth resolution %dx%d (the L515 streams 640x480 or 1024x768)", width, height);
+  fail("unsupported L515 depth resolution %dx%d (the L515 streams 640x480 or 1024x768)", width,
+       height);
 }
 
 // Datasheet precision: <= 2.5 mm at 1 m, <= 15.5 mm at 9 m (one sigma), linear in between.
@@ -55,7 +56,7 @@ struct PixelRandom {
 struct SunWindow {
   Eigen::Vector3f center, inward, along;  // pane centre, room-facing normal, horizontal axis
   float half_w, half_h;
-  Eigen::Vector3f to_room;                // direction sunlight travels
+  Eigen::Vector3f to_room;  // direction sunlight travels
 };
 
 }  // namespace
@@ -70,10 +71,14 @@ struct Renderer::Impl {
   std::array<float, 3> white_balance;
 
   Impl(const Room& room, const CameraIntrinsics& intrinsics)
-      : primitives(room.primitives), bvh(room.primitives), k(intrinsics), white_balance(room.white_balance) {
+      : primitives(room.primitives),
+        bvh(room.primitives),
+        k(intrinsics),
+        white_balance(room.white_balance) {
     rays.resize(size_t(k.width) * k.height);
     for (int v = 0; v < k.height; ++v)
-      for (int u = 0; u < k.width; ++u) rays[size_t(v) * k.width + u] = k.back_project(u, v, 1.0).cast<float>();
+      for (int u = 0; u < k.width; ++u)
+        rays[size_t(v) * k.width + u] = k.back_project(u, v, 1.0).cast<float>();
     Eigen::Vector2d c = Eigen::Vector2d::Zero();
     for (const auto& p : room.footprint) c += p;
     if (!room.footprint.empty()) c /= double(room.footprint.size());
@@ -88,10 +93,13 @@ struct Renderer::Impl {
       s.half_w = float(w->half_extents.y());
       s.half_h = float(w->half_extents.z());
       // Sun elevation 30–50 degrees, azimuth within 35 degrees of the window normal.
-      const double r1 = to_unit(splitmix64(uint64_t(id) * 7919u)), r2 = to_unit(splitmix64(uint64_t(id) * 104729u));
-      const float elev = float((30 + 20 * r1) * std::numbers::pi / 180), az = float((r2 - 0.5) * 70 * std::numbers::pi / 180);
+      const double r1 = to_unit(splitmix64(uint64_t(id) * 7919u)),
+                   r2 = to_unit(splitmix64(uint64_t(id) * 104729u));
+      const float elev = float((30 + 20 * r1) * std::numbers::pi / 180),
+                  az = float((r2 - 0.5) * 70 * std::numbers::pi / 180);
       s.to_room = (std::cos(elev) * (std::cos(az) * s.inward + std::sin(az) * s.along) -
-                   std::sin(elev) * Eigen::Vector3f::UnitZ()).normalized();
+                   std::sin(elev) * Eigen::Vector3f::UnitZ())
+                      .normalized();
       sun.push_back(s);
     }
   }
@@ -113,21 +121,24 @@ struct Renderer::Impl {
   }
 };
 
-Renderer::Renderer(const Room& room, const CameraIntrinsics& intrinsics) : impl_(new Impl(room, intrinsics)) {
-  if (!intrinsics.valid()) fail("renderer: invalid intrinsics %dx%d", intrinsics.width, intrinsics.height);
+Renderer::Renderer(const Room& room, const CameraIntrinsics& intrinsics)
+    : impl_(new Impl(room, intrinsics)) {
+  if (!intrinsics.valid())
+    fail("renderer: invalid intrinsics %dx%d", intrinsics.width, intrinsics.height);
 }
 
 Renderer::~Renderer() { delete impl_; }
 
-double Renderer::cast(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, int* instance_id) const {
+double Renderer::cast(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
+                      int* instance_id) const {
   RayHit hit;
   if (!impl_->bvh.intersect(origin.cast<float>(), dir.cast<float>(), 0.0f, 1e3f, hit)) return -1;
   if (instance_id) *instance_id = impl_->primitives[hit.primitive].instance_id;
   return hit.t;
 }
 
-void Renderer::render(const Eigen::Isometry3d& world_from_camera, bool noise, uint64_t noise_key, DepthFrame& frame,
-                      std::vector<uint16_t>& instance) const {
+void Renderer::render(const Eigen::Isometry3d& world_from_camera, bool noise, uint64_t noise_key,
+                      DepthFrame& frame, std::vector<uint16_t>& instance) const {
   const Impl& m = *impl_;
   const int W = m.k.width, H = m.k.height;
   const size_t n = size_t(W) * H;
@@ -165,8 +176,10 @@ void Renderer::render(const Eigen::Isometry3d& world_from_camera, bool noise, ui
       const float lambert = std::max(0.0f, hit.normal.dot(to_lamp) / dl) / (1.0f + 0.04f * dl * dl);
       float shade = 0.35f + 0.75f * lambert;
       if (sun >= 0) shade += 0.9f * std::max(0.0f, -hit.normal.dot(m.sun[size_t(sun)].to_room));
-      const uint64_t cell = mix(uint64_t(int64_t(std::floor(p.x() * 10)) + 100000), uint64_t(int64_t(std::floor(p.y() * 10)) + 100000),
-                                uint64_t(int64_t(std::floor(p.z() * 10)) + 100000) ^ (uint64_t(prim.instance_id) << 40));
+      const uint64_t cell = mix(
+          uint64_t(int64_t(std::floor(p.x() * 10)) + 100000),
+          uint64_t(int64_t(std::floor(p.y() * 10)) + 100000),
+          uint64_t(int64_t(std::floor(p.z() * 10)) + 100000) ^ (uint64_t(prim.instance_id) << 40));
       shade *= 0.95f + 0.1f * float(to_unit(cell));
       for (int c = 0; c < 3; ++c) {
         float v = prim.albedo[size_t(c)] * shade * m.white_balance[size_t(c)];
@@ -180,11 +193,12 @@ void Renderer::render(const Eigen::Isometry3d& world_from_camera, bool noise, ui
       continue;
     }
     // Depth: does enough light come back, and how noisy is it?
-    if (cos_inc < 0.06f) continue;                                            // grazing
+    if (cos_inc < 0.06f) continue;  // grazing
     if (cos_inc < 0.16f && rnd.uniform(0) < (0.16f - cos_inc) / 0.1f) continue;
-    if (prim.specular && !(cos_inc > 0.97f && rnd.uniform(1) < 0.7f)) continue;  // mirror-like: only head-on
+    if (prim.specular && !(cos_inc > 0.97f && rnd.uniform(1) < 0.7f))
+      continue;  // mirror-like: only head-on
     const float q = prim.ir_reflectivity * cos_inc / (range * range) / kSignalThreshold;
-    if (q < 1.25f && rnd.uniform(2) < (1.25f - q) / 0.5f) continue;           // too little light back
+    if (q < 1.25f && rnd.uniform(2) < (1.25f - q) / 0.5f) continue;  // too little light back
     float sigma = float(l515_noise_sigma(hit.t)) * std::max(1.0f, 1.0f / std::sqrt(q));
     if (sun >= 0) {
       if (rnd.uniform(3) < 0.55f) continue;  // ambient IR swamps the receiver
@@ -212,7 +226,9 @@ void Renderer::render(const Eigen::Isometry3d& world_from_camera, bool noise, ui
 
   for (size_t i = 0; i < n; ++i) {
     const float z = measured[i];
-    frame.depth[i] = (z >= float(kL515MinRange) && z <= float(kL515MaxRange)) ? uint16_t(z * (1.0f / kL515DepthUnit) + 0.5f) : 0;
+    frame.depth[i] = (z >= float(kL515MinRange) && z <= float(kL515MaxRange))
+                         ? uint16_t(z * (1.0f / kL515DepthUnit) + 0.5f)
+                         : 0;
   }
 }
 

@@ -37,7 +37,8 @@ using Group = std::vector<Member>;
 // An object with free floor in front of it (one sits on a toilet, opens a fridge).
 Group with_clearance(const Design& d, double depth) {
   const Eigen::AlignedBox3d b = d.bounds();
-  return {{d, 0, 0, 0, 0}, {keep_clear(depth, b.sizes().y(), 0, 1.0, b.max().x() + depth / 2), 0, 0, 0, 0}};
+  return {{d, 0, 0, 0, 0},
+          {keep_clear(depth, b.sizes().y(), 0, 1.0, b.max().x() + depth / 2), 0, 0, 0, 0}};
 }
 
 // An upright oriented box: what collision checks compare.
@@ -48,12 +49,16 @@ struct Volume {
 
 bool overlap(const Volume& a, const Volume& b, double margin) {
   if (a.z1 <= b.z0 || b.z1 <= a.z0) return false;
-  const Eigen::Vector2d axes[4] = {{std::cos(a.yaw), std::sin(a.yaw)}, {-std::sin(a.yaw), std::cos(a.yaw)},
-                                   {std::cos(b.yaw), std::sin(b.yaw)}, {-std::sin(b.yaw), std::cos(b.yaw)}};
+  const Eigen::Vector2d axes[4] = {{std::cos(a.yaw), std::sin(a.yaw)},
+                                   {-std::sin(a.yaw), std::cos(a.yaw)},
+                                   {std::cos(b.yaw), std::sin(b.yaw)},
+                                   {-std::sin(b.yaw), std::cos(b.yaw)}};
   const Eigen::Vector2d d = b.center - a.center;
   for (const Eigen::Vector2d& axis : axes) {  // separating axis theorem
-    const double ra = a.half.x() * std::abs(axis.dot(axes[0])) + a.half.y() * std::abs(axis.dot(axes[1]));
-    const double rb = b.half.x() * std::abs(axis.dot(axes[2])) + b.half.y() * std::abs(axis.dot(axes[3]));
+    const double ra =
+        a.half.x() * std::abs(axis.dot(axes[0])) + a.half.y() * std::abs(axis.dot(axes[1]));
+    const double rb =
+        b.half.x() * std::abs(axis.dot(axes[2])) + b.half.y() * std::abs(axis.dot(axes[3]));
     if (std::abs(d.dot(axis)) >= ra + rb + margin) return false;
   }
   return true;
@@ -63,7 +68,9 @@ struct Edge {
   Eigen::Vector2d a, b, dir, inward;
   double length;
   bool convex_a, convex_b;
-  struct Opening { double s0, s1, z0, z1; };
+  struct Opening {
+    double s0, s1, z0, z1;
+  };
   std::vector<Opening> openings;
 };
 
@@ -72,14 +79,15 @@ class RoomBuilder {
   RoomBuilder(uint64_t seed, Furniture furniture)
       : rng_(mix(seed, 0x524f4f4d /* ROOM */)),
         cad_rng_(mix(seed, 0x434144 /* CAD */)),
-        catalogue_(furniture == Furniture::catalogue ? &FurnitureCatalogue::installed() : nullptr) {}
+        catalogue_(furniture == Furniture::catalogue ? &FurnitureCatalogue::installed() : nullptr) {
+  }
   Room build();
 
  private:
   int new_instance(const std::string& class_name, int32_t nyu40, const Eigen::Vector3d& center,
                    const Eigen::Vector3d& half, double yaw);
-  void add_primitive(Primitive::Shape shape, const Eigen::Vector3d& c, const Eigen::Vector3d& h, double yaw,
-                     int instance, int32_t nyu40, const Material& m,
+  void add_primitive(Primitive::Shape shape, const Eigen::Vector3d& c, const Eigen::Vector3d& h,
+                     double yaw, int instance, int32_t nyu40, const Material& m,
                      std::shared_ptr<const TriangleMesh> mesh = nullptr);
   // `d`, or a catalogue model of its class scaled into its box (catalogue furniture only).
   Design from_catalogue(const Design& d);
@@ -91,8 +99,8 @@ class RoomBuilder {
   bool fits(const std::vector<Volume>& vs, double margin) const;
   void commit(const Group& g, double x, double y, double yaw);
   bool place(const Group& g, double x, double y, double yaw, double margin);
-  bool place_against_wall(const Group& g, int tries, bool corner_first = false, double margin = 0.03,
-                          double gap = 0.01);
+  bool place_against_wall(const Group& g, int tries, bool corner_first = false,
+                          double margin = 0.03, double gap = 0.01);
   bool place_free(const Group& g, int tries, double margin);
 
   void make_shell();
@@ -121,16 +129,17 @@ class RoomBuilder {
   double area_ = 0;
 };
 
-int RoomBuilder::new_instance(const std::string& class_name, int32_t nyu40, const Eigen::Vector3d& center,
-                              const Eigen::Vector3d& half, double yaw) {
+int RoomBuilder::new_instance(const std::string& class_name, int32_t nyu40,
+                              const Eigen::Vector3d& center, const Eigen::Vector3d& half,
+                              double yaw) {
   const int id = next_instance_++;
   room_.objects.push_back({id, nyu40, class_name, center, half, yaw});
   return id;
 }
 
-void RoomBuilder::add_primitive(Primitive::Shape shape, const Eigen::Vector3d& c, const Eigen::Vector3d& h,
-                                double yaw, int instance, int32_t nyu40, const Material& m,
-                                std::shared_ptr<const TriangleMesh> mesh) {
+void RoomBuilder::add_primitive(Primitive::Shape shape, const Eigen::Vector3d& c,
+                                const Eigen::Vector3d& h, double yaw, int instance, int32_t nyu40,
+                                const Material& m, std::shared_ptr<const TriangleMesh> mesh) {
   Primitive p;
   p.shape = shape;
   p.center = c;
@@ -167,10 +176,12 @@ std::vector<Volume> RoomBuilder::volumes(const Group& g, double x, double y, dou
 bool RoomBuilder::fits(const std::vector<Volume>& vs, double margin) const {
   for (const Volume& v : vs) {
     if (v.z1 > room_.ceiling_height - 0.02) return false;
-    const Eigen::Vector2d ax(std::cos(v.yaw), std::sin(v.yaw)), ay(-std::sin(v.yaw), std::cos(v.yaw));
+    const Eigen::Vector2d ax(std::cos(v.yaw), std::sin(v.yaw)),
+        ay(-std::sin(v.yaw), std::cos(v.yaw));
     for (int sx : {-1, 1})
       for (int sy : {-1, 1})
-        if (!room_.contains_xy(v.center + sx * v.half.x() * ax + sy * v.half.y() * ay)) return false;
+        if (!room_.contains_xy(v.center + sx * v.half.x() * ax + sy * v.half.y() * ay))
+          return false;
     for (const Eigen::Vector2d& corner : room_.footprint) {  // the L's inner corner
       const Eigen::Vector2d d = corner - v.center;
       if (std::abs(d.dot(ax)) < v.half.x() && std::abs(d.dot(ay)) < v.half.y()) return false;
@@ -190,14 +201,16 @@ void RoomBuilder::commit(const Group& g, double x, double y, double yaw) {
     if (!member.design.solid) continue;
     Member m = member;
     if (catalogue_) m.design = from_catalogue(member.design);
-    const int id = new_instance(m.design.class_name, m.design.nyu40,
-                                {vs[i].center.x(), vs[i].center.y(), (vs[i].z0 + vs[i].z1) / 2},
-                                {vs[i].half.x(), vs[i].half.y(), (vs[i].z1 - vs[i].z0) / 2}, vs[i].yaw);
+    const int id =
+        new_instance(m.design.class_name, m.design.nyu40,
+                     {vs[i].center.x(), vs[i].center.y(), (vs[i].z0 + vs[i].z1) / 2},
+                     {vs[i].half.x(), vs[i].half.y(), (vs[i].z1 - vs[i].z0) / 2}, vs[i].yaw);
     const double mc = std::cos(m.yaw), ms = std::sin(m.yaw);
     for (const Part& p : m.design.parts) {
-      const double gx = m.x + mc * p.center.x() - ms * p.center.y(), gy = m.y + ms * p.center.x() + mc * p.center.y();
-      add_primitive(p.shape, {x + c * gx - s * gy, y + s * gx + c * gy, m.z + p.center.z()}, p.half, yaw + m.yaw, id,
-                    m.design.nyu40, p.material, p.mesh);
+      const double gx = m.x + mc * p.center.x() - ms * p.center.y(),
+                   gy = m.y + ms * p.center.x() + mc * p.center.y();
+      add_primitive(p.shape, {x + c * gx - s * gy, y + s * gx + c * gy, m.z + p.center.z()}, p.half,
+                    yaw + m.yaw, id, m.design.nyu40, p.material, p.mesh);
     }
   }
 }
@@ -208,10 +221,12 @@ bool RoomBuilder::place(const Group& g, double x, double y, double yaw, double m
   return true;
 }
 
-bool RoomBuilder::place_against_wall(const Group& g, int tries, bool corner_first, double margin, double gap) {
+bool RoomBuilder::place_against_wall(const Group& g, int tries, bool corner_first, double margin,
+                                     double gap) {
   Eigen::AlignedBox2d gb;  // group extent in its own frame
   for (const Volume& v : volumes(g, 0, 0, 0)) {
-    const Eigen::Vector2d ax(std::cos(v.yaw), std::sin(v.yaw)), ay(-std::sin(v.yaw), std::cos(v.yaw));
+    const Eigen::Vector2d ax(std::cos(v.yaw), std::sin(v.yaw)),
+        ay(-std::sin(v.yaw), std::cos(v.yaw));
     for (int sx : {-1, 1})
       for (int sy : {-1, 1}) gb.extend(v.center + sx * v.half.x() * ax + sy * v.half.y() * ay);
   }
@@ -226,7 +241,8 @@ bool RoomBuilder::place_against_wall(const Group& g, int tries, bool corner_firs
     if (need > e.length) continue;
     // Along the wall the group's +y runs against the wall direction (its +x points inward).
     double s;
-    if (corner_first && t < 4) s = (t % 2 == 0) ? gb.max().y() + 0.005 : e.length - (-gb.min().y()) - 0.005;
+    if (corner_first && t < 4)
+      s = (t % 2 == 0) ? gb.max().y() + 0.005 : e.length - (-gb.min().y()) - 0.005;
     else s = rng_.uniform(gb.max().y(), e.length + gb.min().y());
     const double yaw = std::atan2(e.inward.y(), e.inward.x());
     const Eigen::Vector2d p = e.a + e.dir * s + e.inward * (gap - gb.min().x());
@@ -238,7 +254,8 @@ bool RoomBuilder::place_against_wall(const Group& g, int tries, bool corner_firs
 bool RoomBuilder::place_free(const Group& g, int tries, double margin) {
   const Eigen::AlignedBox3d b = room_.bounds();
   for (int t = 0; t < tries; ++t) {
-    const double x = rng_.uniform(b.min().x(), b.max().x()), y = rng_.uniform(b.min().y(), b.max().y());
+    const double x = rng_.uniform(b.min().x(), b.max().x()),
+                 y = rng_.uniform(b.min().y(), b.max().y());
     const double yaw = rng_.integer(0, 3) * std::numbers::pi / 2 + rng_.uniform(-0.08, 0.08);
     if (place(g, x, y, yaw, margin)) return true;
   }
@@ -268,7 +285,8 @@ std::array<uint8_t, 3> jittered(const std::array<float, 3>& rgb, const ColourJit
   const float r = rgb[0], g = rgb[1], b = rgb[2];
   const float mx = std::max({r, g, b}), mn = std::min({r, g, b}), c = mx - mn;
   float h = 0;
-  if (c > 1e-6f) h = mx == r ? std::fmod((g - b) / c + 6, 6.0f) : mx == g ? (b - r) / c + 2 : (r - g) / c + 4;
+  if (c > 1e-6f)
+    h = mx == r ? std::fmod((g - b) / c + 6, 6.0f) : mx == g ? (b - r) / c + 2 : (r - g) / c + 4;
   h = std::fmod(h / 6 + float(j.hue) + 1, 1.0f) * 6;
   const float v = std::clamp(mx * float(j.value), 0.0f, 1.0f);
   const float sat = mx > 0 ? std::clamp(c / mx * float(j.saturation), 0.0f, 1.0f) : 0.0f;
@@ -289,9 +307,12 @@ std::array<uint8_t, 3> jittered(const std::array<float, 3>& rgb, const ColourJit
 Material material_of(const ObjMaterial& m, const ColourJitter& j) {
   Material out;
   out.albedo = jittered(m.diffuse, j);
-  if (m.opacity < 0.5f) return mat(out.albedo[0], out.albedo[1], out.albedo[2], 0.05f, true);  // glass
-  const float luminance = (0.2126f * out.albedo[0] + 0.7152f * out.albedo[1] + 0.0722f * out.albedo[2]) / 255;
-  out.ir = 0.05f + 0.8f * luminance;  // dark finishes return little of the laser, as procedural ones
+  if (m.opacity < 0.5f)
+    return mat(out.albedo[0], out.albedo[1], out.albedo[2], 0.05f, true);  // glass
+  const float luminance =
+      (0.2126f * out.albedo[0] + 0.7152f * out.albedo[1] + 0.0722f * out.albedo[2]) / 255;
+  out.ir =
+      0.05f + 0.8f * luminance;  // dark finishes return little of the laser, as procedural ones
   return out;
 }
 
@@ -301,14 +322,14 @@ std::string class_name_of(const FurnitureModel& m) {
 }
 
 // `model` at `size` (depth, width, height) with its footprint centred on `origin` (on its base).
-Design model_design(const FurnitureModel& model, const std::vector<MeshPart>& parts, const Eigen::Vector3d& size,
-                    const Eigen::Vector3d& origin, Rng& rng) {
+Design model_design(const FurnitureModel& model, const std::vector<MeshPart>& parts,
+                    const Eigen::Vector3d& size, const Eigen::Vector3d& origin, Rng& rng) {
   Design out{class_name_of(model), model.nyu40, {}};
   out.catalogue_nyu40 = 0;
   const ColourJitter j = colour_jitter(rng);
   for (const MeshPart& p : parts)
-    out.parts.push_back({Primitive::Shape::mesh, origin + p.center.cwiseProduct(size), p.half.cwiseProduct(size),
-                         material_of(p.material, j), p.mesh});
+    out.parts.push_back({Primitive::Shape::mesh, origin + p.center.cwiseProduct(size),
+                         p.half.cwiseProduct(size), material_of(p.material, j), p.mesh});
   return out;
 }
 
@@ -323,7 +344,8 @@ Design RoomBuilder::from_catalogue(const Design& d) {
     if (r.maxCoeff() <= kStretch && r.minCoeff() >= 1 / kStretch) candidates.push_back(m);
   }
   if (candidates.empty()) return d;
-  const FurnitureModel& model = *candidates[size_t(cad_rng_.integer(0, int(candidates.size()) - 1))];
+  const FurnitureModel& model =
+      *candidates[size_t(cad_rng_.integer(0, int(candidates.size()) - 1))];
   const auto parts = catalogue_->parts(model);
   if (parts->empty()) return d;
   return model_design(model, *parts, size, {b.center().x(), b.center().y(), b.min().z()}, cad_rng_);
@@ -346,13 +368,16 @@ void RoomBuilder::add_catalogue_clutter() {
     const FurnitureModel& m = *from[size_t(cad_rng_.integer(0, int(from.size()) - 1))];
     const auto parts = catalogue_->parts(m);
     if (parts->empty()) return {Design{}, false};
-    return {model_design(m, *parts, m.size_m * cad_rng_.uniform(0.85, 1.15), Eigen::Vector3d::Zero(), cad_rng_), true};
+    return {model_design(m, *parts, m.size_m * cad_rng_.uniform(0.85, 1.15),
+                         Eigen::Vector3d::Zero(), cad_rng_),
+            true};
   };
   // On tops: tables, desks, counters, cabinets, night stands, beds, sofas, other furniture.
   static constexpr int32_t kSupports[] = {7, 14, 12, 3, 32, 4, 6, 39};
   const std::vector<RoomObject> supports = room_.objects;
   for (const RoomObject& o : supports) {
-    if (std::find(std::begin(kSupports), std::end(kSupports), o.nyu40_id) == std::end(kSupports)) continue;
+    if (std::find(std::begin(kSupports), std::end(kSupports), o.nyu40_id) == std::end(kSupports))
+      continue;
     const double top = o.center.z() + o.half_extents.z();
     if (top > 1.6 || o.half_extents.x() < 0.12 || o.half_extents.y() < 0.12) continue;
     std::vector<Volume> on_top;
@@ -366,7 +391,11 @@ void RoomBuilder::add_catalogue_clutter() {
       const double lx = cad_rng_.uniform(-o.half_extents.x() + r, o.half_extents.x() - r),
                    ly = cad_rng_.uniform(-o.half_extents.y() + r, o.half_extents.y() - r);
       const double c = std::cos(o.yaw), sn = std::sin(o.yaw);
-      const Volume v{{o.center.x() + c * lx - sn * ly, o.center.y() + sn * lx + c * ly}, {r, r}, 0, top, top + sz.z()};
+      const Volume v{{o.center.x() + c * lx - sn * ly, o.center.y() + sn * lx + c * ly},
+                     {r, r},
+                     0,
+                     top,
+                     top + sz.z()};
       if (v.z1 > room_.ceiling_height - 0.02) continue;
       bool clear = true;
       for (const Volume& u : on_top) clear = clear && !overlap(v, u, 0.01);
@@ -379,7 +408,8 @@ void RoomBuilder::add_catalogue_clutter() {
   if (floor_items.empty()) return;
   for (int k = cad_rng_.integer(1, 2 + int(area_ / 10)); k > 0; --k) {
     auto [item, ok] = pick(floor_items);
-    if (ok && !place_against_wall({{item, 0, 0, 0, 0}}, 10, false, 0.05, 0.02)) place_free({{item, 0, 0, 0, 0}}, 10, 0.3);
+    if (ok && !place_against_wall({{item, 0, 0, 0, 0}}, 10, false, 0.05, 0.02))
+      place_free({{item, 0, 0, 0, 0}}, 10, 0.3);
   }
 }
 
@@ -397,15 +427,14 @@ void RoomBuilder::make_shell() {
   auto& fp = room_.footprint;
   if (room_.kind != "bathroom" && std::min(W, D) >= 4.0 && rng_.chance(0.4)) {
     const double cw = W * rng_.uniform(0.3, 0.45), cd = D * rng_.uniform(0.3, 0.45);
-    if (rng_.chance(0.5))
-      fp = {{0, 0}, {W, 0}, {W, D - cd}, {W - cw, D - cd}, {W - cw, D}, {0, D}};
-    else
-      fp = {{0, 0}, {W, 0}, {W, D}, {cw, D}, {cw, D - cd}, {0, D - cd}};
+    if (rng_.chance(0.5)) fp = {{0, 0}, {W, 0}, {W, D - cd}, {W - cw, D - cd}, {W - cw, D}, {0, D}};
+    else fp = {{0, 0}, {W, 0}, {W, D}, {cw, D}, {cw, D - cd}, {0, D - cd}};
   } else {
     fp = {{0, 0}, {W, 0}, {W, D}, {0, D}};
   }
   const size_t n = fp.size();
-  for (size_t i = 0; i < n; ++i) area_ += 0.5 * (fp[i].x() * fp[(i + 1) % n].y() - fp[(i + 1) % n].x() * fp[i].y());
+  for (size_t i = 0; i < n; ++i)
+    area_ += 0.5 * (fp[i].x() * fp[(i + 1) % n].y() - fp[(i + 1) % n].x() * fp[i].y());
   for (size_t i = 0; i < n; ++i) {
     Edge e;
     e.a = fp[i];
@@ -422,7 +451,8 @@ void RoomBuilder::make_shell() {
     edges_.push_back(e);
   }
 
-  static const int kPaints[][3] = {{238, 236, 228}, {226, 218, 200}, {205, 218, 226}, {222, 206, 200}, {210, 224, 205}};
+  static const int kPaints[][3] = {
+      {238, 236, 228}, {226, 218, 200}, {205, 218, 226}, {222, 206, 200}, {210, 224, 205}};
   const auto& pc = kPaints[rng_.integer(0, 4)];
   wall_m_ = mat(pc[0], pc[1], pc[2], 0.8f);
   const bool wet = room_.kind == "bathroom" || room_.kind == "kitchen";
@@ -434,9 +464,11 @@ void RoomBuilder::make_shell() {
   const double door_w = rng_.uniform(0.8, 0.95), door_h = 2.05;
   const double ds0 = rng_.uniform(0.25, door_edge.length - door_w - 0.25);
   door_edge.openings.push_back({ds0, ds0 + door_w, 0, door_h});
-  const Eigen::Vector2d stand = door_edge.a + door_edge.dir * (ds0 + door_w / 2) + door_edge.inward * 0.4;
+  const Eigen::Vector2d stand =
+      door_edge.a + door_edge.dir * (ds0 + door_w / 2) + door_edge.inward * 0.4;
   const double face = std::atan2(door_edge.inward.y(), door_edge.inward.x());
-  room_.doorway = Eigen::Translation3d(stand.x(), stand.y(), 0) * Eigen::AngleAxisd(face, Eigen::Vector3d::UnitZ());
+  room_.doorway = Eigen::Translation3d(stand.x(), stand.y(), 0) *
+                  Eigen::AngleAxisd(face, Eigen::Vector3d::UnitZ());
 
   // Windows on other walls.
   const int windows = room_.kind == "bathroom" ? rng_.integer(0, 1) : rng_.integer(1, 3);
@@ -447,8 +479,9 @@ void RoomBuilder::make_shell() {
     if (e.length < 1.6) continue;
     const double width = rng_.uniform(0.8, std::min(2.0, e.length - 0.8));
     const double s0 = rng_.uniform(0.4, e.length - width - 0.4);
-    const double sill = room_.kind == "bathroom" ? rng_.uniform(1.3, 1.5)
-                        : room_.kind == "kitchen" ? rng_.uniform(1.0, 1.15) : rng_.uniform(0.75, 1.0);
+    const double sill = room_.kind == "bathroom"  ? rng_.uniform(1.3, 1.5)
+                        : room_.kind == "kitchen" ? rng_.uniform(1.0, 1.15)
+                                                  : rng_.uniform(0.75, 1.0);
     const double top = std::min(H - 0.25, rng_.uniform(2.0, 2.3));
     bool clash = false;
     for (const auto& o : e.openings) clash |= s0 < o.s1 + 0.4 && o.s0 < s0 + width + 0.4;
@@ -463,11 +496,14 @@ void RoomBuilder::make_shell() {
   for (const auto& p : fp) fb.extend(p);
   const double T = kWallThickness;
   const Eigen::Vector2d fc = fb.center(), fh = fb.sizes() / 2 + Eigen::Vector2d(T, T);
-  const int floor_id = new_instance("floor", kNyuFloor, {fc.x(), fc.y(), -0.05}, {fh.x(), fh.y(), 0.05}, 0);
-  add_primitive(Primitive::Shape::box, {fc.x(), fc.y(), -0.05}, {fh.x(), fh.y(), 0.05}, 0, floor_id, kNyuFloor, floor_m_);
-  const int ceil_id = new_instance("ceiling", kNyuCeiling, {fc.x(), fc.y(), H + 0.05}, {fh.x(), fh.y(), 0.05}, 0);
-  add_primitive(Primitive::Shape::box, {fc.x(), fc.y(), H + 0.05}, {fh.x(), fh.y(), 0.05}, 0, ceil_id, kNyuCeiling,
-                kWhite);
+  const int floor_id =
+      new_instance("floor", kNyuFloor, {fc.x(), fc.y(), -0.05}, {fh.x(), fh.y(), 0.05}, 0);
+  add_primitive(Primitive::Shape::box, {fc.x(), fc.y(), -0.05}, {fh.x(), fh.y(), 0.05}, 0, floor_id,
+                kNyuFloor, floor_m_);
+  const int ceil_id =
+      new_instance("ceiling", kNyuCeiling, {fc.x(), fc.y(), H + 0.05}, {fh.x(), fh.y(), 0.05}, 0);
+  add_primitive(Primitive::Shape::box, {fc.x(), fc.y(), H + 0.05}, {fh.x(), fh.y(), 0.05}, 0,
+                ceil_id, kNyuCeiling, kWhite);
 
   // Walls: one instance per edge, pieces around the openings, no two overlapping. A wall runs
   // on past its end vertex when that corner is convex (closing the corner), and starts one
@@ -477,14 +513,16 @@ void RoomBuilder::make_shell() {
     const double yaw = std::atan2(e.dir.y(), e.dir.x());
     const double s_lo = -ext_a, s_hi = e.length + ext_b;
     const Eigen::Vector2d mid = e.a + e.dir * ((s_lo + s_hi) / 2) - e.inward * (T / 2);
-    const int id = new_instance("wall", kNyuWall, {mid.x(), mid.y(), H / 2}, {(s_hi - s_lo) / 2, T / 2, H / 2}, yaw);
+    const int id = new_instance("wall", kNyuWall, {mid.x(), mid.y(), H / 2},
+                                {(s_hi - s_lo) / 2, T / 2, H / 2}, yaw);
     auto piece = [&](double s0, double s1, double z0, double z1) {
       if (s1 - s0 < 1e-6 || z1 - z0 < 1e-6) return;
       const Eigen::Vector2d c = e.a + e.dir * ((s0 + s1) / 2) - e.inward * (T / 2);
-      add_primitive(Primitive::Shape::box, {c.x(), c.y(), (z0 + z1) / 2}, {(s1 - s0) / 2, T / 2, (z1 - z0) / 2}, yaw, id,
-                    kNyuWall, wall_m_);
+      add_primitive(Primitive::Shape::box, {c.x(), c.y(), (z0 + z1) / 2},
+                    {(s1 - s0) / 2, T / 2, (z1 - z0) / 2}, yaw, id, kNyuWall, wall_m_);
     };
-    std::sort(e.openings.begin(), e.openings.end(), [](const auto& x, const auto& y) { return x.s0 < y.s0; });
+    std::sort(e.openings.begin(), e.openings.end(),
+              [](const auto& x, const auto& y) { return x.s0 < y.s0; });
     double s = s_lo;
     for (const auto& o : e.openings) {
       piece(s, o.s0, 0, H);
@@ -501,18 +539,23 @@ void RoomBuilder::make_shell() {
     const double yaw = std::atan2(e.inward.y(), e.inward.x());
     const double w = o.s1 - o.s0, h = o.z1 - o.z0;
     const Eigen::Vector2d c = e.a + e.dir * ((o.s0 + o.s1) / 2) - e.inward * 0.04;
-    const int id = new_instance("window", 9, {c.x(), c.y(), (o.z0 + o.z1) / 2}, {0.03, w / 2, h / 2}, yaw);
+    const int id =
+        new_instance("window", 9, {c.x(), c.y(), (o.z0 + o.z1) / 2}, {0.03, w / 2, h / 2}, yaw);
     const double cy = std::cos(yaw), sy = std::sin(yaw);
-    auto local = [&](double lx, double ly, double z, double sx, double sy_, double sz, const Material& m) {
+    auto local = [&](double lx, double ly, double z, double sx, double sy_, double sz,
+                     const Material& m) {
       const Eigen::Vector2d p = c + Eigen::Vector2d(cy * lx - sy * ly, sy * lx + cy * ly);
-      add_primitive(Primitive::Shape::box, {p.x(), p.y(), z}, {sx / 2, sy_ / 2, sz / 2}, yaw, id, 9, m);
+      add_primitive(Primitive::Shape::box, {p.x(), p.y(), z}, {sx / 2, sy_ / 2, sz / 2}, yaw, id, 9,
+                    m);
     };
     local(0, 0, (o.z0 + o.z1) / 2, 0.01, w - 0.1, h - 0.1, kGlass);
     local(0, 0, o.z0 + 0.025, 0.06, w, 0.05, kWhite);
     local(0, 0, o.z1 - 0.025, 0.06, w, 0.05, kWhite);
-    for (int sgn : {-1, 1}) local(0, sgn * (w / 2 - 0.025), (o.z0 + o.z1) / 2, 0.06, 0.05, h - 0.1, kWhite);
+    for (int sgn : {-1, 1})
+      local(0, sgn * (w / 2 - 0.025), (o.z0 + o.z1) / 2, 0.06, 0.05, h - 0.1, kWhite);
     if (rng_.chance(0.5)) room_.sunlit_windows.push_back(id);
-    if (room_.kind != "bathroom" && room_.kind != "kitchen" && rng_.chance(0.7)) {  // curtains either side
+    if (room_.kind != "bathroom" && room_.kind != "kitchen" &&
+        rng_.chance(0.7)) {  // curtains either side
       const Material cm = fabric(rng_);
       const double cwid = rng_.uniform(0.3, 0.5), ch = std::min(H - 0.05, o.z1 + 0.2);
       for (int sgn : {-1, 1}) {
@@ -523,18 +566,22 @@ void RoomBuilder::make_shell() {
         if (fits(volumes(g, p.x(), p.y(), yaw), 0.0)) commit(g, p.x(), p.y(), yaw);
       }
     }
-    occupied_.push_back({e.a + e.dir * ((o.s0 + o.s1) / 2) + e.inward * 0.2, {0.2, w / 2}, yaw, o.z0, o.z1});
+    occupied_.push_back(
+        {e.a + e.dir * ((o.s0 + o.s1) / 2) + e.inward * 0.2, {0.2, w / 2}, yaw, o.z0, o.z1});
   }
 
   // The door leaf stands open against the room side, hinged at one jamb.
   const bool hinge_low = rng_.chance(0.5);
   const double hinge_s = hinge_low ? ds0 - 0.02 : ds0 + door_w + 0.02;
-  const Eigen::Vector2d hinge = door_edge.a + door_edge.dir * hinge_s + door_edge.inward * (door_w / 2);
-  const double leaf_yaw = std::atan2(door_edge.dir.y(), door_edge.dir.x()) * 1.0 + (hinge_low ? 0 : std::numbers::pi);
+  const Eigen::Vector2d hinge =
+      door_edge.a + door_edge.dir * hinge_s + door_edge.inward * (door_w / 2);
+  const double leaf_yaw =
+      std::atan2(door_edge.dir.y(), door_edge.dir.x()) * 1.0 + (hinge_low ? 0 : std::numbers::pi);
   commit({{door_leaf(rng_, door_w, door_h - 0.02), 0, 0, 0, 0}}, hinge.x(), hinge.y(), leaf_yaw);
   make_corridor(door_edge, ds0, ds0 + door_w);
   // Keep the wearer's spot and the way in clear.
-  const Eigen::Vector2d zone = door_edge.a + door_edge.dir * (ds0 + door_w / 2) + door_edge.inward * 0.85;
+  const Eigen::Vector2d zone =
+      door_edge.a + door_edge.dir * (ds0 + door_w / 2) + door_edge.inward * 0.85;
   occupied_.push_back({zone, {0.85, std::max(0.85, door_w / 2 + 0.35)}, face, 0, H});
 }
 
@@ -543,11 +590,12 @@ void RoomBuilder::make_corridor(const Edge& e, double s0, double s1) {
   const double T = kWallThickness, H = room_.ceiling_height, depth = 1.5;
   const double yaw = std::atan2(e.dir.y(), e.dir.x());
   const double lo = s0 - 1.6, hi = s1 + 1.6;
-  auto slab = [&](const char* name, int32_t nyu, double a0, double a1, double n0, double n1, double z0, double z1,
-                  const Material& m) {
+  auto slab = [&](const char* name, int32_t nyu, double a0, double a1, double n0, double n1,
+                  double z0, double z1, const Material& m) {
     // a: along the edge, n: along the inward normal (negative = outside the room).
     const Eigen::Vector2d c = e.a + e.dir * ((a0 + a1) / 2) + e.inward * ((n0 + n1) / 2);
-    const Eigen::Vector3d center(c.x(), c.y(), (z0 + z1) / 2), half((a1 - a0) / 2, (n1 - n0) / 2, (z1 - z0) / 2);
+    const Eigen::Vector3d center(c.x(), c.y(), (z0 + z1) / 2),
+        half((a1 - a0) / 2, (n1 - n0) / 2, (z1 - z0) / 2);
     const int id = new_instance(name, nyu, center, half, yaw);
     add_primitive(Primitive::Shape::box, center, half, yaw, id, nyu, m);
   };
@@ -568,29 +616,35 @@ Group RoomBuilder::desk_with_chair() {
   // Tucked into the knee space if it fits there (turned a little), else pulled out.
   const double slack = ds.knee_width - cs.y() - 0.04;
   const double tuck = slack > 0 ? rng_.uniform(0.08, 0.16) : -0.03;
-  const double turn = slack > 0 ? rng_.uniform(-1, 1) * std::min(0.15, 0.4 * slack / cs.x()) : rng_.uniform(-0.3, 0.3);
+  const double turn = slack > 0 ? rng_.uniform(-1, 1) * std::min(0.15, 0.4 * slack / cs.x())
+                                : rng_.uniform(-0.3, 0.3);
   const double y = ds.knee_y + (slack > 0 ? rng_.uniform(-0.25, 0.25) * slack : 0);
   g.push_back({c, ds.depth / 2 + cs.x() / 2 - tuck, y, std::numbers::pi + turn, 0});
   return g;
 }
 
 Group RoomBuilder::table_with_chairs(double length, double width, bool round) {
-  Group g{{round ? round_table(rng_, length / 2) : table(rng_, length, width, rng_.uniform(0.72, 0.76)), 0, 0, 0, 0}};
+  Group g{
+      {round ? round_table(rng_, length / 2) : table(rng_, length, width, rng_.uniform(0.72, 0.76)),
+       0, 0, 0, 0}};
   Rng chair_rng(rng_.next());  // the chairs at one table match
   const Design c = chair(chair_rng, false);
   const Eigen::Vector3d cs = c.bounds().sizes();
   // Chairs tuck in between the legs when there is room there, else stand pulled out.
   auto add_chair = [&](double x, double y, double yaw, double max_tuck) {
-    const Eigen::Vector2d out(std::cos(yaw + std::numbers::pi), std::sin(yaw + std::numbers::pi));  // from the table to the chair
+    const Eigen::Vector2d out(std::cos(yaw + std::numbers::pi),
+                              std::sin(yaw + std::numbers::pi));  // from the table to the chair
     const double tuck = std::min(max_tuck, rng_.uniform(0.08, 0.18));
-    g.push_back({c, x + out.x() * (cs.x() / 2 - tuck), y + out.y() * (cs.x() / 2 - tuck), yaw + rng_.uniform(-0.05, 0.05), 0});
+    g.push_back({c, x + out.x() * (cs.x() / 2 - tuck), y + out.y() * (cs.x() / 2 - tuck),
+                 yaw + rng_.uniform(-0.05, 0.05), 0});
   };
   if (round) {
     const int n = rng_.integer(3, 4);
     for (int i = 0; i < n; ++i) {
       const double a = 2 * std::numbers::pi * i / n;
       // The chair's legs stay clear of the pedestal's foot (radius 0.25).
-      add_chair(std::cos(a) * length / 2, std::sin(a) * length / 2, a + std::numbers::pi, std::max(-0.03, length / 2 - 0.29));
+      add_chair(std::cos(a) * length / 2, std::sin(a) * length / 2, a + std::numbers::pi,
+                std::max(-0.03, length / 2 - 0.29));
     }
     return g;
   }
@@ -600,9 +654,11 @@ Group RoomBuilder::table_with_chairs(double length, double width, bool round) {
   for (int side : {-1, 1})
     for (int i = 0; i < per_side; ++i) {
       if (rng_.chance(0.2)) continue;  // an empty place
-      add_chair(-between_legs / 2 + between_legs * (i + 0.5) / per_side, side * width / 2, side > 0 ? -std::numbers::pi / 2 : std::numbers::pi / 2, max_tuck);
+      add_chair(-between_legs / 2 + between_legs * (i + 0.5) / per_side, side * width / 2,
+                side > 0 ? -std::numbers::pi / 2 : std::numbers::pi / 2, max_tuck);
     }
-  if (length > 1.5 && rng_.chance(0.5)) add_chair(length / 2, 0, std::numbers::pi, width - 0.24 >= pitch ? 1.0 : -0.03);
+  if (length > 1.5 && rng_.chance(0.5))
+    add_chair(length / 2, 0, std::numbers::pi, width - 0.24 >= pitch ? 1.0 : -0.03);
   return g;
 }
 
@@ -624,10 +680,13 @@ void RoomBuilder::add_pictures(int n) {
 void RoomBuilder::furnish_bathroom() {
   double len = 0, depth = 0;
   Design tub = bathtub(rng_, len, depth);
-  place_against_wall({{tub, 0, 0, 0, 0}, {shower_curtain(rng_, len), depth / 2 + 0.02, 0, 0, 0}}, 30, true);
+  place_against_wall({{tub, 0, 0, 0, 0}, {shower_curtain(rng_, len), depth / 2 + 0.02, 0, 0, 0}},
+                     30, true);
   place_against_wall(with_clearance(toilet(rng_), 0.6), 30);
   place_against_wall(with_clearance(pedestal_sink(rng_), 0.5), 30);
-  if (rng_.chance(0.6)) place_against_wall({{cabinet(rng_, rng_.uniform(0.4, 0.8), 0.4, rng_.uniform(0.6, 0.9)), 0, 0, 0, 0}}, 20);
+  if (rng_.chance(0.6))
+    place_against_wall(
+        {{cabinet(rng_, rng_.uniform(0.4, 0.8), 0.4, rng_.uniform(0.6, 0.9)), 0, 0, 0, 0}}, 20);
   add_clutter(rng_.integer(0, 2));
 }
 
@@ -639,12 +698,15 @@ void RoomBuilder::furnish_bedroom() {
   for (int i = 0; i < stands; ++i) {
     Design ns = nightstand(rng_);
     const double s = ns.bounds().sizes().y();
-    g.push_back({ns, -b.bounds().sizes().x() / 2 + ns.bounds().sizes().x() / 2, (i ? 1 : -1) * (bw / 2 + 0.05 + s / 2), 0, 0});
+    g.push_back({ns, -b.bounds().sizes().x() / 2 + ns.bounds().sizes().x() / 2,
+                 (i ? 1 : -1) * (bw / 2 + 0.05 + s / 2), 0, 0});
   }
   if (!place_against_wall(g, 40)) place_against_wall({g[0]}, 40);
-  place_against_wall({{cabinet(rng_, rng_.uniform(0.8, 1.6), 0.6, rng_.uniform(1.8, 2.1)), 0, 0, 0, 0}}, 30);
+  place_against_wall(
+      {{cabinet(rng_, rng_.uniform(0.8, 1.6), 0.6, rng_.uniform(1.8, 2.1)), 0, 0, 0, 0}}, 30);
   if (rng_.chance(0.6)) place_against_wall(desk_with_chair(), 30);
-  if (rng_.chance(0.5)) place_against_wall({{bookshelf(rng_, room_.ceiling_height - 0.1), 0, 0, 0, 0}}, 20);
+  if (rng_.chance(0.5))
+    place_against_wall({{bookshelf(rng_, room_.ceiling_height - 0.1), 0, 0, 0, 0}}, 20);
   if (rng_.chance(0.3)) place_against_wall({{chair(rng_), 0, 0, 0, 0}}, 20);
   add_clutter(by_area(rng_.integer(1, 2), 12));
   add_pictures(rng_.integer(1, 3));
@@ -659,12 +721,15 @@ void RoomBuilder::furnish_kitchen() {
     const double len = units * unit_w;
     Group run;
     for (int i = 0; i < units; ++i)
-      run.push_back({cabinet(rng_, unit_w - 0.005, depth - 0.02, top - 0.04), -0.01, -len / 2 + unit_w * (i + 0.5), 0, 0});
+      run.push_back({cabinet(rng_, unit_w - 0.005, depth - 0.02, top - 0.04), -0.01,
+                     -len / 2 + unit_w * (i + 0.5), 0, 0});
     run.push_back({counter_top(rng_, len, depth, top), 0, 0, 0, 0});
-    run.push_back({kitchen_sink(rng_, top), 0, -len / 2 + unit_w * (rng_.integer(0, units - 1) + 0.5), 0, 0});
+    run.push_back(
+        {kitchen_sink(rng_, top), 0, -len / 2 + unit_w * (rng_.integer(0, units - 1) + 0.5), 0, 0});
     if (wall_units)
       for (int i = 0; i < units; ++i)
-        run.push_back({cabinet(rng_, unit_w - 0.01, 0.35, 0.7), -depth / 2 + 0.175, -len / 2 + unit_w * (i + 0.5), 0, 1.45});
+        run.push_back({cabinet(rng_, unit_w - 0.01, 0.35, 0.7), -depth / 2 + 0.175,
+                       -len / 2 + unit_w * (i + 0.5), 0, 1.45});
     run.push_back({keep_clear(0.7, len, 0, 1.2, depth / 2 + 0.35), 0, 0, 0, 0});
     if (place_against_wall(run, 40, true)) break;
     wall_units = false;
@@ -673,7 +738,9 @@ void RoomBuilder::furnish_kitchen() {
   const bool round = rng_.chance(0.3);
   for (double scale : {1.0, 0.8, 0.65}) {
     const double len = scale * (round ? rng_.uniform(0.9, 1.2) : rng_.uniform(1.1, 1.6));
-    if (place_free(table_with_chairs(len, std::max(0.6, scale * rng_.uniform(0.7, 0.9)), round), 40, 0.45)) break;
+    if (place_free(table_with_chairs(len, std::max(0.6, scale * rng_.uniform(0.7, 0.9)), round), 40,
+                   0.45))
+      break;
   }
   add_clutter(rng_.integer(0, 2));
 }
@@ -683,26 +750,31 @@ void RoomBuilder::furnish_living_room() {
   Design s = sofa(rng_, sd);
   const double sw = s.bounds().sizes().y();
   Group g{{s, 0, 0, 0, 0}};
-  Design ct = table(rng_, std::min(1.2, sw * 0.6), rng_.uniform(0.5, 0.65), rng_.uniform(0.4, 0.46));
+  Design ct =
+      table(rng_, std::min(1.2, sw * 0.6), rng_.uniform(0.5, 0.65), rng_.uniform(0.4, 0.46));
   g.push_back({ct, sd / 2 + 0.4 + ct.bounds().sizes().y() / 2, 0, std::numbers::pi / 2, 0});
   if (!place_against_wall(g, 40)) place_against_wall({g[0]}, 40);
   const int armchairs = rng_.integer(0, 2);
   for (int i = by_area(armchairs, 25); i > 0; --i) place_free({{chair(rng_), 0, 0, 0, 0}}, 30, 0.4);
   for (int i = rng_.integer(1, 2); i > 0; --i)
     place_against_wall({{bookshelf(rng_, room_.ceiling_height - 0.1), 0, 0, 0, 0}}, 20);
-  place_against_wall({{cabinet(rng_, rng_.uniform(1.0, 1.8), 0.45, rng_.uniform(0.45, 0.6)), 0, 0, 0, 0}}, 20);
+  place_against_wall(
+      {{cabinet(rng_, rng_.uniform(1.0, 1.8), 0.45, rng_.uniform(0.45, 0.6)), 0, 0, 0, 0}}, 20);
   if (rng_.chance(area_ > 25 ? 0.9 : 0.4))
-    place_free(table_with_chairs(rng_.uniform(1.0, 1.8), rng_.uniform(0.75, 0.95), false), 60, 0.45);
+    place_free(table_with_chairs(rng_.uniform(1.0, 1.8), rng_.uniform(0.75, 0.95), false), 60,
+               0.45);
   add_clutter(by_area(rng_.integer(1, 3), 15));
   add_pictures(rng_.integer(2, 4));
 }
 
 void RoomBuilder::furnish_office() {
-  for (int i = by_area(rng_.integer(2, 3), 12); i > 0; --i) place_against_wall(desk_with_chair(), 30);
+  for (int i = by_area(rng_.integer(2, 3), 12); i > 0; --i)
+    place_against_wall(desk_with_chair(), 30);
   // Back-to-back desk pairs in the middle of big offices.
   for (int i = by_area(0, 22); i > 0; --i) {
     Group pair = desk_with_chair(), other = desk_with_chair();
-    const double d0 = pair[0].design.bounds().sizes().x(), d1 = other[0].design.bounds().sizes().x();
+    const double d0 = pair[0].design.bounds().sizes().x(),
+                 d1 = other[0].design.bounds().sizes().x();
     for (Member m : other) {
       m.x = -m.x - (d0 + d1) / 2 - 0.02;
       m.y = -m.y;
@@ -714,8 +786,10 @@ void RoomBuilder::furnish_office() {
   for (int i = rng_.integer(1, 3); i > 0; --i)
     place_against_wall({{bookshelf(rng_, room_.ceiling_height - 0.1), 0, 0, 0, 0}}, 20);
   for (int i = rng_.integer(1, 3); i > 0; --i)
-    place_against_wall({{cabinet(rng_, rng_.uniform(0.4, 1.0), 0.5, rng_.uniform(0.7, 1.3)), 0, 0, 0, 0}}, 20);
-  if (rng_.chance(0.7)) place_free(table_with_chairs(rng_.uniform(1.4, 2.4), rng_.uniform(0.8, 1.0), false), 60, 0.45);
+    place_against_wall(
+        {{cabinet(rng_, rng_.uniform(0.4, 1.0), 0.5, rng_.uniform(0.7, 1.3)), 0, 0, 0, 0}}, 20);
+  if (rng_.chance(0.7))
+    place_free(table_with_chairs(rng_.uniform(1.4, 2.4), rng_.uniform(0.8, 1.0), false), 60, 0.45);
   add_clutter(by_area(rng_.integer(1, 2), 12));
   add_pictures(rng_.integer(1, 3));
 }
@@ -724,8 +798,9 @@ void RoomBuilder::furnish() {
   // A closed closet / side door on some wall.
   if ((room_.kind == "bedroom" || room_.kind == "office") && rng_.chance(0.5)) {
     const double w = rng_.uniform(0.7, 0.9);
-    place_against_wall({{door_leaf(rng_, w, 2.0), 0, 0, 0, 0}, {keep_clear(0.8, w, 0, 2.0, 0.42), 0, 0, 0, 0}}, 30, false,
-                       0.03, 0.0);
+    place_against_wall(
+        {{door_leaf(rng_, w, 2.0), 0, 0, 0, 0}, {keep_clear(0.8, w, 0, 2.0, 0.42), 0, 0, 0, 0}}, 30,
+        false, 0.03, 0.0);
   }
   if (catalogue_ && room_.kind == "living room" && area_ > 25 && cad_rng_.chance(0.35)) {
     room_.kind = "studio";  // a kitchen run, a bed and a sofa in one room, as in a studio flat
@@ -758,6 +833,8 @@ Room RoomBuilder::build() {
 
 }  // namespace
 
-Room generate_room(uint64_t seed, Furniture furniture) { return RoomBuilder(seed, furniture).build(); }
+Room generate_room(uint64_t seed, Furniture furniture) {
+  return RoomBuilder(seed, furniture).build();
+}
 
 }  // namespace hida::sim

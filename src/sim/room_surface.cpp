@@ -15,7 +15,8 @@ bool Room::contains_xy(const Eigen::Vector2d& p) const {
   bool inside = false;  // even-odd rule
   for (size_t i = 0, j = footprint.size() - 1; i < footprint.size(); j = i++) {
     const Eigen::Vector2d &a = footprint[i], &b = footprint[j];
-    if ((a.y() > p.y()) != (b.y() > p.y()) && p.x() < (b.x() - a.x()) * (p.y() - a.y()) / (b.y() - a.y()) + a.x())
+    if ((a.y() > p.y()) != (b.y() > p.y()) &&
+        p.x() < (b.x() - a.x()) * (p.y() - a.y()) / (b.y() - a.y()) + a.x())
       inside = !inside;
   }
   return inside;
@@ -65,14 +66,16 @@ void sample_mesh(const Primitive& p, const Eigen::Matrix3d& R, double spacing, E
   uint64_t k = 0;
   for (const auto& tri : m.triangles) {
     Eigen::Vector3d v[3];
-    for (int i = 0; i < 3; ++i) v[i] = p.center + R * m.vertices[tri[size_t(i)]].cast<double>().cwiseProduct(p.half_extents);
+    for (int i = 0; i < 3; ++i)
+      v[i] = p.center + R * m.vertices[tri[size_t(i)]].cast<double>().cwiseProduct(p.half_extents);
     const Eigen::Vector3d cross = (v[1] - v[0]).cross(v[2] - v[0]);
     const double area = cross.norm() / 2;
     if (!(area > 0)) continue;
     carry += area * per_area;
     const Eigen::Vector3d n = cross.normalized();
     for (; carry >= 1; carry -= 1, ++k) {
-      double a = std::fmod(0.5 + 0.7548776662466927 * double(k), 1.0), b = std::fmod(0.5 + 0.5698402909980532 * double(k), 1.0);
+      double a = std::fmod(0.5 + 0.7548776662466927 * double(k), 1.0),
+             b = std::fmod(0.5 + 0.5698402909980532 * double(k), 1.0);
       if (a + b > 1) a = 1 - a, b = 1 - b;
       const Eigen::Vector3d x = v[0] + a * (v[1] - v[0]) + b * (v[2] - v[0]);
       // Meshes are two-sided: the sample takes the side facing away from its part's centre.
@@ -106,7 +109,8 @@ PointCloud Room::surface_samples(double spacing) const {
       for (int axis = 0; axis < 3; ++axis)
         for (int sign : {-1, 1}) {
           const int u = (axis + 1) % 3, v = (axis + 2) % 3;
-          const int nu = std::max(1, int(std::ceil(2 * h[u] / spacing))), nv = std::max(1, int(std::ceil(2 * h[v] / spacing)));
+          const int nu = std::max(1, int(std::ceil(2 * h[u] / spacing))),
+                    nv = std::max(1, int(std::ceil(2 * h[v] / spacing)));
           Eigen::Vector3d ln = Eigen::Vector3d::Zero();
           ln[axis] = sign;
           const Eigen::Vector3d n = R * ln;
@@ -121,12 +125,16 @@ PointCloud Room::surface_samples(double spacing) const {
         }
     } else {
       const double r = h.x();
-      const int na = std::max(6, int(std::ceil(2 * std::numbers::pi * r / spacing))), nz = std::max(1, int(std::ceil(2 * h.z() / spacing)));
+      const int na = std::max(6, int(std::ceil(2 * std::numbers::pi * r / spacing))),
+                nz = std::max(1, int(std::ceil(2 * h.z() / spacing)));
       for (int i = 0; i < na; ++i) {
         const double a = 2 * std::numbers::pi * (i + 0.5) / na;
         const Eigen::Vector3d n(std::cos(a), std::sin(a), 0);
         for (int j = 0; j < nz; ++j)
-          emit(p, p.center + Eigen::Vector3d(r * n.x(), r * n.y(), -h.z() + 2 * h.z() * (j + 0.5) / nz), n);
+          emit(
+              p,
+              p.center + Eigen::Vector3d(r * n.x(), r * n.y(), -h.z() + 2 * h.z() * (j + 0.5) / nz),
+              n);
       }
       const int nc = std::max(1, int(std::ceil(2 * r / spacing)));
       for (int sign : {-1, 1})

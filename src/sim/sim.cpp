@@ -21,7 +21,8 @@
 namespace hida::sim {
 
 void validate(const SimOptions& o) {
-  if (o.path != "spin" && o.path != "walk") fail("unknown path '%s' (expected spin or walk)", o.path.c_str());
+  if (o.path != "spin" && o.path != "walk")
+    fail("unknown path '%s' (expected spin or walk)", o.path.c_str());
   l515_intrinsics(o.width, o.height);
   if (!(o.duration_s > 0) || !(o.duration_s <= 3600))
     fail("duration must be in (0, 3600] seconds, got %g", o.duration_s);
@@ -71,15 +72,18 @@ class GroundTruthFuser {
 
   static int frame_stride(double fps) { return std::max(1, int(std::lround(fps / 6))); }
 
-  void add(const DepthFrame& f, const std::vector<uint16_t>& instance, const Eigen::Isometry3d& world_from_camera) {
+  void add(const DepthFrame& f, const std::vector<uint16_t>& instance,
+           const Eigen::Isometry3d& world_from_camera) {
     const Eigen::Matrix3d R = world_from_camera.rotation();
     const Eigen::Vector3d t = world_from_camera.translation();
     for (int v = 0; v < f.height; v += 2)
       for (int u = 0; u < f.width; u += 2) {
         const size_t i = size_t(v) * f.width + u;
         if (!f.depth[i] || !instance[i]) continue;
-        const Eigen::Vector3d p = R * f.intrinsics.back_project(u, v, f.depth[i] * double(f.depth_unit)) + t;
-        const int64_t q[3] = {std::llround(p.x() * 1e4), std::llround(p.y() * 1e4), std::llround(p.z() * 1e4)};
+        const Eigen::Vector3d p =
+            R * f.intrinsics.back_project(u, v, f.depth[i] * double(f.depth_unit)) + t;
+        const int64_t q[3] = {std::llround(p.x() * 1e4), std::llround(p.y() * 1e4),
+                              std::llround(p.z() * 1e4)};
         uint64_t key = 0;
         for (int a = 0; a < 3; ++a)
           key = (key << 21) | (uint64_t(int64_t(std::floor(p[a] / voxel_)) + (1 << 20)) & 0x1fffff);
@@ -113,7 +117,8 @@ class GroundTruthFuser {
     for (uint64_t key : keys) {
       const Voxel& v = voxels_.at(key);
       const double n = double(v.n);
-      out.xyz.emplace_back(float(v.sum[0] / n * 1e-4), float(v.sum[1] / n * 1e-4), float(v.sum[2] / n * 1e-4));
+      out.xyz.emplace_back(float(v.sum[0] / n * 1e-4), float(v.sum[1] / n * 1e-4),
+                           float(v.sum[2] / n * 1e-4));
       out.rgb.push_back({uint8_t((v.rgb[0] + v.n / 2) / v.n), uint8_t((v.rgb[1] + v.n / 2) / v.n),
                          uint8_t((v.rgb[2] + v.n / 2) / v.n)});
       uint16_t best = 0;
@@ -150,7 +155,8 @@ class GroundTruthFuser {
 
 // ---- files -----------------------------------------------------------------------------------
 
-void write_png(const std::string& path, int w, int h, int bit_depth, int channels, const void* data) {
+void write_png(const std::string& path, int w, int h, int bit_depth, int channels,
+               const void* data) {
   FILE* f = std::fopen(path.c_str(), "wb");
   if (!f) fail("%s: cannot create file: %s", path.c_str(), std::strerror(errno));
   png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
@@ -164,8 +170,9 @@ void write_png(const std::string& path, int w, int h, int bit_depth, int channel
   // Fast settings: the frames are many and big; "up" filtering suits depth and colour alike.
   png_set_compression_level(png, 2);
   png_set_filter(png, 0, PNG_FILTER_UP);
-  png_set_IHDR(png, info, png_uint_32(w), png_uint_32(h), bit_depth, channels == 1 ? PNG_COLOR_TYPE_GRAY : PNG_COLOR_TYPE_RGB,
-               PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_set_IHDR(png, info, png_uint_32(w), png_uint_32(h), bit_depth,
+               channels == 1 ? PNG_COLOR_TYPE_GRAY : PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE,
+               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
   png_write_info(png, info);
   if (bit_depth == 16) png_set_swap(png);  // PNG is big-endian
   const size_t row = size_t(w) * channels * (bit_depth / 8);
@@ -182,7 +189,8 @@ void write_frame(const std::string& dir, const DepthFrame& f, const Pose& pose) 
   thread_local std::vector<uint16_t> tum;
   tum.resize(f.depth.size());
   const double scale = double(f.depth_unit) * 5000.0;
-  for (size_t i = 0; i < tum.size(); ++i) tum[i] = uint16_t(std::min(65535.0, std::round(f.depth[i] * scale)));
+  for (size_t i = 0; i < tum.size(); ++i)
+    tum[i] = uint16_t(std::min(65535.0, std::round(f.depth[i] * scale)));
   write_png(dir + "/depth/" + stamp(pose) + ".png", f.width, f.height, 16, 1, tum.data());
   write_png(dir + "/rgb/" + stamp(pose) + ".png", f.width, f.height, 8, 3, f.rgb.data());
 }
@@ -192,7 +200,8 @@ void make_dirs(const std::string& dir) {
   for (const std::string& d : {dir, dir + "/depth", dir + "/rgb"}) {
     std::filesystem::create_directories(d, ec);
     if (ec || !std::filesystem::is_directory(d))
-      fail("%s: cannot create output directory: %s", d.c_str(), ec ? ec.message().c_str() : "not a directory");
+      fail("%s: cannot create output directory: %s", d.c_str(),
+           ec ? ec.message().c_str() : "not a directory");
   }
   const std::string probe = dir + "/.hida-write-test";
   FILE* f = std::fopen(probe.c_str(), "wb");
@@ -202,38 +211,50 @@ void make_dirs(const std::string& dir) {
 }
 
 std::string describe(const SimOptions& o) {
-  return strprintf("hida sim --seed %llu --path %s --resolution %dx%d --duration %g%s", (unsigned long long)o.seed,
-                   o.path.c_str(), o.width, o.height, o.duration_s, o.noise ? "" : " --no-noise");
+  return strprintf("hida sim --seed %llu --path %s --resolution %dx%d --duration %g%s",
+                   (unsigned long long)o.seed, o.path.c_str(), o.width, o.height, o.duration_s,
+                   o.noise ? "" : " --no-noise");
 }
 
 // Everything but the frames: lists, trajectory, IMU, intrinsics, room files.
-void write_metadata(const std::string& dir, const SimOptions& o, const Room& room, const CameraIntrinsics& k,
-                    const std::vector<Pose>& poses, const std::vector<ImuSample>& imu, const PointCloud& scan) {
+void write_metadata(const std::string& dir, const SimOptions& o, const Room& room,
+                    const CameraIntrinsics& k, const std::vector<Pose>& poses,
+                    const std::vector<ImuSample>& imu, const PointCloud& scan) {
   const std::string origin = describe(o);
   std::string depth = "# depth maps\n# file: '" + origin + "'\n# timestamp filename\n";
   std::string rgb = "# color images\n# file: '" + origin + "'\n# timestamp filename\n";
-  std::string gt = "# ground truth trajectory (world_from_camera, optical frame)\n# file: '" + origin +
-                   "'\n# timestamp tx ty tz qx qy qz qw\n";
+  std::string gt = "# ground truth trajectory (world_from_camera, optical frame)\n# file: '" +
+                   origin + "'\n# timestamp tx ty tz qx qy qz qw\n";
   for (const Pose& p : poses) {
     depth += stamp(p) + " depth/" + stamp(p) + ".png\n";
     rgb += stamp(p) + " rgb/" + stamp(p) + ".png\n";
     gt += format_tum_line(p) + "\n";
   }
-  std::string imu_text = "# imu, camera optical frame (x right, y down, z forward), 200 Hz\n# file: '" + origin +
-                         "'\n# timestamp gx gy gz ax ay az (rad/s, m/s^2)\n";
+  std::string imu_text =
+      "# imu, camera optical frame (x right, y down, z forward), 200 Hz\n# file: '" + origin +
+      "'\n# timestamp gx gy gz ax ay az (rad/s, m/s^2)\n";
   for (const ImuSample& s : imu)
-    imu_text += strprintf("%.6f %.6f %.6f %.6f %.6f %.6f %.6f\n", s.timestamp_ns * 1e-9, s.gyro.x(), s.gyro.y(),
-                          s.gyro.z(), s.accel.x(), s.accel.y(), s.accel.z());
+    imu_text += strprintf("%.6f %.6f %.6f %.6f %.6f %.6f %.6f\n", s.timestamp_ns * 1e-9, s.gyro.x(),
+                          s.gyro.y(), s.gyro.z(), s.accel.x(), s.accel.y(), s.accel.z());
   write_text_file_atomically(dir + "/depth.txt", depth);
   write_text_file_atomically(dir + "/rgb.txt", rgb);
   write_text_file_atomically(dir + "/groundtruth.txt", gt);
   write_text_file_atomically(dir + "/imu.txt", imu_text);
 
   nlohmann::ordered_json ij = {{"sensor", "simulated Intel RealSense L515"},
-                               {"width", k.width}, {"height", k.height}, {"fx", k.fx}, {"fy", k.fy}, {"cx", k.cx},
-                               {"cy", k.cy}, {"distortion", "none"}, {"coeffs", {0, 0, 0, 0, 0}},
-                               {"depth_scale", 5000}, {"depth_min_m", kL515MinRange}, {"depth_max_m", kL515MaxRange},
-                               {"fps", o.fps}, {"imu_hz", 200},
+                               {"width", k.width},
+                               {"height", k.height},
+                               {"fx", k.fx},
+                               {"fy", k.fy},
+                               {"cx", k.cx},
+                               {"cy", k.cy},
+                               {"distortion", "none"},
+                               {"coeffs", {0, 0, 0, 0, 0}},
+                               {"depth_scale", 5000},
+                               {"depth_min_m", kL515MinRange},
+                               {"depth_max_m", kL515MaxRange},
+                               {"fps", o.fps},
+                               {"imu_hz", 200},
                                {"imu_from_camera_translation_m", {-0.01245, 0.01642, 0.00057}}};
   write_text_file_atomically(dir + "/intrinsics.json", ij.dump(2) + "\n");
 
@@ -244,15 +265,19 @@ void write_metadata(const std::string& dir, const SimOptions& o, const Room& roo
   oj["ceiling_height"] = room.ceiling_height;
   for (const auto& p : room.footprint) oj["footprint"].push_back({p.x(), p.y()});
   const Eigen::Vector3d dp = room.doorway.translation();
-  oj["doorway"] = {{"position", {dp.x(), dp.y(), dp.z()}},
-                   {"yaw", std::atan2(room.doorway.rotation()(1, 0), room.doorway.rotation()(0, 0))}};
+  oj["doorway"] = {
+      {"position", {dp.x(), dp.y(), dp.z()}},
+      {"yaw", std::atan2(room.doorway.rotation()(1, 0), room.doorway.rotation()(0, 0))}};
   oj["sunlit_windows"] = room.sunlit_windows;
   oj["objects"] = nlohmann::ordered_json::array();
   for (const RoomObject& ob : room.objects)
-    oj["objects"].push_back({{"instance_id", ob.instance_id}, {"nyu40_id", ob.nyu40_id}, {"class", ob.class_name},
-                             {"center", {ob.center.x(), ob.center.y(), ob.center.z()}},
-                             {"half_extents", {ob.half_extents.x(), ob.half_extents.y(), ob.half_extents.z()}},
-                             {"yaw", ob.yaw}});
+    oj["objects"].push_back(
+        {{"instance_id", ob.instance_id},
+         {"nyu40_id", ob.nyu40_id},
+         {"class", ob.class_name},
+         {"center", {ob.center.x(), ob.center.y(), ob.center.z()}},
+         {"half_extents", {ob.half_extents.x(), ob.half_extents.y(), ob.half_extents.z()}},
+         {"yaw", ob.yaw}});
   write_text_file_atomically(dir + "/objects.json", oj.dump(2) + "\n");
   write_ply(dir + "/room.ply", room.surface_samples(0.02));
   write_ply(dir + "/scan.ply", scan);
@@ -275,8 +300,8 @@ Recording simulate(const SimOptions& options) {
   const Renderer renderer(rec.room, rec.intrinsics);
   parallel_for(n, thread_count(options), [&](int k) {
     DepthFrame& f = rec.frames[size_t(k)];
-    renderer.render(rec.groundtruth[size_t(k)].world_from_sensor, options.noise, mix(options.seed, uint64_t(k), 0x4652), f,
-                    rec.instance_images[size_t(k)]);
+    renderer.render(rec.groundtruth[size_t(k)].world_from_sensor, options.noise,
+                    mix(options.seed, uint64_t(k), 0x4652), f, rec.instance_images[size_t(k)]);
     f.timestamp_ns = frame_time_ns(rec.groundtruth[size_t(k)]);
     f.sequence = uint64_t(k);
   });
@@ -295,7 +320,8 @@ void write_recording(const Recording& rec, const std::string& dir) {
   make_dirs(dir);
   parallel_for(int(rec.frames.size()), thread_count(rec.options),
                [&](int k) { write_frame(dir, rec.frames[size_t(k)], rec.groundtruth[size_t(k)]); });
-  write_metadata(dir, rec.options, rec.room, rec.intrinsics, rec.groundtruth, rec.imu, fuse_ground_truth(rec, 0.02));
+  write_metadata(dir, rec.options, rec.room, rec.intrinsics, rec.groundtruth, rec.imu,
+                 fuse_ground_truth(rec, 0.02));
 }
 
 void simulate_to_folder(const SimOptions& options, const std::string& dir) {
@@ -316,7 +342,8 @@ void simulate_to_folder(const SimOptions& options, const std::string& dir) {
     for (int i; !failed && (i = next++) < int(motion.camera.size());) {
       try {
         const Pose& pose = motion.camera[size_t(i)];
-        renderer.render(pose.world_from_sensor, options.noise, mix(options.seed, uint64_t(i), 0x4652), f, instance);
+        renderer.render(pose.world_from_sensor, options.noise,
+                        mix(options.seed, uint64_t(i), 0x4652), f, instance);
         f.timestamp_ns = frame_time_ns(pose);
         f.sequence = uint64_t(i);
         write_frame(dir, f, pose);

@@ -24,8 +24,8 @@ const Eigen::Vector3d kImuOffset(-0.01245, 0.01642, 0.00057);
 
 struct BodyState {
   double x, y, yaw;
-  double speed = 0;     // forward m/s (walking) or yaw rate magnitude scale, drives the gait
-  double phase = 0;     // gait phase in steps
+  double speed = 0;  // forward m/s (walking) or yaw rate magnitude scale, drives the gait
+  double phase = 0;  // gait phase in steps
 };
 
 // Optical frame (+z forward, +x right, +y down) in the body frame (+x ahead, +y left, +z up).
@@ -49,12 +49,15 @@ double bump_integral(double t, double c, double w) {
 std::vector<BodyState> plan_spin(const Room& room, double duration, Rng& rng) {
   const double t0 = std::min(0.8, duration * 0.05), t1 = duration - std::min(0.6, duration * 0.04);
   const int bursts = rng.integer(4, 7);
-  struct Burst { double c, w, a; };
+  struct Burst {
+    double c, w, a;
+  };
   std::vector<Burst> bs;
   const double slot = (t1 - t0) / bursts;
   for (int i = 0; i < bursts; ++i) {
     const double w = slot * rng.uniform(0.3, 0.62);  // half-width: some overlap, some pause
-    const double c = std::clamp(t0 + slot * (i + 0.5) + rng.uniform(-0.2, 0.2) * slot, t0 + w, t1 - w);
+    const double c =
+        std::clamp(t0 + slot * (i + 0.5) + rng.uniform(-0.2, 0.2) * slot, t0 + w, t1 - w);
     bs.push_back({c, w, rng.uniform(0.4, 1.6)});
   }
   double total = 0;
@@ -63,7 +66,8 @@ std::vector<BodyState> plan_spin(const Room& room, double duration, Rng& rng) {
   for (Burst& b : bs) b.a *= turn / total;
   const Eigen::Vector3d start = room.doorway.translation();
   const double yaw0 = std::atan2(room.doorway.rotation()(1, 0), room.doorway.rotation()(0, 0));
-  const double drift_a = rng.uniform(0.02, 0.05), drift_f = rng.uniform(0.05, 0.12), drift_p = rng.uniform(0, 2 * std::numbers::pi);
+  const double drift_a = rng.uniform(0.02, 0.05), drift_f = rng.uniform(0.05, 0.12),
+               drift_p = rng.uniform(0, 2 * std::numbers::pi);
   double peak = 0;
   for (const Burst& b : bs) peak = std::max(peak, std::abs(b.a));
   const int n = int(std::ceil(duration * kTickHz)) + 2;
@@ -72,11 +76,14 @@ std::vector<BodyState> plan_spin(const Room& room, double duration, Rng& rng) {
   for (int i = 0; i < n; ++i) {
     const double t = i / kTickHz;
     double yaw = yaw0, rate = 0;
-    for (const Burst& b : bs) yaw += b.a * bump_integral(t, b.c, b.w), rate += b.a * bump(t, b.c, b.w);
+    for (const Burst& b : bs)
+      yaw += b.a * bump_integral(t, b.c, b.w), rate += b.a * bump(t, b.c, b.w);
     phase += std::abs(rate) / (peak > 0 ? peak : 1) * 1.6 / kTickHz;  // little steps while turning
     // The turning axis wanders a few centimetres (people shuffle as they turn).
-    const double dx = drift_a * std::sin(2 * std::numbers::pi * drift_f * t + drift_p), dy = drift_a * 0.6 * std::sin(2 * std::numbers::pi * drift_f * 1.7 * t);
-    out[size_t(i)] = {start.x() + dx, start.y() + dy, yaw, std::abs(rate) / (peak > 0 ? peak : 1), phase};
+    const double dx = drift_a * std::sin(2 * std::numbers::pi * drift_f * t + drift_p),
+                 dy = drift_a * 0.6 * std::sin(2 * std::numbers::pi * drift_f * 1.7 * t);
+    out[size_t(i)] = {start.x() + dx, start.y() + dy, yaw, std::abs(rate) / (peak > 0 ? peak : 1),
+                      phase};
   }
   return out;
 }
@@ -87,10 +94,15 @@ struct FreeGrid {
   Eigen::Vector2d origin;
   int nx = 0, ny = 0;
   std::vector<uint8_t> free;
-  bool ok(int x, int y) const { return x >= 0 && y >= 0 && x < nx && y < ny && free[size_t(y) * nx + x]; }
-  Eigen::Vector2d center(int x, int y) const { return origin + Eigen::Vector2d((x + 0.5) * cell, (y + 0.5) * cell); }
+  bool ok(int x, int y) const {
+    return x >= 0 && y >= 0 && x < nx && y < ny && free[size_t(y) * nx + x];
+  }
+  Eigen::Vector2d center(int x, int y) const {
+    return origin + Eigen::Vector2d((x + 0.5) * cell, (y + 0.5) * cell);
+  }
   std::pair<int, int> index(const Eigen::Vector2d& p) const {
-    return {int(std::floor((p.x() - origin.x()) / cell)), int(std::floor((p.y() - origin.y()) / cell))};
+    return {int(std::floor((p.x() - origin.x()) / cell)),
+            int(std::floor((p.y() - origin.y()) / cell))};
   }
 };
 
@@ -115,7 +127,8 @@ FreeGrid free_grid(const Room& room, double radius) {
       }
       for (const RoomObject& o : room.objects) {
         if (!free) break;
-        if (o.nyu40_id == kNyuWall || o.nyu40_id == kNyuFloor || o.nyu40_id == kNyuCeiling) continue;
+        if (o.nyu40_id == kNyuWall || o.nyu40_id == kNyuFloor || o.nyu40_id == kNyuCeiling)
+          continue;
         if (o.center.z() - o.half_extents.z() > 1.9) continue;  // above the head
         const Eigen::Vector2d d = p - o.center.head<2>();
         const double c = std::cos(o.yaw), s = std::sin(o.yaw);
@@ -129,7 +142,8 @@ FreeGrid free_grid(const Room& room, double radius) {
 }
 
 // Shortest 8-connected path between cells (Dijkstra); empty if unreachable.
-std::vector<Eigen::Vector2d> grid_path(const FreeGrid& g, std::pair<int, int> from, std::pair<int, int> to,
+std::vector<Eigen::Vector2d> grid_path(const FreeGrid& g, std::pair<int, int> from,
+                                       std::pair<int, int> to,
                                        std::vector<double>* dist_out = nullptr) {
   const size_t n = g.free.size();
   std::vector<double> dist(n, 1e18);
@@ -209,7 +223,8 @@ std::vector<BodyState> plan_walk(const Room& room, double duration, Rng& rng) {
       path = next;
       along = 0;
     } else {
-      while (along + 1 < path.size() && (path[along] - p).norm() < 0.35) ++along;  // look-ahead point
+      while (along + 1 < path.size() && (path[along] - p).norm() < 0.35)
+        ++along;  // look-ahead point
       const Eigen::Vector2d d = path[along] - p;
       double err = std::atan2(d.y(), d.x()) - yaw;
       err = std::remainder(err, 2 * std::numbers::pi);
@@ -227,29 +242,38 @@ std::vector<BodyState> plan_walk(const Room& room, double duration, Rng& rng) {
   return out;
 }
 
-Eigen::Isometry3d camera_pose(const BodyState& b, double t, double belt, double pitch, const double sway[6]) {
+Eigen::Isometry3d camera_pose(const BodyState& b, double t, double belt, double pitch,
+                              const double sway[6]) {
   // Gait: a bob per step, a sideways sway per stride, roll and pitch wobble; a standing person
   // sways a little too.
   const double gait = std::min(1.0, b.speed);
   const double bob = (0.004 + 0.014 * gait) * std::sin(2 * std::numbers::pi * b.phase);
-  const double side = (0.008 + 0.02 * gait) * std::sin(std::numbers::pi * b.phase + sway[0]) + 0.006 * std::sin(2 * std::numbers::pi * sway[1] * t);
-  const double roll = (0.01 + 0.025 * gait) * std::sin(std::numbers::pi * b.phase + sway[2]) + 0.01 * std::sin(2 * std::numbers::pi * sway[3] * t);
-  const double nod = 0.02 * std::sin(2 * std::numbers::pi * sway[4] * t + sway[5]) + 0.015 * gait * std::sin(2 * std::numbers::pi * b.phase + 1.0);
+  const double side = (0.008 + 0.02 * gait) * std::sin(std::numbers::pi * b.phase + sway[0]) +
+                      0.006 * std::sin(2 * std::numbers::pi * sway[1] * t);
+  const double roll = (0.01 + 0.025 * gait) * std::sin(std::numbers::pi * b.phase + sway[2]) +
+                      0.01 * std::sin(2 * std::numbers::pi * sway[3] * t);
+  const double nod = 0.02 * std::sin(2 * std::numbers::pi * sway[4] * t + sway[5]) +
+                     0.015 * gait * std::sin(2 * std::numbers::pi * b.phase + 1.0);
   const Eigen::Vector3d left(-std::sin(b.yaw), std::cos(b.yaw), 0);
   Eigen::Isometry3d body = Eigen::Isometry3d::Identity();
   body.translation() = Eigen::Vector3d(b.x, b.y, 0) + side * left + Eigen::Vector3d(0, 0, bob);
-  body.linear() = (Eigen::AngleAxisd(b.yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()) *
-                   Eigen::AngleAxisd(nod, Eigen::Vector3d::UnitY())).toRotationMatrix();
+  body.linear() = (Eigen::AngleAxisd(b.yaw, Eigen::Vector3d::UnitZ()) *
+                   Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()) *
+                   Eigen::AngleAxisd(nod, Eigen::Vector3d::UnitY()))
+                      .toRotationMatrix();
   Eigen::Isometry3d cam = Eigen::Isometry3d::Identity();
   cam.translation() = Eigen::Vector3d(0.15, 0, belt);
-  cam.linear() = Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()).toRotationMatrix() * body_from_optical();
+  cam.linear() =
+      Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()).toRotationMatrix() * body_from_optical();
   return body * cam;
 }
 
 Eigen::Isometry3d interpolate(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double f) {
   Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
   out.translation() = a.translation() + f * (b.translation() - a.translation());
-  out.linear() = Eigen::Quaterniond(a.rotation()).slerp(f, Eigen::Quaterniond(b.rotation())).toRotationMatrix();
+  out.linear() = Eigen::Quaterniond(a.rotation())
+                     .slerp(f, Eigen::Quaterniond(b.rotation()))
+                     .toRotationMatrix();
   return out;
 }
 
@@ -264,10 +288,12 @@ Motion make_motion(const Room& room, const SimOptions& options) {
   double sway[6];
   for (double& s : sway) s = rng.uniform(0.15, 0.5);
   sway[0] *= 4, sway[2] *= 4, sway[5] *= 4;  // phases
-  const std::vector<BodyState> body =
-      options.path == "walk" ? plan_walk(room, options.duration_s, rng) : plan_spin(room, options.duration_s, rng);
+  const std::vector<BodyState> body = options.path == "walk"
+                                          ? plan_walk(room, options.duration_s, rng)
+                                          : plan_spin(room, options.duration_s, rng);
   std::vector<Eigen::Isometry3d> ticks(body.size());
-  for (size_t i = 0; i < body.size(); ++i) ticks[i] = camera_pose(body[i], i / kTickHz, belt, pitch, sway);
+  for (size_t i = 0; i < body.size(); ++i)
+    ticks[i] = camera_pose(body[i], i / kTickHz, belt, pitch, sway);
 
   Motion m;
   auto pose_at = [&](double t) {
@@ -285,10 +311,12 @@ Motion make_motion(const Room& room, const SimOptions& options) {
   Rng noise(mix(options.seed, 0x494d5530 /* IMU0 */));
   Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero(), accel_bias = Eigen::Vector3d::Zero();
   if (options.noise)
-    for (int a = 0; a < 3; ++a) gyro_bias[a] = noise.normal(0, 0.003), accel_bias[a] = noise.normal(0, 0.04);
+    for (int a = 0; a < 3; ++a)
+      gyro_bias[a] = noise.normal(0, 0.003), accel_bias[a] = noise.normal(0, 0.04);
   const double dt = 1 / kTickHz;
   const int stride = int(kTickHz / kImuHz);
-  for (size_t j = size_t(stride); j + 1 < ticks.size() && j / kTickHz <= options.duration_s; j += size_t(stride)) {
+  for (size_t j = size_t(stride); j + 1 < ticks.size() && j / kTickHz <= options.duration_s;
+       j += size_t(stride)) {
     const Eigen::Matrix3d R = ticks[j].rotation();
     const Eigen::AngleAxisd turn(ticks[j - 1].rotation().transpose() * ticks[j + 1].rotation());
     const Eigen::Vector3d gyro = turn.axis() * turn.angle() / (2 * dt);
@@ -302,8 +330,10 @@ Motion make_motion(const Room& room, const SimOptions& options) {
         gyro_bias[a] += noise.normal(0, 1e-4 * std::sqrt(1 / kImuHz));
         // BMI085 noise densities (~0.014 deg/s/sqrt(Hz), ~175 ug/sqrt(Hz)) at 200 Hz, quantised to
         // the L515's report units (0.1 deg/s, 0.001 g).
-        s.gyro[a] = quantise(gyro[a] + gyro_bias[a] + noise.normal(0, 0.0035), 0.1 * std::numbers::pi / 180);
-        s.accel[a] = quantise(specific[a] + accel_bias[a] + noise.normal(0, 0.025), 0.001 * kGravity);
+        s.gyro[a] = quantise(gyro[a] + gyro_bias[a] + noise.normal(0, 0.0035),
+                             0.1 * std::numbers::pi / 180);
+        s.accel[a] =
+            quantise(specific[a] + accel_bias[a] + noise.normal(0, 0.025), 0.001 * kGravity);
       }
     } else {
       s.gyro = gyro.cast<float>();

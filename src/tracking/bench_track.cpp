@@ -45,7 +45,8 @@ double thread_cpu_s() {
 }
 
 // One frame through the tracker, its wall and thread CPU time and its loss counted in `r`.
-void track_timed(Tracker& tracker, const DepthFrame& frame, const std::vector<ImuSample>& imu, bool with_imu, Result& r) {
+void track_timed(Tracker& tracker, const DepthFrame& frame, const std::vector<ImuSample>& imu,
+                 bool with_imu, Result& r) {
   const auto t0 = std::chrono::steady_clock::now();
   const double c0 = thread_cpu_s();
   tracker.track(frame, with_imu ? std::span<const ImuSample>(imu) : std::span<const ImuSample>());
@@ -62,7 +63,8 @@ Result track_recording(const sim::Recording& rec, bool with_imu, size_t max_fram
   std::vector<ImuSample> imu;
   for (size_t i = 0; i < rec.frames.size() && i < max_frames; ++i) {
     imu.clear();
-    while (next_imu < rec.imu.size() && rec.imu[next_imu].timestamp_ns <= rec.frames[i].timestamp_ns)
+    while (next_imu < rec.imu.size() &&
+           rec.imu[next_imu].timestamp_ns <= rec.frames[i].timestamp_ns)
       imu.push_back(rec.imu[next_imu++]);
     track_timed(tracker, rec.frames[i], imu, with_imu, r);
   }
@@ -119,8 +121,8 @@ struct Peer {
   int failed = 0;
 };
 
-Peer run_open3d(const std::string& folder, const CameraIntrinsics& k, double depth_scale, int frames,
-                const std::string& out) {
+Peer run_open3d(const std::string& folder, const CameraIntrinsics& k, double depth_scale,
+                int frames, const std::string& out) {
   Peer p;
   const std::string script = std::string(HIDA_SOURCE_DIR) + "/scripts/bench_track_open3d.py";
   const std::string cmd = strprintf(
@@ -134,7 +136,8 @@ Peer run_open3d(const std::string& folder, const CameraIntrinsics& k, double dep
   while (size_t n = std::fread(buf, 1, sizeof buf, pipe.get())) text.append(buf, n);
   const int status = pclose(pipe.release());
   const size_t brace = text.rfind('{');
-  if (status != 0 || brace == std::string::npos) return p.why = "script failed: " + text.substr(0, 300), p;
+  if (status != 0 || brace == std::string::npos)
+    return p.why = "script failed: " + text.substr(0, 300), p;
   const auto j = nlohmann::json::parse(text.substr(brace), nullptr, false);
   if (j.is_discarded()) return p.why = "unreadable output: " + text.substr(0, 300), p;
   p.seconds_per_pair = j.value("seconds_per_pair", 0.0);
@@ -147,16 +150,23 @@ Peer run_open3d(const std::string& folder, const CameraIntrinsics& k, double dep
 const char* verdict(bool ok) { return ok ? "ok" : "short"; }
 
 int run(int argc, char** argv) {
-  CLI::App app{"Tracking benchmark: speed, memory, accuracy, and Open3D RGB-D odometry as the peer"};
+  CLI::App app{
+      "Tracking benchmark: speed, memory, accuracy, and Open3D RGB-D odometry as the peer"};
   // The tracker's parameters were tuned on the spins and walks of seeds 1-3: accuracy counts only
   // on seeds no tuning saw, from 101 on.
   int spins = 20, walks = 10, first_seed = 101, peer_frames = 40;
   bool quick = false;
-  app.add_option("--spins", spins, "simulated spins at 640x480")->check(CLI::Range(1, 100))->capture_default_str();
-  app.add_option("--walks", walks, "simulated walks at 640x480")->check(CLI::Range(1, 100))->capture_default_str();
+  app.add_option("--spins", spins, "simulated spins at 640x480")
+      ->check(CLI::Range(1, 100))
+      ->capture_default_str();
+  app.add_option("--walks", walks, "simulated walks at 640x480")
+      ->check(CLI::Range(1, 100))
+      ->capture_default_str();
   app.add_option("--first-seed", first_seed, "the first simulated room (1-3: the tuning seeds)")
-      ->check(CLI::Range(1, 100000))->capture_default_str();
-  app.add_option("--peer-frames", peer_frames, "frames of the simulated spin given to both trackers")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  app.add_option("--peer-frames", peer_frames,
+                 "frames of the simulated spin given to both trackers")
       ->check(CLI::Range(2, 600));
   app.add_flag("--quick", quick, "one spin and one walk, no 1024x768 run, 10 peer frames");
   HIDA_CLI_PARSE(app, argc, argv);
@@ -165,24 +175,29 @@ int run(int argc, char** argv) {
   const fs::path tmp = fs::temp_directory_path() / strprintf("hida-bench-track-%d", int(getpid()));
   fs::create_directories(tmp);
 
-  std::printf("hida bench track (single thread; sim: 20 s, 30 Hz, noise on; seeds %d..%d%s)\n\n", first_seed,
-              first_seed + std::max(spins, walks) - 1,
-              first_seed > 3 ? ", held out from tuning (seeds 1-3)" : ", INCLUDING THE TUNING SEEDS 1-3");
+  std::printf(
+      "hida bench track (single thread; sim: 20 s, 30 Hz, noise on; seeds %d..%d%s)\n\n",
+      first_seed, first_seed + std::max(spins, walks) - 1,
+      first_seed > 3 ? ", held out from tuning (seeds 1-3)" : ", INCLUDING THE TUNING SEEDS 1-3");
   double fps = 0, cpu_fps = 0, worst_yaw = 0;
   std::vector<double> spin_ate, walk_ate;  // 640x480
   int lost_frames = 0, loop_closures = 0;
   sim::Recording first_spin;
-  std::printf("%-26s %6s %5s %4s %4s %9s %9s %9s %9s %7s %7s\n", "sequence", "frames", "lost", "kf", "loop",
-              "ATE m", "RPE m", "RPE deg", "yaw deg", "ms/fr", "cpu ms");
+  std::printf("%-26s %6s %5s %4s %4s %9s %9s %9s %9s %7s %7s\n", "sequence", "frames", "lost", "kf",
+              "loop", "ATE m", "RPE m", "RPE deg", "yaw deg", "ms/fr", "cpu ms");
   auto report = [&](const std::string& name, const Result& r, const std::vector<Pose>& gt) {
     const TrajectoryError e = evaluate_trajectory(r.trajectory, gt);
-    std::printf("%-26s %6d %5d %4d %4d %9.4f %9.4f %9.3f %9.3f %7.2f %7.2f\n", name.c_str(), r.frames, r.lost,
-                r.keyframes, r.loops, e.ate_rmse_m, e.rpe_trans_m, e.rpe_rot_deg, e.final_yaw_error_deg,
-                1e3 * r.seconds_per_frame(), 1e3 * r.cpu_seconds_per_frame());
+    std::printf("%-26s %6d %5d %4d %4d %9.4f %9.4f %9.3f %9.3f %7.2f %7.2f\n", name.c_str(),
+                r.frames, r.lost, r.keyframes, r.loops, e.ate_rmse_m, e.rpe_trans_m, e.rpe_rot_deg,
+                e.final_yaw_error_deg, 1e3 * r.seconds_per_frame(),
+                1e3 * r.cpu_seconds_per_frame());
     std::fflush(stdout);
     return e;
   };
-  struct Setting { const char* path; int width, height, count; };
+  struct Setting {
+    const char* path;
+    int width, height, count;
+  };
   std::vector<Setting> settings = {{"spin", 640, 480, spins}, {"walk", 640, 480, walks}};
   if (!quick) settings.push_back({"spin", 1024, 768, 1});
   for (const Setting& s : settings)
@@ -193,8 +208,8 @@ int run(int argc, char** argv) {
       o.width = s.width, o.height = s.height;
       sim::Recording rec = sim::simulate(o);
       const Result r = track_recording(rec, true);
-      const TrajectoryError e =
-          report(strprintf("sim %s %dx%d seed %d", s.path, s.width, s.height, seed), r, rec.groundtruth);
+      const TrajectoryError e = report(
+          strprintf("sim %s %dx%d seed %d", s.path, s.width, s.height, seed), r, rec.groundtruth);
       if (s.width == 640) {
         (std::string(s.path) == "spin" ? spin_ate : walk_ate).push_back(e.ate_rmse_m);
         lost_frames += r.lost;
@@ -204,8 +219,9 @@ int run(int argc, char** argv) {
       if (seed == first_seed && s.width == 640 && std::string(s.path) == "spin") {
         fps = 1.0 / r.seconds_per_frame();
         cpu_fps = 1.0 / r.cpu_seconds_per_frame();
-        std::printf("  -> 640x480 speed %.1f fps wall, %.1f fps of thread CPU; 20 s scan: %d keyframes, map %zu points, tracker memory %.1f MB\n",
-                    fps, cpu_fps, r.keyframes, r.map_points, double(r.memory) / 1e6);
+        std::printf(
+            "  -> 640x480 speed %.1f fps wall, %.1f fps of thread CPU; 20 s scan: %d keyframes, map %zu points, tracker memory %.1f MB\n",
+            fps, cpu_fps, r.keyframes, r.map_points, double(r.memory) / 1e6);
         first_spin = std::move(rec);
       }
     }
@@ -223,21 +239,28 @@ int run(int argc, char** argv) {
   // The peer on the same frames: a prefix of the first simulated spin written as a TUM folder
   // (both read the same 16-bit PNGs), the TUM pair and the ICL frames. Ours without the IMU,
   // like Open3D; time per frame on one core each.
-  std::printf("\nside by side with Open3D 0.16 RGB-D odometry (hybrid term, frame to frame, OMP_NUM_THREADS=1):\n");
-  std::printf("%-26s %10s %10s %8s %10s %10s %8s\n", "sequence", "ATE ours", "Open3D", "ratio", "ms ours",
-              "Open3D", "speedup");
+  std::printf(
+      "\nside by side with Open3D 0.16 RGB-D odometry (hybrid term, frame to frame, OMP_NUM_THREADS=1):\n");
+  std::printf("%-26s %10s %10s %8s %10s %10s %8s\n", "sequence", "ATE ours", "Open3D", "ratio",
+              "ms ours", "Open3D", "speedup");
   sim::Recording prefix;
   prefix.room = first_spin.room;
   prefix.intrinsics = first_spin.intrinsics;
   const size_t n = std::min<size_t>(size_t(peer_frames), first_spin.frames.size());
   prefix.frames.assign(first_spin.frames.begin(), first_spin.frames.begin() + long(n));
-  prefix.groundtruth.assign(first_spin.groundtruth.begin(), first_spin.groundtruth.begin() + long(n));
-  prefix.instance_images.assign(first_spin.instance_images.begin(), first_spin.instance_images.begin() + long(n));
+  prefix.groundtruth.assign(first_spin.groundtruth.begin(),
+                            first_spin.groundtruth.begin() + long(n));
+  prefix.instance_images.assign(first_spin.instance_images.begin(),
+                                first_spin.instance_images.begin() + long(n));
   for (const ImuSample& s : first_spin.imu)
     if (s.timestamp_ns <= prefix.frames.back().timestamp_ns) prefix.imu.push_back(s);
   const std::string sim_dir = (tmp / "sim_spin").string();
   sim::write_recording(prefix, sim_dir);
-  struct PeerCase { std::string name, folder; std::vector<Pose> gt; double scale; };
+  struct PeerCase {
+    std::string name, folder;
+    std::vector<Pose> gt;
+    double scale;
+  };
   const std::vector<PeerCase> cases = {
       {strprintf("sim spin seed %d, %zu frames", first_seed, n), sim_dir, prefix.groundtruth, 5000},
       {"TUM fr1_xyz pair", tum, tum_gt, 5000},
@@ -257,11 +280,14 @@ int run(int argc, char** argv) {
     const TrajectoryError b = evaluate_trajectory(theirs.trajectory, c.gt);
     // Two-frame sequences: the aligned ATE is zero by construction; compare the RPE there.
     const bool pair = ours.frames <= 2;
-    const double mine = pair ? a.rpe_trans_m : a.ate_rmse_m, peer = pair ? b.rpe_trans_m : b.ate_rmse_m;
+    const double mine = pair ? a.rpe_trans_m : a.ate_rmse_m,
+                 peer = pair ? b.rpe_trans_m : b.ate_rmse_m;
     const double ratio = peer > 0 ? mine / peer : 0;
-    const double sp = ours.seconds_per_frame() > 0 ? theirs.seconds_per_pair / ours.seconds_per_frame() : 0;
-    std::printf("%-26s %10.4f %10.4f %8.2f %10.2f %10.1f %8.1f%s\n", c.name.c_str(), mine, peer, ratio,
-                1e3 * ours.seconds_per_frame(), 1e3 * theirs.seconds_per_pair, sp, pair ? "  (RPE m)" : "");
+    const double sp =
+        ours.seconds_per_frame() > 0 ? theirs.seconds_per_pair / ours.seconds_per_frame() : 0;
+    std::printf("%-26s %10.4f %10.4f %8.2f %10.2f %10.1f %8.1f%s\n", c.name.c_str(), mine, peer,
+                ratio, 1e3 * ours.seconds_per_frame(), 1e3 * theirs.seconds_per_pair, sp,
+                pair ? "  (RPE m)" : "");
     if (&c == &cases.front()) ate_ratio = ratio, speedup = sp;
   }
   fs::remove_all(tmp);
@@ -269,25 +295,29 @@ int run(int argc, char** argv) {
   std::printf("\n");
   const char* which = first_seed > 3 ? "held-out" : "tuning-seed";
   // One core's worth: thread CPU time, which background load does not inflate; wall beside it.
-  std::printf("goal track_fps_640x480: %.1f fps of thread CPU, wall %.1f (target >= 60) %s\n", cpu_fps, fps,
-              verdict(cpu_fps >= 60));
+  std::printf("goal track_fps_640x480: %.1f fps of thread CPU, wall %.1f (target >= 60) %s\n",
+              cpu_fps, fps, verdict(cpu_fps >= 60));
   auto median = [](std::vector<double> v) {
     std::sort(v.begin(), v.end());
-    return v.empty() ? 0.0 : v.size() % 2 ? v[v.size() / 2] : (v[v.size() / 2 - 1] + v[v.size() / 2]) / 2;
+    return v.empty()      ? 0.0
+           : v.size() % 2 ? v[v.size() / 2]
+                          : (v[v.size() / 2 - 1] + v[v.size() / 2]) / 2;
   };
-  const double worst_ate = spin_ate.empty() ? 0.0 : *std::max_element(spin_ate.begin(), spin_ate.end());
-  std::printf("640x480 %s seeds: %d spins, %d walks, %d frames lost, %d loop closures\n", which, spins, walks,
-              lost_frames, loop_closures);
-  std::printf("goal spin_ate_median: %.4f m of %d %s spins (target <= 0.01) %s\n", median(spin_ate), spins, which,
-              verdict(median(spin_ate) <= 0.01));
-  std::printf("goal spin_ate_worst: %.4f m of %d %s spins (target <= 0.02) %s\n", worst_ate, spins, which,
-              verdict(worst_ate <= 0.02));
-  std::printf("goal walk_ate_median: %.4f m of %d %s walks (target <= 0.02) %s\n", median(walk_ate), walks, which,
-              verdict(median(walk_ate) <= 0.02));
-  std::printf("goal spin_final_yaw_error: %.3f deg worst of %d %s spins (target <= 0.5) %s\n", worst_yaw, spins, which,
-              verdict(worst_yaw <= 0.5));
+  const double worst_ate =
+      spin_ate.empty() ? 0.0 : *std::max_element(spin_ate.begin(), spin_ate.end());
+  std::printf("640x480 %s seeds: %d spins, %d walks, %d frames lost, %d loop closures\n", which,
+              spins, walks, lost_frames, loop_closures);
+  std::printf("goal spin_ate_median: %.4f m of %d %s spins (target <= 0.01) %s\n", median(spin_ate),
+              spins, which, verdict(median(spin_ate) <= 0.01));
+  std::printf("goal spin_ate_worst: %.4f m of %d %s spins (target <= 0.02) %s\n", worst_ate, spins,
+              which, verdict(worst_ate <= 0.02));
+  std::printf("goal walk_ate_median: %.4f m of %d %s walks (target <= 0.02) %s\n", median(walk_ate),
+              walks, which, verdict(median(walk_ate) <= 0.02));
+  std::printf("goal spin_final_yaw_error: %.3f deg worst of %d %s spins (target <= 0.5) %s\n",
+              worst_yaw, spins, which, verdict(worst_yaw <= 0.5));
   if (peer_ok) {
-    std::printf("goal ate_vs_open3d: %.2f ours / theirs (target <= 1) %s\n", ate_ratio, verdict(ate_ratio <= 1));
+    std::printf("goal ate_vs_open3d: %.2f ours / theirs (target <= 1) %s\n", ate_ratio,
+                verdict(ate_ratio <= 1));
     std::printf("goal speed_vs_open3d: %.1f x (target >= 1) %s\n", speedup, verdict(speedup >= 1));
   } else {
     std::printf("goal ate_vs_open3d: n/a (Open3D did not run) short\n");
@@ -298,4 +328,5 @@ int run(int argc, char** argv) {
 }  // namespace
 
 extern const hida::cli::Command hida_bench_track;
-const hida::cli::Command hida_bench_track = {"track", "tracking speed, memory, accuracy vs Open3D", &run};
+const hida::cli::Command hida_bench_track = {"track", "tracking speed, memory, accuracy vs Open3D",
+                                             &run};

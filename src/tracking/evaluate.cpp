@@ -11,7 +11,6 @@ namespace hida::tracking {
 
 namespace {
 
-
 // Ground truth at time t: interpolated between the samples around it (slerp), or false when
 // no sample lies within max_dt.
 bool groundtruth_at(const std::vector<Pose>& gt, double t, double max_dt, Eigen::Isometry3d& out) {
@@ -23,16 +22,19 @@ bool groundtruth_at(const std::vector<Pose>& gt, double t, double max_dt, Eigen:
   const bool near_before = before && t - before->timestamp <= max_dt;
   if (!near_after && !near_before) return false;
   if (!before || !after || after->timestamp - before->timestamp > 0.2) {
-    out = near_after && (!near_before || after->timestamp - t < t - before->timestamp) ? after->world_from_sensor
-                                                                                      : before->world_from_sensor;
+    out = near_after && (!near_before || after->timestamp - t < t - before->timestamp)
+              ? after->world_from_sensor
+              : before->world_from_sensor;
     return true;
   }
   const double span = after->timestamp - before->timestamp;
   const double a = span > 0 ? (t - before->timestamp) / span : 0.0;
-  const Eigen::Quaterniond q0(before->world_from_sensor.linear()), q1(after->world_from_sensor.linear());
+  const Eigen::Quaterniond q0(before->world_from_sensor.linear()),
+      q1(after->world_from_sensor.linear());
   out = Eigen::Isometry3d::Identity();
   out.linear() = q0.slerp(a, q1).toRotationMatrix();
-  out.translation() = (1 - a) * before->world_from_sensor.translation() + a * after->world_from_sensor.translation();
+  out.translation() = (1 - a) * before->world_from_sensor.translation() +
+                      a * after->world_from_sensor.translation();
   return true;
 }
 
@@ -40,11 +42,12 @@ double rotation_deg(const Eigen::Matrix3d& R) { return Eigen::AngleAxisd(R).angl
 
 }  // namespace
 
-TrajectoryError evaluate_trajectory(const std::vector<Pose>& estimate, const std::vector<Pose>& groundtruth,
-                                    double max_dt_s) {
+TrajectoryError evaluate_trajectory(const std::vector<Pose>& estimate,
+                                    const std::vector<Pose>& groundtruth, double max_dt_s) {
   TrajectoryError err;
   std::vector<Pose> gt = groundtruth;
-  std::sort(gt.begin(), gt.end(), [](const Pose& a, const Pose& b) { return a.timestamp < b.timestamp; });
+  std::sort(gt.begin(), gt.end(),
+            [](const Pose& a, const Pose& b) { return a.timestamp < b.timestamp; });
   std::vector<Eigen::Isometry3d> P, G;
   for (const Pose& e : estimate) {
     Eigen::Isometry3d g;
@@ -57,11 +60,14 @@ TrajectoryError evaluate_trajectory(const std::vector<Pose>& estimate, const std
 
   // ATE: positions after the rigid motion that best maps the estimate onto the ground truth.
   Eigen::Matrix3Xd src(3, P.size()), dst(3, P.size());
-  for (size_t i = 0; i < P.size(); ++i) src.col(Eigen::Index(i)) = P[i].translation(), dst.col(Eigen::Index(i)) = G[i].translation();
+  for (size_t i = 0; i < P.size(); ++i)
+    src.col(Eigen::Index(i)) = P[i].translation(), dst.col(Eigen::Index(i)) = G[i].translation();
   const Eigen::Matrix4d align = Eigen::umeyama(src, dst, false);
   double se = 0;
   for (size_t i = 0; i < P.size(); ++i)
-    se += ((align.topLeftCorner<3, 3>() * src.col(Eigen::Index(i)) + align.topRightCorner<3, 1>()) - dst.col(Eigen::Index(i))).squaredNorm();
+    se += ((align.topLeftCorner<3, 3>() * src.col(Eigen::Index(i)) + align.topRightCorner<3, 1>()) -
+           dst.col(Eigen::Index(i)))
+              .squaredNorm();
   err.ate_rmse_m = std::sqrt(se / double(P.size()));
 
   // RPE over consecutive pairs.
@@ -76,7 +82,8 @@ TrajectoryError evaluate_trajectory(const std::vector<Pose>& estimate, const std
 
   // Drift of the last pose relative to the first, and its part about the vertical (ground
   // truth's z expressed in the last camera's frame): the twist angle 2 atan2(q.v . u, q.w).
-  const Eigen::Isometry3d E = (G.front().inverse() * G.back()).inverse() * (P.front().inverse() * P.back());
+  const Eigen::Isometry3d E =
+      (G.front().inverse() * G.back()).inverse() * (P.front().inverse() * P.back());
   err.final_rot_error_deg = rotation_deg(E.linear());
   const Eigen::Vector3d u = G.back().linear().transpose() * Eigen::Vector3d::UnitZ();
   const Eigen::Quaterniond q(E.linear());

@@ -25,8 +25,9 @@ struct NormalEquations {
 // association, Blais & Levine 1995), rho the Huber kernel handled by iterative reweighting
 // w_i = min(1, delta / |r_i|). For a left perturbation T <- exp(xi) T, xi = (omega, v),
 //   d r_i / d xi = [ (T p_i) x n_i ; n_i ]                     (Low 2004, eq. 7 linearised)
-NormalEquations linearise(const PyramidLevel& src, const PyramidLevel& tgt, const Eigen::Isometry3d& T,
-                          int stride, float gate, float huber, float min_cos) {
+NormalEquations linearise(const PyramidLevel& src, const PyramidLevel& tgt,
+                          const Eigen::Isometry3d& T, int stride, float gate, float huber,
+                          float min_cos) {
   NormalEquations ne;
   const Eigen::Matrix3f R = T.linear().cast<float>();
   const Eigen::Vector3f t = T.translation().cast<float>();
@@ -68,7 +69,8 @@ Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> schur_block(const Matrix6d& H, in
   const int other = 3 - block;
   const Eigen::Matrix3d Hbo = H.block<3, 3>(block, other);
   return Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(
-      H.block<3, 3>(block, block) - Hbo * H.block<3, 3>(other, other).ldlt().solve(Hbo.transpose()));
+      H.block<3, 3>(block, block) -
+      Hbo * H.block<3, 3>(other, other).ldlt().solve(Hbo.transpose()));
 }
 
 // exp(xi) for xi = (omega, v): rotation by the angle-axis omega, then translation v (the
@@ -124,7 +126,8 @@ IcpResult align(const Pyramid& source, const Pyramid& target, const Eigen::Isome
       for (int block : {0, 3}) {
         const auto es = schur_block(ne.H, block);
         for (int k = 0; k < 3; ++k) {
-          if (es.eigenvalues()(k) >= o.weak_ratio[size_t(block / 3)] * es.eigenvalues()(2)) continue;
+          if (es.eigenvalues()(k) >= o.weak_ratio[size_t(block / 3)] * es.eigenvalues()(2))
+            continue;
           ++pinned;
           const Eigen::Vector3d v = es.eigenvectors().col(k);
           Vector6d J = Vector6d::Zero();
@@ -145,7 +148,8 @@ IcpResult align(const Pyramid& source, const Pyramid& target, const Eigen::Isome
       if (o.vertical.squaredNorm() > 0) {
         const auto es = schur_block(ne.H, 3);
         const Eigen::Vector3d& v = o.vertical;
-        const double info = v.dot(es.eigenvectors() * es.eigenvalues().asDiagonal() * es.eigenvectors().transpose() * v);
+        const double info = v.dot(es.eigenvectors() * es.eigenvalues().asDiagonal() *
+                                  es.eigenvectors().transpose() * v);
         if (info < o.vertical_ratio * es.eigenvalues()(2)) {
           ++pinned;
           Vector6d J;
@@ -175,7 +179,8 @@ IcpResult align(const Pyramid& source, const Pyramid& target, const Eigen::Isome
   return res;
 }
 
-ViewAgreement agreement(const PyramidLevel& frame, const PyramidLevel& view, const Eigen::Vector3d& axis) {
+ViewAgreement agreement(const PyramidLevel& frame, const PyramidLevel& view,
+                        const Eigen::Vector3d& axis) {
   ViewAgreement a;
   if (frame.points.size() != view.points.size()) return a;
   const Eigen::Vector3f along = axis.normalized().cast<float>();
@@ -218,7 +223,8 @@ Matrix6d measurement_information_blind() {
   // centimetres (measured: up to 3 cm per keyframe in the simulated spins).
   constexpr double sigma_r = 0.5 * std::numbers::pi / 180, sigma_t = 0.02;
   Eigen::Matrix<double, 6, 1> d;
-  d << Eigen::Vector3d::Constant(1 / (sigma_r * sigma_r)), Eigen::Vector3d::Constant(1 / (sigma_t * sigma_t));
+  d << Eigen::Vector3d::Constant(1 / (sigma_r * sigma_r)),
+      Eigen::Vector3d::Constant(1 / (sigma_t * sigma_t));
   return d.asDiagonal();
 }
 

@@ -20,13 +20,13 @@ inline Eigen::Isometry3d rigid(const Eigen::Isometry3d& T) {
 }
 
 struct IcpOptions {
-  int coarsest_level = 2;      // clamped to the levels both pyramids have
+  int coarsest_level = 2;  // clamped to the levels both pyramids have
   int finest_level = 0;
-  int iterations = 12;         // at most, per level
-  int finest_stride = 2;       // every n-th source pixel (each way) at level 0
-  float gate_m = 0.04f;        // correspondence distance at level 0, doubled per level
-  float huber_m = 0.01f;       // Huber kernel width at level 0, doubled per level
-  float min_normal_cos = 0.8f; // source and target normals must agree this well
+  int iterations = 12;          // at most, per level
+  int finest_stride = 2;        // every n-th source pixel (each way) at level 0
+  float gate_m = 0.04f;         // correspondence distance at level 0, doubled per level
+  float huber_m = 0.01f;        // Huber kernel width at level 0, doubled per level
+  float min_normal_cos = 0.8f;  // source and target normals must agree this well
   // Rotation / translation directions weaker than this share of their block's strongest stay
   // at the anchor.
   std::array<double, 2> weak_ratio = {0.03, 0.03};
@@ -41,14 +41,14 @@ struct IcpOptions {
 
 struct IcpResult {
   Eigen::Isometry3d target_from_source = Eigen::Isometry3d::Identity();
-  bool solved = false;    // every level had a well-posed, finite linear system
-  int inliers = 0;        // of the last iteration at the finest level
-  int tested = 0;         // valid source points tried there
+  bool solved = false;  // every level had a well-posed, finite linear system
+  int inliers = 0;      // of the last iteration at the finest level
+  int tested = 0;       // valid source points tried there
   float inlier_share = 0;
-  float residual_m = 0;   // sqrt(sum w r^2 / sum w) over the inliers
-  float degeneracy = 0;   // lambda_min / lambda_max of the 6x6 Hessian
+  float residual_m = 0;                 // sqrt(sum w r^2 / sum w) over the inliers
+  float degeneracy = 0;                 // lambda_min / lambda_max of the 6x6 Hessian
   Matrix6d hessian = Matrix6d::Zero();  // of the last iteration, xi = (omega, v), target frame
-  int pinned = 0;         // directions held at the anchor there
+  int pinned = 0;                       // directions held at the anchor there
 };
 
 // `guess`: where the iterations start; `anchor`: where directions the geometry leaves free
@@ -73,7 +73,8 @@ struct ViewAgreement {
   float agree_share() const { return overlap ? float(agree) / float(overlap) : 0.f; }
   float overlap_share() const { return frame_points ? float(overlap) / float(frame_points) : 0.f; }
 };
-ViewAgreement agreement(const PyramidLevel& frame, const PyramidLevel& view, const Eigen::Vector3d& axis);
+ViewAgreement agreement(const PyramidLevel& frame, const PyramidLevel& view,
+                        const Eigen::Vector3d& axis);
 
 // The pose graph's information of the relative pose `r` measured (PoseGraphEdge coordinates,
 // which are ICP's own): per rotation / translation block (the other marginalised out), each
@@ -81,7 +82,8 @@ ViewAgreement agreement(const PyramidLevel& frame, const PyramidLevel& view, con
 // of it was held by the motion model and carries the model's uncertainty instead. ICP barely
 // moves along a translation under 10 % (measured on a wall-and-floor view at 3.5 %: started 1 cm
 // off, it stays 1 cm off), so the translation's threshold is above the pinning one.
-Matrix6d measurement_information(const IcpResult& r, const std::array<double, 2>& blind_ratio = {0.03, 0.1});
+Matrix6d measurement_information(const IcpResult& r,
+                                 const std::array<double, 2>& blind_ratio = {0.03, 0.1});
 Matrix6d measurement_information_blind();  // nothing measured: the motion model alone
 
 }  // namespace hida::tracking

@@ -12,12 +12,12 @@ namespace {
 
 using Vector6d = Eigen::Matrix<double, 6, 1>;
 
-constexpr double kSigmaT = 0.005;              // metres
+constexpr double kSigmaT = 0.005;                          // metres
 constexpr double kSigmaR = 0.25 * std::numbers::pi / 180;  // radians
 
 // Whitened residual: `sqrt_info` (upper triangular, U^T U = information) times xi(E).
-Vector6d residual(const Eigen::Isometry3d& Ti, const Eigen::Isometry3d& Tj, const Eigen::Isometry3d& Z,
-                  const Matrix6d& sqrt_info) {
+Vector6d residual(const Eigen::Isometry3d& Ti, const Eigen::Isometry3d& Tj,
+                  const Eigen::Isometry3d& Z, const Matrix6d& sqrt_info) {
   const Eigen::Isometry3d E = Ti.inverse() * Tj * Z.inverse();
   const Eigen::AngleAxisd aa(E.linear());
   Vector6d xi;
@@ -48,8 +48,8 @@ class GraphProblem {
   // Jacobians by central differences: a dozen evaluations per block, negligible for a graph of
   // tens of keyframes, and no adjoint algebra to get wrong.
   template <class Residual>
-  void add(std::initializer_list<int> blocks, Residual residual, std::vector<Eigen::Triplet<double>>& H,
-           Eigen::VectorXd& b) {
+  void add(std::initializer_list<int> blocks, Residual residual,
+           std::vector<Eigen::Triplet<double>>& H, Eigen::VectorXd& b) {
     const Eigen::VectorXd r = residual();
     std::vector<std::pair<int, Eigen::MatrixXd>> J;
     for (int block : blocks) {
@@ -59,7 +59,9 @@ class GraphProblem {
       for (int k = 0; k < 6; ++k) {
         Vector6d d = Vector6d::Zero();
         d(k) = h;
-        Jb.col(k) = (evaluate_perturbed(block, d, residual) - evaluate_perturbed(block, -d, residual)) / (2 * h);
+        Jb.col(k) =
+            (evaluate_perturbed(block, d, residual) - evaluate_perturbed(block, -d, residual)) /
+            (2 * h);
       }
       J.emplace_back(6 * (block - 1), std::move(Jb));
     }
@@ -111,14 +113,17 @@ class GraphProblem {
 };
 
 // The difference of the two velocity estimates at the shared keyframe (see the header).
-Eigen::Vector3d velocity_mismatch(const std::vector<Eigen::Isometry3d>& nodes, const InertialInterval& ab,
-                                  const InertialInterval& bc, const InertialCalibration& cal) {
-  const Eigen::Isometry3d &Ta = nodes[size_t(ab.from)], &Tb = nodes[size_t(ab.to)], &Tc = nodes[size_t(bc.to)];
+Eigen::Vector3d velocity_mismatch(const std::vector<Eigen::Isometry3d>& nodes,
+                                  const InertialInterval& ab, const InertialInterval& bc,
+                                  const InertialCalibration& cal) {
+  const Eigen::Isometry3d &Ta = nodes[size_t(ab.from)], &Tb = nodes[size_t(ab.to)],
+                          &Tc = nodes[size_t(bc.to)];
   // int_a^b (u - t_a) a(u) du and int_b^c (t_c - u) a(u) du, a = R (f - bias) + gravity.
   const Eigen::Vector3d before =
       Ta.linear() * (ab.uRf - ab.uR * cal.bias) + cal.gravity * (0.5 * ab.dt * ab.dt);
-  const Eigen::Vector3d after = Tb.linear() * (bc.dt * bc.Rf - bc.uRf - (bc.dt * bc.R - bc.uR) * cal.bias) +
-                                cal.gravity * (0.5 * bc.dt * bc.dt);
+  const Eigen::Vector3d after =
+      Tb.linear() * (bc.dt * bc.Rf - bc.uRf - (bc.dt * bc.R - bc.uR) * cal.bias) +
+      cal.gravity * (0.5 * bc.dt * bc.dt);
   const Eigen::Vector3d pa = Ta.translation(), pb = Tb.translation(), pc = Tc.translation();
   return (pc - pb - after) / bc.dt - (pb - pa + before) / ab.dt;
 }
@@ -127,27 +132,30 @@ Eigen::Vector3d velocity_mismatch(const std::vector<Eigen::Isometry3d>& nodes, c
 
 Matrix6d default_edge_information() {
   Vector6d d;
-  d << Eigen::Vector3d::Constant(1 / (kSigmaR * kSigmaR)), Eigen::Vector3d::Constant(1 / (kSigmaT * kSigmaT));
+  d << Eigen::Vector3d::Constant(1 / (kSigmaR * kSigmaR)),
+      Eigen::Vector3d::Constant(1 / (kSigmaT * kSigmaT));
   return d.asDiagonal();
 }
 
-double optimise_pose_graph(std::vector<Eigen::Isometry3d>& nodes, const std::vector<PoseGraphEdge>& edges,
-                           int iterations, const std::vector<InertialInterval>& intervals,
+double optimise_pose_graph(std::vector<Eigen::Isometry3d>& nodes,
+                           const std::vector<PoseGraphEdge>& edges, int iterations,
+                           const std::vector<InertialInterval>& intervals,
                            InertialCalibration* calibration, double inertial_sigma) {
   const int n = int(nodes.size());
   if (n < 2 || edges.empty()) return 0;
   std::vector<Matrix6d> sqrt_info;
   for (const PoseGraphEdge& e : edges) {
     const Eigen::LLT<Matrix6d> llt(e.information);
-    sqrt_info.push_back(llt.info() == Eigen::Success ? Matrix6d(llt.matrixU())
-                                                     : Matrix6d(default_edge_information().cwiseSqrt()));
+    sqrt_info.push_back(llt.info() == Eigen::Success
+                            ? Matrix6d(llt.matrixU())
+                            : Matrix6d(default_edge_information().cwiseSqrt()));
   }
   // Consecutive interval pairs a -> b -> c.
   std::vector<std::pair<size_t, size_t>> pairs;
   if (calibration)
     for (size_t i = 0; i + 1 < intervals.size(); ++i)
-      if (intervals[i].to == intervals[i + 1].from && intervals[i].dt > 0 && intervals[i + 1].dt > 0 &&
-          intervals[i + 1].to < n)
+      if (intervals[i].to == intervals[i + 1].from && intervals[i].dt > 0 &&
+          intervals[i + 1].dt > 0 && intervals[i + 1].to < n)
         pairs.emplace_back(i, i + 1);
   if (pairs.empty()) calibration = nullptr;
   GraphProblem problem(nodes, calibration);
@@ -157,23 +165,33 @@ double optimise_pose_graph(std::vector<Eigen::Isometry3d>& nodes, const std::vec
     Eigen::VectorXd b = Eigen::VectorXd::Zero(problem.dim());
     for (size_t ei = 0; ei < edges.size(); ++ei) {
       const PoseGraphEdge& e = edges[ei];
-      problem.add({e.from, e.to}, [&] {
-        return Eigen::VectorXd(residual(nodes[size_t(e.from)], nodes[size_t(e.to)], e.from_T_to, sqrt_info[ei]));
-      }, triplets, b);
+      problem.add(
+          {e.from, e.to},
+          [&] {
+            return Eigen::VectorXd(
+                residual(nodes[size_t(e.from)], nodes[size_t(e.to)], e.from_T_to, sqrt_info[ei]));
+          },
+          triplets, b);
     }
     for (const auto& [i, j] : pairs) {
       const InertialInterval &ab = intervals[i], &bc = intervals[j];
-      problem.add({ab.from, ab.to, bc.to, problem.calibration_block()}, [&] {
-        return Eigen::VectorXd(velocity_mismatch(nodes, ab, bc, *calibration) / inertial_sigma);
-      }, triplets, b);
+      problem.add(
+          {ab.from, ab.to, bc.to, problem.calibration_block()},
+          [&] {
+            return Eigen::VectorXd(velocity_mismatch(nodes, ab, bc, *calibration) / inertial_sigma);
+          },
+          triplets, b);
     }
     if (calibration) {
       // A weak prior (0.1 m/s^2 each) keeps bias and gravity apart where the turn does not.
-      problem.add({problem.calibration_block()}, [&] {
-        Vector6d r;
-        r << calibration->bias - prior.bias, calibration->gravity - prior.gravity;
-        return Eigen::VectorXd(r / 0.1);
-      }, triplets, b);
+      problem.add(
+          {problem.calibration_block()},
+          [&] {
+            Vector6d r;
+            r << calibration->bias - prior.bias, calibration->gravity - prior.gravity;
+            return Eigen::VectorXd(r / 0.1);
+          },
+          triplets, b);
     }
     Eigen::SparseMatrix<double> H(problem.dim(), problem.dim());
     H.setFromTriplets(triplets.begin(), triplets.end());  // sums duplicates
@@ -188,7 +206,8 @@ double optimise_pose_graph(std::vector<Eigen::Isometry3d>& nodes, const std::vec
   }
   double cost = 0;
   for (size_t ei = 0; ei < edges.size(); ++ei)
-    cost += residual(nodes[size_t(edges[ei].from)], nodes[size_t(edges[ei].to)], edges[ei].from_T_to, sqrt_info[ei])
+    cost += residual(nodes[size_t(edges[ei].from)], nodes[size_t(edges[ei].to)],
+                     edges[ei].from_T_to, sqrt_info[ei])
                 .squaredNorm();
   return std::sqrt(cost / double(edges.size()));
 }

@@ -25,8 +25,10 @@ struct PoseGraphEdge {
 struct InertialInterval {
   int from = 0, to = 0;
   double dt = 0;
-  Eigen::Vector3d Rf = Eigen::Vector3d::Zero(), uRf = Eigen::Vector3d::Zero();  // int R f du, int u R f du
-  Eigen::Matrix3d R = Eigen::Matrix3d::Zero(), uR = Eigen::Matrix3d::Zero();    // int R du, int u R du
+  Eigen::Vector3d Rf = Eigen::Vector3d::Zero(),
+                  uRf = Eigen::Vector3d::Zero();  // int R f du, int u R f du
+  Eigen::Matrix3d R = Eigen::Matrix3d::Zero(),
+                  uR = Eigen::Matrix3d::Zero();  // int R du, int u R du
 };
 
 // What the intervals need solved with them: the accelerometer's bias (sensor frame) and gravity
@@ -48,8 +50,10 @@ struct InertialCalibration {
 // wall) carries little information there, and the loop's correction goes where it is due --
 // which the accelerometer, where it is given, says.
 // Returns the RMS whitened residual of the edges after solving.
-double optimise_pose_graph(std::vector<Eigen::Isometry3d>& nodes, const std::vector<PoseGraphEdge>& edges,
-                           int iterations = 10, const std::vector<InertialInterval>& intervals = {},
-                           InertialCalibration* calibration = nullptr, double inertial_sigma = 0.005);
+double optimise_pose_graph(std::vector<Eigen::Isometry3d>& nodes,
+                           const std::vector<PoseGraphEdge>& edges, int iterations = 10,
+                           const std::vector<InertialInterval>& intervals = {},
+                           InertialCalibration* calibration = nullptr,
+                           double inertial_sigma = 0.005);
 
 }  // namespace hida::tracking

@@ -68,7 +68,8 @@ void fill_normals(PyramidLevel& l, const std::vector<float>& depth, int r, float
       if (!(std::abs(dl - d) < tol && std::abs(dr - d) < tol && std::abs(du - d) < tol &&
             std::abs(dd - d) < tol))
         continue;
-      Eigen::Vector3f n = (l.points[i + r] - l.points[i - r]).cross(l.points[i + dv] - l.points[i - dv]);
+      Eigen::Vector3f n =
+          (l.points[i + r] - l.points[i - r]).cross(l.points[i + dv] - l.points[i - dv]);
       const float norm = n.norm();
       if (!(norm > 0)) continue;
       n /= norm;
@@ -113,7 +114,8 @@ Pyramid PyramidBuilder::build(const DepthFrame& frame, int levels) {
       for (int u = 0; u < w; ++u) {
         const Eigen::Vector2d s = k.project({(u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0});
         const long su = std::lround(s.x()), sv = std::lround(s.y());
-        if (su >= 0 && su < w && sv >= 0 && sv < h) remap_[size_t(v) * w + u] = int32_t(sv * w + su);
+        if (su >= 0 && su < w && sv >= 0 && sv < h)
+          remap_[size_t(v) * w + u] = int32_t(sv * w + su);
       }
     remap_for_ = k;
   }
@@ -133,7 +135,9 @@ Pyramid PyramidBuilder::build(const DepthFrame& frame, int levels) {
     pyr.rgb.assign(size_t(w) * h, {0, 0, 0});
     for (size_t i = 0; i < pyr.rgb.size(); ++i) {
       const long s = source_pixel(i);
-      if (s >= 0) pyr.rgb[i] = {frame.rgb[size_t(s) * 3], frame.rgb[size_t(s) * 3 + 1], frame.rgb[size_t(s) * 3 + 2]};
+      if (s >= 0)
+        pyr.rgb[i] = {frame.rgb[size_t(s) * 3], frame.rgb[size_t(s) * 3 + 1],
+                      frame.rgb[size_t(s) * 3 + 2]};
     }
   }
 
@@ -151,7 +155,8 @@ Pyramid PyramidBuilder::build(const DepthFrame& frame, int levels) {
     }
     fill_points(l, level_depth);
     const int baseline = level == 1 ? 2 : 1;
-    if (level > 0 || levels == 1) fill_normals(l, level_depth, baseline, 0.03f * float(baseline << level));
+    if (level > 0 || levels == 1)
+      fill_normals(l, level_depth, baseline, 0.03f * float(baseline << level));
     pyr.levels.push_back(std::move(l));
     const PyramidLevel& last = pyr.levels.back();
     l = PyramidLevel{last.width, last.height, last.fx, last.fy, last.cx, last.cy, {}, {}};

@@ -24,9 +24,9 @@ struct PyramidLevel {
 };
 
 struct Pyramid {
-  std::vector<PyramidLevel> levels;     // [0] = full resolution
+  std::vector<PyramidLevel> levels;         // [0] = full resolution
   std::vector<std::array<uint8_t, 3>> rgb;  // empty, or one per level-0 pixel
-  int valid_points = 0;                 // level 0 points with a normal
+  int valid_points = 0;                     // level 0 points with a normal
   size_t memory_bytes() const;
 };
 
@@ -35,7 +35,8 @@ struct Pyramid {
 // intrinsics), so everything downstream is a plain pinhole.
 class PyramidBuilder {
  public:
-  PyramidBuilder(double min_depth_m, double max_depth_m) : min_m_(min_depth_m), max_m_(max_depth_m) {}
+  PyramidBuilder(double min_depth_m, double max_depth_m)
+      : min_m_(min_depth_m), max_m_(max_depth_m) {}
   Pyramid build(const DepthFrame& frame, int levels);
 
  private:

@@ -49,7 +49,8 @@ int run(int argc, char** argv) {
     if (status == hida::sensor::ReadStatus::fault)
       hida::fail("%s: %s", source.c_str(), src->last_fault().c_str());
     const auto t0 = std::chrono::steady_clock::now();
-    tracker.track(frame, no_imu ? std::span<const hida::ImuSample>() : std::span<const hida::ImuSample>(imu));
+    tracker.track(
+        frame, no_imu ? std::span<const hida::ImuSample>() : std::span<const hida::ImuSample>(imu));
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     ++frames;
     lost += tracker.quality().lost;
@@ -59,20 +60,24 @@ int run(int argc, char** argv) {
   const std::vector<hida::Pose> trajectory = tracker.trajectory();
   hida::write_tum_trajectory(out, trajectory);
   const hida::tracking::Coverage coverage = tracker.coverage();
-  std::printf("%s (%s): %lld frames, %.1f fps tracking, %lld lost, %d keyframes, %d loop closures, "
-              "coverage %d/12%s\n",
-              source.c_str(), info.kind.c_str(), (long long)frames, double(frames) / seconds, (long long)lost,
-              tracker.keyframe_count(), tracker.loop_closures(), coverage.count(),
-              tracker.gravity_aligned() ? ", gravity-aligned" : "");
+  std::printf(
+      "%s (%s): %lld frames, %.1f fps tracking, %lld lost, %d keyframes, %d loop closures, "
+      "coverage %d/12%s\n",
+      source.c_str(), info.kind.c_str(), (long long)frames, double(frames) / seconds,
+      (long long)lost, tracker.keyframe_count(), tracker.loop_closures(), coverage.count(),
+      tracker.gravity_aligned() ? ", gravity-aligned" : "");
   if (!map_path.empty()) {
     const hida::PointCloud map = tracker.map();
     hida::write_ply(map_path, map);
     std::printf("map: %zu points -> %s\n", map.size(), map_path.c_str());
   }
   if (!groundtruth.empty()) {
-    const auto e = hida::tracking::evaluate_trajectory(trajectory, hida::read_tum_trajectory(groundtruth));
-    std::printf("vs %s: %d poses, ATE %.4f m, RPE %.4f m / %.3f deg per frame, final yaw error %.3f deg\n",
-                groundtruth.c_str(), e.pairs, e.ate_rmse_m, e.rpe_trans_m, e.rpe_rot_deg, e.final_yaw_error_deg);
+    const auto e =
+        hida::tracking::evaluate_trajectory(trajectory, hida::read_tum_trajectory(groundtruth));
+    std::printf(
+        "vs %s: %d poses, ATE %.4f m, RPE %.4f m / %.3f deg per frame, final yaw error %.3f deg\n",
+        groundtruth.c_str(), e.pairs, e.ate_rmse_m, e.rpe_trans_m, e.rpe_rot_deg,
+        e.final_yaw_error_deg);
   }
   return 0;
 }
@@ -80,4 +85,5 @@ int run(int argc, char** argv) {
 }  // namespace
 
 extern const hida::cli::Command hida_command_track;
-const hida::cli::Command hida_command_track = {"track", "track a recording: trajectory and fused map", &run};
+const hida::cli::Command hida_command_track = {"track",
+                                               "track a recording: trajectory and fused map", &run};

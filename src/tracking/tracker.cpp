@@ -50,7 +50,8 @@ constexpr double kGyroRotationRatio = 0.3;
 // Largest disagreement between the gyro's and the tracked turn over a keyframe interval for its
 // accelerometer term to be used (the gyro's bias turns it by 0.3 degrees in 1.5 s at most).
 constexpr double kInertialMaxSlip = 0.75 * std::numbers::pi / 180;
-constexpr double kBeltPrior = 0.1;   // its weight: some fifty frames of a brisk turn's (I - R)^2 (0.02 to 0.5 measured)
+constexpr double kBeltPrior =
+    0.1;  // its weight: some fifty frames of a brisk turn's (I - R)^2 (0.02 to 0.5 measured)
 // A relocalised pose is trusted when nearly all of what the frame and the map both see lies at
 // the map's depth (a wrong pose shows as conflicts), over a little of the frame: a wearer who
 // turned during a blackout may face a view the map barely covers (8 % on the seed-3 spin).
@@ -133,7 +134,8 @@ struct Tracker::Impl {
   int64_t open_start_ns = 0;
   bool open_valid = false;
   int64_t accel_time_ns = 0;
-  Eigen::Matrix3d open_gyro = Eigen::Matrix3d::Identity();  // the gyro's turn since the interval began
+  Eigen::Matrix3d open_gyro =
+      Eigen::Matrix3d::Identity();  // the gyro's turn since the interval began
 
   Quality quality;
   Coverage coverage;
@@ -160,21 +162,24 @@ struct Tracker::Impl {
   }
 
   // The map as a camera at `world_from_camera` with `frame`'s pinhole would see it.
-  void render_view(const PyramidLevel& frame, const Eigen::Isometry3d& world_from_camera, PyramidLevel& view) const {
+  void render_view(const PyramidLevel& frame, const Eigen::Isometry3d& world_from_camera,
+                   PyramidLevel& view) const {
     view.width = frame.width, view.height = frame.height;
     view.fx = frame.fx, view.fy = frame.fy, view.cx = frame.cx, view.cy = frame.cy;
     map.render(world_from_camera.inverse(), cfg.max_depth_m, view);
   }
 
   bool good(const IcpResult& r) const {
-    return r.solved && r.inlier_share >= cfg.lost_inlier_share && r.residual_m <= cfg.lost_residual_m;
+    return r.solved && r.inlier_share >= cfg.lost_inlier_share &&
+           r.residual_m <= cfg.lost_residual_m;
   }
 
   // Shared, so that an eviction while it is in use cannot pull it away.
   std::shared_ptr<const Pyramid> pyramid_of(int k) {
     Keyframe& kf = keyframes[size_t(k)];
     kf.last_used = ++clock;
-    if (!kf.pyramid) kf.pyramid = std::make_shared<const Pyramid>(builder.build(kf.frame, pyramid_depth()));
+    if (!kf.pyramid)
+      kf.pyramid = std::make_shared<const Pyramid>(builder.build(kf.frame, pyramid_depth()));
     // Evict the least recently used pyramids beyond the budget (never the reference or the
     // first keyframe, which loop closure keeps coming back to). Also after add_keyframe, which
     // arrives with its pyramid built: without that, every keyframe's ~10 MB stayed.
@@ -184,7 +189,8 @@ struct Tracker::Impl {
         if (!keyframes[i].pyramid) continue;
         ++cached;
         if (int(i) == k || int(i) == reference || i == 0) continue;
-        if (oldest < 0 || keyframes[i].last_used < keyframes[size_t(oldest)].last_used) oldest = int(i);
+        if (oldest < 0 || keyframes[i].last_used < keyframes[size_t(oldest)].last_used)
+          oldest = int(i);
       }
       if (cached <= cfg.max_cached_keyframes || oldest < 0) break;
       keyframes[size_t(oldest)].pyramid.reset();
@@ -231,16 +237,18 @@ struct Tracker::Impl {
     if (!gravity || keyframes.empty()) open_valid = false;
     const Eigen::Quaterniond q0(previous_rotation), q1(pose.linear());
     const Eigen::Matrix3d from_world =
-        keyframes.empty() ? Eigen::Matrix3d(Eigen::Matrix3d::Identity())
-                          : Eigen::Matrix3d(keyframes[size_t(open.from)].world_from_camera.linear().transpose());
+        keyframes.empty()
+            ? Eigen::Matrix3d(Eigen::Matrix3d::Identity())
+            : Eigen::Matrix3d(keyframes[size_t(open.from)].world_from_camera.linear().transpose());
     for (const ImuSample& s : imu) {
       if (!s.accel.allFinite() || s.timestamp_ns <= accel_time_ns) continue;
       const int64_t step_ns = s.timestamp_ns - accel_time_ns;
       accel_time_ns = s.timestamp_ns;
       if (step_ns > 20'000'000) open_valid = false;  // a gap (or the first sample): incomplete
       if (!open_valid || s.timestamp_ns <= open_start_ns) continue;
-      const double alpha =
-          std::clamp(1.0 - double(t_ns - s.timestamp_ns) / std::max(1.0, double(t_ns - last_time_ns)), 0.0, 1.0);
+      const double alpha = std::clamp(
+          1.0 - double(t_ns - s.timestamp_ns) / std::max(1.0, double(t_ns - last_time_ns)), 0.0,
+          1.0);
       const Eigen::Matrix3d R = from_world * q0.slerp(alpha, q1).toRotationMatrix();
       const double h = double(step_ns) * 1e-9, u = double(s.timestamp_ns - open_start_ns) * 1e-9;
       const Eigen::Vector3d Rf = R * s.accel.cast<double>();
@@ -264,7 +272,7 @@ struct Tracker::Impl {
     if (accel.norm() < 7 || accel.norm() > 12.5) return;  // far from rest: no clean gravity
     const Eigen::Vector3d up_w = pose.linear() * accel.normalized();
     Eigen::Vector3d fwd = heading0 - heading0.dot(up_w) * up_w;  // first optical axis
-    if (fwd.norm() < 0.1) return;  // looking straight up or down
+    if (fwd.norm() < 0.1) return;                                // looking straight up or down
     fwd.normalize();
     Eigen::Isometry3d G = Eigen::Isometry3d::Identity();  // about the first camera centre
     G.linear().row(0) = fwd.transpose();
@@ -296,7 +304,8 @@ struct Tracker::Impl {
   }
 
   // `information`: of the pose relative to the reference keyframe (see PoseGraphEdge).
-  void add_keyframe(const DepthFrame& frame, Pyramid&& pyr, const Eigen::Isometry3d& world_from_camera,
+  void add_keyframe(const DepthFrame& frame, Pyramid&& pyr,
+                    const Eigen::Isometry3d& world_from_camera,
                     const Matrix6d& information = measurement_information_blind()) {
     Keyframe kf;
     kf.frame = frame;
@@ -317,7 +326,8 @@ struct Tracker::Impl {
       // The gyro's turn over the interval must match the tracked one: where ICP slipped (a view
       // of one plane), the rotations the integrals used are off, and so would the term be.
       const Eigen::Matrix3d tracked_turn =
-          keyframes[size_t(open.from)].world_from_camera.linear().transpose() * world_from_camera.linear();
+          keyframes[size_t(open.from)].world_from_camera.linear().transpose() *
+          world_from_camera.linear();
       if (angle_of(open_gyro.transpose() * tracked_turn) < kInertialMaxSlip) {
         open.to = newest;
         open.dt = double(frame.timestamp_ns - open_start_ns) * 1e-9;
@@ -362,7 +372,8 @@ struct Tracker::Impl {
     std::vector<Eigen::Isometry3d> nodes;
     for (const Keyframe& kf : keyframes) nodes.push_back(kf.world_from_camera);
     InertialCalibration calibration;  // from the defaults each time: the prior stays put
-    const double rms = optimise_pose_graph(nodes, edges, 10, intervals, gravity ? &calibration : nullptr);
+    const double rms =
+        optimise_pose_graph(nodes, edges, 10, intervals, gravity ? &calibration : nullptr);
     for (size_t k = 0; k < keyframes.size(); ++k) keyframes[k].world_from_camera = rigid(nodes[k]);
     map_stale = true;
     log::info("tracking: pose graph of %zu keyframes, %zu edges (%d loops), rms %.3f sigma",
@@ -382,11 +393,14 @@ struct Tracker::Impl {
                                        cfg.keyframe_translation_m);
     if (other >= 0) {
       const Keyframe& kf = keyframes[size_t(other)];
-      const IcpResult r2 = align(src, *pyramid_of(other), kf.world_from_camera.inverse() * pose, icp_options(src));
-      if (good(r2) && r2.inlier_share >= std::max(r.inlier_share, float(cfg.keyframe_min_inlier_share))) {
+      const IcpResult r2 =
+          align(src, *pyramid_of(other), kf.world_from_camera.inverse() * pose, icp_options(src));
+      if (good(r2) &&
+          r2.inlier_share >= std::max(r.inlier_share, float(cfg.keyframe_min_inlier_share))) {
         if (!connected(reference, other)) {
           // Two measurements chained: roughly twice the uncertainty of the first.
-          edges.push_back({reference, other, rel * r2.target_from_source.inverse(), 0.5 * measurement_information(r)});
+          edges.push_back({reference, other, rel * r2.target_from_source.inverse(),
+                           0.5 * measurement_information(r)});
           if (std::abs(other - reference) > 1) {
             ++loop_edges;
             log::info("tracking: loop closed between keyframes %d and %d", reference, other);
@@ -407,12 +421,17 @@ struct Tracker::Impl {
   // `elapsed_s` (120 deg/s, a brisk turn), a relocalised one by any yaw the hypotheses cover;
   // either may move only by what a wearer on the spot sways and shuffles, beyond the turn's own
   // swing about the pivot.
-  bool plausible(const Eigen::Isometry3d& measured, const Eigen::Isometry3d& predicted, double elapsed_s,
-                 bool relocalising = false) const {
+  bool plausible(const Eigen::Isometry3d& measured, const Eigen::Isometry3d& predicted,
+                 double elapsed_s, bool relocalising = false) const {
     Eigen::Isometry3d c = predicted.inverse() * measured;
-    c.translation() -= (Eigen::Matrix3d::Identity() - c.linear()) * pivot;  // beyond a turn on the spot
-    const double max_turn_deg = have_gyro_now ? 1.5 + 2.0 * elapsed_s : relocalising ? 360 : 5 + 120 * elapsed_s;
-    const double max_move_m = have_gyro_now ? 0.015 + 0.25 * elapsed_s : relocalising ? 0.05 + 0.1 * elapsed_s : 0.10 + 0.3 * elapsed_s;
+    c.translation() -=
+        (Eigen::Matrix3d::Identity() - c.linear()) * pivot;  // beyond a turn on the spot
+    const double max_turn_deg = have_gyro_now  ? 1.5 + 2.0 * elapsed_s
+                                : relocalising ? 360
+                                               : 5 + 120 * elapsed_s;
+    const double max_move_m = have_gyro_now  ? 0.015 + 0.25 * elapsed_s
+                              : relocalising ? 0.05 + 0.1 * elapsed_s
+                                             : 0.10 + 0.3 * elapsed_s;
     return c.translation().norm() < max_move_m && angle_of(c.linear()) < max_turn_deg * kDeg;
   }
 
@@ -438,16 +457,19 @@ struct Tracker::Impl {
     if (level < 0 || map_points() == 0) return false;
     PyramidLevel view;
     render_view(src.levels[size_t(level)], pose, view);
-    const ViewAgreement a = agreement(src.levels[size_t(level)], view, pose.linear().transpose() * body_axis());
-    log::debug("tracking: relocalisation check: %d of %d points agree with the map (%.0f %% of the frame)", a.agree,
-               a.overlap, 100.0 * a.overlap_share());
+    const ViewAgreement a =
+        agreement(src.levels[size_t(level)], view, pose.linear().transpose() * body_axis());
+    log::debug(
+        "tracking: relocalisation check: %d of %d points agree with the map (%.0f %% of the frame)",
+        a.agree, a.overlap, 100.0 * a.overlap_share());
     return trusted(a);
   }
 
   // `world_from_camera` turned by `yaw` about the body's vertical axis through the pivot.
   Eigen::Isometry3d turned(const Eigen::Isometry3d& world_from_camera, double yaw) const {
     Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
-    turn.linear() = Eigen::AngleAxisd(yaw, world_from_camera.linear().transpose() * body_axis()).toRotationMatrix();
+    turn.linear() = Eigen::AngleAxisd(yaw, world_from_camera.linear().transpose() * body_axis())
+                        .toRotationMatrix();
     turn.translation() = (Eigen::Matrix3d::Identity() - turn.linear()) * pivot;
     return world_from_camera * turn;
   }
@@ -455,8 +477,12 @@ struct Tracker::Impl {
   // The frame against the stored keyframes, from where the wearer stands: the predicted pose
   // turned about the vertical by 0, +-15, +-30, ... degrees, each tried coarsely against the
   // keyframe looking most that way; the best few are refined over the whole pyramid.
-  bool relocalise(const Pyramid& src, const Eigen::Isometry3d& predicted, int64_t t_ns, IcpResult& out) {
-    struct Hypothesis { int keyframe; IcpResult coarse; };
+  bool relocalise(const Pyramid& src, const Eigen::Isometry3d& predicted, int64_t t_ns,
+                  IcpResult& out) {
+    struct Hypothesis {
+      int keyframe;
+      IcpResult coarse;
+    };
     std::vector<Hypothesis> hyps;
     IcpOptions coarse = icp_options(src);
     coarse.finest_level = coarse.coarsest_level;
@@ -467,17 +493,23 @@ struct Tracker::Impl {
       const Eigen::Isometry3d guess = turned(predicted, yaw);
       const int k = nearest_keyframe(guess, -1, 40 * kDeg, 1.0);
       if (k < 0) continue;
-      const IcpResult r = align(src, *pyramid_of(k), keyframes[size_t(k)].world_from_camera.inverse() * guess, coarse);
+      const IcpResult r = align(src, *pyramid_of(k),
+                                keyframes[size_t(k)].world_from_camera.inverse() * guess, coarse);
       if (r.solved) hyps.push_back({k, r});
     }
-    std::sort(hyps.begin(), hyps.end(),
-              [](const Hypothesis& a, const Hypothesis& b) { return a.coarse.inlier_share > b.coarse.inlier_share; });
+    std::sort(hyps.begin(), hyps.end(), [](const Hypothesis& a, const Hypothesis& b) {
+      return a.coarse.inlier_share > b.coarse.inlier_share;
+    });
     bool found = false;
     for (size_t i = 0; i < std::min<size_t>(3, hyps.size()); ++i) {
-      const IcpResult r = align(src, *pyramid_of(hyps[i].keyframe), hyps[i].coarse.target_from_source, icp_options(src));
+      const IcpResult r = align(src, *pyramid_of(hyps[i].keyframe),
+                                hyps[i].coarse.target_from_source, icp_options(src));
       if (!good(r) || r.inlier_share < cfg.relocalise_inlier_share) continue;
-      const Eigen::Isometry3d pose = keyframes[size_t(hyps[i].keyframe)].world_from_camera * r.target_from_source;
-      if (!plausible(pose, predicted, double(t_ns - last_good_ns) * 1e-9, true) || !agrees_with_map(src, pose)) continue;
+      const Eigen::Isometry3d pose =
+          keyframes[size_t(hyps[i].keyframe)].world_from_camera * r.target_from_source;
+      if (!plausible(pose, predicted, double(t_ns - last_good_ns) * 1e-9, true) ||
+          !agrees_with_map(src, pose))
+        continue;
       if (found && r.inlier_share <= out.inlier_share) continue;
       out = r;
       reference = hyps[i].keyframe;
@@ -500,7 +532,8 @@ struct Tracker::Impl {
   // left. Measured on the 10 Hz seed-3 spin blacked out for 1 s from 6 s: the wearer turned 47
   // degrees into a view that shares 8 % with the map, relocalised on the first frame with depth,
   // 1 mm and 0.07 degrees off.
-  bool relocalise_in_map(const Pyramid& src, const Eigen::Isometry3d& held, int64_t t_ns, IcpResult& out) {
+  bool relocalise_in_map(const Pyramid& src, const Eigen::Isometry3d& held, int64_t t_ns,
+                         IcpResult& out) {
     const IcpOptions full = icp_options(src);
     const int coarsest = std::min(full.coarsest_level, int(src.levels.size()) - 1);
     if (coarsest < full.finest_level || map_points() == 0) return false;
@@ -511,22 +544,28 @@ struct Tracker::Impl {
     auto options = [&](const Eigen::Isometry3d& guess, int finest, int coarsest_level) {
       IcpOptions o = icp_options_at(src, guess);
       o.finest_level = finest, o.coarsest_level = coarsest_level;
-      o.weak_ratio = {0.001, 0.001};  // a strip of wall holds the pose weakly, but the guess is 15 degrees off
+      o.weak_ratio = {
+          0.001, 0.001};  // a strip of wall holds the pose weakly, but the guess is 15 degrees off
       return o;
     };
-    struct Candidate { Eigen::Isometry3d pose; ViewAgreement agreement; };
+    struct Candidate {
+      Eigen::Isometry3d pose;
+      ViewAgreement agreement;
+    };
     std::vector<Candidate> candidates;
     const Eigen::Vector3d vertical = body_axis();
     const Eigen::Vector3d axis = held.linear().transpose() * vertical;  // camera frame
     for (int step = 0; step < 24; ++step) {
       const Eigen::Isometry3d guess = turned(held, step * 15 * kDeg);
       render_view(coarse, guess, coarse_view);
-      const IcpResult r = align(src, view, Eigen::Isometry3d::Identity(), options(guess, coarsest, coarsest));
+      const IcpResult r =
+          align(src, view, Eigen::Isometry3d::Identity(), options(guess, coarsest, coarsest));
       if (!r.solved) continue;
       const Eigen::Isometry3d pose = rigid(guess * r.target_from_source);
       // A belt camera stays upright: what tilted away from the body's axis has rolled into a
       // wrong minimum (a room's walls look alike upside down).
-      const double tilt = std::acos(std::clamp(axis.dot(pose.linear().transpose() * vertical), -1.0, 1.0));
+      const double tilt =
+          std::acos(std::clamp(axis.dot(pose.linear().transpose() * vertical), -1.0, 1.0));
       if (tilt > 10 * kDeg) continue;
       render_view(coarse, pose, coarse_view);
       candidates.push_back({pose, agreement(coarse, coarse_view, axis)});
@@ -540,21 +579,25 @@ struct Tracker::Impl {
       const bool distinct = angle_of(d.linear()) > 10 * kDeg || d.translation().norm() > 0.1;
       if (distinct && c.agreement.agree_share() >= kRivalAgreeShare &&
           c.agreement.agree >= kRivalAgreeRatio * best->agreement.agree) {
-        log::info("tracking: relocalisation in the map is ambiguous (%d vs %d agreeing points)", c.agreement.agree,
-                  best->agreement.agree);
+        log::info("tracking: relocalisation in the map is ambiguous (%d vs %d agreeing points)",
+                  c.agreement.agree, best->agreement.agree);
         return false;
       }
     }
     // The yaw found, the pose comes from the keyframe looking most that way, at full ICP
     // resolution: the 2 cm map alone left it a degree off.
-    const int k = nearest_keyframe(best->pose, -1, std::numbers::pi, std::numeric_limits<double>::infinity());
+    const int k =
+        nearest_keyframe(best->pose, -1, std::numbers::pi, std::numeric_limits<double>::infinity());
     const Eigen::Isometry3d& kf = keyframes[size_t(k)].world_from_camera;
-    const IcpResult r = align(src, *pyramid_of(k), kf.inverse() * best->pose, options(best->pose, full.finest_level, coarsest));
+    const IcpResult r = align(src, *pyramid_of(k), kf.inverse() * best->pose,
+                              options(best->pose, full.finest_level, coarsest));
     if (!r.solved) return false;
     const Eigen::Isometry3d pose = kf * r.target_from_source;
-    if (!plausible(pose, held, double(t_ns - last_good_ns) * 1e-9, true) || !agrees_with_map(src, pose)) return false;
-    log::info("tracking: relocalised in the map at t = %.3f s, %.1f degrees from where it was lost", double(t_ns) * 1e-9,
-              angle_of(held.linear().transpose() * pose.linear()) / kDeg);
+    if (!plausible(pose, held, double(t_ns - last_good_ns) * 1e-9, true) ||
+        !agrees_with_map(src, pose))
+      return false;
+    log::info("tracking: relocalised in the map at t = %.3f s, %.1f degrees from where it was lost",
+              double(t_ns) * 1e-9, angle_of(held.linear().transpose() * pose.linear()) / kDeg);
     out = r;
     reference = k;
     return true;
@@ -582,7 +625,8 @@ struct Tracker::Impl {
   // translation (I - R) pivot, plus the smoothed walking velocity when `walking`. ICP starts
   // from the walking prediction but holds directions the geometry leaves free at the standing
   // one: a velocity kept there would be measured back by the next frame and slide on for ever.
-  Eigen::Isometry3d predict(double dt, bool have_gyro, const Eigen::Matrix3d& gyro_R, bool walking) const {
+  Eigen::Isometry3d predict(double dt, bool have_gyro, const Eigen::Matrix3d& gyro_R,
+                            bool walking) const {
     Eigen::Isometry3d delta = Eigen::Isometry3d::Identity();
     delta.linear() = have_gyro ? gyro_R : rotation_from_vector(velocity_r * dt);
     delta.translation() = (Eigen::Matrix3d::Identity() - delta.linear()) * pivot;
@@ -612,14 +656,16 @@ struct Tracker::Impl {
         const Keyframe& kf = keyframes[size_t(reference)];
         const Eigen::Isometry3d standing = predict(dt, have_gyro, gyro_R, false);
         r = align(src, *pyramid_of(reference), kf.world_from_camera.inverse() * predicted,
-                  kf.world_from_camera.inverse() * standing, icp_options_at(src, kf.world_from_camera));
+                  kf.world_from_camera.inverse() * standing,
+                  icp_options_at(src, kf.world_from_camera));
         const Eigen::Isometry3d measured = kf.world_from_camera * r.target_from_source;
         ok = good(r) && plausible(measured, predicted, dt);
       }
       bool relocalised = false;
       if (usable && reference >= 0 && !ok) ok = relocalised = relocalise(src, predicted, t_ns, r);
       if (ok) {
-        const Eigen::Isometry3d measured = keyframes[size_t(reference)].world_from_camera * r.target_from_source;
+        const Eigen::Isometry3d measured =
+            keyframes[size_t(reference)].world_from_camera * r.target_from_source;
         if (!relocalised && dt > 0) {
           const Eigen::Isometry3d delta = pose.inverse() * measured;
           const Eigen::AngleAxisd aa(delta.linear());
@@ -662,8 +708,10 @@ struct Tracker::Impl {
       // translation from the pivot model): after the loss timeout, anchor a new keyframe there,
       // linked to the last one by the prediction, and let the loop closure at the end of the
       // spin absorb the error.
-      if (usable && have_gyro && reference >= 0 && double(t_ns - last_good_ns) * 1e-9 >= cfg.loss_timeout_s) {
-        log::info("tracking: new keyframe from the gyro's prediction at t = %.3f s", double(t_ns) * 1e-9);
+      if (usable && have_gyro && reference >= 0 &&
+          double(t_ns - last_good_ns) * 1e-9 >= cfg.loss_timeout_s) {
+        log::info("tracking: new keyframe from the gyro's prediction at t = %.3f s",
+                  double(t_ns) * 1e-9);
         add_keyframe(frame, std::move(src), pose);
         lost_mode = false;
         last_good_ns = t_ns;
@@ -671,14 +719,16 @@ struct Tracker::Impl {
     }
     if (!quality.lost) last_good_ns = t_ns;  // (also set when a keyframe is anchored above)
     update_coverage(!quality.lost);
-    log::debug("tracking: t %.3f  inliers %.2f  residual %.4f m  degeneracy %.2e  %s  keyframe %d/%zu",
-               double(t_ns) * 1e-9, double(quality.inlier_share), double(quality.residual_m),
-               double(quality.degeneracy), quality.lost ? "LOST" : "ok", reference, keyframes.size());
+    log::debug(
+        "tracking: t %.3f  inliers %.2f  residual %.4f m  degeneracy %.2e  %s  keyframe %d/%zu",
+        double(t_ns) * 1e-9, double(quality.inlier_share), double(quality.residual_m),
+        double(quality.degeneracy), quality.lost ? "LOST" : "ok", reference, keyframes.size());
 
     FrameRecord rec;
     rec.timestamp = double(t_ns) * 1e-9;
     rec.keyframe = reference;
-    rec.relative = reference >= 0 ? keyframes[size_t(reference)].world_from_camera.inverse() * pose : pose;
+    rec.relative =
+        reference >= 0 ? keyframes[size_t(reference)].world_from_camera.inverse() * pose : pose;
     rec.lost = quality.lost;
     frames.push_back(rec);
     last_time_ns = t_ns;
@@ -703,7 +753,8 @@ struct Tracker::Impl {
     }
     if (loop_edges > 0) {
       optimise();
-      if (reference >= 0) pose = keyframes[size_t(reference)].world_from_camera * frames.back().relative;
+      if (reference >= 0)
+        pose = keyframes[size_t(reference)].world_from_camera * frames.back().relative;
     }
   }
 
@@ -731,7 +782,9 @@ struct Tracker::Impl {
 
 Tracker::Tracker(const Settings& config) : impl_(std::make_unique<Impl>(config)) {}
 Tracker::~Tracker() = default;
-Pose Tracker::track(const DepthFrame& frame, std::span<const ImuSample> imu) { return impl_->track(frame, imu); }
+Pose Tracker::track(const DepthFrame& frame, std::span<const ImuSample> imu) {
+  return impl_->track(frame, imu);
+}
 Quality Tracker::quality() const { return impl_->quality; }
 Coverage Tracker::coverage() const { return impl_->coverage; }
 void Tracker::close_loop() { impl_->close_loop(); }
@@ -744,14 +797,17 @@ std::vector<Pose> Tracker::trajectory() const {
   std::vector<Pose> out;
   out.reserve(impl_->frames.size());
   for (const FrameRecord& f : impl_->frames)
-    out.push_back({f.timestamp, f.keyframe >= 0 ? impl_->keyframes[size_t(f.keyframe)].world_from_camera * f.relative
-                                                : f.relative});
+    out.push_back(
+        {f.timestamp, f.keyframe >= 0
+                          ? impl_->keyframes[size_t(f.keyframe)].world_from_camera * f.relative
+                          : f.relative});
   return out;
 }
 
 size_t Tracker::memory_bytes() const {
   size_t b = impl_->map.memory_bytes() + impl_->frames.capacity() * sizeof(FrameRecord) +
-             impl_->edges.capacity() * sizeof(PoseGraphEdge) + impl_->intervals.capacity() * sizeof(InertialInterval);
+             impl_->edges.capacity() * sizeof(PoseGraphEdge) +
+             impl_->intervals.capacity() * sizeof(InertialInterval);
   for (const Keyframe& kf : impl_->keyframes) {
     b += kf.frame.depth.capacity() * 2 + kf.frame.rgb.capacity();
     if (kf.pyramid) b += kf.pyramid->memory_bytes();

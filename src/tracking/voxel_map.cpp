@@ -54,7 +54,8 @@ PointCloud VoxelMap::cloud() const {
   return out;
 }
 
-void VoxelMap::render(const Eigen::Isometry3d& camera_from_world, double max_depth_m, PyramidLevel& view) const {
+void VoxelMap::render(const Eigen::Isometry3d& camera_from_world, double max_depth_m,
+                      PyramidLevel& view) const {
   const size_t n = size_t(view.width) * size_t(view.height);
   const Eigen::Vector3f nan = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
   view.points.assign(n, nan);
@@ -65,7 +66,8 @@ void VoxelMap::render(const Eigen::Isometry3d& camera_from_world, double max_dep
   if (surfels_.empty()) {
     surfels_.reserve(voxels_.size());
     for (const auto& [key, v] : voxels_)
-      if (v.normal_sum.norm() > 0) surfels_.push_back({v.position_sum / float(v.count), v.normal_sum.normalized()});
+      if (v.normal_sum.norm() > 0)
+        surfels_.push_back({v.position_sum / float(v.count), v.normal_sum.normalized()});
   }
   for (const Surfel& s : surfels_) {
     const Eigen::Vector3f p = R * s.position + t;
@@ -74,8 +76,10 @@ void VoxelMap::render(const Eigen::Isometry3d& camera_from_world, double max_dep
     if (!(normal.dot(p) < 0)) continue;  // back face
     const float u = view.fx * p.x() / p.z() + view.cx, w = view.fy * p.y() / p.z() + view.cy;
     const int radius = int(view.fx * half_voxel / p.z() + 0.5f);
-    const int u0 = std::max(0, int(std::lround(u)) - radius), u1 = std::min(view.width - 1, int(std::lround(u)) + radius);
-    const int v0 = std::max(0, int(std::lround(w)) - radius), v1 = std::min(view.height - 1, int(std::lround(w)) + radius);
+    const int u0 = std::max(0, int(std::lround(u)) - radius),
+              u1 = std::min(view.width - 1, int(std::lround(u)) + radius);
+    const int v0 = std::max(0, int(std::lround(w)) - radius),
+              v1 = std::min(view.height - 1, int(std::lround(w)) + radius);
     for (int y = v0; y <= v1; ++y)
       for (int x = u0; x <= u1; ++x) {
         const size_t i = size_t(y) * size_t(view.width) + size_t(x);

@@ -23,7 +23,8 @@ class VoxelMap {
   // and intrinsics are kept): per pixel the nearest voxel's mean point and normal in the camera
   // frame, NaN where the map has nothing. Each voxel covers the pixels of its own width, and
   // voxels facing away are culled, so a wall's far side does not show through it.
-  void render(const Eigen::Isometry3d& camera_from_world, double max_depth_m, PyramidLevel& view) const;
+  void render(const Eigen::Isometry3d& camera_from_world, double max_depth_m,
+              PyramidLevel& view) const;
   size_t size() const { return voxels_.size(); }
   size_t memory_bytes() const;
 
@@ -34,7 +35,9 @@ class VoxelMap {
     std::array<uint32_t, 3> rgb_sum{};
     uint32_t count = 0;
   };
-  struct Surfel { Eigen::Vector3f position, normal; };  // a voxel's means, for render()
+  struct Surfel {
+    Eigen::Vector3f position, normal;
+  };  // a voxel's means, for render()
   double inv_voxel_;
   bool has_rgb_ = false;
   std::unordered_map<uint64_t, Voxel> voxels_;

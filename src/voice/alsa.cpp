@@ -88,9 +88,7 @@ class AlsaPlayback final : public AudioSink {
       }
       log::notice("ALSA playback '%s' back", device_.c_str());
       return true;
-    } catch (const Error&) {
-      return false;
-    }
+    } catch (const Error&) { return false; }
   }
 
   std::string device_;

@@ -43,7 +43,8 @@ Audio read_audio(const std::string& path) {
   if (info.channels < 1 || info.samplerate < 1000 || info.samplerate > 384000 ||
       info.frames > int64_t(3600) * info.samplerate) {
     sf_close(f);
-    fail("%s: unsupported audio (%d channels, %d Hz)", path.c_str(), info.channels, info.samplerate);
+    fail("%s: unsupported audio (%d channels, %d Hz)", path.c_str(), info.channels,
+         info.samplerate);
   }
   std::vector<int16_t> inter(size_t(info.frames) * size_t(info.channels));
   const sf_count_t got = sf_readf_short(f, inter.data(), info.frames);
@@ -83,15 +84,17 @@ Audio resample(const Audio& in, int rate) {
   constexpr int kZeros = 16, kSteps = 256;
   const double ratio = double(rate) / in.rate;
   const double cutoff = std::min(1.0, ratio);  // relative to the input Nyquist
-  const double half_width = kZeros / cutoff;    // in input samples
+  const double half_width = kZeros / cutoff;   // in input samples
   const int table_half = int(std::ceil(half_width * kSteps));
   std::vector<float> kernel(size_t(2 * table_half + 2));
   for (int k = 0; k < int(kernel.size()); ++k) {
     const double d = double(k - table_half) / kSteps;  // input samples from the centre
     const double u = std::clamp(d / half_width, -1.0, 1.0);
     const double x = d * cutoff;
-    const double sinc = std::abs(x) < 1e-9 ? 1.0 : std::sin(std::numbers::pi * x) / (std::numbers::pi * x);
-    kernel[size_t(k)] = float(sinc * (0.42 + 0.5 * std::cos(std::numbers::pi * u) + 0.08 * std::cos(2 * std::numbers::pi * u)));
+    const double sinc =
+        std::abs(x) < 1e-9 ? 1.0 : std::sin(std::numbers::pi * x) / (std::numbers::pi * x);
+    kernel[size_t(k)] = float(sinc * (0.42 + 0.5 * std::cos(std::numbers::pi * u) +
+                                      0.08 * std::cos(2 * std::numbers::pi * u)));
   }
   Audio out;
   out.rate = rate;
@@ -145,8 +148,10 @@ void mix_at_snr(Audio& audio, const std::vector<double>& noise, double snr_db) {
   double noise_power = 0;
   for (double v : noise) noise_power += v * v;
   noise_power = noise.empty() ? 1 : noise_power / double(noise.size());
-  const double scale = std::sqrt(signal / std::pow(10.0, snr_db / 10) / std::max(noise_power, 1e-12));
-  for (size_t i = 0; i < noise.size(); ++i) audio.samples[i] = clip16(audio.samples[i] + scale * noise[i]);
+  const double scale =
+      std::sqrt(signal / std::pow(10.0, snr_db / 10) / std::max(noise_power, 1e-12));
+  for (size_t i = 0; i < noise.size(); ++i)
+    audio.samples[i] = clip16(audio.samples[i] + scale * noise[i]);
 }
 
 }  // namespace
@@ -178,13 +183,15 @@ void add_noise(Audio& audio, double snr_db, uint64_t seed, NoiseColor color) {
     for (size_t i = 0; i < noise.size(); ++i) {
       lp = pole * lp + (1 - pole) * noise[i];
       const double t = 2 * std::numbers::pi * mains * double(i) / audio.rate;
-      noise[i] = 4 * lp + 0.5 * std::sin(t + p1) + 0.35 * std::sin(2 * t + p2) + 0.2 * std::sin(3 * t + p3);
+      noise[i] = 4 * lp + 0.5 * std::sin(t + p1) + 0.35 * std::sin(2 * t + p2) +
+                 0.2 * std::sin(3 * t + p3);
     }
   }
   mix_at_snr(audio, noise, snr_db);
 }
 
-void add_babble(Audio& audio, double snr_db, uint64_t seed, std::span<const Audio> talkers, int voices) {
+void add_babble(Audio& audio, double snr_db, uint64_t seed, std::span<const Audio> talkers,
+                int voices) {
   if (talkers.empty()) fail("add_babble: no talkers");
   std::mt19937_64 rng(seed);
   std::vector<double> noise(audio.samples.size(), 0.0);

@@ -71,10 +71,18 @@ size_t g_max_misses = 12;  // command misses printed
 
 std::vector<std::string> split_voices() {
   return g_split == Split::test
-             ? std::vector<std::string>{"en-us", "en-us+m3", "en-us+f2", "en", "en-us+f4", "flite:slt", "flite:rms",
-                                        "festival:kal_diphone", "festival:cmu_us_slt_arctic_hts"}
-             : std::vector<std::string>{"en-us+m1", "en-us+f1", "en-gb-x-rp", "en-us+m5", "en-us+f3", "flite:awb",
-                                        "flite:kal16", "festival:ked_diphone"};
+             ? std::vector<std::string>{"en-us",
+                                        "en-us+m3",
+                                        "en-us+f2",
+                                        "en",
+                                        "en-us+f4",
+                                        "flite:slt",
+                                        "flite:rms",
+                                        "festival:kal_diphone",
+                                        "festival:cmu_us_slt_arctic_hts"}
+             : std::vector<std::string>{
+                   "en-us+m1", "en-us+f1",  "en-gb-x-rp",  "en-us+m5",
+                   "en-us+f3", "flite:awb", "flite:kal16", "festival:ked_diphone"};
 }
 
 // voices x speeds x noise seeds, in a fixed order so runs are comparable. Round r gives voice j
@@ -88,7 +96,9 @@ std::vector<Variant> make_variants(int n) {
   std::vector<Variant> out;
   for (size_t i = 0; int(out.size()) < n; ++i) {
     const size_t round = i / voices.size(), j = i % voices.size();
-    out.push_back({{voices[j], speeds[round % speeds.size()], 50}, (round + 1) * prime + i, noises[(j + round) % 3]});
+    out.push_back({{voices[j], speeds[round % speeds.size()], 50},
+                   (round + 1) * prime + i,
+                   noises[(j + round) % 3]});
   }
   return out;
 }
@@ -123,8 +133,8 @@ Audio synthesize_cached(const std::string& text, const SpeechStyle& style) {
 
 // Speech of `text` at 16 kHz with `lead_s` / `tail_s` of pause around it and noise on all of it.
 // `speech_end` receives the sample where the speech (not the pause) ends.
-Audio render(const std::string& text, const Variant& v, const Noise& noise, double lead_s, double tail_s,
-             size_t* speech_end = nullptr) {
+Audio render(const std::string& text, const Variant& v, const Noise& noise, double lead_s,
+             double tail_s, size_t* speech_end = nullptr) {
   const Audio speech = synthesize_cached(text, v.style);
   // Synthesisers pad with silence: trim to the audible part so lead/tail mean what they say.
   auto loud = [](int16_t s) { return std::abs(int(s)) > 300; };
@@ -177,7 +187,8 @@ struct Heard {
 
 // First command the recogniser hears in `a` when told to listen for one (or, in answer mode,
 // for a command, "yes" or "no").
-Heard recognise_command(Recognizer& rec, const Audio& a, Recognizer::Mode mode = Recognizer::Mode::command) {
+Heard recognise_command(Recognizer& rec, const Audio& a,
+                        Recognizer::Mode mode = Recognizer::Mode::command) {
   rec.set_mode(mode);
   std::vector<Recognition> events;
   feed_all(rec, a, events);
@@ -193,28 +204,49 @@ Heard recognise_command(Recognizer& rec, const Audio& a, Recognizer::Mode mode =
 // themselves (said without the wake word, they must not wake the headset).
 std::vector<std::string> conversation_sentences() {
   std::vector<std::string> s{
-      "good morning, did you sleep well", "could you pass me the salt please",
-      "I think it is going to rain later today", "the bus was late again this morning",
-      "what time does the shop close on sunday", "he did a great job with the garden",
-      "we should hide a present for her birthday", "the cheetah is the fastest animal on land",
-      "Heather is coming over for dinner tonight", "the leader of the team spoke first",
-      "I need to feed the cat before we leave", "here is the letter you were waiting for",
-      "she said it would be ready by noon", "let me know when you get home",
-      "the kettle is boiling, do you want tea", "turn left at the end of the corridor",
-      "my phone battery is almost empty", "can you hear the music from next door",
-      "the meeting has been moved to thursday", "I left my keys on the kitchen table",
-      "the doctor said to rest for a few days", "put the books back on the shelf",
-      "it is colder than it was yesterday", "do you remember where we parked the car",
-      "the train to the city leaves at eight", "I will call you back in five minutes",
-      "have you seen my glasses anywhere", "the children are playing in the park",
-      "he hid a coin under the cup", "a hidden door led to the cellar",
-      "heed the warning on the sign", "the idea came to her in the shower",
-      "media coverage of the event was huge", "India and China are large countries",
-      "I would like a cup of coffee with milk", "the window in the bedroom is stuck",
-      "we are out of bread and eggs", "she reads a book every week",
-      "the weather forecast says sunshine", "please close the door behind you",
+      "good morning, did you sleep well",
+      "could you pass me the salt please",
+      "I think it is going to rain later today",
+      "the bus was late again this morning",
+      "what time does the shop close on sunday",
+      "he did a great job with the garden",
+      "we should hide a present for her birthday",
+      "the cheetah is the fastest animal on land",
+      "Heather is coming over for dinner tonight",
+      "the leader of the team spoke first",
+      "I need to feed the cat before we leave",
+      "here is the letter you were waiting for",
+      "she said it would be ready by noon",
+      "let me know when you get home",
+      "the kettle is boiling, do you want tea",
+      "turn left at the end of the corridor",
+      "my phone battery is almost empty",
+      "can you hear the music from next door",
+      "the meeting has been moved to thursday",
+      "I left my keys on the kitchen table",
+      "the doctor said to rest for a few days",
+      "put the books back on the shelf",
+      "it is colder than it was yesterday",
+      "do you remember where we parked the car",
+      "the train to the city leaves at eight",
+      "I will call you back in five minutes",
+      "have you seen my glasses anywhere",
+      "the children are playing in the park",
+      "he hid a coin under the cup",
+      "a hidden door led to the cellar",
+      "heed the warning on the sign",
+      "the idea came to her in the shower",
+      "media coverage of the event was huge",
+      "India and China are large countries",
+      "I would like a cup of coffee with milk",
+      "the window in the bedroom is stuck",
+      "we are out of bread and eggs",
+      "she reads a book every week",
+      "the weather forecast says sunshine",
+      "please close the door behind you",
   };
-  s.insert(s.end(), {"start", "stop", "find the chair", "where can i go", "what is around", "help", "repeat"});
+  s.insert(s.end(), {"start", "stop", "find the chair", "where can i go", "what is around", "help",
+                     "repeat"});
   std::ifstream tr(kSpeechDir + "/librivox/transcription");
   for (std::string line; std::getline(tr, line);) {
     // "text (file-id)" -> text
@@ -262,8 +294,10 @@ Audio real_speech(const Noise& noise) {
         if (noisy) {
           // Babble from the same reader would be the recording itself: white or fan instead.
           const NoiseKind k = noise.kind.value_or(seed % 2 ? NoiseKind::fan : NoiseKind::white);
-          add_noise(s, noise.snr_db, ++seed, k == NoiseKind::pink ? NoiseColor::pink
-                                              : k == NoiseKind::fan ? NoiseColor::fan : NoiseColor::white);
+          add_noise(s, noise.snr_db, ++seed,
+                    k == NoiseKind::pink  ? NoiseColor::pink
+                    : k == NoiseKind::fan ? NoiseColor::fan
+                                          : NoiseColor::white);
         }
         all.samples.insert(all.samples.end(), s.samples.begin(), s.samples.end());
         all.samples.insert(all.samples.end(), kCaptureRate / 2, 0);
@@ -281,7 +315,8 @@ std::vector<double> wake_checks(const Audio& a, RecognizerOptions rc, double* cp
     for (const auto& r : rec.feed({a.samples.data() + i, std::min(chunk, a.samples.size() - i)}))
       if (r.kind == Recognition::Kind::wake) {
         checks.push_back(r.check);
-        rec.set_mode(Recognizer::Mode::wake);  // count every false accept, none hidden by a command wait
+        rec.set_mode(
+            Recognizer::Mode::wake);  // count every false accept, none hidden by a command wait
       }
   if (cpu_s) *cpu_s = thread_cpu_s() - c0;
   return checks;
@@ -307,7 +342,8 @@ std::vector<WakeClip> wake_clips(const std::string& phrase, int n, const Noise& 
 
 // Per clip, the best wake check score of the wakes inside it (none: not detected), on one
 // recogniser in stream order.
-std::vector<std::optional<double>> detect_wakes(const std::vector<WakeClip>& clips, const RecognizerOptions& rc) {
+std::vector<std::optional<double>> detect_wakes(const std::vector<WakeClip>& clips,
+                                                const RecognizerOptions& rc) {
   Recognizer rec(rc);
   std::vector<std::optional<double>> best;
   for (const WakeClip& c : clips) {
@@ -327,7 +363,8 @@ int passing(const std::vector<double>& checks, double threshold) {
   return int(std::count_if(checks.begin(), checks.end(), [&](double c) { return c >= threshold; }));
 }
 int passing(const std::vector<std::optional<double>>& checks, double threshold) {
-  return int(std::count_if(checks.begin(), checks.end(), [&](auto c) { return c && *c >= threshold; }));
+  return int(
+      std::count_if(checks.begin(), checks.end(), [&](auto c) { return c && *c >= threshold; }));
 }
 
 // A sink that notes when its first samples arrive (the earcon reaching the device).
@@ -364,17 +401,21 @@ struct CommandRates {
   size_t variants = 0;
   double cpu_s = 0, audio_s = 0;
   std::vector<Trial> trials;
-  size_t worst() const { return size_t(std::min_element(correct.begin(), correct.end()) - correct.begin()); }
+  size_t worst() const {
+    return size_t(std::min_element(correct.begin(), correct.end()) - correct.begin());
+  }
   // The goal: every phrase recognised in 95 % of the variants.
   bool under_goal(size_t phrase) const { return correct[phrase] < 0.95 * double(variants); }
   double overall_percent() const {
-    return 100.0 * std::accumulate(correct.begin(), correct.end(), 0.0) / double(correct.size() * variants);
+    return 100.0 * std::accumulate(correct.begin(), correct.end(), 0.0) /
+           double(correct.size() * variants);
   }
 };
 
 // Every phrase in every variant through recognise_command, on `threads` recognisers.
-CommandRates measure_commands(const std::vector<std::string>& phrases, const std::vector<Variant>& variants,
-                              const RecognizerOptions& rc, const Noise& snr, int threads, bool print_misses) {
+CommandRates measure_commands(const std::vector<std::string>& phrases,
+                              const std::vector<Variant>& variants, const RecognizerOptions& rc,
+                              const Noise& snr, int threads, bool print_misses) {
   CommandRates r{std::vector<int>(phrases.size(), 0), variants.size(), 0, 0, {}};
   std::vector<std::unique_ptr<Recognizer>> recs;
   for (int w = 0; w < threads; ++w) recs.push_back(std::make_unique<Recognizer>(rc));
@@ -414,9 +455,10 @@ struct ConfirmationRates {
   double percent(int n) const { return trials ? 100.0 * n / trials : 0; }
 };
 
-ConfirmationRates measure_confirmation(const std::vector<std::string>& phrases, const std::vector<Variant>& variants,
-                                       const CommandRates& cmd, const RecognizerOptions& rc, const Noise& snr,
-                                       double confirm_margin, int threads) {
+ConfirmationRates measure_confirmation(const std::vector<std::string>& phrases,
+                                       const std::vector<Variant>& variants,
+                                       const CommandRates& cmd, const RecognizerOptions& rc,
+                                       const Noise& snr, double confirm_margin, int threads) {
   DialogueOptions options;
   options.confirm_margin = confirm_margin;
   const Dialogue dialogue(options);
@@ -471,18 +513,21 @@ void print_per_voice(const std::vector<std::string>& phrases, const std::vector<
     a.first += right, ++a.second, b.first += right, ++b.second;
   }
   std::string line = "commands heard per voice:";
-  for (const auto& [k, n] : by_voice) line += hida::strprintf(" %s %.0f%%,", k.c_str(), 100.0 * n.first / n.second);
+  for (const auto& [k, n] : by_voice)
+    line += hida::strprintf(" %s %.0f%%,", k.c_str(), 100.0 * n.first / n.second);
   std::printf("%s\n", line.c_str());
   line = "commands heard per noise (of its variants):";
-  for (const auto& [k, n] : by_noise) line += hida::strprintf(" %s %.1f%%,", k.c_str(), 100.0 * n.first / n.second);
+  for (const auto& [k, n] : by_noise)
+    line += hida::strprintf(" %s %.1f%%,", k.c_str(), 100.0 * n.first / n.second);
   std::printf("%s\n", line.c_str());
 }
 
 // Per margin threshold, without answers: the commands asked back and the wrong ones acted on at
 // once. The shipped voice.confirm_margin is chosen from this table on the tune split.
 void print_calibration(const std::vector<std::string>& phrases, const CommandRates& cmd) {
-  std::printf("confirmation margin calibration (%zu commands): threshold, asked back %%, wrong acted on at once %%\n",
-              cmd.trials.size());
+  std::printf(
+      "confirmation margin calibration (%zu commands): threshold, asked back %%, wrong acted on at once %%\n",
+      cmd.trials.size());
   for (double threshold : {0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0, 50.0}) {
     DialogueOptions options;
     options.confirm_margin = threshold;
@@ -505,9 +550,11 @@ void print_calibration(const std::vector<std::string>& phrases, const CommandRat
 // Every hit is kept (no wake check) and its check score recorded, so each check threshold's
 // rates come from the same runs: a dropped hit restarts the spotter exactly as a wake does here.
 void sweep(const std::vector<std::string>& phrases, const std::vector<double>& thresholds,
-           const std::vector<double>& checks, double minutes, const Noise& snr, int n_variants, int threads) {
-  std::printf("sweep: %zu phrases x %zu thresholds x %zu checks, %d wake variants, %.0f min conversation, real speech\n",
-              phrases.size(), thresholds.size(), checks.size(), n_variants, minutes);
+           const std::vector<double>& checks, double minutes, const Noise& snr, int n_variants,
+           int threads) {
+  std::printf(
+      "sweep: %zu phrases x %zu thresholds x %zu checks, %d wake variants, %.0f min conversation, real speech\n",
+      phrases.size(), thresholds.size(), checks.size(), n_variants, minutes);
   const Audio conv = synthetic_conversation(minutes * 60, snr, 99);
   const Audio real = real_speech(snr);
   struct Job {
@@ -532,11 +579,13 @@ void sweep(const std::vector<std::string>& phrases, const std::vector<double>& t
     j.fa_conv = wake_checks(conv, rc);
     j.fa_real = wake_checks(real, rc);
   });
-  std::printf("%-14s %9s %7s %8s %12s %12s\n", "phrase", "threshold", "check", "detect%", "fa/h synth", "fa/h real");
+  std::printf("%-14s %9s %7s %8s %12s %12s\n", "phrase", "threshold", "check", "detect%",
+              "fa/h synth", "fa/h real");
   for (const Job& j : jobs)
     for (double c : checks)
       std::printf("%-14s %9.0e %7.2f %8.1f %12.2f %12.2f\n", j.phrase.c_str(), j.threshold, c,
-                  100.0 * passing(j.hits, c) / n_variants, passing(j.fa_conv, c) * 3600 / conv.duration_s(),
+                  100.0 * passing(j.hits, c) / n_variants,
+                  passing(j.fa_conv, c) * 3600 / conv.duration_s(),
                   passing(j.fa_real, c) * 3600 / real.duration_s());
 }
 
@@ -553,28 +602,41 @@ int run(int argc, char** argv) {
   std::vector<double> sweep_checks{-std::numeric_limits<double>::infinity()};
   app.add_option("--config", config_path, "hida.yaml to take voice.* from");
   app.add_option("--snr", snr_db, "noise level, dB below speech")->capture_default_str();
-  app.add_option("--noise", color, "white | pink | fan | babble | mixed (white, babble and fan in turn)")
-      ->check(CLI::IsMember({"white", "pink", "fan", "babble", "mixed"}))->capture_default_str();
-  app.add_option("--variants", n_variants, "voice x speed x noise variants per phrase")->capture_default_str();
-  app.add_option("--minutes", minutes, "synthetic conversation for false accepts")->capture_default_str();
+  app.add_option("--noise", color,
+                 "white | pink | fan | babble | mixed (white, babble and fan in turn)")
+      ->check(CLI::IsMember({"white", "pink", "fan", "babble", "mixed"}))
+      ->capture_default_str();
+  app.add_option("--variants", n_variants, "voice x speed x noise variants per phrase")
+      ->capture_default_str();
+  app.add_option("--minutes", minutes, "synthetic conversation for false accepts")
+      ->capture_default_str();
   app.add_option("--threads", threads, "recognisers run in parallel")->capture_default_str();
   std::string split = "test";
-  app.add_option("--split", split, "test: the voices the goals are measured on; tune: other voices, speeds "
-                 "and noise seeds, for choosing parameters")->check(CLI::IsMember({"test", "tune"}))->capture_default_str();
+  app.add_option("--split", split,
+                 "test: the voices the goals are measured on; tune: other voices, speeds "
+                 "and noise seeds, for choosing parameters")
+      ->check(CLI::IsMember({"test", "tune"}))
+      ->capture_default_str();
   std::vector<std::string> only_commands;
-  app.add_option("--commands", only_commands, "measure only the command phrases containing one of these "
+  app.add_option("--commands", only_commands,
+                 "measure only the command phrases containing one of these "
                  "(a quick subset while iterating; the goals need all)");
   app.add_option("--misses", g_max_misses, "command misses printed")->capture_default_str();
   bool no_baseline = false, commands_only = false;
-  app.add_flag("--no-baseline", no_baseline, "skip the commands without the noise suppressor and the near-clean ones");
-  app.add_flag("--commands-only", commands_only, "stop after the commands (no wake, false accepts, latency)");
+  app.add_flag("--no-baseline", no_baseline,
+               "skip the commands without the noise suppressor and the near-clean ones");
+  app.add_flag("--commands-only", commands_only,
+               "stop after the commands (no wake, false accepts, latency)");
   app.add_flag("--sweep", do_sweep, "measure wake phrase x threshold candidates instead");
   app.add_option("--phrases", sweep_phrases, "sweep: wake phrases");
   app.add_option("--thresholds", sweep_thresholds, "sweep: thresholds");
-  app.add_option("--checks", sweep_checks, "sweep: wake check thresholds (log-likelihood ratio per frame)");
+  app.add_option("--checks", sweep_checks,
+                 "sweep: wake check thresholds (log-likelihood ratio per frame)");
   HIDA_CLI_PARSE(app, argc, argv);
-  const std::map<std::string, NoiseKind> kinds{{"white", NoiseKind::white}, {"pink", NoiseKind::pink},
-                                               {"fan", NoiseKind::fan}, {"babble", NoiseKind::babble}};
+  const std::map<std::string, NoiseKind> kinds{{"white", NoiseKind::white},
+                                               {"pink", NoiseKind::pink},
+                                               {"fan", NoiseKind::fan},
+                                               {"babble", NoiseKind::babble}};
   const Noise snr{snr_db, color == "mixed" ? std::nullopt : std::optional(kinds.at(color))};
   g_split = split == "tune" ? Split::tune : Split::test;
   if (do_sweep) {
@@ -582,11 +644,14 @@ int run(int argc, char** argv) {
     return 0;
   }
 
-  const Settings voice_settings = config_path.empty() ? Settings{} : hida::load_config(config_path).voice;
+  const Settings voice_settings =
+      config_path.empty() ? Settings{} : hida::load_config(config_path).voice;
   const RecognizerOptions rc = RecognizerOptions::from(voice_settings);
   const double confirm_margin = DialogueOptions::from(voice_settings).confirm_margin;
-  std::printf("voice bench: wake '%s' at %g, check %g (nan = none), %d %s variants (voices x speeds), %s noise at %.0f dB SNR\n",
-              rc.wake_phrase.c_str(), rc.wake_threshold, rc.wake_check.value_or(NAN), n_variants, split.c_str(), color.c_str(), snr_db);
+  std::printf(
+      "voice bench: wake '%s' at %g, check %g (nan = none), %d %s variants (voices x speeds), %s noise at %.0f dB SNR\n",
+      rc.wake_phrase.c_str(), rc.wake_threshold, rc.wake_check.value_or(NAN), n_variants,
+      split.c_str(), color.c_str(), snr_db);
   const auto variants = make_variants(n_variants);
 
   // 1. Every grammar command, every variant, through the command search; the same without the
@@ -605,8 +670,10 @@ int run(int argc, char** argv) {
     raw.suppress_noise = false;
     const CommandRates base = measure_commands(phrases, variants, raw, snr, threads, false);
     base_error = 100 - base.overall_percent();
-    std::printf("commands without the noise suppressor (baseline): %.1f %% overall; worst '%s' %d/%zu\n",
-                base.overall_percent(), phrases[base.worst()].c_str(), base.correct[base.worst()], variants.size());
+    std::printf(
+        "commands without the noise suppressor (baseline): %.1f %% overall; worst '%s' %d/%zu\n",
+        base.overall_percent(), phrases[base.worst()].c_str(), base.correct[base.worst()],
+        variants.size());
     // The same voices nearly clean: what the acoustic model hears of them at all. Below 95 % here
     // is a mismatch between pocketsphinx's model and espeak-ng's formant voices that no noise
     // handling can recover (and a little noise, not digital silence, so the endpointing is the
@@ -615,33 +682,42 @@ int run(int argc, char** argv) {
     const CommandRates clean = measure_commands(phrases, variants, rc, quiet, threads, false);
     size_t below = 0;
     for (size_t p = 0; p < phrases.size(); ++p) below += clean.under_goal(p);
-    std::printf("commands at %.0f dB SNR (near clean, the acoustic model's ceiling on these voices): %.1f %% overall; "
-                "worst '%s' %d/%zu; %zu phrases under 95 %%\n", kNearCleanSnrDb, clean.overall_percent(),
-                phrases[clean.worst()].c_str(), clean.correct[clean.worst()], variants.size(), below);
+    std::printf(
+        "commands at %.0f dB SNR (near clean, the acoustic model's ceiling on these voices): %.1f %% overall; "
+        "worst '%s' %d/%zu; %zu phrases under 95 %%\n",
+        kNearCleanSnrDb, clean.overall_percent(), phrases[clean.worst()].c_str(),
+        clean.correct[clean.worst()], variants.size(), below);
   }
   const CommandRates cmd = measure_commands(phrases, variants, rc, snr, threads, true);
   const size_t worst = cmd.worst();
-  const std::string vs_base = std::isnan(base_error) ? std::string() :
-      hida::strprintf(" (%.2fx the baseline's errors)", (100 - cmd.overall_percent()) / std::max(1e-9, base_error));
-  std::printf("commands: %zu phrases x %zu variants: %.1f %% overall%s; worst '%s' %d/%zu\n", phrases.size(),
-              variants.size(), cmd.overall_percent(), vs_base.c_str(), phrases[worst].c_str(), cmd.correct[worst],
-              variants.size());
+  const std::string vs_base =
+      std::isnan(base_error)
+          ? std::string()
+          : hida::strprintf(" (%.2fx the baseline's errors)",
+                            (100 - cmd.overall_percent()) / std::max(1e-9, base_error));
+  std::printf("commands: %zu phrases x %zu variants: %.1f %% overall%s; worst '%s' %d/%zu\n",
+              phrases.size(), variants.size(), cmd.overall_percent(), vs_base.c_str(),
+              phrases[worst].c_str(), cmd.correct[worst], variants.size());
   std::string below;
   for (size_t p = 0; p < phrases.size(); ++p)
     if (cmd.under_goal(p))
       below += hida::strprintf(" '%s' %d,", phrases[p].c_str(), cmd.correct[p]);
-  if (!below.empty()) std::printf("commands under 95 %% (of %zu):%s\n", variants.size(), below.c_str());
+  if (!below.empty())
+    std::printf("commands under 95 %% (of %zu):%s\n", variants.size(), below.c_str());
   print_per_voice(phrases, variants, cmd);
   const double cmd_rt = cmd.cpu_s / cmd.audio_s;
   const double worst_rate = 100.0 * cmd.correct[worst] / double(variants.size());
 
   // 1b. Confirmation: what the dialogue acts on at voice.confirm_margin, answers included.
   print_calibration(phrases, cmd);
-  const ConfirmationRates conf = measure_confirmation(phrases, variants, cmd, rc, snr, confirm_margin, threads);
-  std::printf("confirmation at margin %.1f: %.1f %% asked back; acted on: %.1f %% right, %.2f %% wrong "
-              "(without confirmation: %.1f %% right, %.2f %% wrong)\n", confirm_margin, conf.percent(conf.asked),
-              conf.percent(conf.right_acted), conf.percent(conf.wrong_acted), cmd.overall_percent(),
-              100.0 * wrong_heard(phrases, cmd) / double(cmd.trials.size()));
+  const ConfirmationRates conf =
+      measure_confirmation(phrases, variants, cmd, rc, snr, confirm_margin, threads);
+  std::printf(
+      "confirmation at margin %.1f: %.1f %% asked back; acted on: %.1f %% right, %.2f %% wrong "
+      "(without confirmation: %.1f %% right, %.2f %% wrong)\n",
+      confirm_margin, conf.percent(conf.asked), conf.percent(conf.right_acted),
+      conf.percent(conf.wrong_acted), cmd.overall_percent(),
+      100.0 * wrong_heard(phrases, cmd) / double(cmd.trials.size()));
   auto print_command_goals = [&] {
     hida::cli::print_goal("command_recognition", cmd.overall_percent(), "%", ">=", 90);
     hida::cli::print_goal("command_recognition_worst", worst_rate, "%", ">=", 95);
@@ -661,7 +737,8 @@ int run(int argc, char** argv) {
     RecognizerOptions grc = rc;
     grc.grammar.assign(std::istreambuf_iterator<char>(g), {});
     Recognizer rec(grc);
-    const std::string heard = recognise_command(rec, read_audio(kSpeechDir + "/goforward.raw")).words;
+    const std::string heard =
+        recognise_command(rec, read_audio(kSpeechDir + "/goforward.raw")).words;
     goforward_ok = heard == "go forward ten meters";
     std::printf("goforward.raw: heard '%s'\n", heard.c_str());
   }
@@ -669,17 +746,20 @@ int run(int argc, char** argv) {
   // 3. Wake detection on synthetic variants.
   const auto clips = wake_clips(rc.wake_phrase, n_variants, snr);
   const auto detected = detect_wakes(clips, rc);
-  const int hits = int(std::count_if(detected.begin(), detected.end(), [](auto c) { return c.has_value(); }));
+  const int hits =
+      int(std::count_if(detected.begin(), detected.end(), [](auto c) { return c.has_value(); }));
   std::printf("wake: %d/%d synthetic variants detected\n", hits, n_variants);
   {
     std::map<std::string, std::pair<int, int>> by_voice;  // detected, all
     for (size_t i = 0; i < detected.size(); ++i) {
-      auto& n = by_voice[variants[i].style.voice + " " + std::to_string(variants[i].style.rate_wpm) + " " +
-                         noise_name(snr.kind.value_or(variants[i].noise))];
+      auto& n =
+          by_voice[variants[i].style.voice + " " + std::to_string(variants[i].style.rate_wpm) +
+                   " " + noise_name(snr.kind.value_or(variants[i].noise))];
       n.first += detected[i].has_value(), ++n.second;
     }
     std::string line = "wake per voice, speed and noise:";
-    for (const auto& [k, n] : by_voice) line += hida::strprintf(" %s %d/%d,", k.c_str(), n.first, n.second);
+    for (const auto& [k, n] : by_voice)
+      line += hida::strprintf(" %s %d/%d,", k.c_str(), n.first, n.second);
     std::printf("%s\n", line.c_str());
   }
 
@@ -694,14 +774,15 @@ int run(int argc, char** argv) {
     const size_t part = conv.samples.size() / size_t(threads) + 1;
     parallel_for(threads, threads, [&](int i, int) {
       const size_t b = size_t(i) * part, e = std::min(conv.samples.size(), b + part);
-      Audio piece{kCaptureRate, std::vector<int16_t>(conv.samples.begin() + long(b), conv.samples.begin() + long(e))};
+      Audio piece{kCaptureRate, std::vector<int16_t>(conv.samples.begin() + long(b),
+                                                     conv.samples.begin() + long(e))};
       fa_parts[size_t(i)] = int(wake_checks(piece, rc, &kws_cpu[size_t(i)]).size());
     });
   }
   const int fa_conv = std::accumulate(fa_parts.begin(), fa_parts.end(), 0);
   const double kws_rt = std::accumulate(kws_cpu.begin(), kws_cpu.end(), 0.0) / conv.duration_s();
-  std::printf("false accepts: real speech %d in %.1f s; synthetic conversation %d in %.1f min\n", fa_real,
-              real.duration_s(), fa_conv, conv.duration_s() / 60);
+  std::printf("false accepts: real speech %d in %.1f s; synthetic conversation %d in %.1f min\n",
+              fa_real, real.duration_s(), fa_conv, conv.duration_s() / 60);
 
   // 5. Latency: wake phrase end -> first earcon sample at the sink, streaming 20 ms chunks as
   // the microphone delivers them (a chunk exists only once its last sample is captured). Only
@@ -727,9 +808,11 @@ int run(int argc, char** argv) {
               if (a.kind == Action::Kind::earcon) speaker.play(a.earcon), woke = true;
         if (!woke) continue;
         std::optional<Clock::time_point> first;
-        for (int k = 0; k < 200 && !(first = sink->take()); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        for (int k = 0; k < 200 && !(first = sink->take()); ++k)
+          std::this_thread::sleep_for(std::chrono::milliseconds(1));
         const double audio_wait = double(long(i + n) - long(c.speech_end)) / kCaptureRate;
-        if (first) latencies.push_back(audio_wait + std::chrono::duration<double>(*first - t0).count());
+        if (first)
+          latencies.push_back(audio_wait + std::chrono::duration<double>(*first - t0).count());
         speaker.wait_idle(std::chrono::seconds(1));
         dialogue.handle({Event::Kind::tick, 1e9});  // back to idle
         break;
@@ -739,16 +822,19 @@ int run(int argc, char** argv) {
   std::sort(latencies.begin(), latencies.end());
   const double lat_med = latencies.empty() ? NAN : latencies[latencies.size() / 2];
   const double lat_max = latencies.empty() ? NAN : latencies.back();
-  std::printf("latency wake end -> earcon: median %.0f ms, max %.0f ms over %zu wakes\n", lat_med * 1e3,
-              lat_max * 1e3, latencies.size());
-  std::printf("recogniser cost: commands %.3f x real time, keyword spotting %.3f x real time (one core each)\n",
-              cmd_rt, kws_rt);
+  std::printf("latency wake end -> earcon: median %.0f ms, max %.0f ms over %zu wakes\n",
+              lat_med * 1e3, lat_max * 1e3, latencies.size());
+  std::printf(
+      "recogniser cost: commands %.3f x real time, keyword spotting %.3f x real time (one core each)\n",
+      cmd_rt, kws_rt);
 
   print_command_goals();
   hida::cli::print_goal("goforward_real", goforward_ok ? 1 : 0, "recognised", ">=", 1);
   hida::cli::print_goal("wake_detection", 100.0 * hits / n_variants, "%", ">=", 95);
-  hida::cli::print_goal("false_accepts_real", fa_real * 3600 / real.duration_s(), "per hour", "<=", 1);
-  hida::cli::print_goal("false_accepts_synthetic", fa_conv * 3600 / conv.duration_s(), "per hour", "<=", 1);
+  hida::cli::print_goal("false_accepts_real", fa_real * 3600 / real.duration_s(), "per hour",
+                        "<=", 1);
+  hida::cli::print_goal("false_accepts_synthetic", fa_conv * 3600 / conv.duration_s(), "per hour",
+                        "<=", 1);
   hida::cli::print_goal("wake_to_earcon_latency_max", lat_max * 1e3, "ms", "<=", 300);
   hida::cli::print_goal("recogniser_real_time_factor", std::max(cmd_rt, kws_rt), "x", "<=", 0.2);
   return 0;
@@ -757,4 +843,5 @@ int run(int argc, char** argv) {
 }  // namespace
 
 extern const hida::cli::Command hida_bench_voice;
-const hida::cli::Command hida_bench_voice = {"voice", "voice: recognition, false accepts, latency, speed", &run};
+const hida::cli::Command hida_bench_voice = {
+    "voice", "voice: recognition, false accepts, latency, speed", &run};

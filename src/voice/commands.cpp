@@ -21,19 +21,29 @@ struct Phrase {
 
 // Every fixed phrase. Words must be in the CMU dictionary (the recogniser rejects others).
 constexpr std::array kPhrases{
-    Phrase{"scan", CommandKind::start_scan},       Phrase{"start", CommandKind::start_scan},
-    Phrase{"start scan", CommandKind::start_scan}, Phrase{"scan the room", CommandKind::start_scan},
-    Phrase{"stop", CommandKind::stop},             Phrase{"cancel", CommandKind::stop},
-    Phrase{"obstacles", CommandKind::obstacles},   Phrase{"what is around", CommandKind::obstacles},
+    Phrase{"scan", CommandKind::start_scan},
+    Phrase{"start", CommandKind::start_scan},
+    Phrase{"start scan", CommandKind::start_scan},
+    Phrase{"scan the room", CommandKind::start_scan},
+    Phrase{"stop", CommandKind::stop},
+    Phrase{"cancel", CommandKind::stop},
+    Phrase{"obstacles", CommandKind::obstacles},
+    Phrase{"what is around", CommandKind::obstacles},
     Phrase{"where can i go", CommandKind::obstacles},
-    Phrase{"repeat", CommandKind::repeat},         Phrase{"say again", CommandKind::repeat},
-    Phrase{"more", CommandKind::more},             Phrase{"tell me more", CommandKind::more},
-    Phrase{"brief", CommandKind::brief},           Phrase{"detailed", CommandKind::detailed},
+    Phrase{"repeat", CommandKind::repeat},
+    Phrase{"say again", CommandKind::repeat},
+    Phrase{"more", CommandKind::more},
+    Phrase{"tell me more", CommandKind::more},
+    Phrase{"brief", CommandKind::brief},
+    Phrase{"detailed", CommandKind::detailed},
     Phrase{"normal", CommandKind::normal},
-    Phrase{"louder", CommandKind::louder},         Phrase{"quieter", CommandKind::quieter},
-    Phrase{"faster", CommandKind::faster},         Phrase{"slower", CommandKind::slower},
+    Phrase{"louder", CommandKind::louder},
+    Phrase{"quieter", CommandKind::quieter},
+    Phrase{"faster", CommandKind::faster},
+    Phrase{"slower", CommandKind::slower},
     // "help" alone is short for a recogniser in noise; the longer forms are what it hears best.
-    Phrase{"help", CommandKind::help},             Phrase{"help me", CommandKind::help},
+    Phrase{"help", CommandKind::help},
+    Phrase{"help me", CommandKind::help},
     Phrase{"what can i say", CommandKind::help},
 };
 
@@ -50,30 +60,49 @@ struct ObjectWord {
 // which people do ask for (`hida bench voice` heard "find the door" far less with it).
 constexpr std::array kObjectWords{
     ObjectWord{"wall", "wall"},
-    ObjectWord{"cabinet", "cabinet"},     ObjectWord{"cupboard", "cabinet"},
-    ObjectWord{"wardrobe", "cabinet"},    ObjectWord{"closet", "cabinet"},
-    ObjectWord{"dresser", "cabinet"},     ObjectWord{"bed", "bed"},
-    ObjectWord{"chair", "chair"},         ObjectWord{"seat", "chair"},
-    ObjectWord{"stool", "chair"},         ObjectWord{"armchair", "chair"},
-    ObjectWord{"sofa", "sofa"},           ObjectWord{"couch", "sofa"},
-    ObjectWord{"table", "table"},         ObjectWord{"door", "door"},
-    ObjectWord{"doorway", "door"},        ObjectWord{"exit", "door"},
-    ObjectWord{"window", "window"},       ObjectWord{"bookshelf", "bookshelf"},
-    ObjectWord{"bookcase", "bookshelf"},  ObjectWord{"shelf", "bookshelf"},
-    ObjectWord{"picture", "picture"},     ObjectWord{"painting", "picture"},
-    ObjectWord{"poster", "picture"},      ObjectWord{"counter", "counter"},
+    ObjectWord{"cabinet", "cabinet"},
+    ObjectWord{"cupboard", "cabinet"},
+    ObjectWord{"wardrobe", "cabinet"},
+    ObjectWord{"closet", "cabinet"},
+    ObjectWord{"dresser", "cabinet"},
+    ObjectWord{"bed", "bed"},
+    ObjectWord{"chair", "chair"},
+    ObjectWord{"seat", "chair"},
+    ObjectWord{"stool", "chair"},
+    ObjectWord{"armchair", "chair"},
+    ObjectWord{"sofa", "sofa"},
+    ObjectWord{"couch", "sofa"},
+    ObjectWord{"table", "table"},
+    ObjectWord{"door", "door"},
+    ObjectWord{"doorway", "door"},
+    ObjectWord{"exit", "door"},
+    ObjectWord{"window", "window"},
+    ObjectWord{"bookshelf", "bookshelf"},
+    ObjectWord{"bookcase", "bookshelf"},
+    ObjectWord{"shelf", "bookshelf"},
+    ObjectWord{"picture", "picture"},
+    ObjectWord{"painting", "picture"},
+    ObjectWord{"poster", "picture"},
+    ObjectWord{"counter", "counter"},
     // "desk" alone is heard as "bed" (its /s k/ is masked in noise); the two-word names are
     // heard. A grammar prior does not rescue it: JSGF weights that leave "bed" usable change
     // nothing, and the acoustic margin is far larger than any prior that keeps the other word.
-    ObjectWord{"desk", "desk"},           ObjectWord{"office desk", "desk"},
-    ObjectWord{"writing desk", "desk"},   ObjectWord{"computer desk", "desk"},
+    ObjectWord{"desk", "desk"},
+    ObjectWord{"office desk", "desk"},
+    ObjectWord{"writing desk", "desk"},
+    ObjectWord{"computer desk", "desk"},
     ObjectWord{"curtain", "curtain"},
-    ObjectWord{"curtains", "curtain"},    ObjectWord{"fridge", "refrigerator"},
+    ObjectWord{"curtains", "curtain"},
+    ObjectWord{"fridge", "refrigerator"},
     ObjectWord{"refrigerator", "refrigerator"},
-    ObjectWord{"shower curtain", "shower curtain"}, ObjectWord{"shower", "shower curtain"},
-    ObjectWord{"toilet", "toilet"},       ObjectWord{"sink", "sink"},
-    ObjectWord{"basin", "sink"},          ObjectWord{"bathtub", "bathtub"},
-    ObjectWord{"bath", "bathtub"},        ObjectWord{"tub", "bathtub"},
+    ObjectWord{"shower curtain", "shower curtain"},
+    ObjectWord{"shower", "shower curtain"},
+    ObjectWord{"toilet", "toilet"},
+    ObjectWord{"sink", "sink"},
+    ObjectWord{"basin", "sink"},
+    ObjectWord{"bathtub", "bathtub"},
+    ObjectWord{"bath", "bathtub"},
+    ObjectWord{"tub", "bathtub"},
     ObjectWord{"furniture", "otherfurniture"},
 };
 
@@ -163,7 +192,8 @@ UserCommand parse_command(std::string_view text) {
   UserCommand cmd;
   if (t.empty()) return cmd;
   const std::string all = join(t, 0, t.size());
-  for (std::span<const Phrase> table : {std::span<const Phrase>(kPhrases), std::span<const Phrase>(kAnswers)})
+  for (std::span<const Phrase> table :
+       {std::span<const Phrase>(kPhrases), std::span<const Phrase>(kAnswers)})
     for (const Phrase& p : table)
       if (all == p.words) {
         cmd.kind = p.kind;
@@ -196,8 +226,8 @@ UserCommand parse_command(std::string_view text) {
   // set range <n> [meter | meters | metres | m]
   if (t.size() >= 3 && t.size() <= 4 && t[0] == "set" && t[1] == "range") {
     const double v = parse_number(t[2]);
-    const bool unit_ok = t.size() == 3 || t[3] == "meter" || t[3] == "meters" ||
-                         t[3] == "metres" || t[3] == "metre" || t[3] == "m";
+    const bool unit_ok = t.size() == 3 || t[3] == "meter" || t[3] == "meters" || t[3] == "metres" ||
+                         t[3] == "metre" || t[3] == "m";
     if (v > 0 && v <= 10 && unit_ok) {
       cmd.kind = CommandKind::set_range;
       cmd.range_m = v;
@@ -214,7 +244,8 @@ std::string command_grammar(const UserCommand& except, bool answers) {
     if (except.kind != CommandKind::find || *class_from_name(o.class_name) != except.class_index)
       objects.push_back(o.word);
   for (size_t i = 0; i < kNumbers.size(); ++i)
-    if (except.kind != CommandKind::set_range || double(i + 1) != except.range_m) numbers.push_back(kNumbers[i]);
+    if (except.kind != CommandKind::set_range || double(i + 1) != except.range_m)
+      numbers.push_back(kNumbers[i]);
   std::string g = "#JSGF V1.0;\ngrammar hida;\n";
   if (answers)
     for (const Phrase& p : kAnswers)
@@ -240,15 +271,18 @@ std::string command_words(const UserCommand& c) {
   switch (c.kind) {
     case CommandKind::find:
       for (const ObjectWord& o : kObjectWords)
-        if (*class_from_name(o.class_name) == c.class_index) return "find the " + std::string(o.word);
+        if (*class_from_name(o.class_name) == c.class_index)
+          return "find the " + std::string(o.word);
       return "";
     case CommandKind::set_range: {
       const double whole = std::round(c.range_m);
       if (whole != c.range_m || whole < 1 || whole > double(kNumbers.size())) return "";
-      return "set range " + std::string(kNumbers[size_t(whole) - 1]) + (whole == 1 ? " meter" : " meters");
+      return "set range " + std::string(kNumbers[size_t(whole) - 1]) +
+             (whole == 1 ? " meter" : " meters");
     }
     default:
-      for (std::span<const Phrase> table : {std::span<const Phrase>(kPhrases), std::span<const Phrase>(kAnswers)})
+      for (std::span<const Phrase> table :
+           {std::span<const Phrase>(kPhrases), std::span<const Phrase>(kAnswers)})
         for (const Phrase& p : table)
           if (p.kind == c.kind) return std::string(p.words);
       return "";
@@ -258,7 +292,8 @@ std::string command_words(const UserCommand& c) {
 // It teaches the words the recogniser hears best: "scan" and "cancel" are heard in noise where
 // "start" and "stop" often are not (`hida bench voice` per phrase).
 std::string help_text(std::string_view wake_phrase) {
-  return "Say " + std::string(wake_phrase) + ", then: scan, cancel, find and an object, obstacles, where can I go, "
+  return "Say " + std::string(wake_phrase) +
+         ", then: scan, cancel, find and an object, obstacles, where can I go, "
          "set range and a number, repeat, more, brief, normal, detailed, louder, quieter, faster or slower.";
 }
 

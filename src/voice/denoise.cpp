@@ -45,7 +45,8 @@ void NoiseSuppressor::process(std::span<const int16_t> in, std::vector<int16_t>&
     speex_preprocess_run(state_, pending_.data() + at);
     // The first frame out is the silence before the stream began: dropped, so that output
     // sample i is input sample i.
-    if (frames_++ > 0) out.insert(out.end(), pending_.begin() + long(at), pending_.begin() + long(at + kFrame));
+    if (frames_++ > 0)
+      out.insert(out.end(), pending_.begin() + long(at), pending_.begin() + long(at + kFrame));
   }
   pending_.erase(pending_.begin(), pending_.begin() + long(at));
 }

@@ -68,7 +68,8 @@ Action value_action(Action::Kind kind, double v) {
 
 // "2" not "2.000000"; "2.5" stays.
 std::string metres(double v) {
-  return std::fabs(v - std::round(v)) < 1e-9 ? strprintf("%d", int(std::lround(v))) : strprintf("%.1f", v);
+  return std::fabs(v - std::round(v)) < 1e-9 ? strprintf("%d", int(std::lround(v)))
+                                             : strprintf("%.1f", v);
 }
 
 }  // namespace
@@ -110,7 +111,8 @@ const char* action_name(Action::Kind k) {
 Dialogue::Dialogue(DialogueOptions config) : config_(config) {}
 
 double Dialogue::deadline() const {
-  if (state_ == State::listening || state_ == State::confirming) return std::min(deadline_, resume_deadline_);
+  if (state_ == State::listening || state_ == State::confirming)
+    return std::min(deadline_, resume_deadline_);
   return deadline_;
 }
 
@@ -267,8 +269,7 @@ State Dialogue::step(State s, const Event& e, std::vector<Action>& out) {
   if (e.kind == K::command) return on_command(s, e, out);
   const bool due = e.kind == K::tick && e.t >= deadline_;
   switch (s) {
-    case State::idle:
-      return s;
+    case State::idle: return s;
     case State::scanning:
       if (e.kind == K::coverage) {
         if (e.value > coverage_ + 1e-9) {
@@ -323,13 +324,10 @@ State Dialogue::step(State s, const Event& e, std::vector<Action>& out) {
       }
       if (e.kind == K::speech_done || due) return enter(State::ready, e.t);
       return s;
-    case State::ready:
-      return due ? enter(State::idle, e.t) : s;
-    case State::error:
-      return due ? enter(has_scene_ ? State::ready : State::idle, e.t) : s;
+    case State::ready: return due ? enter(State::idle, e.t) : s;
+    case State::error: return due ? enter(has_scene_ ? State::ready : State::idle, e.t) : s;
     case State::listening:
-    case State::confirming:
-      break;  // resolved in handle()
+    case State::confirming: break;  // resolved in handle()
   }
   return s;
 }
@@ -378,7 +376,8 @@ State Dialogue::on_command(State s, const Event& e, std::vector<Action>& out) {
     case CommandKind::set_range: {
       // What is spoken is what is applied: a range outside the config's bounds is clamped and
       // the wearer hears the value used.
-      const double applied = std::clamp(c.range_m, settings::kObstacleRangeM.lo, settings::kObstacleRangeM.hi);
+      const double applied =
+          std::clamp(c.range_m, settings::kObstacleRangeM.lo, settings::kObstacleRangeM.hi);
       out.push_back(value_action(Action::Kind::set_range, applied));
       speak(out, "Range " + metres(applied) + (applied == 1 ? " meter" : " meters") +
                      (applied != c.range_m ? ", the nearest range I use." : "."));
@@ -397,7 +396,8 @@ State Dialogue::on_command(State s, const Event& e, std::vector<Action>& out) {
     }
     case CommandKind::faster:
     case CommandKind::slower:
-      out.push_back(value_action(Action::Kind::change_rate, c.kind == CommandKind::faster ? 25 : -25));
+      out.push_back(
+          value_action(Action::Kind::change_rate, c.kind == CommandKind::faster ? 25 : -25));
       speak(out, c.kind == CommandKind::faster ? "Faster." : "Slower.");
       return s;
     case CommandKind::set_rate: {
@@ -410,7 +410,8 @@ State Dialogue::on_command(State s, const Event& e, std::vector<Action>& out) {
     }
     case CommandKind::louder:
     case CommandKind::quieter:
-      out.push_back(value_action(Action::Kind::change_volume, c.kind == CommandKind::louder ? 1.25 : 0.8));
+      out.push_back(
+          value_action(Action::Kind::change_volume, c.kind == CommandKind::louder ? 1.25 : 0.8));
       speak(out, c.kind == CommandKind::louder ? "Louder." : "Quieter.");
       return s;
     case CommandKind::repeat:
@@ -422,16 +423,10 @@ State Dialogue::on_command(State s, const Event& e, std::vector<Action>& out) {
         out.push_back(a);
       }
       return s;
-    case CommandKind::help:
-      speak(out, help_text(config_.wake_phrase));
-      return s;
+    case CommandKind::help: speak(out, help_text(config_.wake_phrase)); return s;
     case CommandKind::yes:
-    case CommandKind::no:
-      speak(out, "Nothing to answer.");
-      return s;
-    case CommandKind::unknown:
-      speak(out, "Say help.");
-      return s;
+    case CommandKind::no: speak(out, "Nothing to answer."); return s;
+    case CommandKind::unknown: speak(out, "Say help."); return s;
   }
   return s;
 }

@@ -27,13 +27,16 @@ using Clock = std::chrono::steady_clock;
 class FileCapture final : public AudioSource {
  public:
   FileCapture(const std::string& path, bool realtime)
-      : audio_(resample(read_audio(path), kCaptureRate)), realtime_(realtime), start_(Clock::now()) {}
+      : audio_(resample(read_audio(path), kCaptureRate)),
+        realtime_(realtime),
+        start_(Clock::now()) {}
 
   Status read(std::span<int16_t> out, size_t& n, std::chrono::milliseconds timeout) override {
     n = 0;
     if (pos_ >= audio_.samples.size()) return Status::end;
     if (realtime_) {
-      const auto due = start_ + std::chrono::microseconds(int64_t(pos_ + out.size()) * 1000000 / kCaptureRate);
+      const auto due =
+          start_ + std::chrono::microseconds(int64_t(pos_ + out.size()) * 1000000 / kCaptureRate);
       if (due - Clock::now() > timeout) {
         std::this_thread::sleep_for(timeout);
         return Status::timeout;
@@ -99,7 +102,10 @@ struct Listener::Impl {
 
   Impl(Opener o, const RecognizerOptions& c, std::function<void(const Recognition&)> r,
        std::function<void(const ListenerStatus&)> s, double max_s)
-      : open(std::move(o)), recognizer(c), on_recognition(std::move(r)), on_status(std::move(s)),
+      : open(std::move(o)),
+        recognizer(c),
+        on_recognition(std::move(r)),
+        on_status(std::move(s)),
         reconnect_max_s(max_s) {}
 
   void report(ListenerStatus::Kind kind, std::string detail) {
@@ -116,9 +122,7 @@ struct Listener::Impl {
       std::unique_ptr<AudioSource> source;
       try {
         source = open();
-      } catch (const std::exception& e) {
-        report(ListenerStatus::Kind::fault, e.what());
-      }
+      } catch (const std::exception& e) { report(ListenerStatus::Kind::fault, e.what()); }
       if (!source) {
         was_lost = true;
         if (!token.sleep(backoff)) return;
@@ -145,7 +149,9 @@ struct Listener::Impl {
           return;
         }
         // A microphone that stays silent for 2 s (no samples at all) has gone away.
-        if (st == AudioSource::Status::timeout && Clock::now() - last_audio < std::chrono::seconds(2)) continue;
+        if (st == AudioSource::Status::timeout &&
+            Clock::now() - last_audio < std::chrono::seconds(2))
+          continue;
         report(ListenerStatus::Kind::fault,
                st == AudioSource::Status::fault ? source->last_fault() : "capture stalled for 2 s");
         was_lost = true;
@@ -221,7 +227,8 @@ struct ButtonWatcher::Impl {
   }
 };
 
-ButtonWatcher::ButtonWatcher(std::string device, std::function<void()> on_press, double reconnect_max_s)
+ButtonWatcher::ButtonWatcher(std::string device, std::function<void()> on_press,
+                             double reconnect_max_s)
     : impl_(std::make_unique<Impl>()) {
   impl_->device = std::move(device);
   impl_->on_press = std::move(on_press);

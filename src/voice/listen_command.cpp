@@ -23,19 +23,24 @@ int run(int argc, char** argv) {
   app.add_option("--config", config_path, "hida.yaml to take voice.* from");
   app.add_option("--grammar", grammar_path, "JSGF file instead of HIDA's command grammar");
   app.add_flag("--commands", commands_only, "no wake word: every utterance is a command");
-  auto* phrase_option = app.add_option("--wake-phrase", phrase, "keyword to spot (default: voice.wake_phrase)");
-  auto* threshold_option = app.add_option("--threshold", threshold, "keyword spotting threshold (default: voice.wake_threshold)");
-  auto* check_option = app.add_option("--check", check, "wake check threshold (log-likelihood ratio per frame; -100 = none)");
+  auto* phrase_option =
+      app.add_option("--wake-phrase", phrase, "keyword to spot (default: voice.wake_phrase)");
+  auto* threshold_option = app.add_option(
+      "--threshold", threshold, "keyword spotting threshold (default: voice.wake_threshold)");
+  auto* check_option = app.add_option(
+      "--check", check, "wake check threshold (log-likelihood ratio per frame; -100 = none)");
   HIDA_CLI_PARSE(app, argc, argv);
 
-  hida::voice::Settings voice = config_path.empty() ? hida::voice::Settings{} : hida::load_config(config_path).voice;
+  hida::voice::Settings voice =
+      config_path.empty() ? hida::voice::Settings{} : hida::load_config(config_path).voice;
   if (phrase_option->count()) voice.wake_phrase = phrase;
   if (threshold_option->count()) voice.wake_threshold = threshold;
   if (check_option->count()) voice.wake_check = check;
   hida::voice::RecognizerOptions rc = hida::voice::RecognizerOptions::from(voice);
   if (!grammar_path.empty()) rc.grammar = hida::read_text_file(grammar_path);
 
-  const hida::voice::Audio audio = hida::voice::resample(hida::voice::read_audio(file), hida::voice::kCaptureRate);
+  const hida::voice::Audio audio =
+      hida::voice::resample(hida::voice::read_audio(file), hida::voice::kCaptureRate);
   hida::voice::Recognizer rec(rc);
   using Mode = hida::voice::Recognizer::Mode;
   if (commands_only) rec.set_mode(Mode::command);
@@ -43,7 +48,9 @@ int run(int argc, char** argv) {
     for (const auto& r : events) {
       using K = hida::voice::Recognition::Kind;
       if (r.kind == K::wake) std::printf("%.2f wake %.1f\n", r.time_s, r.score);
-      if (r.kind == K::command) std::printf("%.2f command %s %.1f margin %.1f\n", r.time_s, r.words.c_str(), r.score, r.margin);
+      if (r.kind == K::command)
+        std::printf("%.2f command %s %.1f margin %.1f\n", r.time_s, r.words.c_str(), r.score,
+                    r.margin);
       if (r.kind == K::no_command) std::printf("%.2f nomatch\n", r.time_s);
       if (commands_only) rec.set_mode(Mode::command);
     }
@@ -59,4 +66,5 @@ int run(int argc, char** argv) {
 }  // namespace
 
 extern const hida::cli::Command hida_command_listen;
-const hida::cli::Command hida_command_listen = {"listen", "print wake words and commands heard in a recording", &run};
+const hida::cli::Command hida_command_listen = {
+    "listen", "print wake words and commands heard in a recording", &run};

@@ -23,7 +23,8 @@ namespace {
 constexpr int kFramesPerSecond = 100;  // pocketsphinx's default -frate
 constexpr int kSamplesPerFrame = kCaptureRate / kFramesPerSecond;
 constexpr int kCheckMarginFrames = 20;
-constexpr int kSenoneScoreShift = 10;  // pocketsphinx's SENSCR_SHIFT: acoustic scores are stored >> 10
+constexpr int kSenoneScoreShift =
+    10;  // pocketsphinx's SENSCR_SHIFT: acoustic scores are stored >> 10
 // A command is short: force a decision when someone keeps talking.
 constexpr double kMaxCommandSeconds = 6.0;
 
@@ -45,20 +46,13 @@ const std::map<std::string, std::string>& extra_words() {
 // (the figures are in the commit history of this table); forms that did not ("stop", "exit" and
 // "desk" without their final consonants, "more", "wardrobe", "detailed", "wall") are left out.
 constexpr std::pair<const char*, const char*> kAlternatePronunciations[] = {
-    {"help(2)", "HH EH OW"},
-    {"tell(2)", "T EH OW"},
-    {"start(2)", "S T AA T"},
-    {"shelf(2)", "SH EH L"},
-    {"bath(2)", "B AA TH"},
-    {"door(2)", "D OW R"},
-    {"doorway(2)", "D OW R W EY"},
-    {"four(2)", "F AO"},
-    {"poster(2)", "P OW S T AH"},
-    {"dresser(2)", "D R EH S AH"},
-    {"cupboard(2)", "K AH B AH D"},
-    {"furniture(2)", "F ER N IH CH AH"},
-    {"picture(2)", "P IH K CH AH"},
-    {"shower(2)", "SH AW AH"},
+    {"help(2)", "HH EH OW"},        {"tell(2)", "T EH OW"},
+    {"start(2)", "S T AA T"},       {"shelf(2)", "SH EH L"},
+    {"bath(2)", "B AA TH"},         {"door(2)", "D OW R"},
+    {"doorway(2)", "D OW R W EY"},  {"four(2)", "F AO"},
+    {"poster(2)", "P OW S T AH"},   {"dresser(2)", "D R EH S AH"},
+    {"cupboard(2)", "K AH B AH D"}, {"furniture(2)", "F ER N IH CH AH"},
+    {"picture(2)", "P IH K CH AH"}, {"shower(2)", "SH AW AH"},
 };
 
 std::vector<std::string> split_words(const std::string& s) {
@@ -87,16 +81,18 @@ struct Decoder {
   explicit Decoder(const std::string& model_dir, bool checker = false, bool dither = false) {
     const std::string hmm = model_dir + "/en-us";
     const std::string dict = model_dir + "/cmudict-en-us.dict";
-    cfg = cmd_ln_init(nullptr, ps_args(), TRUE, "-hmm", hmm.c_str(), "-dict", dict.c_str(), "-logfn",
-                      "/dev/null", "-remove_silence", checker ? "no" : "yes", "-allphone_ci",
-                      checker ? "yes" : "no", "-dither", dither ? "yes" : "no", "-seed", "1", nullptr);
+    cfg = cmd_ln_init(nullptr, ps_args(), TRUE, "-hmm", hmm.c_str(), "-dict", dict.c_str(),
+                      "-logfn", "/dev/null", "-remove_silence", checker ? "no" : "yes",
+                      "-allphone_ci", checker ? "yes" : "no", "-dither", dither ? "yes" : "no",
+                      "-seed", "1", nullptr);
     if (!cfg) fail("pocketsphinx: bad configuration (model %s)", model_dir.c_str());
     ps = ps_init(cfg);
     if (!ps) {
       cmd_ln_free_r(cfg);
       fail("pocketsphinx: cannot load the acoustic model in %s", hmm.c_str());
     }
-    for (const auto& [word, phones] : kAlternatePronunciations) ps_add_word(ps, word, phones, FALSE);
+    for (const auto& [word, phones] : kAlternatePronunciations)
+      ps_add_word(ps, word, phones, FALSE);
   }
   ~Decoder() {
     // pocketsphinx 5prealpha frees a phone loop without its last backtrace (LeakSanitizer: one
@@ -158,7 +154,8 @@ struct Decoder {
 
   // Decodes `audio` as one utterance with `search`: the best path's words and path score
   // (pocketsphinx's log units), or nothing when the search found no path.
-  std::optional<std::pair<std::string, int32>> decode(const char* search, std::span<const int16_t> audio) {
+  std::optional<std::pair<std::string, int32>> decode(const char* search,
+                                                      std::span<const int16_t> audio) {
     if (ps_set_search(ps, search) < 0) fail("pocketsphinx: cannot switch search");
     ps_start_utt(ps);
     ps_process_raw(ps, audio.data(), audio.size(), FALSE, TRUE);
@@ -172,7 +169,8 @@ struct Decoder {
   // Decodes `audio` as one utterance with `search`; the acoustic score of the best path (natural
   // log, relative to the best senone of each frame: pocketsphinx normalises them so) and its
   // frame count, or nothing when the search found no path.
-  std::optional<std::pair<double, int>> acoustic_score(const char* search, std::span<const int16_t> audio) {
+  std::optional<std::pair<double, int>> acoustic_score(const char* search,
+                                                       std::span<const int16_t> audio) {
     if (!decode(search, audio)) return std::nullopt;
     double ascr = 0;
     for (ps_seg_t* seg = ps_seg_iter(ps); seg; seg = ps_seg_next(seg)) {
@@ -209,7 +207,8 @@ struct History {
 }  // namespace
 
 struct Recognizer::Impl {
-  explicit Impl(const std::string& model_dir) : decoder(model_dir), ps(decoder.ps), cfg(decoder.cfg) {}
+  explicit Impl(const std::string& model_dir)
+      : decoder(model_dir), ps(decoder.ps), cfg(decoder.cfg) {}
   Decoder decoder;
   ps_decoder_t* ps;
   cmd_ln_t* cfg;
@@ -240,10 +239,10 @@ struct Recognizer::Impl {
   double command_timeout_s = 5;
   bool own_grammar = true;  // command_grammar(), not RecognizerOptions::grammar: rivals are known
   Mode mode = Mode::wake;
-  int64_t samples_fed = 0;        // stream position
-  int64_t utt_start_sample = 0;   // stream position of the current utterance's first sample
+  int64_t samples_fed = 0;           // stream position
+  int64_t utt_start_sample = 0;      // stream position of the current utterance's first sample
   int64_t command_start_sample = 0;  // when command mode began
-  bool heard_speech = false;      // command mode: the VAD has opened since the utterance began
+  bool heard_speech = false;         // command mode: the VAD has opened since the utterance began
   bool in_speech = false;
 
   double now() const { return double(samples_fed) / kCaptureRate; }
@@ -344,10 +343,13 @@ struct Recognizer::Impl {
         // The spotter counts only the frames its voice-activity detector kept, so its frame
         // numbers are no stream positions; the phrase's length in frames is what they give.
         int first_frame = 0, last_frame = 0;  // of the latest detection
-        for (ps_seg_t* seg = ps_seg_iter(ps); seg; seg = ps_seg_next(seg)) ps_seg_frames(seg, &first_frame, &last_frame);
+        for (ps_seg_t* seg = ps_seg_iter(ps); seg; seg = ps_seg_next(seg))
+          ps_seg_frames(seg, &first_frame, &last_frame);
         ps_end_utt(ps);
         const double check =
-            wake_check ? check_wake(samples_fed - int64_t(last_frame - first_frame + 1) * kSamplesPerFrame) : 0;
+            wake_check
+                ? check_wake(samples_fed - int64_t(last_frame - first_frame + 1) * kSamplesPerFrame)
+                : 0;
         if (!wake_check || check >= *wake_check) {
           out.push_back({Recognition::Kind::wake, t, "", s, check});
           start(Mode::command);
@@ -372,7 +374,8 @@ struct Recognizer::Impl {
   }
 };
 
-Recognizer::Recognizer(const RecognizerOptions& config) : impl_(std::make_unique<Impl>(config.model_dir)) {
+Recognizer::Recognizer(const RecognizerOptions& config)
+    : impl_(std::make_unique<Impl>(config.model_dir)) {
   Impl& m = *impl_;
   m.command_timeout_s = config.command_timeout_s;
   m.wake_check = config.wake_check;
@@ -384,7 +387,8 @@ Recognizer::Recognizer(const RecognizerOptions& config) : impl_(std::make_unique
   if (m.wake_check) {
     m.checker.emplace(config.model_dir, true);
     m.checker->add_words(config.wake_phrase);
-    const std::string phrase_grammar = "#JSGF V1.0;\ngrammar wake;\npublic <wake> = " + config.wake_phrase + ";\n";
+    const std::string phrase_grammar =
+        "#JSGF V1.0;\ngrammar wake;\npublic <wake> = " + config.wake_phrase + ";\n";
     if (!m.checker->set_jsgf("phrase", phrase_grammar))
       fail("voice.wake_phrase: pocketsphinx rejected '%s'", config.wake_phrase.c_str());
     const std::string phone_lm = config.model_dir + "/en-us-phone.lm.bin";

@@ -33,10 +33,12 @@ namespace hida::voice {
 namespace {
 
 uint32_t le32(const std::string& b, size_t at) {
-  return uint32_t(uint8_t(b[at])) | uint32_t(uint8_t(b[at + 1])) << 8 | uint32_t(uint8_t(b[at + 2])) << 16 |
-         uint32_t(uint8_t(b[at + 3])) << 24;
+  return uint32_t(uint8_t(b[at])) | uint32_t(uint8_t(b[at + 1])) << 8 |
+         uint32_t(uint8_t(b[at + 2])) << 16 | uint32_t(uint8_t(b[at + 3])) << 24;
 }
-uint16_t le16(const std::string& b, size_t at) { return uint16_t(uint8_t(b[at]) | uint8_t(b[at + 1]) << 8); }
+uint16_t le16(const std::string& b, size_t at) {
+  return uint16_t(uint8_t(b[at]) | uint8_t(b[at + 1]) << 8);
+}
 
 // The 16-bit mono PCM of a WAV written to a pipe. Streamed, its RIFF and data sizes are
 // placeholders (espeak-ng: 0x7ffff000; festival: 0, it cannot seek back), so the data runs to
@@ -74,7 +76,8 @@ std::string run_program(std::vector<std::string> argv, const std::string& input)
   int out_fds[2], in_fds[2];
   // Close-on-exec: a child spawned by another thread at the same time must not hold a write
   // end open (the read below would never see the end of the file).
-  if (pipe2(out_fds, O_CLOEXEC) != 0) fail("%s: cannot make a pipe: %s", argv[0].c_str(), std::strerror(errno));
+  if (pipe2(out_fds, O_CLOEXEC) != 0)
+    fail("%s: cannot make a pipe: %s", argv[0].c_str(), std::strerror(errno));
   if (pipe2(in_fds, O_CLOEXEC) != 0) {
     close(out_fds[0]);
     close(out_fds[1]);
@@ -93,7 +96,8 @@ std::string run_program(std::vector<std::string> argv, const std::string& input)
   if (spawned != 0) {
     close(out_fds[0]);
     close(in_fds[1]);
-    fail("%s: cannot run it (%s); is its package installed?", argv[0].c_str(), std::strerror(spawned));
+    fail("%s: cannot run it (%s); is its package installed?", argv[0].c_str(),
+         std::strerror(spawned));
   }
   // Text for one utterance fits the pipe's buffer, so writing it all before reading cannot
   // deadlock against a program that starts writing only after its input ends.
@@ -148,7 +152,8 @@ void check_voice(const std::string& name) {
           fail("espeak-ng: cannot initialise (is espeak-ng-data installed?)");
         initialised = true;
       }
-      if (espeak_SetVoiceByName(v.voice.c_str()) != EE_OK) fail("espeak-ng: unknown voice '%s'", v.voice.c_str());
+      if (espeak_SetVoiceByName(v.voice.c_str()) != EE_OK)
+        fail("espeak-ng: unknown voice '%s'", v.voice.c_str());
       break;
     case VoiceName::Engine::flite: {
       // "Voices available: kal awb_time kal16 awb rms slt"
@@ -163,7 +168,9 @@ void check_voice(const std::string& name) {
       std::error_code ec;
       for (const auto& lang : std::filesystem::directory_iterator("/usr/share/festival/voices", ec))
         found = found || std::filesystem::is_directory(lang.path() / v.voice, ec);
-      if (!found) fail("festival: unknown voice '%s' (none under /usr/share/festival/voices)", v.voice.c_str());
+      if (!found)
+        fail("festival: unknown voice '%s' (none under /usr/share/festival/voices)",
+             v.voice.c_str());
       break;
     }
   }
@@ -186,17 +193,23 @@ Audio synthesize(std::string_view text, const SpeechStyle& style) {
   switch (v.engine) {
     case VoiceName::Engine::espeak:
       // "--": text that starts with '-' is spoken, not read as an option.
-      return parse_piped_wav(run_program({"espeak-ng", "--stdout", "-v", v.voice, "-s", std::to_string(wpm), "-p",
-                                          std::to_string(std::clamp(style.pitch, 0, 100)), "--", words}, ""),
-                             "espeak-ng");
+      return parse_piped_wav(
+          run_program({"espeak-ng", "--stdout", "-v", v.voice, "-s", std::to_string(wpm), "-p",
+                       std::to_string(std::clamp(style.pitch, 0, 100)), "--", words},
+                      ""),
+          "espeak-ng");
     case VoiceName::Engine::flite:
-      return parse_piped_wav(run_program({"flite", "-voice", v.voice, "--setf", "duration_stretch=" + stretch,
-                                          "-o", "/dev/stdout", "-t", words}, ""),
-                             "flite");
+      return parse_piped_wav(
+          run_program({"flite", "-voice", v.voice, "--setf", "duration_stretch=" + stretch, "-o",
+                       "/dev/stdout", "-t", words},
+                      ""),
+          "flite");
     case VoiceName::Engine::festival: {
       // The text goes in on standard input, so nothing in it is read as Scheme.
-      const std::string setup = "(begin (voice_" + v.voice + ") (Parameter.set 'Duration_Stretch " + stretch + "))";
-      return parse_piped_wav(run_program({"text2wave", "-eval", setup, "-o", "/dev/stdout"}, words), "festival");
+      const std::string setup =
+          "(begin (voice_" + v.voice + ") (Parameter.set 'Duration_Stretch " + stretch + "))";
+      return parse_piped_wav(run_program({"text2wave", "-eval", setup, "-o", "/dev/stdout"}, words),
+                             "festival");
     }
   }
   fail("synthesize: unknown engine");
@@ -215,7 +228,9 @@ const char* earcon_name(Earcon e) {
 Audio make_earcon(Earcon e, int rate) {
   // Distinct contours a wearer learns in a day: rising = "your turn", three rising = "scanning",
   // falling = "finished", low double buzz = "something went wrong".
-  struct Tone { double hz, seconds; };
+  struct Tone {
+    double hz, seconds;
+  };
   std::vector<Tone> tones;
   switch (e) {
     case Earcon::listening: tones = {{660, 0.07}, {990, 0.09}}; break;
@@ -232,7 +247,8 @@ Audio make_earcon(Earcon e, int rate) {
       const double env = std::min({1.0, double(i) / ramp, double(n - 1 - i) / ramp});
       const double s = t.hz > 0 ? std::sin(2 * std::numbers::pi * t.hz * double(i) / rate) : 0.0;
       // a quieter third harmonic makes the tone carry through bone conduction
-      const double h = t.hz > 0 ? 0.25 * std::sin(6 * std::numbers::pi * t.hz * double(i) / rate) : 0.0;
+      const double h =
+          t.hz > 0 ? 0.25 * std::sin(6 * std::numbers::pi * t.hz * double(i) / rate) : 0.0;
       a.samples.push_back(static_cast<int16_t>(std::lround(9000 * env * (s + h))));
     }
   }
@@ -303,7 +319,8 @@ struct Speaker::Impl {
       const size_t n = std::min(period, a.samples.size() - i);
       const double g = volume.load();
       for (size_t k = 0; k < n; ++k)
-        buf[k] = static_cast<int16_t>(std::clamp(std::lround(a.samples[i + k] * g), -32768L, 32767L));
+        buf[k] =
+            static_cast<int16_t>(std::clamp(std::lround(a.samples[i + k] * g), -32768L, 32767L));
       sink->write({buf.data(), n});
       progress.beat();
     }
@@ -324,9 +341,7 @@ struct Speaker::Impl {
       lock.unlock();
       try {
         play(render(item));
-      } catch (const std::exception& e) {
-        log::error("speaker: %s", e.what());
-      }
+      } catch (const std::exception& e) { log::error("speaker: %s", e.what()); }
       lock.lock();
       playing = false;
       if (queue.empty()) {
@@ -409,7 +424,8 @@ bool Speaker::idle() const {
 
 bool Speaker::wait_idle(std::chrono::milliseconds timeout) const {
   std::unique_lock lock(impl_->mu);
-  return impl_->idle_cv.wait_for(lock, timeout, [&] { return !impl_->playing && impl_->queue.empty(); });
+  return impl_->idle_cv.wait_for(lock, timeout,
+                                 [&] { return !impl_->playing && impl_->queue.empty(); });
 }
 
 double Speaker::stalled_s() const {

@@ -9,8 +9,9 @@
 
 TEST(CommandLines, EveryToolAnswersVersion) {
   const std::string expected = std::string("hida ") + hida::cli::version();
-  for (const std::string& tool : {std::string(HIDA_EXE), std::string(HIDA_EXE) + " track",
-                                 std::string(HIDA_EXE) + " sim", std::string(HIDAD_EXE), std::string(HIDACTL_EXE)}) {
+  for (const std::string& tool :
+       {std::string(HIDA_EXE), std::string(HIDA_EXE) + " track", std::string(HIDA_EXE) + " sim",
+        std::string(HIDAD_EXE), std::string(HIDACTL_EXE)}) {
     const CommandResult r = run_command(tool + " --version");
     EXPECT_EQ(r.code, 0) << tool << ": " << r.output;
     EXPECT_NE(r.output.find(expected), std::string::npos) << tool << ": " << r.output;
@@ -18,7 +19,9 @@ TEST(CommandLines, EveryToolAnswersVersion) {
 }
 
 TEST(CommandLines, UsageErrorsExitTwoAndNameTheTool) {
-  struct Case { std::string command, usage; };
+  struct Case {
+    std::string command, usage;
+  };
   const Case cases[] = {
       {std::string(HIDA_EXE) + " track --no-such-option", "hida track"},
       {std::string(HIDA_EXE) + " segment", "hida segment"},
@@ -33,7 +36,8 @@ TEST(CommandLines, UsageErrorsExitTwoAndNameTheTool) {
     const std::string tool = c.command.substr(0, c.command.find(" --no-such-option"));
     const CommandResult help = run_command(tool + " --help");
     EXPECT_EQ(help.code, 0) << tool;
-    EXPECT_NE(help.output.find("Usage: " + c.usage), std::string::npos) << tool << ": " << help.output;
+    EXPECT_NE(help.output.find("Usage: " + c.usage), std::string::npos)
+        << tool << ": " << help.output;
   }
 }
 

@@ -13,8 +13,9 @@ static CameraIntrinsics l515_640() {
 }
 
 TEST(Intrinsics, ProjectInvertsBackProject) {
-  for (auto model : {CameraIntrinsics::Distortion::none, CameraIntrinsics::Distortion::brown_conrady,
-                     CameraIntrinsics::Distortion::inverse_brown_conrady}) {
+  for (auto model :
+       {CameraIntrinsics::Distortion::none, CameraIntrinsics::Distortion::brown_conrady,
+        CameraIntrinsics::Distortion::inverse_brown_conrady}) {
     CameraIntrinsics k = l515_640();
     k.distortion = model;
     k.coeffs = {0.12, -0.25, 0.001, -0.002, 0.08};

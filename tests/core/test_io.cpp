@@ -46,12 +46,13 @@ TEST(Ply, BinaryRoundTripKeepsEveryArray) {
 }
 
 TEST(Ply, ReadsAsciiWithFacesAndScanNetNames) {
-  std::ofstream(tmp("b.ply")) << "ply\nformat ascii 1.0\ncomment x\nelement vertex 2\n"
-                                 "property float x\nproperty float y\nproperty float z\n"
-                                 "property uchar red\nproperty uchar green\nproperty uchar blue\n"
-                                 "property uchar alpha\nproperty ushort label\n"
-                                 "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
-                                 "1 2 3 10 20 30 255 5\n4 5 6 1 2 3 255 7\n3 0 1 1\n";
+  std::ofstream(tmp("b.ply"))
+      << "ply\nformat ascii 1.0\ncomment x\nelement vertex 2\n"
+         "property float x\nproperty float y\nproperty float z\n"
+         "property uchar red\nproperty uchar green\nproperty uchar blue\n"
+         "property uchar alpha\nproperty ushort label\n"
+         "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+         "1 2 3 10 20 30 255 5\n4 5 6 1 2 3 255 7\n3 0 1 1\n";
   const PointCloud r = read_ply(tmp("b.ply"));
   ASSERT_EQ(r.size(), 2u);
   EXPECT_EQ(r.xyz[1], Eigen::Vector3f(4, 5, 6));
@@ -78,8 +79,9 @@ TEST(Ply, TruncatedAndWrongFilesNameTheProblem) {
   EXPECT_THROW(read_ply(tmp("magic.ply")), Error);
   std::ofstream(tmp("hdr.ply")) << "ply\nformat binary_big_endian 1.0\nend_header\n";
   EXPECT_THROW(read_ply(tmp("hdr.ply")), Error);
-  std::ofstream(tmp("huge.ply")) << "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\n"
-                                    "property float x\nproperty float y\nproperty float z\nend_header\n";
+  std::ofstream(tmp("huge.ply"))
+      << "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\n"
+         "property float x\nproperty float y\nproperty float z\nend_header\n";
   EXPECT_THROW(read_ply(tmp("huge.ply")), Error);
   EXPECT_THROW(read_ply(tmp("does-not-exist.ply")), Error);
 }
@@ -113,7 +115,8 @@ TEST(Trajectory, MalformedLineIsNamed) {
 
 TEST(Files, FailedAtomicWriteLeavesTheOldFile) {
   write_text_file_atomically(tmp("keep.txt"), "old");
-  EXPECT_THROW(write_file_atomically(tmp("keep.txt"), [](std::FILE*) { fail("disk full"); }), Error);
+  EXPECT_THROW(write_file_atomically(tmp("keep.txt"), [](std::FILE*) { fail("disk full"); }),
+               Error);
   EXPECT_EQ(read_text_file(tmp("keep.txt")), "old");
   for (const auto& e : fs::directory_iterator(HIDA_TEST_TMP))
     EXPECT_EQ(e.path().filename().string().find("keep.txt.tmp"), std::string::npos) << e.path();
@@ -133,9 +136,7 @@ std::string ply_error_within(const std::string& path, int seconds) {
     std::string out = "no error";
     try {
       read_ply(path);
-    } catch (const std::exception& e) {
-      out = std::string("error: ") + e.what();
-    }
+    } catch (const std::exception& e) { out = std::string("error: ") + e.what(); }
     [[maybe_unused]] auto n = ::write(fds[1], out.data(), out.size());
     ::_exit(0);
   }
@@ -160,28 +161,40 @@ std::string ply_error_within(const std::string& path, int seconds) {
 
 TEST(Ply, HeaderCountsTheFileCannotHoldAreRefusedAtOnce) {
   // 10^18 faces without properties before the vertices: once skipped one by one, forever.
-  std::ofstream(tmp("faces.ply")) << "ply\nformat binary_little_endian 1.0\nelement face 1000000000000000000\n"
-                                     "element vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
-                                     "end_header\n" << std::string(12, '\0');
+  std::ofstream(tmp("faces.ply"))
+      << "ply\nformat binary_little_endian 1.0\nelement face 1000000000000000000\n"
+         "element vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
+         "end_header\n"
+      << std::string(12, '\0');
   const std::string faces = ply_error_within(tmp("faces.ply"), 10);
   EXPECT_EQ(faces, "no error");
   // 10^18 faces with a list property: refused by count, not read until the body runs out.
-  std::ofstream(tmp("listfaces.ply")) << "ply\nformat ascii 1.0\nelement face 1000000000000000000\n"
-                                         "property list uchar int vertex_indices\nelement vertex 1\n"
-                                         "property float x\nproperty float y\nproperty float z\nend_header\n3 0 0 0\n";
+  std::ofstream(tmp("listfaces.ply"))
+      << "ply\nformat ascii 1.0\nelement face 1000000000000000000\n"
+         "property list uchar int vertex_indices\nelement vertex 1\n"
+         "property float x\nproperty float y\nproperty float z\nend_header\n3 0 0 0\n";
   const std::string list = ply_error_within(tmp("listfaces.ply"), 10);
-  EXPECT_NE(list.find("listfaces.ply: header says 1000000000000000000 face elements"), std::string::npos) << list;
+  EXPECT_NE(list.find("listfaces.ply: header says 1000000000000000000 face elements"),
+            std::string::npos)
+      << list;
   // 2^62 vertices: the byte count overflows size_t; the check must not.
-  std::ofstream(tmp("2e62.ply")) << "ply\nformat binary_little_endian 1.0\nelement vertex 4611686018427387904\n"
-                                    "property float x\nproperty float y\nproperty float z\nproperty float w\n"
-                                    "end_header\n" << std::string(64, '\0');
+  std::ofstream(tmp("2e62.ply"))
+      << "ply\nformat binary_little_endian 1.0\nelement vertex 4611686018427387904\n"
+         "property float x\nproperty float y\nproperty float z\nproperty float w\n"
+         "end_header\n"
+      << std::string(64, '\0');
   const std::string big = ply_error_within(tmp("2e62.ply"), 10);
-  EXPECT_NE(big.find("2e62.ply: header says 4611686018427387904 vertex elements"), std::string::npos) << big;
+  EXPECT_NE(big.find("2e62.ply: header says 4611686018427387904 vertex elements"),
+            std::string::npos)
+      << big;
   // An ASCII body claiming more points than its bytes can spell (two bytes a value at least).
-  std::ofstream(tmp("claims.ply")) << "ply\nformat ascii 1.0\nelement vertex 1000\nproperty float x\n"
-                                      "property float y\nproperty float z\nend_header\n" << std::string(1000, '1');
+  std::ofstream(tmp("claims.ply"))
+      << "ply\nformat ascii 1.0\nelement vertex 1000\nproperty float x\n"
+         "property float y\nproperty float z\nend_header\n"
+      << std::string(1000, '1');
   const std::string claims = ply_error_within(tmp("claims.ply"), 10);
-  EXPECT_NE(claims.find("claims.ply: header says 1000 vertex elements"), std::string::npos) << claims;
+  EXPECT_NE(claims.find("claims.ply: header says 1000 vertex elements"), std::string::npos)
+      << claims;
 }
 
 TEST(Files, OnlyRegularFilesOfBoundedSizeAreRead) {
@@ -192,14 +205,16 @@ TEST(Files, OnlyRegularFilesOfBoundedSizeAreRead) {
     read_binary_file(zero);
     FAIL() << "/dev/zero was read";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("zero.raw: not a regular file"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("zero.raw: not a regular file"), std::string::npos)
+        << e.what();
   }
   // Every reader goes through it: a trajectory (once read line by line with no bound) too.
   try {
     read_tum_trajectory(zero);
     FAIL() << "/dev/zero was read as a trajectory";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("zero.raw: not a regular file"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("zero.raw: not a regular file"), std::string::npos)
+        << e.what();
   }
   std::ofstream(tmp("ten.bin")) << "0123456789";
   EXPECT_EQ(read_binary_file(tmp("ten.bin"), 10).size(), 10u);
@@ -207,7 +222,8 @@ TEST(Files, OnlyRegularFilesOfBoundedSizeAreRead) {
     read_binary_file(tmp("ten.bin"), 9);
     FAIL() << "the bound was not applied";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("ten.bin: 10 bytes, more than the 9"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("ten.bin: 10 bytes, more than the 9"), std::string::npos)
+        << e.what();
   }
 }
 

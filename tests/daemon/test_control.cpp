@@ -34,7 +34,7 @@ TEST(ControlServer, AnswersEachRequestLine) {
 
 TEST(ControlServer, SocketIsForTheServiceUserAndGroupOnly) {
   ControlServer server(socket_path("perm"), [](const std::string&) { return "ok"; });
-  struct stat st{};
+  struct stat st {};
   ASSERT_EQ(::stat(server.path().c_str(), &st), 0);
   EXPECT_EQ(st.st_mode & 0777, 0660u);
 }
@@ -96,7 +96,8 @@ TEST(ControlServer, TricklingAndIdleClientsDelayNoOtherClient) {
   for (int i = 0; i < 5; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
     EXPECT_EQ(control_request(server.path(), "status", 5.0), "ok\n");
-    worst_s = std::max(worst_s, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    worst_s = std::max(
+        worst_s, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
   EXPECT_LT(worst_s, 1.0);
   // The trickler's whole request had 2 s: it is dropped, with an error, while it still trickles.
@@ -120,7 +121,8 @@ TEST(ControlServer, ARegularFileAtTheSocketPathIsNotReplaced) {
     ControlServer server(path, [](const std::string&) { return "ok"; });
     FAIL() << "the file was replaced by a socket";
   } catch (const hida::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("exists and is not a socket"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("exists and is not a socket"), std::string::npos)
+        << e.what();
   }
   std::ifstream in(path);
   EXPECT_EQ(std::string(std::istreambuf_iterator<char>(in), {}), "precious");
@@ -132,7 +134,8 @@ TEST(ControlServer, ASecondServerDoesNotTakeALiveSocket) {
     ControlServer second(first.path(), [](const std::string&) { return "second"; });
     FAIL() << "the second server took the socket";
   } catch (const hida::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("another hidad is listening"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("another hidad is listening"), std::string::npos)
+        << e.what();
   }
   EXPECT_EQ(control_request(first.path(), "status"), "first\n");
 }
@@ -204,8 +207,9 @@ TEST(ControlServer, AWatcherGetsThePublishedLinesInOrder) {
   server.publish(R"({"event":"say","text":"Half way."})");
   ASSERT_TRUE(wait_for(3));
   watcher.join();
-  EXPECT_EQ(got, (std::vector<std::string>{"ok: watching", R"({"event":"state","state":"scanning"})",
-                                           R"({"event":"say","text":"Half way."})"}));
+  EXPECT_EQ(got,
+            (std::vector<std::string>{"ok: watching", R"({"event":"state","state":"scanning"})",
+                                      R"({"event":"say","text":"Half way."})"}));
   // Requests are still answered beside watchers.
   EXPECT_EQ(control_request(server.path(), "status", 5.0), "ok\n");
 }

@@ -43,7 +43,8 @@ TEST(Preferences, AMissingOrDamagedFileLeavesTheConfigAsItIs) {
   c.guidance.range_m = 4;
   daemon::apply_preferences(c, temp_path("missing"));
   EXPECT_DOUBLE_EQ(c.guidance.range_m, 4);
-  for (const char* text : {"guidance:\n  range_m: far\n", "{{{", "sensor:\n  fps: 5\n", "guidance:\n  range_m: 50\n"}) {
+  for (const char* text : {"guidance:\n  range_m: far\n", "{{{", "sensor:\n  fps: 5\n",
+                           "guidance:\n  range_m: 50\n"}) {
     const std::string path = temp_path("damaged");
     std::ofstream(path) << text;
     Config d;

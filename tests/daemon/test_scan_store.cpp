@@ -48,9 +48,9 @@ TEST(ScanStore, AFailedSaveLosesNothingAlreadySaved) {
   store.save([](const std::string& d) { write_bytes(d, 10); });
   // A disk that fills up half-way through the fourth scan: count bound must not evict a scan.
   EXPECT_THROW(store.save([](const std::string& d) {
-                 write_bytes(d, 10);
-                 hida::fail("No space left on device");
-               }),
+    write_bytes(d, 10);
+    hida::fail("No space left on device");
+  }),
                hida::Error);
   const auto scans = store.list();
   ASSERT_EQ(scans.size(), 3u);
@@ -95,7 +95,8 @@ TEST(ScanStore, AFullDiskRemovesTheOldestScansToSaveTheNewOne) {
     return [&store, n](const std::string& d) {
       uint64_t used = 0;
       for (const auto& s : store.list()) used += s.bytes;
-      if (used + n > 250) throw hida::StorageFull(d + "/cloud.ply: storage full: No space left on device");
+      if (used + n > 250)
+        throw hida::StorageFull(d + "/cloud.ply: storage full: No space left on device");
       write_bytes(d, n);
     };
   };

@@ -27,24 +27,30 @@ std::string unit_for_test() {
 }  // namespace
 
 TEST(SystemdUnit, VerifiesCleanly) {
-  if (run_command("command -v systemd-analyze").code != 0) GTEST_SKIP() << "systemd-analyze not installed";
+  if (run_command("command -v systemd-analyze").code != 0)
+    GTEST_SKIP() << "systemd-analyze not installed";
   const auto [code, out] = run_command("systemd-analyze verify " + unit_for_test());
   EXPECT_EQ(code, 0) << out;
   EXPECT_EQ(out.find("hida.service:"), std::string::npos) << out;  // no warnings about the unit
 }
 
 TEST(SystemdUnit, ExposureIsAtMostThree) {
-  if (run_command("command -v systemd-analyze").code != 0) GTEST_SKIP() << "systemd-analyze not installed";
-  const auto [code, out] = run_command("systemd-analyze security --offline=yes --no-pager " + unit_for_test());
+  if (run_command("command -v systemd-analyze").code != 0)
+    GTEST_SKIP() << "systemd-analyze not installed";
+  const auto [code, out] =
+      run_command("systemd-analyze security --offline=yes --no-pager " + unit_for_test());
   std::smatch m;
-  ASSERT_TRUE(std::regex_search(out, m, std::regex("Overall exposure level for hida.service: ([0-9.]+)"))) << out;
+  ASSERT_TRUE(
+      std::regex_search(out, m, std::regex("Overall exposure level for hida.service: ([0-9.]+)")))
+      << out;
   EXPECT_LE(std::stod(m[1]), 3.0) << out;
 }
 
 TEST(SystemdUnit, IsANotifyServiceWithAWatchdogAndItsOwnUser) {
   const std::string unit = hida::read_text_file(HIDA_SOURCE_DIR "/systemd/hida.service");
-  for (const char* line : {"Type=notify", "WatchdogSec=", "Restart=on-failure", "User=hida", "StateDirectory=hida",
-                           "ProtectSystem=strict", "NoNewPrivileges=yes", "PrivateTmp=yes", "DevicePolicy=closed"})
+  for (const char* line :
+       {"Type=notify", "WatchdogSec=", "Restart=on-failure", "User=hida", "StateDirectory=hida",
+        "ProtectSystem=strict", "NoNewPrivileges=yes", "PrivateTmp=yes", "DevicePolicy=closed"})
     EXPECT_NE(unit.find(line), std::string::npos) << line;
 }
 

@@ -22,7 +22,6 @@ namespace e2e {
 
 namespace fs = std::filesystem;
 
-
 inline std::string tmp(const std::string& name) {
   fs::create_directories(HIDA_TEST_TMP);
   return std::string(HIDA_TEST_TMP) + "/" + name;
@@ -46,7 +45,8 @@ inline const std::string& recording() {
     locked(d, [&] {
       if (fs::exists(d)) return;
       fs::remove_all(d + ".partial");
-      const CommandResult r = run_command(std::string(HIDA_EXE) + " sim --seed 7 --out " + d + ".partial");
+      const CommandResult r =
+          run_command(std::string(HIDA_EXE) + " sim --seed 7 --out " + d + ".partial");
       if (r.code != 0) ADD_FAILURE() << r.output;
       else fs::rename(d + ".partial", d);
     });
@@ -62,8 +62,9 @@ inline const std::string& spoken_script() {
       // Made again when the script has changed since (the build tree outlives a checkout).
       const fs::path script = HIDA_SOURCE_DIR "/scripts/make_spoken_script.sh";
       if (fs::exists(w) && fs::last_write_time(w) >= fs::last_write_time(script)) return;
-      const CommandResult r = run_command("bash " HIDA_SOURCE_DIR "/scripts/make_spoken_script.sh " + w + ".tmp.wav '" +
-                           hida::voice::Settings{}.wake_phrase + "' && mv " + w + ".tmp.wav " + w);
+      const CommandResult r =
+          run_command("bash " HIDA_SOURCE_DIR "/scripts/make_spoken_script.sh " + w + ".tmp.wav '" +
+                      hida::voice::Settings{}.wake_phrase + "' && mv " + w + ".tmp.wav " + w);
       if (r.code != 0) ADD_FAILURE() << r.output;
     });
     return w;
@@ -90,6 +91,8 @@ inline std::vector<Utterance> read_transcript(const std::string& path) {
   return out;
 }
 
-inline bool contains(const std::string& s, const std::string& what) { return s.find(what) != std::string::npos; }
+inline bool contains(const std::string& s, const std::string& what) {
+  return s.find(what) != std::string::npos;
+}
 
 }  // namespace e2e

@@ -26,8 +26,9 @@ class Daemon {
     socket_ = dir + "/control.sock";
     pid_ = ::fork();
     if (pid_ == 0) {
-      const std::string cmd = std::string("exec " HIDAD_EXE " --state-dir ") + dir + "/state --socket " + socket_ +
-                              " " + args + " > " + dir + "/log.txt 2>&1";
+      const std::string cmd = std::string("exec " HIDAD_EXE " --state-dir ") + dir +
+                              "/state --socket " + socket_ + " " + args + " > " + dir +
+                              "/log.txt 2>&1";
       ::execl("/bin/sh", "sh", "-c", cmd.c_str(), nullptr);
       ::_exit(127);
     }
@@ -44,11 +45,11 @@ class Daemon {
     try {
       hida::daemon::control_request(socket_, "status", 1.0);
       return true;
-    } catch (const hida::Error&) {
-      return false;
-    }
+    } catch (const hida::Error&) { return false; }
   }
-  std::string ask(const std::string& line) const { return hida::daemon::control_request(socket_, line, 15.0); }
+  std::string ask(const std::string& line) const {
+    return hida::daemon::control_request(socket_, line, 15.0);
+  }
   // SIGTERM; returns the exit code, or -1 if it did not exit within `limit`.
   int terminate(std::chrono::milliseconds limit) {
     ::kill(pid_, SIGTERM);
@@ -68,7 +69,9 @@ class Daemon {
     std::ifstream in(dir_ + "/log.txt");
     return std::string(std::istreambuf_iterator<char>(in), {});
   }
-  std::vector<Utterance> transcript() const { return read_transcript(dir_ + "/out/transcript.txt"); }
+  std::vector<Utterance> transcript() const {
+    return read_transcript(dir_ + "/out/transcript.txt");
+  }
 
  private:
   std::string dir_, socket_;
@@ -117,7 +120,8 @@ bool eventually(P pred, std::chrono::seconds limit) {
 TEST(DaemonFaults, GarbageOnTheControlSocketGetsAnErrorAndSigtermStopsWithinTwoSeconds) {
   const std::string dir = tmp("garbage");
   fs::remove_all(dir);
-  Daemon d(dir, "--config " + config_file(dir, "voice:\n  capture_device: \"null\"\n") + " --audio-out " + dir + "/out");
+  Daemon d(dir, "--config " + config_file(dir, "voice:\n  capture_device: \"null\"\n") +
+                    " --audio-out " + dir + "/out");
   ASSERT_TRUE(d.answers()) << d.log();
   EXPECT_EQ(d.ask("frobnicate the widget").rfind("error:", 0), 0u);
   EXPECT_EQ(d.ask(std::string("\x01\x02\x03", 3)).rfind("error:", 0), 0u);
@@ -133,7 +137,8 @@ TEST(DaemonFaults, GarbageOnTheControlSocketGetsAnErrorAndSigtermStopsWithinTwoS
 TEST(DaemonFaults, AMissingMicrophoneIsLoggedAndTheDaemonKeepsServing) {
   const std::string dir = tmp("nomic");
   fs::remove_all(dir);
-  Daemon d(dir, "--config " + config_file(dir, "voice:\n  capture_device: hw:CARD=NoSuchHeadset\n") +
+  Daemon d(dir, "--config " +
+                    config_file(dir, "voice:\n  capture_device: hw:CARD=NoSuchHeadset\n") +
                     " --audio-out " + dir + "/out");
   ASSERT_TRUE(d.answers()) << d.log();
   EXPECT_TRUE(eventually([&] { return contains(d.log(), "audio in:"); }, 5s)) << d.log();
@@ -146,20 +151,24 @@ TEST(DaemonFaults, ACorruptModelStillGivesObstacleWarnings) {
   fs::remove_all(dir);
   fs::create_directories(dir);
   std::ofstream(dir + "/broken.safetensors") << "\x10\x00\x00\x00\x00\x00\x00\x00{\"not\": json";
-  Daemon d(dir, "--config " + config_file(dir, "perception:\n  model: " + dir + "/broken.safetensors\n") +
-                    " --replay " + recording() + " --audio-in " + spoken_script() + " --audio-out " + dir +
-                    "/out --exit-when-done");
-  ASSERT_TRUE(eventually([&] { return transcript_has(d.transcript(), "cannot recognise objects"); }, 10s))
+  Daemon d(dir, "--config " +
+                    config_file(dir, "perception:\n  model: " + dir + "/broken.safetensors\n") +
+                    " --replay " + recording() + " --audio-in " + spoken_script() +
+                    " --audio-out " + dir + "/out --exit-when-done");
+  ASSERT_TRUE(
+      eventually([&] { return transcript_has(d.transcript(), "cannot recognise objects"); }, 10s))
       << d.log();
-  ASSERT_TRUE(eventually([&] { return transcript_has(d.transcript(), "Ready."); }, 120s)) << d.log();
+  ASSERT_TRUE(eventually([&] { return transcript_has(d.transcript(), "Ready."); }, 120s))
+      << d.log();
   // "find a chair" is answered honestly, "obstacles" from raw geometry.
-  EXPECT_TRUE(eventually([&] { return transcript_has(d.transcript(), "cannot recognise objects now"); }, 60s))
+  EXPECT_TRUE(eventually(
+      [&] { return transcript_has(d.transcript(), "cannot recognise objects now"); }, 60s))
       << d.log();
   EXPECT_TRUE(eventually(
       [&] {
         const auto t = d.transcript();
-        return transcript_has(t, "ree") || transcript_has(t, "locked") || transcript_has(t, "bstacle") ||
-               transcript_has(t, "nscanned");
+        return transcript_has(t, "ree") || transcript_has(t, "locked") ||
+               transcript_has(t, "bstacle") || transcript_has(t, "nscanned");
       },
       60s))
       << d.log();
@@ -173,15 +182,20 @@ TEST(DaemonFaults, ACameraUnpluggedMidScanIsSpokenAndRecovered) {
   // A private copy of the recording whose depth folder disappears mid-scan and comes back.
   const std::string rec = dir + "/recording";
   fs::copy(recording(), rec, fs::copy_options::recursive);
-  Daemon d(dir, "--config " + config_file(dir, "voice:\n  capture_device: \"null\"\nsensor:\n  reconnect_max_s: 0.5\n") +
-                    " --replay " + rec + " --audio-out " + dir + "/out");
+  Daemon d(dir,
+           "--config " +
+               config_file(
+                   dir, "voice:\n  capture_device: \"null\"\nsensor:\n  reconnect_max_s: 0.5\n") +
+               " --replay " + rec + " --audio-out " + dir + "/out");
   ASSERT_TRUE(d.answers()) << d.log();
   d.ask("say start");
   std::this_thread::sleep_for(3s);
   fs::rename(rec + "/depth", rec + "/depth-unplugged");
-  EXPECT_TRUE(eventually([&] { return transcript_has(d.transcript(), "Camera problem"); }, 10s)) << d.log();
+  EXPECT_TRUE(eventually([&] { return transcript_has(d.transcript(), "Camera problem"); }, 10s))
+      << d.log();
   fs::rename(rec + "/depth-unplugged", rec + "/depth");
-  EXPECT_TRUE(eventually([&] { return transcript_has(d.transcript(), "Camera is back"); }, 10s)) << d.log();
+  EXPECT_TRUE(eventually([&] { return transcript_has(d.transcript(), "Camera is back"); }, 10s))
+      << d.log();
   EXPECT_TRUE(d.answers());
   EXPECT_EQ(d.terminate(2s), 0) << d.log();
 }
@@ -189,31 +203,37 @@ TEST(DaemonFaults, ACameraUnpluggedMidScanIsSpokenAndRecovered) {
 TEST(DaemonFaults, SighupReloadsTheConfigAndABadOneIsRefused) {
   const std::string dir = tmp("sighup");
   fs::remove_all(dir);
-  const std::string config = config_file(dir, "voice:\n  capture_device: \"null\"\ndaemon:\n  log_level: info\n");
+  const std::string config =
+      config_file(dir, "voice:\n  capture_device: \"null\"\ndaemon:\n  log_level: info\n");
   Daemon d(dir, "--config " + config + " --audio-out " + dir + "/out");
   ASSERT_TRUE(d.answers()) << d.log();
-  std::ofstream(config) << "voice:\n  capture_device: \"null\"\ndaemon:\n  log_level: info\nguidance:\n  range_m: 3.5\n";
+  std::ofstream(config)
+      << "voice:\n  capture_device: \"null\"\ndaemon:\n  log_level: info\nguidance:\n  range_m: 3.5\n";
   d.signal(SIGHUP);
-  EXPECT_TRUE(eventually([&] { return contains(d.log(), "configuration reloaded"); }, 5s)) << d.log();
+  EXPECT_TRUE(eventually([&] { return contains(d.log(), "configuration reloaded"); }, 5s))
+      << d.log();
   std::ofstream(config) << "guidance:\n  range_m: lots\n";
   d.signal(SIGHUP);
-  EXPECT_TRUE(eventually([&] { return contains(d.log(), "reload failed, keeping the old configuration"); }, 5s))
+  EXPECT_TRUE(eventually(
+      [&] { return contains(d.log(), "reload failed, keeping the old configuration"); }, 5s))
       << d.log();
   EXPECT_TRUE(contains(d.log(), "guidance.range_m")) << d.log();
   // Typed settings enter like spoken ones.
   d.ask("set range 3 meters");
-  EXPECT_TRUE(eventually([&] { return contains(d.log(), "guidance: range 3.0 m"); }, 5s)) << d.log();
+  EXPECT_TRUE(eventually([&] { return contains(d.log(), "guidance: range 3.0 m"); }, 5s))
+      << d.log();
   EXPECT_EQ(d.terminate(2s), 0) << d.log();
 }
 
 TEST(DaemonFaults, SigtermMidScanStopsWithinTwoSecondsAndKeepsWhatWasScanned) {
   const std::string dir = tmp("sigterm-scan");
   fs::remove_all(dir);
-  Daemon d(dir, "--config " + config_file(dir, "voice:\n  capture_device: \"null\"\n") + " --replay " + recording() +
-                    " --audio-out " + dir + "/out");
+  Daemon d(dir, "--config " + config_file(dir, "voice:\n  capture_device: \"null\"\n") +
+                    " --replay " + recording() + " --audio-out " + dir + "/out");
   ASSERT_TRUE(d.answers()) << d.log();
   d.ask("say start");
-  ASSERT_TRUE(eventually([&] { return contains(d.ask("status"), "\"state\":\"scanning\""); }, 5s)) << d.log();
+  ASSERT_TRUE(eventually([&] { return contains(d.ask("status"), "\"state\":\"scanning\""); }, 5s))
+      << d.log();
   std::this_thread::sleep_for(3s);  // a few seconds of the spin, far from its end
   EXPECT_EQ(d.terminate(2s), 0) << d.log();
   const std::string saved = dir + "/state/scans/1";
@@ -238,7 +258,9 @@ TEST(DaemonFaults, SighupWithAMissingModelKeepsTheWorkingModelAndConfiguration) 
   std::ofstream(s.config) << "voice:\n  capture_device: \"null\"\nperception:\n  model: " << model
                           << "\ndaemon:\n  log_level: info\n";
   d.signal(SIGHUP);
-  EXPECT_TRUE(eventually([&] { return contains(d.log(), "reload failed, keeping the old configuration and model"); }, 10s))
+  EXPECT_TRUE(eventually(
+      [&] { return contains(d.log(), "reload failed, keeping the old configuration and model"); },
+      10s))
       << d.log();
   EXPECT_TRUE(contains(d.log(), "model.safetensors: cannot open")) << d.log();
   EXPECT_FALSE(contains(d.log(), "configuration reloaded")) << d.log();
@@ -248,7 +270,8 @@ TEST(DaemonFaults, SighupWithAMissingModelKeepsTheWorkingModelAndConfiguration) 
 
 TEST(DaemonFaults, StatusStaysValidJsonWhenAModelPathIsNotUtf8) {
   // A missing model whose path holds bytes that are not UTF-8: its error message goes into status.
-  const DaemonSetup s = quiet_setup("not-utf8", "perception:\n  model: " + tmp("not-utf8") + "/caf\xe9\xff.safetensors\n");
+  const DaemonSetup s = quiet_setup(
+      "not-utf8", "perception:\n  model: " + tmp("not-utf8") + "/caf\xe9\xff.safetensors\n");
   Daemon d(s.dir, s.args);
   ASSERT_TRUE(d.answers()) << d.log();
   for (int i = 0; i < 3; ++i) {
@@ -257,7 +280,8 @@ TEST(DaemonFaults, StatusStaysValidJsonWhenAModelPathIsNotUtf8) {
     const nlohmann::json j = nlohmann::json::parse(reply);
     const std::string model = j["model"];
     EXPECT_EQ(model.rfind("none: ", 0), 0u) << model;
-    EXPECT_NE(model.find("caf\xef\xbf\xbd"), std::string::npos) << model;  // U+FFFD for the bad byte
+    EXPECT_NE(model.find("caf\xef\xbf\xbd"), std::string::npos)
+        << model;  // U+FFFD for the bad byte
   }
   EXPECT_EQ(d.terminate(2s), 0) << d.log();
 }
@@ -268,15 +292,17 @@ TEST(DaemonFaults, ASecondDaemonOnTheSameSocketIsRefusedAndTheFirstStaysReachabl
   const std::string& config = s.config;
   Daemon first(dir, s.args);
   ASSERT_TRUE(first.answers()) << first.log();
-  const CommandResult second = run_command(std::string(HIDAD_EXE) + " --state-dir " + dir + "/state2 --socket " + dir +
-                                           "/control.sock --config " + config + " --audio-out " + dir + "/out2");
+  const CommandResult second =
+      run_command(std::string(HIDAD_EXE) + " --state-dir " + dir + "/state2 --socket " + dir +
+                  "/control.sock --config " + config + " --audio-out " + dir + "/out2");
   EXPECT_NE(second.code, 0) << second.output;
   EXPECT_TRUE(contains(second.output, "another hidad is listening")) << second.output;
   EXPECT_TRUE(first.answers()) << first.log();
   // A regular file given as the socket is refused and left as it was.
   std::ofstream(dir + "/notes.txt") << "keep me";
-  const CommandResult file = run_command(std::string(HIDAD_EXE) + " --state-dir " + dir + "/state3 --socket " + dir +
-                                         "/notes.txt --config " + config + " --audio-out " + dir + "/out3");
+  const CommandResult file =
+      run_command(std::string(HIDAD_EXE) + " --state-dir " + dir + "/state3 --socket " + dir +
+                  "/notes.txt --config " + config + " --audio-out " + dir + "/out3");
   EXPECT_NE(file.code, 0) << file.output;
   EXPECT_TRUE(contains(file.output, "exists and is not a socket")) << file.output;
   std::ifstream in(dir + "/notes.txt");
@@ -292,20 +318,21 @@ TEST(DaemonFaults, ExportCopiesTheScanIntoTheFolderHidactlIsGiven) {
   std::ofstream(dir + "/state/scans/1/cloud.ply") << "ply\n";
   Daemon d(dir, s.args);
   ASSERT_TRUE(d.answers()) << d.log();
-  const CommandResult r =
-      run_command(std::string(HIDACTL_EXE) + " --socket " + dir + "/control.sock export 1 " + dir + "/copy");
+  const CommandResult r = run_command(std::string(HIDACTL_EXE) + " --socket " + dir +
+                                      "/control.sock export 1 " + dir + "/copy");
   EXPECT_EQ(r.code, 0) << r.output;
   EXPECT_TRUE(fs::exists(dir + "/copy/summary.json")) << r.output;
   EXPECT_TRUE(fs::exists(dir + "/copy/cloud.ply")) << r.output;
-  const CommandResult missing =
-      run_command(std::string(HIDACTL_EXE) + " --socket " + dir + "/control.sock export 7 " + dir + "/copy7");
+  const CommandResult missing = run_command(std::string(HIDACTL_EXE) + " --socket " + dir +
+                                            "/control.sock export 7 " + dir + "/copy7");
   EXPECT_NE(missing.code, 0);
   EXPECT_TRUE(contains(missing.output, "no saved scan 7")) << missing.output;
   EXPECT_EQ(d.terminate(2s), 0) << d.log();
 }
 
 TEST(DaemonFaults, AModelOfNaNWeightsIsRefusedAndSaidLikeAMissingOne) {
-  const DaemonSetup s = quiet_setup("nan-model", "perception:\n  model: " + tmp("nan-model") + "/nan.safetensors\n");
+  const DaemonSetup s =
+      quiet_setup("nan-model", "perception:\n  model: " + tmp("nan-model") + "/nan.safetensors\n");
   const std::string& dir = s.dir;
   // The shipped model with every weight NaN: the header stays valid, the file loads.
   std::ifstream in(HIDA_SOURCE_DIR "/models/hida-ddunet-s.safetensors", std::ios::binary);
@@ -319,6 +346,8 @@ TEST(DaemonFaults, AModelOfNaNWeightsIsRefusedAndSaidLikeAMissingOne) {
   const std::string model = nlohmann::json::parse(d.ask("status"))["model"];
   EXPECT_EQ(model.rfind("none: ", 0), 0u) << model;
   EXPECT_NE(model.find("non-finite outputs"), std::string::npos) << model;
-  EXPECT_TRUE(eventually([&] { return transcript_has(d.transcript(), "cannot recognise objects"); }, 10s)) << d.log();
+  EXPECT_TRUE(
+      eventually([&] { return transcript_has(d.transcript(), "cannot recognise objects"); }, 10s))
+      << d.log();
   EXPECT_EQ(d.terminate(2s), 0) << d.log();
 }

@@ -45,10 +45,10 @@ const Cycle& default_cycle() {
         fs::remove_all(c.dir);
         fs::create_directories(c.dir);
         const std::string config = write_config(c.dir + "/hida.yaml", model);
-        const CommandResult r =
-            run_command("timeout 300 " HIDAD_EXE " --config " + config + " --replay " + recording() +
-                        " --audio-in " + spoken_script() + " --audio-out " + c.dir + "/out --state-dir " +
-                        c.dir + "/state --socket " + c.dir + "/control.sock --exit-when-done");
+        const CommandResult r = run_command(
+            "timeout 300 " HIDAD_EXE " --config " + config + " --replay " + recording() +
+            " --audio-in " + spoken_script() + " --audio-out " + c.dir + "/out --state-dir " +
+            c.dir + "/state --socket " + c.dir + "/control.sock --exit-when-done");
         std::ofstream(c.dir + "/log.txt") << r.output;
         std::ofstream(c.dir + "/exit_code") << r.code;
         std::ofstream(c.dir + "/stamp") << stamp << "\n";
@@ -83,8 +83,8 @@ TEST(DaemonReplay, RunsTheWholeWearCycle) {
   const Cycle& c = default_cycle();
   ASSERT_EQ(c.result.code, 0) << c.result.output;
   const std::string log = c.result.output;
-  for (const char* line : {"dialogue: idle -> listening", "scan: started", "scan: done", "perception: PRE",
-                           "scans: saved scan 1", "hidad: replay finished"})
+  for (const char* line : {"dialogue: idle -> listening", "scan: started", "scan: done",
+                           "perception: PRE", "scans: saved scan 1", "hidad: replay finished"})
     EXPECT_TRUE(contains(log, line)) << "log lacks '" << line << "'\n" << log;
   // The first pass's one-time costs are paid on a simulated room before the daemon is ready,
   // not by the wearer's first scan.
@@ -98,8 +98,9 @@ TEST(DaemonReplay, RunsTheWholeWearCycle) {
   ASSERT_TRUE(find) << transcript_text(c.transcript);
   bool answered_obstacles = false;
   for (const Utterance& u : c.transcript)
-    answered_obstacles |= u.t > find->t && (contains(u.text, "ree") || contains(u.text, "locked") ||
-                                            contains(u.text, "nscanned") || contains(u.text, "bstacle"));
+    answered_obstacles |=
+        u.t > find->t && (contains(u.text, "ree") || contains(u.text, "locked") ||
+                          contains(u.text, "nscanned") || contains(u.text, "bstacle"));
   EXPECT_TRUE(answered_obstacles) << transcript_text(c.transcript);
 
   // What it said is audible, and the scan is saved whole.
@@ -115,7 +116,8 @@ TEST(DaemonReplay, RunsTheWholeWearCycle) {
   // Every object it names as certain is of a class the simulator placed in the room (the shipped
   // thresholds may name none: then it says so, and what it is unsure of).
   std::set<std::string> placed;
-  for (const auto& o : nlohmann::json::parse(std::ifstream(recording() + "/objects.json"))["objects"])
+  for (const auto& o :
+       nlohmann::json::parse(std::ifstream(recording() + "/objects.json"))["objects"])
     placed.insert(o["class"].get<std::string>());
   for (const auto& o : summary["summary"]["objects"]) {
     ASSERT_TRUE(o["certain"].is_boolean()) << o.dump();
@@ -161,7 +163,8 @@ TEST(DaemonReplay, FindsTheChairTheSimulatorPlacedInTheRightDirection) {
   int said_sector = -1;
   size_t said_at = std::string::npos;
   for (int s = 0; s < 12; ++s) {
-    const size_t at = find->text.find(", " + hida::guidance::direction_words(s, hida::guidance::Wording::clock), after);
+    const size_t at = find->text.find(
+        ", " + hida::guidance::direction_words(s, hida::guidance::Wording::clock), after);
     if (at < said_at) said_at = at, said_sector = s;
   }
   ASSERT_GE(said_sector, 0) << find->text;
@@ -169,22 +172,27 @@ TEST(DaemonReplay, FindsTheChairTheSimulatorPlacedInTheRightDirection) {
   // Ground truth: the wearer at the end of the spin, and the nearest point of each chair the
   // simulator placed (its oriented box's footprint).
   const auto gt = hida::read_tum_trajectory(recording() + "/groundtruth.txt");
-  const hida::guidance::WearerPose wearer = hida::guidance::wearer_pose_from_camera(gt.back().world_from_sensor);
+  const hida::guidance::WearerPose wearer =
+      hida::guidance::wearer_pose_from_camera(gt.back().world_from_sensor);
   const auto objects = nlohmann::json::parse(std::ifstream(recording() + "/objects.json"));
   double nearest = 1e9;
   bool matched = false;
   std::string chairs;
   for (const auto& o : objects["objects"]) {
     if (o["class"] != "chair") continue;
-    const double cx = o["center"][0], cy = o["center"][1], hx = o["half_extents"][0], hy = o["half_extents"][1];
+    const double cx = o["center"][0], cy = o["center"][1], hx = o["half_extents"][0],
+                 hy = o["half_extents"][1];
     const double yaw = o["yaw"];
     const double dx = wearer.x - cx, dy = wearer.y - cy;
-    const double lx = std::cos(yaw) * dx + std::sin(yaw) * dy, ly = -std::sin(yaw) * dx + std::cos(yaw) * dy;
+    const double lx = std::cos(yaw) * dx + std::sin(yaw) * dy,
+                 ly = -std::sin(yaw) * dx + std::cos(yaw) * dy;
     const double nx = std::clamp(lx, -hx, hx), ny = std::clamp(ly, -hy, hy);
-    const double px = cx + std::cos(yaw) * nx - std::sin(yaw) * ny, py = cy + std::sin(yaw) * nx + std::cos(yaw) * ny;
+    const double px = cx + std::cos(yaw) * nx - std::sin(yaw) * ny,
+                 py = cy + std::sin(yaw) * nx + std::cos(yaw) * ny;
     const double d = std::hypot(px - wearer.x, py - wearer.y);
     const double bearing = std::atan2(py - wearer.y, px - wearer.x) - wearer.yaw;
-    const int sector = hida::guidance::sector_of_bearing(std::atan2(std::sin(bearing), std::cos(bearing)));
+    const int sector =
+        hida::guidance::sector_of_bearing(std::atan2(std::sin(bearing), std::cos(bearing)));
     const int off = std::abs(sector - said_sector) % 12;
     matched |= std::min(off, 12 - off) <= 1 && std::abs(d - metres) <= 0.5;
     nearest = std::min(nearest, d);
@@ -195,5 +203,6 @@ TEST(DaemonReplay, FindsTheChairTheSimulatorPlacedInTheRightDirection) {
   // Not across the room when a chair is at hand: guidance may pass over a nearer chair it is
   // unsure of for a certain one (on the demo's replay the nearest, 1.1 m away, is unsure and a
   // certain one at 2.2 m is named), but never for one beyond the next group of furniture.
-  EXPECT_LE(metres, nearest + 1.5) << find->text << "; the nearest chair is " << nearest << " m away";
+  EXPECT_LE(metres, nearest + 1.5)
+      << find->text << "; the nearest chair is " << nearest << " m away";
 }

@@ -12,11 +12,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const hida::nn::SafeTensors st =
         hida::nn::SafeTensors::parse(std::vector<uint8_t>(data, data + size), "fuzz");
     (void)hida::nn::Network::load(st);
-  } catch (const hida::Error&) {
-  }
+  } catch (const hida::Error&) {}
   try {
     (void)hida::nn::read_npy(fuzz_input_file(data, size, ".npy"));
-  } catch (const hida::Error&) {
-  }
+  } catch (const hida::Error&) {}
   return 0;
 }

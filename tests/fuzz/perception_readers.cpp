@@ -14,12 +14,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       const hida::PointCloud c = hida::perception::parse_pcd(data + 1, size - 1, "fuzz.pcd");
       c.validate();
     } else {
-      const hida::perception::NpyArray a = hida::perception::parse_npy(data + 1, size - 1, "fuzz.npy");
+      const hida::perception::NpyArray a =
+          hida::perception::parse_npy(data + 1, size - 1, "fuzz.npy");
       double sum = 0;
       for (size_t i = 0; i < a.count(); ++i) sum += a.get(i);
       (void)sum;
     }
-  } catch (const hida::Error&) {
-  }
+  } catch (const hida::Error&) {}
   return 0;
 }

@@ -8,7 +8,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   hida::sensor::Image image;
   try {
     hida::sensor::decode_image({data, size}, "fuzz.png", image);
-  } catch (const hida::Error&) {
-  }
+  } catch (const hida::Error&) {}
   return 0;
 }

@@ -12,12 +12,14 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   namespace fs = std::filesystem;
-  static const fs::path dir = fs::temp_directory_path() / ("hida-fuzz-tum-" + std::to_string(::getpid()));
+  static const fs::path dir =
+      fs::temp_directory_path() / ("hida-fuzz-tum-" + std::to_string(::getpid()));
   static bool made = [] {
     fs::create_directories(dir / "depth");
     const std::vector<uint16_t> depth(4 * 3, 1000);
     const auto png = hida::sensor::encode_png_gray16(depth.data(), 4, 3);
-    std::ofstream(dir / "depth" / "1.png", std::ios::binary).write(reinterpret_cast<const char*>(png.data()), png.size());
+    std::ofstream(dir / "depth" / "1.png", std::ios::binary)
+        .write(reinterpret_cast<const char*>(png.data()), png.size());
     return true;
   }();
   (void)made;
@@ -27,18 +29,19 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     size_t end = at;
     while (end < size && data[end] != 0) ++end;
     if (at < size || std::string(name) == "depth.txt")
-      std::ofstream(dir / name, std::ios::binary).write(reinterpret_cast<const char*>(data + std::min(at, size)), std::streamsize(end - std::min(at, size)));
-    else
-      fs::remove(dir / name);
+      std::ofstream(dir / name, std::ios::binary)
+          .write(reinterpret_cast<const char*>(data + std::min(at, size)),
+                 std::streamsize(end - std::min(at, size)));
+    else fs::remove(dir / name);
     at = end + 1;
   }
   try {
     auto src = hida::sensor::open_source(dir.string());
     hida::DepthFrame f;
     std::vector<hida::ImuSample> imu;
-    for (int i = 0; i < 4 && src->read(f, imu, std::chrono::milliseconds(0)) == hida::sensor::ReadStatus::frame; ++i) {
-    }
-  } catch (const hida::Error&) {
-  }
+    for (int i = 0; i < 4 && src->read(f, imu, std::chrono::milliseconds(0)) ==
+                                 hida::sensor::ReadStatus::frame;
+         ++i) {}
+  } catch (const hida::Error&) {}
   return 0;
 }

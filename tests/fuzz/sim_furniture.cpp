@@ -10,12 +10,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {
     const hida::sim::ObjModel obj = hida::sim::parse_obj(text);
     hida::sim::mesh_parts(obj, {}, {1, 0, 0, 0, 1, 0, 0, 0, 1});
-  } catch (const hida::Error&) {
-  }
+  } catch (const hida::Error&) {}
   try {
     hida::sim::parse_mtl(text);
-  } catch (const hida::Error&) {
-  }
+  } catch (const hida::Error&) {}
   hida::sim::parse_properties(text);
   return 0;
 }

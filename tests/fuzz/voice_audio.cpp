@@ -10,8 +10,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     try {
       const auto a = hida::voice::read_audio(fuzz_input_file(data, size, suffix));
       (void)hida::voice::resample(a, hida::voice::kCaptureRate);
-    } catch (const hida::Error&) {
-    }
+    } catch (const hida::Error&) {}
   }
   return 0;
 }

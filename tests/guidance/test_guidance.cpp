@@ -77,10 +77,12 @@ int count_saying(const std::vector<Sentence>& said, const std::string& part,
 }
 
 // The scene's objects with these scores by instance id (ground truth has score 1).
-SceneModel with_scores(const PointCloud& cloud, const std::map<int, float>& score_of, const Settings& config = {}) {
+SceneModel with_scores(const PointCloud& cloud, const std::map<int, float>& score_of,
+                       const Settings& config = {}) {
   std::vector<Instance> instances = instances_from_labels(cloud);
   for (Instance& i : instances)
-    if (auto it = score_of.find(cloud.instance[i.points.front()]); it != score_of.end()) i.score = it->second;
+    if (auto it = score_of.find(cloud.instance[i.points.front()]); it != score_of.end())
+      i.score = it->second;
   return build_scene(cloud, instances, Eigen::Vector3d::Zero(), config, Confidence());
 }
 
@@ -92,8 +94,8 @@ int object_with_id(const SceneModel& scene, int id) {
 
 TEST(Directions, SectorsAreClockHours) {
   EXPECT_EQ(sector_of_bearing(0), 0);
-  EXPECT_EQ(sector_of_bearing(-90 * kDeg), 3);   // right
-  EXPECT_EQ(sector_of_bearing(90 * kDeg), 9);    // left
+  EXPECT_EQ(sector_of_bearing(-90 * kDeg), 3);  // right
+  EXPECT_EQ(sector_of_bearing(90 * kDeg), 9);   // left
   EXPECT_EQ(sector_of_bearing(180 * kDeg), 6);
   EXPECT_EQ(sector_of_bearing(-180 * kDeg), 6);
   EXPECT_EQ(sector_of_bearing(-14 * kDeg), 0);
@@ -173,7 +175,8 @@ TEST(Scene, PoseUpdatesReexpressTheSameObject) {
     const WearerPose p{2 + 1.5 * std::cos(a), 1.5 * std::sin(a), 0};
     const ObjectView v = view_object(scene, p, 0);
     const double bearing = std::atan2(-p.y, 2 - p.x);
-    const double expected_distance = synthetic::distance_to_footprint(chair_at(2, 0, 1), {p.x, p.y});
+    const double expected_distance =
+        synthetic::distance_to_footprint(chair_at(2, 0, 1), {p.x, p.y});
     EXPECT_NEAR(v.distance_m, expected_distance, 0.04) << i;
     // Only bearings well inside a sector have a single right answer.
     const double in_sector = std::fmod(std::abs(-bearing / (30 * kDeg)) + 0.5, 1.0);
@@ -266,7 +269,8 @@ TEST(Obstacles, TheGapInARingIsTheFreeDirection) {
     for (size_t i = 1; i < rep.obstacles.size(); ++i)
       EXPECT_LE(rep.obstacles[i - 1].distance_m, rep.obstacles[i].distance_m);
     const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
-    EXPECT_EQ(said.front().brief, "Free at " + direction_words(sector_of_bearing(gap * kDeg), Wording::clock) + ".");
+    EXPECT_EQ(said.front().brief,
+              "Free at " + direction_words(sector_of_bearing(gap * kDeg), Wording::clock) + ".");
     expect_brief_fits(said);
     expect_brief_fits(describe(scene, rep, Wording::relative));
   }
@@ -325,7 +329,8 @@ TEST(Obstacles, UnrecognisedGeometryAndWallsAreObstaclesToo) {
   const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
   bool named_obstacle = false;
   for (const Sentence& s : said)
-    named_obstacle |= s.brief == "Obstacle, " + metres_words(rep.obstacles[1].distance_m) + ", twelve o'clock.";
+    named_obstacle |=
+        s.brief == "Obstacle, " + metres_words(rep.obstacles[1].distance_m) + ", twelve o'clock.";
   EXPECT_TRUE(named_obstacle);
   expect_brief_fits(said);
 }
@@ -362,7 +367,8 @@ TEST(Obstacles, NoFreeWayFallsBackToUnscannedDirections) {
   SceneBuilder b;
   b.floor(5, [](const Eigen::Vector2d& p) { return p.x() > -0.2; });
   int id = 1;
-  for (int a = -120; a <= 120; a += 12) b.box(chair_at(1.2 * std::cos(a * kDeg), 1.2 * std::sin(a * kDeg), id++, 0.2));
+  for (int a = -120; a <= 120; a += 12)
+    b.box(chair_at(1.2 * std::cos(a * kDeg), 1.2 * std::sin(a * kDeg), id++, 0.2));
   const SceneModel scene = b.build();
   const ObstacleReport rep = avoid_obstacles(scene, {0, 0, 0}, 2.0);
   EXPECT_TRUE(rep.free.empty());
@@ -410,8 +416,12 @@ TEST(Find, SynonymsAndPlurals) {
 }
 
 TEST(Find, StraightToTheNearestChair) {
-  const SceneModel scene =
-      SceneBuilder().floor().box(chair_at(2.0, 1.0, 1)).box(chair_at(-3.0, 0, 2)).box(chair_at(0, -4, 3)).build();
+  const SceneModel scene = SceneBuilder()
+                               .floor()
+                               .box(chair_at(2.0, 1.0, 1))
+                               .box(chair_at(-3.0, 0, 2))
+                               .box(chair_at(0, -4, 3))
+                               .build();
   const FindReport rep = find_object(scene, {0, 0, 0}, "chair");
   ASSERT_GE(rep.object, 0);
   EXPECT_EQ(scene.objects[rep.object].instance_id, 1);
@@ -422,8 +432,10 @@ TEST(Find, StraightToTheNearestChair) {
   EXPECT_TRUE(rep.on_the_way.empty());
   EXPECT_NEAR(rep.walking_m, truth.norm(), 0.2);
   const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
-  EXPECT_EQ(said.front().brief, "Chair, " + metres_words(rep.view.distance_m) + ", eleven o'clock.");
-  EXPECT_EQ(said.front().full, "Found a chair, " + metres_words(rep.view.distance_m) + ", at eleven o'clock.");
+  EXPECT_EQ(said.front().brief,
+            "Chair, " + metres_words(rep.view.distance_m) + ", eleven o'clock.");
+  EXPECT_EQ(said.front().full,
+            "Found a chair, " + metres_words(rep.view.distance_m) + ", at eleven o'clock.");
   expect_brief_fits(said);
 }
 
@@ -448,7 +460,9 @@ TEST(Find, TableInTheWayIsNamedAndWalkedAround) {
   const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
   // The wearer's order: the target, where to head first, then what is on the way.
   ASSERT_GE(said.size(), 3u);
-  EXPECT_EQ(said[1].brief.rfind("Go " + direction_words(rep.first_leg_sector, Wording::clock) + " first, ", 0), 0u)
+  EXPECT_EQ(said[1].brief.rfind(
+                "Go " + direction_words(rep.first_leg_sector, Wording::clock) + " first, ", 0),
+            0u)
       << said[1].brief;
   EXPECT_EQ(said[2].brief, "Attention, table on the way, 1.2 metres.");
   EXPECT_EQ(said[2].full, "Attention, a table in this direction, 1.2 metres.");
@@ -456,14 +470,20 @@ TEST(Find, TableInTheWayIsNamedAndWalkedAround) {
   // However short the budget, the detour is said with the target, not left for "more".
   Speech brief(Verbosity::brief);
   const std::string first = brief.say(said);
-  EXPECT_EQ(first.rfind("Chair, " + metres_words(rep.view.distance_m) + ", twelve o'clock. Go ", 0), 0u) << first;
+  EXPECT_EQ(first.rfind("Chair, " + metres_words(rep.view.distance_m) + ", twelve o'clock. Go ", 0),
+            0u)
+      << first;
   EXPECT_NE(first.find(" first, "), std::string::npos) << first;
 }
 
 // A weak network splits a chair into touching pieces (seat, back): the other piece is the same
 // chair, not an obstacle on the way to it.
 TEST(Find, APieceOfTheSameChairIsNotInTheWay) {
-  const SceneModel scene = SceneBuilder().floor().box(chair_at(1.5, 0.0, 1, 0.2)).box(chair_at(1.5, 0.41, 2, 0.2)).build();
+  const SceneModel scene = SceneBuilder()
+                               .floor()
+                               .box(chair_at(1.5, 0.0, 1, 0.2))
+                               .box(chair_at(1.5, 0.41, 2, 0.2))
+                               .build();
   const FindReport rep = find_object(scene, {0, 0, 0}, "chair");
   ASSERT_GE(rep.object, 0);
   EXPECT_TRUE(rep.on_the_way.empty()) << rep.on_the_way.size();
@@ -524,8 +544,10 @@ TEST(Find, AbsentClassSaysWhatWasNotScanned) {
   // Scanned only ahead of the wearer; no chair anywhere.
   Box desk = chair_at(2, 0, 1);
   desk.nyu40 = kDesk;
-  const SceneModel scene =
-      SceneBuilder().floor(5, [](const Eigen::Vector2d& p) { return p.x() > 0.5; }).box(desk).build();
+  const SceneModel scene = SceneBuilder()
+                               .floor(5, [](const Eigen::Vector2d& p) { return p.x() > 0.5; })
+                               .box(desk)
+                               .build();
   const FindReport rep = find_object(scene, {0, 0, 0}, "chair");
   EXPECT_EQ(rep.object, -1);
   EXPECT_TRUE(rep.unscanned[6]);
@@ -565,7 +587,8 @@ TEST(Confidence, FindRanksCertainBeforeMaybe) {
   const ObstacleReport around = avoid_obstacles(weak, {0, 0, 0}, 2.0);
   ASSERT_FALSE(around.obstacles.empty());
   EXPECT_EQ(around.obstacles[0].class_index, -1);
-  for (const Sentence& s : describe(weak, around, Wording::clock)) EXPECT_EQ(s.full.find("hair"), std::string::npos) << s.full;
+  for (const Sentence& s : describe(weak, around, Wording::clock))
+    EXPECT_EQ(s.full.find("hair"), std::string::npos) << s.full;
 }
 
 // "find the table" with no certain table says so, then offers the maybe; its JSON says
@@ -620,7 +643,8 @@ TEST(Confidence, ThresholdsComeFromConfigElseModelElseDefault) {
   EXPECT_FLOAT_EQ(fallback.maybe[cls("chair")], kDefaultMaybeScore);
 
   std::string yaml = "guidance:\n  certain_thresholds: [";
-  for (int c = 0; c < kNumClasses; ++c) yaml += std::string(c ? ", " : "") + (c == cls("chair") ? "0.95" : "0.6");
+  for (int c = 0; c < kNumClasses; ++c)
+    yaml += std::string(c ? ", " : "") + (c == cls("chair") ? "0.95" : "0.6");
   yaml += "]\n";
   const Confidence mixed = resolve_confidence(parse_guidance(yaml), model_certain, model_maybe);
   EXPECT_EQ(mixed.source, "config/model");
@@ -629,14 +653,14 @@ TEST(Confidence, ThresholdsComeFromConfigElseModelElseDefault) {
   auto error_of = [](const std::string& text) {
     try {
       parse_guidance(text);
-    } catch (const Error& e) {
-      return std::string(e.what());
-    }
+    } catch (const Error& e) { return std::string(e.what()); }
     return std::string();
   };
-  EXPECT_NE(error_of("guidance:\n  maybe_thresholds: [0.2, 0.3]\n").find("guidance.maybe_thresholds: expected [] or a list of 20"),
+  EXPECT_NE(error_of("guidance:\n  maybe_thresholds: [0.2, 0.3]\n")
+                .find("guidance.maybe_thresholds: expected [] or a list of 20"),
             std::string::npos);
-  EXPECT_NE(error_of("guidance:\n  certain_thresholds: 0.5\n").find("guidance.certain_thresholds"), std::string::npos);
+  EXPECT_NE(error_of("guidance:\n  certain_thresholds: 0.5\n").find("guidance.certain_thresholds"),
+            std::string::npos);
   EXPECT_EQ(error_of("guidance:\n  certain_thresholds: []\n"), "");
 }
 
@@ -649,14 +673,16 @@ TEST(Obstacles, TouchingObjectsAreOneObstacle) {
   cabinet.nyu40 = 3;
   Box door_a = chair_at(0, -1.3, 3, 0.2), door_b = chair_at(0.42, -1.3, 4, 0.2);
   door_a.nyu40 = door_b.nyu40 = 8;
-  const SceneModel scene = SceneBuilder().floor().box(desk).box(cabinet).box(door_a).box(door_b).build();
+  const SceneModel scene =
+      SceneBuilder().floor().box(desk).box(cabinet).box(door_a).box(door_b).build();
   const ObstacleReport rep = avoid_obstacles(scene, {0, 0, 0}, 2.0);
   ASSERT_EQ(rep.obstacles.size(), 2u);
   const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
   EXPECT_EQ(count_saying(said, "esk"), 1);
   EXPECT_EQ(count_saying(said, "oor"), 1);
   bool merged = false;
-  for (const Sentence& s : said) merged |= s.brief.rfind("Desk and cabinet, 90 centimetres, ", 0) == 0;
+  for (const Sentence& s : said)
+    merged |= s.brief.rfind("Desk and cabinet, 90 centimetres, ", 0) == 0;
   EXPECT_TRUE(merged) << said.size();
   expect_brief_fits(said);
   EXPECT_NE(to_json(scene, rep).find("\"objects\""), std::string::npos);
@@ -669,14 +695,21 @@ TEST(Summary, CertainObjectsOnlyDoorsFirstWithWhere) {
   Box table = chair_at(0, -2.0, 4);
   table.nyu40 = kTable;
   SceneBuilder b;
-  b.floor().box(chair_at(0, 2.0, 2)).box(chair_at(0.8, 2.6, 3)).box(door).box(table).box(chair_at(2.5, 0, 5));
+  b.floor()
+      .box(chair_at(0, 2.0, 2))
+      .box(chair_at(0.8, 2.6, 3))
+      .box(door)
+      .box(table)
+      .box(chair_at(2.5, 0, 5));
   const SceneModel scene = with_scores(b.cloud, {{4, 0.3f}, {5, 0.05f}});
   const WearerPose pose{0, 0, 0};
-  EXPECT_EQ(summary_words(scene, pose), "A door behind you. Two chairs on your left. Unsure of 1 more thing.");
+  EXPECT_EQ(summary_words(scene, pose),
+            "A door behind you. Two chairs on your left. Unsure of 1 more thing.");
   const std::string json = summary_json(scene, pose);
   EXPECT_NE(json.find("\"where\": \"behind you\""), std::string::npos) << json;
   EXPECT_NE(json.find("\"certain\": false"), std::string::npos) << json;
-  const SceneModel none = with_scores(b.cloud, {{1, 0.1f}, {2, 0.1f}, {3, 0.1f}, {4, 0.1f}, {5, 0.1f}});
+  const SceneModel none =
+      with_scores(b.cloud, {{1, 0.1f}, {2, 0.1f}, {3, 0.1f}, {4, 0.1f}, {5, 0.1f}});
   EXPECT_EQ(summary_words(none, pose), "Nothing recognised for certain.");
 }
 
@@ -684,7 +717,8 @@ TEST(Speech, BudgetsMoreAndRepeat) {
   const std::vector<Sentence> s = {
       {"Free at one o'clock.", "The way is free at one o'clock, clear for 2.0 metres."},
       {"Chair, 0.8 metres, twelve o'clock.", "Chair at twelve o'clock, 0.8 metres."},
-      {"Table, 1.5 metres, two o'clock.", "Table at two o'clock, 1.5 metres, between one and three o'clock."},
+      {"Table, 1.5 metres, two o'clock.",
+       "Table at two o'clock, 1.5 metres, between one and three o'clock."},
       {"Sofa, 1.9 metres, nine o'clock.", "Sofa at nine o'clock, 1.9 metres."}};
   expect_brief_fits(s);
   Speech brief(Verbosity::brief);
@@ -699,8 +733,10 @@ TEST(Speech, BudgetsMoreAndRepeat) {
 
   Speech normal(Verbosity::normal);
   const std::string first = normal.say(s);
-  EXPECT_EQ(first, "Free at one o'clock. Chair, 0.8 metres, twelve o'clock. Table, 1.5 metres, two o'clock. "
-                   "Sofa, 1.9 metres, nine o'clock.");  // 19 words
+  EXPECT_EQ(
+      first,
+      "Free at one o'clock. Chair, 0.8 metres, twelve o'clock. Table, 1.5 metres, two o'clock. "
+      "Sofa, 1.9 metres, nine o'clock.");  // 19 words
   EXPECT_FALSE(normal.has_more());
   Speech detailed(Verbosity::detailed);
   EXPECT_LE(count_words(detailed.say(s)), 40);

@@ -35,9 +35,9 @@ TEST(SimRooms, FoundObjectsMatchTheirBoxesFromTheDoorway) {
     for (const char* name : {"chair", "table", "bed", "sofa", "toilet", "cabinet"}) {
       const FindReport rep = find_object(scene, pose, name);
       const int cls = *class_from_name(name);
-      const bool present = std::any_of(room.objects.begin(), room.objects.end(), [&](const sim::RoomObject& o) {
-        return class_from_nyu40(o.nyu40_id) == cls;
-      });
+      const bool present = std::any_of(
+          room.objects.begin(), room.objects.end(),
+          [&](const sim::RoomObject& o) { return class_from_nyu40(o.nyu40_id) == cls; });
       if (!present && cls != *class_from_name("table")) {
         EXPECT_EQ(rep.object, -1) << seed << " " << name;
         continue;
@@ -47,9 +47,11 @@ TEST(SimRooms, FoundObjectsMatchTheirBoxesFromTheDoorway) {
       ASSERT_NE(truth, nullptr);
       EXPECT_EQ(class_from_nyu40(truth->nyu40_id), rep.found_class);
       const Eigen::Vector2d p = synthetic::nearest_on_footprint(box_of(*truth), {pose.x, pose.y});
-      EXPECT_NEAR(rep.view.distance_m, (p - Eigen::Vector2d(pose.x, pose.y)).norm(), 0.2) << seed << " " << name;
+      EXPECT_NEAR(rep.view.distance_m, (p - Eigen::Vector2d(pose.x, pose.y)).norm(), 0.2)
+          << seed << " " << name;
       const Eigen::Vector2d q = frame.to_wearer(p);
-      const int d = std::abs(rep.view.sector - sector_of_bearing(std::atan2(q.y(), q.x()))) % kSectors;
+      const int d =
+          std::abs(rep.view.sector - sector_of_bearing(std::atan2(q.y(), q.x()))) % kSectors;
       EXPECT_LE(std::min(d, kSectors - d), 1) << seed << " " << name;
       for (const Sentence& s : describe(scene, rep, Wording::clock))
         EXPECT_LE(count_words(s.brief), word_budget(Verbosity::brief)) << s.brief;

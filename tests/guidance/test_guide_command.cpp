@@ -25,7 +25,8 @@ GuideRun guide(std::vector<std::string> args) {
   for (std::string& a : args) argv.push_back(a.data());
   testing::internal::CaptureStdout();
   testing::internal::CaptureStderr();
-  const int code = hida::cli::run_guarded(hida_command_guide, static_cast<int>(argv.size()), argv.data());
+  const int code =
+      hida::cli::run_guarded(hida_command_guide, static_cast<int>(argv.size()), argv.data());
   return {code, testing::internal::GetCapturedStdout(), testing::internal::GetCapturedStderr()};
 }
 
@@ -47,7 +48,8 @@ std::string scene_file() {
 TEST(GuideCommand, FindsTheCouchAndPrintsJson) {
   const std::string ply = scene_file();
   const std::string png = std::string(HIDA_TEST_TMP) + "/guide.png";
-  const GuideRun r = guide({ply, "--pose", "0,0,0", "--ask", "find the couch", "--verbosity", "brief", "--png", png});
+  const GuideRun r = guide(
+      {ply, "--pose", "0,0,0", "--ask", "find the couch", "--verbosity", "brief", "--png", png});
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.out.rfind("say: Sofa, 1.6 metres, nine o'clock.\n", 0), 0u) << r.out;
   EXPECT_EQ(r.out.find("instance_id"), std::string::npos) << "JSON only with --json:\n" << r.out;
@@ -57,10 +59,12 @@ TEST(GuideCommand, FindsTheCouchAndPrintsJson) {
   EXPECT_EQ(json.out.rfind("{", 0), 0u) << json.out;  // nothing but the JSON
   EXPECT_NE(json.out.find("\"instance_id\": 1"), std::string::npos) << json.out;
   // Facing the sofa (yaw 90 degrees) it is ahead, said relatively.
-  const GuideRun ahead = guide({ply, "--pose", "0,0,90", "--ask", "where is the sofa", "--wording", "relative"});
+  const GuideRun ahead =
+      guide({ply, "--pose", "0,0,90", "--ask", "where is the sofa", "--wording", "relative"});
   ASSERT_EQ(ahead.code, 0) << ahead.err;
   EXPECT_EQ(ahead.out.rfind("say: Sofa, 1.6 metres, ahead.", 0), 0u) << ahead.out;
-  const GuideRun obstacles = guide({ply, "--pose", "0,0,90", "--ask", "obstacles", "--range", "2", "--json"});
+  const GuideRun obstacles =
+      guide({ply, "--pose", "0,0,90", "--ask", "obstacles", "--range", "2", "--json"});
   ASSERT_EQ(obstacles.code, 0) << obstacles.err;
   EXPECT_NE(obstacles.out.find("\"query\": \"obstacles\""), std::string::npos);
 }

@@ -69,7 +69,9 @@ TEST(NnCommand, WritesNpzMatchingTheReference) {
   std::string out;
   ASSERT_EQ(run("--weights " + test::fixture("ddunet_tiny.safetensors") + " --cloud " + dir +
                     "/room.ply --out " + dir + "/out.npz --features",
-                &out), 0) << out;
+                &out),
+            0)
+      << out;
   const auto zip = read_binary_file(dir + "/out.npz");
   std::vector<int64_t> shape;
   const auto logits = npz_member(zip, "semantic_logits", &shape);
@@ -92,7 +94,9 @@ TEST(NnCommand, BadInputGivesAClearErrorAndExitCodeOne) {
   EXPECT_EQ(run("--weights " + dir + "/trunc.safetensors --cloud x.ply --out y.npz", &out), 1);
   EXPECT_NE(out.find("too short"), std::string::npos) << out;
   EXPECT_EQ(run("--weights " + test::fixture("ddunet_tiny.safetensors") + " --cloud " + dir +
-                "/missing.ply --out y.npz", &out), 1);
+                    "/missing.ply --out y.npz",
+                &out),
+            1);
   EXPECT_NE(out.find("missing.ply"), std::string::npos) << out;
   EXPECT_NE(run("--help", &out), 1);
 }

@@ -79,7 +79,8 @@ TEST(NnNetwork, OutputsDoNotDependOnPointOrderBeyondPermutation) {
   const int n = a.n;
   std::vector<float> back;
   for (int i = n - 1; i >= 0; --i)
-    back.insert(back.end(), b.semantic_logits.begin() + i * 20, b.semantic_logits.begin() + (i + 1) * 20);
+    back.insert(back.end(), b.semantic_logits.begin() + i * 20,
+                b.semantic_logits.begin() + (i + 1) * 20);
   EXPECT_LT(relative_error(back, a.semantic_logits), 1e-5);
 }
 

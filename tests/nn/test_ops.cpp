@@ -106,7 +106,8 @@ TEST(NnOps, StridedAndInverseMatchDenseConvWithBoundaryDrop) {
     ASSERT_EQ(static_cast<int>(cc.size() / 4), coarse.n);
     std::vector<int32_t> coarse_row;
     for (size_t i = 0; i < cc.size(); i += 4) {
-      const uint64_t key = pack_key(int(cc[i]), int(cc[i + 1]), int(cc[i + 2]), int(cc[i + 3]), coarse.shape);
+      const uint64_t key =
+          pack_key(int(cc[i]), int(cc[i + 1]), int(cc[i + 2]), int(cc[i + 3]), coarse.shape);
       auto it = std::lower_bound(coarse.keys.begin(), coarse.keys.end(), key);
       ASSERT_TRUE(it != coarse.keys.end() && *it == key);
       coarse_row.push_back(static_cast<int32_t>(it - coarse.keys.begin()));
@@ -180,9 +181,7 @@ TEST(NnOps, SubmRulebookEqualsBruteForceNeighbours) {
         const int d[3] = {k / 9 - 1, k / 3 % 3 - 1, k % 3 - 1};
         for (int a = 0; a < 3; ++a)
           ASSERT_EQ(lv.coords[4 * src[i] + 1 + a], lv.coords[4 * dst[i] + 1 + a] + d[a]);
-        if (i) {
-          ASSERT_LT(dst[i - 1], dst[i]);
-        }
+        if (i) { ASSERT_LT(dst[i - 1], dst[i]); }
         ASSERT_EQ(dst[i] / lv.subm.chunk, c);
       }
     }

@@ -16,7 +16,8 @@ constexpr int8_t kWall = 0, kCabinet = 2, kChair = 4, kDesk = 12;
 struct Scene {
   std::vector<Eigen::Vector3f> xyz;
   PointPredictions pred;
-  void add(const Eigen::Vector3f& p, int8_t cls, const Eigen::Vector3f& offset = Eigen::Vector3f::Zero()) {
+  void add(const Eigen::Vector3f& p, int8_t cls,
+           const Eigen::Vector3f& offset = Eigen::Vector3f::Zero()) {
     xyz.push_back(p);
     pred.class_index.push_back(cls);
     pred.offsets.push_back(offset);
@@ -36,7 +37,7 @@ struct Scene {
 
 TEST(Cluster, SeparateObjectsGiveOneProposalPerSetAndWallsNone) {
   Scene s;
-  s.grid({0, 0, 0}, 10, kCabinet);   // 100 points
+  s.grid({0, 0, 0}, 10, kCabinet);  // 100 points
   s.grid({1, 0, 0}, 10, kChair);
   s.grid({0, 1, 0}, 10, kWall);
   const auto props = cluster_proposals(s.xyz, s.pred);
@@ -109,13 +110,13 @@ TEST(Cluster, ShiftedSetSeparatesTouchingObjectsOfOneClass) {
   s.grid({0, 0, 0}, 12, kCabinet);
   s.grid({0.24f, 0, 0}, 12, kCabinet);  // touches the first
   const auto props = cluster_proposals(s.xyz, s.pred);
-  ASSERT_EQ(props.size(), 3u);       // one merged (original), two piles (shifted)
+  ASSERT_EQ(props.size(), 3u);  // one merged (original), two piles (shifted)
   EXPECT_EQ(props[0].size(), 288u);
   const auto scores = geometric_scores(s.xyz, s.pred, props);
   EXPECT_NEAR(scores[1], 1.0f, 1e-4f);
-  EXPECT_LT(scores[0], scores[1]);   // the merge is spread over two piles
+  EXPECT_LT(scores[0], scores[1]);  // the merge is spread over two piles
   const auto inst = select_instances(props, scores, s.pred);
-  ASSERT_EQ(inst.size(), 2u);        // the piles win; the merge overlaps each by IoU 0.5
+  ASSERT_EQ(inst.size(), 2u);  // the piles win; the merge overlaps each by IoU 0.5
   EXPECT_EQ(inst[0].points.size(), 144u);
   EXPECT_EQ(inst[0].class_index, kCabinet);
 }
@@ -133,7 +134,8 @@ TEST(Cluster, FragmentsPiledAtOneCentreAreMergedUnderTheirMajorityClass) {
     }
   for (int i = 0; i < 8; ++i)
     for (int k = 0; k < 12; ++k) {
-      const Eigen::Vector3f pedestal(0.02f * i, 0.19f, 0.73f - 0.02f * k);  // under the top, 2 cm from it
+      const Eigen::Vector3f pedestal(0.02f * i, 0.19f,
+                                     0.73f - 0.02f * k);  // under the top, 2 cm from it
       s.add(pedestal, kCabinet, centre - pedestal);
     }
   s.grid({0.5f, 0.1f, 0.4f}, 11, kChair);  // 121 points, centre (0.6, 0.2, 0.4)
@@ -166,8 +168,8 @@ TEST(Select, ThresholdsAreStrictAndNmsKeepsTheBest) {
   };
   // 0: 101 points, score 0.5; 1: 100 points (too small); 2: score exactly 0.09 (too low);
   // 3: IoU with 4 = 150 / 250 > 0.3 (suppressed by the better 4).
-  const std::vector<std::vector<uint32_t>> props = {ids(0, 101), ids(101, 201), ids(201, 400), ids(150, 350),
-                                                   ids(200, 400), ids(137, 267)};
+  const std::vector<std::vector<uint32_t>> props = {ids(0, 101),   ids(101, 201), ids(201, 400),
+                                                    ids(150, 350), ids(200, 400), ids(137, 267)};
   // 5: [137, 267) vs 4: [200, 400): 67 / (130 + 200 - 67) = 0.25 (kept).
   const std::vector<float> scores = {0.5f, 0.9f, 0.09f, 0.7f, 0.8f, 0.6f};
   const auto inst = select_instances(props, scores, s.pred);
@@ -178,9 +180,9 @@ TEST(Select, ThresholdsAreStrictAndNmsKeepsTheBest) {
   // An IoU of exactly 0.3 is not above the threshold.
   Scene t;
   for (int i = 0; i < 400; ++i) t.add({0.01f * i, 0, 0}, kCabinet);
-  const std::vector<std::vector<uint32_t>> p2 = {ids(0, 130), ids(70, 200)};   // 60 / 200
+  const std::vector<std::vector<uint32_t>> p2 = {ids(0, 130), ids(70, 200)};  // 60 / 200
   EXPECT_EQ(select_instances(p2, {0.9f, 0.8f}, t.pred).size(), 2u);
-  const std::vector<std::vector<uint32_t>> p3 = {ids(0, 200), ids(0, 130)};    // 130 / 200
+  const std::vector<std::vector<uint32_t>> p3 = {ids(0, 200), ids(0, 130)};  // 130 / 200
   EXPECT_EQ(select_instances(p3, {0.9f, 0.8f}, t.pred).size(), 1u);
 }
 
@@ -211,7 +213,8 @@ TEST(Cluster, BadPredictionsAreRefused) {
 // PointGroup's ball query + BFS written the obvious way (every pair tested): the reference the
 // fast search (cells, the dense-pile bound, the pile memo) must reproduce exactly.
 std::vector<std::vector<uint32_t>> brute_force_clusters(const std::vector<Eigen::Vector3f>& pts,
-                                                        const std::vector<int8_t>& cls, float r, size_t cap, size_t min_points) {
+                                                        const std::vector<int8_t>& cls, float r,
+                                                        size_t cap, size_t min_points) {
   std::vector<uint32_t> cand;
   for (size_t i = 0; i < pts.size(); ++i)
     if (cls[i] >= 2) cand.push_back(uint32_t(i));
@@ -241,11 +244,13 @@ std::vector<std::vector<uint32_t>> brute_force_clusters(const std::vector<Eigen:
 
 // For a scene with zero offsets: the proposals of the original points (the shifted set repeats
 // them) and the brute-force reference's, each proposal's points sorted (BFS order differs).
-std::pair<std::vector<std::vector<uint32_t>>, std::vector<std::vector<uint32_t>>> original_set_against_brute_force(const Scene& s) {
+std::pair<std::vector<std::vector<uint32_t>>, std::vector<std::vector<uint32_t>>>
+original_set_against_brute_force(const Scene& s) {
   ClusterOptions opt;
   opt.threads = 1;
   opt.merge_centres_m = 0;  // PointGroup's two sets alone
-  auto expected = brute_force_clusters(s.xyz, s.pred.class_index, opt.radius_m, size_t(opt.max_neighbours), size_t(opt.min_points));
+  auto expected = brute_force_clusters(s.xyz, s.pred.class_index, opt.radius_m,
+                                       size_t(opt.max_neighbours), size_t(opt.min_points));
   auto got = cluster_proposals(s.xyz, s.pred, opt);
   got.resize(got.size() / 2);
   for (auto* set : {&got, &expected})
@@ -265,7 +270,8 @@ TEST(Cluster, PilesOfShiftedPointsClusterExactlyAsTheBruteForceReference) {
   for (int i = 0; i < 4500; ++i) {
     const int k = i % 3;
     const Eigen::Vector3f p(1 + 0.3f * noise(rng), 0.3f * noise(rng), 0.3f * noise(rng));
-    const Eigen::Vector3f shifted = centres[k] + spread[k] * Eigen::Vector3f(noise(rng), noise(rng), noise(rng));
+    const Eigen::Vector3f shifted =
+        centres[k] + spread[k] * Eigen::Vector3f(noise(rng), noise(rng), noise(rng));
     s.add(p, classes[k], shifted - p);
   }
   std::vector<Eigen::Vector3f> shifted(s.xyz.size());
@@ -273,8 +279,10 @@ TEST(Cluster, PilesOfShiftedPointsClusterExactlyAsTheBruteForceReference) {
   ClusterOptions opt;
   opt.threads = 1;
   opt.merge_centres_m = 0;  // PointGroup's two sets alone
-  auto expected = brute_force_clusters(s.xyz, s.pred.class_index, opt.radius_m, size_t(opt.max_neighbours), size_t(opt.min_points));
-  for (auto& c : brute_force_clusters(shifted, s.pred.class_index, opt.radius_m, size_t(opt.max_neighbours), size_t(opt.min_points)))
+  auto expected = brute_force_clusters(s.xyz, s.pred.class_index, opt.radius_m,
+                                       size_t(opt.max_neighbours), size_t(opt.min_points));
+  for (auto& c : brute_force_clusters(shifted, s.pred.class_index, opt.radius_m,
+                                      size_t(opt.max_neighbours), size_t(opt.min_points)))
     expected.push_back(c);
   ASSERT_GE(expected.size(), 3u);  // the piles are found (the sparse originals are not)
   auto got = cluster_proposals(s.xyz, s.pred, opt);
@@ -292,11 +300,16 @@ TEST(Cluster, APileDoesNotHideTheNeighboursOfAPointJustOutsideIt) {
   std::mt19937 rng(9);
   std::uniform_real_distribution<float> u(0.f, 1.f);
   Scene s;
-  for (int i = 0; i < 2000; ++i) s.add(Eigen::Vector3f(0.001f, 0.001f, 0.001f) + 0.002f * Eigen::Vector3f(u(rng), u(rng), u(rng)), kCabinet);
+  for (int i = 0; i < 2000; ++i)
+    s.add(
+        Eigen::Vector3f(0.001f, 0.001f, 0.001f) + 0.002f * Eigen::Vector3f(u(rng), u(rng), u(rng)),
+        kCabinet);
   s.add({0.002f, 0.002f, 0.002f}, kChair);
   s.add({0.0295f, 0.02f, 0.02f}, kChair);
   for (int i = 0; i < 60; ++i)
-    s.add(Eigen::Vector3f(0.0295f, 0.02f, 0.042f) + 0.003f * Eigen::Vector3f(u(rng), u(rng), u(rng)), kChair);
+    s.add(
+        Eigen::Vector3f(0.0295f, 0.02f, 0.042f) + 0.003f * Eigen::Vector3f(u(rng), u(rng), u(rng)),
+        kChair);
   const auto [got, expected] = original_set_against_brute_force(s);
   ASSERT_EQ(expected.size(), 2u);
   EXPECT_EQ(expected[1].size(), 61u);  // C2 and the chairs above it
@@ -313,7 +326,9 @@ TEST(Cluster, APileBehindSparseLowIndicesClustersExactlyAsTheBruteForceReference
   Scene s;
   auto spread = [&] { return Eigen::Vector3f(0.05f * u(rng), 0.05f * u(rng), 0.05f * u(rng)); };
   for (int i = 0; i < 3000; ++i) s.add(spread(), kChair);
-  for (int i = 0; i < 2500; ++i) s.add(Eigen::Vector3f(0.01f, 0.01f, 0.01f) + 0.002f * Eigen::Vector3f(u(rng), u(rng), u(rng)), kChair);
+  for (int i = 0; i < 2500; ++i)
+    s.add(Eigen::Vector3f(0.01f, 0.01f, 0.01f) + 0.002f * Eigen::Vector3f(u(rng), u(rng), u(rng)),
+          kChair);
   for (int i = 0; i < 500; ++i) s.add(spread(), kChair);
   const auto [got, expected] = original_set_against_brute_force(s);
   ASSERT_FALSE(expected.empty());

@@ -118,13 +118,13 @@ TEST(ScanNetEval, RegionsBelowOneHundredVerticesDoNotCount) {
   EvalScene s;
   s.name = "small";
   s.gt_ids.assign(500, 0);
-  for (int v = 0; v < 99; ++v) s.gt_ids[v] = kChair * 1000 + 1;     // ground truth too small
+  for (int v = 0; v < 99; ++v) s.gt_ids[v] = kChair * 1000 + 1;  // ground truth too small
   for (int v = 100; v < 300; ++v) s.gt_ids[v] = kTable * 1000 + 2;
-  s.predictions.push_back({"chair", kChair, 0.9, range(0, 99)});    // exact, but 99 vertices
-  s.predictions.push_back({"table", kTable, 0.9, range(100, 199)}); // 99 vertices: skipped
+  s.predictions.push_back({"chair", kChair, 0.9, range(0, 99)});     // exact, but 99 vertices
+  s.predictions.push_back({"table", kTable, 0.9, range(100, 199)});  // 99 vertices: skipped
   const EvalResult r = evaluate_instances({s});
-  EXPECT_TRUE(std::isnan(cls(r, "chair").ap50));                    // no ground truth left
-  EXPECT_DOUBLE_EQ(cls(r, "table").ap50, 0.0);                      // ground truth, no prediction
+  EXPECT_TRUE(std::isnan(cls(r, "chair").ap50));  // no ground truth left
+  EXPECT_DOUBLE_EQ(cls(r, "table").ap50, 0.0);    // ground truth, no prediction
   EXPECT_DOUBLE_EQ(r.ap50, 0.0);
 }
 
@@ -146,10 +146,18 @@ TEST(ScanNetEval, TableMatchesTheScriptsLayout) {
   EvalScene s = two_objects();
   s.predictions.push_back({"a", kCabinet, 0.9, range(0, 200)});
   const std::string t = format_eval_table(evaluate_instances({s}));
-  EXPECT_NE(t.find("what           :             AP         AP_50%         AP_25%\n"), std::string::npos) << t;
-  EXPECT_NE(t.find("cabinet        :          1.000          1.000          1.000\n"), std::string::npos) << t;
-  EXPECT_NE(t.find("chair          :            nan            nan            nan\n"), std::string::npos) << t;
-  EXPECT_NE(t.find("average        :          0.500          0.500          0.500\n"), std::string::npos) << t;
+  EXPECT_NE(t.find("what           :             AP         AP_50%         AP_25%\n"),
+            std::string::npos)
+      << t;
+  EXPECT_NE(t.find("cabinet        :          1.000          1.000          1.000\n"),
+            std::string::npos)
+      << t;
+  EXPECT_NE(t.find("chair          :            nan            nan            nan\n"),
+            std::string::npos)
+      << t;
+  EXPECT_NE(t.find("average        :          0.500          0.500          0.500\n"),
+            std::string::npos)
+      << t;
   const std::string j = format_eval_json(evaluate_instances({s}));
   EXPECT_NE(j.find("\"AP50\":0.5"), std::string::npos) << j;
   EXPECT_NE(j.find("\"chair\":{\"AP\":null"), std::string::npos) << j;
@@ -184,7 +192,8 @@ TEST(ScanNetEval, SubmissionFilesAgreeWithInMemoryAndBadFilesAreNamed) {
   write(dir / "gt" / "scene.txt", gt);
   write(dir / "pred" / "pred_mask" / "scene_0.txt", mask_text(1000, 0, 200));
   write(dir / "pred" / "pred_mask" / "scene_1.txt", mask_text(1000, 200, 400));
-  write(dir / "pred" / "scene.txt", "pred_mask/scene_0.txt 3 0.900000\npred_mask/scene_1.txt 3 0.950000\n");
+  write(dir / "pred" / "scene.txt",
+        "pred_mask/scene_0.txt 3 0.900000\npred_mask/scene_1.txt 3 0.950000\n");
   const auto scenes = load_submission((dir / "pred").string(), (dir / "gt").string());
   ASSERT_EQ(scenes.size(), 1u);
   EXPECT_DOUBLE_EQ(cls(evaluate_instances(scenes), "cabinet").ap50, 0.25);
@@ -202,5 +211,6 @@ TEST(ScanNetEval, SubmissionFilesAgreeWithInMemoryAndBadFilesAreNamed) {
     EXPECT_NE(std::string(e.what()).find("wrong number of lines"), std::string::npos) << e.what();
   }
   write(dir / "pred" / "other.txt", "");
-  EXPECT_THROW(load_submission((dir / "pred").string(), (dir / "gt").string()), hida::Error);  // no gt
+  EXPECT_THROW(load_submission((dir / "pred").string(), (dir / "gt").string()),
+               hida::Error);  // no gt
 }

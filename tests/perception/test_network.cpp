@@ -11,13 +11,16 @@
 using namespace hida::perception;
 
 namespace {
-std::string fixture(const std::string& name) { return std::string(HIDA_SOURCE_DIR) + "/tests/nn/fixtures/" + name; }
+std::string fixture(const std::string& name) {
+  return std::string(HIDA_SOURCE_DIR) + "/tests/nn/fixtures/" + name;
+}
 }  // namespace
 
 TEST(Network, EveryStageRunsOnTheRealRoom) {
   HIDA_REQUIRE_SHARED_DATA("scannet_scene0000");
   const hida::nn::Model model = hida::nn::Model::load(fixture("ddunet_tiny.safetensors"), 0);
-  const hida::PointCloud room = read_cloud(std::string(HIDA_SHARED_DIR) + "/data/scannet_scene0000/scene0000_00");
+  const hida::PointCloud room =
+      read_cloud(std::string(HIDA_SHARED_DIR) + "/data/scannet_scene0000/scene0000_00");
   const Segmentation seg = segment(room, &model, hida::perception::Settings{});
   ASSERT_EQ(seg.cloud.semantic.size(), seg.cloud.size());
   for (int32_t id : seg.cloud.semantic) ASSERT_GE(hida::class_from_nyu40(id), 0);
@@ -30,8 +33,10 @@ TEST(Network, EveryStageRunsOnTheRealRoom) {
     last = inst.score;
   }
   EXPECT_GT(seg.timing.backbone_s, 0.0);
-  std::printf("tiny random DD-UNet on scene0000_00: %zu instances; PRE %.3f BB %.3f CL %.3f S&P %.3f s\n",
-              seg.instances.size(), seg.timing.pre_s, seg.timing.backbone_s, seg.timing.cluster_s, seg.timing.score_nms_s);
+  std::printf(
+      "tiny random DD-UNet on scene0000_00: %zu instances; PRE %.3f BB %.3f CL %.3f S&P %.3f s\n",
+      seg.instances.size(), seg.timing.pre_s, seg.timing.backbone_s, seg.timing.cluster_s,
+      seg.timing.score_nms_s);
   // An empty map gives an empty result; one voxel's worth of points, or NaNs among them, run
   // through every stage without a crash.
   EXPECT_TRUE(segment(hida::PointCloud{}, &model, hida::perception::Settings{}).instances.empty());

@@ -16,7 +16,8 @@ using namespace hida::perception;
 
 TEST(Oracle, RealRoomInstancesAreRecovered) {
   HIDA_REQUIRE_SHARED_DATA("scannet_scene0000");
-  const std::string scene_dir = std::string(HIDA_SHARED_DIR) + "/data/scannet_scene0000/scene0000_00";
+  const std::string scene_dir =
+      std::string(HIDA_SHARED_DIR) + "/data/scannet_scene0000/scene0000_00";
   const hida::PointCloud room = read_cloud(scene_dir);
   Preprocessed pre = preprocess(room, {});
   const PointPredictions pred = predictions_from_labels(pre.cloud);
@@ -33,11 +34,12 @@ TEST(Oracle, RealRoomInstancesAreRecovered) {
   scene.gt_ids = gt_ids_from_labels(room.semantic, room.instance);
   const auto masks = instance_vertices(seg);
   for (size_t k = 0; k < masks.size(); ++k)
-    scene.predictions.push_back({std::to_string(k), hida::kClasses[seg.instances[k].class_index].nyu40_id,
+    scene.predictions.push_back({std::to_string(k),
+                                 hida::kClasses[seg.instances[k].class_index].nyu40_id,
                                  seg.instances[k].score, masks[k]});
   const EvalResult r = evaluate_instances({scene});
-  std::printf("oracle on scene0000_00: %zu proposals, %zu instances, AP %.3f AP50 %.3f AP25 %.3f\n", proposals.size(),
-              seg.instances.size(), r.ap, r.ap50, r.ap25);
+  std::printf("oracle on scene0000_00: %zu proposals, %zu instances, AP %.3f AP50 %.3f AP25 %.3f\n",
+              proposals.size(), seg.instances.size(), r.ap, r.ap50, r.ap25);
   std::printf("%s", format_eval_table(r).c_str());
   EXPECT_GE(r.ap50, 0.75);  // measured 0.771
 
@@ -62,11 +64,12 @@ TEST(Oracle, RealRoomInstancesAreRecovered) {
   scene2.predictions.clear();
   const auto masks2 = instance_vertices(seg2);
   for (size_t k = 0; k < masks2.size(); ++k)
-    scene2.predictions.push_back({std::to_string(k), hida::kClasses[seg2.instances[k].class_index].nyu40_id,
+    scene2.predictions.push_back({std::to_string(k),
+                                  hida::kClasses[seg2.instances[k].class_index].nyu40_id,
                                   seg2.instances[k].score, masks2[k]});
   const EvalResult u = evaluate_instances({scene2});
-  std::printf("oracle without the neighbour cap: %zu instances, AP %.3f AP50 %.3f AP25 %.3f\n", seg2.instances.size(), u.ap,
-              u.ap50, u.ap25);
+  std::printf("oracle without the neighbour cap: %zu instances, AP %.3f AP50 %.3f AP25 %.3f\n",
+              seg2.instances.size(), u.ap, u.ap50, u.ap25);
   std::printf("%s", format_eval_table(u).c_str());
   EXPECT_GE(u.ap50, 0.99);  // measured 1.000
 }

@@ -49,7 +49,8 @@ void expect_floor_at_zero(const Preprocessed& pre, size_t floor_points) {
 TEST(Preprocess, TiltedFloorIsLevelled) {
   const hida::PointCloud r = room();
   Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
-  T.linear() = Eigen::AngleAxisf(0.17f, Eigen::Vector3f(1, 0.3f, 0).normalized()).toRotationMatrix();  // ~10 deg
+  T.linear() = Eigen::AngleAxisf(0.17f, Eigen::Vector3f(1, 0.3f, 0).normalized())
+                   .toRotationMatrix();  // ~10 deg
   T.translation() = Eigen::Vector3f(0.5f, -0.2f, 1.4f);
   const Preprocessed pre = preprocess(transformed(r, T), {});
   EXPECT_TRUE(pre.floor_found);
@@ -63,7 +64,8 @@ TEST(Preprocess, GravityDecidesUpWhenTheMapIsOnItsSide) {
   // A camera-frame map: y down. Without gravity the wall would look like the floor.
   const hida::PointCloud r = room();
   Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
-  T.linear() = Eigen::AngleAxisf(float(std::numbers::pi / 2), Eigen::Vector3f::UnitX()).toRotationMatrix();  // z -> y
+  T.linear() = Eigen::AngleAxisf(float(std::numbers::pi / 2), Eigen::Vector3f::UnitX())
+                   .toRotationMatrix();  // z -> y
   const hida::PointCloud sideways = transformed(r, T);
   const Eigen::Vector3d gravity = (T.linear() * Eigen::Vector3f(0, 0, -9.81f)).cast<double>();
   const Preprocessed pre = preprocess(sideways, {}, &gravity);
@@ -75,7 +77,8 @@ TEST(Preprocess, DownsamplesEvenlyToTheLimitAndMapsEveryPoint) {
   std::mt19937 rng(3);
   std::uniform_real_distribution<float> u(0, 5);
   hida::PointCloud c;
-  for (int i = 0; i < 300000; ++i) c.xyz.push_back({u(rng), u(rng), 0.1f * std::floor(u(rng))});  // five layers
+  for (int i = 0; i < 300000; ++i)
+    c.xyz.push_back({u(rng), u(rng), 0.1f * std::floor(u(rng))});  // five layers
   PreprocessOptions opt;
   opt.max_points = 100000;
   const Preprocessed pre = preprocess(c, opt);
@@ -85,7 +88,8 @@ TEST(Preprocess, DownsamplesEvenlyToTheLimitAndMapsEveryPoint) {
   for (size_t i = 0; i < c.size(); i += 97) {
     const int32_t k = pre.cloud_index_of_map_point[i];
     ASSERT_GE(k, 0);
-    const Eigen::Vector3f back = pre.floor_from_map.cast<float>().inverse() * pre.cloud.xyz[size_t(k)];
+    const Eigen::Vector3f back =
+        pre.floor_from_map.cast<float>().inverse() * pre.cloud.xyz[size_t(k)];
     EXPECT_LT((back - c.xyz[i]).norm(), 0.05f);
   }
 }
@@ -93,7 +97,7 @@ TEST(Preprocess, DownsamplesEvenlyToTheLimitAndMapsEveryPoint) {
 TEST(Preprocess, IsolatedPointsAreRemovedSurfacesKept) {
   hida::PointCloud c = room();
   const size_t n = c.size();
-  c.xyz.push_back({5, 5, 1});          // a stray return, 3 m from anything
+  c.xyz.push_back({5, 5, 1});  // a stray return, 3 m from anything
   c.xyz.push_back({-3, 0.5f, 2});
   const Preprocessed pre = preprocess(c, {});
   EXPECT_EQ(pre.cloud_index_of_map_point[n], -1);
@@ -141,7 +145,8 @@ TEST(Preprocess, FiveMillionPointsComeDownToTheLimit) {
 
 TEST(Segment, GeometryOnlyLevelsTheRealRoomAndKeepsItsLabels) {
   HIDA_REQUIRE_SHARED_DATA("scannet_scene0000");
-  const hida::PointCloud room = read_cloud(std::string(HIDA_SHARED_DIR) + "/data/scannet_scene0000/scene0000_00");
+  const hida::PointCloud room =
+      read_cloud(std::string(HIDA_SHARED_DIR) + "/data/scannet_scene0000/scene0000_00");
   const Segmentation seg = segment(room, nullptr, hida::perception::Settings{});
   EXPECT_TRUE(seg.instances.empty());
   ASSERT_EQ(seg.cloud_index_of_map_point.size(), room.size());

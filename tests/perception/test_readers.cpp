@@ -42,14 +42,18 @@ Stats stats(const hida::PointCloud& c) {
 
 TEST(Readers, ScanNetNpyLayoutWithLabelsMatchesTheMmdetFixture) {
   HIDA_REQUIRE_SHARED_DATA("scannet_scene0000");
-  const hida::PointCloud room = read_cloud(kData + "/scannet_scene0000/scene0000_00/scene0000_00_vert_all.npy");
+  const hida::PointCloud room =
+      read_cloud(kData + "/scannet_scene0000/scene0000_00/scene0000_00_vert_all.npy");
   ASSERT_EQ(room.size(), 81369u);
   ASSERT_TRUE(room.has_labels());
   ASSERT_TRUE(room.has_rgb());
   // The fixture's 100 points are exact vertices of this file, with the same labels.
-  const auto pts = hida::read_binary_file(kData + "/scannet_scene0000/mmdet3d_fixture/scene0000_00_points.bin");
-  const auto sem = hida::read_binary_file(kData + "/scannet_scene0000/mmdet3d_fixture/scene0000_00_semantic_mask.bin");
-  const auto ins = hida::read_binary_file(kData + "/scannet_scene0000/mmdet3d_fixture/scene0000_00_instance_mask.bin");
+  const auto pts =
+      hida::read_binary_file(kData + "/scannet_scene0000/mmdet3d_fixture/scene0000_00_points.bin");
+  const auto sem = hida::read_binary_file(
+      kData + "/scannet_scene0000/mmdet3d_fixture/scene0000_00_semantic_mask.bin");
+  const auto ins = hida::read_binary_file(
+      kData + "/scannet_scene0000/mmdet3d_fixture/scene0000_00_instance_mask.bin");
   ASSERT_EQ(pts.size(), 100u * 24);
   int found = 0;
   for (int k = 0; k < 100; ++k) {
@@ -68,7 +72,8 @@ TEST(Readers, ScanNetNpyLayoutWithLabelsMatchesTheMmdetFixture) {
       }
   }
   EXPECT_EQ(found, 100);
-  EXPECT_EQ(scene_name(kData + "/scannet_scene0000/scene0000_00/scene0000_00_vert_all.npy"), "scene0000_00");
+  EXPECT_EQ(scene_name(kData + "/scannet_scene0000/scene0000_00/scene0000_00_vert_all.npy"),
+            "scene0000_00");
   EXPECT_EQ(scene_name("/x/scene0707_00_vh_clean_2.ply"), "scene0707_00");
 }
 
@@ -123,22 +128,32 @@ TEST(Readers, BrokenFilesAreNamedNeverTrusted) {
   EXPECT_THROW(parse_npy(d, 8, "short.npy"), hida::Error);
   std::string be = padded;
   be.replace(be.find("<f4"), 3, ">f4");
-  EXPECT_THROW(parse_npy(reinterpret_cast<const uint8_t*>(be.data()), be.size(), "be.npy"), hida::Error);
+  EXPECT_THROW(parse_npy(reinterpret_cast<const uint8_t*>(be.data()), be.size(), "be.npy"),
+               hida::Error);
 
   // A PCD header promising 10^9 points over 12 bytes, and a corrupt LZF block.
-  std::string pcd = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1000000000\nHEIGHT 1\n"
-                    "POINTS 1000000000\nDATA binary\n" + std::string(12, '\0');
-  EXPECT_THROW(parse_pcd(reinterpret_cast<const uint8_t*>(pcd.data()), pcd.size(), "huge.pcd"), hida::Error);
-  std::string lzf = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\n"
-                    "DATA binary_compressed\n";
+  std::string pcd =
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1000000000\nHEIGHT 1\n"
+      "POINTS 1000000000\nDATA binary\n" +
+      std::string(12, '\0');
+  EXPECT_THROW(parse_pcd(reinterpret_cast<const uint8_t*>(pcd.data()), pcd.size(), "huge.pcd"),
+               hida::Error);
+  std::string lzf =
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\n"
+      "DATA binary_compressed\n";
   const uint32_t sizes[2] = {4, 24};
   lzf.append(reinterpret_cast<const char*>(sizes), 8);
   lzf += std::string("\xe0\xff\x10\x00", 4);  // a back-reference before the start
-  EXPECT_THROW(parse_pcd(reinterpret_cast<const uint8_t*>(lzf.data()), lzf.size(), "lzf.pcd"), hida::Error);
-  std::string ascii = "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 5\n";
-  EXPECT_THROW(parse_pcd(reinterpret_cast<const uint8_t*>(ascii.data()), ascii.size(), "a.pcd"), hida::Error);
-  ascii = "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 5 nan\n";
-  const hida::PointCloud two = parse_pcd(reinterpret_cast<const uint8_t*>(ascii.data()), ascii.size(), "a.pcd");
+  EXPECT_THROW(parse_pcd(reinterpret_cast<const uint8_t*>(lzf.data()), lzf.size(), "lzf.pcd"),
+               hida::Error);
+  std::string ascii =
+      "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 5\n";
+  EXPECT_THROW(parse_pcd(reinterpret_cast<const uint8_t*>(ascii.data()), ascii.size(), "a.pcd"),
+               hida::Error);
+  ascii =
+      "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 5 nan\n";
+  const hida::PointCloud two =
+      parse_pcd(reinterpret_cast<const uint8_t*>(ascii.data()), ascii.size(), "a.pcd");
   ASSERT_EQ(two.size(), 2u);
   EXPECT_EQ(two.xyz[0], Eigen::Vector3f(1, 2, 3));
   EXPECT_THROW(read_cloud("/nonexistent/cloud.ply"), hida::Error);

@@ -40,7 +40,8 @@ struct Bytes {
 
 class BagWriter {
  public:
-  explicit BagWriter(std::string compression = "lz4", size_t chunk_bytes = 4096, bool write_index = true)
+  explicit BagWriter(std::string compression = "lz4", size_t chunk_bytes = 4096,
+                     bool write_index = true)
       : compression_(std::move(compression)), chunk_bytes_(chunk_bytes), index_(write_index) {}
 
   uint32_t connection(const std::string& topic, const std::string& type) {
@@ -57,7 +58,8 @@ class BagWriter {
     const uint32_t offset = uint32_t(chunk_.b.size());
     Bytes time;
     time.put(uint32_t(time_ns / 1000000000)).put(uint32_t(time_ns % 1000000000));
-    chunk_.raw(record({field("op", {0x02}), field("conn", u32(conn)), field("time", time.b)}, data));
+    chunk_.raw(
+        record({field("op", {0x02}), field("conn", u32(conn)), field("time", time.b)}, data));
     chunk_index_[conn].push_back({time_ns, offset});
     if (chunk_.b.size() >= chunk_bytes_) flush();
   }
@@ -74,11 +76,13 @@ class BagWriter {
     const uint64_t index_pos = magic.size() + 4096 + body_.b.size();
     Bytes ip;
     ip.put(index_pos);
-    auto head = record({field("op", {0x03}), field("index_pos", ip.b), field("conn_count", u32(uint32_t(conns_.size()))),
+    auto head = record({field("op", {0x03}), field("index_pos", ip.b),
+                        field("conn_count", u32(uint32_t(conns_.size()))),
                         field("chunk_count", u32(uint32_t(chunk_infos_.size())))},
                        {});
     const size_t pad = 4096 - head.size();
-    head = record({field("op", {0x03}), field("index_pos", ip.b), field("conn_count", u32(uint32_t(conns_.size()))),
+    head = record({field("op", {0x03}), field("index_pos", ip.b),
+                   field("conn_count", u32(uint32_t(conns_.size()))),
                    field("chunk_count", u32(uint32_t(chunk_infos_.size())))},
                   std::vector<uint8_t>(pad, ' '));
     out.raw(head).raw(body_.b).raw(tail.b);
@@ -95,7 +99,8 @@ class BagWriter {
     f.raw(value);
     return f.b;
   }
-  static std::vector<uint8_t> record(const std::vector<std::vector<uint8_t>>& fields, const std::vector<uint8_t>& data) {
+  static std::vector<uint8_t> record(const std::vector<std::vector<uint8_t>>& fields,
+                                     const std::vector<uint8_t>& data) {
     Bytes h;
     for (const auto& f : fields) h.raw(f);
     Bytes r;
@@ -105,9 +110,13 @@ class BagWriter {
   std::vector<uint8_t> connection_record(uint32_t c) const {
     auto text = [](const std::string& s) { return std::vector<uint8_t>(s.begin(), s.end()); };
     Bytes data;
-    data.raw(field("topic", text(conns_[c].first))).raw(field("type", text(conns_[c].second)))
-        .raw(field("md5sum", text("*"))).raw(field("message_definition", text("")));
-    return record({field("op", {0x07}), field("conn", u32(c)), field("topic", text(conns_[c].first))}, data.b);
+    data.raw(field("topic", text(conns_[c].first)))
+        .raw(field("type", text(conns_[c].second)))
+        .raw(field("md5sum", text("*")))
+        .raw(field("message_definition", text("")));
+    return record(
+        {field("op", {0x07}), field("conn", u32(c)), field("topic", text(conns_[c].first))},
+        data.b);
   }
 
   void flush() {
@@ -115,12 +124,14 @@ class BagWriter {
     std::vector<uint8_t> packed;
     if (compression_ == "lz4") {
       packed.resize(LZ4F_compressFrameBound(chunk_.b.size(), nullptr));
-      packed.resize(LZ4F_compressFrame(packed.data(), packed.size(), chunk_.b.data(), chunk_.b.size(), nullptr));
+      packed.resize(LZ4F_compressFrame(packed.data(), packed.size(), chunk_.b.data(),
+                                       chunk_.b.size(), nullptr));
     } else if (compression_ == "bz2") {
       unsigned int n = unsigned(chunk_.b.size() + chunk_.b.size() / 100 + 600);
       packed.resize(n);
-      BZ2_bzBuffToBuffCompress(reinterpret_cast<char*>(packed.data()), &n, reinterpret_cast<char*>(chunk_.b.data()),
-                               unsigned(chunk_.b.size()), 9, 0, 30);
+      BZ2_bzBuffToBuffCompress(reinterpret_cast<char*>(packed.data()), &n,
+                               reinterpret_cast<char*>(chunk_.b.data()), unsigned(chunk_.b.size()),
+                               9, 0, 30);
       packed.resize(n);
     } else {
       packed = chunk_.b;
@@ -144,10 +155,12 @@ class BagWriter {
     }
     Bytes pos;
     pos.put(chunk_pos);
-    chunk_infos_.push_back(record({field("op", {0x06}), field("ver", u32(1)), field("chunk_pos", pos.b),
-                                   field("start_time", std::vector<uint8_t>(8, 0)), field("end_time", std::vector<uint8_t>(8, 0)),
-                                   field("count", u32(uint32_t(chunk_index_.size())))},
-                                  info_data.b));
+    chunk_infos_.push_back(
+        record({field("op", {0x06}), field("ver", u32(1)), field("chunk_pos", pos.b),
+                field("start_time", std::vector<uint8_t>(8, 0)),
+                field("end_time", std::vector<uint8_t>(8, 0)),
+                field("count", u32(uint32_t(chunk_index_.size())))},
+               info_data.b));
     chunk_.b.clear();
     chunk_index_.clear();
     declared_in_chunk_.clear();
@@ -182,14 +195,18 @@ struct L515Fixture {
     const uint32_t device = w.connection("/device_0/info", "diagnostic_msgs/KeyValue");
     const uint32_t stream = w.connection(s0 + "Depth_0/info", "realsense_msgs/StreamInfo");
     const uint32_t cinfo = w.connection(s0 + "Depth_0/info/camera_info", "sensor_msgs/CameraInfo");
-    const uint32_t unit = w.connection(s0 + (new_units ? "option/Depth_Units/value" : "option/Depth Units/value"),
-                                       "std_msgs/Float32");
+    const uint32_t unit =
+        w.connection(s0 + (new_units ? "option/Depth_Units/value" : "option/Depth Units/value"),
+                     "std_msgs/Float32");
     const uint32_t depth = w.connection(s0 + "Depth_0/image/data", "sensor_msgs/Image");
     const uint32_t ir = w.connection(s0 + "Infrared_0/image/data", "sensor_msgs/Image");
     const uint32_t conf = w.connection(s0 + "Confidence_0/image/data", "sensor_msgs/Image");
-    const uint32_t color = w.connection("/device_0/sensor_1/Color_0/image/data", "sensor_msgs/Image");
-    const uint32_t color_info = w.connection("/device_0/sensor_1/Color_0/info/camera_info", "sensor_msgs/CameraInfo");
-    const uint32_t color_tf = w.connection("/device_0/sensor_1/Color_0/tf/0", "geometry_msgs/Transform");
+    const uint32_t color =
+        w.connection("/device_0/sensor_1/Color_0/image/data", "sensor_msgs/Image");
+    const uint32_t color_info =
+        w.connection("/device_0/sensor_1/Color_0/info/camera_info", "sensor_msgs/CameraInfo");
+    const uint32_t color_tf =
+        w.connection("/device_0/sensor_1/Color_0/tf/0", "geometry_msgs/Transform");
     const uint32_t accel = w.connection(s2 + "Accel_0/imu/data", "sensor_msgs/Imu");
     const uint32_t gyro = w.connection(s2 + "Gyro_0/imu/data", "sensor_msgs/Imu");
     w.message(version, 1, Bytes().put(uint32_t(new_units ? 4 : 3)).b);
@@ -202,12 +219,19 @@ struct L515Fixture {
       const double K[9] = {7.5, 0, 3.25, 0, 7.6, 2.75, 0, 0, 1};
       for (double v : K) ci.put(v);
       for (int k = 0; k < 9 + 12; ++k) ci.put(0.0);
-      ci.put(uint32_t(0)).put(uint32_t(0)).put(uint32_t(0)).put(uint32_t(0)).put(uint32_t(0)).put(uint32_t(0)).put(uint8_t(0));
+      ci.put(uint32_t(0))
+          .put(uint32_t(0))
+          .put(uint32_t(0))
+          .put(uint32_t(0))
+          .put(uint32_t(0))
+          .put(uint32_t(0))
+          .put(uint8_t(0));
       w.message(cinfo, 1, ci.b);
       w.message(color_info, 1, ci.b);  // colour shares the depth intrinsics ...
     }
     // ... and sits 1 mm to the right: identity rotation (quaternion x y z w = 0 0 0 1).
-    w.message(color_tf, 1, Bytes().put(0.001).put(0.0).put(0.0).put(0.0).put(0.0).put(0.0).put(1.0).b);
+    w.message(color_tf, 1,
+              Bytes().put(0.001).put(0.0).put(0.0).put(0.0).put(0.0).put(0.0).put(1.0).b);
     w.message(unit, 1, Bytes().put(depth_unit).b);
     const int64_t t0 = 5'000'000'000;   // device clock
     const int64_t kBase = 100'000'000;  // record time of the first frame (host clock)
@@ -229,21 +253,28 @@ struct L515Fixture {
       }
       auto image = [&](const std::string& enc, int bpp, auto pixel) {
         Bytes m;
-        m.header(uint32_t(i), t, new_units ? "1" : "0").put(uint32_t(height)).put(uint32_t(width)).str(enc)
-            .put(uint8_t(0)).put(uint32_t(width * bpp)).put(uint32_t(width * height * bpp));
+        m.header(uint32_t(i), t, new_units ? "1" : "0")
+            .put(uint32_t(height))
+            .put(uint32_t(width))
+            .str(enc)
+            .put(uint8_t(0))
+            .put(uint32_t(width * bpp))
+            .put(uint32_t(width * height * bpp));
         for (int y = 0; y < height; ++y)
           for (int x = 0; x < width; ++x) pixel(m, x, y);
         if (new_units && enc == "mono16") m.put(depth_unit);
         return m.b;
       };
       w.message(depth, t - t0 + kBase + 2000, image("mono16", 2, [&](Bytes& m, int x, int y) {
-        m.put(uint16_t(1000 + 100 * i + 10 * y + x));
-      }));
-      w.message(ir, t - t0 + kBase + 2100, image("8UC1", 1, [&](Bytes& m, int x, int) { m.put(uint8_t(x)); }));
-      w.message(conf, t - t0 + kBase + 2200, image("mono8", 1, [&](Bytes& m, int, int) { m.put(uint8_t(240)); }));
+                  m.put(uint16_t(1000 + 100 * i + 10 * y + x));
+                }));
+      w.message(ir, t - t0 + kBase + 2100,
+                image("8UC1", 1, [&](Bytes& m, int x, int) { m.put(uint8_t(x)); }));
+      w.message(conf, t - t0 + kBase + 2200,
+                image("mono8", 1, [&](Bytes& m, int, int) { m.put(uint8_t(240)); }));
       w.message(color, t - t0 + kBase - 100, image("rgb8", 3, [&](Bytes& m, int x, int y) {
-        m.put(uint8_t(10 * x)).put(uint8_t(10 * y)).put(uint8_t(i));
-      }));
+                  m.put(uint8_t(10 * x)).put(uint8_t(10 * y)).put(uint8_t(i));
+                }));
     }
     return w.finish();
   }

@@ -37,15 +37,19 @@ class FakeCamera : public Sys {
   bool l500 = true;
   bool adjust_format = false;  // S_FMT answers with another size instead of EINVAL
   bool with_imu = false;
-  uint32_t stride_pad = 4;     // bytesperline = raw_w * 2 + stride_pad
+  uint32_t stride_pad = 4;  // bytesperline = raw_w * 2 + stride_pad
   std::function<std::vector<uint8_t>(uint32_t opcode, const std::vector<uint8_t>& request)> hwm;
 
-  FakeCamera() { hwm = [this](uint32_t op, const std::vector<uint8_t>& req) { return good_reply(op, req); }; }
+  FakeCamera() {
+    hwm = [this](uint32_t op, const std::vector<uint8_t>& req) { return good_reply(op, req); };
+  }
 
   int raw_w() const { return l500 ? height : width; }
   int raw_h() const { return l500 ? width : height; }
   // Raw pixel (row r, column c) of frame `seq`.
-  static uint16_t raw_value(int r, int c, uint32_t seq) { return uint16_t(1000 * (seq % 8) + 100 * r + c); }
+  static uint16_t raw_value(int r, int c, uint32_t seq) {
+    return uint16_t(1000 * (seq % 8) + 100 * r + c);
+  }
 
   // --- script ---
   void push(Step s, int n = 1) {
@@ -68,23 +72,45 @@ class FakeCamera : public Sys {
   }
 
   // --- inspection ---
-  int open_fds() const { std::lock_guard l(m_); return int(fds_.size()); }
-  int mapped() const { std::lock_guard l(m_); return int(maps_.size()); }
-  std::vector<std::string> log() const { std::lock_guard l(m_); return log_; }
-  std::vector<uint32_t> opcodes() const { std::lock_guard l(m_); return opcodes_; }
-  std::map<std::string, std::string> written() const { std::lock_guard l(m_); return written_; }
-  std::vector<uint8_t> last_request(uint32_t op) const { std::lock_guard l(m_); return requests_.at(op); }
+  int open_fds() const {
+    std::lock_guard l(m_);
+    return int(fds_.size());
+  }
+  int mapped() const {
+    std::lock_guard l(m_);
+    return int(maps_.size());
+  }
+  std::vector<std::string> log() const {
+    std::lock_guard l(m_);
+    return log_;
+  }
+  std::vector<uint32_t> opcodes() const {
+    std::lock_guard l(m_);
+    return opcodes_;
+  }
+  std::map<std::string, std::string> written() const {
+    std::lock_guard l(m_);
+    return written_;
+  }
+  std::vector<uint8_t> last_request(uint32_t op) const {
+    std::lock_guard l(m_);
+    return requests_.at(op);
+  }
 
   // A valid reply for the commands the driver sends (sensor.md 3.2-3.3).
   std::vector<uint8_t> good_reply(uint32_t op, const std::vector<uint8_t>&) const {
     std::vector<uint8_t> payload;
     if (op == kHwmGvd) {
       payload.assign(100, 0);
-      payload[12] = 1; payload[13] = 8; payload[14] = 5; payload[15] = 1;  // FW 1.5.8.1
+      payload[12] = 1;
+      payload[13] = 8;
+      payload[14] = 5;
+      payload[15] = 1;  // FW 1.5.8.1
     } else if (op == kHwmDepthIntrinsics) {
       payload.assign(16 + 112, 0);
       payload[15] = 1;
-      auto model = [&](size_t at, uint32_t w, uint32_t h, float fx, float fy, float px, float py, float znorm) {
+      auto model = [&](size_t at, uint32_t w, uint32_t h, float fx, float fy, float px, float py,
+                       float znorm) {
         std::memcpy(&payload[at], &w, 4);
         std::memcpy(&payload[at + 4], &h, 4);
         const float v[4] = {fx, fy, px, py};
@@ -97,7 +123,8 @@ class FakeCamera : public Sys {
     }
     return reply(op, payload);
   }
-  static std::vector<uint8_t> reply(uint32_t echo, const std::vector<uint8_t>& payload, int64_t length = -1) {
+  static std::vector<uint8_t> reply(uint32_t echo, const std::vector<uint8_t>& payload,
+                                    int64_t length = -1) {
     std::vector<uint8_t> r(kHwmPacket, 0);
     std::memcpy(r.data(), &echo, 4);
     // copy, not memcpy: an empty payload's data() may be null, which memcpy must not get
@@ -130,7 +157,8 @@ class FakeCamera : public Sys {
     std::lock_guard l(m_);
     auto it = fds_.find(fd);
     const size_t i = size_t(offset) / kPage;
-    if (it == fds_.end() || i >= it->second.buffers.size() || length != it->second.buffers[i].data.size()) {
+    if (it == fds_.end() || i >= it->second.buffers.size() ||
+        length != it->second.buffers[i].data.size()) {
       errno = EINVAL;
       return MAP_FAILED;
     }
@@ -204,10 +232,13 @@ class FakeCamera : public Sys {
       if (path.size() > 5 && path.compare(path.size() - 5, 5, "/name") == 0)
         return out = path.find("device0") != std::string::npos ? "accel_3d" : "gyro_3d", true;
       if (path.find("_type") != std::string::npos)
-        return out = path.find("timestamp") != std::string::npos ? "le:s64/64>>0" : "le:s16/32>>0", true;
+        return out = path.find("timestamp") != std::string::npos ? "le:s64/64>>0" : "le:s16/32>>0",
+               true;
       if (path.find("_index") != std::string::npos) {
         const char axis = path[path.find("_index") - 1];
-        out = path.find("timestamp") != std::string::npos ? "3" : std::string(1, char('0' + (axis - 'x')));
+        out = path.find("timestamp") != std::string::npos
+                  ? "3"
+                  : std::string(1, char('0' + (axis - 'x')));
         return true;
       }
     }
@@ -223,7 +254,8 @@ class FakeCamera : public Sys {
     if (path == "/sys/class/video4linux/") return {"video2", "video0", "video1", "vbi0"};
     if (path == "/sys/bus/iio/devices/" && with_imu) return {"iio:device1", "iio:device0"};
     if (path.find("/sys/bus/iio/devices/iio:device") == 0 && with_imu)
-      return {"name", "buffer", "scan_elements", "in_accel_sampling_frequency", "in_anglvel_sampling_frequency"};
+      return {"name", "buffer", "scan_elements", "in_accel_sampling_frequency",
+              "in_anglvel_sampling_frequency"};
     return {};
   }
 
@@ -237,8 +269,10 @@ class FakeCamera : public Sys {
     switch (req) {
       case VIDIOC_QUERYCAP: {
         auto* cap = static_cast<v4l2_capability*>(arg);
-        cap->capabilities = V4L2_CAP_DEVICE_CAPS | V4L2_CAP_VIDEO_CAPTURE | V4L2_CAP_META_CAPTURE | V4L2_CAP_STREAMING;
-        cap->device_caps = f.path == "/dev/video1" ? V4L2_CAP_META_CAPTURE : V4L2_CAP_VIDEO_CAPTURE | V4L2_CAP_STREAMING;
+        cap->capabilities = V4L2_CAP_DEVICE_CAPS | V4L2_CAP_VIDEO_CAPTURE | V4L2_CAP_META_CAPTURE |
+                            V4L2_CAP_STREAMING;
+        cap->device_caps = f.path == "/dev/video1" ? V4L2_CAP_META_CAPTURE
+                                                   : V4L2_CAP_VIDEO_CAPTURE | V4L2_CAP_STREAMING;
         return 0;
       }
       case VIDIOC_ENUM_FMT: {
@@ -255,8 +289,8 @@ class FakeCamera : public Sys {
         const bool ok = fm->fmt.pix.pixelformat == want && int(fm->fmt.pix.width) == raw_w() &&
                         int(fm->fmt.pix.height) == raw_h();
         log_.push_back(hida::strprintf("S_FMT %s %.4s %ux%u", f.path.c_str(),
-                                 reinterpret_cast<const char*>(&fm->fmt.pix.pixelformat), fm->fmt.pix.width,
-                                 fm->fmt.pix.height));
+                                       reinterpret_cast<const char*>(&fm->fmt.pix.pixelformat),
+                                       fm->fmt.pix.width, fm->fmt.pix.height));
         if (!ok && !adjust_format) return err(EINVAL);
         fm->fmt.pix.pixelformat = want;
         fm->fmt.pix.width = uint32_t(raw_w());
@@ -267,8 +301,7 @@ class FakeCamera : public Sys {
         f.sizeimage = fm->fmt.pix.sizeimage;
         return 0;
       }
-      case VIDIOC_S_PARM:
-        return 0;
+      case VIDIOC_S_PARM: return 0;
       case VIDIOC_REQBUFS: {
         auto* r = static_cast<v4l2_requestbuffers*>(arg);
         for (auto& b : f.buffers)
@@ -354,14 +387,16 @@ class FakeCamera : public Sys {
         }
         return err(EINVAL);
       }
-      default:
-        return err(ENOTTY);
+      default: return err(ENOTTY);
     }
   }
 
  private:
   static constexpr size_t kPage = 4096;
-  struct Buffer { std::vector<uint8_t> data; bool queued = false; };
+  struct Buffer {
+    std::vector<uint8_t> data;
+    bool queued = false;
+  };
   struct Fd {
     std::string path;
     std::vector<Buffer> buffers;

@@ -124,7 +124,8 @@ TEST(BagSource, L515LayoutWithDepthUnitsTrailer) {
   EXPECT_EQ(p.imu_per_frame[0], 7u);
   EXPECT_NEAR(p.imu[3].gyro.x(), 0.03f, 1e-6);
   EXPECT_NEAR(p.imu[3].accel.y(), -9.8f, 1e-6);
-  for (size_t k = 1; k < p.imu.size(); ++k) EXPECT_LT(p.imu[k - 1].timestamp_ns, p.imu[k].timestamp_ns);
+  for (size_t k = 1; k < p.imu.size(); ++k)
+    EXPECT_LT(p.imu[k - 1].timestamp_ns, p.imu[k].timestamp_ns);
 
   // Colour registered through intrinsics + extrinsics: a 1 mm shift at ~0.5 m moves by
   // fx * 0.001 / z = 0.015 px, so each depth pixel picks its own colour pixel.
@@ -159,9 +160,11 @@ TEST(BagSource, EveryCompressionAndUnindexedChunksReadAlike) {
       fx.compression = comp;
       fx.index = index;
       fx.chunk_bytes = 700;  // many chunks
-      Played got = play(*open_source(write_fixture(fx, std::string(comp) + (index ? "-i" : "-u") + ".bag")));
+      Played got =
+          play(*open_source(write_fixture(fx, std::string(comp) + (index ? "-i" : "-u") + ".bag")));
       ASSERT_EQ(got.frames.size(), want.frames.size()) << comp << index;
-      for (size_t i = 0; i < got.frames.size(); ++i) EXPECT_EQ(got.frames[i].depth, want.frames[i].depth);
+      for (size_t i = 0; i < got.frames.size(); ++i)
+        EXPECT_EQ(got.frames[i].depth, want.frames[i].depth);
       EXPECT_EQ(got.imu.size(), want.imu.size());
     }
   }
@@ -177,8 +180,7 @@ TEST(BagSource, WrongMagicTruncationAndCorruptionAreNamedErrors) {
       auto s = open_source(path);
       DepthFrame f;
       std::vector<ImuSample> imu;
-      while (s->read(f, imu, 0ms) == ReadStatus::frame) {
-      }
+      while (s->read(f, imu, 0ms) == ReadStatus::frame) {}
     });
   };
   auto wrong = bytes;

@@ -38,10 +38,12 @@ TEST(LiveDiscovery, FindsTheL515PinsBySysfsIdAndFourcc) {
   EXPECT_EQ(n.ir, "/dev/video2");     // GREY; video1 is a metadata node
   EXPECT_EQ(n.usb, "2-1.4");
   EXPECT_EQ(cam.open_fds(), 0);
-  EXPECT_NE(error_of([&] { find_camera(cam, "d400"); }).find("no RealSense camera found"), std::string::npos);
+  EXPECT_NE(error_of([&] { find_camera(cam, "d400"); }).find("no RealSense camera found"),
+            std::string::npos);
   FakeCamera other;
   other.pid = 0x1234;
-  EXPECT_NE(error_of([&] { find_camera(other, "live"); }).find("no RealSense camera found"), std::string::npos);
+  EXPECT_NE(error_of([&] { find_camera(other, "live"); }).find("no RealSense camera found"),
+            std::string::npos);
 }
 
 TEST(LiveDiscovery, ListsEveryCameraWithModelSerialSpeedAndNodes) {
@@ -68,7 +70,8 @@ TEST(LiveCamera, L515StreamsRemappedFramesWithCalibrationFromHwm) {
     EXPECT_EQ(info.kind, "l515");
     EXPECT_EQ(info.frame_count, -1);
     EXPECT_FLOAT_EQ(info.depth_unit, 0.00025f);  // 0.001 / znorm 4
-    EXPECT_FLOAT_EQ(float(info.intrinsics.fx), 6.3f);  // the landscape (world) model matched by size
+    EXPECT_FLOAT_EQ(float(info.intrinsics.fx),
+                    6.3f);  // the landscape (world) model matched by size
     EXPECT_FLOAT_EQ(float(info.intrinsics.cx), 3.4f);
     // GVD, depth intrinsics, free-fall off (p1 = 0), each a 1024-byte packet with magic 0xCDAB.
     EXPECT_EQ(cam.opcodes(), (std::vector<uint32_t>{kHwmGvd, kHwmDepthIntrinsics, kHwmFallDetect}));
@@ -97,7 +100,8 @@ TEST(LiveCamera, L515StreamsRemappedFramesWithCalibrationFromHwm) {
     std::vector<std::string> dq;
     for (const auto& l : cam.log())
       if (l.rfind("DQBUF", 0) == 0) dq.push_back(l);
-    EXPECT_EQ(dq, (std::vector<std::string>{"DQBUF 0", "DQBUF 1", "DQBUF 2", "DQBUF 3", "DQBUF 0", "DQBUF 1"}));
+    EXPECT_EQ(dq, (std::vector<std::string>{"DQBUF 0", "DQBUF 1", "DQBUF 2", "DQBUF 3", "DQBUF 0",
+                                            "DQBUF 1"}));
     EXPECT_EQ(src->read(f, imu, 20ms), ReadStatus::timeout);  // nothing scripted: stalled
     EXPECT_GT(cam.open_fds(), 0);
     EXPECT_EQ(cam.mapped(), 8);  // 4 depth + 4 IR buffers
@@ -168,21 +172,33 @@ TEST(LiveCamera, RefusedFormatIsANamedErrorWithoutLeaks) {
 }
 
 TEST(LiveCamera, TruncatedOrErrorHwmRepliesAreRejected) {
-  struct Case { const char* what; std::function<std::vector<uint8_t>(FakeCamera&, uint32_t, const std::vector<uint8_t>&)> reply; };
+  struct Case {
+    const char* what;
+    std::function<std::vector<uint8_t>(FakeCamera&, uint32_t, const std::vector<uint8_t>&)> reply;
+  };
   const std::vector<Case> cases = {
-      {"outside 0..1016", [](FakeCamera& c, uint32_t op, const std::vector<uint8_t>& r) {
+      {"outside 0..1016",
+       [](FakeCamera& c, uint32_t op, const std::vector<uint8_t>& r) {
          auto good = c.good_reply(op, r);
-         if (op == kHwmDepthIntrinsics) { const uint32_t bad = 2000; std::memcpy(good.data() + 1020, &bad, 4); }
+         if (op == kHwmDepthIntrinsics) {
+           const uint32_t bad = 2000;
+           std::memcpy(good.data() + 1020, &bad, 4);
+         }
          return good;
        }},
-      {"need 128", [](FakeCamera& c, uint32_t op, const std::vector<uint8_t>& r) {
+      {"need 128",
+       [](FakeCamera& c, uint32_t op, const std::vector<uint8_t>& r) {
          // The length field says only 40 bytes of the table came back.
-         return op == kHwmDepthIntrinsics ? FakeCamera::reply(op, std::vector<uint8_t>(128, 1), 40) : c.good_reply(op, r);
+         return op == kHwmDepthIntrinsics ? FakeCamera::reply(op, std::vector<uint8_t>(128, 1), 40)
+                                          : c.good_reply(op, r);
        }},
-      {"-25 (TableIsEmpty)", [](FakeCamera& c, uint32_t op, const std::vector<uint8_t>& r) {
-         return op == kHwmDepthIntrinsics ? FakeCamera::reply(uint32_t(-25), {}) : c.good_reply(op, r);
+      {"-25 (TableIsEmpty)",
+       [](FakeCamera& c, uint32_t op, const std::vector<uint8_t>& r) {
+         return op == kHwmDepthIntrinsics ? FakeCamera::reply(uint32_t(-25), {})
+                                          : c.good_reply(op, r);
        }},
-      {"-38 (IllegalHwState)", [](FakeCamera& c, uint32_t op, const std::vector<uint8_t>& r) {
+      {"-38 (IllegalHwState)",
+       [](FakeCamera& c, uint32_t op, const std::vector<uint8_t>& r) {
          return op == kHwmFallDetect ? FakeCamera::reply(uint32_t(-38), {}) : c.good_reply(op, r);
        }},
   };
@@ -217,7 +233,8 @@ TEST(LiveCamera, ImuFromIioIsScaledFlippedAndStamped) {
   auto src = open_fake(cam);
   EXPECT_TRUE(src->info().has_imu);
   const auto w = cam.written();
-  EXPECT_EQ(w.at("/sys/bus/iio/devices/iio:device0/in_accel_sampling_frequency"), "2");  // 200 Hz selector
+  EXPECT_EQ(w.at("/sys/bus/iio/devices/iio:device0/in_accel_sampling_frequency"),
+            "2");  // 200 Hz selector
   EXPECT_EQ(w.at("/sys/bus/iio/devices/iio:device1/buffer/enable"), "1");
   EXPECT_EQ(w.at("/sys/bus/iio/devices/iio:device0/current_timestamp_clock"), "monotonic");
   cam.push_imu(99'000'000'000, 100, 1000);  // gyro 10 deg/s, accel 1 g on x
@@ -227,9 +244,9 @@ TEST(LiveCamera, ImuFromIioIsScaledFlippedAndStamped) {
   ASSERT_EQ(src->read(f, imu, 100ms), ReadStatus::frame);
   ASSERT_EQ(imu.size(), 1u);
   EXPECT_EQ(imu[0].timestamp_ns, 99'000'000'000);
-  EXPECT_NEAR(imu[0].gyro.x(), -10 * std::numbers::pi / 180, 1e-5);   // x flipped
+  EXPECT_NEAR(imu[0].gyro.x(), -10 * std::numbers::pi / 180, 1e-5);  // x flipped
   EXPECT_NEAR(imu[0].gyro.y(), 20 * std::numbers::pi / 180, 1e-5);
-  EXPECT_NEAR(imu[0].gyro.z(), -30 * std::numbers::pi / 180, 1e-5);   // z flipped
+  EXPECT_NEAR(imu[0].gyro.z(), -30 * std::numbers::pi / 180, 1e-5);  // z flipped
   EXPECT_NEAR(imu[0].accel.x(), -9.80665, 1e-4);
   src.reset();
   EXPECT_EQ(cam.open_fds(), 0);
@@ -244,8 +261,12 @@ TEST(HwmPacket, LayoutAndReplyChecks) {
   EXPECT_EQ(p[8] | p[9] << 8, 0x243);
   EXPECT_EQ(p[24], 1);
   EXPECT_EQ(p[27], 0);
-  EXPECT_NE(error_of([] { hwm_payload(std::vector<uint8_t>(100), 0x10); }).find("expected exactly 1024"), std::string::npos);
-  EXPECT_NE(error_of([] { hwm_payload(FakeCamera::reply(0x11, {}), 0x10); }).find("device answered 17"), std::string::npos);
+  EXPECT_NE(
+      error_of([] { hwm_payload(std::vector<uint8_t>(100), 0x10); }).find("expected exactly 1024"),
+      std::string::npos);
+  EXPECT_NE(
+      error_of([] { hwm_payload(FakeCamera::reply(0x11, {}), 0x10); }).find("device answered 17"),
+      std::string::npos);
   EXPECT_EQ(hwm_payload(FakeCamera::reply(0x10, {9, 8}), 0x10).size(), 2u);
 }
 
@@ -257,7 +278,8 @@ TEST(PortraitRemap, MatchesTheAntiTransposeOnALabelledGrid) {
     for (int c = 0; c < H; ++c) raw[size_t(r) * H + c] = uint16_t(r * 37 + c * 11);
   remap_portrait(raw.data(), H, W, H, out.data());
   for (int y = 0; y < H; y += 7)
-    for (int x = 0; x < W; x += 5) ASSERT_EQ(out[size_t(y) * W + x], raw[size_t(W - 1 - x) * H + (H - 1 - y)]);
+    for (int x = 0; x < W; x += 5)
+      ASSERT_EQ(out[size_t(y) * W + x], raw[size_t(W - 1 - x) * H + (H - 1 - y)]);
 }
 
 TEST(SensorThread, UnplugStallAndReplugBecomeEventsAndReconnect) {
@@ -310,17 +332,20 @@ TEST(SensorThread, RefusedFormatIsASpeakableEvent) {
   FakeCamera cam;
   SensorThreadOptions o;
   o.reconnect_initial = 10ms;
-  SensorThread t([&] {
-    LiveOptions lo = small(cam);
-    lo.width = 1024;  // the fake offers 8x6 only
-    lo.height = 768;
-    return open_live_camera(cam, find_camera(cam, "l515"), lo);
-  }, o);
+  SensorThread t(
+      [&] {
+        LiveOptions lo = small(cam);
+        lo.width = 1024;  // the fake offers 8x6 only
+        lo.height = 768;
+        return open_live_camera(cam, find_camera(cam, "l515"), lo);
+      },
+      o);
   t.start();
   auto e = t.next_event(3000ms);
   ASSERT_TRUE(e);
   EXPECT_EQ(e->message, "format refused");
-  EXPECT_NE(e->detail.find("/dev/video0: format refused: Z16  768x1024"), std::string::npos) << e->detail;
+  EXPECT_NE(e->detail.find("/dev/video0: format refused: Z16  768x1024"), std::string::npos)
+      << e->detail;
   t.stop();
   EXPECT_EQ(cam.open_fds(), 0);
 }
@@ -339,7 +364,8 @@ TEST(SensorThread, RecordingEndsTheRingAndStopIsPrompt) {
   EXPECT_EQ(e->kind, SensorEvent::Kind::end);
 
   // A camera that never appears: stop() still returns at once.
-  SensorThread idle([]() -> std::unique_ptr<FrameSource> { hida::fail("no RealSense camera found"); });
+  SensorThread idle(
+      []() -> std::unique_ptr<FrameSource> { hida::fail("no RealSense camera found"); });
   idle.start();
   e = idle.next_event(1000ms);
   ASSERT_TRUE(e);

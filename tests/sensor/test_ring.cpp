@@ -75,9 +75,9 @@ TEST(FrameRing, ImuSurvivesDroppedFramesAndSplitsAtFrameTime) {
   DepthFrame out;
   std::vector<ImuSample> imu;
   ASSERT_EQ(ring.pop(out, imu, 0ms), ReadStatus::frame);
-  EXPECT_EQ(out.sequence, 3u);            // frames 1 and 2 were dropped ...
+  EXPECT_EQ(out.sequence, 3u);  // frames 1 and 2 were dropped ...
   EXPECT_EQ(ring.stats().dropped, 2u);
-  ASSERT_EQ(imu.size(), 9u);              // ... but all their IMU samples arrive, in order
+  ASSERT_EQ(imu.size(), 9u);  // ... but all their IMU samples arrive, in order
   for (size_t k = 1; k < imu.size(); ++k) EXPECT_LT(imu[k - 1].timestamp_ns, imu[k].timestamp_ns);
   EXPECT_EQ(imu.back().timestamp_ns, 2900);
 }

@@ -103,9 +103,11 @@ TEST(SensReader, WrongVersionTruncationAndCorruptDepthAreNamedErrors) {
 
   auto bad = bytes;
   bad[0] = 3;
-  EXPECT_NE(error_of([&] { SensReader(bad, "v3.sens"); })
-                .find("v3.sens: not a ScanNet .sens version 4 file (version field 3 at byte offset 0)"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of([&] {
+        SensReader(bad, "v3.sens");
+      }).find("v3.sens: not a ScanNet .sens version 4 file (version field 3 at byte offset 0)"),
+      std::string::npos);
   for (size_t len = 0; len + 8 < bytes.size(); len += 37) {
     std::vector<uint8_t> cut(bytes.begin(), bytes.begin() + len);
     const std::string e = error_of([&] { SensReader(cut, "cut.sens"); });
@@ -124,6 +126,8 @@ TEST(SensReader, WrongVersionTruncationAndCorruptDepthAreNamedErrors) {
 
   SensHeader occi = h;
   occi.depth_compression = SensDepth::occi_ushort;
-  EXPECT_NE(error_of([&] { write_sens((dir / "o.sens").string(), occi, frames(h, 1)); }).find("cannot write"),
+  EXPECT_NE(error_of([&] {
+              write_sens((dir / "o.sens").string(), occi, frames(h, 1));
+            }).find("cannot write"),
             std::string::npos);
 }

@@ -29,7 +29,9 @@ class ThrowingSource final : public FrameSource {
     i.frame_count = 10;
     return i;
   }
-  ReadStatus read(DepthFrame&, std::vector<ImuSample>&, std::chrono::milliseconds) override { throw e_; }
+  ReadStatus read(DepthFrame&, std::vector<ImuSample>&, std::chrono::milliseconds) override {
+    throw e_;
+  }
   std::string last_fault() const override { return ""; }
 
  private:
@@ -54,8 +56,9 @@ std::optional<SensorEvent> first_fault(E e) {
 }  // namespace
 
 TEST(SensorThread, AnyExceptionFromARecordingIsTheUnreadableFault) {
-  const auto fs_error = first_fault(std::filesystem::filesystem_error(
-      "status", std::filesystem::path("/rec/depth/1.png"), std::make_error_code(std::errc::permission_denied)));
+  const auto fs_error = first_fault(
+      std::filesystem::filesystem_error("status", std::filesystem::path("/rec/depth/1.png"),
+                                        std::make_error_code(std::errc::permission_denied)));
   ASSERT_TRUE(fs_error);
   EXPECT_EQ(fs_error->message, kRecordingUnreadable);
   EXPECT_NE(fs_error->detail.find("/rec/depth/1.png"), std::string::npos) << fs_error->detail;
@@ -72,7 +75,8 @@ TEST(SensorThread, AnOpenerThatThrowsAnyExceptionIsAFaultEventAndARetry) {
   SensorThread t(
       [&]() -> std::unique_ptr<FrameSource> {
         ++tries;
-        throw std::filesystem::filesystem_error("directory_iterator", std::filesystem::path("/rec/depth"),
+        throw std::filesystem::filesystem_error("directory_iterator",
+                                                std::filesystem::path("/rec/depth"),
                                                 std::make_error_code(std::errc::permission_denied));
       },
       o);

@@ -37,7 +37,8 @@ double valid_share(const DepthFrame& f) {
 
 double median_m(const DepthFrame& f) {
   std::vector<uint16_t> v;
-  for (auto d : f.depth) if (d) v.push_back(d);
+  for (auto d : f.depth)
+    if (d) v.push_back(d);
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
   return v[v.size() / 2] * double(f.depth_unit);
 }
@@ -101,7 +102,8 @@ TEST(TumSource, SimulatorFolderWithIntrinsicsAndImu) {
   const auto dir = scratch_dir();
   std::filesystem::create_directories(dir / "depth");
   std::filesystem::create_directories(dir / "rgb");
-  std::string depth_list = "# depth\n", rgb_list = "# rgb\n", imu = "# timestamp gx gy gz ax ay az\n";
+  std::string depth_list = "# depth\n", rgb_list = "# rgb\n",
+              imu = "# timestamp gx gy gz ax ay az\n";
   std::vector<uint16_t> depth(8 * 6);
   std::vector<uint8_t> rgb(8 * 6 * 3);
   for (int i = 0; i < 3; ++i) {
@@ -118,8 +120,9 @@ TEST(TumSource, SimulatorFolderWithIntrinsicsAndImu) {
   write_text(dir / "depth.txt", depth_list);
   write_text(dir / "rgb.txt", rgb_list);
   write_text(dir / "imu.txt", imu);
-  write_text(dir / "intrinsics.json",
-             R"({"width": 8, "height": 6, "fx": 5.5, "fy": 5.6, "cx": 3.5, "cy": 2.5, "depth_unit": 0.00025})");
+  write_text(
+      dir / "intrinsics.json",
+      R"({"width": 8, "height": 6, "fx": 5.5, "fy": 5.6, "cx": 3.5, "cy": 2.5, "depth_unit": 0.00025})");
   auto src = open_source(dir.string());
   const auto info = src->info();
   EXPECT_EQ(info.frame_count, 3);
@@ -150,7 +153,8 @@ TEST(TumSource, RealtimePacingFollowsTimestamps) {
   for (const char* t : {"1.000000", "1.400000"})
     write_bytes(dir / "depth" / (std::string(t) + ".png"), encode_png_gray16(depth.data(), 4, 3));
   write_text(dir / "depth.txt", "1.000000 depth/1.000000.png\n1.400000 depth/1.400000.png\n");
-  write_text(dir / "intrinsics.json", R"({"width": 4, "height": 3, "fx": 4, "fy": 4, "cx": 2, "cy": 1.5})");
+  write_text(dir / "intrinsics.json",
+             R"({"width": 4, "height": 3, "fx": 4, "fy": 4, "cx": 2, "cy": 1.5})");
   auto src = open_source(dir.string(), /*realtime=*/true);
   DepthFrame f;
   std::vector<ImuSample> imu;
@@ -158,8 +162,7 @@ TEST(TumSource, RealtimePacingFollowsTimestamps) {
   const auto t0 = std::chrono::steady_clock::now();
   EXPECT_EQ(src->read(f, imu, 10ms), ReadStatus::timeout);  // not due for another ~390 ms
   ReadStatus s;
-  while ((s = src->read(f, imu, 100ms)) == ReadStatus::timeout) {
-  }
+  while ((s = src->read(f, imu, 100ms)) == ReadStatus::timeout) {}
   ASSERT_EQ(s, ReadStatus::frame);
   EXPECT_EQ(f.sequence, 1u);
   EXPECT_GE(std::chrono::steady_clock::now() - t0, 380ms);
@@ -175,7 +178,9 @@ TEST(TumSource, CorruptPngNamesFileAndOffset) {
   write_bytes(dir / "depth" / "1.0.png", png);
   write_bytes(dir / "depth" / "2.0.png", {'n', 'o', 't', ' ', 'p', 'n', 'g', '!', 0, 0});
   write_text(dir / "depth.txt", "1.0 depth/1.0.png\n2.0 depth/2.0.png\n");
-  write_text(dir / "intrinsics.json", R"({"width": 64, "height": 48, "fx": 50, "fy": 50, "cx": 32, "cy": 24, "depth_unit": 0.001})");
+  write_text(
+      dir / "intrinsics.json",
+      R"({"width": 64, "height": 48, "fx": 50, "fy": 50, "cx": 32, "cy": 24, "depth_unit": 0.001})");
   auto src = open_source(dir.string());
   DepthFrame f;
   std::vector<ImuSample> imu;
@@ -183,7 +188,8 @@ TEST(TumSource, CorruptPngNamesFileAndOffset) {
   EXPECT_NE(e.find("1.0.png"), std::string::npos) << e;
   EXPECT_NE(e.find("byte offset"), std::string::npos) << e;
   e = error_of([&] { src->read(f, imu, 0ms); });
-  EXPECT_NE(e.find("2.0.png: not a PNG file (bad signature at byte offset 0)"), std::string::npos) << e;
+  EXPECT_NE(e.find("2.0.png: not a PNG file (bad signature at byte offset 0)"), std::string::npos)
+      << e;
 }
 
 TEST(TumSource, AMissingFrameIsSkippedNotAFaultThatRestartsTheRecording) {
@@ -197,7 +203,9 @@ TEST(TumSource, AMissingFrameIsSkippedNotAFaultThatRestartsTheRecording) {
     list += t + " depth/" + t + ".png\n";
   }
   write_text(dir / "depth.txt", list);
-  write_text(dir / "intrinsics.json", R"({"width": 8, "height": 6, "fx": 5, "fy": 5, "cx": 4, "cy": 3, "depth_unit": 0.001})");
+  write_text(
+      dir / "intrinsics.json",
+      R"({"width": 8, "height": 6, "fx": 5, "fy": 5, "cx": 4, "cy": 3, "depth_unit": 0.001})");
   std::filesystem::remove(dir / "depth" / "2.0.png");
   auto src = open_source(dir.string());
   DepthFrame f;
@@ -214,18 +222,23 @@ TEST(TumSource, ImpossibleIntrinsicsAreNamedErrors) {
   const auto dir = scratch_dir();
   std::filesystem::create_directories(dir / "depth");
   write_text(dir / "depth.txt", "1.0 depth/1.0.png\n");
-  write_text(dir / "intrinsics.json", R"({"width": 8, "height": 6, "fx": 5, "fy": 5, "cx": 4, "cy": 3, "depth_scale": 0})");
-  std::string e = error_of([&] { open_source(dir.string()); });
-  EXPECT_NE(e.find("intrinsics.json: depth_scale must be a positive number"), std::string::npos) << e;
   write_text(dir / "intrinsics.json",
-             R"({"width": 100000, "height": 100000, "fx": 5, "fy": 5, "cx": 4, "cy": 3, "depth_unit": 0.001})");
+             R"({"width": 8, "height": 6, "fx": 5, "fy": 5, "cx": 4, "cy": 3, "depth_scale": 0})");
+  std::string e = error_of([&] { open_source(dir.string()); });
+  EXPECT_NE(e.find("intrinsics.json: depth_scale must be a positive number"), std::string::npos)
+      << e;
+  write_text(
+      dir / "intrinsics.json",
+      R"({"width": 100000, "height": 100000, "fx": 5, "fy": 5, "cx": 4, "cy": 3, "depth_unit": 0.001})");
   e = error_of([&] { open_source(dir.string()); });
-  EXPECT_NE(e.find("intrinsics.json: image size 100000x100000 outside 1..8192"), std::string::npos) << e;
+  EXPECT_NE(e.find("intrinsics.json: image size 100000x100000 outside 1..8192"), std::string::npos)
+      << e;
 }
 
 TEST(TumSource, BadFoldersAreClearErrors) {
   const auto dir = scratch_dir();
-  EXPECT_NE(error_of([&] { open_source(dir.string()); }).find("no depth images"), std::string::npos);
+  EXPECT_NE(error_of([&] { open_source(dir.string()); }).find("no depth images"),
+            std::string::npos);
   write_text(dir / "depth.txt", "1.0\n");
   EXPECT_NE(error_of([&] { open_source(dir.string()); }).find("depth.txt:1"), std::string::npos);
   EXPECT_NE(error_of([&] { open_source((dir / "missing").string()); }).find("no such file"),

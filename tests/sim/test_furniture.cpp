@@ -29,10 +29,11 @@ bool in_ci() {
   return ci && std::string(ci) == "true";
 }
 // Skips without the packages, except in CI (CI=true), which installs them: there it fails.
-#define REQUIRE_CATALOGUE()                                                                          \
-  if (!catalogue_installed()) {                                                                      \
-    if (in_ci()) FAIL() << "sweethome3d and sweethome3d-furniture are not installed in CI";          \
-    GTEST_SKIP() << "Debian's sweethome3d and sweethome3d-furniture are not installed (scripts/install-deps.sh)"; \
+#define REQUIRE_CATALOGUE()                                                                              \
+  if (!catalogue_installed()) {                                                                          \
+    if (in_ci()) FAIL() << "sweethome3d and sweethome3d-furniture are not installed in CI";              \
+    GTEST_SKIP()                                                                                         \
+        << "Debian's sweethome3d and sweethome3d-furniture are not installed (scripts/install-deps.sh)"; \
   }
 
 // A cube of side 2 centred on the origin, as an OBJ with quads (the fan must split them).
@@ -72,7 +73,10 @@ TEST(ObjReader, TriangulatesPolygonsAndGroupsByMaterial) {
 }
 
 TEST(ObjReader, MalformedInputNamesTheLine) {
-  struct Case { const char* text; const char* says; };
+  struct Case {
+    const char* text;
+    const char* says;
+  };
   const Case cases[] = {
       {"v 0 0 0\nv 1 0 0\nf 1 2 3\n", "line 3"},
       {"v 0 0\n", "fewer than 3"},
@@ -92,7 +96,8 @@ TEST(ObjReader, MalformedInputNamesTheLine) {
 }
 
 TEST(MtlReader, ReadsDiffuseColourAndOpacity) {
-  const auto m = parse_mtl("newmtl red\nKd 0.8 0.1 0.1\nnewmtl glass\nKd 0.5 0.5 0.5\nd 0.2\nnewmtl veil\nTr 0.25\n");
+  const auto m = parse_mtl(
+      "newmtl red\nKd 0.8 0.1 0.1\nnewmtl glass\nKd 0.5 0.5 0.5\nd 0.2\nnewmtl veil\nTr 0.25\n");
   ASSERT_EQ(m.size(), 3u);
   EXPECT_FLOAT_EQ(m.at("red").diffuse[0], 0.8f);
   EXPECT_FLOAT_EQ(m.at("glass").opacity, 0.2f);
@@ -101,7 +106,8 @@ TEST(MtlReader, ReadsDiffuseColourAndOpacity) {
 }
 
 TEST(PropertiesReader, JavaEscapesAndContinuations) {
-  const auto p = parse_properties("# comment\nname#1=Caf\\u00e9 table\nid#1 = eTeks#a\\\n  b\nwidth#1:40\n");
+  const auto p =
+      parse_properties("# comment\nname#1=Caf\\u00e9 table\nid#1 = eTeks#a\\\n  b\nwidth#1:40\n");
   EXPECT_EQ(p.at("name#1"), "Caf\xc3\xa9 table");
   EXPECT_EQ(p.at("id#1"), "eTeks#ab");
   EXPECT_EQ(p.at("width#1"), "40");
@@ -111,8 +117,9 @@ TEST(MeshParts, NormaliseToTheUnitFootprintWithTheFrontOnPlusX) {
   // A wedge in Sweet Home 3D's frame (y up, z front): 2 wide (x), 1 high (y), 4 deep (z), its
   // tall edge at the back (z = -2). In the object frame the front is +x, so the top must be
   // at -x.
-  const ObjModel obj = parse_obj("v -1 0 -2\nv 1 0 -2\nv 1 0 2\nv -1 0 2\nv -1 1 -2\nv 1 1 -2\n"
-                                 "f 1 2 3 4\nf 1 2 6 5\nf 5 6 3 4\n");
+  const ObjModel obj = parse_obj(
+      "v -1 0 -2\nv 1 0 -2\nv 1 0 2\nv -1 0 2\nv -1 1 -2\nv 1 1 -2\n"
+      "f 1 2 3 4\nf 1 2 6 5\nf 5 6 3 4\n");
   const auto parts = mesh_parts(obj, {}, {1, 0, 0, 0, 1, 0, 0, 0, 1});
   ASSERT_EQ(parts.size(), 1u);
   const MeshPart& p = parts[0];
@@ -175,7 +182,8 @@ TEST(CatalogueRoom, SameLayoutWithCadFurnitureAndLabelledClutter) {
     // Furniture keeps its box: the layout is the procedural one, whatever stands in it.
     ASSERT_GE(cad.objects.size(), proc.objects.size());
     for (size_t i = 0; i < proc.objects.size(); ++i) {
-      EXPECT_NEAR((cad.objects[i].center - proc.objects[i].center).norm(), 0.0, 1e-6) << seed << " " << i;
+      EXPECT_NEAR((cad.objects[i].center - proc.objects[i].center).norm(), 0.0, 1e-6)
+          << seed << " " << i;
       EXPECT_NEAR((cad.objects[i].half_extents - proc.objects[i].half_extents).norm(), 0.0, 1e-6);
     }
     for (const Primitive& p : cad.primitives) {
@@ -194,7 +202,8 @@ TEST(CatalogueRoom, SameLayoutWithCadFurnitureAndLabelledClutter) {
     // The same seed gives the same room.
     const Room again = generate_room(seed, Furniture::catalogue);
     ASSERT_EQ(again.primitives.size(), cad.primitives.size());
-    for (size_t i = 0; i < cad.primitives.size(); ++i) EXPECT_EQ(again.primitives[i].center, cad.primitives[i].center);
+    for (size_t i = 0; i < cad.primitives.size(); ++i)
+      EXPECT_EQ(again.primitives[i].center, cad.primitives[i].center);
   }
   EXPECT_GT(meshes, 30);
   EXPECT_GT(clutter, 5);
@@ -221,15 +230,17 @@ TEST(CatalogueRoom, RendersAndSamplesItsMeshes) {
     const Eigen::Vector3d d = samples.xyz[i].cast<double>() - o->center;
     const double c = std::cos(o->yaw), s = std::sin(o->yaw);
     const Eigen::Vector3d l(c * d.x() + s * d.y(), -s * d.x() + c * d.y(), d.z());
-    ASSERT_TRUE((l.cwiseAbs() - o->half_extents).maxCoeff() < 0.01) << o->class_name << " " << l.transpose();
+    ASSERT_TRUE((l.cwiseAbs() - o->half_extents).maxCoeff() < 0.01)
+        << o->class_name << " " << l.transpose();
   }
 }
 
 TEST(CatalogueRoom, MissingPackagesAreNamed) {
   const std::string empty = std::string(HIDA_TEST_TMP) + "/no-sweethome3d";
   std::filesystem::create_directories(empty);
-  const CommandResult r = run_command("HIDA_SWEETHOME3D_DIR=" + empty + " " + HIDA_EXE +
-                                      " sim --furniture catalogue --duration 0.1 --out " + empty + "/out");
+  const CommandResult r =
+      run_command("HIDA_SWEETHOME3D_DIR=" + empty + " " + HIDA_EXE +
+                  " sim --furniture catalogue --duration 0.1 --out " + empty + "/out");
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.output.find("sweethome3d-furniture"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("scripts/install-deps.sh"), std::string::npos) << r.output;

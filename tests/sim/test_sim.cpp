@@ -24,7 +24,8 @@ namespace {
 
 // Camera at `eye` looking along world direction `forward` (horizontal), image y down.
 Eigen::Isometry3d look(const Eigen::Vector3d& eye, const Eigen::Vector3d& forward) {
-  const Eigen::Vector3d z = forward.normalized(), x = z.cross(Eigen::Vector3d::UnitZ()).normalized(), y = z.cross(x);
+  const Eigen::Vector3d z = forward.normalized(),
+                        x = z.cross(Eigen::Vector3d::UnitZ()).normalized(), y = z.cross(x);
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear().col(0) = x;
   T.linear().col(1) = y;
@@ -47,7 +48,8 @@ Primitive box(Eigen::Vector3d c, Eigen::Vector3d h, int id, int32_t nyu) {
 double surface_distance(const Primitive& s, const Eigen::Vector3d& p) {
   const Eigen::Vector3d d = p - s.center;
   if (s.shape == Primitive::Shape::cylinder) {
-    const double radial = std::hypot(d.x(), d.y()) - s.half_extents.x(), axial = std::abs(d.z()) - s.half_extents.z();
+    const double radial = std::hypot(d.x(), d.y()) - s.half_extents.x(),
+                 axial = std::abs(d.z()) - s.half_extents.z();
     if (radial > 0 || axial > 0) return std::hypot(std::max(radial, 0.0), std::max(axial, 0.0));
     return std::max(radial, axial);
   }
@@ -113,7 +115,8 @@ TEST(SimCamera, WallAtKnownDistanceWithinNoiseModel) {
       const double e = f.depth_m(u, v) - distance;
       sum += e, sum2 += e * e, ++n;
     }
-  const double sigma = l515_noise_sigma(distance), mean = sum / n, sd = std::sqrt(sum2 / n - mean * mean);
+  const double sigma = l515_noise_sigma(distance), mean = sum / n,
+               sd = std::sqrt(sum2 / n - mean * mean);
   EXPECT_LT(holes, 200);  // a bright wall head-on at 3 m returns almost everywhere
   EXPECT_NEAR(mean, 0.0, 4 * sigma / std::sqrt(double(n)) + kL515DepthUnit);
   EXPECT_GT(sd, 0.85 * sigma);
@@ -146,7 +149,8 @@ TEST(SimCamera, DarkDistantAndGrazingSurfacesGiveNoReturn) {
   renderer.render(look({0, 0, 0.02}, {1, 0, 0}), true, 4, f, ids);
   int floor_valid = 0;
   for (int v = 250; v < 480; ++v)
-    for (int u = 0; u < 640; ++u) floor_valid += ids[size_t(v) * 640 + u] == 2 && f.depth[size_t(v) * 640 + u] != 0;
+    for (int u = 0; u < 640; ++u)
+      floor_valid += ids[size_t(v) * 640 + u] == 2 && f.depth[size_t(v) * 640 + u] != 0;
   EXPECT_LT(floor_valid, 2000);
 }
 
@@ -181,25 +185,32 @@ TEST(SimRoom, RoomsAreValidFurnishedAndFreeOfInterpenetration) {
       for (size_t j = i + 1; j < ps.size(); ++j) {
         const Primitive &a = ps[i], &b = ps[j];
         if (a.instance_id == b.instance_id) continue;
-        if (std::abs(a.center.z() - b.center.z()) >= a.half_extents.z() + b.half_extents.z() - 1e-3) continue;
+        if (std::abs(a.center.z() - b.center.z()) >= a.half_extents.z() + b.half_extents.z() - 1e-3)
+          continue;
         const Eigen::Vector2d d = (b.center - a.center).head<2>();
         bool separated = false;
-        for (double yaw : {a.yaw, a.yaw + std::numbers::pi / 2, b.yaw, b.yaw + std::numbers::pi / 2}) {
+        for (double yaw :
+             {a.yaw, a.yaw + std::numbers::pi / 2, b.yaw, b.yaw + std::numbers::pi / 2}) {
           const Eigen::Vector2d axis(std::cos(yaw), std::sin(yaw));
           auto radius = [&](const Primitive& p) {
-            return p.half_extents.x() * std::abs(axis.dot(Eigen::Vector2d(std::cos(p.yaw), std::sin(p.yaw)))) +
-                   p.half_extents.y() * std::abs(axis.dot(Eigen::Vector2d(-std::sin(p.yaw), std::cos(p.yaw))));
+            return p.half_extents.x() *
+                       std::abs(axis.dot(Eigen::Vector2d(std::cos(p.yaw), std::sin(p.yaw)))) +
+                   p.half_extents.y() *
+                       std::abs(axis.dot(Eigen::Vector2d(-std::sin(p.yaw), std::cos(p.yaw))));
           };
           separated |= std::abs(d.dot(axis)) >= radius(a) + radius(b) - 1e-3;
         }
-        EXPECT_TRUE(separated) << room.object(a.instance_id)->class_name << " #" << a.instance_id << " overlaps "
-                               << room.object(b.instance_id)->class_name << " #" << b.instance_id;
+        EXPECT_TRUE(separated) << room.object(a.instance_id)->class_name << " #" << a.instance_id
+                               << " overlaps " << room.object(b.instance_id)->class_name << " #"
+                               << b.instance_id;
       }
   }
   EXPECT_GE(l_shaped, 8);
-  for (const char* c : {"chair", "table", "desk", "bed", "sofa", "bookshelf", "cabinet", "door", "refrigerator", "toilet",
-                        "sink", "bathtub", "counter", "curtain", "picture", "window", "shower curtain", "otherfurniture",
-                        "wall", "floor", "ceiling"})
+  for (const char* c :
+       {"chair",   "table",   "desk",         "bed",    "sofa",           "bookshelf",
+        "cabinet", "door",    "refrigerator", "toilet", "sink",           "bathtub",
+        "counter", "curtain", "picture",      "window", "shower curtain", "otherfurniture",
+        "wall",    "floor",   "ceiling"})
     EXPECT_TRUE(classes.count(c)) << c;
 }
 
@@ -209,7 +220,9 @@ TEST(SimCamera, ObjectPixelsCarryItsInstanceId) {
   const Renderer renderer(room, k);
   int checked = 0;
   for (const RoomObject& o : room.objects) {
-    if (o.class_name == "wall" || o.class_name == "floor" || o.class_name == "ceiling" || o.class_name == "window") continue;
+    if (o.class_name == "wall" || o.class_name == "floor" || o.class_name == "ceiling" ||
+        o.class_name == "window")
+      continue;
     // Look at the object from 1.5 m in front of its face; skip it if something is in the way.
     const Eigen::Vector3d front(std::cos(o.yaw), std::sin(o.yaw), 0);
     const Eigen::Vector3d eye = o.center + front * (o.half_extents.x() + 1.5);
@@ -222,7 +235,8 @@ TEST(SimCamera, ObjectPixelsCarryItsInstanceId) {
     const double t = renderer.cast(eye, -front, &hit_id);
     if (hit_id != o.instance_id) continue;
     EXPECT_GT(t, 0);
-    EXPECT_EQ(ids[size_t(std::lround(k.cy)) * 640 + size_t(std::lround(k.cx))], o.instance_id) << o.class_name;
+    EXPECT_EQ(ids[size_t(std::lround(k.cy)) * 640 + size_t(std::lround(k.cx))], o.instance_id)
+        << o.class_name;
     // Every pixel labelled with this object back-projects into its box.
     int inside = 0, labelled = 0;
     for (int v = 0; v < 480; ++v)
@@ -264,9 +278,11 @@ TEST(SimRecording, BackProjectedFramesLandOnTheRoomSurfaces) {
           ++total;
           if (!f.depth[i]) continue;
           ++valid;
-          const Eigen::Vector3d p = rec.groundtruth[k].world_from_sensor * f.intrinsics.back_project(u, v, f.depth_m(u, v));
+          const Eigen::Vector3d p = rec.groundtruth[k].world_from_sensor *
+                                    f.intrinsics.back_project(u, v, f.depth_m(u, v));
           double best = 1e9;
-          for (const Primitive* s : by_instance[rec.instance_images[k][i]]) best = std::min(best, std::abs(surface_distance(*s, p)));
+          for (const Primitive* s : by_instance[rec.instance_images[k][i]])
+            best = std::min(best, std::abs(surface_distance(*s, p)));
           errors.push_back(best);
           depths.push_back(f.depth_m(u, v));
         }
@@ -297,14 +313,16 @@ TEST(SimMotion, SpinTurnsOnceAtBeltHeightAndImuAgrees) {
     const Eigen::Vector3d w = m.imu[i].gyro.cast<double>();
     // Body yaw rate = world-z component of the angular velocity.
     const double s = double(i) / double(m.imu.size());
-    const Eigen::Matrix3d R = m.camera[std::min(m.camera.size() - 1, size_t(s * m.camera.size()))].world_from_sensor.rotation();
+    const Eigen::Matrix3d R = m.camera[std::min(m.camera.size() - 1, size_t(s * m.camera.size()))]
+                                  .world_from_sensor.rotation();
     yaw += (R * w).z() * t;
   }
   EXPECT_GT(std::abs(yaw), 2 * std::numbers::pi * 0.99);
   EXPECT_LT(std::abs(yaw), 2 * std::numbers::pi * 1.08);
   for (const Pose& p : m.camera) {
     EXPECT_NEAR(p.world_from_sensor.translation().z(), 1.0, 0.1);
-    EXPECT_LT((p.world_from_sensor.translation() - room.doorway.translation()).head<2>().norm(), 0.3);
+    EXPECT_LT((p.world_from_sensor.translation() - room.doorway.translation()).head<2>().norm(),
+              0.3);
   }
   // Over the whole recording the wearer's acceleration averages out: the accelerometer,
   // turned into the world frame, averages to gravity pointing up (+1 g on the up axis).
@@ -312,8 +330,9 @@ TEST(SimMotion, SpinTurnsOnceAtBeltHeightAndImuAgrees) {
   for (const ImuSample& s : m.imu) {
     const double f = s.timestamp_ns * 1e-9 * o.fps;
     const size_t i = std::min(size_t(f), m.camera.size() - 2);
-    const Eigen::Quaterniond q = Eigen::Quaterniond(m.camera[i].world_from_sensor.rotation())
-                                     .slerp(f - double(i), Eigen::Quaterniond(m.camera[i + 1].world_from_sensor.rotation()));
+    const Eigen::Quaterniond q =
+        Eigen::Quaterniond(m.camera[i].world_from_sensor.rotation())
+            .slerp(f - double(i), Eigen::Quaterniond(m.camera[i + 1].world_from_sensor.rotation()));
     mean += q * s.accel.cast<double>();
   }
   mean /= double(m.imu.size());
@@ -349,15 +368,17 @@ TEST(SimCommand, WritesTumFolder) {
   const std::string out = tmp_dir("cli_ok");
   const auto [rc, text] = run(std::string(HIDA_EXE) + " sim --seed 4 --duration 0.2 --out " + out);
   ASSERT_EQ(rc, 0) << text;
-  for (const char* f : {"depth.txt", "rgb.txt", "groundtruth.txt", "imu.txt", "intrinsics.json", "room.ply", "scan.ply",
-                        "objects.json"})
+  for (const char* f : {"depth.txt", "rgb.txt", "groundtruth.txt", "imu.txt", "intrinsics.json",
+                        "room.ply", "scan.ply", "objects.json"})
     EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
   EXPECT_EQ(std::distance(fs::directory_iterator(out + "/depth"), fs::directory_iterator()), 6);
 }
 
 TEST(SimCommand, BadInputGivesClearErrorAndNonZeroExit) {
   const std::string exe = HIDA_EXE, out = tmp_dir("cli_bad");
-  struct Case { std::string args, says; };
+  struct Case {
+    std::string args, says;
+  };
   const Case cases[] = {
       {"--resolution 800x600 --out " + out, "800x600"},
       {"--resolution big --out " + out, "resolution"},
@@ -389,7 +410,9 @@ TEST(SimMotion, WalksStayInFreeSpaceAndCoverTheRoom) {
       ASSERT_TRUE(room.contains_xy(p.head<2>())) << "frame " << i;
       if (i) travelled += (p - m.camera[i - 1].world_from_sensor.translation()).norm();
       // The camera never enters furniture or walls (it may brush past within a few cm).
-      for (const Primitive& s : room.primitives) ASSERT_GT(surface_distance(s, p), 0.02) << "frame " << i << " in " << room.object(s.instance_id)->class_name;
+      for (const Primitive& s : room.primitives)
+        ASSERT_GT(surface_distance(s, p), 0.02)
+            << "frame " << i << " in " << room.object(s.instance_id)->class_name;
     }
     EXPECT_GT(travelled, 3.0);
   }

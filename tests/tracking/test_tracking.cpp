@@ -20,7 +20,6 @@ using namespace hida::tracking;
 
 namespace {
 
-
 // A 20 s doorway spin at 10 Hz (1.8 degrees per frame at the sim's pace): every frame the
 // tracker sees, at a third of the tests' cost.
 sim::Recording spin(uint64_t seed, double duration_s = 20, double fps = 10) {
@@ -41,7 +40,9 @@ std::vector<ImuSample> imu_between(const sim::Recording& rec, int64_t t0, int64_
 }
 
 // Error of an estimated pose against ground truth, both taken relative to the first frame.
-struct RelativeError { double trans_m, rot_deg; };
+struct RelativeError {
+  double trans_m, rot_deg;
+};
 RelativeError relative_error(const Eigen::Isometry3d& est0, const Eigen::Isometry3d& est,
                              const Eigen::Isometry3d& gt0, const Eigen::Isometry3d& gt) {
   const Eigen::Isometry3d E = (gt0.inverse() * gt).inverse() * (est0.inverse() * est);
@@ -56,11 +57,12 @@ struct Tracked {
 
 // Feeds frames (indices into the recording, with their own timestamps unless `retime`) to a
 // tracker; `blank` frames get their depth zeroed.
-Tracked track(Tracker& tracker, const sim::Recording& rec, const std::vector<size_t>& order, bool with_imu,
-          const std::vector<bool>& blank = {}, bool retime = false) {
+Tracked track(Tracker& tracker, const sim::Recording& rec, const std::vector<size_t>& order,
+              bool with_imu, const std::vector<bool>& blank = {}, bool retime = false) {
   Tracked run;
   int64_t prev_t = -1;
-  const int64_t period = rec.frames.size() > 1 ? rec.frames[1].timestamp_ns - rec.frames[0].timestamp_ns : 0;
+  const int64_t period =
+      rec.frames.size() > 1 ? rec.frames[1].timestamp_ns - rec.frames[0].timestamp_ns : 0;
   for (size_t n = 0; n < order.size(); ++n) {
     DepthFrame f = rec.frames[order[n]];
     if (retime) f.timestamp_ns = rec.frames[0].timestamp_ns + int64_t(n) * period;
@@ -120,12 +122,14 @@ TEST(Tracking, MapKeepsStructuresTooThinForANormal) {
   f.depth.assign(size_t(f.width) * f.height, uint16_t(3.0 / f.depth_unit));  // a wall at 3 m
   const int u0 = 320, width_px = 3;  // a 1 cm leg at 1.5 m, from row 240 to the bottom
   for (int v = 240; v < f.height; ++v)
-    for (int u = u0; u < u0 + width_px; ++u) f.depth[size_t(v) * f.width + u] = uint16_t(1.5 / f.depth_unit);
+    for (int u = u0; u < u0 + width_px; ++u)
+      f.depth[size_t(v) * f.width + u] = uint16_t(1.5 / f.depth_unit);
   Tracker tracker;
   tracker.track(f);
   const Eigen::Isometry3d world_from_camera = tracker.trajectory().front().world_from_sensor;
   const Eigen::Vector3d leg = world_from_camera * f.intrinsics.back_project(u0 + 1, 360, 1.5);
-  const Eigen::Vector3d along = world_from_camera.linear() * Eigen::Vector3d::UnitY();  // image rows
+  const Eigen::Vector3d along =
+      world_from_camera.linear() * Eigen::Vector3d::UnitY();  // image rows
   const PointCloud map = tracker.map();
   int near_leg = 0;
   for (const auto& p : map.xyz) {
@@ -159,7 +163,9 @@ TEST(Tracking, HalfSpinReportsTheMissingSectors) {
   // The ground truth's own heading change says which way and how far the wearer turned.
   const Eigen::Vector3d f0 = rec.groundtruth.front().world_from_sensor.linear().col(2);
   const Eigen::Vector3d f1 = rec.groundtruth[half.back()].world_from_sensor.linear().col(2);
-  const double turned_deg = std::abs(std::atan2(f0.x() * f1.y() - f0.y() * f1.x(), f0.x() * f1.x() + f0.y() * f1.y())) / kDeg;
+  const double turned_deg =
+      std::abs(std::atan2(f0.x() * f1.y() - f0.y() * f1.x(), f0.x() * f1.x() + f0.y() * f1.y())) /
+      kDeg;
   ASSERT_GT(turned_deg, 150);
   const Coverage& c = run.coverage;
   EXPECT_GE(c.count(), 6);
@@ -190,8 +196,9 @@ void expect_blackout_recovered(bool with_imu) {
   ASSERT_LT(back, rec.frames.size());
   // Against the last frame before the blackout, so that what is measured is the recovery,
   // not the drift of the 6 s tracked before it (the spin test bounds that).
-  const auto err = relative_error(run.poses[start - 1].world_from_sensor, run.poses[back].world_from_sensor,
-                                  rec.groundtruth[start - 1].world_from_sensor, rec.groundtruth[back].world_from_sensor);
+  const auto err = relative_error(
+      run.poses[start - 1].world_from_sensor, run.poses[back].world_from_sensor,
+      rec.groundtruth[start - 1].world_from_sensor, rec.groundtruth[back].world_from_sensor);
   EXPECT_LT(err.trans_m, 0.03);
   EXPECT_LT(err.rot_deg, 1.0);
   for (size_t i = back; i < rec.frames.size(); ++i) EXPECT_FALSE(run.quality[i].lost) << i;
@@ -217,7 +224,9 @@ TEST(Tracking, SuddenJerkIsReportedAndRecovered) {
   const size_t jerk_at = 100;
   auto heading = [&](size_t i) { return rec.groundtruth[i].world_from_sensor.linear().col(2); };
   size_t back = 1;
-  while (back < jerk_at && std::acos(std::clamp(heading(jerk_at - 1).dot(heading(jerk_at - 1 - back)), -1.0, 1.0)) < 40 * kDeg)
+  while (back < jerk_at &&
+         std::acos(std::clamp(heading(jerk_at - 1).dot(heading(jerk_at - 1 - back)), -1.0, 1.0)) <
+             40 * kDeg)
     ++back;
   ASSERT_LT(back, jerk_at);
   ASSERT_NEAR(std::acos(heading(jerk_at - 1).dot(heading(jerk_at - 1 - back))) / kDeg, 40, 5);
@@ -234,9 +243,10 @@ TEST(Tracking, SuddenJerkIsReportedAndRecovered) {
   while (n < order.size() && run.quality[n].lost) ++n;
   EXPECT_LE(n - jerk_at, 5u);
   ASSERT_LT(n, order.size());
-  const auto err = relative_error(run.poses[jerk_at - 1].world_from_sensor, run.poses[n].world_from_sensor,
-                                  rec.groundtruth[order[jerk_at - 1]].world_from_sensor,
-                                  rec.groundtruth[order[n]].world_from_sensor);
+  const auto err =
+      relative_error(run.poses[jerk_at - 1].world_from_sensor, run.poses[n].world_from_sensor,
+                     rec.groundtruth[order[jerk_at - 1]].world_from_sensor,
+                     rec.groundtruth[order[n]].world_from_sensor);
   EXPECT_LT(err.trans_m, 0.03);
   EXPECT_LT(err.rot_deg, 1.0);
 }
@@ -269,12 +279,15 @@ TEST(Tracking, BadDepthNeverReachesTheSolver) {
     EXPECT_TRUE(finite(p)) << i;
     const Quality q = tracker.quality();
     EXPECT_TRUE(q.lost) << i;
-    EXPECT_TRUE(std::isfinite(q.inlier_share) && std::isfinite(q.residual_m) && std::isfinite(q.degeneracy)) << i;
+    EXPECT_TRUE(std::isfinite(q.inlier_share) && std::isfinite(q.residual_m) &&
+                std::isfinite(q.degeneracy))
+        << i;
   }
   // NaN gyro samples are skipped, and good frames track again.
   std::vector<ImuSample> nan_imu(3);
   for (auto& s : nan_imu) s.gyro.setConstant(std::numeric_limits<float>::quiet_NaN());
-  for (size_t i = 3; i < rec.frames.size(); ++i) EXPECT_TRUE(finite(tracker.track(rec.frames[i], nan_imu)));
+  for (size_t i = 3; i < rec.frames.size(); ++i)
+    EXPECT_TRUE(finite(tracker.track(rec.frames[i], nan_imu)));
   EXPECT_FALSE(tracker.quality().lost);
 }
 
@@ -284,23 +297,28 @@ TEST(PoseGraph, LoopEdgeSpreadsTheDriftAlongTheChain) {
   const int n = 24;
   auto ring = [](int k, double step_deg) {
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-    T.linear() = Eigen::AngleAxisd(k * step_deg * kDeg, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    T.linear() =
+        Eigen::AngleAxisd(k * step_deg * kDeg, Eigen::Vector3d::UnitY()).toRotationMatrix();
     T.translation() = T.linear() * Eigen::Vector3d(0, 0, -0.15);  // camera ahead of the body axis
     return T;
   };
   std::vector<Eigen::Isometry3d> truth, nodes;
   std::vector<PoseGraphEdge> edges;
   for (int k = 0; k < n; ++k) truth.push_back(ring(k, 15)), nodes.push_back(ring(k, 15.1));
-  for (int k = 0; k + 1 < n; ++k) edges.push_back({k, k + 1, nodes[size_t(k)].inverse() * nodes[size_t(k + 1)]});
+  for (int k = 0; k + 1 < n; ++k)
+    edges.push_back({k, k + 1, nodes[size_t(k)].inverse() * nodes[size_t(k + 1)]});
   edges.push_back({n - 1, 0, truth[n - 1].inverse() * truth[0]});
-  const double before = Eigen::AngleAxisd((truth[n - 1].inverse() * nodes[n - 1]).linear()).angle() / kDeg;
+  const double before =
+      Eigen::AngleAxisd((truth[n - 1].inverse() * nodes[n - 1]).linear()).angle() / kDeg;
   EXPECT_NEAR(before, 2.3, 0.05);
   optimise_pose_graph(nodes, edges);
   for (int k = 0; k < n; ++k) {
-    const double err = Eigen::AngleAxisd((truth[size_t(k)].inverse() * nodes[size_t(k)]).linear()).angle() / kDeg;
+    const double err =
+        Eigen::AngleAxisd((truth[size_t(k)].inverse() * nodes[size_t(k)]).linear()).angle() / kDeg;
     EXPECT_LT(err, 0.1 * std::min(k, n - k) + 0.01) << k;  // at most what the chain alone had
   }
-  EXPECT_LT(Eigen::AngleAxisd((truth[n - 1].inverse() * nodes[n - 1]).linear()).angle() / kDeg, 0.15);
+  EXPECT_LT(Eigen::AngleAxisd((truth[n - 1].inverse() * nodes[n - 1]).linear()).angle() / kDeg,
+            0.15);
 }
 
 TEST(PoseGraph, AccelerometerPlacesTheSlideTheGeometryCouldNotSee) {
@@ -311,9 +329,15 @@ TEST(PoseGraph, AccelerometerPlacesTheSlideTheGeometryCouldNotSee) {
   const int n = 21;
   const double dt = 0.5;
   const Eigen::Vector3d g(0, 0, -9.80665);
-  auto rotation = [](double t) { return Eigen::AngleAxisd(36 * kDeg * t, Eigen::Vector3d::UnitZ()).toRotationMatrix(); };
-  auto position = [](double t) { return Eigen::Vector3d(0.05 * std::sin(0.6 * t), 0.02 * std::sin(t), 0); };
-  auto acceleration = [](double t) { return Eigen::Vector3d(-0.018 * std::sin(0.6 * t), -0.02 * std::sin(t), 0); };
+  auto rotation = [](double t) {
+    return Eigen::AngleAxisd(36 * kDeg * t, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  };
+  auto position = [](double t) {
+    return Eigen::Vector3d(0.05 * std::sin(0.6 * t), 0.02 * std::sin(t), 0);
+  };
+  auto acceleration = [](double t) {
+    return Eigen::Vector3d(-0.018 * std::sin(0.6 * t), -0.02 * std::sin(t), 0);
+  };
   std::vector<Eigen::Isometry3d> truth(n);
   for (int k = 0; k < n; ++k) {
     truth[size_t(k)].setIdentity();
@@ -324,13 +348,16 @@ TEST(PoseGraph, AccelerometerPlacesTheSlideTheGeometryCouldNotSee) {
   std::vector<InertialInterval> intervals;
   for (int k = 0; k + 1 < n; ++k) {
     PoseGraphEdge e{k, k + 1, truth[size_t(k)].inverse() * truth[size_t(k + 1)]};
-    e.information.block<3, 3>(0, 0) = Eigen::Matrix3d::Identity() / std::pow(0.02 * kDeg, 2);  // the gyro's turn
+    e.information.block<3, 3>(0, 0) =
+        Eigen::Matrix3d::Identity() / std::pow(0.02 * kDeg, 2);  // the gyro's turn
     if (k % 5 == 0) {
       e.information *= 25;  // 1 mm: what ICP pins in a textured view
     } else {
-      const Eigen::Vector3d x_in_from = truth[size_t(k)].linear().transpose() * Eigen::Vector3d::UnitX();
+      const Eigen::Vector3d x_in_from =
+          truth[size_t(k)].linear().transpose() * Eigen::Vector3d::UnitX();
       e.from_T_to.translation() -= x_in_from * x_in_from.dot(e.from_T_to.translation());  // held
-      e.information.block<3, 3>(3, 3) -= (1 / (0.005 * 0.005) - 1 / (0.02 * 0.02)) * x_in_from * x_in_from.transpose();
+      e.information.block<3, 3>(3, 3) -=
+          (1 / (0.005 * 0.005) - 1 / (0.02 * 0.02)) * x_in_from * x_in_from.transpose();
     }
     edges.push_back(e);
     InertialInterval iv;
@@ -348,12 +375,15 @@ TEST(PoseGraph, AccelerometerPlacesTheSlideTheGeometryCouldNotSee) {
   edges.back().information *= 25;
   auto worst_error = [&](const std::vector<Eigen::Isometry3d>& nodes) {
     double worst = 0;
-    for (int k = 0; k < n; ++k) worst = std::max(worst, (nodes[size_t(k)].translation() - truth[size_t(k)].translation()).norm());
+    for (int k = 0; k < n; ++k)
+      worst =
+          std::max(worst, (nodes[size_t(k)].translation() - truth[size_t(k)].translation()).norm());
     return worst;
   };
   std::vector<Eigen::Isometry3d> held(n), solved;
   held[0] = truth[0];
-  for (int k = 0; k + 1 < n; ++k) held[size_t(k + 1)] = held[size_t(k)] * edges[size_t(k)].from_T_to;
+  for (int k = 0; k + 1 < n; ++k)
+    held[size_t(k + 1)] = held[size_t(k)] * edges[size_t(k)].from_T_to;
   // (the loop edge alone spreads the held error, see LoopEdgeSpreadsTheDriftAlongTheChain)
   EXPECT_GT(worst_error(held), 0.03);  // the slide the wall hid
   solved = held;
@@ -379,7 +409,8 @@ TEST(Evaluation, RigidOffsetHasNoTrajectoryError) {
     return T;
   };
   Eigen::Isometry3d offset = Eigen::Isometry3d::Identity();
-  offset.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  offset.linear() =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
   offset.translation() = Eigen::Vector3d(1, -2, 0.5);
   std::vector<Pose> gt, est;
   for (int k = 0; k < 50; ++k) gt.push_back({k * 0.1, truth(k)});
@@ -391,8 +422,10 @@ TEST(Evaluation, RigidOffsetHasNoTrajectoryError) {
   EXPECT_LT(e.rpe_rot_deg, 1e-6);
   EXPECT_LT(e.final_yaw_error_deg, 1e-6);
   // One degree of extra yaw (about the world vertical) at the end shows as final yaw error.
-  est[48].world_from_sensor = est[48].world_from_sensor *
-      Eigen::Isometry3d(Eigen::AngleAxisd(1 * kDeg, truth(48.5).linear().transpose() * Eigen::Vector3d::UnitZ()));
+  est[48].world_from_sensor =
+      est[48].world_from_sensor *
+      Eigen::Isometry3d(
+          Eigen::AngleAxisd(1 * kDeg, truth(48.5).linear().transpose() * Eigen::Vector3d::UnitZ()));
   e = evaluate_trajectory(est, gt, 0.06);
   EXPECT_NEAR(e.final_yaw_error_deg, 1.0, 1e-6);
   EXPECT_EQ(evaluate_trajectory(est, gt, 0.02).pairs, 0);  // none within 20 ms
@@ -417,7 +450,8 @@ std::vector<Eigen::Isometry3d> read_redwood_log(const std::string& path) {
 TEST(Tracking, RealFramesMatchTheirGroundTruth) {
   HIDA_REQUIRE_SHARED_DATA("icl_nuim_livingroom1");
   // ICL-NUIM living room 1, five frames with Kinect-like noise and a rendered ground truth.
-  const std::string dir = std::string(HIDA_SHARED_DIR) + "/data/icl_nuim_livingroom1/open3d_testdata_5frames";
+  const std::string dir =
+      std::string(HIDA_SHARED_DIR) + "/data/icl_nuim_livingroom1/open3d_testdata_5frames";
   const auto gt = read_redwood_log(dir + "/trajectory.log");
   ASSERT_EQ(gt.size(), 5u);
   auto source = sensor::open_source(dir);

@@ -62,7 +62,8 @@ TEST(Audio, ARawPathToADeviceIsRefusedNotReadForever) {
     read_audio(zero);
     FAIL() << "/dev/zero was read";
   } catch (const hida::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("zero.raw: not a regular file"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("zero.raw: not a regular file"), std::string::npos)
+        << e.what();
   }
 }
 
@@ -112,7 +113,8 @@ TEST(Audio, NoiseHitsTheRequestedSnr) {
   EXPECT_NEAR(rms_dbfs(white.samples), rms_dbfs(pink.samples), 0.3);
   auto hf = [](const Audio& a) {
     std::vector<int16_t> d(a.samples.size() - 1);
-    for (size_t i = 0; i + 1 < a.samples.size(); ++i) d[i] = int16_t((a.samples[i + 1] - a.samples[i]) / 2);
+    for (size_t i = 0; i + 1 < a.samples.size(); ++i)
+      d[i] = int16_t((a.samples[i + 1] - a.samples[i]) / 2);
     return rms_dbfs(d);
   };
   EXPECT_LT(hf(pink) - rms_dbfs(pink.samples), hf(white) - rms_dbfs(white.samples) - 6);
@@ -123,7 +125,8 @@ TEST(Audio, NoiseHitsTheRequestedSnr) {
 TEST(Audio, FanAndBabbleHitTheRequestedSnr) {
   const Audio a = tone(300, 2.0, 16000);
   const double before = rms_dbfs(a.samples);
-  Audio talker = resample(synthesize("the kettle is boiling, do you want tea", {"en-us", 175, 50}), 16000);
+  Audio talker =
+      resample(synthesize("the kettle is boiling, do you want tea", {"en-us", 175, 50}), 16000);
   for (int kind = 0; kind < 2; ++kind) {
     Audio noisy = a;
     if (kind == 0) add_noise(noisy, 10, 3, NoiseColor::fan);
@@ -219,7 +222,9 @@ double snr_db(const Audio& clean, const std::vector<int16_t>& out) {
 }
 
 Audio spoken_sentence() {
-  const Audio s = resample(synthesize("find the door and then tell me what is around", {"en-us", 160, 50}), kCaptureRate);
+  const Audio s =
+      resample(synthesize("find the door and then tell me what is around", {"en-us", 160, 50}),
+               kCaptureRate);
   Audio a;
   a.samples.assign(2 * kCaptureRate, 0);  // the noise estimate needs a pause first
   a.samples.insert(a.samples.end(), s.samples.begin(), s.samples.end());

@@ -54,10 +54,10 @@ TEST(Commands, TypedFormsForgiveCaseDigitsAndUnits) {
 }
 
 TEST(Commands, AnythingElseIsUnknown) {
-  for (const char* t : {"", "   ", "make me a sandwich", "find the elephant", "set range", "set range 0",
-                        "set range 50 meters", "set range nan", "set range three parsecs", "start start",
-                        "set range -5", "set range -5 meters",
-                        "find", "\xff\xfe garbage \x01"})
+  for (const char* t :
+       {"", "   ", "make me a sandwich", "find the elephant", "set range", "set range 0",
+        "set range 50 meters", "set range nan", "set range three parsecs", "start start",
+        "set range -5", "set range -5 meters", "find", "\xff\xfe garbage \x01"})
     EXPECT_EQ(parse_command(t).kind, CommandKind::unknown) << t;
 }
 

@@ -75,7 +75,8 @@ TEST(Recognizer, SynthesisedCommandsThroughTheGrammar) {
     auto ev = run(rec, speech(text, style));
     ASSERT_FALSE(ev.empty()) << text;
     EXPECT_EQ(ev[0].kind, Recognition::Kind::command) << text;
-    EXPECT_EQ(parse_command(ev[0].words), parse_command(text)) << text << " heard as " << ev[0].words;
+    EXPECT_EQ(parse_command(ev[0].words), parse_command(text))
+        << text << " heard as " << ev[0].words;
     EXPECT_EQ(rec.mode(), Recognizer::Mode::wake);  // back to the wake phrase after a command
   }
 }
@@ -94,7 +95,8 @@ TEST(Recognizer, CommandsInDigitalSilence) {
     rec.set_mode(Recognizer::Mode::command);
     auto ev = run(rec, a);
     ASSERT_FALSE(ev.empty()) << text;
-    EXPECT_EQ(parse_command(ev[0].words), parse_command(text)) << text << " heard as " << ev[0].words;
+    EXPECT_EQ(parse_command(ev[0].words), parse_command(text))
+        << text << " heard as " << ev[0].words;
   }
 }
 
@@ -119,7 +121,8 @@ TEST(Recognizer, NoWakeInRealSpeech) {
   HIDA_REQUIRE_SHARED_DATA("speech_cmusphinx");
   Recognizer rec(defaults());
   for (const char* f : {"/numbers.raw", "/something.raw", "/goforward.raw"})
-    for (const auto& r : run(rec, read_audio(kDir + f))) EXPECT_NE(r.kind, Recognition::Kind::wake) << f;
+    for (const auto& r : run(rec, read_audio(kDir + f)))
+      EXPECT_NE(r.kind, Recognition::Kind::wake) << f;
 }
 
 // The spotter runs at a threshold that also fires on look-alike speech; the wake check is what
@@ -141,11 +144,13 @@ TEST(Recognizer, WakeCheckDropsLookAlikesKeepsThePhrase) {
     const Audio a = speech(s);
     talk.samples.insert(talk.samples.end(), a.samples.begin(), a.samples.end());
   }
-  auto wakes = [&](const RecognizerOptions& rc, const Audio& a, std::vector<double>* checks = nullptr) {
+  auto wakes = [&](const RecognizerOptions& rc, const Audio& a,
+                   std::vector<double>* checks = nullptr) {
     Recognizer rec(rc);
     int n = 0;
     for (size_t i = 0; i < a.samples.size(); i += 320)
-      for (const auto& r : rec.feed({a.samples.data() + i, std::min<size_t>(320, a.samples.size() - i)}))
+      for (const auto& r :
+           rec.feed({a.samples.data() + i, std::min<size_t>(320, a.samples.size() - i)}))
         if (r.kind == Recognition::Kind::wake) {
           ++n;
           if (checks) checks->push_back(r.check);
@@ -154,7 +159,8 @@ TEST(Recognizer, WakeCheckDropsLookAlikesKeepsThePhrase) {
     return n;
   };
   std::vector<double> look_alike_checks;
-  EXPECT_GT(wakes(unchecked, talk, &look_alike_checks), 0) << "the spotter alone should fire on this";
+  EXPECT_GT(wakes(unchecked, talk, &look_alike_checks), 0)
+      << "the spotter alone should fire on this";
   EXPECT_EQ(wakes(checked, talk), 0);
   for (double c : look_alike_checks) EXPECT_LT(c, *checked.wake_check);
   // The phrase said clearly, with the default threshold: the check keeps the wakes (how many of

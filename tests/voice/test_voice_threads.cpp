@@ -39,7 +39,8 @@ Audio wake_and_command() {
   Audio a;
   // A sentence first: a cold decoder's cepstral mean is off until it has heard some speech (a
   // live listener has, long before the wearer's first wake).
-  for (const std::string& t : {std::string("good morning"), defaults().wake_phrase, std::string("find the chair")}) {
+  for (const std::string& t :
+       {std::string("good morning"), defaults().wake_phrase, std::string("find the chair")}) {
     a.samples.resize(a.samples.size() + 16000, 0);
     // the wake phrase said clearly (detection rates are the benchmark's business)
     const Audio s = resample(synthesize(t, {"en-us", 150, 50}), kCaptureRate);
@@ -91,7 +92,8 @@ struct Collector {
   bool wait_end(std::chrono::seconds timeout) {
     std::unique_lock l(mu);
     return cv.wait_for(l, timeout, [&] {
-      return std::any_of(status.begin(), status.end(), [](auto& s) { return s.kind == ListenerStatus::Kind::end; });
+      return std::any_of(status.begin(), status.end(),
+                         [](auto& s) { return s.kind == ListenerStatus::Kind::end; });
     });
   }
   bool wait_events(size_t n, std::chrono::seconds timeout) {
@@ -163,7 +165,8 @@ TEST(Speaker, BargeInStopsSpeechAtOnce) {
   auto owner = std::make_unique<PacedSink>();
   PacedSink* sink = owner.get();
   Speaker sp(std::move(owner), {});
-  const std::string text = "This is a long sentence about the room that nobody wants to hear to the end.";
+  const std::string text =
+      "This is a long sentence about the room that nobody wants to hear to the end.";
   sp.say(text);
   sp.say("And another one after it.");
   std::this_thread::sleep_for(300ms);
@@ -273,7 +276,8 @@ TEST(Listener, FileSourceGivesWakeThenCommand) {
   write_wav(dir + "/in.wav", wake_and_command());
   Collector c;
   {
-    Listener l([&] { return open_file_capture(dir + "/in.wav", false); }, defaults(), c.on_event(), c.on_status());
+    Listener l([&] { return open_file_capture(dir + "/in.wav", false); }, defaults(), c.on_event(),
+               c.on_status());
     ASSERT_TRUE(c.wait_end(30s));
   }
   expect_wake_then_find_chair(c);
@@ -298,7 +302,8 @@ TEST(Listener, AStalledCaptureShowsInItsHeartbeatAndALiveOneDoesNot) {
     std::string last_fault() const override { return ""; }
   };
   Collector c;
-  Listener l([&] { return std::make_unique<Wedged>(mu, cv, released); }, defaults(), c.on_event(), c.on_status());
+  Listener l([&] { return std::make_unique<Wedged>(mu, cv, released); }, defaults(), c.on_event(),
+             c.on_status());
   std::this_thread::sleep_for(800ms);
   EXPECT_GT(l.stalled_s(), 0.5);
   {
@@ -311,7 +316,8 @@ TEST(Listener, AStalledCaptureShowsInItsHeartbeatAndALiveOneDoesNot) {
   const std::string dir = tmp_dir("listen_alive");
   write_wav(dir + "/in.wav", wake_and_command());
   Collector live;
-  Listener paced([&] { return open_file_capture(dir + "/in.wav", true); }, defaults(), live.on_event(), live.on_status());
+  Listener paced([&] { return open_file_capture(dir + "/in.wav", true); }, defaults(),
+                 live.on_event(), live.on_status());
   std::this_thread::sleep_for(800ms);
   EXPECT_LT(paced.stalled_s(), 0.3);  // a microphone delivering 20 ms chunks
 }
@@ -351,8 +357,8 @@ TEST(Listener, ButtonModeSwitchListensForACommand) {
   Collector c;
   {
     std::unique_ptr<Listener> l;
-    l = std::make_unique<Listener>([&] { return open_file_capture(dir + "/in.wav", true); }, defaults(),
-                                   c.on_event(), c.on_status());
+    l = std::make_unique<Listener>([&] { return open_file_capture(dir + "/in.wav", true); },
+                                   defaults(), c.on_event(), c.on_status());
     l->listen_for_command();
     ASSERT_TRUE(c.wait_end(30s));
   }
@@ -367,11 +373,13 @@ TEST(Listener, AlsaCaptureFromFilePcm) {
   const Audio a = wake_and_command();
   {
     std::ofstream raw(dir + "/in.raw", std::ios::binary);
-    raw.write(reinterpret_cast<const char*>(a.samples.data()), std::streamsize(a.samples.size() * 2));
+    raw.write(reinterpret_cast<const char*>(a.samples.data()),
+              std::streamsize(a.samples.size() * 2));
   }
   Collector c;
   {
-    Listener l([] { return open_alsa_capture("default"); }, defaults(), c.on_event(), c.on_status());
+    Listener l([] { return open_alsa_capture("default"); }, defaults(), c.on_event(),
+               c.on_status());
     EXPECT_TRUE(c.wait_events(2, std::chrono::seconds(int(a.duration_s()) + 10)));
   }
   expect_wake_then_find_chair(c);
@@ -384,11 +392,14 @@ TEST(Button, MediaKeyPressesWakeAndSurviveReconnect) {
   std::mutex mu;
   std::condition_variable cv;
   int presses = 0;
-  ButtonWatcher w(fifo, [&] {
-    std::lock_guard l(mu);
-    ++presses;
-    cv.notify_all();
-  }, 0.5);
+  ButtonWatcher w(
+      fifo,
+      [&] {
+        std::lock_guard l(mu);
+        ++presses;
+        cv.notify_all();
+      },
+      0.5);
   auto send = [&](std::vector<std::pair<uint16_t, int>> keys) {
     const int fd = open(fifo.c_str(), O_WRONLY);  // blocks until the watcher has it open
     ASSERT_GE(fd, 0);

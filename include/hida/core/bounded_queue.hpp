@@ -39,7 +39,8 @@ class BoundedQueue {
   // Waits up to `timeout` for an item; nullopt on timeout or when closed and empty.
   std::optional<T> pop(std::chrono::milliseconds timeout) {
     std::unique_lock lock(mutex_);
-    if (!ready_.wait_for(lock, timeout, [&] { return !items_.empty() || closed_; })) return std::nullopt;
+    if (!ready_.wait_for(lock, timeout, [&] { return !items_.empty() || closed_; }))
+      return std::nullopt;
     if (items_.empty()) return std::nullopt;
     T item = std::move(items_.front());
     items_.pop_front();

@@ -19,10 +19,10 @@ const char* version();
 // on stderr; POSIX tools use 2, CLI11's own codes are 100 and up). -1: parsed, go on. The usage
 // line names the tool ("hida track", not "track"). Use through HIDA_CLI_PARSE.
 int parse(CLI::App& app, int argc, char** argv);
-#define HIDA_CLI_PARSE(app, argc, argv)                                                     \
-  do {                                                                                      \
+#define HIDA_CLI_PARSE(app, argc, argv)                                                          \
+  do {                                                                                           \
     if (const int hida_cli_exit = ::hida::cli::parse((app), (argc), (argv)); hida_cli_exit >= 0) \
-      return hida_cli_exit;                                                                 \
+      return hida_cli_exit;                                                                      \
   } while (0)
 
 struct Command {

@@ -27,7 +27,7 @@ struct DepthFrame {
 };
 
 struct ImuSample {
-  int64_t timestamp_ns = 0;            // same clock as DepthFrame::timestamp_ns
+  int64_t timestamp_ns = 0;                         // same clock as DepthFrame::timestamp_ns
   Eigen::Vector3f gyro = Eigen::Vector3f::Zero();   // rad/s, sensor frame
   Eigen::Vector3f accel = Eigen::Vector3f::Zero();  // m/s^2, sensor frame (includes gravity)
 };

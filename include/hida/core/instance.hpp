@@ -9,9 +9,9 @@
 namespace hida {
 
 struct Instance {
-  int class_index = -1;           // index into kClasses (labels.hpp)
-  float score = 0.f;              // confidence in [0, 1]
-  std::vector<uint32_t> points;   // indices into the cloud the instance was found in
+  int class_index = -1;          // index into kClasses (labels.hpp)
+  float score = 0.f;             // confidence in [0, 1]
+  std::vector<uint32_t> points;  // indices into the cloud the instance was found in
 };
 
 // Instances implied by a labelled cloud's per-point (semantic, instance) arrays: one per

@@ -18,11 +18,11 @@ struct ClassInfo {
 
 // Order of the benchmark (and of PointGroup's semantic head): wall, floor, cabinet, ...
 inline constexpr std::array<ClassInfo, kNumClasses> kClasses{{
-    {"wall", 1},     {"floor", 2},          {"cabinet", 3},       {"bed", 4},
-    {"chair", 5},    {"sofa", 6},           {"table", 7},         {"door", 8},
-    {"window", 9},   {"bookshelf", 10},     {"picture", 11},      {"counter", 12},
-    {"desk", 14},    {"curtain", 16},       {"refrigerator", 24}, {"shower curtain", 28},
-    {"toilet", 33},  {"sink", 34},          {"bathtub", 36},      {"otherfurniture", 39},
+    {"wall", 1},    {"floor", 2},      {"cabinet", 3},       {"bed", 4},
+    {"chair", 5},   {"sofa", 6},       {"table", 7},         {"door", 8},
+    {"window", 9},  {"bookshelf", 10}, {"picture", 11},      {"counter", 12},
+    {"desk", 14},   {"curtain", 16},   {"refrigerator", 24}, {"shower curtain", 28},
+    {"toilet", 33}, {"sink", 34},      {"bathtub", 36},      {"otherfurniture", 39},
 }};
 
 // Wall and floor are "stuff": excluded from instance clustering and instance evaluation.

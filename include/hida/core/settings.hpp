@@ -17,11 +17,19 @@ constexpr int kMaxThreads = 256;
 
 namespace settings {
 
-struct IntRange { long long lo, hi; };
-struct RealRange { double lo, hi; };
-struct Choices { std::vector<std::string> values; };  // empty = any string
+struct IntRange {
+  long long lo, hi;
+};
+struct RealRange {
+  double lo, hi;
+};
+struct Choices {
+  std::vector<std::string> values;
+};                       // empty = any string
 struct NonEmptyPath {};  // a path the daemon creates or binds: "" would be an unnamed error later
-struct ClassScores { size_t count; };  // [] or `count` scores in [0, 2] (above 1: never reached)
+struct ClassScores {
+  size_t count;
+};  // [] or `count` scores in [0, 2] (above 1: never reached)
 
 // The obstacle ranges the wearer may ask for, in the config (guidance.range_m) and by voice or
 // hidactl ("set range 3"): one rule, because what is said must be what is applied.
@@ -32,9 +40,12 @@ class Key {
   Key(const char* name, int& field, IntRange rule) : name_(name), field_(&field), rule_(rule) {}
   Key(const char* name, double& field, RealRange rule) : name_(name), field_(&field), rule_(rule) {}
   Key(const char* name, bool& field) : name_(name), field_(&field), rule_(std::monostate{}) {}
-  Key(const char* name, std::string& field, Choices rule) : name_(name), field_(&field), rule_(std::move(rule)) {}
-  Key(const char* name, std::string& field, NonEmptyPath rule) : name_(name), field_(&field), rule_(rule) {}
-  Key(const char* name, std::vector<double>& field, ClassScores rule) : name_(name), field_(&field), rule_(rule) {}
+  Key(const char* name, std::string& field, Choices rule)
+      : name_(name), field_(&field), rule_(std::move(rule)) {}
+  Key(const char* name, std::string& field, NonEmptyPath rule)
+      : name_(name), field_(&field), rule_(rule) {}
+  Key(const char* name, std::vector<double>& field, ClassScores rule)
+      : name_(name), field_(&field), rule_(rule) {}
 
   const std::string& name() const { return name_; }
   // The current value as YAML text ("3", "0.5", "true", "okay hida", "[0.4, 0.5]").
@@ -59,7 +70,8 @@ struct Section {
 // keep their values. Throws hida::Error naming every unknown section or key, duplicate and bad
 // value ("tracking.pyramid_levels: expected an integer in [1, 6], got 'x'"), so that a typo
 // never silently becomes a default; on error no field is changed.
-void parse_sections(const std::string& yaml_text, const std::string& origin, std::vector<Section>& sections);
+void parse_sections(const std::string& yaml_text, const std::string& origin,
+                    std::vector<Section>& sections);
 
 }  // namespace settings
 }  // namespace hida

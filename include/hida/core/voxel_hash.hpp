@@ -93,13 +93,14 @@ class CellMap {
 // Points bucketed by cell: cell id per point, and per cell its points in ascending index order.
 struct CellBuckets {
   CellMap map;
-  std::vector<Cell> cells;          // per cell id
+  std::vector<Cell> cells;  // per cell id
   std::vector<int32_t> cell_of_point;
-  std::vector<uint32_t> start;      // cells.size() + 1 offsets into `points`
+  std::vector<uint32_t> start;  // cells.size() + 1 offsets into `points`
   std::vector<uint32_t> points;
 
   // `indices`: the points to bucket (ascending); xyz indexed by them.
-  void build(const std::vector<Eigen::Vector3f>& xyz, const std::vector<uint32_t>& indices, float cell_size) {
+  void build(const std::vector<Eigen::Vector3f>& xyz, const std::vector<uint32_t>& indices,
+             float cell_size) {
     const float inv = 1.0f / cell_size;
     map = CellMap(indices.size() / 2 + 16);
     cells.clear();
@@ -115,7 +116,8 @@ struct CellBuckets {
     for (size_t i = 1; i < start.size(); ++i) start[i] += start[i - 1];
     points.resize(indices.size());
     std::vector<uint32_t> fillp(start.begin(), start.end() - 1);
-    for (size_t k = 0; k < indices.size(); ++k) points[fillp[size_t(cell_of_point[k])]++] = uint32_t(k);
+    for (size_t k = 0; k < indices.size(); ++k)
+      points[fillp[size_t(cell_of_point[k])]++] = uint32_t(k);
   }
 };
 

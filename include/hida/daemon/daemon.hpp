@@ -21,10 +21,10 @@ namespace hida::daemon {
 
 // The daemon section of config/hida.yaml.
 struct Settings {
-  std::string state_dir = "/var/lib/hida";             // saved scans go to <state_dir>/scans
+  std::string state_dir = "/var/lib/hida";  // saved scans go to <state_dir>/scans
   std::string control_socket = "/run/hida/control.sock";
-  int max_saved_scans = 20;                            // oldest removed beyond this count ...
-  int max_saved_scans_mb = 500;                        // ... or this size
+  int max_saved_scans = 20;          // oldest removed beyond this count ...
+  int max_saved_scans_mb = 500;      // ... or this size
   std::string log_level = "notice";  // one line per event: the story of each scan in the journal
 };
 settings::Section settings_section(Settings& s);
@@ -109,7 +109,8 @@ class ControlServer {
 
 // Follows a hidad's published events (the "watch" request): calls `line` for each until the
 // daemon closes the connection or `line` returns false. Throws hida::Error if it is not there.
-void control_watch(const std::string& socket_path, const std::function<bool(const std::string&)>& line);
+void control_watch(const std::string& socket_path,
+                   const std::function<bool(const std::string&)>& line);
 
 // Refuses (hida::Error) a socket path that is not free: a regular file or anything else that is
 // not a socket, or a socket another process answers on. True when a stale socket is there.

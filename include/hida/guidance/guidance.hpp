@@ -50,8 +50,8 @@ struct OccupancyGrid {
   Eigen::Vector2d origin = Eigen::Vector2d::Zero();  // floor-frame corner of cell (0, 0)
   int width = 0, height = 0;
   enum : uint8_t { kObserved = 1, kOccupied = 2, kUnclaimed = 4 };  // kUnclaimed: no instance
-  std::vector<uint8_t> flags;   // width * height, row-major (row = y)
-  std::vector<int8_t> label;    // class index of the unclaimed occupying points, -1 unknown
+  std::vector<uint8_t> flags;  // width * height, row-major (row = y)
+  std::vector<int8_t> label;   // class index of the unclaimed occupying points, -1 unknown
 
   bool contains(int cx, int cy) const { return cx >= 0 && cy >= 0 && cx < width && cy < height; }
   int index(int cx, int cy) const { return cy * width + cx; }
@@ -73,11 +73,11 @@ inline constexpr float kDefaultMaybeScore = 0.2f;
 
 // The guidance section of config/hida.yaml.
 struct Settings {
-  double range_m = 2.0;           // obstacle-avoidance range, within settings::kObstacleRangeM
-  double body_width_m = 0.6;      // narrowest gap worth suggesting
-  double ankle_height_m = 0.10;   // occupancy band above the floor ...
-  double head_height_m = 1.90;    // ... that a walking person collides with
-  std::string wording = "clock";  // "clock" (two o'clock) or "relative" (ahead / left / ...)
+  double range_m = 2.0;              // obstacle-avoidance range, within settings::kObstacleRangeM
+  double body_width_m = 0.6;         // narrowest gap worth suggesting
+  double ankle_height_m = 0.10;      // occupancy band above the floor ...
+  double head_height_m = 1.90;       // ... that a walking person collides with
+  std::string wording = "clock";     // "clock" (two o'clock) or "relative" (ahead / left / ...)
   std::string verbosity = "normal";  // "brief" | "normal" | "detailed"
   // Per class (kClasses order): the instance score above which an object is named as certain,
   // and the lower one above which it is said as "maybe". Empty: the model's own (its weights
@@ -101,17 +101,17 @@ Confidence resolve_confidence(const Settings& config, const std::vector<float>& 
 
 // One recognised object seen from above.
 struct SceneObject {
-  int class_index = -1;   // kClasses
+  int class_index = -1;  // kClasses
   float score = 0;
   Certainty certainty = Certainty::certain;
-  int group = 0;          // objects that touch (within 10 cm) share a group: one physical thing
-  int instance_id = 0;    // the cloud's per-point instance id where it has one, else index + 1
+  int group = 0;        // objects that touch (within 10 cm) share a group: one physical thing
+  int instance_id = 0;  // the cloud's per-point instance id where it has one, else index + 1
   std::vector<Eigen::Vector2f> footprint;  // floor-frame centres of the cells its points cover
   std::vector<Eigen::Vector2f> hull;       // their convex hull, counter-clockwise: extreme
                                            // points and angular spans lie on it
   Eigen::Vector2f centroid = Eigen::Vector2f::Zero();
   float min_z = 0, max_z = 0;
-  bool in_band = false;   // has points between ankle and head height (something to walk into)
+  bool in_band = false;  // has points between ankle and head height (something to walk into)
 };
 
 struct SceneModel {
@@ -133,10 +133,10 @@ SceneModel build_scene(const PointCloud& cloud, const std::vector<Instance>& ins
 
 // An object as the wearer sees it from one pose (wearer frame, the paper's five points).
 struct ObjectView {
-  int object = -1;                  // index into SceneModel::objects
-  Eigen::Vector2d nearest;          // nearest footprint point
+  int object = -1;          // index into SceneModel::objects
+  Eigen::Vector2d nearest;  // nearest footprint point
   double distance_m = 0;
-  int sector = 0;                   // of the nearest point
+  int sector = 0;                           // of the nearest point
   std::array<Eigen::Vector2d, 4> extremes;  // min x, max x, min y, max y
   int span_first = 0, span_last = 0;        // occupied sectors, clockwise first..last
 };
@@ -147,11 +147,11 @@ ObjectView view_object(const SceneModel& scene, const WearerPose& pose, int obje
 // pedestal the network calls cabinet, a door's fragments) merged into one -- or occupied cells
 // no instance claimed (walls and unrecognised things), grouped into connected blobs.
 struct Obstacle {
-  int object = -1;          // the nearest of `objects`; -1 for unclaimed geometry
-  std::vector<int> objects; // every recognised object merged into it, nearest first
-  int class_index = -1;     // what it is called: its nearest certain object's class, else its
-                            // nearest maybe one's; -1: unrecognised ("obstacle"); 0 = wall for
-                            // unclaimed wall points
+  int object = -1;           // the nearest of `objects`; -1 for unclaimed geometry
+  std::vector<int> objects;  // every recognised object merged into it, nearest first
+  int class_index = -1;      // what it is called: its nearest certain object's class, else its
+                             // nearest maybe one's; -1: unrecognised ("obstacle"); 0 = wall for
+                             // unclaimed wall points
   Certainty certainty = Certainty::certain;  // of that name (maybe: "maybe a desk")
   double distance_m = 0;
   int sector = 0;
@@ -160,19 +160,19 @@ struct Obstacle {
 };
 
 struct FreeDirection {
-  double bearing_rad = 0;   // where to walk (wearer frame), with margin from the gap's edges
+  double bearing_rad = 0;  // where to walk (wearer frame), with margin from the gap's edges
   int sector = 0;
-  double width_rad = 0;     // angular width of the passable gap it lies in
+  double width_rad = 0;  // angular width of the passable gap it lies in
 };
 
 struct ObstacleReport {
   WearerPose pose;
   double range_m = 0;
-  std::vector<Obstacle> obstacles;           // within range, nearest first
-  std::array<bool, kSectors> blocked{};      // no body-wide passage to range in the sector
-  std::array<bool, kSectors> unscanned{};    // the scan saw (almost) nothing there
-  std::vector<FreeDirection> free;           // scanned, body-wide passable; nearest ahead first
-  std::vector<int> unscanned_fallback;       // when `free` is empty: unscanned, not blocked
+  std::vector<Obstacle> obstacles;         // within range, nearest first
+  std::array<bool, kSectors> blocked{};    // no body-wide passage to range in the sector
+  std::array<bool, kSectors> unscanned{};  // the scan saw (almost) nothing there
+  std::vector<FreeDirection> free;         // scanned, body-wide passable; nearest ahead first
+  std::vector<int> unscanned_fallback;     // when `free` is empty: unscanned, not blocked
 };
 ObstacleReport avoid_obstacles(const SceneModel& scene, const WearerPose& pose, double range_m);
 
@@ -180,20 +180,20 @@ ObstacleReport avoid_obstacles(const SceneModel& scene, const WearerPose& pose, 
 int class_from_spoken(std::string_view word);
 
 struct FindReport {
-  std::string asked;            // the name as requested ("couch")
-  int asked_class = -1;         // -1: not a class we know
-  int found_class = -1;         // differs from asked_class after the table <-> desk fallback
-  int object = -1;              // index into SceneModel::objects; -1: none in the scan
+  std::string asked;     // the name as requested ("couch")
+  int asked_class = -1;  // -1: not a class we know
+  int found_class = -1;  // differs from asked_class after the table <-> desk fallback
+  int object = -1;       // index into SceneModel::objects; -1: none in the scan
   Certainty certainty = Certainty::unnamed;  // of the found object: a certain one of the asked
-                                // class, else a certain one of the fallback class, else a maybe
-  ObjectView view;              // of the found object
-  double walking_m = -1;        // along the planned path; -1 when no path was found
-  bool straight = true;         // nothing stands in the body-wide straight corridor to it
-  double first_leg_bearing = 0; // where to head first (== view's bearing when straight)
+      // class, else a certain one of the fallback class, else a maybe
+  ObjectView view;               // of the found object
+  double walking_m = -1;         // along the planned path; -1 when no path was found
+  bool straight = true;          // nothing stands in the body-wide straight corridor to it
+  double first_leg_bearing = 0;  // where to head first (== view's bearing when straight)
   int first_leg_sector = 0;
   double first_leg_m = 0;
-  std::vector<Obstacle> on_the_way;  // in the body-wide corridor to it, nearest first
-  std::vector<Eigen::Vector2d> path; // floor frame, wearer to object
+  std::vector<Obstacle> on_the_way;   // in the body-wide corridor to it, nearest first
+  std::vector<Eigen::Vector2d> path;  // floor frame, wearer to object
   std::array<bool, kSectors> unscanned{};
 };
 // Finds the nearest object of the named class by walking distance (milliseconds: one Dijkstra
@@ -207,10 +207,10 @@ enum class Verbosity { brief, normal, detailed };
 enum class Wording { clock, relative };
 Verbosity parse_verbosity(std::string_view);  // throws hida::Error naming the value
 Wording parse_wording(std::string_view);
-int word_budget(Verbosity);                   // brief 8, normal 20, detailed 40
+int word_budget(Verbosity);  // brief 8, normal 20, detailed 40
 int count_words(std::string_view text);
 
-std::string direction_words(int sector, Wording);   // "two o'clock" | "half right"
+std::string direction_words(int sector, Wording);  // "two o'clock" | "half right"
 // "2.3 metres", "1 metre", "2 metres"; under a metre "40 centimetres" (to 10 cm).
 std::string metres_words(double metres);
 

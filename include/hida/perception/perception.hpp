@@ -38,7 +38,7 @@ struct Segmentation {
   // (1-based index into `instances`, 0 = none) filled per point. Without a model they carry
   // the input's labels when it had any, else zeros.
   PointCloud cloud;
-  std::vector<Instance> instances;   // descending score; indices into `cloud`
+  std::vector<Instance> instances;  // descending score; indices into `cloud`
   Eigen::Isometry3d floor_from_map = Eigen::Isometry3d::Identity();
   // For each point of the input map: the index of the `cloud` point that stands for it, or -1
   // where it was dropped (non-finite, outlier). Maps per-point results back onto the map's
@@ -50,21 +50,21 @@ struct Segmentation {
 // ---- Stage 1: pre-processing ----------------------------------------------------------------
 
 struct PreprocessOptions {
-  int max_points = 200000;          // voxel-grid downsampling only when the map has more
-  double voxel_m = 0.02;            // first grid tried; grown until at most max_points remain
-  double outlier_cell_m = 0.10;     // radius outlier removal on a voxel hash: a point whose
-  int outlier_min_neighbours = 4;   // 3x3x3 cell block holds fewer points (itself included) goes
-  double floor_search_band_m = 0.30;     // the floor is looked for this far above the lowest
-  double floor_inlier_m = 0.02;          // large horizontal layer; RANSAC inlier distance
-  double floor_max_tilt_deg = 20.0;      // the floor's normal may be this far off the prior
-  double floor_min_share = 0.02;         // a plane with fewer inliers than this is no floor
+  int max_points = 200000;            // voxel-grid downsampling only when the map has more
+  double voxel_m = 0.02;              // first grid tried; grown until at most max_points remain
+  double outlier_cell_m = 0.10;       // radius outlier removal on a voxel hash: a point whose
+  int outlier_min_neighbours = 4;     // 3x3x3 cell block holds fewer points (itself included) goes
+  double floor_search_band_m = 0.30;  // the floor is looked for this far above the lowest
+  double floor_inlier_m = 0.02;       // large horizontal layer; RANSAC inlier distance
+  double floor_max_tilt_deg = 20.0;   // the floor's normal may be this far off the prior
+  double floor_min_share = 0.02;      // a plane with fewer inliers than this is no floor
 };
 
 // The perception section of config/hida.yaml.
 struct Settings {
   std::string model = "models/hida-ddunet-s.safetensors";  // resolve_data_path() finds it
-  PreprocessOptions preprocess;   // perception.max_points, voxel_m
-  int threads = 0;                // the network's worker threads; 0 = one per core
+  PreprocessOptions preprocess;                            // perception.max_points, voxel_m
+  int threads = 0;  // the network's worker threads; 0 = one per core
 };
 settings::Section settings_section(Settings& s);
 
@@ -76,10 +76,10 @@ Segmentation segment(const PointCloud& map, const nn::Model* model, const Settin
                      const Eigen::Vector3d* gravity_in_map = nullptr);
 
 struct Preprocessed {
-  PointCloud cloud;                         // levelled, every optional array of the map kept
+  PointCloud cloud;  // levelled, every optional array of the map kept
   Eigen::Isometry3d floor_from_map = Eigen::Isometry3d::Identity();
   std::vector<int32_t> cloud_index_of_map_point;  // see Segmentation
-  bool floor_found = false;                 // false: levelled by the prior, floor = lowest layer
+  bool floor_found = false;  // false: levelled by the prior, floor = lowest layer
 };
 Preprocessed preprocess(const PointCloud& map, const PreprocessOptions& options,
                         const Eigen::Vector3d* gravity_in_map = nullptr);
@@ -87,8 +87,8 @@ Preprocessed preprocess(const PointCloud& map, const PreprocessOptions& options,
 // ---- Stage 2: per-point predictions (the network, or a stand-in) -----------------------------
 
 struct PointPredictions {
-  std::vector<int8_t> class_index;          // argmax class in [0, 20) per point
-  std::vector<Eigen::Vector3f> offsets;     // metres, point -> its instance's centre
+  std::vector<int8_t> class_index;       // argmax class in [0, 20) per point
+  std::vector<Eigen::Vector3f> offsets;  // metres, point -> its instance's centre
 };
 
 // Ground truth in place of the network (the oracle): each point's class from its NYU40 label
@@ -104,9 +104,9 @@ struct ClusterOptions {
   // The shifted points pile at instance centres whatever the voxel size: 0.03 m there.
   float radius_m = 0.03f;
   float shifted_radius_m = 0.03f;
-  int min_points = 50;           // smaller components are dropped
-  int max_neighbours = 1000;     // first neighbours in index order kept per point
-  int threads = 0;               // 0 or >1: original and shifted sets in parallel
+  int min_points = 50;        // smaller components are dropped
+  int max_neighbours = 1000;  // first neighbours in index order kept per point
+  int threads = 0;            // 0 or >1: original and shifted sets in parallel
   // A third set: shifted-set proposals whose centres (means of their shifted points) chain
   // within this distance, merged and named by the majority of their points' classes -- an
   // object whose class the network splits (a desk's pedestal called cabinet) is one pile of
@@ -133,9 +133,9 @@ std::vector<float> geometric_scores(const std::vector<Eigen::Vector3f>& xyz,
 // ---- Stage 4: thresholds + NMS (network.md sec. 5, PointGroup's test.py) ---------------------
 
 struct SelectOptions {
-  float score_threshold = 0.09f;   // keep score >  this
-  int min_points = 100;            // keep size  >  this
-  float nms_iou = 0.3f;            // drop IoU   >  this against a kept, higher-scored proposal
+  float score_threshold = 0.09f;  // keep score >  this
+  int min_points = 100;           // keep size  >  this
+  float nms_iou = 0.3f;           // drop IoU   >  this against a kept, higher-scored proposal
 };
 // Instances in pick order (descending score; ties: the earlier proposal first).
 std::vector<Instance> select_instances(const std::vector<std::vector<uint32_t>>& proposals,

@@ -14,7 +14,7 @@
 namespace hida::perception {
 
 struct EvalPrediction {
-  std::string id;                  // unique within the scene (the mask file, for files)
+  std::string id;  // unique within the scene (the mask file, for files)
   int32_t nyu40_id = 0;
   double confidence = 0;
   std::vector<uint32_t> vertices;  // ascending indices of the mask's nonzero vertices
@@ -22,14 +22,14 @@ struct EvalPrediction {
 
 struct EvalScene {
   std::string name;
-  std::vector<int64_t> gt_ids;     // per vertex: NYU40 * 1000 + instance, 0 = none
+  std::vector<int64_t> gt_ids;  // per vertex: NYU40 * 1000 + instance, 0 = none
   std::vector<EvalPrediction> predictions;
 };
 
 struct EvalClass {
   std::string name;
   int32_t nyu40_id;
-  double ap, ap50, ap25;           // NaN: no ground truth of this class
+  double ap, ap50, ap25;  // NaN: no ground truth of this class
 };
 
 struct EvalResult {

@@ -27,12 +27,12 @@
 namespace hida::sensor {
 
 struct SourceInfo {
-  std::string kind;            // "tum", "bag", "sens", "l515", "d400"
-  int64_t frame_count = -1;    // -1 for a live camera
+  std::string kind;          // "tum", "bag", "sens", "l515", "d400"
+  int64_t frame_count = -1;  // -1 for a live camera
   double fps = 0;
-  CameraIntrinsics intrinsics; // of the depth image as delivered (landscape)
-  float depth_unit = 0;        // metres per depth count
-  double duration_s = 0;       // 0 for a live camera
+  CameraIntrinsics intrinsics;  // of the depth image as delivered (landscape)
+  float depth_unit = 0;         // metres per depth count
+  double duration_s = 0;        // 0 for a live camera
   bool has_rgb = false, has_imu = false;
   std::vector<std::string> streams;  // one human-readable line per stream ("depth 640x480 z16 ...")
 };
@@ -60,11 +60,11 @@ struct CameraOptions {
 
 // The sensor section of config/hida.yaml.
 struct Settings {
-  std::string source = "auto";    // "auto" = first camera found, else a recording path
-  CameraOptions camera;           // sensor.width, height, fps, disable_free_fall_detection
-  int ring_capacity = 8;          // frames held between sensor and tracking threads
-  double stall_timeout_s = 1.0;   // no frame for this long = stalled stream
-  double reconnect_max_s = 5.0;   // cap of the reconnect back-off
+  std::string source = "auto";   // "auto" = first camera found, else a recording path
+  CameraOptions camera;          // sensor.width, height, fps, disable_free_fall_detection
+  int ring_capacity = 8;         // frames held between sensor and tracking threads
+  double stall_timeout_s = 1.0;  // no frame for this long = stalled stream
+  double reconnect_max_s = 5.0;  // cap of the reconnect back-off
 };
 settings::Section settings_section(Settings& s);
 
@@ -99,7 +99,7 @@ class FrameRing {
   // The frame the producer fills in place; valid until publish().
   DepthFrame& write_slot() { return slots_[write_index_]; }
   void publish();
-  void push(const DepthFrame& frame);   // copies into write_slot(), then publish()
+  void push(const DepthFrame& frame);                 // copies into write_slot(), then publish()
   void push_imu(std::span<const ImuSample> samples);  // before publishing the frame they precede
   void close();  // end of stream: the consumer drains what is queued, then gets `end`
   // Lossless hand-over (a recording replayed as fast as it is tracked): waits until the queue has
@@ -121,19 +121,19 @@ class FrameRing {
   void wake_producer();
 
   const size_t capacity_;
-  std::vector<DepthFrame> slots_;           // capacity + 2: queued + producer's + consumer's
+  std::vector<DepthFrame> slots_;             // capacity + 2: queued + producer's + consumer's
   std::vector<std::atomic<uint32_t>> queue_;  // slot indices, positions head..tail-1 are queued
   std::vector<std::atomic<uint32_t>> free_;   // slots the consumer handed back
   std::atomic<uint64_t> head_{0}, tail_{0};   // queue_ positions (monotonic counters)
   std::atomic<uint64_t> free_head_{0}, free_tail_{0};
-  uint32_t write_index_ = 0;                  // producer-owned
+  uint32_t write_index_ = 0;  // producer-owned
 
-  std::vector<ImuSample> imu_;                // IMU ring, classic SPSC (full = sample refused)
+  std::vector<ImuSample> imu_;  // IMU ring, classic SPSC (full = sample refused)
   std::atomic<uint64_t> imu_head_{0}, imu_tail_{0};
 
-  std::atomic<uint32_t> signal_{0};           // futex word: bumped on every publish / close
+  std::atomic<uint32_t> signal_{0};  // futex word: bumped on every publish / close
   std::atomic<bool> waiting_{false};
-  std::atomic<uint32_t> room_signal_{0};      // futex word: bumped on every pop
+  std::atomic<uint32_t> room_signal_{0};  // futex word: bumped on every pop
   std::atomic<bool> producer_waiting_{false};
   std::atomic<bool> closed_{false};
   std::atomic<uint64_t> published_{0}, popped_{0}, dropped_{0}, imu_dropped_{0};
@@ -146,7 +146,7 @@ struct SensorEvent {
   // "camera not found", "camera error", "recording unreadable", "camera reconnected",
   // "end of recording".
   std::string message;
-  std::string detail;   // the full error for the log ("/dev/video2: format refused: asked ...")
+  std::string detail;  // the full error for the log ("/dev/video2: format refused: asked ...")
 };
 
 // The fault message of a recording that cannot be read further (its stream then ends).
@@ -154,16 +154,16 @@ inline constexpr const char* kRecordingUnreadable = "recording unreadable";
 
 struct SensorThreadOptions {
   size_t ring_capacity = 8;
-  int width = 640, height = 480;       // ring preallocation
+  int width = 640, height = 480;  // ring preallocation
   bool with_rgb = true;
   std::chrono::milliseconds read_timeout{200};
   // A recording read as fast as it is tracked: wait for room in the ring instead of dropping the
   // oldest frame, so that a replay gives the same scan every time (live cameras always drop).
   bool lossless = false;
-  std::chrono::milliseconds stall_timeout{1000};    // live: no frame this long = stalled
+  std::chrono::milliseconds stall_timeout{1000};  // live: no frame this long = stalled
   std::chrono::milliseconds reconnect_initial{250};
-  std::chrono::milliseconds reconnect_max{5000};    // back-off doubles up to this
-  size_t event_capacity = 32;                       // oldest event dropped beyond this
+  std::chrono::milliseconds reconnect_max{5000};  // back-off doubles up to this
+  size_t event_capacity = 32;                     // oldest event dropped beyond this
 };
 
 // How the sensor settings configure the read loop (its ring is preallocated at the camera's size).

@@ -54,7 +54,7 @@ struct RoomObject {
   std::string class_name;  // ScanNet label ("chair", "shower curtain", "wall", "ceiling", ...)
   Eigen::Vector3d center = Eigen::Vector3d::Zero();
   Eigen::Vector3d half_extents = Eigen::Vector3d::Zero();  // in the box frame
-  double yaw = 0;                                           // box frame about +z
+  double yaw = 0;                                          // box frame about +z
 };
 
 struct Room {
@@ -62,9 +62,9 @@ struct Room {
   std::vector<Eigen::Vector2d> footprint;  // inner wall polygon, counter-clockwise
   double ceiling_height = 2.6;
   std::vector<Primitive> primitives;
-  std::vector<RoomObject> objects;         // one per instance id, ascending ids
+  std::vector<RoomObject> objects;                            // one per instance id, ascending ids
   Eigen::Isometry3d doorway = Eigen::Isometry3d::Identity();  // floor level, x into the room
-  std::vector<int> sunlit_windows;         // instance ids of windows with sun behind them
+  std::vector<int> sunlit_windows;              // instance ids of windows with sun behind them
   std::array<float, 3> white_balance{1, 1, 1};  // colour-camera gains under the room's light
 
   bool contains_xy(const Eigen::Vector2d& p) const;  // inside the footprint polygon
@@ -110,7 +110,8 @@ class Renderer {
   void render(const Eigen::Isometry3d& world_from_camera, bool noise, uint64_t noise_key,
               DepthFrame& frame, std::vector<uint16_t>& instance) const;
   // Nearest hit along a world ray: distance along `dir` (unit), or a negative value if none.
-  double cast(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, int* instance_id = nullptr) const;
+  double cast(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
+              int* instance_id = nullptr) const;
 
  private:
   struct Impl;
@@ -123,17 +124,17 @@ struct SimOptions {
   int width = 640, height = 480;
   double duration_s = 20, fps = 30;
   bool noise = true;
-  int threads = 0;            // 0 = one per core
+  int threads = 0;  // 0 = one per core
   Furniture furniture = Furniture::procedural;
 };
 
 struct Recording {
-  SimOptions options;                    // what produced it
+  SimOptions options;  // what produced it
   Room room;
   CameraIntrinsics intrinsics;
-  std::vector<DepthFrame> frames;        // with rgb; timestamps from 0
-  std::vector<ImuSample> imu;            // 200 Hz, camera optical frame (like LRS after its axis flip)
-  std::vector<Pose> groundtruth;         // one per frame, world_from_camera
+  std::vector<DepthFrame> frames;  // with rgb; timestamps from 0
+  std::vector<ImuSample> imu;      // 200 Hz, camera optical frame (like LRS after its axis flip)
+  std::vector<Pose> groundtruth;   // one per frame, world_from_camera
   std::vector<std::vector<uint16_t>> instance_images;  // per frame, 0 = none
 };
 

@@ -31,20 +31,20 @@ namespace hida::tracking {
 
 // The tracker's parameters; settings_section() lists those config/hida.yaml sets (tracking:).
 struct Settings {
-  int pyramid_levels = 3;              // level l has the resolution of the input / 2^l
-  int icp_iterations = 12;             // at most, per level (stops earlier when converged)
+  int pyramid_levels = 3;   // level l has the resolution of the input / 2^l
+  int icp_iterations = 12;  // at most, per level (stops earlier when converged)
   double min_depth_m = 0.2;
-  double max_depth_m = 6.0;            // farther returns are too noisy to track on
+  double max_depth_m = 6.0;  // farther returns are too noisy to track on
   double keyframe_translation_m = 0.10;
   double keyframe_rotation_deg = 12.0;
   double keyframe_min_inlier_share = 0.65;  // less overlap than this with the keyframe: new one
   double map_voxel_m = 0.02;
-  double loss_timeout_s = 0.5;         // loss is reported on the first failed frame, well within
-  double lost_inlier_share = 0.25;     // a frame with fewer inliers than this has failed
-  double lost_residual_m = 0.02;       // ... or a larger robust RMS point-to-plane residual
+  double loss_timeout_s = 0.5;            // loss is reported on the first failed frame, well within
+  double lost_inlier_share = 0.25;        // a frame with fewer inliers than this has failed
+  double lost_residual_m = 0.02;          // ... or a larger robust RMS point-to-plane residual
   double relocalise_inlier_share = 0.35;  // a relocalisation must reach this to be trusted
   double relocalise_yaw_range_deg = 90;   // yaw hypotheses around the prior, each side
-  int max_cached_keyframes = 6;        // keyframe pyramids kept in memory (others rebuilt)
+  int max_cached_keyframes = 6;           // keyframe pyramids kept in memory (others rebuilt)
 };
 settings::Section settings_section(Settings& s);
 
@@ -88,8 +88,8 @@ class Tracker {
   std::vector<Pose> trajectory() const;  // every tracked frame, with the latest corrections
   bool gravity_aligned() const;
   int keyframe_count() const;
-  int loop_closures() const;      // loop edges in the pose graph
-  size_t memory_bytes() const;    // keyframes, cached pyramids and the voxel map
+  int loop_closures() const;    // loop edges in the pose graph
+  size_t memory_bytes() const;  // keyframes, cached pyramids and the voxel map
 
  private:
   struct Impl;
@@ -101,9 +101,9 @@ class Tracker {
 // a ground-truth sample are dropped).
 struct TrajectoryError {
   int pairs = 0;
-  double ate_rmse_m = 0;       // after the best rigid alignment of the positions (Horn)
-  double rpe_trans_m = 0;      // RMS translational error of consecutive relative poses
-  double rpe_rot_deg = 0;      // RMS rotational error of consecutive relative poses
+  double ate_rmse_m = 0;           // after the best rigid alignment of the positions (Horn)
+  double rpe_trans_m = 0;          // RMS translational error of consecutive relative poses
+  double rpe_rot_deg = 0;          // RMS rotational error of consecutive relative poses
   double final_rot_error_deg = 0;  // rotation error of last-relative-to-first (drift)
   double final_yaw_error_deg = 0;  // ... its component about the ground truth's z axis
 };

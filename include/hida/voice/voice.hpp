@@ -19,7 +19,7 @@
 
 #include "hida/core/settings.hpp"
 
-struct sf_private_tag;  // libsndfile's SNDFILE (WavFileSink)
+struct sf_private_tag;         // libsndfile's SNDFILE (WavFileSink)
 struct SpeexPreprocessState_;  // speexdsp's SpeexPreprocessState (NoiseSuppressor)
 
 namespace hida::voice {
@@ -55,7 +55,8 @@ enum class NoiseColor { white, pink, fan };
 void add_noise(Audio& audio, double snr_db, uint64_t seed, NoiseColor color = NoiseColor::white);
 // Babble at `snr_db`, measured as add_noise does: `voices` talkers, each one of `talkers` (16 kHz
 // recordings, resampled by the caller) from a random point, looped, summed.
-void add_babble(Audio& audio, double snr_db, uint64_t seed, std::span<const Audio> talkers, int voices = 4);
+void add_babble(Audio& audio, double snr_db, uint64_t seed, std::span<const Audio> talkers,
+                int voices = 4);
 
 // Streaming noise suppression for 16 kHz speech (speexdsp's preprocessor, denoising only):
 // noise is lowered, speech kept. Output sample i is input sample i, given once the input is
@@ -83,16 +84,33 @@ class NoiseSuppressor {
 // become the same UserCommand.
 
 enum class CommandKind {
-  unknown, start_scan, stop, find, obstacles, set_range, repeat, more, brief, normal, detailed,
-  louder, quieter, faster, slower, set_rate, help, yes, no,
+  unknown,
+  start_scan,
+  stop,
+  find,
+  obstacles,
+  set_range,
+  repeat,
+  more,
+  brief,
+  normal,
+  detailed,
+  louder,
+  quieter,
+  faster,
+  slower,
+  set_rate,
+  help,
+  yes,
+  no,
 };
 const char* command_name(CommandKind kind);
 
 struct UserCommand {
   CommandKind kind = CommandKind::unknown;
-  int class_index = -1;   // find: index into hida::kClasses
-  double range_m = 0.0;   // set_range
-  int rate_wpm = 0;       // set_rate (typed only: "set rate 200"; spoken, "faster" and "slower")
+  int class_index = -1;  // find: index into hida::kClasses
+  double range_m = 0.0;  // set_range
+  int rate_wpm = 0;      // set_rate (typed only: "set rate 200"; spoken, "faster" and "slower")
   bool operator==(const UserCommand&) const = default;
 };
 
@@ -116,16 +134,16 @@ std::vector<std::string> command_phrases();
 struct Settings {
   std::string wake_phrase = "okay hida";  // chosen by `hida bench voice --sweep`
   double wake_threshold = 1e-20;
-  double wake_check = -100;        // RecognizerOptions::wake_check; -100 = no check
+  double wake_check = -100;  // RecognizerOptions::wake_check; -100 = no check
   std::string capture_device = "default";
   std::string playback_device = "default";
   std::string button_device = "";  // /dev/input/event* of the headset, "" = none
   double volume = 1.0;
   int speech_rate_wpm = 175;
-  double listen_timeout_s = 5.0;   // waiting for a command after the wake word
-  double scan_duration_s = 20.0;   // a scan ends after this long, or when coverage is complete
-  double confirm_margin = 0.0;     // DialogueOptions::confirm_margin; chosen on the tune split of
-                                   // `hida bench voice` (its calibration table)
+  double listen_timeout_s = 5.0;  // waiting for a command after the wake word
+  double scan_duration_s = 20.0;  // a scan ends after this long, or when coverage is complete
+  double confirm_margin = 0.0;    // DialogueOptions::confirm_margin; chosen on the tune split of
+                                  // `hida bench voice` (its calibration table)
 };
 settings::Section settings_section(Settings& s);
 
@@ -138,8 +156,9 @@ struct RecognizerOptions {
   // each is scored). None: no check (the default: it has not yet earned its latency, see
   // config/hida.yaml).
   std::optional<double> wake_check;
-  std::string grammar;              // JSGF text; empty = command_grammar()
-  double command_timeout_s = Settings{}.listen_timeout_s;  // no speech after the wake word = no command
+  std::string grammar;  // JSGF text; empty = command_grammar()
+  double command_timeout_s =
+      Settings{}.listen_timeout_s;  // no speech after the wake word = no command
   bool suppress_noise = true;       // commands: decode again on noise-suppressed audio
 
   // The voice settings' wake phrase, threshold, check (-100 or less: none) and timeout.
@@ -148,11 +167,11 @@ struct RecognizerOptions {
 
 struct Recognition {
   enum class Kind { wake, command, no_command } kind;
-  double time_s = 0;   // stream time of the decision (wake: ~0.1 s after the phrase; command:
-                       // when the pause after it closed the utterance)
-  std::string words;   // command: the grammar's words
-  double score = 0;    // wake / command: the decoder's path score (natural log, higher = better)
-  double check = 0;    // wake: the wake check's log-likelihood ratio per frame (<= ~0; 0 unchecked)
+  double time_s = 0;  // stream time of the decision (wake: ~0.1 s after the phrase; command:
+                      // when the pause after it closed the utterance)
+  std::string words;  // command: the grammar's words
+  double score = 0;   // wake / command: the decoder's path score (natural log, higher = better)
+  double check = 0;   // wake: the wake check's log-likelihood ratio per frame (<= ~0; 0 unchecked)
   // command: how much better the words fit than the best rival command (natural-log
   // likelihood; Recognizer::Impl::rival_margin); <= 0 = unsure, infinity = no rival fits at all
   // or the grammar is not HIDA's
@@ -194,7 +213,7 @@ struct SpeechStyle {
   // "festival:NAME" (a folder under /usr/share/festival/voices) for those synthesisers.
   std::string voice = "en-us";
   int rate_wpm = 175;
-  int pitch = 50;               // 0..100
+  int pitch = 50;  // 0..100
 };
 // Speech to memory at the synthesiser's native rate, by a fresh process of it: the same text
 // and style always give the same samples. Thread-safe.
@@ -356,19 +375,19 @@ const char* state_name(State state);
 
 struct Event {
   enum class Kind {
-    wake,          // wake phrase heard or headset button (`button` = true)
-    command,       // a command: spoken (after a wake) or typed (hidactl, any state)
-    coverage,      // scan coverage from tracking: `value` = share of the 12 sectors seen
-    scan_result,   // perception finished: `ok`, `text` = spoken summary (or the failure)
-    answer,        // a query's answer: `text`, `priority`
-    speech_done,   // the speaker's queue ran empty
-    fault,         // a component failed: `text` says what, for the wearer
-    tick,          // time passes (the daemon ticks at least every 100 ms)
+    wake,         // wake phrase heard or headset button (`button` = true)
+    command,      // a command: spoken (after a wake) or typed (hidactl, any state)
+    coverage,     // scan coverage from tracking: `value` = share of the 12 sectors seen
+    scan_result,  // perception finished: `ok`, `text` = spoken summary (or the failure)
+    answer,       // a query's answer: `text`, `priority`
+    speech_done,  // the speaker's queue ran empty
+    fault,        // a component failed: `text` says what, for the wearer
+    tick,         // time passes (the daemon ticks at least every 100 ms)
   } kind;
-  double t = 0;                 // seconds, any monotonic origin
+  double t = 0;  // seconds, any monotonic origin
   UserCommand command{};
-  bool spoken = false;          // command: came from the recogniser
-  bool button = false;          // wake: from the headset button
+  bool spoken = false;  // command: came from the recogniser
+  bool button = false;  // wake: from the headset button
   double value = 0;
   bool ok = true;
   std::string text{};
@@ -385,13 +404,13 @@ struct Action {
     listen_for_wake,     // recogniser: back to the wake phrase
     listen_for_answer,   // recogniser: the commands, "yes" and "no" (a question was asked)
     start_scan,
-    stop_scan,           // value = 1: keep the map and process it; 0: discard
-    run_query,           // command (find / obstacles / more)
-    set_range,           // value (metres)
-    set_verbosity,       // text: "brief" | "normal" | "detailed"
-    change_volume,       // value: gain factor
-    set_rate,            // value: words per minute, within [kMinRateWpm, kMaxRateWpm]
-    change_rate,         // value: words per minute to add (negative: slower)
+    stop_scan,      // value = 1: keep the map and process it; 0: discard
+    run_query,      // command (find / obstacles / more)
+    set_range,      // value (metres)
+    set_verbosity,  // text: "brief" | "normal" | "detailed"
+    change_volume,  // value: gain factor
+    set_rate,       // value: words per minute, within [kMinRateWpm, kMaxRateWpm]
+    change_rate,    // value: words per minute to add (negative: slower)
   } kind;
   std::string text{};
   Priority priority = Priority::normal;
@@ -404,17 +423,17 @@ const char* action_name(Action::Kind kind);
 
 struct DialogueOptions {
   double listen_timeout_s = Settings{}.listen_timeout_s;  // listening: no command after the wake
-  double scan_max_s = Settings{}.scan_duration_s;         // scanning: stop and process what was seen
-  double keep_turning_s = 4.0;        // scanning: no new sector for this long = "keep turning"
-  double processing_timeout_s = 30.0; // processing: perception never answered = error
-  double answer_timeout_s = 20.0;     // answering: no answer / speech done = back to ready
-  double ready_timeout_s = 300.0;     // ready: quiet for this long = idle (the scene is kept)
-  double error_timeout_s = 3.0;       // error: then idle
+  double scan_max_s = Settings{}.scan_duration_s;  // scanning: stop and process what was seen
+  double keep_turning_s = 4.0;         // scanning: no new sector for this long = "keep turning"
+  double processing_timeout_s = 30.0;  // processing: perception never answered = error
+  double answer_timeout_s = 20.0;      // answering: no answer / speech done = back to ready
+  double ready_timeout_s = 300.0;      // ready: quiet for this long = idle (the scene is kept)
+  double error_timeout_s = 3.0;        // error: then idle
   // A spoken command heard with a rival margin (Recognition::margin) below this is asked back
   // ("Find the desk?") before it is acted on; "stop" never is. A negative margin means a rival
   // command fitted the audio better than the words heard (the first search pruned it).
   double confirm_margin = Settings{}.confirm_margin;
-  double confirm_timeout_s = 8.0;     // confirming: no answer this long = cancelled
+  double confirm_timeout_s = 8.0;                    // confirming: no answer this long = cancelled
   std::string wake_phrase = Settings{}.wake_phrase;  // named by the help text
 
   // The voice settings' listen timeout, scan duration, wake phrase and confirmation margin.
@@ -457,7 +476,7 @@ class Dialogue {
   double coverage_progress_t_ = 0;  // when coverage last grew (or the scan started)
   double scan_end_t_ = 0;           // scanning: when scan_max_s runs out
   bool said_half_way_ = false;
-  UserCommand pending_;             // confirming: the command asked back
+  UserCommand pending_;  // confirming: the command asked back
   std::string last_spoken_;
 };
 

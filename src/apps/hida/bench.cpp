@@ -12,7 +12,8 @@ namespace {
 
 void usage(FILE* out) {
   std::fprintf(out, "usage: hida bench <area> [options]\n\nareas:\n");
-  for (const auto* const* b = kBenches; *b; ++b) std::fprintf(out, "  %-10s %s\n", (*b)->name, (*b)->summary);
+  for (const auto* const* b = kBenches; *b; ++b)
+    std::fprintf(out, "  %-10s %s\n", (*b)->name, (*b)->summary);
 }
 
 int run(int argc, char** argv) {
@@ -34,4 +35,5 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
-extern const hida::cli::Command hida_command_bench = {"bench", "measure speed and accuracy goals of an area", &run};
+extern const hida::cli::Command hida_command_bench = {
+    "bench", "measure speed and accuracy goals of an area", &run};

@@ -13,7 +13,8 @@ namespace {
 
 // `export N DIR`: the daemon lists scan N's files (it never writes where a client names); hidactl
 // copies them into DIR, which it creates. Returns the exit code.
-int export_scan(const std::string& socket, const std::string& id, const std::string& dir, double timeout) {
+int export_scan(const std::string& socket, const std::string& id, const std::string& dir,
+                double timeout) {
   namespace fs = std::filesystem;
   const std::string reply = hida::daemon::control_request(socket, "export " + id, timeout);
   if (reply.rfind("error", 0) == 0) {
@@ -40,8 +41,9 @@ int export_scan(const std::string& socket, const std::string& id, const std::str
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Control a running hidad: status, say \"find a chair\", scans, export N DIR, "
-               "set range 2, set verbosity brief|normal|detailed, set rate 200, help; watch follows its events"};
+  CLI::App app{
+      "Control a running hidad: status, say \"find a chair\", scans, export N DIR, "
+      "set range 2, set verbosity brief|normal|detailed, set rate 200, help; watch follows its events"};
   std::string socket = hida::daemon::Settings{}.control_socket;
   double timeout = 30;
   std::vector<std::string> words;
@@ -52,7 +54,8 @@ int main(int argc, char** argv) {
   std::string line;
   for (const auto& w : words) line += (line.empty() ? "" : " ") + w;
   try {
-    if (words.size() == 3 && words[0] == "export") return export_scan(socket, words[1], words[2], timeout);
+    if (words.size() == 3 && words[0] == "export")
+      return export_scan(socket, words[1], words[2], timeout);
     if (line == "watch") {  // one JSON line per event until the daemon stops or hidactl is killed
       hida::daemon::control_watch(socket, [](const std::string& l) {
         std::printf("%s\n", l.c_str());

@@ -20,15 +20,22 @@ extern "C" void on_signal(int sig) {
 int main(int argc, char** argv) {
   CLI::App app{"HIDA daemon: scans a room with a depth camera and answers by voice"};
   hida::daemon::DaemonOptions o;
-  app.add_option("--config", o.config_path, "configuration file (config/hida.yaml); default: built-in defaults");
-  app.add_option("--replay", o.replay, "scan from this recording (TUM/simulator folder, .bag, .sens) instead of the camera");
+  app.add_option("--config", o.config_path,
+                 "configuration file (config/hida.yaml); default: built-in defaults");
+  app.add_option(
+      "--replay", o.replay,
+      "scan from this recording (TUM/simulator folder, .bag, .sens) instead of the camera");
   app.add_option("--audio-in", o.audio_in, "listen to this WAV/raw file instead of the microphone");
-  app.add_option("--audio-out", o.audio_out, "write speech.wav and transcript.txt here instead of playing them");
+  app.add_option("--audio-out", o.audio_out,
+                 "write speech.wav and transcript.txt here instead of playing them");
   app.add_option("--state-dir", o.state_dir, "where scans are saved (overrides daemon.state_dir)");
-  app.add_option("--socket", o.control_socket, "control socket for hidactl (overrides daemon.control_socket)");
-  app.add_flag("--exit-when-done", o.exit_when_done, "exit once the audio file has ended and all is quiet");
+  app.add_option("--socket", o.control_socket,
+                 "control socket for hidactl (overrides daemon.control_socket)");
+  app.add_flag("--exit-when-done", o.exit_when_done,
+               "exit once the audio file has ended and all is quiet");
   bool fast = false;
-  app.add_flag("--replay-fast", fast, "replay frames as fast as they are tracked, not in real time (soak tests)");
+  app.add_flag("--replay-fast", fast,
+               "replay frames as fast as they are tracked, not in real time (soak tests)");
   HIDA_CLI_PARSE(app, argc, argv);
   o.replay_realtime = !fast;
 
