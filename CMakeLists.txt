@@ -31,8 +31,9 @@ if(CCACHE_PROGRAM)
 endif()
 
 # Portable code only: hot loops pick AVX2/AVX-512 at run time (function-level target attributes),
-# so nothing here may add -march=native.
-add_compile_options(-Wall -Wextra -Wno-psabi)
+# so nothing here may add -march=native. Warnings are set per target (hida_warnings()), so that
+# they apply to HIDA's code and not to what a find_package() brings in.
+option(HIDA_WERROR "Treat warnings as errors (CI's Release build)" OFF)
 if(HIDA_BUILD_FUZZERS)
   # Coverage instrumentation everywhere; fuzz executables add -fsanitize=fuzzer at link time.
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -g)

@@ -1,11 +1,22 @@
 # Helpers shared by every module's CMakeLists.txt.
 
+# hida_warnings(<target>): the warnings every HIDA target compiles with; errors with HIDA_WERROR.
+# -Wno-psabi: GCC's note that std::pair/Eigen argument passing changed ABI in GCC 10 (nothing
+# here crosses a library boundary compiled by an older GCC). -Wno-restrict: GCC 12 at -O3 reports
+# overlapping memcpy inside libstdc++'s own `"literal" + std::string` (GCC bug 105329), in code
+# that has no overlap.
+function(hida_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-psabi
+                         $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict> $<$<BOOL:${HIDA_WERROR}>:-Werror>)
+endfunction()
+
 # hida_add_module(<name> SOURCES ... [PUBLIC_LIBS ...] [PRIVATE_LIBS ...])
 # Defines static library hida_<name>, public include dir include/, alias hida::<name>.
 function(hida_add_module name)
   cmake_parse_arguments(A "" "" "SOURCES;PUBLIC_LIBS;PRIVATE_LIBS" ${ARGN})
   add_library(hida_${name} STATIC ${A_SOURCES})
   add_library(hida::${name} ALIAS hida_${name})
+  hida_warnings(hida_${name})
   target_include_directories(hida_${name} PUBLIC ${HIDA_SOURCE_DIR}/include
                                           PRIVATE ${HIDA_SOURCE_DIR}/src)
   target_link_libraries(hida_${name} PUBLIC ${A_PUBLIC_LIBS} PRIVATE ${A_PRIVATE_LIBS})
@@ -18,6 +29,7 @@ endfunction()
 function(hida_add_command name)
   cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
   add_library(hida_cmd_${name} OBJECT ${A_SOURCES})
+  hida_warnings(hida_cmd_${name})
   target_include_directories(hida_cmd_${name} PRIVATE ${HIDA_SOURCE_DIR}/src)
   target_link_libraries(hida_cmd_${name} PUBLIC hida::core CLI11::CLI11 ${A_LIBS})
   set_property(GLOBAL APPEND PROPERTY HIDA_COMMANDS ${name})
@@ -29,6 +41,7 @@ endfunction()
 function(hida_add_test name)
   cmake_parse_arguments(A "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${A_SOURCES})
+  hida_warnings(${name})
   target_link_libraries(${name} PRIVATE ${A_LIBS} GTest::gtest GTest::gtest_main GTest::gmock)
   target_include_directories(${name} PRIVATE ${HIDA_SOURCE_DIR}/src ${HIDA_SOURCE_DIR}/tests)
   target_compile_definitions(${name} PRIVATE
@@ -56,6 +69,7 @@ endfunction()
 function(hida_add_bench area)
   cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
   add_library(hida_bench_${area} OBJECT ${A_SOURCES})
+  hida_warnings(hida_bench_${area})
   target_include_directories(hida_bench_${area} PRIVATE ${HIDA_SOURCE_DIR}/src)
   target_link_libraries(hida_bench_${area} PUBLIC hida::core CLI11::CLI11 ${A_LIBS})
   target_compile_definitions(hida_bench_${area} PRIVATE
@@ -72,6 +86,7 @@ function(hida_add_fuzzer name)
   endif()
   cmake_parse_arguments(A "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(fuzz_${name} ${A_SOURCES})
+  hida_warnings(fuzz_${name})
   target_link_libraries(fuzz_${name} PRIVATE ${A_LIBS})
   target_include_directories(fuzz_${name} PRIVATE ${HIDA_SOURCE_DIR}/src ${HIDA_SOURCE_DIR}/tests)
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)

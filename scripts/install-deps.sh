@@ -11,7 +11,7 @@ packages=(
   libespeak-ng-dev espeak-ng libsndfile1-dev sox libspeexdsp-dev
   flite festival festvox-kallpc16k festvox-kdlpc16k festvox-us-slt-hts
   liblz4-dev libbz2-dev zlib1g-dev libpng-dev libjpeg-dev
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev clang-format
   python3-torch python3-numpy libopenblas0-pthread python3-open3d
   systemd bc man-db dpkg-dev
   libzip-dev sweethome3d sweethome3d-furniture

@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # README command 2: install what is missing, build, and run the whole test suite (CTest +
-# GoogleTest) in a Release build, then the thread tests (CTest label `threads`) again under
-# ThreadSanitizer, building only their executables, then the whole suite again under
-# AddressSanitizer + UndefinedBehaviorSanitizer (LeakSanitizer on), then a reproducible libFuzzer
-# run of every parser (seed 1, HIDA_FUZZ_RUNS inputs each, default 20000).
+# GoogleTest) in a Release build whose warnings are errors (HIDA_WERROR), then the thread tests
+# (CTest label `threads`) again under ThreadSanitizer, building only their executables, then the
+# whole suite again under AddressSanitizer + UndefinedBehaviorSanitizer (LeakSanitizer on), then a
+# reproducible libFuzzer run of every parser (seed 1, HIDA_FUZZ_RUNS inputs each, default 20000).
 #   HIDA_QUICK=1   the Release suite only
 #   HIDA_ASAN=0    skip the AddressSanitizer suite (the longest part)
 set -euo pipefail
@@ -15,7 +15,7 @@ export CCACHE_BASEDIR="$PWD" CCACHE_NOHASHDIR=1 CCACHE_SLOPPINESS=time_macros
 release=${HIDA_BUILD_DIR:-build}
 
 echo "=== release: configure + build ($release)"
-cmake -S . -B "$release" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake -S . -B "$release" -G Ninja -DCMAKE_BUILD_TYPE=Release -DHIDA_WERROR=ON >/dev/null
 cmake --build "$release" -j"$jobs"
 echo "=== release: tests"
 ctest --test-dir "$release" -j"$jobs" --output-on-failure --timeout 900

@@ -23,6 +23,7 @@ configure_file(hida/commands.inc.in ${CMAKE_CURRENT_BINARY_DIR}/hida_commands.in
 configure_file(hida/benches.inc.in ${CMAKE_CURRENT_BINARY_DIR}/hida_benches.inc @ONLY)
 
 add_executable(hida hida/main.cpp hida/bench.cpp)
+hida_warnings(hida)
 target_include_directories(hida PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(hida PRIVATE hida::core ${_objs})
 install(TARGETS hida RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

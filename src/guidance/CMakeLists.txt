@@ -12,6 +12,7 @@ target_include_directories(hida_guidance PRIVATE ${OpenCV_INCLUDE_DIRS})
 # Synthetic scenes with known answers (boxes in a room, a wearer's pose): a fixture of the
 # bench and the tests, not part of the library hidad links.
 add_library(hida_guidance_synthetic STATIC synthetic.cpp)
+hida_warnings(hida_guidance_synthetic)
 target_include_directories(hida_guidance_synthetic PUBLIC ${HIDA_SOURCE_DIR}/src)
 target_link_libraries(hida_guidance_synthetic PUBLIC hida::guidance)
 
