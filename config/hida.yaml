@@ -33,6 +33,8 @@ guidance:
   head_height_m: 1.90          # (upper bound of that band)
   wording: clock               # clock ("two o'clock") or relative ("ahead", "slightly left", ...)
   verbosity: normal            # brief | normal | detailed
+  units: metres                # distances in metres (centimetres under 1 m), feet or steps
+  step_length_m: 0.7           # one of the wearer's steps, for units: steps (0.3-1.5)
   certain_thresholds: []       # per class (20, ScanNet order): instance score above which an object is named
                                # as certain; [] = the model's own (its metadata, chosen by models/calibrate.py),
                                # for a model without them 0.5 for every class. Above 1: never certain

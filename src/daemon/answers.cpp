@@ -15,10 +15,10 @@ std::string answer_words(const Scene* scene, const Pose& camera, const voice::Us
   if (command.kind == CommandKind::repeat) return speech.repeat();
   const guidance::WearerPose pose = guidance::wearer_pose_from_camera(
       scene->segmentation.floor_from_map * camera.world_from_sensor);
-  const auto wording = guidance::parse_wording(settings.wording);
+  const guidance::Phrasing phrasing = guidance::phrasing_of(settings);
   if (command.kind != CommandKind::find) {
     const auto report = guidance::avoid_obstacles(scene->model, pose, settings.range_m);
-    return speech.say(guidance::describe(scene->model, report, wording));
+    return speech.say(guidance::describe(scene->model, report, phrasing));
   }
   if (!scene->recognised)
     return "I cannot recognise objects now. Say obstacles for what is around you.";
@@ -29,7 +29,7 @@ std::string answer_words(const Scene* scene, const Pose& camera, const voice::Us
   if (log::enabled(log::Level::info))
     log::info("find %s: %s", name.c_str(),
               nlohmann::json::parse(guidance::to_json(scene->model, found)).dump().c_str());
-  return speech.say(guidance::describe(scene->model, found, wording));
+  return speech.say(guidance::describe(scene->model, found, phrasing));
 }
 
 }  // namespace hida::daemon

@@ -293,6 +293,7 @@ void Daemon::execute(const voice::Action& a, std::string* reply) {
     case K::run_query: answer_query(a, reply); break;
     case K::set_range:
     case K::set_verbosity:
+    case K::set_units:
     case K::change_volume:
     case K::set_rate:
     case K::change_rate: {
@@ -305,6 +306,8 @@ void Daemon::execute(const voice::Action& a, std::string* reply) {
       } else if (a.kind == K::set_verbosity) {
         config_.guidance.verbosity = a.text;
         speech_.set_verbosity(guidance::parse_verbosity(a.text));
+      } else if (a.kind == K::set_units) {
+        config_.guidance.units = a.text;  // the dialogue names only units guidance knows
       } else if (a.kind == K::change_volume) {
         speaker_->set_volume(speaker_->volume() * a.value);
         config_.voice.volume = speaker_->volume();
@@ -322,6 +325,7 @@ void Daemon::answer_query(const voice::Action& a, std::string* reply) {
   voice::Event answer = event(voice::Event::Kind::answer);
   answer.text = answer_words(perception_->scene().get(), tracking_->snapshot().pose, a.command,
                              config_.guidance, speech_);
+  answer.more = speech_.has_more();
   for (const voice::Action& b : dialogue_.handle(answer)) execute(b, reply);
 }
 

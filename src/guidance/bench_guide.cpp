@@ -323,7 +323,7 @@ int run(int argc, char** argv) {
     const SceneModel scene =
         build_scene(L.cloud, instances_from_labels(L.cloud), Eigen::Vector3d::Zero(), config);
     const ObstacleReport rep = avoid_obstacles(scene, {0, 0, 0}, 3.0);
-    check_brief(describe(scene, rep, Wording::clock));
+    check_brief(describe(scene, rep, {Wording::clock}));
     const int truth = sector_of_bearing((L.gap_lo + L.gap_hi) / 2);
     if (!rep.free.empty()) {
       t1_sector += rep.free[0].sector == truth;

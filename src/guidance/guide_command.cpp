@@ -28,7 +28,7 @@ WearerPose parse_pose(const std::string& text) {
 
 int run(int argc, char** argv) {
   CLI::App app{"Say what guidance would say at a pose in a labelled scan"};
-  std::string scene_path, pose_text, ask = "obstacles", png, config_path, wording, verbosity;
+  std::string scene_path, pose_text, ask = "obstacles", png, config_path, wording, verbosity, units;
   double range = -1;
   bool json_only = false;
   app.add_option("scene", scene_path, "labelled PLY in the floor frame (z up, floor z = 0)")
@@ -42,6 +42,7 @@ int run(int argc, char** argv) {
   app.add_option("--wording", wording, "clock | relative (default guidance.wording)");
   app.add_option("--verbosity", verbosity,
                  "brief | normal | detailed (default guidance.verbosity)");
+  app.add_option("--units", units, "metres | feet | steps (default guidance.units)");
   app.add_flag("--json", json_only,
                "print the answer as JSON (what the daemon saves) instead of the sentences");
   HIDA_CLI_PARSE(app, argc, argv);
@@ -49,8 +50,9 @@ int run(int argc, char** argv) {
   Config config = config_path.empty() ? Config{} : load_config(config_path);
   if (!wording.empty()) config.guidance.wording = wording;
   if (!verbosity.empty()) config.guidance.verbosity = verbosity;
+  if (!units.empty()) config.guidance.units = units;
   if (range > 0) config.guidance.range_m = range;
-  const Wording words = parse_wording(config.guidance.wording);
+  const Phrasing words = phrasing_of(config.guidance);
   const Verbosity level = parse_verbosity(config.guidance.verbosity);
   const WearerPose pose = parse_pose(pose_text);
 

@@ -208,18 +208,19 @@ std::string brief_naming(const SceneModel& scene, const Obstacle& o, Make make) 
   return s;
 }
 
-Sentence obstacle_sentence(const SceneModel& scene, const Obstacle& o, Wording wording,
+Sentence obstacle_sentence(const SceneModel& scene, const Obstacle& o, const Phrasing& phrasing,
                            const std::string& lead) {
+  const Wording wording = phrasing.directions;
   const std::string full_name = obstacle_name(scene, o, true);
   const std::string dir = direction_words(o.sector, wording);
   const std::string span = span_words(o.span_first, o.span_last, wording);
   Sentence s;
   s.brief = brief_naming(scene, o, [&](const std::string& name) {
-    return lead + (lead.empty() ? capitalised(name) : name) + ", " + metres_words(o.distance_m) +
-           ", " + dir + ".";
+    return lead + (lead.empty() ? capitalised(name) : name) + ", " +
+           distance_words(o.distance_m, phrasing) + ", " + dir + ".";
   });
   s.full = lead + (lead.empty() ? capitalised(full_name) : full_name) + " at " + dir + ", " +
-           metres_words(o.distance_m) + (span.empty() ? "" : ", " + span) + ".";
+           distance_words(o.distance_m, phrasing) + (span.empty() ? "" : ", " + span) + ".";
   return s;
 }
 
@@ -314,18 +315,71 @@ std::string direction_words(int sector, Wording wording) {
                                    : std::string(kRelative[sector]);
 }
 
-std::string metres_words(double metres) {
-  // Under a metre a tenth of a metre is easier heard as centimetres; 0.95 m is a metre.
-  if (metres < 0.95)
-    return strprintf("%d centimetres",
-                     std::max(10, static_cast<int>(std::lround(metres * 10)) * 10));
-  std::string n = strprintf("%.1f", metres);
+Units parse_units(std::string_view v) {
+  if (v == "metres") return Units::metres;
+  if (v == "feet") return Units::feet;
+  if (v == "steps") return Units::steps;
+  fail("guidance.units: expected metres, feet or steps, got '%.*s'", static_cast<int>(v.size()),
+       v.data());
+}
+
+const char* to_string(Units units) {
+  switch (units) {
+    case Units::metres: return "metres";
+    case Units::feet: return "feet";
+    case Units::steps: return "steps";
+  }
+  return "metres";
+}
+
+Phrasing phrasing_of(const Settings& settings) {
+  return {parse_wording(settings.wording), parse_units(settings.units), settings.step_length_m};
+}
+
+namespace {
+
+// "2.3", "2" (a whole number loses its ".0").
+std::string tenths(double v) {
+  std::string n = strprintf("%.1f", v);
   if (n.ends_with(".0")) n.resize(n.size() - 2);
-  return n + (n == "1" ? " metre" : " metres");
+  return n;
+}
+
+}  // namespace
+
+std::string distance_words(double metres, const Phrasing& phrasing) {
+  switch (phrasing.units) {
+    case Units::metres:
+      // Under a metre a tenth of a metre is easier heard as centimetres; 0.95 m is a metre.
+      if (metres < 0.95)
+        return strprintf("%d centimetres",
+                         std::max(10, static_cast<int>(std::lround(metres * 10)) * 10));
+      return tenths(metres) + (tenths(metres) == "1" ? " metre" : " metres");
+    case Units::feet: {
+      // Whole feet: a tenth of a foot is 3 cm, finer than the map. Never "0 feet".
+      const long feet = std::max(1L, std::lround(metres / 0.3048));
+      return std::to_string(feet) + (feet == 1 ? " foot" : " feet");
+    }
+    case Units::steps: {
+      // Half steps up to three steps, where half a step decides whether the wearer stops short;
+      // whole steps beyond. Under half a step it is within reach.
+      const double steps = metres / phrasing.step_m;
+      if (steps < 0.5) return "within a step";
+      if (steps < 3) {
+        const double halves = std::round(steps * 2) / 2;
+        if (halves == 0.5) return "half a step";
+        return tenths(halves) + (halves == 1 ? " step" : " steps");
+      }
+      const long whole = std::lround(steps);
+      return std::to_string(whole) + " steps";
+    }
+  }
+  return "";
 }
 
 std::vector<Sentence> describe(const SceneModel& scene, const ObstacleReport& rep,
-                               Wording wording) {
+                               const Phrasing& phrasing) {
+  const Wording wording = phrasing.directions;
   std::vector<Sentence> out;
   // Walls are everywhere in a room: name them only when they are what is ahead.
   std::vector<const Obstacle*> named;
@@ -334,10 +388,10 @@ std::vector<Sentence> describe(const SceneModel& scene, const ObstacleReport& re
   // Something within arm's reach in front comes before everything else.
   size_t first_other = 0;
   if (!named.empty() && named.front()->distance_m < 0.7 && in_front(named.front()->sector)) {
-    out.push_back(obstacle_sentence(scene, *named.front(), wording, "Stop, "));
+    out.push_back(obstacle_sentence(scene, *named.front(), phrasing, "Stop, "));
     first_other = 1;
   }
-  const std::string range = metres_words(rep.range_m);
+  const std::string range = distance_words(rep.range_m, phrasing);
   if (!rep.free.empty()) {
     for (size_t i = 0; i < rep.free.size() && i < 3; ++i) {
       const std::string dir = direction_words(rep.free[i].sector, wording);
@@ -363,7 +417,7 @@ std::vector<Sentence> describe(const SceneModel& scene, const ObstacleReport& re
         {"No free way within " + range + ".", "Blocked all around within " + range + "."});
   }
   for (size_t i = first_other; i < named.size(); ++i)
-    out.push_back(obstacle_sentence(scene, *named[i], wording, ""));
+    out.push_back(obstacle_sentence(scene, *named[i], phrasing, ""));
   if (!rep.free.empty()) {
     std::vector<int> unscanned;
     for (int s = 0; s < kSectors; ++s)
@@ -397,17 +451,19 @@ std::vector<Sentence> not_found_sentences(const FindReport& rep, const std::stri
 
 // One warning per physical obstacle in the corridor to the target; two doors at the same
 // distance are one warning in the short form, the long form names each one's direction.
-void add_warnings(const SceneModel& scene, const FindReport& rep, Wording wording,
+void add_warnings(const SceneModel& scene, const FindReport& rep, const Phrasing& phrasing,
                   std::vector<Sentence>& out) {
+  const Wording wording = phrasing.directions;
   for (const Obstacle& o : rep.on_the_way) {
     Sentence warning{
         brief_naming(scene, o,
                      [&](const std::string& name) {
-                       return "Attention, " + name + " on the way, " + metres_words(o.distance_m) +
-                              ".";
+                       return "Attention, " + name + " on the way, " +
+                              distance_words(o.distance_m, phrasing) + ".";
                      }),
         "Attention, " + std::string(o.certainty == Certainty::maybe ? "" : "a ") +
-            obstacle_name(scene, o, true) + " in this direction, " + metres_words(o.distance_m) +
+            obstacle_name(scene, o, true) + " in this direction, " +
+            distance_words(o.distance_m, phrasing) +
             (o.sector != rep.view.sector ? ", at " + direction_words(o.sector, wording) : "") +
             "."};
     auto said = [&](auto field) {
@@ -424,7 +480,9 @@ void add_warnings(const SceneModel& scene, const FindReport& rep, Wording wordin
 
 // In the wearer's order: the target, the first leg when it is a detour (never cut by the
 // budget), one warning per obstacle on the way, then how far it is to walk.
-std::vector<Sentence> describe(const SceneModel& scene, const FindReport& rep, Wording wording) {
+std::vector<Sentence> describe(const SceneModel& scene, const FindReport& rep,
+                               const Phrasing& phrasing) {
+  const Wording wording = phrasing.directions;
   std::vector<Sentence> out;
   std::vector<std::string> asked_words = split_words(normalise(rep.asked));
   if (asked_words.size() > 3) asked_words.erase(asked_words.begin(), asked_words.end() - 3);
@@ -445,7 +503,7 @@ std::vector<Sentence> describe(const SceneModel& scene, const FindReport& rep, W
     out.push_back(
         {"No " + wanted + ", but a " + found + ".", "No " + wanted + ", but a " + found + "."});
   const std::string dir = direction_words(rep.view.sector, wording);
-  const std::string dist = metres_words(rep.view.distance_m);
+  const std::string dist = distance_words(rep.view.distance_m, phrasing);
   if (maybe)
     out.push_back({"Maybe a " + found + ", " + dist + ", " + dir + ".",
                    "Maybe a " + found + ", " + dist + ", at " + dir + "."});
@@ -454,15 +512,15 @@ std::vector<Sentence> describe(const SceneModel& scene, const FindReport& rep, W
                    "Found a " + found + ", " + dist + ", at " + dir + "."});
   if (!rep.straight && rep.first_leg_sector != rep.view.sector) {  // a detour worth naming
     const std::string leg = direction_words(rep.first_leg_sector, wording);
-    out.push_back({"Go " + leg + " first, " + metres_words(rep.first_leg_m) + ".",
-                   "Go around: head " + leg + " first for " + metres_words(rep.first_leg_m) +
-                       ", then ask again.",
+    out.push_back({"Go " + leg + " first, " + distance_words(rep.first_leg_m, phrasing) + ".",
+                   "Go around: head " + leg + " first for " +
+                       distance_words(rep.first_leg_m, phrasing) + ", then ask again.",
                    true});
   }
-  add_warnings(scene, rep, wording, out);
+  add_warnings(scene, rep, phrasing, out);
   if (rep.walking_m > 0 && rep.walking_m > rep.view.distance_m + 0.5)
-    out.push_back({metres_words(rep.walking_m) + " to walk.",
-                   "About " + metres_words(rep.walking_m) + " to walk."});
+    out.push_back({distance_words(rep.walking_m, phrasing) + " to walk.",
+                   "About " + distance_words(rep.walking_m, phrasing) + " to walk."});
   return out;
 }
 

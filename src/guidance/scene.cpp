@@ -118,6 +118,8 @@ settings::Section settings_section(Settings& s) {
            {"head_height_m", s.head_height_m, RealRange{0.5, 3}},
            {"wording", s.wording, Choices{{"clock", "relative"}}},
            {"verbosity", s.verbosity, Choices{{"brief", "normal", "detailed"}}},
+           {"units", s.units, Choices{{"metres", "feet", "steps"}}},
+           {"step_length_m", s.step_length_m, RealRange{0.3, 1.5}},
            {"certain_thresholds", s.certain_thresholds, scores},
            {"maybe_thresholds", s.maybe_thresholds, scores}}};
 }

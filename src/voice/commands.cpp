@@ -37,6 +37,9 @@ constexpr std::array kPhrases{
     Phrase{"brief", CommandKind::brief},
     Phrase{"detailed", CommandKind::detailed},
     Phrase{"normal", CommandKind::normal},
+    Phrase{"in meters", CommandKind::metres},
+    Phrase{"in feet", CommandKind::feet},
+    Phrase{"in steps", CommandKind::steps},
     Phrase{"louder", CommandKind::louder},
     Phrase{"quieter", CommandKind::quieter},
     Phrase{"faster", CommandKind::faster},
@@ -175,6 +178,9 @@ const char* command_name(CommandKind kind) {
     case CommandKind::brief: return "brief";
     case CommandKind::normal: return "normal";
     case CommandKind::detailed: return "detailed";
+    case CommandKind::metres: return "metres";
+    case CommandKind::feet: return "feet";
+    case CommandKind::steps: return "steps";
     case CommandKind::louder: return "louder";
     case CommandKind::quieter: return "quieter";
     case CommandKind::faster: return "faster";
@@ -221,6 +227,17 @@ UserCommand parse_command(std::string_view text) {
       cmd.kind = CommandKind::set_rate;
       cmd.rate_wpm = int(std::lround(v));
     }
+    return cmd;
+  }
+  // set units <metres | feet | steps>: typed (hidactl set units feet); spoken, "in feet"
+  if (t.size() == 3 && t[0] == "set" && t[1] == "units") {
+    constexpr std::pair<std::string_view, CommandKind> kUnits[] = {
+        {"metres", CommandKind::metres}, {"meters", CommandKind::metres},
+        {"metric", CommandKind::metres}, {"feet", CommandKind::feet},
+        {"foot", CommandKind::feet},     {"steps", CommandKind::steps},
+        {"step", CommandKind::steps}};
+    for (const auto& [word, kind] : kUnits)
+      if (t[2] == word) cmd.kind = kind;
     return cmd;
   }
   // set range <n> [meter | meters | metres | m]
@@ -294,7 +311,8 @@ std::string command_words(const UserCommand& c) {
 std::string help_text(std::string_view wake_phrase) {
   return "Say " + std::string(wake_phrase) +
          ", then: scan, cancel, find and an object, obstacles, where can I go, "
-         "set range and a number, repeat, more, brief, normal, detailed, louder, quieter, faster or slower.";
+         "set range and a number, repeat, more, brief, normal, detailed, in feet, in meters, "
+         "in steps, louder, quieter, faster or slower.";
 }
 
 }  // namespace hida::voice

@@ -25,8 +25,8 @@
 //                                                      answering; scanning/processing: "still
 //                                                      scanning"; no scene: "say scan"
 //                                                set range / set rate / brief / normal / detailed /
-//                                                louder / quieter / faster / slower / repeat / help /
-//                                                unknown: act + speak, stay
+//                                                metres / feet / steps / louder / quieter / faster /
+//                                                slower / repeat / help / unknown: act + speak, stay
 //  scanning    coverage              scanning    "half way" once; all 12 sectors: stop_scan(1),
 //                                    processing  earcon scan_done, speak "done"
 //  scanning    timeout               scanning    no new sector for keep_turning_s: "keep turning"
@@ -35,7 +35,8 @@
 //  processing  scan_result ok        ready       speak summary
 //  processing  scan_result failed    error       earcon error, speak failure
 //  processing  timeout               error       earcon error, speak
-//  answering   answer                answering   speak text with its priority (elsewhere: stale,
+//  answering   answer                answering   speak text with its priority, earcon more when
+//                                                more waits (elsewhere: stale,
 //                                                dropped; proactive warnings go to the Speaker)
 //  answering   speech_done           ready
 //  answering   timeout               ready
@@ -101,6 +102,7 @@ const char* action_name(Action::Kind k) {
     case Action::Kind::run_query: return "run_query";
     case Action::Kind::set_range: return "set_range";
     case Action::Kind::set_verbosity: return "set_verbosity";
+    case Action::Kind::set_units: return "set_units";
     case Action::Kind::change_volume: return "change_volume";
     case Action::Kind::set_rate: return "set_rate";
     case Action::Kind::change_rate: return "change_rate";
@@ -320,6 +322,7 @@ State Dialogue::step(State s, const Event& e, std::vector<Action>& out) {
     case State::answering:
       if (e.kind == K::answer) {
         speak(out, e.text, e.priority);
+        if (e.more) out.push_back(earcon(Earcon::more));  // after the words, in the same queue
         return s;
       }
       if (e.kind == K::speech_done || due) return enter(State::ready, e.t);
@@ -392,6 +395,15 @@ State Dialogue::on_command(State s, const Event& e, std::vector<Action>& out) {
       std::string said = a.text + ".";
       said[0] = char(std::toupper(static_cast<unsigned char>(said[0])));
       speak(out, said);
+      return s;
+    }
+    case CommandKind::metres:
+    case CommandKind::feet:
+    case CommandKind::steps: {
+      Action a{Action::Kind::set_units};
+      a.text = command_name(c.kind);  // the units' name: "metres", "feet", "steps"
+      out.push_back(a);
+      speak(out, "Distances in " + a.text + ".");
       return s;
     }
     case CommandKind::faster:

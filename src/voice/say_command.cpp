@@ -37,8 +37,7 @@ int run(int argc, char** argv) {
   hida::voice::Speaker speaker(std::move(sink), style, volume);
   if (!earcon.empty()) {
     bool found = false;
-    for (auto e : {hida::voice::Earcon::listening, hida::voice::Earcon::scan_start,
-                   hida::voice::Earcon::scan_done, hida::voice::Earcon::error})
+    for (auto e : hida::voice::kEarcons)
       if (earcon == hida::voice::earcon_name(e)) speaker.play(e), found = true;
     if (!found) hida::fail("--earcon: unknown earcon '%s'", earcon.c_str());
   } else {

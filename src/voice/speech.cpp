@@ -221,13 +221,15 @@ const char* earcon_name(Earcon e) {
     case Earcon::scan_start: return "scan_start";
     case Earcon::scan_done: return "scan_done";
     case Earcon::error: return "error";
+    case Earcon::more: return "more";
   }
   return "?";
 }
 
 Audio make_earcon(Earcon e, int rate) {
   // Distinct contours a wearer learns in a day: rising = "your turn", three rising = "scanning",
-  // falling = "finished", low double buzz = "something went wrong".
+  // falling = "finished", low double buzz = "something went wrong", two short high ticks after an
+  // answer = "more holds the rest".
   struct Tone {
     double hz, seconds;
   };
@@ -237,6 +239,7 @@ Audio make_earcon(Earcon e, int rate) {
     case Earcon::scan_start: tones = {{523, 0.08}, {659, 0.08}, {784, 0.12}}; break;
     case Earcon::scan_done: tones = {{784, 0.08}, {659, 0.08}, {523, 0.14}}; break;
     case Earcon::error: tones = {{220, 0.15}, {0, 0.05}, {220, 0.15}}; break;
+    case Earcon::more: tones = {{0, 0.06}, {1175, 0.05}, {0, 0.04}, {1175, 0.05}}; break;
   }
   Audio a;
   a.rate = rate;

@@ -122,6 +122,8 @@ std::string built_from(const Config& c) {
   o << g.range_m << ' ' << g.body_width_m << ' ' << g.ankle_height_m << ' ' << g.head_height_m
     << ' ' << g.wording << ' ' << g.verbosity << ' ' << g.certain_thresholds.size() << ' '
     << g.maybe_thresholds.size() << '\n';
+  const auto ph = guidance::phrasing_of(g);  // what the answers are phrased with
+  o << int(ph.directions) << ' ' << int(ph.units) << ' ' << ph.step_m << '\n';
   const auto rc = voice::RecognizerOptions::from(c.voice);
   const auto dc = voice::DialogueOptions::from(c.voice);
   o << rc.wake_phrase << ' ' << rc.wake_threshold << ' ' << rc.wake_check.value_or(1) << ' '
@@ -143,7 +145,7 @@ bool change(settings::Key& key) {
   scores += "]";
   for (const std::string v :
        {"1", "2", "3", "100", "5000", "0.5", "0.1", "-50", "1e-30", "false", "true", "relative",
-        "brief", "info", "/tmp/hida-elsewhere", "some text", scores.c_str(), "[]"})
+        "brief", "feet", "info", "/tmp/hida-elsewhere", "some text", scores.c_str(), "[]"})
     if (key.assign(v).empty() && key.value_text() != before) return true;
   return false;
 }

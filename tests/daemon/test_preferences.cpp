@@ -25,6 +25,7 @@ TEST(Preferences, WhatTheWearerSetComesBackAfterARestart) {
   Config set;
   set.guidance.range_m = 3.5;
   set.guidance.verbosity = "brief";
+  set.guidance.units = "feet";
   set.voice.volume = 1.44;
   set.voice.speech_rate_wpm = 230;
   daemon::save_preferences(set, path);
@@ -32,6 +33,7 @@ TEST(Preferences, WhatTheWearerSetComesBackAfterARestart) {
   daemon::apply_preferences(restarted, path);
   EXPECT_DOUBLE_EQ(restarted.guidance.range_m, 3.5);
   EXPECT_EQ(restarted.guidance.verbosity, "brief");
+  EXPECT_EQ(restarted.guidance.units, "feet");
   EXPECT_NEAR(restarted.voice.volume, 1.44, 1e-9);
   EXPECT_EQ(restarted.voice.speech_rate_wpm, 230);
   // Everything else is the config's.

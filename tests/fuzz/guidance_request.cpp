@@ -22,7 +22,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   class_from_spoken(text);
   const FindReport found =
       find_object(scene, {0, 0, 0}, r.kind == Request::Kind::find ? r.name : text);
-  for (const Sentence& s : describe(scene, found, Wording::clock))
+  for (const Sentence& s : describe(scene, found, {Wording::clock}))
     if (count_words(s.brief) > word_budget(Verbosity::brief)) std::abort();
   return 0;
 }

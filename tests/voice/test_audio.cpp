@@ -196,7 +196,7 @@ TEST(Speech, SynthesisIsReproducibleWhateverCameBefore) {
 
 TEST(Speech, EarconsAreShortDistinctAndClickFree) {
   std::vector<Audio> all;
-  for (Earcon e : {Earcon::listening, Earcon::scan_start, Earcon::scan_done, Earcon::error}) {
+  for (Earcon e : kEarcons) {
     const Audio a = make_earcon(e, 16000);
     EXPECT_GT(a.duration_s(), 0.1) << earcon_name(e);
     EXPECT_LT(a.duration_s(), 0.5) << earcon_name(e);

@@ -51,13 +51,18 @@ TEST(Commands, TypedFormsForgiveCaseDigitsAndUnits) {
   EXPECT_EQ(parse_command("tell me more").kind, CommandKind::more);
   EXPECT_EQ(parse_command("Help me!").kind, CommandKind::help);
   EXPECT_EQ(parse_command("what can I say?").kind, CommandKind::help);
+  EXPECT_EQ(parse_command("In feet.").kind, CommandKind::feet);
+  EXPECT_EQ(parse_command("set units metres").kind, CommandKind::metres);
+  EXPECT_EQ(parse_command("set units meters").kind, CommandKind::metres);
+  EXPECT_EQ(parse_command("set units steps").kind, CommandKind::steps);
 }
 
 TEST(Commands, AnythingElseIsUnknown) {
   for (const char* t :
        {"", "   ", "make me a sandwich", "find the elephant", "set range", "set range 0",
         "set range 50 meters", "set range nan", "set range three parsecs", "start start",
-        "set range -5", "set range -5 meters", "find", "\xff\xfe garbage \x01"})
+        "set range -5", "set range -5 meters", "find", "set units", "set units parsecs",
+        "\xff\xfe garbage \x01"})
     EXPECT_EQ(parse_command(t).kind, CommandKind::unknown) << t;
 }
 

@@ -244,10 +244,24 @@ TEST(Dialogue, QueryAnswerSpeechDoneBackToReady) {
   auto b = d.handle(answer("The sofa is at two o'clock, three meters.", 11.1, Priority::urgent));
   EXPECT_EQ(spoken(b), "The sofa is at two o'clock, three meters.");
   EXPECT_EQ(find(b, K::speak)->priority, Priority::urgent);
+  EXPECT_FALSE(has(b, K::earcon));  // the whole answer was said
   d.handle(ev(Event::Kind::speech_done, 13));
   EXPECT_EQ(d.state(), State::ready);
   // repeat says the last thing again
   EXPECT_EQ(spoken(d.handle(cmd("repeat", 14))), "The sofa is at two o'clock, three meters.");
+}
+
+// An answer cut at the word budget ends with the "more" earcon, after its words.
+TEST(Dialogue, AnAnswerWithMoreWaitingEndsWithTheMoreEarcon) {
+  Dialogue d = ready_dialogue();
+  d.handle(cmd("obstacles", 11));
+  Event cut = answer("Free at two o'clock.", 11.1);
+  cut.more = true;
+  const auto a = d.handle(cut);
+  ASSERT_EQ(a.size(), 2u);
+  EXPECT_EQ(a[0].kind, K::speak);
+  EXPECT_EQ(a[1].kind, K::earcon);
+  EXPECT_EQ(a[1].earcon, Earcon::more);
 }
 
 TEST(Dialogue, AnsweringTimesOut) {
@@ -302,6 +316,12 @@ TEST(Dialogue, SettingsActAndConfirm) {
   EXPECT_EQ(find(d.handle(cmd("brief", 2)), K::set_verbosity)->text, "brief");
   EXPECT_EQ(find(d.handle(cmd("detailed", 3)), K::set_verbosity)->text, "detailed");
   EXPECT_EQ(find(d.handle(cmd("normal", 3.5)), K::set_verbosity)->text, "normal");
+  const auto feet = d.handle(cmd("in feet", 3.55));
+  EXPECT_EQ(find(feet, K::set_units)->text, "feet");
+  EXPECT_EQ(spoken(feet), "Distances in feet.");
+  EXPECT_EQ(find(d.handle(cmd("set units steps", 3.56)), K::set_units)->text, "steps");
+  EXPECT_EQ(find(d.handle(cmd("in meters", 3.57)), K::set_units)->text, "metres");
+  EXPECT_EQ(spoken(d.handle(cmd("set units parsecs", 3.58))), "Say help.");
   EXPECT_EQ(find(d.handle(cmd("faster", 3.6)), K::change_rate)->value, 25);
   EXPECT_EQ(find(d.handle(cmd("slower", 3.7)), K::change_rate)->value, -25);
   // A typed rate outside espeak-ng's range is clamped, and the wearer hears the rate applied.

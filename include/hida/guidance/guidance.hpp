@@ -79,6 +79,8 @@ struct Settings {
   double head_height_m = 1.90;       // ... that a walking person collides with
   std::string wording = "clock";     // "clock" (two o'clock) or "relative" (ahead / left / ...)
   std::string verbosity = "normal";  // "brief" | "normal" | "detailed"
+  std::string units = "metres";      // distances in "metres" | "feet" | "steps"
+  double step_length_m = 0.7;        // one of the wearer's steps, for units "steps"
   // Per class (kClasses order): the instance score above which an object is named as certain,
   // and the lower one above which it is said as "maybe". Empty: the model's own (its weights
   // file's metadata), else kDefaultCertainScore / kDefaultMaybeScore.
@@ -205,14 +207,27 @@ FindReport find_object(const SceneModel& scene, const WearerPose& pose, std::str
 
 enum class Verbosity { brief, normal, detailed };
 enum class Wording { clock, relative };
+enum class Units { metres, feet, steps };
 Verbosity parse_verbosity(std::string_view);  // throws hida::Error naming the value
 Wording parse_wording(std::string_view);
-int word_budget(Verbosity);  // brief 8, normal 20, detailed 40
+Units parse_units(std::string_view);  // "metres" | "feet" | "steps"
+const char* to_string(Units);
+
+// How directions and distances are said.
+struct Phrasing {
+  Wording directions = Wording::clock;
+  Units units = Units::metres;
+  double step_m = Settings{}.step_length_m;
+};
+Phrasing phrasing_of(const Settings&);  // throws hida::Error on a wording or units it does not know
+int word_budget(Verbosity);             // brief 8, normal 20, detailed 40
 int count_words(std::string_view text);
 
 std::string direction_words(int sector, Wording);  // "two o'clock" | "half right"
-// "2.3 metres", "1 metre", "2 metres"; under a metre "40 centimetres" (to 10 cm).
-std::string metres_words(double metres);
+// Metres: "2.3 metres", "1 metre", "2 metres"; under a metre "40 centimetres" (to 10 cm).
+// Feet: whole feet, "1 foot", "7 feet". Steps: "half a step", "1.5 steps" (half steps up to 3),
+// "4 steps"; under half a step "within a step".
+std::string distance_words(double metres, const Phrasing&);
 
 // One thing worth saying, in a short form (at most the brief budget of 8 words) and a long one.
 // Brief and normal answers speak the short forms (normal fits more of them into its budget);
@@ -224,8 +239,8 @@ struct Sentence {
   std::string full;
   bool essential = false;
 };
-std::vector<Sentence> describe(const SceneModel&, const ObstacleReport&, Wording);
-std::vector<Sentence> describe(const SceneModel&, const FindReport&, Wording);
+std::vector<Sentence> describe(const SceneModel&, const ObstacleReport&, const Phrasing&);
+std::vector<Sentence> describe(const SceneModel&, const FindReport&, const Phrasing&);
 
 // What the wearer hears when a scan is done (pose: where the wearer stands then): the certain
 // objects only, doors first, each class counted by where it is -- "A door behind you. Two

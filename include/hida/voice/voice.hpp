@@ -6,6 +6,7 @@
 // actions.
 #pragma once
 
+#include <array>
 #include <chrono>
 #include <cstdint>
 #include <functional>
@@ -95,6 +96,9 @@ enum class CommandKind {
   brief,
   normal,
   detailed,
+  metres,  // distances in metres, feet or steps ("in feet"; typed "set units feet")
+  feet,
+  steps,
   louder,
   quieter,
   faster,
@@ -221,7 +225,10 @@ Audio synthesize(std::string_view text, const SpeechStyle& style = {});
 // Throws hida::Error unless the synthesiser has the voice ("en-us", "en-us+f2", "flite:slt", ...).
 void check_voice(const std::string& voice);
 
-enum class Earcon { listening, scan_start, scan_done, error };
+// more: an answer was cut at the word budget and "more" holds the rest.
+enum class Earcon { listening, scan_start, scan_done, error, more };
+inline constexpr std::array kEarcons{Earcon::listening, Earcon::scan_start, Earcon::scan_done,
+                                     Earcon::error, Earcon::more};
 const char* earcon_name(Earcon earcon);
 Audio make_earcon(Earcon earcon, int rate);
 
@@ -379,7 +386,7 @@ struct Event {
     command,      // a command: spoken (after a wake) or typed (hidactl, any state)
     coverage,     // scan coverage from tracking: `value` = share of the 12 sectors seen
     scan_result,  // perception finished: `ok`, `text` = spoken summary (or the failure)
-    answer,       // a query's answer: `text`, `priority`
+    answer,       // a query's answer: `text`, `priority`, `more`
     speech_done,  // the speaker's queue ran empty
     fault,        // a component failed: `text` says what, for the wearer
     tick,         // time passes (the daemon ticks at least every 100 ms)
@@ -393,6 +400,7 @@ struct Event {
   std::string text{};
   Priority priority = Priority::normal;
   double margin = std::numeric_limits<double>::infinity();  // spoken command: Recognition::margin
+  bool more = false;  // answer: cut at the word budget, "more" says the rest (Earcon::more)
 };
 
 struct Action {
@@ -408,6 +416,7 @@ struct Action {
     run_query,      // command (find / obstacles / more)
     set_range,      // value (metres)
     set_verbosity,  // text: "brief" | "normal" | "detailed"
+    set_units,      // text: "metres" | "feet" | "steps"
     change_volume,  // value: gain factor
     set_rate,       // value: words per minute, within [kMinRateWpm, kMaxRateWpm]
     change_rate,    // value: words per minute to add (negative: slower)

@@ -43,7 +43,8 @@ int export_scan(const std::string& socket, const std::string& id, const std::str
 int main(int argc, char** argv) {
   CLI::App app{
       "Control a running hidad: status, say \"find a chair\", scans, export N DIR, "
-      "set range 2, set verbosity brief|normal|detailed, set rate 200, help; watch follows its events"};
+      "set range 2, set verbosity brief|normal|detailed, set units metres|feet|steps, set rate 200, "
+      "help; watch follows its events"};
   std::string socket = hida::daemon::Settings{}.control_socket;
   double timeout = 30;
   std::vector<std::string> words;
