@@ -53,6 +53,10 @@ void TrackingThread::open_sensor() {
   const sensor::CameraOptions camera = config_.sensor.camera;
   sensor::SensorThreadOptions reading = sensor::thread_options(config_.sensor);
   reading.lossless = !options_.replay.empty() && !options_.replay_realtime;  // --replay-fast
+  if (sensor::is_camera_uri(uri)) {
+    if (!usb_) usb_ = std::make_unique<sensor::UsbWatch>();
+    reading.devices = usb_.get();
+  }
   sensor_ = std::make_unique<sensor::SensorThread>(
       [uri, realtime, camera] { return sensor::open_source(uri, realtime, camera); }, reading);
   sensor_->start();

@@ -56,7 +56,8 @@ class TrackingThread {
   TrackingSnapshot snapshot_;                // guarded by mutex_
   Heartbeat beat_;
   // Touched by the tracking thread only.
-  Config config_;  // the settings of the scan in progress
+  Config config_;                          // the settings of the scan in progress
+  std::unique_ptr<sensor::UsbWatch> usb_;  // live cameras only; declared first: outlives sensor_
   std::unique_ptr<sensor::SensorThread> sensor_;
   std::unique_ptr<tracking::Tracker> tracker_;
   bool scanning_ = false;

@@ -2,6 +2,7 @@
 // exactly as the daemon would, in real time or as fast as possible.
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <optional>
 
 #include "hida/core/cli.hpp"
 #include "hida/core/error.hpp"
@@ -59,6 +60,8 @@ int run(int argc, char** argv) {
   SensorThreadOptions options;
   options.width = k.width;
   options.height = k.height;
+  std::optional<UsbWatch> usb;  // a live camera: reconnect on hot-plug, reset when stalled
+  if (is_camera_uri(uri)) options.devices = &usb.emplace();
   bool opened = false;
   SensorThread thread(
       [&]() -> std::unique_ptr<FrameSource> {

@@ -96,14 +96,23 @@ void SensorThread::run(std::stop_token stop) {
   bool had_source = false, live = false;
   auto last_frame = std::chrono::steady_clock::now();
 
-  // Closes the source, reports why, and waits out the back-off; false when stopping.
-  auto drop_source = [&](std::string why) {
+  // Waits out the back-off, or less when a camera arrives; false when stopping.
+  auto back_off = [&] {
+    if (options_.devices) options_.devices->wait_for_change(stop, backoff);
+    else sleep_for(stop, backoff);
+    backoff = std::min(backoff * 2, options_.reconnect_max);
+    return !stop.stop_requested();
+  };
+  // Closes the source, reports why, and backs off; false when stopping. A stalled live camera's
+  // USB port is reset once the source is closed (the device re-enumerates and is reopened).
+  auto drop_source = [&](std::string why, bool reset_port = false) {
     log::warn("sensor: %s", why.c_str());
     emit(SensorEvent::Kind::fault, gist(why), why);
+    const std::string port = source ? source->info().usb_port : "";
     source.reset();
-    const bool go_on = sleep_for(stop, backoff);
-    backoff = std::min(backoff * 2, options_.reconnect_max);
-    return go_on;
+    if (reset_port && options_.devices && !port.empty() && options_.devices->reset(port))
+      log::notice("sensor: USB port %s reset", port.c_str());
+    return back_off();
   };
 
   while (!stop.stop_requested()) {
@@ -116,8 +125,7 @@ void SensorThread::run(std::stop_token stop) {
           emit(SensorEvent::Kind::fault, gist(e.what()), e.what());
         }
         had_source = true;  // one "not found" event, then retry quietly
-        if (!sleep_for(stop, backoff)) break;
-        backoff = std::min(backoff * 2, options_.reconnect_max);
+        if (!back_off()) break;
         continue;
       }
       if (had_source) {
@@ -153,7 +161,7 @@ void SensorThread::run(std::stop_token stop) {
       case ReadStatus::timeout:
         if (!imu.empty()) ring_.push_imu(imu);
         if (live && std::chrono::steady_clock::now() - last_frame > options_.stall_timeout)
-          drop_source("stream stalled");
+          drop_source("stream stalled", true);
         break;
       case ReadStatus::fault: drop_source(source->last_fault()); break;
       case ReadStatus::end:

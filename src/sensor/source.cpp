@@ -62,10 +62,13 @@ std::unique_ptr<FrameSource> pace_in_real_time(std::unique_ptr<FrameSource> sour
   return std::make_unique<PacedSource>(std::move(source));
 }
 
+bool is_camera_uri(const std::string& uri) {
+  return uri == "live" || uri == "auto" || uri == "l515" || uri == "d400";
+}
+
 std::unique_ptr<FrameSource> open_source(const std::string& uri, bool realtime,
                                          const CameraOptions& camera) {
-  if (uri == "live" || uri == "auto" || uri == "l515" || uri == "d400")
-    return open_camera(uri, camera);
+  if (is_camera_uri(uri)) return open_camera(uri, camera);
   std::unique_ptr<FrameSource> source;
   if (fs::is_directory(uri)) source = open_tum_folder(uri);
   else if (!fs::exists(uri)) fail("%s: no such file or folder", uri.c_str());

@@ -605,6 +605,7 @@ class LiveCamera final : public FrameSource {
     info_.intrinsics = k_;
     info_.depth_unit = unit_;
     info_.has_imu = imu_ != nullptr;
+    info_.usb_port = nodes.usb;
     info_.streams.push_back(strprintf("depth %s %dx%d z16 @ %d Hz%s, USB %04x:%04x at %s",
                                       nodes.depth.c_str(), opt.width, opt.height, opt.fps,
                                       l500 ? " (portrait raw, re-mapped)" : "", 0x8086, nodes.pid,

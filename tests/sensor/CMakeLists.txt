@@ -9,7 +9,7 @@ hida_add_test(test_sensor
 
 # The ring stress test alone, so CI can run the `threads` label under ThreadSanitizer.
 hida_add_test(test_sensor_threads
-  SOURCES test_ring_stress.cpp test_thread_faults.cpp
+  SOURCES test_ring_stress.cpp test_thread_faults.cpp test_usb.cpp
   LIBS hida::sensor
   LABELS sensor threads)
 

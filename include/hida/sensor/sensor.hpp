@@ -35,6 +35,8 @@ struct SourceInfo {
   double duration_s = 0;        // 0 for a live camera
   bool has_rgb = false, has_imu = false;
   std::vector<std::string> streams;  // one human-readable line per stream ("depth 640x480 z16 ...")
+  std::string
+      usb_port;  // live: the camera's USB port, "bus-ports" as the kernel names it ("2-1.3")
 };
 
 enum class ReadStatus { frame, timeout, end, fault };
@@ -74,6 +76,7 @@ settings::Section settings_section(Settings& s);
 // "no RealSense camera found" / "format refused: ..." when a camera cannot be brought up.
 std::unique_ptr<FrameSource> open_source(const std::string& uri, bool realtime = false,
                                          const CameraOptions& camera = {});
+bool is_camera_uri(const std::string& uri);  // "live", "auto", "l515" or "d400"
 
 // Fixed-capacity SPSC ring of preallocated frames. When the consumer falls behind, the producer
 // drops the oldest queued frame and counts it; publish() never blocks and never allocates per
@@ -152,6 +155,41 @@ struct SensorEvent {
 // The fault message of a recording that cannot be read further (its stream then ends).
 inline constexpr const char* kRecordingUnreadable = "recording unreadable";
 
+// What the USB bus says about the cameras on it, for a live source's read loop.
+class DeviceWatch {
+ public:
+  virtual ~DeviceWatch() = default;
+  // Waits at most `timeout` for a RealSense camera to arrive or leave; false on timeout or stop.
+  virtual bool wait_for_change(std::stop_token& stop, std::chrono::milliseconds timeout) = 0;
+  // Resets the USB device at `usb_port` (SourceInfo::usb_port): a camera that stopped streaming
+  // comes back only after its port is reset. False, and logged why, when it cannot.
+  virtual bool reset(const std::string& usb_port) = 0;
+};
+
+// DeviceWatch over libusb: hot-plug callbacks for Intel's RealSense product ids, handled on a
+// thread of its own, and libusb_reset_device. Never throws: where libusb has no hot-plug (no
+// usbfs, no permission) wait_for_change() only waits and available() is false.
+class UsbWatch final : public DeviceWatch {
+ public:
+  UsbWatch();
+  ~UsbWatch() override;  // deregisters and joins its thread (within 0.2 s)
+  bool available() const;
+  uint64_t changes() const;  // hot-plug events seen
+  bool wait_for_change(std::stop_token& stop, std::chrono::milliseconds timeout) override;
+  bool reset(const std::string& usb_port) override;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// "2-1.3" -> bus 2, ports {1, 3}; nullopt for anything else.
+struct UsbPort {
+  int bus = 0;
+  std::vector<int> ports;
+};
+std::optional<UsbPort> parse_usb_port(const std::string& text);
+
 struct SensorThreadOptions {
   size_t ring_capacity = 8;
   int width = 640, height = 480;  // ring preallocation
@@ -164,6 +202,9 @@ struct SensorThreadOptions {
   std::chrono::milliseconds reconnect_initial{250};
   std::chrono::milliseconds reconnect_max{5000};  // back-off doubles up to this
   size_t event_capacity = 32;                     // oldest event dropped beyond this
+  // Live: reconnects wake on a hot-plug event instead of sleeping out the back-off, and a stalled
+  // camera's port is reset before it is reopened. Not owned; null: plain back-off.
+  DeviceWatch* devices = nullptr;
 };
 
 // How the sensor settings configure the read loop (its ring is preallocated at the camera's size).
