@@ -10,6 +10,7 @@
 #include <set>
 
 #include "guidance/synthetic.hpp"
+#include "guidance/topview.hpp"
 #include "hida/core/error.hpp"
 #include "hida/core/labels.hpp"
 #include "hida/core/pose.hpp"
@@ -111,13 +112,36 @@ TEST(Directions, SectorsAreClockHours) {
 
 // Distances as a person says them: no "1.0 metres", and centimetres under a metre.
 TEST(Directions, DistancesInNaturalUnits) {
-  EXPECT_EQ(metres_words(2.25), "2.2 metres");  // one decimal (round half to even is fine)
-  EXPECT_EQ(metres_words(2.0), "2 metres");
-  EXPECT_EQ(metres_words(1.01), "1 metre");
-  EXPECT_EQ(metres_words(0.96), "1 metre");
-  EXPECT_EQ(metres_words(0.84), "80 centimetres");
-  EXPECT_EQ(metres_words(0.43), "40 centimetres");
-  EXPECT_EQ(metres_words(0.02), "10 centimetres");
+  EXPECT_EQ(distance_words(2.25, {}), "2.2 metres");  // one decimal (round half to even is fine)
+  EXPECT_EQ(distance_words(2.0, {}), "2 metres");
+  EXPECT_EQ(distance_words(1.01, {}), "1 metre");
+  EXPECT_EQ(distance_words(0.96, {}), "1 metre");
+  EXPECT_EQ(distance_words(0.84, {}), "80 centimetres");
+  EXPECT_EQ(distance_words(0.43, {}), "40 centimetres");
+  EXPECT_EQ(distance_words(0.02, {}), "10 centimetres");
+}
+
+// The wearer's units: whole feet; steps of the configured length, in halves up to three steps.
+TEST(Directions, DistancesInFeetAndSteps) {
+  const Phrasing feet{Wording::clock, Units::feet};
+  EXPECT_EQ(distance_words(2.2, feet), "7 feet");
+  EXPECT_EQ(distance_words(0.3, feet), "1 foot");
+  EXPECT_EQ(distance_words(0.05, feet), "1 foot");  // never "0 feet"
+  const Phrasing steps{Wording::clock, Units::steps, 0.8};
+  EXPECT_EQ(distance_words(0.2, steps), "within a step");
+  EXPECT_EQ(distance_words(0.4, steps), "half a step");
+  EXPECT_EQ(distance_words(0.8, steps), "1 step");
+  EXPECT_EQ(distance_words(1.2, steps), "1.5 steps");
+  EXPECT_EQ(distance_words(4.0, steps), "5 steps");
+  EXPECT_EQ(distance_words(4.0, {Wording::clock, Units::steps, 0.5}), "8 steps");
+  // From the config, as hidad and `hida guide` build it; an unknown unit is an error.
+  guidance::Settings settings;
+  settings.units = "steps";
+  settings.step_length_m = 0.5;
+  EXPECT_EQ(distance_words(1.0, phrasing_of(settings)), "2 steps");
+  settings.units = "parsecs";
+  EXPECT_THROW(phrasing_of(settings), Error);
+  EXPECT_STREQ(to_string(parse_units("feet")), "feet");
 }
 
 TEST(Directions, WearerPoseFromCameraLooksAlongOpticalAxis) {
@@ -268,11 +292,11 @@ TEST(Obstacles, TheGapInARingIsTheFreeDirection) {
     EXPECT_NEAR(rep.obstacles.front().distance_m, 1.5 - 0.22 * std::sqrt(2.0), 0.04);
     for (size_t i = 1; i < rep.obstacles.size(); ++i)
       EXPECT_LE(rep.obstacles[i - 1].distance_m, rep.obstacles[i].distance_m);
-    const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+    const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
     EXPECT_EQ(said.front().brief,
               "Free at " + direction_words(sector_of_bearing(gap * kDeg), Wording::clock) + ".");
     expect_brief_fits(said);
-    expect_brief_fits(describe(scene, rep, Wording::relative));
+    expect_brief_fits(describe(scene, rep, {Wording::relative}));
   }
 }
 
@@ -291,7 +315,7 @@ TEST(Obstacles, ChairAheadSendsTheWearerAroundIt) {
   ASSERT_EQ(rep.obstacles.size(), 1u);
   EXPECT_EQ(rep.obstacles[0].class_index, cls("chair"));
   EXPECT_EQ(rep.obstacles[0].sector, 0);
-  const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
   expect_brief_fits(said);
   // Out of range: the same chair no longer blocks.
   const ObstacleReport short_range = avoid_obstacles(scene, {0, 0, 0}, 0.5);
@@ -304,7 +328,7 @@ TEST(Obstacles, ChairAheadSendsTheWearerAroundIt) {
 TEST(Obstacles, ArmsReachObstacleIsSaidFirst) {
   const SceneModel scene = SceneBuilder().floor().box(chair_at(0.75, 0, 1)).build();
   const ObstacleReport rep = avoid_obstacles(scene, {0, 0, 0}, 2.0);
-  const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
   EXPECT_EQ(said.front().brief, "Stop, chair, 50 centimetres, twelve o'clock.");
   expect_brief_fits(said);
 }
@@ -326,11 +350,11 @@ TEST(Obstacles, UnrecognisedGeometryAndWallsAreObstaclesToo) {
   EXPECT_EQ(rep.obstacles[1].class_index, -1);
   EXPECT_EQ(rep.obstacles[1].sector, 0);
   EXPECT_TRUE(rep.blocked[0]);
-  const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
   bool named_obstacle = false;
   for (const Sentence& s : said)
-    named_obstacle |=
-        s.brief == "Obstacle, " + metres_words(rep.obstacles[1].distance_m) + ", twelve o'clock.";
+    named_obstacle |= s.brief == "Obstacle, " + distance_words(rep.obstacles[1].distance_m, {}) +
+                                     ", twelve o'clock.";
   EXPECT_TRUE(named_obstacle);
   expect_brief_fits(said);
 }
@@ -359,7 +383,7 @@ TEST(Obstacles, AWallAroundTheWearerSpansMoreThanAHalfTurn) {
   EXPECT_EQ(rep.obstacles[0].span_last, 4);
   ASSERT_FALSE(rep.free.empty());
   EXPECT_EQ(rep.free[0].sector, 6);  // the only way out is back
-  expect_brief_fits(describe(scene, rep, Wording::clock));
+  expect_brief_fits(describe(scene, rep, {Wording::clock}));
 }
 
 TEST(Obstacles, NoFreeWayFallsBackToUnscannedDirections) {
@@ -378,10 +402,10 @@ TEST(Obstacles, NoFreeWayFallsBackToUnscannedDirections) {
   EXPECT_TRUE(std::find(rep.unscanned_fallback.begin(), rep.unscanned_fallback.end(), 6) !=
               rep.unscanned_fallback.end());
   for (int s : rep.unscanned_fallback) EXPECT_TRUE(s >= 4 && s <= 8) << s;
-  const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
   EXPECT_EQ(said.front().brief.rfind("No free way; unscanned at ", 0), 0u) << said.front().brief;
   expect_brief_fits(said);
-  expect_brief_fits(describe(scene, rep, Wording::relative));
+  expect_brief_fits(describe(scene, rep, {Wording::relative}));
 }
 
 TEST(Find, SynonymsAndPlurals) {
@@ -431,11 +455,11 @@ TEST(Find, StraightToTheNearestChair) {
   EXPECT_TRUE(rep.straight);
   EXPECT_TRUE(rep.on_the_way.empty());
   EXPECT_NEAR(rep.walking_m, truth.norm(), 0.2);
-  const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
   EXPECT_EQ(said.front().brief,
-            "Chair, " + metres_words(rep.view.distance_m) + ", eleven o'clock.");
+            "Chair, " + distance_words(rep.view.distance_m, {}) + ", eleven o'clock.");
   EXPECT_EQ(said.front().full,
-            "Found a chair, " + metres_words(rep.view.distance_m) + ", at eleven o'clock.");
+            "Found a chair, " + distance_words(rep.view.distance_m, {}) + ", at eleven o'clock.");
   expect_brief_fits(said);
 }
 
@@ -457,7 +481,7 @@ TEST(Find, TableInTheWayIsNamedAndWalkedAround) {
   EXPECT_NE(rep.first_leg_sector, 0);  // around the table, left or right
   EXPECT_GT(rep.walking_m, 2.75);
   EXPECT_LT(rep.walking_m, 4.5);
-  const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
   // The wearer's order: the target, where to head first, then what is on the way.
   ASSERT_GE(said.size(), 3u);
   EXPECT_EQ(said[1].brief.rfind(
@@ -470,8 +494,9 @@ TEST(Find, TableInTheWayIsNamedAndWalkedAround) {
   // However short the budget, the detour is said with the target, not left for "more".
   Speech brief(Verbosity::brief);
   const std::string first = brief.say(said);
-  EXPECT_EQ(first.rfind("Chair, " + metres_words(rep.view.distance_m) + ", twelve o'clock. Go ", 0),
-            0u)
+  EXPECT_EQ(
+      first.rfind("Chair, " + distance_words(rep.view.distance_m, {}) + ", twelve o'clock. Go ", 0),
+      0u)
       << first;
   EXPECT_NE(first.find(" first, "), std::string::npos) << first;
 }
@@ -502,7 +527,7 @@ TEST(Find, TwinWarningsAreSaidOnce) {
   door.sector = 1;
   rep.on_the_way = {door, door};
   rep.on_the_way[1].sector = 11;
-  const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
   EXPECT_EQ(count_saying(said, "on the way"), 1);
   EXPECT_EQ(count_saying(said, "door in this direction", &Sentence::full), 2);
   Speech speech;
@@ -534,7 +559,7 @@ TEST(Find, TableFallsBackToDesk) {
   EXPECT_EQ(rep.asked_class, cls("table"));
   EXPECT_EQ(rep.found_class, cls("desk"));
   ASSERT_GE(rep.object, 0);
-  const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
   EXPECT_EQ(said[0].brief, "No table, but a desk.");
   EXPECT_EQ(said[1].brief, "Desk, 1.8 metres, twelve o'clock.");
   expect_brief_fits(said);
@@ -552,7 +577,7 @@ TEST(Find, AbsentClassSaysWhatWasNotScanned) {
   EXPECT_EQ(rep.object, -1);
   EXPECT_TRUE(rep.unscanned[6]);
   EXPECT_FALSE(rep.unscanned[0]);
-  const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
   expect_brief_fits(said);
   Speech detailed(Verbosity::detailed);
   EXPECT_NE(detailed.say(said).find("No chair in the scanned area; the part"), std::string::npos);
@@ -562,7 +587,7 @@ TEST(Find, AbsentClassSaysWhatWasNotScanned) {
 
   const FindReport unknown = find_object(scene, {0, 0, 0}, "unicorn");
   EXPECT_EQ(unknown.asked_class, -1);
-  const std::vector<Sentence> unknown_said = describe(scene, unknown, Wording::clock);
+  const std::vector<Sentence> unknown_said = describe(scene, unknown, {Wording::clock});
   EXPECT_EQ(unknown_said[0].brief, "I don't know a unicorn.");
   expect_brief_fits(unknown_said);
 }
@@ -578,7 +603,7 @@ TEST(Confidence, FindRanksCertainBeforeMaybe) {
   ASSERT_GE(rep.object, 0);
   EXPECT_EQ(scene.objects[rep.object].instance_id, 2);
   EXPECT_EQ(rep.certainty, Certainty::certain);
-  EXPECT_EQ(describe(scene, rep, Wording::clock)[0].brief, "Chair, 2 metres, nine o'clock.");
+  EXPECT_EQ(describe(scene, rep, {Wording::clock})[0].brief, "Chair, 2 metres, nine o'clock.");
   EXPECT_NE(to_json(scene, rep).find("\"certain\": true"), std::string::npos);
 
   // Below the maybe threshold: an obstacle, never "chair".
@@ -587,7 +612,7 @@ TEST(Confidence, FindRanksCertainBeforeMaybe) {
   const ObstacleReport around = avoid_obstacles(weak, {0, 0, 0}, 2.0);
   ASSERT_FALSE(around.obstacles.empty());
   EXPECT_EQ(around.obstacles[0].class_index, -1);
-  for (const Sentence& s : describe(weak, around, Wording::clock))
+  for (const Sentence& s : describe(weak, around, {Wording::clock}))
     EXPECT_EQ(s.full.find("hair"), std::string::npos) << s.full;
 }
 
@@ -602,7 +627,7 @@ TEST(Confidence, OnlyAMaybeIsSaidAsMaybe) {
   const FindReport rep = find_object(scene, {0, 0, 0}, "find the table");
   ASSERT_GE(rep.object, 0);
   EXPECT_EQ(rep.certainty, Certainty::maybe);
-  const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
   ASSERT_GE(said.size(), 2u);
   EXPECT_EQ(said[0].brief, "No certain table.");
   EXPECT_EQ(said[1].brief, "Maybe a table, 1.8 metres, twelve o'clock.");
@@ -677,7 +702,7 @@ TEST(Obstacles, TouchingObjectsAreOneObstacle) {
       SceneBuilder().floor().box(desk).box(cabinet).box(door_a).box(door_b).build();
   const ObstacleReport rep = avoid_obstacles(scene, {0, 0, 0}, 2.0);
   ASSERT_EQ(rep.obstacles.size(), 2u);
-  const std::vector<Sentence> said = describe(scene, rep, Wording::clock);
+  const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
   EXPECT_EQ(count_saying(said, "esk"), 1);
   EXPECT_EQ(count_saying(said, "oor"), 1);
   bool merged = false;
@@ -747,6 +772,38 @@ TEST(Speech, BudgetsMoreAndRepeat) {
   EXPECT_THROW(parse_wording("compass"), Error);
 }
 
+// Labels of objects close together are moved apart, never drawn over each other, and stay in
+// the picture; earlier labels (certain objects) keep their place.
+TEST(TopView, LabelsDoNotOverlap) {
+  std::vector<LabelBox> wanted;
+  for (int i = 0; i < 12; ++i) wanted.push_back({100 + i, 100, 60, 14});  // a crowd at one spot
+  wanted.push_back({-30, -5, 60, 14});                                    // off the corner
+  const auto placed = place_labels(wanted, 400, 300);
+  ASSERT_EQ(placed.size(), wanted.size());
+  ASSERT_TRUE(placed[0]);
+  EXPECT_EQ(placed[0]->x, 100);
+  EXPECT_EQ(placed[0]->y, 100);
+  int drawn = 0;
+  for (size_t i = 0; i < placed.size(); ++i) {
+    if (!placed[i]) continue;
+    ++drawn;
+    const LabelBox& a = *placed[i];
+    EXPECT_GE(a.x, 0);
+    EXPECT_GE(a.y, 0);
+    EXPECT_LE(a.x + a.w, 400);
+    EXPECT_LE(a.y + a.h, 300);
+    for (size_t j = 0; j < i; ++j)
+      if (placed[j]) {
+        const LabelBox& b = *placed[j];
+        EXPECT_FALSE(a.x < b.x + b.w && b.x < a.x + a.w && a.y < b.y + b.h && b.y < a.y + a.h)
+            << i << " overlaps " << j;
+      }
+  }
+  EXPECT_GE(drawn, 10);  // room around the crowd for most of them
+  ASSERT_TRUE(placed.back());
+  EXPECT_EQ(placed.back()->x, 0);  // moved into the picture
+}
+
 TEST(TopView, WritesAPng) {
   const SceneModel scene = ring_with_gap(30).box(chair_at(3, 0, 99)).build();
   const WearerPose pose{0, 0, 10 * kDeg};
@@ -764,6 +821,10 @@ TEST(TopView, WritesAPng) {
   ASSERT_TRUE(png_image_finish_read(&image, nullptr, rgb.data(), 0, nullptr)) << image.message;
   EXPECT_GE(image.width, 200u);
   EXPECT_GE(image.height, 200u);
+  // The legend and scale bar sit on a white band below the plan (whose background is grey).
+  const size_t last_row = size_t(image.height - 1) * image.width * 3;
+  EXPECT_EQ(rgb[last_row], 255);
+  EXPECT_EQ(rgb[last_row + 1], 255);
   std::set<std::array<uint8_t, 3>> colours;
   for (size_t i = 0; i + 2 < rgb.size(); i += 3) colours.insert({rgb[i], rgb[i + 1], rgb[i + 2]});
   EXPECT_GE(colours.size(), 4u) << "a blank or single-colour image";
