@@ -96,9 +96,11 @@ void SensorThread::run(std::stop_token stop) {
   bool had_source = false, live = false;
   auto last_frame = std::chrono::steady_clock::now();
 
-  // Waits out the back-off, or less when a camera arrives; false when stopping.
+  // Cameras arriving or leaving, as counted before the last open or drop.
+  uint64_t device_changes = options_.devices ? options_.devices->changes() : 0;
+  // Waits out the back-off, or less when a camera arrived or left since; false when stopping.
   auto back_off = [&] {
-    if (options_.devices) options_.devices->wait_for_change(stop, backoff);
+    if (options_.devices) options_.devices->wait_for_change(stop, device_changes, backoff);
     else sleep_for(stop, backoff);
     backoff = std::min(backoff * 2, options_.reconnect_max);
     return !stop.stop_requested();
@@ -106,6 +108,7 @@ void SensorThread::run(std::stop_token stop) {
   // Closes the source, reports why, and backs off; false when stopping. A stalled live camera's
   // USB port is reset once the source is closed (the device re-enumerates and is reopened).
   auto drop_source = [&](std::string why, bool reset_port = false) {
+    if (options_.devices) device_changes = options_.devices->changes();
     log::warn("sensor: %s", why.c_str());
     emit(SensorEvent::Kind::fault, gist(why), why);
     const std::string port = source ? source->info().usb_port : "";
@@ -117,6 +120,7 @@ void SensorThread::run(std::stop_token stop) {
 
   while (!stop.stop_requested()) {
     if (!source) {
+      if (options_.devices) device_changes = options_.devices->changes();
       try {
         source = open_();
       } catch (const std::exception& e) {  // hida::Error, and a folder it may not read

@@ -121,10 +121,10 @@ uint64_t UsbWatch::changes() const {
   return impl_->changes;
 }
 
-bool UsbWatch::wait_for_change(std::stop_token& stop, std::chrono::milliseconds timeout) {
+bool UsbWatch::wait_for_change(std::stop_token& stop, uint64_t since,
+                               std::chrono::milliseconds timeout) {
   std::unique_lock lock(impl_->mutex);
-  const uint64_t seen = impl_->changes;
-  return impl_->changed.wait_for(lock, stop, timeout, [&] { return impl_->changes != seen; });
+  return impl_->changed.wait_for(lock, stop, timeout, [&] { return impl_->changes != since; });
 }
 
 bool UsbWatch::reset(const std::string& usb_port) {

@@ -21,10 +21,14 @@ namespace {
 // A DeviceWatch the test drives: arrive() is a camera plugged in; resets are recorded.
 class ScriptedWatch final : public DeviceWatch {
  public:
-  bool wait_for_change(std::stop_token& stop, std::chrono::milliseconds timeout) override {
+  uint64_t changes() const override {
+    std::lock_guard lock(mutex_);
+    return arrivals_;
+  }
+  bool wait_for_change(std::stop_token& stop, uint64_t since,
+                       std::chrono::milliseconds timeout) override {
     std::unique_lock lock(mutex_);
-    const int seen = arrivals_;
-    return cv_.wait_for(lock, stop, timeout, [&] { return arrivals_ != seen; });
+    return cv_.wait_for(lock, stop, timeout, [&] { return arrivals_ != since; });
   }
   bool reset(const std::string& usb_port) override {
     {
@@ -49,9 +53,9 @@ class ScriptedWatch final : public DeviceWatch {
   }
 
  private:
-  std::mutex mutex_;
+  mutable std::mutex mutex_;
   std::condition_variable_any cv_;
-  int arrivals_ = 0;
+  uint64_t arrivals_ = 0;
   std::vector<std::string> resets_;
 };
 
@@ -101,7 +105,7 @@ TEST(UsbWatch, StartsWaitsAndStopsWithoutACamera) {
     UsbWatch watch;
     std::stop_source stop;
     std::stop_token token = stop.get_token();
-    EXPECT_FALSE(watch.wait_for_change(token, 100ms));
+    EXPECT_FALSE(watch.wait_for_change(token, watch.changes(), 100ms));
     EXPECT_FALSE(watch.reset("9-9.9"));
     EXPECT_FALSE(watch.reset("not a port"));
     EXPECT_EQ(watch.changes(), 0u);

@@ -78,6 +78,51 @@ std::unique_ptr<FrameSource> open_source(const std::string& uri, bool realtime =
                                          const CameraOptions& camera = {});
 bool is_camera_uri(const std::string& uri);  // "live", "auto", "l515" or "d400"
 
+// What a TUM RGB-D folder says about itself (TumWriter::finish).
+struct TumFolderInfo {
+  std::string origin;  // provenance: the lists' "# file:" line and intrinsics.json "generator"
+  std::string sensor;  // intrinsics.json "sensor" ("simulated Intel RealSense L515", "l515")
+  CameraIntrinsics intrinsics;
+  double fps = 30;
+  int imu_hz = 0;                           // written when there are IMU samples
+  double depth_min_m = 0, depth_max_m = 0;  // 0: not written
+  std::vector<double> imu_from_camera_m;    // 3 values or empty: not written
+};
+
+// Writes a recording as a TUM RGB-D folder, the layout open_source() reads back: depth/<t>.png
+// (16-bit, metres x 5000), rgb/<t>.png, depth.txt, rgb.txt, imu.txt (timestamp gx gy gz ax ay
+// az) and intrinsics.json, <t> being the frame's time in seconds to the microsecond. Each file is
+// written atomically; a full disk is hida::StorageFull naming the file.
+class TumWriter {
+ public:
+  explicit TumWriter(std::string dir);  // creates dir/depth and dir/rgb; throws if not writable
+  // One frame's images (rgb/ when it has colour). Safe from several threads for distinct frames.
+  void write_frame(const DepthFrame& frame) const;
+  // The lists of the frames written (their times, in order), imu.txt and intrinsics.json.
+  void finish(const TumFolderInfo& info, const std::vector<int64_t>& frame_times_ns, bool with_rgb,
+              const std::vector<ImuSample>& imu) const;
+  const std::string& dir() const { return dir_; }
+
+ private:
+  std::string dir_;
+};
+// "12.345678": a frame time as TUM file names and lists write it.
+std::string tum_stamp(int64_t timestamp_ns);
+
+struct RecordStats {
+  int64_t frames = 0;   // written
+  int64_t dropped = 0;  // live: frames the writer could not keep up with (the ring dropped them)
+  int64_t imu = 0;      // IMU samples written
+  double seconds = 0;   // of the recording, first to last frame
+};
+// `hida record`: reads `uri` (a camera, or a recording) through a SensorThread, as hidad does,
+// and writes what arrives to `dir` with TumWriter, for `seconds` (<= 0: until a recording ends;
+// a camera then needs `stop`). A camera that faults is reconnected as in the daemon. A write
+// error (a full disk) ends the recording: the lists of the frames already written are written
+// when they still fit, and the error is rethrown, so every frame on disk stays readable.
+RecordStats record_to_folder(const std::string& uri, const std::string& dir, double seconds,
+                             const CameraOptions& camera = {}, std::stop_token stop = {});
+
 // Fixed-capacity SPSC ring of preallocated frames. When the consumer falls behind, the producer
 // drops the oldest queued frame and counts it; publish() never blocks and never allocates per
 // frame (slots keep their buffers), and a producer that must not drop waits in wait_for_room()
@@ -159,8 +204,12 @@ inline constexpr const char* kRecordingUnreadable = "recording unreadable";
 class DeviceWatch {
  public:
   virtual ~DeviceWatch() = default;
-  // Waits at most `timeout` for a RealSense camera to arrive or leave; false on timeout or stop.
-  virtual bool wait_for_change(std::stop_token& stop, std::chrono::milliseconds timeout) = 0;
+  // How many times a RealSense camera arrived or left so far.
+  virtual uint64_t changes() const = 0;
+  // Waits at most `timeout` until changes() differs from `since` (taken before the attempt that
+  // failed, so that an arrival in between is not missed); false on timeout or stop.
+  virtual bool wait_for_change(std::stop_token& stop, uint64_t since,
+                               std::chrono::milliseconds timeout) = 0;
   // Resets the USB device at `usb_port` (SourceInfo::usb_port): a camera that stopped streaming
   // comes back only after its port is reset. False, and logged why, when it cannot.
   virtual bool reset(const std::string& usb_port) = 0;
@@ -174,8 +223,9 @@ class UsbWatch final : public DeviceWatch {
   UsbWatch();
   ~UsbWatch() override;  // deregisters and joins its thread (within 0.2 s)
   bool available() const;
-  uint64_t changes() const;  // hot-plug events seen
-  bool wait_for_change(std::stop_token& stop, std::chrono::milliseconds timeout) override;
+  uint64_t changes() const override;
+  bool wait_for_change(std::stop_token& stop, uint64_t since,
+                       std::chrono::milliseconds timeout) override;
   bool reset(const std::string& usb_port) override;
 
  private:
