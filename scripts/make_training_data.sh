@@ -38,10 +38,11 @@ catalogue_flag=$([ "${CATALOGUE:-0}" = 1 ] && echo --catalogue || true)
 tool="$build/sim_scan"
 if [ ! -x "$tool" ] || [ "$root/models/tools/sim_scan.cpp" -nt "$tool" ]; then
   [ -f "$build/build.ninja" ] || cmake -S "$root" -B "$build" -G Ninja -DHIDA_BUILD_TESTS=OFF >/dev/null
-  nice -n "$nice_level" cmake --build "$build" --target hida_sim hida_tracking hida_core -j2
+  nice -n "$nice_level" cmake --build "$build" --target hida_sim hida_sensor hida_tracking hida_core -j2
   nice -n "$nice_level" g++ -std=c++20 -O2 -Wall -Wextra -I"$root/include" -I/usr/include/eigen3 \
-    "$root/models/tools/sim_scan.cpp" "$build/src/sim/libhida_sim.a" "$build/src/tracking/libhida_tracking.a" "$build/src/core/libhida_core.a" \
-    -lpng -lzip -lpthread -o "$tool"
+    "$root/models/tools/sim_scan.cpp" "$build/src/sim/libhida_sim.a" "$build/src/tracking/libhida_tracking.a" \
+    "$build/src/sensor/libhida_sensor.a" "$build/src/core/libhida_core.a" \
+    -lpng -llz4 -lz -lbz2 -ljpeg -lusb-1.0 -lzip -lpthread -o "$tool"
 fi
 mkdir -p "$out"
 for seed in $(seq "$first" "$last"); do

@@ -54,4 +54,13 @@ CameraIntrinsics CameraIntrinsics::scaled(double s) const {
   return k;
 }
 
+const char* to_string(CameraIntrinsics::Distortion d) {
+  switch (d) {
+    case CameraIntrinsics::Distortion::none: return "none";
+    case CameraIntrinsics::Distortion::brown_conrady: return "brown_conrady";
+    case CameraIntrinsics::Distortion::inverse_brown_conrady: return "inverse_brown_conrady";
+  }
+  return "none";
+}
+
 }  // namespace hida

@@ -4,10 +4,11 @@ find_package(JPEG REQUIRED)
 
 hida_add_module(sensor
   SOURCES ring.cpp sensor_thread.cpp source.cpp bytes.cpp image_codec.cpp tum_source.cpp
-          rosbag.cpp bag_source.cpp sens.cpp v4l2.cpp iio.cpp usb.cpp
+          rosbag.cpp bag_source.cpp sens.cpp v4l2.cpp iio.cpp usb.cpp tum_writer.cpp record.cpp
   PUBLIC_LIBS hida::core Threads::Threads
   PRIVATE_LIBS PkgConfig::HIDA_SENSOR_DEPS BZip2::BZip2 JPEG::JPEG nlohmann_json::nlohmann_json)
 
 hida_add_command(replay SOURCES replay_command.cpp LIBS hida::sensor)
 hida_add_command(devices SOURCES devices_command.cpp LIBS hida::sensor)
+hida_add_command(record SOURCES record_command.cpp LIBS hida::sensor)
 hida_add_bench(sensor SOURCES bench_sensor.cpp LIBS hida::sensor)

@@ -10,15 +10,6 @@
 
 namespace {
 
-const char* distortion_name(hida::CameraIntrinsics::Distortion d) {
-  switch (d) {
-    case hida::CameraIntrinsics::Distortion::none: return "none";
-    case hida::CameraIntrinsics::Distortion::brown_conrady: return "brown_conrady";
-    case hida::CameraIntrinsics::Distortion::inverse_brown_conrady: return "inverse_brown_conrady";
-  }
-  return "?";
-}
-
 int run(int argc, char** argv) {
   CLI::App app{
       "Replay a recording (TUM/sim folder, .bag, .sens) or a camera and print what it holds"};
@@ -47,7 +38,7 @@ int run(int argc, char** argv) {
   else std::printf("frames:      live\n");
   std::printf("fps:         %.3f\n", info.fps);
   std::printf("intrinsics:  %dx%d fx %.3f fy %.3f cx %.3f cy %.3f distortion %s", k.width, k.height,
-              k.fx, k.fy, k.cx, k.cy, distortion_name(k.distortion));
+              k.fx, k.fy, k.cx, k.cy, hida::to_string(k.distortion));
   if (k.distortion != hida::CameraIntrinsics::Distortion::none)
     std::printf(" [%g %g %g %g %g]", k.coeffs[0], k.coeffs[1], k.coeffs[2], k.coeffs[3],
                 k.coeffs[4]);

@@ -1,5 +1,4 @@
 // simulate(): room + motion + rendering; the ground-truth fusion; the TUM folder writer.
-#include <png.h>
 
 #include <algorithm>
 #include <atomic>
@@ -15,6 +14,7 @@
 #include "hida/core/settings.hpp"
 #include "hida/core/error.hpp"
 #include "hida/core/files.hpp"
+#include "hida/sensor/sensor.hpp"
 #include "hida/sim/sim.hpp"
 #include "sim/random.hpp"
 
@@ -155,61 +155,6 @@ class GroundTruthFuser {
 
 // ---- files -----------------------------------------------------------------------------------
 
-void write_png(const std::string& path, int w, int h, int bit_depth, int channels,
-               const void* data) {
-  FILE* f = std::fopen(path.c_str(), "wb");
-  if (!f) fail("%s: cannot create file: %s", path.c_str(), std::strerror(errno));
-  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
-  png_infop info = png ? png_create_info_struct(png) : nullptr;
-  if (!png || !info || setjmp(png_jmpbuf(png))) {
-    png_destroy_write_struct(&png, &info);
-    std::fclose(f);
-    fail("%s: PNG encoding failed (disk full?)", path.c_str());
-  }
-  png_init_io(png, f);
-  // Fast settings: the frames are many and big; "up" filtering suits depth and colour alike.
-  png_set_compression_level(png, 2);
-  png_set_filter(png, 0, PNG_FILTER_UP);
-  png_set_IHDR(png, info, png_uint_32(w), png_uint_32(h), bit_depth,
-               channels == 1 ? PNG_COLOR_TYPE_GRAY : PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE,
-               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-  png_write_info(png, info);
-  if (bit_depth == 16) png_set_swap(png);  // PNG is big-endian
-  const size_t row = size_t(w) * channels * (bit_depth / 8);
-  for (int y = 0; y < h; ++y) png_write_row(png, static_cast<png_const_bytep>(data) + row * y);
-  png_write_end(png, info);
-  png_destroy_write_struct(&png, &info);
-  if (std::fclose(f) != 0) fail("%s: write failed: %s", path.c_str(), std::strerror(errno));
-}
-
-std::string stamp(const Pose& p) { return strprintf("%.6f", p.timestamp); }
-
-// depth/<t>.png at TUM's 1/5000 m and rgb/<t>.png of one frame.
-void write_frame(const std::string& dir, const DepthFrame& f, const Pose& pose) {
-  thread_local std::vector<uint16_t> tum;
-  tum.resize(f.depth.size());
-  const double scale = double(f.depth_unit) * 5000.0;
-  for (size_t i = 0; i < tum.size(); ++i)
-    tum[i] = uint16_t(std::min(65535.0, std::round(f.depth[i] * scale)));
-  write_png(dir + "/depth/" + stamp(pose) + ".png", f.width, f.height, 16, 1, tum.data());
-  write_png(dir + "/rgb/" + stamp(pose) + ".png", f.width, f.height, 8, 3, f.rgb.data());
-}
-
-void make_dirs(const std::string& dir) {
-  std::error_code ec;
-  for (const std::string& d : {dir, dir + "/depth", dir + "/rgb"}) {
-    std::filesystem::create_directories(d, ec);
-    if (ec || !std::filesystem::is_directory(d))
-      fail("%s: cannot create output directory: %s", d.c_str(),
-           ec ? ec.message().c_str() : "not a directory");
-  }
-  const std::string probe = dir + "/.hida-write-test";
-  FILE* f = std::fopen(probe.c_str(), "wb");
-  if (!f) fail("%s: output directory is not writable: %s", dir.c_str(), std::strerror(errno));
-  std::fclose(f);
-  std::remove(probe.c_str());
-}
-
 std::string describe(const SimOptions& o) {
   return strprintf("hida sim --seed %llu --path %s --resolution %dx%d --duration %g%s",
                    (unsigned long long)o.seed, o.path.c_str(), o.width, o.height, o.duration_s,
@@ -217,46 +162,28 @@ std::string describe(const SimOptions& o) {
 }
 
 // Everything but the frames: lists, trajectory, IMU, intrinsics, room files.
-void write_metadata(const std::string& dir, const SimOptions& o, const Room& room,
+void write_metadata(const sensor::TumWriter& out, const SimOptions& o, const Room& room,
                     const CameraIntrinsics& k, const std::vector<Pose>& poses,
                     const std::vector<ImuSample>& imu, const PointCloud& scan) {
-  const std::string origin = describe(o);
-  std::string depth = "# depth maps\n# file: '" + origin + "'\n# timestamp filename\n";
-  std::string rgb = "# color images\n# file: '" + origin + "'\n# timestamp filename\n";
+  const std::string origin = describe(o), dir = out.dir();
   std::string gt = "# ground truth trajectory (world_from_camera, optical frame)\n# file: '" +
                    origin + "'\n# timestamp tx ty tz qx qy qz qw\n";
+  std::vector<int64_t> times;
   for (const Pose& p : poses) {
-    depth += stamp(p) + " depth/" + stamp(p) + ".png\n";
-    rgb += stamp(p) + " rgb/" + stamp(p) + ".png\n";
     gt += format_tum_line(p) + "\n";
+    times.push_back(frame_time_ns(p));
   }
-  std::string imu_text =
-      "# imu, camera optical frame (x right, y down, z forward), 200 Hz\n# file: '" + origin +
-      "'\n# timestamp gx gy gz ax ay az (rad/s, m/s^2)\n";
-  for (const ImuSample& s : imu)
-    imu_text += strprintf("%.6f %.6f %.6f %.6f %.6f %.6f %.6f\n", s.timestamp_ns * 1e-9, s.gyro.x(),
-                          s.gyro.y(), s.gyro.z(), s.accel.x(), s.accel.y(), s.accel.z());
-  write_text_file_atomically(dir + "/depth.txt", depth);
-  write_text_file_atomically(dir + "/rgb.txt", rgb);
   write_text_file_atomically(dir + "/groundtruth.txt", gt);
-  write_text_file_atomically(dir + "/imu.txt", imu_text);
-
-  nlohmann::ordered_json ij = {{"sensor", "simulated Intel RealSense L515"},
-                               {"width", k.width},
-                               {"height", k.height},
-                               {"fx", k.fx},
-                               {"fy", k.fy},
-                               {"cx", k.cx},
-                               {"cy", k.cy},
-                               {"distortion", "none"},
-                               {"coeffs", {0, 0, 0, 0, 0}},
-                               {"depth_scale", 5000},
-                               {"depth_min_m", kL515MinRange},
-                               {"depth_max_m", kL515MaxRange},
-                               {"fps", o.fps},
-                               {"imu_hz", 200},
-                               {"imu_from_camera_translation_m", {-0.01245, 0.01642, 0.00057}}};
-  write_text_file_atomically(dir + "/intrinsics.json", ij.dump(2) + "\n");
+  sensor::TumFolderInfo info;
+  info.origin = origin;
+  info.sensor = "simulated Intel RealSense L515";
+  info.intrinsics = k;
+  info.fps = o.fps;
+  info.imu_hz = 200;
+  info.depth_min_m = kL515MinRange;
+  info.depth_max_m = kL515MaxRange;
+  info.imu_from_camera_m = {-0.01245, 0.01642, 0.00057};
+  out.finish(info, times, true, imu);
 
   nlohmann::ordered_json oj;
   oj["generator"] = origin;
@@ -317,16 +244,16 @@ PointCloud fuse_ground_truth(const Recording& rec, double voxel_m) {
 }
 
 void write_recording(const Recording& rec, const std::string& dir) {
-  make_dirs(dir);
+  const sensor::TumWriter out(dir);
   parallel_for(int(rec.frames.size()), thread_count(rec.options),
-               [&](int k) { write_frame(dir, rec.frames[size_t(k)], rec.groundtruth[size_t(k)]); });
-  write_metadata(dir, rec.options, rec.room, rec.intrinsics, rec.groundtruth, rec.imu,
+               [&](int k) { out.write_frame(rec.frames[size_t(k)]); });
+  write_metadata(out, rec.options, rec.room, rec.intrinsics, rec.groundtruth, rec.imu,
                  fuse_ground_truth(rec, 0.02));
 }
 
 void simulate_to_folder(const SimOptions& options, const std::string& dir) {
   validate(options);
-  make_dirs(dir);
+  const sensor::TumWriter out(dir);
   const Room room = generate_room(options.seed, options.furniture);
   const CameraIntrinsics k = l515_intrinsics(options.width, options.height);
   const Motion motion = make_motion(room, options);
@@ -346,7 +273,7 @@ void simulate_to_folder(const SimOptions& options, const std::string& dir) {
                         mix(options.seed, uint64_t(i), 0x4652), f, instance);
         f.timestamp_ns = frame_time_ns(pose);
         f.sequence = uint64_t(i);
-        write_frame(dir, f, pose);
+        out.write_frame(f);
         if (i % stride == 0) fusers[size_t(t)].add(f, instance, pose.world_from_sensor);
       } catch (...) {
         if (!failed.exchange(true)) error = std::current_exception();
@@ -359,7 +286,7 @@ void simulate_to_folder(const SimOptions& options, const std::string& dir) {
   for (auto& t : pool) t.join();
   if (error) std::rethrow_exception(error);
   for (int t = 1; t < threads; ++t) fusers[0].merge(fusers[size_t(t)]);
-  write_metadata(dir, options, room, k, motion.camera, motion.imu, fusers[0].cloud());
+  write_metadata(out, options, room, k, motion.camera, motion.imu, fusers[0].cloud());
 }
 
 }  // namespace hida::sim

@@ -30,5 +30,7 @@ struct CameraIntrinsics {
   // Intrinsics of the image scaled by `s` (pyramid levels: s = 0.5 per level).
   CameraIntrinsics scaled(double s) const;
 };
+// "none", "brown_conrady", "inverse_brown_conrady": librealsense's names, as files write them.
+const char* to_string(CameraIntrinsics::Distortion);
 
 }  // namespace hida
