@@ -14,7 +14,7 @@ hida_add_test(test_sensor_threads
   LABELS sensor threads)
 
 # libFuzzer targets of the sensor parsers (HIDA_BUILD_FUZZERS=ON with clang; scripts/fuzz.sh).
-foreach(f sensor_bag sensor_sens sensor_image sensor_tum)
+foreach(f sensor_bag sensor_sens sensor_image sensor_tum sensor_usb_port)
   hida_add_fuzzer(${f} SOURCES ${HIDA_SOURCE_DIR}/tests/fuzz/${f}.cpp LIBS hida::sensor)
 endforeach()
 
