@@ -156,11 +156,15 @@ void check_count_fits(const std::string& path, const Element& e, bool binary, si
         path.c_str(), e.count, e.name.c_str(), avail, (avail + (binary ? 0 : 1)) / each);
 }
 
-}  // namespace
+struct PlyHeader {
+  bool binary = false;
+  std::vector<Element> elements;
+  size_t body = 0;  // offset of the first byte after end_header
+};
 
-PointCloud read_ply(const std::string& path) {
-  const std::vector<uint8_t> data = read_binary_file(path);
-  // Header: lines up to "end_header\n".
+// Header: lines up to "end_header\n".
+PlyHeader parse_ply_header(const std::vector<uint8_t>& data, const std::string& path) {
+  PlyHeader h;
   size_t pos = 0;
   auto next_line = [&](std::string& line) {
     const size_t end = std::find(data.begin() + pos, data.end(), uint8_t('\n')) - data.begin();
@@ -172,8 +176,6 @@ PointCloud read_ply(const std::string& path) {
   std::string line;
   next_line(line);
   if (line != "ply") fail("%s: not a PLY file (no 'ply' magic at byte 0)", path.c_str());
-  bool binary = false;
-  std::vector<Element> elements;
   for (;;) {
     const size_t line_start = pos;
     next_line(line);
@@ -184,8 +186,8 @@ PointCloud read_ply(const std::string& path) {
     if (word == "format") {
       std::string fmt;
       ss >> fmt;
-      if (fmt == "binary_little_endian") binary = true;
-      else if (fmt == "ascii") binary = false;
+      if (fmt == "binary_little_endian") h.binary = true;
+      else if (fmt == "ascii") h.binary = false;
       else
         fail("%s: unsupported PLY format '%s' (ascii and binary_little_endian are read)",
              path.c_str(), fmt.c_str());
@@ -195,9 +197,9 @@ PointCloud read_ply(const std::string& path) {
       ss >> e.name >> count;
       if (count < 0) fail("%s: bad element line at byte %zu", path.c_str(), line_start);
       e.count = size_t(count);
-      elements.push_back(e);
+      h.elements.push_back(e);
     } else if (word == "property") {
-      if (elements.empty())
+      if (h.elements.empty())
         fail("%s: property before any element at byte %zu", path.c_str(), line_start);
       Property p;
       std::string type;
@@ -214,103 +216,133 @@ PointCloud read_ply(const std::string& path) {
           fail("%s: unknown property type '%s' at byte %zu", path.c_str(), type.c_str(),
                line_start);
       }
-      elements.back().props.push_back(p);
+      h.elements.back().props.push_back(p);
     } else if (word != "comment" && word != "obj_info" && !word.empty()) {
       fail("%s: unexpected header line '%s' at byte %zu", path.c_str(), line.c_str(), line_start);
     }
   }
 
-  PointCloud cloud;
-  // ASCII bodies are tokenised once; binary bodies are read in place.
-  std::istringstream ascii;
-  if (!binary)
-    ascii.str(std::string(reinterpret_cast<const char*>(data.data()) + pos, data.size() - pos));
-  auto read_value = [&](Type t, const char* what) -> double {
-    if (binary) {
+  h.body = pos;
+  return h;
+}
+
+// Values of a PLY body in file order: read in place when binary, tokenised once when ASCII.
+class PlyBody {
+ public:
+  PlyBody(const std::vector<uint8_t>& data, size_t pos, bool binary, const std::string& path)
+      : data_(data), pos_(pos), binary_(binary), path_(path) {
+    if (!binary)
+      ascii_.str(std::string(reinterpret_cast<const char*>(data.data()) + pos, data.size() - pos));
+  }
+  double value(Type t, const char* what) {
+    if (binary_) {
       const size_t n = type_size(t);
-      if (pos + n > data.size())
-        fail("%s: truncated PLY body at byte %zu (reading %s)", path.c_str(), pos, what);
-      const double v = load(t, data.data() + pos);
-      pos += n;
+      if (pos_ + n > data_.size())
+        fail("%s: truncated PLY body at byte %zu (reading %s)", path_.c_str(), pos_, what);
+      const double v = load(t, data_.data() + pos_);
+      pos_ += n;
       return v;
     }
     double v;
-    if (!(ascii >> v))
-      fail("%s: truncated or malformed ASCII PLY body (reading %s)", path.c_str(), what);
+    if (!(ascii_ >> v))
+      fail("%s: truncated or malformed ASCII PLY body (reading %s)", path_.c_str(), what);
     return v;
-  };
+  }
+  size_t bytes_left() const { return data_.size() - std::min(pos_, data_.size()); }
 
-  for (const Element& e : elements) {
-    // Every loop below is bounded by the file's size, not by a count the header claims.
-    check_count_fits(path, e, binary, data.size() - std::min(pos, data.size()));
-    if (e.name != "vertex") {
-      // Skip, e.g. faces before vertices. Lists: count then items. An element without
-      // properties occupies no bytes, whatever its count.
-      if (e.props.empty()) continue;
-      for (size_t i = 0; i < e.count; ++i)
-        for (const Property& p : e.props) {
-          const double n = p.is_list ? read_value(p.count_type, e.name.c_str()) : 1;
-          if (!(n >= 0 && n < 1e6))
-            fail("%s: bad list length in element '%s'", path.c_str(), e.name.c_str());
-          for (int k = 0; k < int(n); ++k) read_value(p.type, e.name.c_str());
-        }
-      continue;
-    }
-    std::vector<Slot> slots;
-    bool has[13] = {};
+ private:
+  const std::vector<uint8_t>& data_;
+  size_t pos_;
+  bool binary_;
+  const std::string& path_;
+  std::istringstream ascii_;
+};
+
+// An element HIDA does not read (faces before the vertices, say). Lists: count then items.
+void skip_element(PlyBody& body, const Element& e, const std::string& path) {
+  for (size_t i = 0; i < e.count; ++i)
     for (const Property& p : e.props) {
-      slots.push_back(p.is_list ? Slot::none : slot_of(p.name));
-      has[int(slots.back())] = true;
+      const double n = p.is_list ? body.value(p.count_type, e.name.c_str()) : 1;
+      if (!(n >= 0 && n < 1e6))
+        fail("%s: bad list length in element '%s'", path.c_str(), e.name.c_str());
+      for (int k = 0; k < int(n); ++k) body.value(p.type, e.name.c_str());
     }
-    if (!has[int(Slot::x)] || !has[int(Slot::y)] || !has[int(Slot::z)])
-      fail("%s: vertex element lacks x, y or z", path.c_str());
-    const bool rgb = has[int(Slot::r)] && has[int(Slot::g)] && has[int(Slot::b)];
-    const bool normals = has[int(Slot::nx)] && has[int(Slot::ny)] && has[int(Slot::nz)];
-    cloud.xyz.resize(e.count);
-    if (rgb) cloud.rgb.resize(e.count);
-    if (normals) cloud.normals.resize(e.count);
-    if (has[int(Slot::intensity)]) cloud.intensity.resize(e.count);
-    if (has[int(Slot::semantic)]) cloud.semantic.resize(e.count);
-    if (has[int(Slot::instance)]) cloud.instance.resize(e.count);
-    for (size_t i = 0; i < e.count; ++i) {
-      for (size_t k = 0; k < e.props.size(); ++k) {
-        const Property& p = e.props[k];
-        if (p.is_list) {
-          const double n = read_value(p.count_type, "vertex list");
-          for (int j = 0; j < int(n); ++j) read_value(p.type, "vertex list");
-          continue;
-        }
-        const double v = read_value(p.type, "vertex");
-        switch (slots[k]) {
-          case Slot::x: cloud.xyz[i].x() = float(v); break;
-          case Slot::y: cloud.xyz[i].y() = float(v); break;
-          case Slot::z: cloud.xyz[i].z() = float(v); break;
-          case Slot::r:
-            if (rgb) cloud.rgb[i][0] = uint8_t(std::clamp(v, 0.0, 255.0));
-            break;
-          case Slot::g:
-            if (rgb) cloud.rgb[i][1] = uint8_t(std::clamp(v, 0.0, 255.0));
-            break;
-          case Slot::b:
-            if (rgb) cloud.rgb[i][2] = uint8_t(std::clamp(v, 0.0, 255.0));
-            break;
-          case Slot::nx:
-            if (normals) cloud.normals[i].x() = float(v);
-            break;
-          case Slot::ny:
-            if (normals) cloud.normals[i].y() = float(v);
-            break;
-          case Slot::nz:
-            if (normals) cloud.normals[i].z() = float(v);
-            break;
-          case Slot::intensity: cloud.intensity[i] = float(v); break;
-          case Slot::semantic: cloud.semantic[i] = int32_t(v); break;
-          case Slot::instance: cloud.instance[i] = int32_t(v); break;
-          case Slot::none: break;
-        }
+}
+
+PointCloud read_vertices(PlyBody& body, const Element& e, const std::string& path) {
+  PointCloud cloud;
+  std::vector<Slot> slots;
+  bool has[13] = {};
+  for (const Property& p : e.props) {
+    slots.push_back(p.is_list ? Slot::none : slot_of(p.name));
+    has[int(slots.back())] = true;
+  }
+  if (!has[int(Slot::x)] || !has[int(Slot::y)] || !has[int(Slot::z)])
+    fail("%s: vertex element lacks x, y or z", path.c_str());
+  const bool rgb = has[int(Slot::r)] && has[int(Slot::g)] && has[int(Slot::b)];
+  const bool normals = has[int(Slot::nx)] && has[int(Slot::ny)] && has[int(Slot::nz)];
+  cloud.xyz.resize(e.count);
+  if (rgb) cloud.rgb.resize(e.count);
+  if (normals) cloud.normals.resize(e.count);
+  if (has[int(Slot::intensity)]) cloud.intensity.resize(e.count);
+  if (has[int(Slot::semantic)]) cloud.semantic.resize(e.count);
+  if (has[int(Slot::instance)]) cloud.instance.resize(e.count);
+  for (size_t i = 0; i < e.count; ++i) {
+    for (size_t k = 0; k < e.props.size(); ++k) {
+      const Property& p = e.props[k];
+      if (p.is_list) {
+        const double n = body.value(p.count_type, "vertex list");
+        for (int j = 0; j < int(n); ++j) body.value(p.type, "vertex list");
+        continue;
+      }
+      const double v = body.value(p.type, "vertex");
+      switch (slots[k]) {
+        case Slot::x: cloud.xyz[i].x() = float(v); break;
+        case Slot::y: cloud.xyz[i].y() = float(v); break;
+        case Slot::z: cloud.xyz[i].z() = float(v); break;
+        case Slot::r:
+          if (rgb) cloud.rgb[i][0] = uint8_t(std::clamp(v, 0.0, 255.0));
+          break;
+        case Slot::g:
+          if (rgb) cloud.rgb[i][1] = uint8_t(std::clamp(v, 0.0, 255.0));
+          break;
+        case Slot::b:
+          if (rgb) cloud.rgb[i][2] = uint8_t(std::clamp(v, 0.0, 255.0));
+          break;
+        case Slot::nx:
+          if (normals) cloud.normals[i].x() = float(v);
+          break;
+        case Slot::ny:
+          if (normals) cloud.normals[i].y() = float(v);
+          break;
+        case Slot::nz:
+          if (normals) cloud.normals[i].z() = float(v);
+          break;
+        case Slot::intensity: cloud.intensity[i] = float(v); break;
+        case Slot::semantic: cloud.semantic[i] = int32_t(v); break;
+        case Slot::instance: cloud.instance[i] = int32_t(v); break;
+        case Slot::none: break;
       }
     }
-    return cloud;  // vertices read; later elements (faces) are not needed
+  }
+  return cloud;
+}
+
+}  // namespace
+
+PointCloud read_ply(const std::string& path) {
+  const std::vector<uint8_t> data = read_binary_file(path);
+  const PlyHeader header = parse_ply_header(data, path);
+  PlyBody body(data, header.body, header.binary, path);
+  for (const Element& e : header.elements) {
+    // Every loop below is bounded by the file's size, not by a count the header claims.
+    check_count_fits(path, e, header.binary, body.bytes_left());
+    // An element without properties occupies no bytes, whatever its count.
+    if (e.name != "vertex") {
+      if (!e.props.empty()) skip_element(body, e, path);
+      continue;
+    }
+    return read_vertices(body, e, path);  // later elements (faces) are not needed
   }
   fail("%s: PLY has no vertex element", path.c_str());
 }

@@ -110,13 +110,20 @@ void lzf_decompress(const uint8_t* in, size_t in_size, uint8_t* out, size_t out_
     fail("%s: LZF data decompressed to %zu bytes, header says %zu", origin.c_str(), op, out_size);
 }
 
-}  // namespace
-
-PointCloud parse_pcd(const uint8_t* data, size_t size, const std::string& origin) {
+// The header, up to and including its DATA line.
+struct PcdHeader {
   std::vector<Field> fields;
+  size_t points = 0;
+  std::string data_kind;  // ascii | binary | binary_compressed
+  size_t body = 0;        // offset of the first byte after the header
+};
+
+PcdHeader parse_header(const uint8_t* data, size_t size, const std::string& origin) {
+  PcdHeader h;
+  std::vector<Field>& fields = h.fields;
   size_t width = 0, height = 1, points = 0;
   bool have_points = false;
-  std::string data_kind;
+  std::string& data_kind = h.data_kind;
   size_t pos = 0;
   while (data_kind.empty()) {
     if (pos >= size) fail("%s: header ends without a DATA line (offset %zu)", origin.c_str(), pos);
@@ -182,28 +189,111 @@ PointCloud parse_pcd(const uint8_t* data, size_t size, const std::string& origin
       fail("%s: WIDTH x HEIGHT overflows", origin.c_str());
     points = width * height;
   }
-  size_t record = 0;
-  int ix = -1, iy = -1, iz = -1, irgb = -1, inx = -1, iny = -1, inz = -1, iint = -1, ilabel = -1;
+  h.points = points;
+  h.body = pos;
+  return h;
+}
+
+// Where each field sits in a record, and which fields HIDA reads (-1: absent).
+struct PcdLayout {
+  size_t record = 0;  // bytes per point in the binary layout
+  int x = -1, y = -1, z = -1, rgb = -1, nx = -1, ny = -1, nz = -1, intensity = -1, label = -1;
+  bool has_normals() const { return nx >= 0 && ny >= 0 && nz >= 0; }
+};
+
+// Sets each field's offset in a binary record and finds the fields HIDA reads.
+PcdLayout lay_out(std::vector<Field>& fields, const std::string& origin) {
+  PcdLayout l;
   for (size_t i = 0; i < fields.size(); ++i) {
     Field& f = fields[i];
     if (f.type == 'F' && f.size != 4 && f.size != 8)
       fail("%s: float field %s has SIZE %d", origin.c_str(), f.name.c_str(), f.size);
-    f.offset = record;
-    record += size_t(f.size) * f.count;
+    f.offset = l.record;
+    l.record += size_t(f.size) * f.count;
     const std::string& n = f.name;
     const int k = int(i);
-    if (n == "x") ix = k;
-    else if (n == "y") iy = k;
-    else if (n == "z") iz = k;
-    else if ((n == "rgb" || n == "rgba") && f.size == 4) irgb = k;
-    else if (n == "normal_x") inx = k;
-    else if (n == "normal_y") iny = k;
-    else if (n == "normal_z") inz = k;
-    else if (n == "intensity") iint = k;
-    else if (n == "label") ilabel = k;
+    if (n == "x") l.x = k;
+    else if (n == "y") l.y = k;
+    else if (n == "z") l.z = k;
+    else if ((n == "rgb" || n == "rgba") && f.size == 4) l.rgb = k;
+    else if (n == "normal_x") l.nx = k;
+    else if (n == "normal_y") l.ny = k;
+    else if (n == "normal_z") l.nz = k;
+    else if (n == "intensity") l.intensity = k;
+    else if (n == "label") l.label = k;
   }
-  if (ix < 0 || iy < 0 || iz < 0) fail("%s: no x y z fields", origin.c_str());
-  const bool has_normals = inx >= 0 && iny >= 0 && inz >= 0;
+  if (l.x < 0 || l.y < 0 || l.z < 0) fail("%s: no x y z fields", origin.c_str());
+  return l;
+}
+
+// binary_compressed: the LZF block after the header, decompressed and checked against the
+// header's point count. Its layout is field-major (all points' field 0, then field 1, ...).
+std::vector<uint8_t> decompress_body(const uint8_t* data, size_t size, const PcdHeader& h,
+                                     size_t record, const std::string& origin) {
+  const size_t pos = h.body, remaining = pos <= size ? size - pos : 0;
+  if (remaining < 8)
+    fail("%s: truncated binary_compressed sizes at offset %zu", origin.c_str(), pos);
+  uint32_t compressed, uncompressed;
+  std::memcpy(&compressed, data + pos, 4);
+  std::memcpy(&uncompressed, data + pos + 4, 4);
+  if (compressed > remaining - 8)
+    fail("%s: compressed block of %u bytes runs past the end of the file (offset %zu)",
+         origin.c_str(), compressed, pos);
+  if (record == 0 || uncompressed != h.points * record)
+    fail("%s: uncompressed size %u does not match %zu points of %zu bytes (offset %zu)",
+         origin.c_str(), uncompressed, h.points, record, pos + 4);
+  // LZF expands at most ~ 264x (a 3-byte back-reference emits up to 264 bytes): a bigger claim is corrupt.
+  if (uint64_t(uncompressed) > uint64_t(compressed) * 270 + 64)
+    fail("%s: implausible uncompressed size %u for %u compressed bytes", origin.c_str(),
+         uncompressed, compressed);
+  std::vector<uint8_t> raw(uncompressed);
+  lzf_decompress(data + pos + 8, compressed, raw.data(), raw.size(), origin, pos + 8);
+  return raw;
+}
+
+// One point of an ascii body into `rec` (the binary record layout); `p` moves past it.
+void read_ascii_point(const char*& p, const char* end, const std::vector<Field>& fields,
+                      std::vector<uint8_t>& rec, size_t i, size_t points, const uint8_t* data,
+                      const std::string& origin) {
+  for (const Field& f : fields) {
+    for (int c = 0; c < f.count; ++c) {
+      while (p < end && (*p == ' ' || *p == '\t' || *p == '\n' || *p == '\r')) ++p;
+      const char* tok = p;
+      while (p < end && !(*p == ' ' || *p == '\t' || *p == '\n' || *p == '\r')) ++p;
+      if (tok == p)
+        fail("%s: ascii data ends after %zu of %zu points (offset %zu)", origin.c_str(), i, points,
+             size_t(tok - reinterpret_cast<const char*>(data)));
+      std::string t(tok, p);
+      char* e = nullptr;
+      uint8_t* dst = rec.data() + f.offset + size_t(c) * f.size;
+      if (f.type == 'F') {
+        const double v = std::strtod(t.c_str(), &e);
+        if (f.size == 4) {
+          const float fv = float(v);
+          std::memcpy(dst, &fv, 4);
+        } else std::memcpy(dst, &v, 8);
+      } else if (f.type == 'U' && f.size == 4 && (f.name == "rgb" || f.name == "rgba")) {
+        const uint32_t v = uint32_t(std::strtoul(t.c_str(), &e, 10));
+        std::memcpy(dst, &v, 4);
+      } else {
+        const long long v = std::strtoll(t.c_str(), &e, 10);
+        std::memcpy(dst, &v, f.size);  // little-endian: the low bytes
+      }
+      if (!e || *e)
+        fail("%s: bad number '%s' at offset %zu", origin.c_str(), t.c_str(),
+             size_t(tok - reinterpret_cast<const char*>(data)));
+    }
+  }
+}
+
+}  // namespace
+
+PointCloud parse_pcd(const uint8_t* data, size_t size, const std::string& origin) {
+  PcdHeader header = parse_header(data, size, origin);
+  const PcdLayout l = lay_out(header.fields, origin);
+  const std::vector<Field>& fields = header.fields;
+  const size_t points = header.points, pos = header.body, record = l.record;
+  const std::string& data_kind = header.data_kind;
 
   // Never trust the header's point count further than the bytes present.
   const size_t remaining = pos <= size ? size - pos : 0;
@@ -216,10 +306,10 @@ PointCloud parse_pcd(const uint8_t* data, size_t size, const std::string& origin
 
   PointCloud cloud;
   cloud.xyz.resize(points);
-  if (irgb >= 0) cloud.rgb.resize(points);
-  if (has_normals) cloud.normals.resize(points);
-  if (iint >= 0) cloud.intensity.resize(points);
-  if (ilabel >= 0) {
+  if (l.rgb >= 0) cloud.rgb.resize(points);
+  if (l.has_normals()) cloud.normals.resize(points);
+  if (l.intensity >= 0) cloud.intensity.resize(points);
+  if (l.label >= 0) {
     cloud.semantic.resize(points);
     cloud.instance.assign(points, 0);
   }
@@ -227,13 +317,14 @@ PointCloud parse_pcd(const uint8_t* data, size_t size, const std::string& origin
   // Stores point i; at(i, f) gives the bytes of field f's first component (either layout).
   auto store = [&](size_t i, auto&& at) {
     auto value = [&](int f) { return read_value(at(i, f), fields[f]); };
-    cloud.xyz[i] = Eigen::Vector3f(float(value(ix)), float(value(iy)), float(value(iz)));
-    if (irgb >= 0) cloud.rgb[i] = unpack_rgb(at(i, irgb));
-    if (has_normals)
-      cloud.normals[i] = Eigen::Vector3f(float(value(inx)), float(value(iny)), float(value(inz)));
-    if (iint >= 0) cloud.intensity[i] = float(value(iint));
-    if (ilabel >= 0) {
-      const double v = value(ilabel);
+    cloud.xyz[i] = Eigen::Vector3f(float(value(l.x)), float(value(l.y)), float(value(l.z)));
+    if (l.rgb >= 0) cloud.rgb[i] = unpack_rgb(at(i, l.rgb));
+    if (l.has_normals())
+      cloud.normals[i] =
+          Eigen::Vector3f(float(value(l.nx)), float(value(l.ny)), float(value(l.nz)));
+    if (l.intensity >= 0) cloud.intensity[i] = float(value(l.intensity));
+    if (l.label >= 0) {
+      const double v = value(l.label);
       cloud.semantic[i] = std::isfinite(v) && std::fabs(v) < 2e9 ? int32_t(v) : 0;
     }
   };
@@ -243,24 +334,7 @@ PointCloud parse_pcd(const uint8_t* data, size_t size, const std::string& origin
     for (size_t i = 0; i < points; ++i)
       store(i, [&](size_t j, int f) { return base + j * record + fields[f].offset; });
   } else if (data_kind == "binary_compressed") {
-    if (remaining < 8)
-      fail("%s: truncated binary_compressed sizes at offset %zu", origin.c_str(), pos);
-    uint32_t compressed, uncompressed;
-    std::memcpy(&compressed, data + pos, 4);
-    std::memcpy(&uncompressed, data + pos + 4, 4);
-    if (compressed > remaining - 8)
-      fail("%s: compressed block of %u bytes runs past the end of the file (offset %zu)",
-           origin.c_str(), compressed, pos);
-    if (record == 0 || uncompressed != points * record)
-      fail("%s: uncompressed size %u does not match %zu points of %zu bytes (offset %zu)",
-           origin.c_str(), uncompressed, points, record, pos + 4);
-    // LZF expands at most ~ 264x (a 3-byte back-reference emits up to 264 bytes): a bigger claim is corrupt.
-    if (uint64_t(uncompressed) > uint64_t(compressed) * 270 + 64)
-      fail("%s: implausible uncompressed size %u for %u compressed bytes", origin.c_str(),
-           uncompressed, compressed);
-    std::vector<uint8_t> raw(uncompressed);
-    lzf_decompress(data + pos + 8, compressed, raw.data(), raw.size(), origin, pos + 8);
-    // Field-major: all points' values of field 0, then of field 1, ...
+    const std::vector<uint8_t> raw = decompress_body(data, size, header, record, origin);
     std::vector<size_t> field_start(fields.size());
     size_t acc = 0;
     for (size_t f = 0; f < fields.size(); ++f) {
@@ -276,35 +350,7 @@ PointCloud parse_pcd(const uint8_t* data, size_t size, const std::string& origin
     const char* end = reinterpret_cast<const char*>(data + size);
     std::vector<uint8_t> rec(record);
     for (size_t i = 0; i < points; ++i) {
-      for (const Field& f : fields) {
-        for (int c = 0; c < f.count; ++c) {
-          while (p < end && (*p == ' ' || *p == '\t' || *p == '\n' || *p == '\r')) ++p;
-          const char* tok = p;
-          while (p < end && !(*p == ' ' || *p == '\t' || *p == '\n' || *p == '\r')) ++p;
-          if (tok == p)
-            fail("%s: ascii data ends after %zu of %zu points (offset %zu)", origin.c_str(), i,
-                 points, size_t(tok - reinterpret_cast<const char*>(data)));
-          std::string t(tok, p);
-          char* e = nullptr;
-          uint8_t* dst = rec.data() + f.offset + size_t(c) * f.size;
-          if (f.type == 'F') {
-            const double v = std::strtod(t.c_str(), &e);
-            if (f.size == 4) {
-              const float fv = float(v);
-              std::memcpy(dst, &fv, 4);
-            } else std::memcpy(dst, &v, 8);
-          } else if (f.type == 'U' && f.size == 4 && (f.name == "rgb" || f.name == "rgba")) {
-            const uint32_t v = uint32_t(std::strtoul(t.c_str(), &e, 10));
-            std::memcpy(dst, &v, 4);
-          } else {
-            const long long v = std::strtoll(t.c_str(), &e, 10);
-            std::memcpy(dst, &v, f.size);  // little-endian: the low bytes
-          }
-          if (!e || *e)
-            fail("%s: bad number '%s' at offset %zu", origin.c_str(), t.c_str(),
-                 size_t(tok - reinterpret_cast<const char*>(data)));
-        }
-      }
+      read_ascii_point(p, end, fields, rec, i, points, data, origin);
       store(i, [&](size_t, int f) { return rec.data() + fields[f].offset; });
     }
   } else {
