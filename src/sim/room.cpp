@@ -103,7 +103,21 @@ class RoomBuilder {
                           double margin = 0.03, double gap = 0.01);
   bool place_free(const Group& g, int tries, double margin);
 
+  // The door opening in edge 0 (place_doorway) that the leaf and corridor are built around.
+  struct Doorway {
+    double s0 = 0, width = 0, height = 2.05;  // along edge 0, metres
+    double face = 0;                          // yaw of the wearer standing inside it
+  };
   void make_shell();
+  void choose_footprint();
+  void make_edges();
+  void choose_surfaces();
+  Doorway place_doorway();
+  std::vector<std::pair<size_t, Edge::Opening>> choose_windows();
+  void add_floor_and_ceiling();
+  void add_walls();
+  void add_window_panes(const std::vector<std::pair<size_t, Edge::Opening>>& windows);
+  void add_door_leaf(const Doorway& d);
   void make_corridor(const Edge& e, double s0, double s1);
   void furnish();
   void furnish_bathroom();
@@ -415,7 +429,21 @@ void RoomBuilder::add_catalogue_clutter() {
 
 // ---- shell ---------------------------------------------------------------------------------
 
+// The parts below run in this order, drawing from rng_ in it: the same seed, the same room.
 void RoomBuilder::make_shell() {
+  choose_footprint();
+  make_edges();
+  choose_surfaces();
+  const Doorway door = place_doorway();
+  const std::vector<std::pair<size_t, Edge::Opening>> windows = choose_windows();
+  add_floor_and_ceiling();
+  add_walls();
+  add_window_panes(windows);
+  add_door_leaf(door);
+}
+
+// Kind, size and footprint (a rectangle, or an L for larger rooms), counter-clockwise.
+void RoomBuilder::choose_footprint() {
   static const char* kKinds[] = {"bathroom", "bedroom", "kitchen", "living room", "office"};
   room_.kind = kKinds[rng_.integer(0, 4)];
   double lo = 3.0, hi = 5.5;
@@ -423,7 +451,6 @@ void RoomBuilder::make_shell() {
   if (room_.kind == "living room" || room_.kind == "office") lo = 4.0, hi = 9.0;
   const double W = rng_.uniform(lo, hi), D = rng_.uniform(lo, hi);
   room_.ceiling_height = rng_.uniform(2.4, 3.0);
-  const double H = room_.ceiling_height;
   auto& fp = room_.footprint;
   if (room_.kind != "bathroom" && std::min(W, D) >= 4.0 && rng_.chance(0.4)) {
     const double cw = W * rng_.uniform(0.3, 0.45), cd = D * rng_.uniform(0.3, 0.45);
@@ -432,6 +459,11 @@ void RoomBuilder::make_shell() {
   } else {
     fp = {{0, 0}, {W, 0}, {W, D}, {0, D}};
   }
+}
+
+// The footprint's edges, with their inward normals and convex corners, and the floor area.
+void RoomBuilder::make_edges() {
+  const auto& fp = room_.footprint;
   const size_t n = fp.size();
   for (size_t i = 0; i < n; ++i)
     area_ += 0.5 * (fp[i].x() * fp[(i + 1) % n].y() - fp[(i + 1) % n].x() * fp[i].y());
@@ -450,7 +482,10 @@ void RoomBuilder::make_shell() {
     e.convex_b = convex((i + 1) % n);
     edges_.push_back(e);
   }
+}
 
+// Wall paint and floor covering.
+void RoomBuilder::choose_surfaces() {
   static const int kPaints[][3] = {
       {238, 236, 228}, {226, 218, 200}, {205, 218, 226}, {222, 206, 200}, {210, 224, 205}};
   const auto& pc = kPaints[rng_.integer(0, 4)];
@@ -458,19 +493,27 @@ void RoomBuilder::make_shell() {
   const bool wet = room_.kind == "bathroom" || room_.kind == "kitchen";
   floor_m_ = wet ? mat(206, 204, 196, 0.7f) : (rng_.chance(0.3) ? fabric(rng_) : wood(rng_));
   if (floor_m_.ir < 0.2f) floor_m_.ir = 0.2f;  // a black carpet would leave no floor at all
+}
 
-  // Door in edge 0; the wearer stands just inside it.
+// The door opening in edge 0; the wearer stands just inside it.
+RoomBuilder::Doorway RoomBuilder::place_doorway() {
   Edge& door_edge = edges_[0];
-  const double door_w = rng_.uniform(0.8, 0.95), door_h = 2.05;
-  const double ds0 = rng_.uniform(0.25, door_edge.length - door_w - 0.25);
-  door_edge.openings.push_back({ds0, ds0 + door_w, 0, door_h});
+  Doorway d;
+  d.width = rng_.uniform(0.8, 0.95);
+  d.s0 = rng_.uniform(0.25, door_edge.length - d.width - 0.25);
+  door_edge.openings.push_back({d.s0, d.s0 + d.width, 0, d.height});
   const Eigen::Vector2d stand =
-      door_edge.a + door_edge.dir * (ds0 + door_w / 2) + door_edge.inward * 0.4;
-  const double face = std::atan2(door_edge.inward.y(), door_edge.inward.x());
+      door_edge.a + door_edge.dir * (d.s0 + d.width / 2) + door_edge.inward * 0.4;
+  d.face = std::atan2(door_edge.inward.y(), door_edge.inward.x());
   room_.doorway = Eigen::Translation3d(stand.x(), stand.y(), 0) *
-                  Eigen::AngleAxisd(face, Eigen::Vector3d::UnitZ());
+                  Eigen::AngleAxisd(d.face, Eigen::Vector3d::UnitZ());
+  return d;
+}
 
-  // Windows on other walls.
+// Windows on the other walls, none closer than 0.4 m to another opening.
+std::vector<std::pair<size_t, Edge::Opening>> RoomBuilder::choose_windows() {
+  const size_t n = edges_.size();
+  const double H = room_.ceiling_height;
   const int windows = room_.kind == "bathroom" ? rng_.integer(0, 1) : rng_.integer(1, 3);
   std::vector<std::pair<size_t, Edge::Opening>> window_list;
   for (int w = 0, tries = 0; w < windows && tries < 40; ++tries) {
@@ -490,10 +533,14 @@ void RoomBuilder::make_shell() {
     window_list.push_back({ei, e.openings.back()});
     ++w;
   }
+  return window_list;
+}
 
-  // Floor and ceiling slabs over the bounding rectangle (walls hide what lies outside).
+// Floor and ceiling slabs over the bounding rectangle (walls hide what lies outside).
+void RoomBuilder::add_floor_and_ceiling() {
+  const double H = room_.ceiling_height;
   Eigen::AlignedBox2d fb;
-  for (const auto& p : fp) fb.extend(p);
+  for (const auto& p : room_.footprint) fb.extend(p);
   const double T = kWallThickness;
   const Eigen::Vector2d fc = fb.center(), fh = fb.sizes() / 2 + Eigen::Vector2d(T, T);
   const int floor_id =
@@ -504,10 +551,13 @@ void RoomBuilder::make_shell() {
       new_instance("ceiling", kNyuCeiling, {fc.x(), fc.y(), H + 0.05}, {fh.x(), fh.y(), 0.05}, 0);
   add_primitive(Primitive::Shape::box, {fc.x(), fc.y(), H + 0.05}, {fh.x(), fh.y(), 0.05}, 0,
                 ceil_id, kNyuCeiling, kWhite);
+}
 
-  // Walls: one instance per edge, pieces around the openings, no two overlapping. A wall runs
-  // on past its end vertex when that corner is convex (closing the corner), and starts one
-  // thickness late at the L's inner corner (where the previous wall already fills the corner).
+// Walls: one instance per edge, pieces around the openings, no two overlapping. A wall runs
+// on past its end vertex when that corner is convex (closing the corner), and starts one
+// thickness late at the L's inner corner (where the previous wall already fills the corner).
+void RoomBuilder::add_walls() {
+  const double T = kWallThickness, H = room_.ceiling_height;
   for (Edge& e : edges_) {
     const double ext_a = e.convex_a ? 0 : -T, ext_b = e.convex_b ? T : 0;
     const double yaw = std::atan2(e.dir.y(), e.dir.x());
@@ -532,9 +582,12 @@ void RoomBuilder::make_shell() {
     }
     piece(s, s_hi, 0, H);
   }
+}
 
-  // Window panes (recessed in the wall) with frames, and a keep-clear zone in front.
-  for (const auto& [ei, o] : window_list) {
+// Window panes (recessed in the wall) with frames, curtains, and a keep-clear zone in front.
+void RoomBuilder::add_window_panes(const std::vector<std::pair<size_t, Edge::Opening>>& windows) {
+  const double H = room_.ceiling_height;
+  for (const auto& [ei, o] : windows) {
     const Edge& e = edges_[ei];
     const double yaw = std::atan2(e.inward.y(), e.inward.x());
     const double w = o.s1 - o.s0, h = o.z1 - o.z0;
@@ -569,20 +622,25 @@ void RoomBuilder::make_shell() {
     occupied_.push_back(
         {e.a + e.dir * ((o.s0 + o.s1) / 2) + e.inward * 0.2, {0.2, w / 2}, yaw, o.z0, o.z1});
   }
+}
 
-  // The door leaf stands open against the room side, hinged at one jamb.
+// The door leaf stands open against the room side, hinged at one jamb; a corridor behind it,
+// and the wearer's spot and the way in kept clear.
+void RoomBuilder::add_door_leaf(const Doorway& d) {
+  const Edge& door_edge = edges_[0];
+  const double H = room_.ceiling_height;
   const bool hinge_low = rng_.chance(0.5);
-  const double hinge_s = hinge_low ? ds0 - 0.02 : ds0 + door_w + 0.02;
+  const double hinge_s = hinge_low ? d.s0 - 0.02 : d.s0 + d.width + 0.02;
   const Eigen::Vector2d hinge =
-      door_edge.a + door_edge.dir * hinge_s + door_edge.inward * (door_w / 2);
+      door_edge.a + door_edge.dir * hinge_s + door_edge.inward * (d.width / 2);
   const double leaf_yaw =
       std::atan2(door_edge.dir.y(), door_edge.dir.x()) * 1.0 + (hinge_low ? 0 : std::numbers::pi);
-  commit({{door_leaf(rng_, door_w, door_h - 0.02), 0, 0, 0, 0}}, hinge.x(), hinge.y(), leaf_yaw);
-  make_corridor(door_edge, ds0, ds0 + door_w);
+  commit({{door_leaf(rng_, d.width, d.height - 0.02), 0, 0, 0, 0}}, hinge.x(), hinge.y(), leaf_yaw);
+  make_corridor(door_edge, d.s0, d.s0 + d.width);
   // Keep the wearer's spot and the way in clear.
   const Eigen::Vector2d zone =
-      door_edge.a + door_edge.dir * (ds0 + door_w / 2) + door_edge.inward * 0.85;
-  occupied_.push_back({zone, {0.85, std::max(0.85, door_w / 2 + 0.35)}, face, 0, H});
+      door_edge.a + door_edge.dir * (d.s0 + d.width / 2) + door_edge.inward * 0.85;
+  occupied_.push_back({zone, {0.85, std::max(0.85, d.width / 2 + 0.35)}, d.face, 0, H});
 }
 
 // A short corridor behind the door, so that turning round shows walls instead of nothing.
