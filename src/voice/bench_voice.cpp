@@ -589,6 +589,131 @@ void sweep(const std::vector<std::string>& phrases, const std::vector<double>& t
                   passing(j.fa_real, c) * 3600 / real.duration_s());
 }
 
+// The same commands without the noise suppressor (the baseline) and nearly clean (the acoustic
+// model's ceiling on these voices); returns the baseline's error rate in percent.
+double measure_baselines(const std::vector<std::string>& phrases,
+                         const std::vector<Variant>& variants, const RecognizerOptions& rc,
+                         const Noise& snr, int threads) {
+  RecognizerOptions raw = rc;
+  raw.suppress_noise = false;
+  const CommandRates base = measure_commands(phrases, variants, raw, snr, threads, false);
+  std::printf(
+      "commands without the noise suppressor (baseline): %.1f %% overall; worst '%s' %d/%zu\n",
+      base.overall_percent(), phrases[base.worst()].c_str(), base.correct[base.worst()],
+      variants.size());
+  // Below 95 % nearly clean is a mismatch between pocketsphinx's model and the synthesised voices
+  // that no noise handling can recover (and a little noise, not digital silence, so the
+  // endpointing is the noisy runs').
+  const Noise quiet{kNearCleanSnrDb, snr.kind};
+  const CommandRates clean = measure_commands(phrases, variants, rc, quiet, threads, false);
+  size_t below = 0;
+  for (size_t p = 0; p < phrases.size(); ++p) below += clean.under_goal(p);
+  std::printf(
+      "commands at %.0f dB SNR (near clean, the acoustic model's ceiling on these voices): %.1f %% overall; "
+      "worst '%s' %d/%zu; %zu phrases under 95 %%\n",
+      kNearCleanSnrDb, clean.overall_percent(), phrases[clean.worst()].c_str(),
+      clean.correct[clean.worst()], variants.size(), below);
+  return 100 - base.overall_percent();
+}
+
+// The real recording through the same path, with the grammar it belongs to.
+bool goforward_recognised(const RecognizerOptions& rc) {
+  std::ifstream g(kSpeechDir + "/goforward.gram");
+  RecognizerOptions grc = rc;
+  grc.grammar.assign(std::istreambuf_iterator<char>(g), {});
+  Recognizer rec(grc);
+  const std::string heard = recognise_command(rec, read_audio(kSpeechDir + "/goforward.raw")).words;
+  std::printf("goforward.raw: heard '%s'\n", heard.c_str());
+  return heard == "go forward ten meters";
+}
+
+void print_wakes_per_voice(const std::vector<std::optional<double>>& detected,
+                           const std::vector<Variant>& variants, const Noise& snr) {
+  std::map<std::string, std::pair<int, int>> by_voice;  // detected, all
+  for (size_t i = 0; i < detected.size(); ++i) {
+    auto& n = by_voice[variants[i].style.voice + " " + std::to_string(variants[i].style.rate_wpm) +
+                       " " + noise_name(snr.kind.value_or(variants[i].noise))];
+    n.first += detected[i].has_value(), ++n.second;
+  }
+  std::string line = "wake per voice, speed and noise:";
+  for (const auto& [k, n] : by_voice)
+    line += hida::strprintf(" %s %d/%d,", k.c_str(), n.first, n.second);
+  std::printf("%s\n", line.c_str());
+}
+
+struct FalseAccepts {
+  int real = 0, synthetic = 0;
+  double real_s = 0, synthetic_s = 0;
+  double kws_real_time = 0;  // keyword spotting's CPU per second of audio
+};
+
+// False wakes in real speech and in `minutes` of synthetic conversation with noise.
+FalseAccepts count_false_accepts(const RecognizerOptions& rc, const Noise& snr, double minutes,
+                                 int threads) {
+  FalseAccepts fa;
+  const Audio real = real_speech(snr);
+  fa.real = int(wake_checks(real, rc).size());
+  fa.real_s = real.duration_s();
+  const Audio conv = synthetic_conversation(minutes * 60, snr, 42);
+  std::vector<int> parts(size_t(threads), 0);
+  std::vector<double> kws_cpu(size_t(threads), 0);
+  // Split the conversation across workers; each part is an independent stream.
+  const size_t part = conv.samples.size() / size_t(threads) + 1;
+  parallel_for(threads, threads, [&](int i, int) {
+    const size_t b = size_t(i) * part, e = std::min(conv.samples.size(), b + part);
+    Audio piece{kCaptureRate, std::vector<int16_t>(conv.samples.begin() + long(b),
+                                                   conv.samples.begin() + long(e))};
+    parts[size_t(i)] = int(wake_checks(piece, rc, &kws_cpu[size_t(i)]).size());
+  });
+  fa.synthetic = std::accumulate(parts.begin(), parts.end(), 0);
+  fa.synthetic_s = conv.duration_s();
+  fa.kws_real_time = std::accumulate(kws_cpu.begin(), kws_cpu.end(), 0.0) / conv.duration_s();
+  std::printf("false accepts: real speech %d in %.1f s; synthetic conversation %d in %.1f min\n",
+              fa.real, fa.real_s, fa.synthetic, fa.synthetic_s / 60);
+  return fa;
+}
+
+// Wake phrase end -> first earcon sample at the sink, streaming 20 ms chunks as the microphone
+// delivers them (a chunk exists only once its last sample is captured). Only the clips with the
+// phrase alone: in the others the speech ends with the command. Seconds, sorted.
+std::vector<double> wake_to_earcon_latencies(const std::vector<WakeClip>& clips,
+                                             const RecognizerOptions& rc) {
+  std::vector<double> latencies;
+  {
+    auto sink_owner = std::make_unique<TimingSink>();
+    TimingSink* sink = sink_owner.get();
+    Speaker speaker(std::move(sink_owner), {});
+    Recognizer rec(rc);
+    Dialogue dialogue;
+    const size_t chunk = kCaptureRate / 50;
+    for (const WakeClip& c : clips) {
+      if (!c.alone) continue;
+      rec.set_mode(Recognizer::Mode::wake);
+      for (size_t i = 0; i < c.audio.samples.size(); i += chunk) {
+        const size_t n = std::min(chunk, c.audio.samples.size() - i);
+        const auto t0 = Clock::now();
+        bool woke = false;
+        for (const auto& r : rec.feed({c.audio.samples.data() + i, n}))
+          if (r.kind == Recognition::Kind::wake)
+            for (const Action& a : dialogue.handle({Event::Kind::wake, double(i) / kCaptureRate}))
+              if (a.kind == Action::Kind::earcon) speaker.play(a.earcon), woke = true;
+        if (!woke) continue;
+        std::optional<Clock::time_point> first;
+        for (int k = 0; k < 200 && !(first = sink->take()); ++k)
+          std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        const double audio_wait = double(long(i + n) - long(c.speech_end)) / kCaptureRate;
+        if (first)
+          latencies.push_back(audio_wait + std::chrono::duration<double>(*first - t0).count());
+        speaker.wait_idle(std::chrono::seconds(1));
+        dialogue.handle({Event::Kind::tick, 1e9});  // back to idle
+        break;
+      }
+    }
+  }
+  std::sort(latencies.begin(), latencies.end());
+  return latencies;
+}
+
 int run(int argc, char** argv) {
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress lines appear as they are measured
   CLI::App app{"Voice: command and wake recognition, false accepts, latency, speed"};
@@ -664,30 +789,8 @@ int run(int argc, char** argv) {
     });
     if (phrases.empty()) throw hida::Error("--commands: no command phrase contains any of them");
   }
-  double base_error = NAN;
-  if (!no_baseline) {
-    RecognizerOptions raw = rc;
-    raw.suppress_noise = false;
-    const CommandRates base = measure_commands(phrases, variants, raw, snr, threads, false);
-    base_error = 100 - base.overall_percent();
-    std::printf(
-        "commands without the noise suppressor (baseline): %.1f %% overall; worst '%s' %d/%zu\n",
-        base.overall_percent(), phrases[base.worst()].c_str(), base.correct[base.worst()],
-        variants.size());
-    // The same voices nearly clean: what the acoustic model hears of them at all. Below 95 % here
-    // is a mismatch between pocketsphinx's model and espeak-ng's formant voices that no noise
-    // handling can recover (and a little noise, not digital silence, so the endpointing is the
-    // noisy runs').
-    const Noise quiet{kNearCleanSnrDb, snr.kind};
-    const CommandRates clean = measure_commands(phrases, variants, rc, quiet, threads, false);
-    size_t below = 0;
-    for (size_t p = 0; p < phrases.size(); ++p) below += clean.under_goal(p);
-    std::printf(
-        "commands at %.0f dB SNR (near clean, the acoustic model's ceiling on these voices): %.1f %% overall; "
-        "worst '%s' %d/%zu; %zu phrases under 95 %%\n",
-        kNearCleanSnrDb, clean.overall_percent(), phrases[clean.worst()].c_str(),
-        clean.correct[clean.worst()], variants.size(), below);
-  }
+  const double base_error =
+      no_baseline ? NAN : measure_baselines(phrases, variants, rc, snr, threads);
   const CommandRates cmd = measure_commands(phrases, variants, rc, snr, threads, true);
   const size_t worst = cmd.worst();
   const std::string vs_base =
@@ -730,18 +833,7 @@ int run(int argc, char** argv) {
     return 0;
   }
 
-  // 2. The real recording through the same path, with the grammar it belongs to.
-  bool goforward_ok = false;
-  {
-    std::ifstream g(kSpeechDir + "/goforward.gram");
-    RecognizerOptions grc = rc;
-    grc.grammar.assign(std::istreambuf_iterator<char>(g), {});
-    Recognizer rec(grc);
-    const std::string heard =
-        recognise_command(rec, read_audio(kSpeechDir + "/goforward.raw")).words;
-    goforward_ok = heard == "go forward ten meters";
-    std::printf("goforward.raw: heard '%s'\n", heard.c_str());
-  }
+  const bool goforward_ok = goforward_recognised(rc);
 
   // 3. Wake detection on synthetic variants.
   const auto clips = wake_clips(rc.wake_phrase, n_variants, snr);
@@ -749,94 +841,28 @@ int run(int argc, char** argv) {
   const int hits =
       int(std::count_if(detected.begin(), detected.end(), [](auto c) { return c.has_value(); }));
   std::printf("wake: %d/%d synthetic variants detected\n", hits, n_variants);
-  {
-    std::map<std::string, std::pair<int, int>> by_voice;  // detected, all
-    for (size_t i = 0; i < detected.size(); ++i) {
-      auto& n =
-          by_voice[variants[i].style.voice + " " + std::to_string(variants[i].style.rate_wpm) +
-                   " " + noise_name(snr.kind.value_or(variants[i].noise))];
-      n.first += detected[i].has_value(), ++n.second;
-    }
-    std::string line = "wake per voice, speed and noise:";
-    for (const auto& [k, n] : by_voice)
-      line += hida::strprintf(" %s %d/%d,", k.c_str(), n.first, n.second);
-    std::printf("%s\n", line.c_str());
-  }
+  print_wakes_per_voice(detected, variants, snr);
 
-  // 4. False accepts: real speech, and synthetic conversation with noise.
-  const Audio real = real_speech(snr);
-  const int fa_real = int(wake_checks(real, rc).size());
-  const Audio conv = synthetic_conversation(minutes * 60, snr, 42);
-  std::vector<int> fa_parts(size_t(threads), 0);
-  std::vector<double> kws_cpu(size_t(threads), 0);
-  {
-    // Split the hour across workers; each part is an independent stream.
-    const size_t part = conv.samples.size() / size_t(threads) + 1;
-    parallel_for(threads, threads, [&](int i, int) {
-      const size_t b = size_t(i) * part, e = std::min(conv.samples.size(), b + part);
-      Audio piece{kCaptureRate, std::vector<int16_t>(conv.samples.begin() + long(b),
-                                                     conv.samples.begin() + long(e))};
-      fa_parts[size_t(i)] = int(wake_checks(piece, rc, &kws_cpu[size_t(i)]).size());
-    });
-  }
-  const int fa_conv = std::accumulate(fa_parts.begin(), fa_parts.end(), 0);
-  const double kws_rt = std::accumulate(kws_cpu.begin(), kws_cpu.end(), 0.0) / conv.duration_s();
-  std::printf("false accepts: real speech %d in %.1f s; synthetic conversation %d in %.1f min\n",
-              fa_real, real.duration_s(), fa_conv, conv.duration_s() / 60);
+  const FalseAccepts fa = count_false_accepts(rc, snr, minutes, threads);
 
-  // 5. Latency: wake phrase end -> first earcon sample at the sink, streaming 20 ms chunks as
-  // the microphone delivers them (a chunk exists only once its last sample is captured). Only
-  // the clips with the phrase alone: in the others the speech ends with the command.
-  std::vector<double> latencies;
-  {
-    auto sink_owner = std::make_unique<TimingSink>();
-    TimingSink* sink = sink_owner.get();
-    Speaker speaker(std::move(sink_owner), {});
-    Recognizer rec(rc);
-    Dialogue dialogue;
-    const size_t chunk = kCaptureRate / 50;
-    for (const WakeClip& c : clips) {
-      if (!c.alone) continue;
-      rec.set_mode(Recognizer::Mode::wake);
-      for (size_t i = 0; i < c.audio.samples.size(); i += chunk) {
-        const size_t n = std::min(chunk, c.audio.samples.size() - i);
-        const auto t0 = Clock::now();
-        bool woke = false;
-        for (const auto& r : rec.feed({c.audio.samples.data() + i, n}))
-          if (r.kind == Recognition::Kind::wake)
-            for (const Action& a : dialogue.handle({Event::Kind::wake, double(i) / kCaptureRate}))
-              if (a.kind == Action::Kind::earcon) speaker.play(a.earcon), woke = true;
-        if (!woke) continue;
-        std::optional<Clock::time_point> first;
-        for (int k = 0; k < 200 && !(first = sink->take()); ++k)
-          std::this_thread::sleep_for(std::chrono::milliseconds(1));
-        const double audio_wait = double(long(i + n) - long(c.speech_end)) / kCaptureRate;
-        if (first)
-          latencies.push_back(audio_wait + std::chrono::duration<double>(*first - t0).count());
-        speaker.wait_idle(std::chrono::seconds(1));
-        dialogue.handle({Event::Kind::tick, 1e9});  // back to idle
-        break;
-      }
-    }
-  }
-  std::sort(latencies.begin(), latencies.end());
+  const std::vector<double> latencies = wake_to_earcon_latencies(clips, rc);
   const double lat_med = latencies.empty() ? NAN : latencies[latencies.size() / 2];
   const double lat_max = latencies.empty() ? NAN : latencies.back();
   std::printf("latency wake end -> earcon: median %.0f ms, max %.0f ms over %zu wakes\n",
               lat_med * 1e3, lat_max * 1e3, latencies.size());
   std::printf(
       "recogniser cost: commands %.3f x real time, keyword spotting %.3f x real time (one core each)\n",
-      cmd_rt, kws_rt);
+      cmd_rt, fa.kws_real_time);
 
   print_command_goals();
   hida::cli::print_goal("goforward_real", goforward_ok ? 1 : 0, "recognised", ">=", 1);
   hida::cli::print_goal("wake_detection", 100.0 * hits / n_variants, "%", ">=", 95);
-  hida::cli::print_goal("false_accepts_real", fa_real * 3600 / real.duration_s(), "per hour",
-                        "<=", 1);
-  hida::cli::print_goal("false_accepts_synthetic", fa_conv * 3600 / conv.duration_s(), "per hour",
+  hida::cli::print_goal("false_accepts_real", fa.real * 3600 / fa.real_s, "per hour", "<=", 1);
+  hida::cli::print_goal("false_accepts_synthetic", fa.synthetic * 3600 / fa.synthetic_s, "per hour",
                         "<=", 1);
   hida::cli::print_goal("wake_to_earcon_latency_max", lat_max * 1e3, "ms", "<=", 300);
-  hida::cli::print_goal("recogniser_real_time_factor", std::max(cmd_rt, kws_rt), "x", "<=", 0.2);
+  hida::cli::print_goal("recogniser_real_time_factor", std::max(cmd_rt, fa.kws_real_time), "x",
+                        "<=", 0.2);
   return 0;
 }
 
