@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "hida/core/error.hpp"
+#include "hida/core/unaligned.hpp"
 #include "hida/core/files.hpp"
 #include "hida/core/point_cloud.hpp"
 
@@ -49,42 +50,14 @@ size_t type_size(Type t) {
 
 double load(Type t, const uint8_t* p) {
   switch (t) {
-    case Type::i8: {
-      int8_t v;
-      std::memcpy(&v, p, 1);
-      return v;
-    }
+    case Type::i8: return load_unaligned<int8_t>(p);
     case Type::u8: return *p;
-    case Type::i16: {
-      int16_t v;
-      std::memcpy(&v, p, 2);
-      return v;
-    }
-    case Type::u16: {
-      uint16_t v;
-      std::memcpy(&v, p, 2);
-      return v;
-    }
-    case Type::i32: {
-      int32_t v;
-      std::memcpy(&v, p, 4);
-      return v;
-    }
-    case Type::u32: {
-      uint32_t v;
-      std::memcpy(&v, p, 4);
-      return v;
-    }
-    case Type::f32: {
-      float v;
-      std::memcpy(&v, p, 4);
-      return v;
-    }
-    case Type::f64: {
-      double v;
-      std::memcpy(&v, p, 8);
-      return v;
-    }
+    case Type::i16: return load_unaligned<int16_t>(p);
+    case Type::u16: return load_unaligned<uint16_t>(p);
+    case Type::i32: return load_unaligned<int32_t>(p);
+    case Type::u32: return load_unaligned<uint32_t>(p);
+    case Type::f32: return load_unaligned<float>(p);
+    case Type::f64: return load_unaligned<double>(p);
   }
   return 0;
 }

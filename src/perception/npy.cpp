@@ -5,6 +5,7 @@
 
 #include "hida/core/error.hpp"
 #include "hida/core/files.hpp"
+#include "hida/core/unaligned.hpp"
 
 namespace hida::perception {
 
@@ -18,53 +19,21 @@ double NpyArray::get(size_t i) const {
   const uint8_t* p = bytes.data() + i * item_size;
   switch (kind) {
     case 'f':
-      if (item_size == 4) {
-        float v;
-        std::memcpy(&v, p, 4);
-        return v;
-      }
-      {
-        double v;
-        std::memcpy(&v, p, 8);
-        return v;
-      }
+      if (item_size == 4) return load_unaligned<float>(p);
+      return load_unaligned<double>(p);
     case 'i':
       switch (item_size) {
         case 1: return int8_t(p[0]);
-        case 2: {
-          int16_t v;
-          std::memcpy(&v, p, 2);
-          return v;
-        }
-        case 4: {
-          int32_t v;
-          std::memcpy(&v, p, 4);
-          return v;
-        }
-        default: {
-          int64_t v;
-          std::memcpy(&v, p, 8);
-          return double(v);
-        }
+        case 2: return load_unaligned<int16_t>(p);
+        case 4: return load_unaligned<int32_t>(p);
+        default: return double(load_unaligned<int64_t>(p));
       }
     default:  // 'u', 'b'
       switch (item_size) {
         case 1: return p[0];
-        case 2: {
-          uint16_t v;
-          std::memcpy(&v, p, 2);
-          return v;
-        }
-        case 4: {
-          uint32_t v;
-          std::memcpy(&v, p, 4);
-          return v;
-        }
-        default: {
-          uint64_t v;
-          std::memcpy(&v, p, 8);
-          return double(v);
-        }
+        case 2: return load_unaligned<uint16_t>(p);
+        case 4: return load_unaligned<uint32_t>(p);
+        default: return double(load_unaligned<uint64_t>(p));
       }
   }
 }

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "hida/core/error.hpp"
+#include "hida/core/unaligned.hpp"
 
 namespace hida::perception {
 namespace {
@@ -21,61 +22,28 @@ struct Field {
 double read_value(const uint8_t* p, const Field& f) {
   switch (f.type) {
     case 'F':
-      if (f.size == 4) {
-        float v;
-        std::memcpy(&v, p, 4);
-        return v;
-      }
-      {
-        double v;
-        std::memcpy(&v, p, 8);
-        return v;
-      }
+      if (f.size == 4) return load_unaligned<float>(p);
+      return load_unaligned<double>(p);
     case 'U':
       switch (f.size) {
         case 1: return p[0];
-        case 2: {
-          uint16_t v;
-          std::memcpy(&v, p, 2);
-          return v;
-        }
-        case 4: {
-          uint32_t v;
-          std::memcpy(&v, p, 4);
-          return v;
-        }
-        default: {
-          uint64_t v;
-          std::memcpy(&v, p, 8);
-          return double(v);
-        }
+        case 2: return load_unaligned<uint16_t>(p);
+        case 4: return load_unaligned<uint32_t>(p);
+        default: return double(load_unaligned<uint64_t>(p));
       }
     default:
       switch (f.size) {
         case 1: return int8_t(p[0]);
-        case 2: {
-          int16_t v;
-          std::memcpy(&v, p, 2);
-          return v;
-        }
-        case 4: {
-          int32_t v;
-          std::memcpy(&v, p, 4);
-          return v;
-        }
-        default: {
-          int64_t v;
-          std::memcpy(&v, p, 8);
-          return double(v);
-        }
+        case 2: return load_unaligned<int16_t>(p);
+        case 4: return load_unaligned<int32_t>(p);
+        default: return double(load_unaligned<int64_t>(p));
       }
   }
 }
 
 // PCL packs colour as the bytes of a uint32 0x00RRGGBB (stored in a float for "rgb").
 std::array<uint8_t, 3> unpack_rgb(const uint8_t* p) {
-  uint32_t v;
-  std::memcpy(&v, p, 4);
+  const auto v = load_unaligned<uint32_t>(p);
   return {uint8_t(v >> 16), uint8_t(v >> 8), uint8_t(v)};
 }
 
@@ -233,9 +201,8 @@ std::vector<uint8_t> decompress_body(const uint8_t* data, size_t size, const Pcd
   const size_t pos = h.body, remaining = pos <= size ? size - pos : 0;
   if (remaining < 8)
     fail("%s: truncated binary_compressed sizes at offset %zu", origin.c_str(), pos);
-  uint32_t compressed, uncompressed;
-  std::memcpy(&compressed, data + pos, 4);
-  std::memcpy(&uncompressed, data + pos + 4, 4);
+  const auto compressed = load_unaligned<uint32_t>(data + pos);
+  const auto uncompressed = load_unaligned<uint32_t>(data + pos + 4);
   if (compressed > remaining - 8)
     fail("%s: compressed block of %u bytes runs past the end of the file (offset %zu)",
          origin.c_str(), compressed, pos);
