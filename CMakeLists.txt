@@ -67,7 +67,7 @@ if(HIDA_BUILD_TESTS)
   include(GoogleTest)
 endif()
 
-set(HIDA_MODULES core sim sensor tracking nn perception guidance voice daemon config)
+set(HIDA_MODULES core sim sensor tracking nn perception guidance wording voice daemon config)
 foreach(m IN LISTS HIDA_MODULES)
   add_subdirectory(src/${m})
 endforeach()

@@ -10,5 +10,5 @@ add_library(hida_daemon_runtime STATIC daemon.cpp allocator.cpp answers.cpp audi
 hida_warnings(hida_daemon_runtime)
 target_include_directories(hida_daemon_runtime PRIVATE ${HIDA_SOURCE_DIR}/src)
 target_link_libraries(hida_daemon_runtime PUBLIC hida_daemon
-  PRIVATE nlohmann_json::nlohmann_json hida::config hida::sensor hida::tracking hida::nn hida::perception hida::guidance hida::voice)
+  PRIVATE nlohmann_json::nlohmann_json hida::config hida::sensor hida::tracking hida::nn hida::perception hida::guidance hida::wording hida::voice)
 hida_add_bench(daemon SOURCES bench_daemon.cpp LIBS hida::sim hida::voice)

@@ -5,6 +5,7 @@
 #include "hida/core/pose.hpp"
 #include "hida/guidance/guidance.hpp"
 #include "hida/voice/voice.hpp"
+#include "hida/wording/wording.hpp"
 #include "scan.hpp"
 
 namespace hida::daemon {
@@ -13,6 +14,6 @@ namespace hida::daemon {
 // they stand and look now (`camera`, the tracker's latest pose in the map frame), not where the
 // scan began. `scene` null: no scan yet. `speech` keeps what "more" and "repeat" go on with.
 std::string answer_words(const Scene* scene, const Pose& camera, const voice::UserCommand& command,
-                         const guidance::Settings& settings, guidance::Speech& speech);
+                         const guidance::Settings& settings, wording::Speech& speech);
 
 }  // namespace hida::daemon

@@ -39,7 +39,7 @@ Config Daemon::read_config() const {
 
 void Daemon::apply_config(const Config& c) {
   log::set_level(log::parse_level(c.daemon.log_level));
-  speech_.set_verbosity(guidance::parse_verbosity(c.guidance.verbosity));
+  speech_.set_verbosity(wording::parse_verbosity(c.guidance.verbosity));
   std::lock_guard lock(shared_mutex_);
   config_ = c;
 }
@@ -136,10 +136,7 @@ int Daemon::run() {
                                              [this](const std::string& l) { return control(l); });
   log::notice("hidad: ready (model: %s, state: %s, socket: %s)", model_description_.c_str(),
               config_.daemon.state_dir.c_str(), config_.daemon.control_socket.c_str());
-  if (!model_)
-    speak(
-        "I cannot recognise objects: the model file is missing or damaged. Obstacle warnings still work.",
-        voice::Priority::normal, nullptr);
+  if (!model_) speak(wording::kNoModel, voice::Priority::normal, nullptr);
   notify_ready();
   notify_status("idle");
 
@@ -305,7 +302,7 @@ void Daemon::execute(const voice::Action& a, std::string* reply) {
         log::notice("guidance: range %.1f m", config_.guidance.range_m);
       } else if (a.kind == K::set_verbosity) {
         config_.guidance.verbosity = a.text;
-        speech_.set_verbosity(guidance::parse_verbosity(a.text));
+        speech_.set_verbosity(wording::parse_verbosity(a.text));
       } else if (a.kind == K::set_units) {
         config_.guidance.units = a.text;  // the dialogue names only units guidance knows
       } else if (a.kind == K::change_volume) {

@@ -20,6 +20,7 @@
 #include "hida/daemon/daemon.hpp"
 #include "hida/guidance/guidance.hpp"
 #include "hida/voice/voice.hpp"
+#include "hida/wording/wording.hpp"
 #include "json_text.hpp"
 #include "perception_worker.hpp"
 #include "scan_archive.hpp"
@@ -99,7 +100,7 @@ class Daemon {
       8};  // camera and storage notices from other threads, said by main
   voice::Dialogue dialogue_;
   std::atomic<voice::State> state_{voice::State::idle};  // dialogue_.state() for other threads
-  guidance::Speech speech_;
+  wording::Speech speech_;
   std::unique_ptr<voice::Speaker> speaker_;
   std::unique_ptr<voice::Listener> listener_;
   std::unique_ptr<voice::ButtonWatcher> button_;

@@ -7,6 +7,7 @@
 #include "hida/core/files.hpp"
 #include "hida/core/labels.hpp"
 #include "hida/core/log.hpp"
+#include "hida/wording/wording.hpp"
 
 namespace hida::daemon {
 
@@ -122,7 +123,7 @@ void PerceptionWorker::loop(std::stop_token stop, std::shared_ptr<const nn::Mode
       process(*job);
     } catch (const std::exception& e) {
       log::error("perception: %s", e.what());
-      hooks_.result(false, "Sorry, I could not process the scan.");
+      hooks_.result(false, wording::kScanNotProcessed);
     }
     busy_ = false;
   }
@@ -163,10 +164,10 @@ void PerceptionWorker::process(const MapJob& job) {
     scene_ = scene;
   }
   // Speak first, save after: the wearer should not wait for the disk.
-  hooks_.result(true,
-                scene->recognised  // what is certain, around where the wearer stands now
-                    ? "Ready. " + guidance::summary_words(scene->model, wearer_at_end(seg, job))
-                    : "Ready. Say obstacles for what is around you.");
+  hooks_.result(
+      true,
+      wording::scan_ready(  // what is certain, around where the wearer stands now
+          scene->recognised ? wording::summary_words(scene->model, wearer_at_end(seg, job)) : ""));
   if (const auto id = archive_.save_scene(*scene, job, config.guidance.range_m)) saved_scan_ = *id;
 }
 

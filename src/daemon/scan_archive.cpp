@@ -6,6 +6,7 @@
 #include "hida/core/files.hpp"
 #include "hida/core/labels.hpp"
 #include "hida/core/log.hpp"
+#include "hida/wording/wording.hpp"
 #include "json_text.hpp"
 
 namespace hida::daemon {
@@ -33,12 +34,12 @@ std::optional<SavedScan> store_scan(
     if (saved.removed_for_space > 0) {
       log::warn("scans: storage full, %d oldest scans removed to save scan %d",
                 saved.removed_for_space, saved.id);
-      notice("Storage full, oldest scans removed.");
+      notice(wording::kOldestScansRemoved);
     }
     return saved;
   } catch (const StorageFull& e) {
     log::error("scans: %s", e.what());
-    notice("Scan not saved: storage full.");
+    notice(wording::kScanNotSaved);
     return std::nullopt;
   } catch (const std::exception& e) {
     log::error("scans: %s", e.what());
@@ -77,8 +78,9 @@ std::optional<int> ScanArchive::save_scene(const Scene& scene, const MapJob& job
         j["segmented"] = true;
         j["recognised"] = scene.recognised;
         j["obstacles"] = nlohmann::json::parse(guidance::to_json(scene.model, report));
-        j["summary"] =
-            nlohmann::json::parse(guidance::summary_json(scene.model, wearer_at_end(seg, job)));
+        const guidance::WearerPose end = wearer_at_end(seg, job);
+        j["summary"] = nlohmann::json::parse(
+            guidance::summary_json(scene.model, end, wording::summary_words(scene.model, end)));
       });
   if (!saved) return std::nullopt;
   log::notice("scans: saved scan %d (%llu bytes) in %s", saved->id,

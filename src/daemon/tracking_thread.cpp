@@ -4,6 +4,7 @@
 
 #include "hida/core/log.hpp"
 #include "hida/sensor/sensor.hpp"
+#include "hida/wording/wording.hpp"
 
 namespace hida::daemon {
 
@@ -115,10 +116,10 @@ void TrackingThread::pass_on_sensor_events() {
       }
     } else if (ev->kind == sensor::SensorEvent::Kind::fault) {
       log::error("camera: %s", ev->message.c_str());
-      hooks_.notice("Camera problem: " + ev->message + ". Reconnecting.");
+      hooks_.notice(wording::camera_problem(ev->message));
     } else {
       log::notice("camera: back");
-      hooks_.notice("Camera is back.");
+      hooks_.notice(wording::kCameraBack);
     }
   }
 }

@@ -23,12 +23,14 @@
 #include "hida/core/instance.hpp"
 #include "hida/core/labels.hpp"
 #include "hida/guidance/guidance.hpp"
+#include "hida/wording/wording.hpp"
 #include "hida/sim/sim.hpp"
 
 namespace {
 
 using namespace hida;
 using namespace hida::guidance;
+using namespace hida::wording;
 using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t0) {
@@ -323,7 +325,7 @@ int run(int argc, char** argv) {
     const SceneModel scene =
         build_scene(L.cloud, instances_from_labels(L.cloud), Eigen::Vector3d::Zero(), config);
     const ObstacleReport rep = avoid_obstacles(scene, {0, 0, 0}, 3.0);
-    check_brief(describe(scene, rep, {Wording::clock}));
+    check_brief(describe(scene, rep, {Directions::clock}));
     const int truth = sector_of_bearing((L.gap_lo + L.gap_hi) / 2);
     if (!rep.free.empty()) {
       t1_sector += rep.free[0].sector == truth;

@@ -34,10 +34,6 @@ struct WearerFrame {
   double c, s;
 };
 
-// Where around the wearer a sector lies, in words: "ahead", "on your right", "behind you",
-// "on your left" (three sectors each; summary.cpp).
-const char* region_words(int sector);
-
 // The config's thresholds, else the default, with no model to ask (confidence.cpp).
 Confidence config_confidence(const Settings& config);
 

@@ -11,11 +11,13 @@
 #include "hida/core/instance.hpp"
 #include "hida/core/point_cloud.hpp"
 #include "hida/guidance/guidance.hpp"
+#include "hida/wording/wording.hpp"
 
 namespace {
 
 using namespace hida;
 using namespace hida::guidance;
+using namespace hida::wording;
 
 WearerPose parse_pose(const std::string& text) {
   double x = 0, y = 0, yaw_deg = 0;

@@ -105,10 +105,10 @@ std::string to_json(const SceneModel& scene, const FindReport& rep) {
   return j.dump(2);
 }
 
-std::string summary_json(const SceneModel& scene, const WearerPose& pose) {
+std::string summary_json(const SceneModel& scene, const WearerPose& pose, std::string_view said) {
   json j = {{"query", "summary"},
             {"pose", pose_json(pose)},
-            {"said", summary_words(scene, pose)},
+            {"said", said},
             {"thresholds", scene.confidence.source}};
   j["objects"] = json::array();
   for (const ObjectView& v : view_objects(scene, pose)) {

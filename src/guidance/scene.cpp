@@ -94,6 +94,11 @@ int sector_of_bearing(double bearing_rad) {
 
 double bearing_of_sector(int sector) { return wrap_angle(-sector * kSectorRad); }
 
+const char* region_words(int sector) {
+  constexpr const char* kRegions[] = {"ahead", "on your right", "behind you", "on your left"};
+  return kRegions[((sector + 1) % kSectors) / 3];
+}
+
 Eigen::Vector2i OccupancyGrid::cell_of(const Eigen::Vector2d& p) const {
   return {static_cast<int>(std::floor((p.x() - origin.x()) / kCellM)),
           static_cast<int>(std::floor((p.y() - origin.y()) / kCellM))};

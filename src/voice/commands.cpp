@@ -306,13 +306,4 @@ std::string command_words(const UserCommand& c) {
   }
 }
 
-// It teaches the words the recogniser hears best: "scan" and "cancel" are heard in noise where
-// "start" and "stop" often are not (`hida bench voice` per phrase).
-std::string help_text(std::string_view wake_phrase) {
-  return "Say " + std::string(wake_phrase) +
-         ", then: scan, cancel, find and an object, obstacles, where can I go, "
-         "set range and a number, repeat, more, brief, normal, detailed, in feet, in meters, "
-         "in steps, louder, quieter, faster or slower.";
-}
-
 }  // namespace hida::voice

@@ -49,6 +49,7 @@
 
 #include "hida/core/error.hpp"
 #include "hida/voice/voice.hpp"
+#include "hida/wording/wording.hpp"
 
 namespace hida::voice {
 namespace {
@@ -65,12 +66,6 @@ Action value_action(Action::Kind kind, double v) {
   Action a{kind};
   a.value = v;
   return a;
-}
-
-// "2" not "2.000000"; "2.5" stays.
-std::string metres(double v) {
-  return std::fabs(v - std::round(v)) < 1e-9 ? strprintf("%d", int(std::lround(v)))
-                                             : strprintf("%.1f", v);
 }
 
 }  // namespace
@@ -154,7 +149,7 @@ std::vector<Action> Dialogue::handle(const Event& e) {
     if (state_ == State::scanning || (state_ == State::listening && resume_ == State::scanning))
       out.push_back(value_action(Action::Kind::stop_scan, 0));
     out.push_back(earcon(Earcon::error));
-    speak(out, e.text.empty() ? "Something went wrong." : e.text);
+    speak(out, e.text.empty() ? wording::kSomethingWentWrong : e.text);
     state_ = enter(State::error, e.t);
     return out;
   }
@@ -195,7 +190,7 @@ std::vector<Action> Dialogue::handle(const Event& e) {
     return out;
   }
   if (e.kind == K::tick && e.t >= deadline_) {
-    if (state_ == State::confirming) speak(out, "Cancelled.");
+    if (state_ == State::confirming) speak(out, wording::kCancelled);
     end_listening(out);
     state_ = step(state_, e, out);  // the resumed state may be due too
     return out;
@@ -237,9 +232,7 @@ void Dialogue::on_heard(const Event& e, std::vector<Action>& out) {
 
 void Dialogue::ask(const Event& e, std::vector<Action>& out) {
   pending_ = e.command;
-  std::string question = command_words(e.command) + "?";
-  question[0] = char(std::toupper(static_cast<unsigned char>(question[0])));
-  speak(out, question);
+  speak(out, wording::question(command_words(e.command)));
   state_ = enter(State::confirming, e.t);
 }
 
@@ -247,12 +240,12 @@ void Dialogue::on_answer(const Event& e, std::vector<Action>& out) {
   const CommandKind k = e.command.kind;
   const bool answer = k == CommandKind::yes || k == CommandKind::no;
   if (answer && needs_confirmation(e)) {
-    speak(out, "Say yes or no.");
+    speak(out, wording::kSayYesOrNo);
     deadline_ = e.t + config_.confirm_timeout_s;
     return;
   }
   if (k == CommandKind::no) {
-    speak(out, "Cancelled.");
+    speak(out, wording::kCancelled);
     end_listening(out);
     return;
   }
@@ -281,12 +274,12 @@ State Dialogue::step(State s, const Event& e, std::vector<Action>& out) {
         if (coverage_ >= 1.0 - 1e-9) {
           out.push_back(value_action(Action::Kind::stop_scan, 1));
           out.push_back(earcon(Earcon::scan_done));
-          speak(out, "Done. Thinking.");
+          speak(out, wording::kScanCovered);
           return enter(State::processing, e.t);
         }
         if (coverage_ >= 0.5 && !said_half_way_) {
           said_half_way_ = true;
-          speak(out, "Half way.");
+          speak(out, wording::kHalfWay);
         }
         deadline_ = std::min(coverage_progress_t_ + config_.keep_turning_s, scan_end_t_);
         return s;
@@ -295,10 +288,10 @@ State Dialogue::step(State s, const Event& e, std::vector<Action>& out) {
       if (e.t >= scan_end_t_) {  // said at once: the wearer may still be turning
         out.push_back(value_action(Action::Kind::stop_scan, 1));
         out.push_back(earcon(Earcon::scan_done));
-        speak(out, "Time is up. Thinking.");
+        speak(out, wording::kTimeIsUp);
         return enter(State::processing, e.t);
       }
-      speak(out, "Keep turning.");
+      speak(out, wording::kKeepTurning);
       coverage_progress_t_ = e.t;  // the next reminder after another keep_turning_s
       deadline_ = std::min(e.t + config_.keep_turning_s, scan_end_t_);
       return s;
@@ -306,16 +299,16 @@ State Dialogue::step(State s, const Event& e, std::vector<Action>& out) {
       if (e.kind == K::scan_result) {
         if (e.ok) {
           has_scene_ = true;
-          speak(out, e.text.empty() ? "Ready." : e.text);
+          speak(out, e.text.empty() ? wording::kReady : e.text);
           return enter(State::ready, e.t);
         }
         out.push_back(earcon(Earcon::error));
-        speak(out, e.text.empty() ? "The scan failed. Say scan to try again." : e.text);
+        speak(out, e.text.empty() ? wording::kScanFailed : e.text);
         return enter(State::error, e.t);
       }
       if (due) {
         out.push_back(earcon(Earcon::error));
-        speak(out, "Processing took too long. Say scan to try again.");
+        speak(out, wording::kProcessingTooLong);
         return enter(State::error, e.t);
       }
       return s;
@@ -343,18 +336,18 @@ State Dialogue::on_command(State s, const Event& e, std::vector<Action>& out) {
   switch (c.kind) {
     case CommandKind::start_scan:
       if (s == State::scanning) {
-        speak(out, "Already scanning.");
+        speak(out, wording::kAlreadyScanning);
         return s;
       }
       if (s == State::processing) out.push_back(value_action(Action::Kind::stop_scan, 0));
       out.push_back(earcon(Earcon::scan_start));
       out.push_back(act(Action::Kind::start_scan));
-      speak(out, "Scanning. Turn slowly all the way round.");
+      speak(out, wording::kScanning);
       return enter(State::scanning, e.t);
     case CommandKind::stop:
       if (busy) {
         out.push_back(value_action(Action::Kind::stop_scan, 0));
-        speak(out, "Scan cancelled.");
+        speak(out, wording::kScanCancelled);
         return enter(has_scene_ ? State::ready : State::idle, e.t);
       }
       out.push_back(act(Action::Kind::stop_speech));
@@ -363,11 +356,11 @@ State Dialogue::on_command(State s, const Event& e, std::vector<Action>& out) {
     case CommandKind::obstacles:
     case CommandKind::more:
       if (busy) {
-        speak(out, "Still scanning. Ask again when I say ready.");
+        speak(out, wording::kStillScanning);
         return s;
       }
       if (!has_scene_) {
-        speak(out, kNoSceneYet);
+        speak(out, wording::kNoSceneYet);
         return s;
       }
       {
@@ -382,8 +375,7 @@ State Dialogue::on_command(State s, const Event& e, std::vector<Action>& out) {
       const double applied =
           std::clamp(c.range_m, settings::kObstacleRangeM.lo, settings::kObstacleRangeM.hi);
       out.push_back(value_action(Action::Kind::set_range, applied));
-      speak(out, "Range " + metres(applied) + (applied == 1 ? " meter" : " meters") +
-                     (applied != c.range_m ? ", the nearest range I use." : "."));
+      speak(out, wording::range_set(applied, c.range_m));
       return s;
     }
     case CommandKind::brief:
@@ -392,9 +384,7 @@ State Dialogue::on_command(State s, const Event& e, std::vector<Action>& out) {
       Action a{Action::Kind::set_verbosity};
       a.text = command_name(c.kind);  // the verbosity's name: "brief", "normal", "detailed"
       out.push_back(a);
-      std::string said = a.text + ".";
-      said[0] = char(std::toupper(static_cast<unsigned char>(said[0])));
-      speak(out, said);
+      speak(out, wording::verbosity_set(a.text));
       return s;
     }
     case CommandKind::metres:
@@ -403,42 +393,41 @@ State Dialogue::on_command(State s, const Event& e, std::vector<Action>& out) {
       Action a{Action::Kind::set_units};
       a.text = command_name(c.kind);  // the units' name: "metres", "feet", "steps"
       out.push_back(a);
-      speak(out, "Distances in " + a.text + ".");
+      speak(out, wording::units_set(a.text));
       return s;
     }
     case CommandKind::faster:
     case CommandKind::slower:
       out.push_back(
           value_action(Action::Kind::change_rate, c.kind == CommandKind::faster ? 25 : -25));
-      speak(out, c.kind == CommandKind::faster ? "Faster." : "Slower.");
+      speak(out, c.kind == CommandKind::faster ? wording::kFaster : wording::kSlower);
       return s;
     case CommandKind::set_rate: {
       // As with the range: what is spoken is what is applied.
       const int applied = std::clamp(c.rate_wpm, kMinRateWpm, kMaxRateWpm);
       out.push_back(value_action(Action::Kind::set_rate, applied));
-      speak(out, "Rate " + std::to_string(applied) + " words a minute" +
-                     (applied != c.rate_wpm ? ", the nearest rate I use." : "."));
+      speak(out, wording::rate_set(applied, c.rate_wpm));
       return s;
     }
     case CommandKind::louder:
     case CommandKind::quieter:
       out.push_back(
           value_action(Action::Kind::change_volume, c.kind == CommandKind::louder ? 1.25 : 0.8));
-      speak(out, c.kind == CommandKind::louder ? "Louder." : "Quieter.");
+      speak(out, c.kind == CommandKind::louder ? wording::kLouder : wording::kQuieter);
       return s;
     case CommandKind::repeat:
       if (last_spoken_.empty()) {
-        speak(out, "Nothing to repeat.");
+        speak(out, wording::kNothingToRepeat);
       } else {
         Action a{Action::Kind::speak};
         a.text = last_spoken_;
         out.push_back(a);
       }
       return s;
-    case CommandKind::help: speak(out, help_text(config_.wake_phrase)); return s;
+    case CommandKind::help: speak(out, wording::help(config_.wake_phrase)); return s;
     case CommandKind::yes:
-    case CommandKind::no: speak(out, "Nothing to answer."); return s;
-    case CommandKind::unknown: speak(out, "Say help."); return s;
+    case CommandKind::no: speak(out, wording::kNothingToAnswer); return s;
+    case CommandKind::unknown: speak(out, wording::kSayHelp); return s;
   }
   return s;
 }

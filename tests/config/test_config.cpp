@@ -8,6 +8,7 @@
 #include "hida/config/config.hpp"
 #include "hida/core/error.hpp"
 #include "hida/core/files.hpp"
+#include "hida/wording/wording.hpp"
 
 using namespace hida;
 
@@ -122,7 +123,7 @@ std::string built_from(const Config& c) {
   o << g.range_m << ' ' << g.body_width_m << ' ' << g.ankle_height_m << ' ' << g.head_height_m
     << ' ' << g.wording << ' ' << g.verbosity << ' ' << g.certain_thresholds.size() << ' '
     << g.maybe_thresholds.size() << '\n';
-  const auto ph = guidance::phrasing_of(g);  // what the answers are phrased with
+  const auto ph = wording::phrasing_of(g);  // what the answers are phrased with
   o << int(ph.directions) << ' ' << int(ph.units) << ' ' << ph.step_m << '\n';
   const auto rc = voice::RecognizerOptions::from(c.voice);
   const auto dc = voice::DialogueOptions::from(c.voice);

@@ -7,6 +7,7 @@
 #include "e2e.hpp"
 #include "hida/core/pose.hpp"
 #include "hida/guidance/guidance.hpp"
+#include "hida/wording/wording.hpp"
 
 using namespace e2e;
 
@@ -164,7 +165,7 @@ TEST(DaemonReplay, FindsTheChairTheSimulatorPlacedInTheRightDirection) {
   size_t said_at = std::string::npos;
   for (int s = 0; s < 12; ++s) {
     const size_t at = find->text.find(
-        ", " + hida::guidance::direction_words(s, hida::guidance::Wording::clock), after);
+        ", " + hida::wording::direction_words(s, hida::wording::Directions::clock), after);
     if (at < said_at) said_at = at, said_sector = s;
   }
   ASSERT_GE(said_sector, 0) << find->text;

@@ -5,9 +5,11 @@
 
 #include "guidance/synthetic.hpp"
 #include "hida/guidance/guidance.hpp"
+#include "hida/wording/wording.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace hida::guidance;
+  using namespace hida::wording;
   static const SceneModel scene = [] {
     hida::PointCloud cloud;
     synthetic::add_floor(cloud, {-2, -2}, {2, 2}, 0.05);
@@ -22,7 +24,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   class_from_spoken(text);
   const FindReport found =
       find_object(scene, {0, 0, 0}, r.kind == Request::Kind::find ? r.name : text);
-  for (const Sentence& s : describe(scene, found, {Wording::clock}))
+  for (const Sentence& s : describe(scene, found, {Directions::clock}))
     if (count_words(s.brief) > word_budget(Verbosity::brief)) std::abort();
   return 0;
 }

@@ -15,9 +15,12 @@
 #include "hida/core/labels.hpp"
 #include "hida/core/pose.hpp"
 #include "hida/guidance/guidance.hpp"
+#include "hida/wording/wording.hpp"
 
 namespace hida::guidance {
 namespace {
+
+using namespace wording;  // what guidance's reports are said as
 
 using synthetic::Box;
 constexpr int32_t kChair = 5, kTable = 7, kDesk = 14, kWall = 1;
@@ -103,11 +106,11 @@ TEST(Directions, SectorsAreClockHours) {
   EXPECT_EQ(sector_of_bearing(-16 * kDeg), 1);
   EXPECT_EQ(sector_of_bearing(16 * kDeg), 11);
   for (int s = 0; s < kSectors; ++s) EXPECT_EQ(sector_of_bearing(bearing_of_sector(s)), s);
-  EXPECT_EQ(direction_words(2, Wording::clock), "two o'clock");
-  EXPECT_EQ(direction_words(0, Wording::clock), "twelve o'clock");
-  EXPECT_EQ(direction_words(0, Wording::relative), "ahead");
-  EXPECT_EQ(direction_words(11, Wording::relative), "slightly left");
-  EXPECT_EQ(direction_words(6, Wording::relative), "behind");
+  EXPECT_EQ(direction_words(2, Directions::clock), "two o'clock");
+  EXPECT_EQ(direction_words(0, Directions::clock), "twelve o'clock");
+  EXPECT_EQ(direction_words(0, Directions::relative), "ahead");
+  EXPECT_EQ(direction_words(11, Directions::relative), "slightly left");
+  EXPECT_EQ(direction_words(6, Directions::relative), "behind");
 }
 
 // Distances as a person says them: no "1.0 metres", and centimetres under a metre.
@@ -123,17 +126,17 @@ TEST(Directions, DistancesInNaturalUnits) {
 
 // The wearer's units: whole feet; steps of the configured length, in halves up to three steps.
 TEST(Directions, DistancesInFeetAndSteps) {
-  const Phrasing feet{Wording::clock, Units::feet};
+  const Phrasing feet{Directions::clock, Units::feet};
   EXPECT_EQ(distance_words(2.2, feet), "7 feet");
   EXPECT_EQ(distance_words(0.3, feet), "1 foot");
   EXPECT_EQ(distance_words(0.05, feet), "1 foot");  // never "0 feet"
-  const Phrasing steps{Wording::clock, Units::steps, 0.8};
+  const Phrasing steps{Directions::clock, Units::steps, 0.8};
   EXPECT_EQ(distance_words(0.2, steps), "within a step");
   EXPECT_EQ(distance_words(0.4, steps), "half a step");
   EXPECT_EQ(distance_words(0.8, steps), "1 step");
   EXPECT_EQ(distance_words(1.2, steps), "1.5 steps");
   EXPECT_EQ(distance_words(4.0, steps), "5 steps");
-  EXPECT_EQ(distance_words(4.0, {Wording::clock, Units::steps, 0.5}), "8 steps");
+  EXPECT_EQ(distance_words(4.0, {Directions::clock, Units::steps, 0.5}), "8 steps");
   // From the config, as hidad and `hida guide` build it; an unknown unit is an error.
   guidance::Settings settings;
   settings.units = "steps";
@@ -292,11 +295,11 @@ TEST(Obstacles, TheGapInARingIsTheFreeDirection) {
     EXPECT_NEAR(rep.obstacles.front().distance_m, 1.5 - 0.22 * std::sqrt(2.0), 0.04);
     for (size_t i = 1; i < rep.obstacles.size(); ++i)
       EXPECT_LE(rep.obstacles[i - 1].distance_m, rep.obstacles[i].distance_m);
-    const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
+    const std::vector<Sentence> said = describe(scene, rep, {Directions::clock});
     EXPECT_EQ(said.front().brief,
-              "Free at " + direction_words(sector_of_bearing(gap * kDeg), Wording::clock) + ".");
+              "Free at " + direction_words(sector_of_bearing(gap * kDeg), Directions::clock) + ".");
     expect_brief_fits(said);
-    expect_brief_fits(describe(scene, rep, {Wording::relative}));
+    expect_brief_fits(describe(scene, rep, {Directions::relative}));
   }
 }
 
@@ -315,7 +318,7 @@ TEST(Obstacles, ChairAheadSendsTheWearerAroundIt) {
   ASSERT_EQ(rep.obstacles.size(), 1u);
   EXPECT_EQ(rep.obstacles[0].class_index, cls("chair"));
   EXPECT_EQ(rep.obstacles[0].sector, 0);
-  const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
+  const std::vector<Sentence> said = describe(scene, rep, {Directions::clock});
   expect_brief_fits(said);
   // Out of range: the same chair no longer blocks.
   const ObstacleReport short_range = avoid_obstacles(scene, {0, 0, 0}, 0.5);
@@ -328,7 +331,7 @@ TEST(Obstacles, ChairAheadSendsTheWearerAroundIt) {
 TEST(Obstacles, ArmsReachObstacleIsSaidFirst) {
   const SceneModel scene = SceneBuilder().floor().box(chair_at(0.75, 0, 1)).build();
   const ObstacleReport rep = avoid_obstacles(scene, {0, 0, 0}, 2.0);
-  const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
+  const std::vector<Sentence> said = describe(scene, rep, {Directions::clock});
   EXPECT_EQ(said.front().brief, "Stop, chair, 50 centimetres, twelve o'clock.");
   expect_brief_fits(said);
 }
@@ -350,7 +353,7 @@ TEST(Obstacles, UnrecognisedGeometryAndWallsAreObstaclesToo) {
   EXPECT_EQ(rep.obstacles[1].class_index, -1);
   EXPECT_EQ(rep.obstacles[1].sector, 0);
   EXPECT_TRUE(rep.blocked[0]);
-  const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
+  const std::vector<Sentence> said = describe(scene, rep, {Directions::clock});
   bool named_obstacle = false;
   for (const Sentence& s : said)
     named_obstacle |= s.brief == "Obstacle, " + distance_words(rep.obstacles[1].distance_m, {}) +
@@ -383,7 +386,7 @@ TEST(Obstacles, AWallAroundTheWearerSpansMoreThanAHalfTurn) {
   EXPECT_EQ(rep.obstacles[0].span_last, 4);
   ASSERT_FALSE(rep.free.empty());
   EXPECT_EQ(rep.free[0].sector, 6);  // the only way out is back
-  expect_brief_fits(describe(scene, rep, {Wording::clock}));
+  expect_brief_fits(describe(scene, rep, {Directions::clock}));
 }
 
 TEST(Obstacles, NoFreeWayFallsBackToUnscannedDirections) {
@@ -402,10 +405,10 @@ TEST(Obstacles, NoFreeWayFallsBackToUnscannedDirections) {
   EXPECT_TRUE(std::find(rep.unscanned_fallback.begin(), rep.unscanned_fallback.end(), 6) !=
               rep.unscanned_fallback.end());
   for (int s : rep.unscanned_fallback) EXPECT_TRUE(s >= 4 && s <= 8) << s;
-  const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
+  const std::vector<Sentence> said = describe(scene, rep, {Directions::clock});
   EXPECT_EQ(said.front().brief.rfind("No free way; unscanned at ", 0), 0u) << said.front().brief;
   expect_brief_fits(said);
-  expect_brief_fits(describe(scene, rep, {Wording::relative}));
+  expect_brief_fits(describe(scene, rep, {Directions::relative}));
 }
 
 TEST(Find, SynonymsAndPlurals) {
@@ -455,7 +458,7 @@ TEST(Find, StraightToTheNearestChair) {
   EXPECT_TRUE(rep.straight);
   EXPECT_TRUE(rep.on_the_way.empty());
   EXPECT_NEAR(rep.walking_m, truth.norm(), 0.2);
-  const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
+  const std::vector<Sentence> said = describe(scene, rep, {Directions::clock});
   EXPECT_EQ(said.front().brief,
             "Chair, " + distance_words(rep.view.distance_m, {}) + ", eleven o'clock.");
   EXPECT_EQ(said.front().full,
@@ -481,11 +484,11 @@ TEST(Find, TableInTheWayIsNamedAndWalkedAround) {
   EXPECT_NE(rep.first_leg_sector, 0);  // around the table, left or right
   EXPECT_GT(rep.walking_m, 2.75);
   EXPECT_LT(rep.walking_m, 4.5);
-  const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
+  const std::vector<Sentence> said = describe(scene, rep, {Directions::clock});
   // The wearer's order: the target, where to head first, then what is on the way.
   ASSERT_GE(said.size(), 3u);
   EXPECT_EQ(said[1].brief.rfind(
-                "Go " + direction_words(rep.first_leg_sector, Wording::clock) + " first, ", 0),
+                "Go " + direction_words(rep.first_leg_sector, Directions::clock) + " first, ", 0),
             0u)
       << said[1].brief;
   EXPECT_EQ(said[2].brief, "Attention, table on the way, 1.2 metres.");
@@ -527,7 +530,7 @@ TEST(Find, TwinWarningsAreSaidOnce) {
   door.sector = 1;
   rep.on_the_way = {door, door};
   rep.on_the_way[1].sector = 11;
-  const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
+  const std::vector<Sentence> said = describe(scene, rep, {Directions::clock});
   EXPECT_EQ(count_saying(said, "on the way"), 1);
   EXPECT_EQ(count_saying(said, "door in this direction", &Sentence::full), 2);
   Speech speech;
@@ -559,7 +562,7 @@ TEST(Find, TableFallsBackToDesk) {
   EXPECT_EQ(rep.asked_class, cls("table"));
   EXPECT_EQ(rep.found_class, cls("desk"));
   ASSERT_GE(rep.object, 0);
-  const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
+  const std::vector<Sentence> said = describe(scene, rep, {Directions::clock});
   EXPECT_EQ(said[0].brief, "No table, but a desk.");
   EXPECT_EQ(said[1].brief, "Desk, 1.8 metres, twelve o'clock.");
   expect_brief_fits(said);
@@ -577,7 +580,7 @@ TEST(Find, AbsentClassSaysWhatWasNotScanned) {
   EXPECT_EQ(rep.object, -1);
   EXPECT_TRUE(rep.unscanned[6]);
   EXPECT_FALSE(rep.unscanned[0]);
-  const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
+  const std::vector<Sentence> said = describe(scene, rep, {Directions::clock});
   expect_brief_fits(said);
   Speech detailed(Verbosity::detailed);
   EXPECT_NE(detailed.say(said).find("No chair in the scanned area; the part"), std::string::npos);
@@ -587,7 +590,7 @@ TEST(Find, AbsentClassSaysWhatWasNotScanned) {
 
   const FindReport unknown = find_object(scene, {0, 0, 0}, "unicorn");
   EXPECT_EQ(unknown.asked_class, -1);
-  const std::vector<Sentence> unknown_said = describe(scene, unknown, {Wording::clock});
+  const std::vector<Sentence> unknown_said = describe(scene, unknown, {Directions::clock});
   EXPECT_EQ(unknown_said[0].brief, "I don't know a unicorn.");
   expect_brief_fits(unknown_said);
 }
@@ -603,7 +606,7 @@ TEST(Confidence, FindRanksCertainBeforeMaybe) {
   ASSERT_GE(rep.object, 0);
   EXPECT_EQ(scene.objects[rep.object].instance_id, 2);
   EXPECT_EQ(rep.certainty, Certainty::certain);
-  EXPECT_EQ(describe(scene, rep, {Wording::clock})[0].brief, "Chair, 2 metres, nine o'clock.");
+  EXPECT_EQ(describe(scene, rep, {Directions::clock})[0].brief, "Chair, 2 metres, nine o'clock.");
   EXPECT_NE(to_json(scene, rep).find("\"certain\": true"), std::string::npos);
 
   // Below the maybe threshold: an obstacle, never "chair".
@@ -612,7 +615,7 @@ TEST(Confidence, FindRanksCertainBeforeMaybe) {
   const ObstacleReport around = avoid_obstacles(weak, {0, 0, 0}, 2.0);
   ASSERT_FALSE(around.obstacles.empty());
   EXPECT_EQ(around.obstacles[0].class_index, -1);
-  for (const Sentence& s : describe(weak, around, {Wording::clock}))
+  for (const Sentence& s : describe(weak, around, {Directions::clock}))
     EXPECT_EQ(s.full.find("hair"), std::string::npos) << s.full;
 }
 
@@ -627,7 +630,7 @@ TEST(Confidence, OnlyAMaybeIsSaidAsMaybe) {
   const FindReport rep = find_object(scene, {0, 0, 0}, "find the table");
   ASSERT_GE(rep.object, 0);
   EXPECT_EQ(rep.certainty, Certainty::maybe);
-  const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
+  const std::vector<Sentence> said = describe(scene, rep, {Directions::clock});
   ASSERT_GE(said.size(), 2u);
   EXPECT_EQ(said[0].brief, "No certain table.");
   EXPECT_EQ(said[1].brief, "Maybe a table, 1.8 metres, twelve o'clock.");
@@ -702,7 +705,7 @@ TEST(Obstacles, TouchingObjectsAreOneObstacle) {
       SceneBuilder().floor().box(desk).box(cabinet).box(door_a).box(door_b).build();
   const ObstacleReport rep = avoid_obstacles(scene, {0, 0, 0}, 2.0);
   ASSERT_EQ(rep.obstacles.size(), 2u);
-  const std::vector<Sentence> said = describe(scene, rep, {Wording::clock});
+  const std::vector<Sentence> said = describe(scene, rep, {Directions::clock});
   EXPECT_EQ(count_saying(said, "esk"), 1);
   EXPECT_EQ(count_saying(said, "oor"), 1);
   bool merged = false;
@@ -730,7 +733,7 @@ TEST(Summary, CertainObjectsOnlyDoorsFirstWithWhere) {
   const WearerPose pose{0, 0, 0};
   EXPECT_EQ(summary_words(scene, pose),
             "A door behind you. Two chairs on your left. Unsure of 1 more thing.");
-  const std::string json = summary_json(scene, pose);
+  const std::string json = summary_json(scene, pose, summary_words(scene, pose));
   EXPECT_NE(json.find("\"where\": \"behind you\""), std::string::npos) << json;
   EXPECT_NE(json.find("\"certain\": false"), std::string::npos) << json;
   const SceneModel none =
@@ -769,7 +772,7 @@ TEST(Speech, BudgetsMoreAndRepeat) {
 
   EXPECT_EQ(parse_verbosity("brief"), Verbosity::brief);
   EXPECT_THROW(parse_verbosity("chatty"), Error);
-  EXPECT_THROW(parse_wording("compass"), Error);
+  EXPECT_THROW(parse_directions("compass"), Error);
 }
 
 // Labels of objects close together are moved apart, never drawn over each other, and stay in

@@ -8,10 +8,13 @@
 #include "guidance/synthetic.hpp"
 #include "hida/core/labels.hpp"
 #include "hida/guidance/guidance.hpp"
+#include "hida/wording/wording.hpp"
 #include "hida/sim/sim.hpp"
 
 namespace hida::guidance {
 namespace {
+
+using namespace wording;  // what guidance's reports are said as
 
 synthetic::Box box_of(const sim::RoomObject& o) {
   synthetic::Box b;
@@ -53,7 +56,7 @@ TEST(SimRooms, FoundObjectsMatchTheirBoxesFromTheDoorway) {
       const int d =
           std::abs(rep.view.sector - sector_of_bearing(std::atan2(q.y(), q.x()))) % kSectors;
       EXPECT_LE(std::min(d, kSectors - d), 1) << seed << " " << name;
-      for (const Sentence& s : describe(scene, rep, {Wording::clock}))
+      for (const Sentence& s : describe(scene, rep, {Directions::clock}))
         EXPECT_LE(count_words(s.brief), word_budget(Verbosity::brief)) << s.brief;
       ++checked;
     }
@@ -61,7 +64,7 @@ TEST(SimRooms, FoundObjectsMatchTheirBoxesFromTheDoorway) {
     const ObstacleReport obstacles = avoid_obstacles(scene, pose, 2.0);
     ASSERT_FALSE(obstacles.free.empty()) << seed;
     EXPECT_TRUE(std::abs(obstacles.free[0].bearing_rad) < std::numbers::pi / 2) << seed;
-    for (const Sentence& s : describe(scene, obstacles, {Wording::relative}))
+    for (const Sentence& s : describe(scene, obstacles, {Directions::relative}))
       EXPECT_LE(count_words(s.brief), word_budget(Verbosity::brief)) << s.brief;
   }
   EXPECT_GE(checked, 8);

@@ -308,11 +308,11 @@ TEST(Dialogue, SettingsActAndConfirm) {
   Dialogue d;
   auto r = d.handle(cmd("set range three meters", 1));
   EXPECT_EQ(find(r, K::set_range)->value, 3);
-  EXPECT_EQ(spoken(r), "Range 3 meters.");
+  EXPECT_EQ(spoken(r), "Range 3 metres.");
   // Typed values below the shortest range are clamped, and the value applied is the one spoken.
   auto near = d.handle(cmd("set range 0.1", 1));
   EXPECT_EQ(find(near, K::set_range)->value, hida::settings::kObstacleRangeM.lo);
-  EXPECT_EQ(spoken(near), "Range 0.3 meters, the nearest range I use.");
+  EXPECT_EQ(spoken(near), "Range 0.3 metres, the nearest range I use.");
   EXPECT_EQ(find(d.handle(cmd("brief", 2)), K::set_verbosity)->text, "brief");
   EXPECT_EQ(find(d.handle(cmd("detailed", 3)), K::set_verbosity)->text, "detailed");
   EXPECT_EQ(find(d.handle(cmd("normal", 3.5)), K::set_verbosity)->text, "normal");

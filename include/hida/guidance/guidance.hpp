@@ -43,6 +43,9 @@ WearerPose wearer_pose_from_camera(const Eigen::Isometry3d& floor_from_camera);
 int sector_of_bearing(double bearing_rad);
 // Centre bearing of a sector.
 double bearing_of_sector(int sector);
+// The quarter around the wearer a sector lies in, three sectors each: "ahead", "on your right",
+// "behind you", "on your left" (the scan summary's words and its JSON's "where").
+const char* region_words(int sector);
 
 // Top-view occupancy of the scan: which cells were observed (any point up to head height,
 // floor included) and which hold something between ankle and head height.
@@ -178,6 +181,8 @@ struct ObstacleReport {
 };
 ObstacleReport avoid_obstacles(const SceneModel& scene, const WearerPose& pose, double range_m);
 
+// The words of a request, lower case, letters only: "Where's the Fridge?" -> where, s, the, fridge.
+std::vector<std::string> request_words(std::string_view text);
 // The class a spoken name means ("couch" -> sofa, "fridge" -> refrigerator, plurals), or -1.
 int class_from_spoken(std::string_view word);
 
@@ -203,69 +208,6 @@ struct FindReport {
 // To follow it as the wearer moves, call view_object(scene, pose, report.object) per pose.
 FindReport find_object(const SceneModel& scene, const WearerPose& pose, std::string_view name);
 
-// ---- What to say ----
-
-enum class Verbosity { brief, normal, detailed };
-enum class Wording { clock, relative };
-enum class Units { metres, feet, steps };
-Verbosity parse_verbosity(std::string_view);  // throws hida::Error naming the value
-Wording parse_wording(std::string_view);
-Units parse_units(std::string_view);  // "metres" | "feet" | "steps"
-const char* to_string(Units);
-
-// How directions and distances are said.
-struct Phrasing {
-  Wording directions = Wording::clock;
-  Units units = Units::metres;
-  double step_m = Settings{}.step_length_m;
-};
-Phrasing phrasing_of(const Settings&);  // throws hida::Error on a wording or units it does not know
-int word_budget(Verbosity);             // brief 8, normal 20, detailed 40
-int count_words(std::string_view text);
-
-std::string direction_words(int sector, Wording);  // "two o'clock" | "half right"
-// Metres: "2.3 metres", "1 metre", "2 metres"; under a metre "40 centimetres" (to 10 cm).
-// Feet: whole feet, "1 foot", "7 feet". Steps: "half a step", "1.5 steps" (half steps up to 3),
-// "4 steps"; under half a step "within a step".
-std::string distance_words(double metres, const Phrasing&);
-
-// One thing worth saying, in a short form (at most the brief budget of 8 words) and a long one.
-// Brief and normal answers speak the short forms (normal fits more of them into its budget);
-// detailed answers the long ones. An empty form is skipped (said within another sentence).
-// An essential sentence (the way to go) is said in the same chunk as the one before it, even
-// past the budget.
-struct Sentence {
-  std::string brief;
-  std::string full;
-  bool essential = false;
-};
-std::vector<Sentence> describe(const SceneModel&, const ObstacleReport&, const Phrasing&);
-std::vector<Sentence> describe(const SceneModel&, const FindReport&, const Phrasing&);
-
-// What the wearer hears when a scan is done (pose: where the wearer stands then): the certain
-// objects only, doors first, each class counted by where it is -- "A door behind you. Two
-// chairs on your left, a desk ahead." -- and how many more it is unsure of.
-std::string summary_words(const SceneModel&, const WearerPose&);
-
-// The answer being spoken: its sentences, most urgent first, handed out a word budget at a
-// time ("more" continues where the last chunk stopped, "repeat" says the last chunk again).
-class Speech {
- public:
-  explicit Speech(Verbosity verbosity = Verbosity::normal) : verbosity_(verbosity) {}
-  std::string say(std::vector<Sentence> sentences);  // first chunk of a new answer
-  std::string more();                                // next chunk; "Nothing more." at the end
-  const std::string& repeat() const { return last_; }
-  bool has_more() const { return next_ < sentences_.size(); }
-  void set_verbosity(Verbosity v) { verbosity_ = v; }
-
- private:
-  std::string next_chunk();
-  Verbosity verbosity_;
-  std::vector<Sentence> sentences_;
-  size_t next_ = 0;
-  std::string last_;
-};
-
 // A typed or recognised request: "obstacles", "find a chair", "where is the fridge", "more",
 // "repeat".
 struct Request {
@@ -278,8 +220,9 @@ Request parse_request(std::string_view text);
 // Every object named carries "certain": true|false.
 std::string to_json(const SceneModel&, const ObstacleReport&);
 std::string to_json(const SceneModel&, const FindReport&);
-// The summary: what was said and every object with its class, score and certainty.
-std::string summary_json(const SceneModel&, const WearerPose&);
+// The summary: what was said (`said`, wording::summary_words) and every object with its class,
+// score and certainty.
+std::string summary_json(const SceneModel&, const WearerPose&, std::string_view said);
 
 // Top view for a sighted helper: floor plan, objects with labels, the wearer, the 12 sectors
 // within range (blocked ones shaded) and the free direction or the path to a found object.

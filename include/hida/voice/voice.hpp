@@ -27,10 +27,6 @@ namespace hida::voice {
 
 inline constexpr int kCaptureRate = 16000;  // what the recogniser's acoustic model expects
 
-// Said when a query comes before any scan, by the dialogue and by the daemon when its scene is
-// gone. It teaches "scan", the start word heard best in noise (README, "Speech recognition").
-inline constexpr const char* kNoSceneYet = "No scan yet. Say scan.";
-
 // ---------------------------------------------------------------------------------------------
 // Audio buffers and files
 
@@ -489,8 +485,6 @@ class Dialogue {
   std::string last_spoken_;
 };
 
-// What "help" speaks.
-std::string help_text(std::string_view wake_phrase);
 // The grammar's words for `command` ("find the chair", "set range four meters"), for asking it
 // back; "" for the typed-only and unknown ones.
 std::string command_words(const UserCommand& command);

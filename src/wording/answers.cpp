@@ -7,116 +7,23 @@
 #include <cctype>
 #include <cmath>
 #include <functional>
-#include <sstream>
 
 #include "hida/core/error.hpp"
 #include "hida/core/labels.hpp"
-#include "hida/guidance/guidance.hpp"
-#include "guidance/geometry.hpp"
+#include "hida/wording/wording.hpp"
+#include "wording/words.hpp"
 
-namespace hida::guidance {
+namespace hida::wording {
+
+using namespace guidance;  // the scene and reports it words
 
 namespace {
-
-std::string normalise(std::string_view text) {
-  std::string out;
-  for (char ch : text) {
-    const unsigned char c = static_cast<unsigned char>(ch);
-    if (std::isalpha(c)) out += static_cast<char>(std::tolower(c));
-    else if (!out.empty() && out.back() != ' ') out += ' ';
-  }
-  while (!out.empty() && out.back() == ' ') out.pop_back();
-  return out;
-}
-
-std::vector<std::string> split_words(const std::string& s) {
-  std::vector<std::string> words;
-  std::istringstream in(s);
-  for (std::string w; in >> w;) words.push_back(w);
-  return words;
-}
-
-std::string join(const std::vector<std::string>& words, size_t from, size_t to) {
-  std::string out;
-  for (size_t i = from; i < to; ++i) out += (out.empty() ? "" : " ") + words[i];
-  return out;
-}
-
-struct Synonym {
-  std::string_view spoken, benchmark_name;
-};
-// Everyday words for the benchmark classes (singular; plurals are reduced before lookup).
-constexpr Synonym kSynonyms[] = {
-    {"couch", "sofa"},
-    {"settee", "sofa"},
-    {"loveseat", "sofa"},
-    {"fridge", "refrigerator"},
-    {"freezer", "refrigerator"},
-    {"bookcase", "bookshelf"},
-    {"book shelf", "bookshelf"},
-    {"shelf", "bookshelf"},
-    {"shelving", "bookshelf"},
-    {"seat", "chair"},
-    {"stool", "chair"},
-    {"armchair", "chair"},
-    {"cupboard", "cabinet"},
-    {"wardrobe", "cabinet"},
-    {"dresser", "cabinet"},
-    {"drawer", "cabinet"},
-    {"chest of drawer", "cabinet"},
-    {"nightstand", "cabinet"},
-    {"closet", "cabinet"},
-    {"worktop", "counter"},
-    {"countertop", "counter"},
-    {"drape", "curtain"},
-    {"blind", "curtain"},
-    {"shower", "shower curtain"},
-    {"loo", "toilet"},
-    {"wc", "toilet"},
-    {"lavatory", "toilet"},
-    {"basin", "sink"},
-    {"washbasin", "sink"},
-    {"wash basin", "sink"},
-    {"bath", "bathtub"},
-    {"tub", "bathtub"},
-    {"bath tub", "bathtub"},
-    {"doorway", "door"},
-    {"exit", "door"},
-    {"painting", "picture"},
-    {"poster", "picture"},
-    {"photo", "picture"},
-    {"workstation", "desk"},
-    {"furniture", "otherfurniture"},
-};
-
-int lookup_phrase(const std::string& phrase) {
-  if (auto c = class_from_name(phrase)) return *c;
-  for (const Synonym& s : kSynonyms)
-    if (s.spoken == phrase) return *class_from_name(s.benchmark_name);
-  return -1;
-}
-
-// "shelves" -> "shelf", "couches" -> "couch", "chairs" -> "chair".
-std::vector<std::string> singulars(const std::string& w) {
-  std::vector<std::string> out{w};
-  auto ends = [&](std::string_view suf) { return w.size() > suf.size() + 1 && w.ends_with(suf); };
-  if (ends("ves")) out.push_back(w.substr(0, w.size() - 3) + "f");
-  if (ends("ies")) out.push_back(w.substr(0, w.size() - 3) + "y");
-  if (ends("es")) out.push_back(w.substr(0, w.size() - 2));
-  if (ends("s")) out.push_back(w.substr(0, w.size() - 1));
-  return out;
-}
 
 constexpr std::string_view kHours[] = {"twelve", "one",   "two",   "three", "four", "five",
                                        "six",    "seven", "eight", "nine",  "ten",  "eleven"};
 constexpr std::string_view kRelative[] = {
     "ahead",  "slightly right", "half right", "right", "sharp right", "behind right",
     "behind", "behind left",    "sharp left", "left",  "half left",   "slightly left"};
-
-std::string capitalised(std::string s) {
-  if (!s.empty()) s[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(s[0])));
-  return s;
-}
 
 std::string class_words(int class_index) {
   if (class_index < 0 || class_index >= kNumClasses) return "obstacle";
@@ -149,27 +56,27 @@ std::string obstacle_name(const SceneModel& scene, const Obstacle& o, bool full,
 }
 
 // "between ten and two o'clock" / "from slightly left to half right"; empty for one sector.
-std::string span_words(int first, int last, Wording wording) {
+std::string span_words(int first, int last, Directions wording) {
   if (first == last) return "";
-  if (wording == Wording::clock)
+  if (wording == Directions::clock)
     return "between " + std::string(kHours[first]) + " and " + std::string(kHours[last]) +
            " o'clock";
   return "from " + std::string(kRelative[first]) + " to " + std::string(kRelative[last]);
 }
 
 // Several sectors in one phrase: "five, seven o'clock" / "behind right, behind left".
-std::string sectors_words(const std::vector<int>& sectors, Wording wording) {
+std::string sectors_words(const std::vector<int>& sectors, Directions wording) {
   std::string out;
   for (size_t i = 0; i < sectors.size(); ++i) {
     if (i) out += ", ";
-    out += wording == Wording::clock ? std::string(kHours[sectors[i]])
-                                     : std::string(kRelative[sectors[i]]);
+    out += wording == Directions::clock ? std::string(kHours[sectors[i]])
+                                        : std::string(kRelative[sectors[i]]);
   }
-  return wording == Wording::clock ? out + " o'clock" : out;
+  return wording == Directions::clock ? out + " o'clock" : out;
 }
 
 // Keeps as many leading sectors as fit a brief sentence built by `make`.
-std::string fit_brief(std::vector<int> sectors, Wording wording,
+std::string fit_brief(std::vector<int> sectors, Directions wording,
                       const std::function<std::string(const std::string&)>& make) {
   while (sectors.size() > 1 &&
          count_words(make(sectors_words(sectors, wording))) > word_budget(Verbosity::brief))
@@ -210,7 +117,7 @@ std::string brief_naming(const SceneModel& scene, const Obstacle& o, Make make) 
 
 Sentence obstacle_sentence(const SceneModel& scene, const Obstacle& o, const Phrasing& phrasing,
                            const std::string& lead) {
-  const Wording wording = phrasing.directions;
+  const Directions wording = phrasing.directions;
   const std::string full_name = obstacle_name(scene, o, true);
   const std::string dir = direction_words(o.sector, wording);
   const std::string span = span_words(o.span_first, o.span_last, wording);
@@ -226,54 +133,6 @@ Sentence obstacle_sentence(const SceneModel& scene, const Obstacle& o, const Phr
 
 }  // namespace
 
-int class_from_spoken(std::string_view text) {
-  std::vector<std::string> words = split_words(normalise(text));
-  constexpr std::string_view kFillers[] = {"a",  "an",      "the",     "my",   "some",  "any",
-                                           "me", "nearest", "closest", "next", "please"};
-  std::erase_if(words, [&](const std::string& w) {
-    return std::find(std::begin(kFillers), std::end(kFillers), w) != std::end(kFillers);
-  });
-  // The whole phrase first ("shower curtain", "chest of drawers"), then shorter tails: the head
-  // noun of "office chair" or "kitchen counter" is its last word.
-  for (size_t from = 0; from < words.size(); ++from) {
-    std::vector<std::string> tail(words.begin() + from, words.end());
-    for (const std::string& last : singulars(tail.back())) {
-      tail.back() = last;
-      if (int c = lookup_phrase(join(tail, 0, tail.size())); c >= 0) return c;
-    }
-  }
-  return -1;
-}
-
-Request parse_request(std::string_view text) {
-  const std::string s = normalise(text);
-  const std::vector<std::string> words = split_words(s);
-  Request r;
-  if (words.empty()) return r;
-  auto has = [&](std::string_view w) {
-    return std::find(words.begin(), words.end(), w) != words.end();
-  };
-  if (has("repeat") || s == "again" || s == "say again" || s == "say that again") {
-    r.kind = Request::Kind::repeat;
-  } else if (has("more") || s == "continue" || s == "next" || s == "go on") {
-    r.kind = Request::Kind::more;
-  } else if (words[0] == "find" || words[0] == "locate" || words[0] == "search" ||
-             (words[0] == "look" && words.size() > 2 && words[1] == "for") ||
-             (words[0] == "where" && words.size() > 2)) {
-    size_t from = words[0] == "look" ? 2 : 1;
-    while (from < words.size() && (words[from] == "is" || words[from] == "are" ||
-                                   words[from] == "s" || words[from] == "for"))
-      ++from;
-    r.kind = Request::Kind::find;
-    r.name = join(words, from, words.size());
-    if (r.name.empty()) r.kind = Request::Kind::unknown;
-  } else if (has("obstacle") || has("obstacles") || has("around") || has("free") || has("way") ||
-             has("avoid") || has("go")) {
-    r.kind = Request::Kind::obstacles;
-  }
-  return r;
-}
-
 Verbosity parse_verbosity(std::string_view v) {
   if (v == "brief") return Verbosity::brief;
   if (v == "normal") return Verbosity::normal;
@@ -282,9 +141,9 @@ Verbosity parse_verbosity(std::string_view v) {
        static_cast<int>(v.size()), v.data());
 }
 
-Wording parse_wording(std::string_view v) {
-  if (v == "clock") return Wording::clock;
-  if (v == "relative") return Wording::relative;
+Directions parse_directions(std::string_view v) {
+  if (v == "clock") return Directions::clock;
+  if (v == "relative") return Directions::relative;
   fail("guidance.wording: expected clock or relative, got '%.*s'", static_cast<int>(v.size()),
        v.data());
 }
@@ -309,10 +168,10 @@ int count_words(std::string_view text) {
   return n;
 }
 
-std::string direction_words(int sector, Wording wording) {
+std::string direction_words(int sector, Directions wording) {
   sector = ((sector % kSectors) + kSectors) % kSectors;
-  return wording == Wording::clock ? std::string(kHours[sector]) + " o'clock"
-                                   : std::string(kRelative[sector]);
+  return wording == Directions::clock ? std::string(kHours[sector]) + " o'clock"
+                                      : std::string(kRelative[sector]);
 }
 
 Units parse_units(std::string_view v) {
@@ -333,19 +192,8 @@ const char* to_string(Units units) {
 }
 
 Phrasing phrasing_of(const Settings& settings) {
-  return {parse_wording(settings.wording), parse_units(settings.units), settings.step_length_m};
+  return {parse_directions(settings.wording), parse_units(settings.units), settings.step_length_m};
 }
-
-namespace {
-
-// "2.3", "2" (a whole number loses its ".0").
-std::string tenths(double v) {
-  std::string n = strprintf("%.1f", v);
-  if (n.ends_with(".0")) n.resize(n.size() - 2);
-  return n;
-}
-
-}  // namespace
 
 std::string distance_words(double metres, const Phrasing& phrasing) {
   switch (phrasing.units) {
@@ -379,7 +227,7 @@ std::string distance_words(double metres, const Phrasing& phrasing) {
 
 std::vector<Sentence> describe(const SceneModel& scene, const ObstacleReport& rep,
                                const Phrasing& phrasing) {
-  const Wording wording = phrasing.directions;
+  const Directions wording = phrasing.directions;
   std::vector<Sentence> out;
   // Walls are everywhere in a room: name them only when they are what is ahead.
   std::vector<const Obstacle*> named;
@@ -453,7 +301,7 @@ std::vector<Sentence> not_found_sentences(const FindReport& rep, const std::stri
 // distance are one warning in the short form, the long form names each one's direction.
 void add_warnings(const SceneModel& scene, const FindReport& rep, const Phrasing& phrasing,
                   std::vector<Sentence>& out) {
-  const Wording wording = phrasing.directions;
+  const Directions wording = phrasing.directions;
   for (const Obstacle& o : rep.on_the_way) {
     Sentence warning{
         brief_naming(scene, o,
@@ -482,11 +330,12 @@ void add_warnings(const SceneModel& scene, const FindReport& rep, const Phrasing
 // budget), one warning per obstacle on the way, then how far it is to walk.
 std::vector<Sentence> describe(const SceneModel& scene, const FindReport& rep,
                                const Phrasing& phrasing) {
-  const Wording wording = phrasing.directions;
+  const Directions wording = phrasing.directions;
   std::vector<Sentence> out;
-  std::vector<std::string> asked_words = split_words(normalise(rep.asked));
+  std::vector<std::string> asked_words = request_words(rep.asked);
   if (asked_words.size() > 3) asked_words.erase(asked_words.begin(), asked_words.end() - 3);
-  const std::string asked = join(asked_words, 0, asked_words.size());
+  std::string asked;
+  for (const std::string& w : asked_words) asked += (asked.empty() ? "" : " ") + w;
   if (rep.asked_class < 0) {
     out.push_back({"I don't know " + (asked.empty() ? std::string("that") : "a " + asked) + ".",
                    "I don't know " + (asked.empty() ? std::string("that") : "a " + asked) +
@@ -558,4 +407,4 @@ std::string Speech::next_chunk() {
   return chunk;
 }
 
-}  // namespace hida::guidance
+}  // namespace hida::wording

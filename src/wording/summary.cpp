@@ -9,10 +9,12 @@
 #include <vector>
 
 #include "hida/core/labels.hpp"
-#include "hida/guidance/guidance.hpp"
-#include "guidance/geometry.hpp"
+#include "hida/wording/wording.hpp"
+#include "wording/words.hpp"
 
-namespace hida::guidance {
+namespace hida::wording {
+
+using namespace guidance;  // the scene it summarises
 
 namespace {
 
@@ -76,16 +78,10 @@ std::vector<Item> certain_items(const SceneModel& scene, const WearerPose& pose,
 std::string sentence_of(const std::vector<std::string>& parts) {
   std::string out;
   for (const std::string& p : parts) out += (out.empty() ? "" : ", ") + p;
-  if (!out.empty()) out[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(out[0])));
-  return out + ".";
+  return capitalised(out) + ".";
 }
 
 }  // namespace
-
-const char* region_words(int sector) {
-  constexpr const char* kRegions[] = {"ahead", "on your right", "behind you", "on your left"};
-  return kRegions[((sector + 1) % kSectors) / 3];
-}
 
 std::string summary_words(const SceneModel& scene, const WearerPose& pose) {
   int unsure = 0;
@@ -106,4 +102,4 @@ std::string summary_words(const SceneModel& scene, const WearerPose& pose) {
   return out;
 }
 
-}  // namespace hida::guidance
+}  // namespace hida::wording
