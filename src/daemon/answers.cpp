@@ -7,20 +7,20 @@
 
 namespace hida::daemon {
 
-std::string answer_words(const Scene* scene, const Pose& camera, const voice::UserCommand& command,
-                         const guidance::Settings& settings, wording::Speech& speech) {
+Answer answer_command(const Scene* scene, const Pose& camera, const voice::UserCommand& command,
+                      const guidance::Settings& settings, wording::Speech& speech) {
   using voice::CommandKind;
-  if (!scene) return wording::kNoSceneYet;
-  if (command.kind == CommandKind::more) return speech.more();
-  if (command.kind == CommandKind::repeat) return speech.repeat();
+  if (!scene) return {wording::kNoSceneYet};
+  if (command.kind == CommandKind::more) return {speech.more()};
+  if (command.kind == CommandKind::repeat) return {speech.repeat()};
   const guidance::WearerPose pose = guidance::wearer_pose_from_camera(
       scene->segmentation.floor_from_map * camera.world_from_sensor);
   const wording::Phrasing phrasing = wording::phrasing_of(settings);
   if (command.kind != CommandKind::find) {
     const auto report = guidance::avoid_obstacles(scene->model, pose, settings.range_m);
-    return speech.say(wording::describe(scene->model, report, phrasing));
+    return {speech.say(wording::describe(scene->model, report, phrasing))};
   }
-  if (!scene->recognised) return wording::kCannotRecognise;
+  if (!scene->recognised) return {wording::kCannotRecognise};
   const std::string name(kClasses[size_t(command.class_index)].name);
   const auto found = guidance::find_object(scene->model, pose, name);
   // One log line: the journal shows each line as an entry. Built only when info is logged: the
@@ -28,7 +28,7 @@ std::string answer_words(const Scene* scene, const Pose& camera, const voice::Us
   if (log::enabled(log::Level::info))
     log::info("find %s: %s", name.c_str(),
               nlohmann::json::parse(guidance::to_json(scene->model, found)).dump().c_str());
-  return speech.say(wording::describe(scene->model, found, phrasing));
+  return {speech.say(wording::describe(scene->model, found, phrasing)), found.object};
 }
 
 }  // namespace hida::daemon

@@ -13,7 +13,11 @@ namespace hida::daemon {
 // What answers a query (find, obstacles, more, repeat) on the last scene, for the wearer where
 // they stand and look now (`camera`, the tracker's latest pose in the map frame), not where the
 // scan began. `scene` null: no scan yet. `speech` keeps what "more" and "repeat" go on with.
-std::string answer_words(const Scene* scene, const Pose& camera, const voice::UserCommand& command,
-                         const guidance::Settings& settings, wording::Speech& speech);
+struct Answer {
+  std::string words;
+  int found = -1;  // a find's object (SceneModel::objects), for the beacon; -1 none
+};
+Answer answer_command(const Scene* scene, const Pose& camera, const voice::UserCommand& command,
+                      const guidance::Settings& settings, wording::Speech& speech);
 
 }  // namespace hida::daemon

@@ -11,7 +11,8 @@ SpeechOutput open_speech_output(const std::string& dir, const std::string& playb
   SpeechOutput out;
   if (!dir.empty()) {
     std::filesystem::create_directories(dir);
-    out.sink = std::make_unique<voice::WavFileSink>(dir + "/speech.wav", voice::kCaptureRate);
+    // Stereo, as the headset is: the beacon's pan is in the file.
+    out.sink = std::make_unique<voice::WavFileSink>(dir + "/speech.wav", voice::kCaptureRate, 2);
     out.transcript = std::fopen((dir + "/transcript.txt").c_str(), "w");
     if (!out.transcript) fail("%s: cannot write transcript.txt", dir.c_str());
     return out;

@@ -86,9 +86,9 @@ int run(int argc, char** argv) {
       << "perception:\n  model: " << src << "/models/hida-ddunet-s.safetensors\n"
       << "daemon:\n  log_level: info\n";
 
-  std::vector<double> first_word, result;
-  std::printf("%-6s %12s %12s %10s  %s\n", "cycle", "first word s", "result s", "close ms",
-              "perception");
+  std::vector<double> first_word, result, beacon_hz;
+  std::printf("%-6s %12s %12s %10s %10s  %s\n", "cycle", "first word s", "result s", "close ms",
+              "beacon Hz", "perception");
   for (int c = 1; c <= cycles; ++c) {
     const fs::path run = tmp / strprintf("cycle%d", c);
     fs::create_directories(run);
@@ -102,10 +102,14 @@ int run(int argc, char** argv) {
     std::ofstream(run / "hidad.log") << log;
     const double w = number_after(log, "scan end to first word"),
                  r = number_after(log, "scan end to result spoken");
+    // The beacon after "find a chair", until "obstacles" replaces it: how often its pan was
+    // recomputed from the tracker's pose (the wearer stands still once the recording has ended).
+    const double hz =
+        number_after(log, "beacon: toward the [a-z ]+ ended \\([a-z ]+\\): [0-9]+ updates,");
     std::smatch stages;
     const bool has_stages = std::regex_search(log, stages, std::regex("perception: (PRE[^;\n]*)"));
-    std::printf("%-6d %12.2f %12.2f %10.0f  %s%s\n", c, w, r,
-                number_after(log, "ms to close: loop [0-9]+, map"),
+    std::printf("%-6d %12.2f %12.2f %10.0f %10.1f  %s%s\n", c, w, r,
+                number_after(log, "ms to close: loop [0-9]+, map"), hz,
                 has_stages ? stages[1].str().c_str() : "-",
                 exited ? "" : "  (hidad failed: see its log)");
     std::fflush(stdout);
@@ -114,6 +118,7 @@ int run(int argc, char** argv) {
       continue;
     }
     first_word.push_back(w), result.push_back(r);
+    if (hz >= 0) beacon_hz.push_back(hz);
   }
   const double mw = median(first_word), mr = median(result);
   std::printf(
@@ -128,6 +133,9 @@ int run(int argc, char** argv) {
   };
   goal("scan_end_to_first_word", mw, 1.0);
   goal("scan_end_to_result", mr, 1.0);
+  const double hz = median(beacon_hz);
+  std::printf("goal beacon_update_rate: %.1f Hz (target >= 10) %s\n", hz,
+              hz >= 10 ? "ok" : "short");
   return result.empty() ? 1 : 0;
 }
 

@@ -8,6 +8,7 @@
 //
 // The main thread owns the Dialogue; every other thread talks to it through one bounded inbox
 // and reads shared state only through small mutex-protected snapshots.
+#include <numbers>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -144,10 +145,12 @@ int Daemon::run() {
   int last_saved_scan = 0;
   while (!signals_.terminate) {
     if (signals_.reload.exchange(false)) reload();
-    const double wait = std::clamp(dialogue_.deadline() - now_s(), 0.0, 0.1);
+    const double longest = beacon_.active() ? Beacon::kUpdateS : 0.1;
+    const double wait = std::clamp(dialogue_.deadline() - now_s(), 0.0, longest);
     if (auto item = inbox_.pop(std::chrono::milliseconds(int(wait * 1000) + 1)))
       handle(std::move(*item));
     handle({event(voice::Event::Kind::tick), nullptr});
+    update_beacon();
     while (auto notice = notices_.try_pop()) speak(*notice, voice::Priority::urgent, nullptr);
     state_ = dialogue_.state();
     if (dialogue_.state() != last_state) {
@@ -167,6 +170,7 @@ int Daemon::run() {
       break;
     }
   }
+  end_beacon("hidad stopping");
   notify_stopping();
   log::notice("hidad: stopping");
   control_.reset();
@@ -276,10 +280,14 @@ void Daemon::execute(const voice::Action& a, std::string* reply) {
     case K::speak: speak(a.text, a.priority, reply); break;
     case K::earcon: speaker_->play(a.earcon); break;
     case K::stop_speech: speaker_->stop_all(); break;
+    case K::stop_guiding: end_beacon("stopped"); break;
     case K::listen_for_command: listener_->listen_for_command(); break;
     case K::listen_for_wake: listener_->listen_for_wake(); break;
     case K::listen_for_answer: listener_->listen_for_answer(); break;
-    case K::start_scan: tracking_->command(ScanCommand::start); break;
+    case K::start_scan:
+      end_beacon("a new scan");  // the scene it points into is about to be replaced
+      tracking_->command(ScanCommand::start);
+      break;
     case K::stop_scan:
       tracking_->command(a.value > 0 ? ScanCommand::stop_keep : ScanCommand::stop_discard);
       if (a.value > 0) {
@@ -320,10 +328,53 @@ void Daemon::execute(const voice::Action& a, std::string* reply) {
 
 void Daemon::answer_query(const voice::Action& a, std::string* reply) {
   voice::Event answer = event(voice::Event::Kind::answer);
-  answer.text = answer_words(perception_->scene().get(), tracking_->snapshot().pose, a.command,
-                             config_.guidance, speech_);
+  const std::shared_ptr<const Scene> scene = perception_->scene();
+  const Answer said =
+      answer_command(scene.get(), tracking_->snapshot().pose, a.command, config_.guidance, speech_);
+  answer.text = said.words;
   answer.more = speech_.has_more();
+  using voice::CommandKind;
+  if (said.found >= 0 || a.command.kind == CommandKind::find ||
+      a.command.kind == CommandKind::obstacles)
+    end_beacon("a new question");  // the old target is not what the wearer wants now
+  if (said.found >= 0) {
+    beacon_.start(scene, said.found, now_s());
+    log::notice("beacon: toward the %s", beacon_.target().c_str());
+  }
   for (const voice::Action& b : dialogue_.handle(answer)) execute(b, reply);
+}
+
+void Daemon::update_beacon() {
+  const Beacon::Update u = beacon_.update(tracking_->snapshot(), now_s());
+  using Kind = Beacon::Update::Kind;
+  if (u.kind == Kind::none) return;
+  if (u.kind == Kind::lost) {
+    end_beacon("tracking lost");
+    publish({{"event", "beacon"}, {"state", "lost"}});
+    speak(wording::kBeaconLost, voice::Priority::urgent, nullptr);
+    return;
+  }
+  publish({{"event", "beacon"},
+           {"state", u.kind == Kind::reached ? "reached" : "on"},
+           {"class", beacon_.target()},
+           {"bearing_deg", std::round(u.cue.bearing_rad * 1800 / std::numbers::pi) / 10},
+           {"distance_m", std::round(u.cue.distance_m * 100) / 100},
+           {"pan", std::round(u.cue.pan * 100) / 100}});
+  if (u.kind == Kind::reached) {
+    end_beacon("reached");
+    speak(wording::beacon_reached(beacon_.target()), voice::Priority::urgent, nullptr);
+    return;
+  }
+  speaker_->set_beacon(u.cue.pan, u.cue.interval_s);
+}
+
+// Also after update() has stopped it (reached, lost): the journal gets one line per beacon.
+void Daemon::end_beacon(const char* why) {
+  speaker_->stop_beacon();
+  if (beacon_.updates() == 0 && !beacon_.active()) return;  // none running, or already logged
+  log::notice("beacon: toward the %s ended (%s): %d updates, %.1f Hz", beacon_.target().c_str(),
+              why, beacon_.updates(), beacon_.rate_hz(now_s()));
+  beacon_.reset();
 }
 
 StatusView Daemon::status_view() const {

@@ -21,6 +21,7 @@
 #include "hida/guidance/guidance.hpp"
 #include "hida/voice/voice.hpp"
 #include "hida/wording/wording.hpp"
+#include "beacon.hpp"
 #include "json_text.hpp"
 #include "perception_worker.hpp"
 #include "scan_archive.hpp"
@@ -58,6 +59,8 @@ class Daemon {
   void handle(InboxItem item);
   void execute(const voice::Action& a, std::string* reply);
   void answer_query(const voice::Action& a, std::string* reply);
+  void update_beacon();  // each turn of the main loop: the pan follows the wearer
+  void end_beacon(const char* why);
   void speak(const std::string& text, voice::Priority priority, std::string* reply);
   voice::Event event(voice::Event::Kind kind) const {
     voice::Event e{kind};
@@ -101,6 +104,7 @@ class Daemon {
   voice::Dialogue dialogue_;
   std::atomic<voice::State> state_{voice::State::idle};  // dialogue_.state() for other threads
   wording::Speech speech_;
+  Beacon beacon_;
   std::unique_ptr<voice::Speaker> speaker_;
   std::unique_ptr<voice::Listener> listener_;
   std::unique_ptr<voice::ButtonWatcher> button_;

@@ -542,4 +542,15 @@ FindReport find_object(const SceneModel& scene, const WearerPose& pose, std::str
   return rep;
 }
 
+BeaconCue beacon_cue(const SceneModel& scene, const WearerPose& pose, int object) {
+  const ObjectView view = view_object(scene, pose, object);
+  BeaconCue cue;
+  cue.bearing_rad = std::atan2(view.nearest.y(), view.nearest.x());
+  cue.distance_m = view.distance_m;
+  cue.pan = std::clamp(-cue.bearing_rad / (std::numbers::pi / 2), -1.0, 1.0);
+  cue.interval_s = std::clamp(0.05 + 0.2 * cue.distance_m, 0.25, 1.0);
+  cue.reached = cue.distance_m <= kBeaconReachedM;
+  return cue;
+}
+
 }  // namespace hida::guidance

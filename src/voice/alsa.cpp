@@ -1,4 +1,5 @@
-// ALSA playback sink and capture source: mono s16, with xrun recovery (snd_pcm_recover) and
+// ALSA playback sink (stereo s16, mono where the device has one channel) and capture source
+// (mono s16), with xrun recovery (snd_pcm_recover) and
 // device-loss handling (a Bluetooth headset walks out of range).
 #include <alsa/asoundlib.h>
 
@@ -15,18 +16,18 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 snd_pcm_t* open_pcm(const std::string& device, snd_pcm_stream_t stream, int rate, int mode,
-                    int& actual_rate) {
+                    int& actual_rate, unsigned channels = 1) {
   snd_pcm_t* pcm = nullptr;
   const char* what = stream == SND_PCM_STREAM_PLAYBACK ? "playback" : "capture";
   if (int err = snd_pcm_open(&pcm, device.c_str(), stream, mode); err < 0)
     fail("ALSA %s device '%s': %s", what, device.c_str(), snd_strerror(err));
   // soft_resample = 1: a plug device converts; 100 ms of buffer rides out scheduling hiccups.
-  if (int err = snd_pcm_set_params(pcm, SND_PCM_FORMAT_S16_LE, SND_PCM_ACCESS_RW_INTERLEAVED, 1,
-                                   unsigned(rate), 1, 100000);
+  if (int err = snd_pcm_set_params(pcm, SND_PCM_FORMAT_S16_LE, SND_PCM_ACCESS_RW_INTERLEAVED,
+                                   channels, unsigned(rate), 1, 100000);
       err < 0) {
     snd_pcm_close(pcm);
-    fail("ALSA %s device '%s': cannot set mono s16 at %d Hz: %s", what, device.c_str(), rate,
-         snd_strerror(err));
+    fail("ALSA %s device '%s': cannot set %u-channel s16 at %d Hz: %s", what, device.c_str(),
+         channels, rate, snd_strerror(err));
   }
   snd_pcm_hw_params_t* hw = nullptr;
   snd_pcm_hw_params_alloca(&hw);
@@ -38,19 +39,28 @@ snd_pcm_t* open_pcm(const std::string& device, snd_pcm_stream_t stream, int rate
 
 class AlsaPlayback final : public AudioSink {
  public:
+  // Stereo for the beacon's pan; a one-channel device gets mono.
   AlsaPlayback(std::string device, int rate) : device_(std::move(device)) {
-    pcm_ = open_pcm(device_, SND_PCM_STREAM_PLAYBACK, rate, 0, rate_);
+    try {
+      pcm_ = open_pcm(device_, SND_PCM_STREAM_PLAYBACK, rate, 0, rate_, 2);
+    } catch (const Error& e) {
+      log::notice("%s; playing mono", e.what());
+      channels_ = 1;
+      pcm_ = open_pcm(device_, SND_PCM_STREAM_PLAYBACK, rate, 0, rate_, 1);
+    }
   }
   ~AlsaPlayback() override {
     if (pcm_) snd_pcm_close(pcm_);
   }
   int rate() const override { return rate_; }
+  int channels() const override { return int(channels_); }
 
   void write(std::span<const int16_t> s) override {
     if (!pcm_ && !reopen()) return;  // device gone: speech is lost, not queued forever
+    const size_t frames = s.size() / channels_;
     size_t done = 0;
-    while (done < s.size()) {
-      snd_pcm_sframes_t n = snd_pcm_writei(pcm_, s.data() + done, s.size() - done);
+    while (done < frames) {
+      snd_pcm_sframes_t n = snd_pcm_writei(pcm_, s.data() + done * channels_, frames - done);
       if (n < 0) n = snd_pcm_recover(pcm_, int(n), 1);  // underrun / suspend
       if (n < 0) {
         log::warn("ALSA playback '%s' lost: %s", device_.c_str(), snd_strerror(int(n)));
@@ -80,7 +90,7 @@ class AlsaPlayback final : public AudioSink {
     lost_at_ = Clock::now();
     try {
       int r = 0;
-      pcm_ = open_pcm(device_, SND_PCM_STREAM_PLAYBACK, rate_, 0, r);
+      pcm_ = open_pcm(device_, SND_PCM_STREAM_PLAYBACK, rate_, 0, r, channels_);
       if (r != rate_) {
         snd_pcm_close(pcm_);
         pcm_ = nullptr;
@@ -94,6 +104,7 @@ class AlsaPlayback final : public AudioSink {
   std::string device_;
   snd_pcm_t* pcm_ = nullptr;
   int rate_ = 0;
+  unsigned channels_ = 2;
   Clock::time_point lost_at_{};
 };
 

@@ -89,6 +89,7 @@ const char* action_name(Action::Kind k) {
     case Action::Kind::speak: return "speak";
     case Action::Kind::earcon: return "earcon";
     case Action::Kind::stop_speech: return "stop_speech";
+    case Action::Kind::stop_guiding: return "stop_guiding";
     case Action::Kind::listen_for_command: return "listen_for_command";
     case Action::Kind::listen_for_wake: return "listen_for_wake";
     case Action::Kind::listen_for_answer: return "listen_for_answer";
@@ -351,6 +352,7 @@ State Dialogue::on_command(State s, const Event& e, std::vector<Action>& out) {
         return enter(has_scene_ ? State::ready : State::idle, e.t);
       }
       out.push_back(act(Action::Kind::stop_speech));
+      out.push_back(act(Action::Kind::stop_guiding));
       return s == State::answering ? enter(State::ready, e.t) : s;
     case CommandKind::find:
     case CommandKind::obstacles:

@@ -12,6 +12,7 @@
 #include <atomic>
 #include <cerrno>
 #include <cmath>
+#include <chrono>
 #include <condition_variable>
 #include <cstring>
 #include <deque>
@@ -222,6 +223,7 @@ const char* earcon_name(Earcon e) {
     case Earcon::scan_done: return "scan_done";
     case Earcon::error: return "error";
     case Earcon::more: return "more";
+    case Earcon::beacon: return "beacon";
   }
   return "?";
 }
@@ -240,6 +242,7 @@ Audio make_earcon(Earcon e, int rate) {
     case Earcon::scan_done: tones = {{784, 0.08}, {659, 0.08}, {523, 0.14}}; break;
     case Earcon::error: tones = {{220, 0.15}, {0, 0.05}, {220, 0.15}}; break;
     case Earcon::more: tones = {{0, 0.06}, {1175, 0.05}, {0, 0.04}, {1175, 0.05}}; break;
+    case Earcon::beacon: tones = {{1568, 0.03}}; break;
   }
   Audio a;
   a.rate = rate;
@@ -260,10 +263,11 @@ Audio make_earcon(Earcon e, int rate) {
 
 // ---------------------------------------------------------------------------------------------
 
-WavFileSink::WavFileSink(const std::string& path, int rate) : path_(path), rate_(rate) {
+WavFileSink::WavFileSink(const std::string& path, int rate, int channels)
+    : path_(path), rate_(rate), channels_(std::clamp(channels, 1, 2)) {
   SF_INFO info{};
   info.samplerate = rate;
-  info.channels = 1;
+  info.channels = channels_;
   info.format = SF_FORMAT_WAV | SF_FORMAT_PCM_16;
   SNDFILE* f = sf_open(path.c_str(), SFM_WRITE, &info);
   if (!f) fail("%s: cannot write: %s", path.c_str(), sf_strerror(nullptr));
@@ -281,6 +285,7 @@ void WavFileSink::write(std::span<const int16_t> s) {
 // ---------------------------------------------------------------------------------------------
 
 struct Speaker::Impl {
+  using Clock = std::chrono::steady_clock;
   struct Item {
     std::variant<std::string, Earcon> what;
     Priority priority;
@@ -300,6 +305,10 @@ struct Speaker::Impl {
   std::atomic<double> volume{1.0};
   std::atomic<int> rate_wpm{175};  // style.rate_wpm as set_rate() last changed it
   uint64_t dropped = 0;
+  // The beacon (guarded by mu): off when interval_s is 0.
+  double beacon_pan = 0, beacon_interval_s = 0;
+  Clock::time_point next_tick{};
+  std::atomic<uint64_t> ticks{0};
   std::function<void()> on_idle;
   Heartbeat progress;  // beaten per period written while playing
   std::thread thread;
@@ -311,9 +320,15 @@ struct Speaker::Impl {
     return resample(synthesize(std::get<std::string>(item.what), now), sink->rate());
   }
 
-  void play(const Audio& a) {
+  // Mono `a` on the sink, 20 ms at a time (so barge-in is quick). On a stereo sink each channel
+  // has its gain: 1 and 1 for speech, a constant-power pan for the beacon.
+  void play(const Audio& a, double left = 1.0, double right = 1.0) {
     const size_t period = size_t(sink->rate() / 50);  // 20 ms
-    std::vector<int16_t> buf(period);
+    const size_t channels = sink->channels() == 2 ? 2 : 1;
+    std::vector<int16_t> buf(period * channels);
+    auto sample = [](double v) {
+      return static_cast<int16_t>(std::clamp(std::lround(v), -32768L, 32767L));
+    };
     for (size_t i = 0; i < a.samples.size(); i += period) {
       if (interrupt.load()) {
         sink->drop();
@@ -321,20 +336,48 @@ struct Speaker::Impl {
       }
       const size_t n = std::min(period, a.samples.size() - i);
       const double g = volume.load();
-      for (size_t k = 0; k < n; ++k)
-        buf[k] =
-            static_cast<int16_t>(std::clamp(std::lround(a.samples[i + k] * g), -32768L, 32767L));
-      sink->write({buf.data(), n});
+      for (size_t k = 0; k < n; ++k) {
+        const double v = a.samples[i + k] * g;
+        if (channels == 1) {
+          buf[k] = sample(v * std::max(left, right));
+        } else {
+          buf[2 * k] = sample(v * left);
+          buf[2 * k + 1] = sample(v * right);
+        }
+      }
+      sink->write({buf.data(), n * channels});
       progress.beat();
     }
     if (!interrupt.load()) sink->drain();
   }
 
+  // One beacon tick at the current pan (called with mu held; plays with it released).
+  void tick(std::unique_lock<std::mutex>& lock) {
+    const double angle = (std::clamp(beacon_pan, -1.0, 1.0) + 1) * std::numbers::pi / 4;
+    next_tick = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                   std::chrono::duration<double>(beacon_interval_s));
+    interrupt = false;
+    lock.unlock();
+    try {
+      play(make_earcon(Earcon::beacon, sink->rate()), std::cos(angle), std::sin(angle));
+    } catch (const std::exception& e) { log::error("speaker: %s", e.what()); }
+    lock.lock();
+    ++ticks;
+  }
+
   void run() {
     std::unique_lock lock(mu);
     for (;;) {
-      cv.wait(lock, [&] { return stop || !queue.empty(); });
+      // Until something is queued or the beacon changes; with a beacon, also until its next tick.
+      if (beacon_interval_s > 0)
+        cv.wait_until(lock, next_tick,
+                      [&] { return stop || !queue.empty() || beacon_interval_s == 0; });
+      else cv.wait(lock, [&] { return stop || !queue.empty() || beacon_interval_s > 0; });
       if (stop) return;
+      if (queue.empty()) {
+        if (beacon_interval_s > 0 && Clock::now() >= next_tick) tick(lock);
+        continue;
+      }
       Item item = std::move(queue.front());
       queue.pop_front();
       playing = true;
@@ -409,6 +452,22 @@ void Speaker::stop_all() {
   impl_->queue.clear();
   if (impl_->playing) impl_->interrupt = true;
 }
+
+void Speaker::set_beacon(double pan, double interval_s) {
+  std::lock_guard lock(impl_->mu);
+  if (impl_->beacon_interval_s == 0) impl_->next_tick = Impl::Clock::now();  // the first at once
+  impl_->beacon_pan = std::isfinite(pan) ? pan : 0.0;
+  impl_->beacon_interval_s = std::isfinite(interval_s) ? std::max(interval_s, 0.1) : 1.0;
+  impl_->cv.notify_all();
+}
+
+void Speaker::stop_beacon() {
+  std::lock_guard lock(impl_->mu);
+  impl_->beacon_interval_s = 0;
+  impl_->cv.notify_all();
+}
+
+uint64_t Speaker::beacon_ticks() const { return impl_->ticks.load(); }
 
 void Speaker::set_volume(double v) { impl_->volume = std::clamp(v, 0.05, 2.0); }
 double Speaker::volume() const { return impl_->volume.load(); }

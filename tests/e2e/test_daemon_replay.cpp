@@ -2,6 +2,9 @@
 // bundled spoken script (wake, "scan", spin, "find a chair", "obstacles") and must scan, answer
 // and save the scan, writing what it says as speech.wav and transcript.txt.
 #include <cmath>
+#include <cstring>
+#include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 
 #include "e2e.hpp"
@@ -135,6 +138,38 @@ TEST(DaemonReplay, RunsTheWholeWearCycle) {
   EXPECT_GT(trajectory.back().timestamp - trajectory.front().timestamp, 10.0);
 }
 
+// The energy of each channel of a stereo 16-bit WAV over the frames where the channels differ.
+static bool stereo_difference_energy(const std::string& path, double& left, double& right) {
+  std::ifstream f(path, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  if (bytes.size() < 12 || bytes.compare(0, 4, "RIFF") != 0 || bytes.compare(8, 4, "WAVE") != 0)
+    return false;
+  auto u32 = [&](size_t at) {
+    uint32_t v = 0;
+    std::memcpy(&v, bytes.data() + at, 4);
+    return v;
+  };
+  int channels = 0;
+  left = right = 0;
+  for (size_t at = 12; at + 8 <= bytes.size();) {
+    const std::string id = bytes.substr(at, 4);
+    const size_t size = std::min<size_t>(u32(at + 4), bytes.size() - at - 8);
+    if (id == "fmt " && size >= 4) channels = static_cast<unsigned char>(bytes[at + 10]);
+    if (id == "data") {
+      if (channels != 2) return false;
+      for (size_t i = at + 8; i + 4 <= at + 8 + size; i += 4) {
+        int16_t l = 0, r = 0;
+        std::memcpy(&l, bytes.data() + i, 2);
+        std::memcpy(&r, bytes.data() + i + 2, 2);
+        if (l != r) left += double(l) * l, right += double(r) * r;
+      }
+      return true;
+    }
+    at += 8 + size + (size & 1);
+  }
+  return false;
+}
+
 // "Find a chair" names a chair the simulator placed, within a clock sector and half a metre of
 // where it says, and not much farther than the nearest one (guidance ranks a certain chair before
 // a nearer one it is unsure of, so the nearest is not always the one named). The shipped model is
@@ -206,4 +241,13 @@ TEST(DaemonReplay, FindsTheChairTheSimulatorPlacedInTheRightDirection) {
   // certain one at 2.2 m is named), but never for one beyond the next group of furniture.
   EXPECT_LE(metres, nearest + 1.5)
       << find->text << "; the nearest chair is " << nearest << " m away";
+
+  // Then the beacon points at the chair named: its ticks, the only sound in speech.wav that
+  // differs between the ears (speech is in both), are on the side of the hour said.
+  EXPECT_TRUE(contains(c.result.output, "beacon: toward the chair")) << c.result.output;
+  double left = 0, right = 0;
+  ASSERT_TRUE(stereo_difference_energy(c.dir + "/out/speech.wav", left, right));
+  ASSERT_GT(left + right, 0) << "no beacon tick in speech.wav";
+  if (said_sector >= 1 && said_sector <= 5) { EXPECT_GT(right, left) << find->text; }
+  if (said_sector >= 7 && said_sector <= 11) { EXPECT_GT(left, right) << find->text; }
 }

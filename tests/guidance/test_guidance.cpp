@@ -1,5 +1,6 @@
 // Guidance on hand-built box scenes whose answers are worked out on paper.
 #include <gtest/gtest.h>
+#include <numbers>
 #include <png.h>
 
 #include <array>
@@ -464,6 +465,40 @@ TEST(Find, StraightToTheNearestChair) {
   EXPECT_EQ(said.front().full,
             "Found a chair, " + distance_words(rep.view.distance_m, {}) + ", at eleven o'clock.");
   expect_brief_fits(said);
+}
+
+// The beacon after a find, replayed along a walk: the wearer sets off with the chair ahead and
+// to the left, walks past it facing +x, and then turns to face it. The pan is on the chair's
+// side at every pose (left while it is left, centred when faced), the ticks speed up as it
+// nears, and standing at it is "reached".
+TEST(Beacon, PanFollowsTheBearingAlongAWalk) {
+  const Box chair = chair_at(2.0, 1.0, 1);
+  const SceneModel scene = SceneBuilder().floor().box(chair).build();
+  const int object = find_object(scene, {0, 0, 0}, "chair").object;
+  ASSERT_GE(object, 0);
+  double last_interval = 2;
+  for (double x = -1.0; x <= 3.5; x += 0.25) {
+    const WearerPose pose{x, 0, 0};
+    const BeaconCue cue = beacon_cue(scene, pose, object);
+    // Toward the nearest point of the object as guidance sees it (a footprint from the scan's
+    // points, so within a few degrees of the true box's).
+    const Eigen::Vector2d seen = view_object(scene, pose, object).nearest;
+    EXPECT_NEAR(cue.bearing_rad, std::atan2(seen.y(), seen.x()), 1e-9) << "at x " << x;
+    const Eigen::Vector2d truth = synthetic::nearest_on_footprint(chair, {x, 0});
+    EXPECT_NEAR(cue.bearing_rad, std::atan2(truth.y(), truth.x() - x), 0.1) << "at x " << x;
+    EXPECT_LT(cue.pan, 0) << "the chair is on the left, at x " << x;
+    EXPECT_DOUBLE_EQ(cue.pan, std::clamp(-cue.bearing_rad / (std::numbers::pi / 2), -1.0, 1.0));
+    if (x <= 1.5) {  // nearing: ticks at least as fast as before
+      EXPECT_LE(cue.interval_s, last_interval + 1e-9);
+      last_interval = cue.interval_s;
+    }
+  }
+  // Behind on the right: fully right, the side to turn to.
+  EXPECT_EQ(beacon_cue(scene, {3.0, -1.0, -std::numbers::pi / 2}, object).pan, 1.0);
+  const BeaconCue facing = beacon_cue(scene, {2.0, 0, std::numbers::pi / 2}, object);
+  EXPECT_NEAR(facing.pan, 0, 0.05);
+  EXPECT_FALSE(facing.reached);
+  EXPECT_TRUE(beacon_cue(scene, {2.0, 0.6, std::numbers::pi / 2}, object).reached);
 }
 
 TEST(Find, TableInTheWayIsNamedAndWalkedAround) {

@@ -301,7 +301,10 @@ TEST(Dialogue, StopCancelsScanProcessingAndSpeech) {
   r.handle(cmd("obstacles", 11));
   auto b = r.handle(cmd("stop", 12));
   EXPECT_TRUE(has(b, K::stop_speech));
+  EXPECT_TRUE(has(b, K::stop_guiding));  // and the beacon after a find
   EXPECT_EQ(r.state(), State::ready);
+  // A wake only interrupts: the beacon goes on after the wearer has spoken.
+  EXPECT_FALSE(has(r.handle(wake(13)), K::stop_guiding));
 }
 
 TEST(Dialogue, SettingsActAndConfirm) {

@@ -14,7 +14,9 @@
 #include <filesystem>
 #include <fstream>
 #include <mutex>
+#include <span>
 #include <thread>
+#include <vector>
 
 #include "hida/core/error.hpp"
 #include "hida/voice/voice.hpp"
@@ -161,6 +163,77 @@ TEST(Speaker, SpeaksIntoAWavFile) {
   EXPECT_GE(idle_calls.load(), 1);
 }
 
+// A stereo headset that keeps what it is given, unpaced.
+class StereoSink final : public AudioSink {
+ public:
+  int rate() const override { return 16000; }
+  int channels() const override { return 2; }
+  void write(std::span<const int16_t> s) override {
+    std::lock_guard lock(mu_);
+    samples_.insert(samples_.end(), s.begin(), s.end());
+  }
+  void drop() override {}
+  void drain() override {}
+  // Energy of the left and right channels, and of the frames where they differ (the beacon's).
+  void energies(double& left, double& right, size_t& differing) const {
+    std::lock_guard lock(mu_);
+    left = right = 0;
+    differing = 0;
+    for (size_t i = 0; i + 1 < samples_.size(); i += 2) {
+      left += double(samples_[i]) * samples_[i];
+      right += double(samples_[i + 1]) * samples_[i + 1];
+      differing += samples_[i] != samples_[i + 1];
+    }
+  }
+
+ private:
+  mutable std::mutex mu_;
+  std::vector<int16_t> samples_;
+};
+
+// The beacon after a find: ticks on the side of the pan, none once stopped, and never taken for
+// speech (the dialogue's "speech done" would end an answer that is still being given).
+TEST(Speaker, BeaconTicksArePannedAndAreNotSpeech) {
+  for (double pan : {-1.0, 0.0, 0.6}) {
+    auto owner = std::make_unique<StereoSink>();
+    StereoSink* sink = owner.get();
+    std::atomic<int> idle_calls{0};
+    Speaker sp(std::move(owner), {});
+    sp.set_on_idle([&] { ++idle_calls; });
+    sp.set_beacon(pan, 0.1);
+    for (int i = 0; i < 500 && sp.beacon_ticks() < 3; ++i) std::this_thread::sleep_for(10ms);
+    ASSERT_GE(sp.beacon_ticks(), 3u) << "pan " << pan;
+    EXPECT_TRUE(sp.idle());
+    sp.stop_beacon();
+    const uint64_t ticks = sp.beacon_ticks();
+    std::this_thread::sleep_for(400ms);
+    EXPECT_LE(sp.beacon_ticks(), ticks + 1) << "ticks went on after stop_beacon";
+    EXPECT_EQ(idle_calls.load(), 0);
+    double left = 0, right = 0;
+    size_t differing = 0;
+    sink->energies(left, right, differing);
+    ASSERT_GT(left + right, 0);
+    if (pan < 0) { EXPECT_GT(left, 100 * right); }
+    if (pan == 0) { EXPECT_NEAR(left / right, 1.0, 0.01); }
+    if (pan > 0) {
+      EXPECT_GT(right, 3 * left);  // 0.6: mostly right, a little left
+    }
+  }
+}
+
+TEST(Speaker, SpeechOnAStereoHeadsetIsInBothEars) {
+  auto owner = std::make_unique<StereoSink>();
+  StereoSink* sink = owner.get();
+  Speaker sp(std::move(owner), {});
+  sp.say("Chair, two metres, one o'clock.");
+  ASSERT_TRUE(sp.wait_idle(10s));
+  double left = 0, right = 0;
+  size_t differing = 0;
+  sink->energies(left, right, differing);
+  EXPECT_GT(left, 0);
+  EXPECT_EQ(differing, 0u);
+}
+
 TEST(Speaker, BargeInStopsSpeechAtOnce) {
   auto owner = std::make_unique<PacedSink>();
   PacedSink* sink = owner.get();
@@ -265,9 +338,17 @@ TEST(Speaker, PlaysThroughAlsaFilePcm) {
     sp.say("Door at ten o'clock.");
     ASSERT_TRUE(sp.wait_idle(10s));
   }
+  // In stereo, as a headset plays it (the beacon is panned): interleaved, the same in both ears.
   const Audio played = read_audio(dir + "/played.raw");
-  EXPECT_NEAR(played.duration_s(), synthesize("Door at ten o'clock.").duration_s(), 0.1);
-  EXPECT_GT(rms_dbfs(played.samples), -35);
+  Audio left;
+  bool same = true;
+  for (size_t i = 0; i + 1 < played.samples.size(); i += 2) {
+    left.samples.push_back(played.samples[i]);
+    same = same && played.samples[i] == played.samples[i + 1];
+  }
+  EXPECT_TRUE(same);
+  EXPECT_NEAR(left.duration_s(), synthesize("Door at ten o'clock.").duration_s(), 0.1);
+  EXPECT_GT(rms_dbfs(left.samples), -35);
   EXPECT_THROW(open_alsa_playback("no_such_device_xyz"), hida::Error);
 }
 

@@ -139,7 +139,7 @@ SceneModel build_scene(const PointCloud& cloud, const std::vector<Instance>& ins
 // An object as the wearer sees it from one pose (wearer frame, the paper's five points).
 struct ObjectView {
   int object = -1;          // index into SceneModel::objects
-  Eigen::Vector2d nearest;  // nearest footprint point
+  Eigen::Vector2d nearest;  // nearest footprint point, wearer frame (x ahead, y left)
   double distance_m = 0;
   int sector = 0;                           // of the nearest point
   std::array<Eigen::Vector2d, 4> extremes;  // min x, max x, min y, max y
@@ -207,6 +207,20 @@ struct FindReport {
 // per tier), certain objects before maybe ones: a certain chair 2 m away beats a maybe at 1 m.
 // To follow it as the wearer moves, call view_object(scene, pose, report.object) per pose.
 FindReport find_object(const SceneModel& scene, const WearerPose& pose, std::string_view name);
+
+// The beacon after a find: a tick panned toward the found object from where the wearer stands
+// now, recomputed as they turn and walk.
+inline constexpr double kBeaconReachedM = 0.5;  // as close as a hand reaches
+struct BeaconCue {
+  double bearing_rad = 0;  // to the object's nearest point, wearer frame, left positive
+  double distance_m = 0;
+  // -1 all left .. 1 all right: -bearing / 90 degrees, clamped, so that an object behind sounds
+  // fully on the side to turn to, and ahead sounds centred.
+  double pan = 0;
+  double interval_s = 1;  // between ticks: 0.25 s within a metre, up to 1 s from 4 m
+  bool reached = false;   // within kBeaconReachedM
+};
+BeaconCue beacon_cue(const SceneModel& scene, const WearerPose& pose, int object);
 
 // A typed or recognised request: "obstacles", "find a chair", "where is the fridge", "more",
 // "repeat".

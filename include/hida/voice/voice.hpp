@@ -222,9 +222,10 @@ Audio synthesize(std::string_view text, const SpeechStyle& style = {});
 void check_voice(const std::string& voice);
 
 // more: an answer was cut at the word budget and "more" holds the rest.
-enum class Earcon { listening, scan_start, scan_done, error, more };
+// beacon: the short tick that points the way after a find (Speaker::set_beacon).
+enum class Earcon { listening, scan_start, scan_done, error, more, beacon };
 inline constexpr std::array kEarcons{Earcon::listening, Earcon::scan_start, Earcon::scan_done,
-                                     Earcon::error, Earcon::more};
+                                     Earcon::error,     Earcon::more,       Earcon::beacon};
 const char* earcon_name(Earcon earcon);
 Audio make_earcon(Earcon earcon, int rate);
 
@@ -235,6 +236,8 @@ class AudioSink {
  public:
   virtual ~AudioSink() = default;
   virtual int rate() const = 0;
+  // 1 (mono) or 2 (stereo; bone-conduction headsets are): write() takes interleaved frames.
+  virtual int channels() const { return 1; }
   // Blocks until the device has taken the samples (ALSA paces playback this way).
   virtual void write(std::span<const int16_t> samples) = 0;
   // Barge-in: discard whatever the device still has buffered.
@@ -242,25 +245,27 @@ class AudioSink {
   // Let buffered audio play out (end of an utterance).
   virtual void drain() = 0;
 };
-// ALSA playback, mono s16, at the rate the device accepts nearest to `rate`. Throws hida::Error.
+// ALSA playback, s16 in stereo (mono where the device has one channel), at the rate the device
+// accepts nearest to `rate`. Throws hida::Error.
 std::unique_ptr<AudioSink> open_alsa_playback(const std::string& device, int rate = kCaptureRate);
 // Streams what is written to a WAV file whose header is kept valid after every write, so a
 // long-running daemon holds none of it in memory and a crash keeps what was said. Throws
 // hida::Error when the file cannot be opened or written.
 class WavFileSink : public AudioSink {
  public:
-  WavFileSink(const std::string& path, int rate);
+  WavFileSink(const std::string& path, int rate, int channels = 1);
   ~WavFileSink() override;
   WavFileSink(const WavFileSink&) = delete;
   WavFileSink& operator=(const WavFileSink&) = delete;
   int rate() const override { return rate_; }
+  int channels() const override { return channels_; }
   void write(std::span<const int16_t> samples) override;
   void drop() override {}
   void drain() override {}
 
  private:
   std::string path_;
-  int rate_;
+  int rate_, channels_;
   ::sf_private_tag* file_ = nullptr;
 };
 // Discards everything (no headset): speech is only logged, and nothing accumulates.
@@ -295,6 +300,13 @@ class Speaker {
   // Words per minute of the utterances synthesised from now on, clamped to [kMinRateWpm, kMaxRateWpm].
   void set_rate(int wpm);
   int rate() const;
+  // The beacon: one Earcon::beacon tick every `interval_s` (at least 0.1 s), panned from -1 (all
+  // left) to 1 (all right) on a stereo sink, until stop_beacon(). Call it again as the wearer
+  // turns; the next tick takes the new pan. Ticks sound only while nothing else is queued or
+  // playing, and neither count as playing (idle()) nor end as speech done (on_idle).
+  void set_beacon(double pan, double interval_s);
+  void stop_beacon();
+  uint64_t beacon_ticks() const;  // ticks played since construction
   // Called on the audio-out thread each time the queue runs empty after playing something
   // (the dialogue's "speech done"). Set it before the first say().
   void set_on_idle(std::function<void()> on_idle);
@@ -404,6 +416,7 @@ struct Action {
     speak,               // text, priority
     earcon,              // earcon
     stop_speech,         // barge-in
+    stop_guiding,        // "stop" with nothing to cancel: the beacon after a find ends
     listen_for_command,  // recogniser: switch to the command grammar now (button wake)
     listen_for_wake,     // recogniser: back to the wake phrase
     listen_for_answer,   // recogniser: the commands, "yes" and "no" (a question was asked)

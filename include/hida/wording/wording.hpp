@@ -135,6 +135,9 @@ inline constexpr const char* kNoModel =
 inline constexpr const char* kOldestScansRemoved = "Storage full, oldest scans removed.";
 inline constexpr const char* kScanNotSaved = "Scan not saved: storage full.";
 inline constexpr const char* kCameraBack = "Camera is back.";
+// The beacon after a find ends: the wearer is there ("Here is the chair."), or tracking was lost.
+std::string beacon_reached(std::string_view class_name);
+inline constexpr const char* kBeaconLost = "Beacon stopped: I lost track of where you are.";
 std::string camera_problem(std::string_view what);  // "Camera problem: WHAT. Reconnecting."
 
 }  // namespace hida::wording
