@@ -17,8 +17,11 @@ Answer answer_command(const Scene* scene, const Pose& camera, const voice::UserC
       scene->segmentation.floor_from_map * camera.world_from_sensor);
   const wording::Phrasing phrasing = wording::phrasing_of(settings);
   if (command.kind != CommandKind::find) {
-    const auto report = guidance::avoid_obstacles(scene->model, pose, settings.range_m);
-    return {speech.say(wording::describe(scene->model, report, phrasing))};
+    Answer a;
+    a.pose = pose;
+    a.obstacles = guidance::avoid_obstacles(scene->model, pose, settings.range_m);
+    a.words = speech.say(wording::describe(scene->model, *a.obstacles, phrasing));
+    return a;
   }
   if (!scene->recognised) return {wording::kCannotRecognise};
   const std::string name(kClasses[size_t(command.class_index)].name);
@@ -28,7 +31,12 @@ Answer answer_command(const Scene* scene, const Pose& camera, const voice::UserC
   if (log::enabled(log::Level::info))
     log::info("find %s: %s", name.c_str(),
               nlohmann::json::parse(guidance::to_json(scene->model, found)).dump().c_str());
-  return {speech.say(wording::describe(scene->model, found, phrasing)), found.object};
+  Answer a;
+  a.words = speech.say(wording::describe(scene->model, found, phrasing));
+  a.found = found.object;
+  a.pose = pose;
+  a.find = found;
+  return a;
 }
 
 }  // namespace hida::daemon

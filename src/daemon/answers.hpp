@@ -1,5 +1,6 @@
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include "hida/core/pose.hpp"
@@ -16,6 +17,10 @@ namespace hida::daemon {
 struct Answer {
   std::string words;
   int found = -1;  // a find's object (SceneModel::objects), for the beacon; -1 none
+  // What was answered, for the answer's top view: the wearer's pose and the report.
+  guidance::WearerPose pose{};
+  std::optional<guidance::ObstacleReport> obstacles{};
+  std::optional<guidance::FindReport> find{};
 };
 Answer answer_command(const Scene* scene, const Pose& camera, const voice::UserCommand& command,
                       const guidance::Settings& settings, wording::Speech& speech);

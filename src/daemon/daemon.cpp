@@ -21,6 +21,8 @@
 #include "answers.hpp"
 #include "audio_io.hpp"
 #include "daemon_root.hpp"
+#include "hida/core/error.hpp"
+#include "hida/core/labels.hpp"
 #include "hida/core/log.hpp"
 #include "preferences.hpp"
 
@@ -341,6 +343,7 @@ void Daemon::answer_query(const voice::Action& a, std::string* reply) {
     beacon_.start(scene, said.found, now_s());
     log::notice("beacon: toward the %s", beacon_.target().c_str());
   }
+  if (scene && (said.obstacles || said.find)) save_answer_view(*scene, said);
   for (const voice::Action& b : dialogue_.handle(answer)) execute(b, reply);
 }
 
@@ -366,6 +369,26 @@ void Daemon::update_beacon() {
     return;
   }
   speaker_->set_beacon(u.cue.pan, u.cue.interval_s);
+}
+
+void Daemon::save_answer_view(const Scene& scene, const Answer& answer) {
+  const std::optional<int> id = perception_->saved_id(&scene);
+  const std::optional<SavedScan> saved = id ? archive_->find(*id) : std::nullopt;
+  if (!saved) return;  // not saved (yet, or for lack of space): nowhere to put it
+  const std::string what =
+      answer.find ? "find-" + std::string(answer.find->asked_class >= 0
+                                              ? kClasses[size_t(answer.find->asked_class)].name
+                                              : "unknown")
+                  : "obstacles";
+  std::string file =
+      strprintf("%s/answer-%d-%s.png", saved->dir.c_str(), ++answer_views_, what.c_str());
+  std::replace(file.begin() + long(saved->dir.size()), file.end(), ' ', '-');
+  try {
+    guidance::write_top_view(file, scene.model, answer.pose,
+                             answer.obstacles ? &*answer.obstacles : nullptr,
+                             answer.find ? &*answer.find : nullptr);
+    log::info("scans: %s", file.c_str());
+  } catch (const std::exception& e) { log::warn("scans: answer view not saved: %s", e.what()); }
 }
 
 // Also after update() has stopped it (reached, lost): the journal gets one line per beacon.

@@ -61,6 +61,8 @@ class Daemon {
   void answer_query(const voice::Action& a, std::string* reply);
   void update_beacon();  // each turn of the main loop: the pan follows the wearer
   void end_beacon(const char* why);
+  // The answer's top view, route drawn, beside its scan (answer-N-WHAT.png); logged if it fails.
+  void save_answer_view(const Scene& scene, const Answer& answer);
   void speak(const std::string& text, voice::Priority priority, std::string* reply);
   voice::Event event(voice::Event::Kind kind) const {
     voice::Event e{kind};
@@ -105,6 +107,7 @@ class Daemon {
   std::atomic<voice::State> state_{voice::State::idle};  // dialogue_.state() for other threads
   wording::Speech speech_;
   Beacon beacon_;
+  int answer_views_ = 0;  // answer top views written, numbering them
   std::unique_ptr<voice::Speaker> speaker_;
   std::unique_ptr<voice::Listener> listener_;
   std::unique_ptr<voice::ButtonWatcher> button_;

@@ -108,6 +108,12 @@ std::shared_ptr<const Scene> PerceptionWorker::scene() const {
   return scene_;
 }
 
+std::optional<int> PerceptionWorker::saved_id(const Scene* scene) const {
+  std::lock_guard lock(scene_mutex_);
+  if (!scene || scene != saved_scene_.lock().get()) return std::nullopt;
+  return saved_scan_.load();
+}
+
 void PerceptionWorker::loop(std::stop_token stop, std::shared_ptr<const nn::Model> warmed) {
   while (!stop.stop_requested()) {
     beat_.beat();
@@ -168,7 +174,11 @@ void PerceptionWorker::process(const MapJob& job) {
       true,
       wording::scan_ready(  // what is certain, around where the wearer stands now
           scene->recognised ? wording::summary_words(scene->model, wearer_at_end(seg, job)) : ""));
-  if (const auto id = archive_.save_scene(*scene, job, config.guidance.range_m)) saved_scan_ = *id;
+  if (const auto id = archive_.save_scene(*scene, job, config.guidance.range_m)) {
+    std::lock_guard lock(scene_mutex_);
+    saved_scan_ = *id;
+    saved_scene_ = scene;
+  }
 }
 
 }  // namespace hida::daemon

@@ -48,6 +48,8 @@ class PerceptionWorker {
   bool busy() const { return busy_ || jobs_.size() > 0; }
   std::shared_ptr<const Scene> scene() const;
   int saved_scan() const { return saved_scan_; }  // id of the last scene saved, 0 = none
+  // The id `scene` was saved under; nullopt while it is being saved, or if it could not be.
+  std::optional<int> saved_id(const Scene* scene) const;
   double stalled_s() const { return beat_.age_s(); }
 
  private:
@@ -60,7 +62,8 @@ class PerceptionWorker {
   std::atomic<bool> busy_{false};
   std::atomic<int> saved_scan_{0};
   mutable std::mutex scene_mutex_;
-  std::shared_ptr<const Scene> scene_;  // guarded by scene_mutex_
+  std::shared_ptr<const Scene> scene_;      // guarded by scene_mutex_
+  std::weak_ptr<const Scene> saved_scene_;  // the scene saved_scan_ holds; guarded by scene_mutex_
   Heartbeat beat_;
   std::jthread thread_;  // last: started once everything above exists
 };

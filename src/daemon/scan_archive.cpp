@@ -13,6 +13,18 @@ namespace hida::daemon {
 
 namespace {
 
+// The cloud in ScanNet's class colours, for a viewer that shows only colour (cloud.ply keeps the
+// labels themselves).
+PointCloud coloured_by_class(const PointCloud& labelled) {
+  PointCloud out;
+  out.xyz = labelled.xyz;
+  out.rgb.resize(labelled.xyz.size(), kUnlabelledColour);
+  for (size_t i = 0; i < labelled.semantic.size() && i < out.rgb.size(); ++i)
+    if (const int c = class_from_nyu40(labelled.semantic[i]); c >= 0)
+      out.rgb[i] = kClassColours[size_t(c)];
+  return out;
+}
+
 // One saved scan: cloud, trajectory and summary.json; `add` writes what the kind of scan adds
 // to its folder and its summary. Failures are logged: a scan that cannot be saved must not
 // stop the daemon, and the store keeps what it had (ScanStore writes atomically). A full disk
@@ -66,6 +78,7 @@ std::optional<int> ScanArchive::save_scene(const Scene& scene, const MapJob& job
         const guidance::WearerPose start = guidance::wearer_pose_from_camera(floor_from_start);
         const auto report = guidance::avoid_obstacles(scene.model, start, range_m);
         guidance::write_top_view(dir + "/topview.png", scene.model, start, &report, nullptr);
+        write_ply(dir + "/classes.ply", coloured_by_class(seg.cloud));
         j["instances"] = nlohmann::json::array();
         for (const Instance& i : seg.instances)
           j["instances"].push_back({{"class", kClasses[size_t(i.class_index)].name},

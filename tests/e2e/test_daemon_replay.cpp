@@ -8,6 +8,8 @@
 #include <nlohmann/json.hpp>
 
 #include "e2e.hpp"
+#include "hida/core/labels.hpp"
+#include "hida/core/point_cloud.hpp"
 #include "hida/core/pose.hpp"
 #include "hida/guidance/guidance.hpp"
 #include "hida/wording/wording.hpp"
@@ -109,8 +111,19 @@ TEST(DaemonReplay, RunsTheWholeWearCycle) {
 
   // What it said is audible, and the scan is saved whole.
   EXPECT_GT(fs::file_size(c.dir + "/out/speech.wav"), 16000u * 2 * 2);
-  for (const char* f : {"cloud.ply", "topview.png", "summary.json", "trajectory.txt"})
+  // With it, for the helper over ssh: the cloud in class colours, and a top view of each answer
+  // with its route, numbered in the order asked.
+  for (const char* f : {"cloud.ply", "classes.ply", "topview.png", "summary.json", "trajectory.txt",
+                        "answer-1-find-chair.png", "answer-2-obstacles.png"})
     EXPECT_TRUE(fs::exists(c.dir + "/state/scans/1/" + f)) << f;
+  const hida::PointCloud classes = hida::read_ply(c.dir + "/state/scans/1/classes.ply");
+  const hida::PointCloud labelled = hida::read_ply(c.dir + "/state/scans/1/cloud.ply");
+  ASSERT_EQ(classes.size(), labelled.size());
+  ASSERT_TRUE(classes.has_rgb() && labelled.has_labels());
+  for (size_t i = 0; i < labelled.size(); i += 97) {
+    const int k = hida::class_from_nyu40(labelled.semantic[i]);
+    EXPECT_EQ(classes.rgb[i], k >= 0 ? hida::kClassColours[size_t(k)] : hida::kUnlabelledColour);
+  }
   const auto summary = nlohmann::json::parse(std::ifstream(c.dir + "/state/scans/1/summary.json"));
   EXPECT_GT(summary["points"].get<int>(), 10000);
   // What the wearer heard of the scan is the saved summary's, and it says how sure it is of each

@@ -25,6 +25,16 @@ inline constexpr std::array<ClassInfo, kNumClasses> kClasses{{
     {"toilet", 33}, {"sink", 34},      {"bathtub", 36},      {"otherfurniture", 39},
 }};
 
+// ScanNet's colours for its 20 classes (the benchmark's palette, in kClasses order), for clouds
+// coloured by class; points of no benchmark class get kUnlabelledColour.
+inline constexpr std::array<std::array<uint8_t, 3>, kNumClasses> kClassColours{{
+    {174, 199, 232}, {152, 223, 138}, {31, 119, 180},  {255, 187, 120}, {188, 189, 34},
+    {140, 86, 75},   {255, 152, 150}, {214, 39, 40},   {197, 176, 213}, {148, 103, 189},
+    {196, 156, 148}, {23, 190, 207},  {247, 182, 210}, {219, 219, 141}, {255, 127, 14},
+    {158, 218, 229}, {44, 160, 44},   {112, 128, 144}, {227, 119, 194}, {82, 84, 163},
+}};
+inline constexpr std::array<uint8_t, 3> kUnlabelledColour{128, 128, 128};
+
 // Wall and floor are "stuff": excluded from instance clustering and instance evaluation.
 inline constexpr bool is_instance_class(int class_index) { return class_index >= 2; }
 
