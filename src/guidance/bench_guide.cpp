@@ -170,14 +170,6 @@ bool overlaps(const OrientedRect& a, const OrientedRect& b) {
   return true;
 }
 
-synthetic::Box box_of(const sim::RoomObject& o) {
-  synthetic::Box b;
-  b.center = o.center.head<2>();
-  b.half = o.half_extents.head<2>();
-  b.yaw = o.yaw;
-  return b;
-}
-
 bool is_stuff(const sim::RoomObject& o) {
   return o.nyu40_id == sim::kNyuFloor || o.nyu40_id == sim::kNyuCeiling;
 }
@@ -218,7 +210,7 @@ Task2Result run_task2(uint64_t seed, const Settings& config, const std::string& 
     bool ok = room.contains_xy(p);
     for (const sim::RoomObject& o : room.objects)
       if (ok && !is_stuff(o) && o.nyu40_id != sim::kNyuWall)
-        ok = synthetic::distance_to_footprint(box_of(o), p) > 0.4;
+        ok = synthetic::distance_to_footprint(synthetic::box_of(o), p) > 0.4;
     // Away from the walls too: probe the footprint polygon around the start.
     for (int k = 0; ok && k < 8; ++k)
       ok = room.contains_xy(p + 0.4 * Eigen::Vector2d(std::cos(k * std::numbers::pi / 4),
@@ -235,7 +227,7 @@ Task2Result run_task2(uint64_t seed, const Settings& config, const std::string& 
   if (!target) return r;
   const WearerFrame frame(pose);
   const Eigen::Vector2d truth_floor =
-      synthetic::nearest_on_footprint(box_of(*target), {pose.x, pose.y});
+      synthetic::nearest_on_footprint(synthetic::box_of(*target), {pose.x, pose.y});
   const Eigen::Vector2d truth = frame.to_wearer(truth_floor);
   r.distance_error = std::abs(rep.view.distance_m - truth.norm());
   r.distance_ok = r.distance_error <= 0.2;
@@ -254,7 +246,7 @@ Task2Result run_task2(uint64_t seed, const Settings& config, const std::string& 
     if (o.instance_id == target->instance_id || is_stuff(o)) continue;
     const double z0 = o.center.z() - o.half_extents.z(), z1 = o.center.z() + o.half_extents.z();
     if (z1 < config.ankle_height_m || z0 > config.head_height_m) continue;
-    const synthetic::Box b = box_of(o);
+    const synthetic::Box b = synthetic::box_of(o);
     if (!overlaps(corridor, {b.center, b.half, b.yaw})) continue;
     ++r.corridor_truth;
     // Recognised objects are matched by instance (any of those merged into one obstacle);

@@ -19,6 +19,17 @@ struct Box {
   int instance_id = 0;  // 0 = unclaimed geometry
 };
 
+// The footprint box of an object placed by centre, half extents and yaw (the simulator's
+// sim::RoomObject), to check answers about a generated room against its ground truth.
+template <typename Placed>
+Box box_of(const Placed& o) {
+  Box b;
+  b.center = o.center.template head<2>();
+  b.half = o.half_extents.template head<2>();
+  b.yaw = o.yaw;
+  return b;
+}
+
 // Appends the box's top and four sides sampled every `spacing` metres (labels set).
 void add_box(PointCloud& cloud, const Box& box, double spacing);
 // Appends floor points (z = 0, NYU40 floor, no instance) on [lo, hi] where `keep` says so.

@@ -5,20 +5,13 @@
 #include "fuzz_input.hpp"
 #include "hida/core/error.hpp"
 #include "sensor/rosbag.hpp"
-#include "sensor/sources.hpp"
+#include "fuzz_source.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {
     hida::sensor::BagReader bag({data, size}, "fuzz.bag");
     for (const auto& m : bag.messages()) bag.read(m);
   } catch (const hida::Error&) {}
-  try {
-    auto src = hida::sensor::open_source(fuzz_input_file(data, size, ".bag"));
-    hida::DepthFrame f;
-    std::vector<hida::ImuSample> imu;
-    for (int i = 0; i < 8 && src->read(f, imu, std::chrono::milliseconds(0)) ==
-                                 hida::sensor::ReadStatus::frame;
-         ++i) {}
-  } catch (const hida::Error&) {}
+  read_first_frames(fuzz_input_file(data, size, ".bag"), 8);
   return 0;
 }

@@ -8,7 +8,7 @@
 
 #include "hida/core/error.hpp"
 #include "sensor/image_codec.hpp"
-#include "sensor/sources.hpp"
+#include "fuzz_source.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   namespace fs = std::filesystem;
@@ -35,13 +35,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     else fs::remove(dir / name);
     at = end + 1;
   }
-  try {
-    auto src = hida::sensor::open_source(dir.string());
-    hida::DepthFrame f;
-    std::vector<hida::ImuSample> imu;
-    for (int i = 0; i < 4 && src->read(f, imu, std::chrono::milliseconds(0)) ==
-                                 hida::sensor::ReadStatus::frame;
-         ++i) {}
-  } catch (const hida::Error&) {}
+  read_first_frames(dir.string(), 4);
   return 0;
 }

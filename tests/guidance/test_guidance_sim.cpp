@@ -16,14 +16,6 @@ namespace {
 
 using namespace wording;  // what guidance's reports are said as
 
-synthetic::Box box_of(const sim::RoomObject& o) {
-  synthetic::Box b;
-  b.center = o.center.head<2>();
-  b.half = o.half_extents.head<2>();
-  b.yaw = o.yaw;
-  return b;
-}
-
 TEST(SimRooms, FoundObjectsMatchTheirBoxesFromTheDoorway) {
   int checked = 0;
   for (uint64_t seed = 1; seed <= 6; ++seed) {
@@ -49,7 +41,8 @@ TEST(SimRooms, FoundObjectsMatchTheirBoxesFromTheDoorway) {
       const sim::RoomObject* truth = room.object(scene.objects[rep.object].instance_id);
       ASSERT_NE(truth, nullptr);
       EXPECT_EQ(class_from_nyu40(truth->nyu40_id), rep.found_class);
-      const Eigen::Vector2d p = synthetic::nearest_on_footprint(box_of(*truth), {pose.x, pose.y});
+      const Eigen::Vector2d p =
+          synthetic::nearest_on_footprint(synthetic::box_of(*truth), {pose.x, pose.y});
       EXPECT_NEAR(rep.view.distance_m, (p - Eigen::Vector2d(pose.x, pose.y)).norm(), 0.2)
           << seed << " " << name;
       const Eigen::Vector2d q = frame.to_wearer(p);
