@@ -198,8 +198,9 @@ TEST(Speech, EarconsAreShortDistinctAndClickFree) {
   std::vector<Audio> all;
   for (Earcon e : kEarcons) {
     const Audio a = make_earcon(e, 16000);
-    EXPECT_GT(a.duration_s(), 0.1) << earcon_name(e);
-    EXPECT_LT(a.duration_s(), 0.5) << earcon_name(e);
+    // The beacon is a tick that repeats up to four times a second; the others are cues.
+    EXPECT_GT(a.duration_s(), e == Earcon::beacon ? 0.02 : 0.1) << earcon_name(e);
+    EXPECT_LT(a.duration_s(), e == Earcon::beacon ? 0.05 : 0.5) << earcon_name(e);
     EXPECT_GT(rms_dbfs(a.samples), -20);
     EXPECT_LT(std::abs(a.samples.front()), 200);  // ramps in and out
     EXPECT_LT(std::abs(a.samples.back()), 200);
