@@ -336,8 +336,7 @@ void Daemon::answer_query(const voice::Action& a, std::string* reply) {
   answer.text = said.words;
   answer.more = speech_.has_more();
   using voice::CommandKind;
-  if (said.found >= 0 || a.command.kind == CommandKind::find ||
-      a.command.kind == CommandKind::obstacles)
+  if (a.command.kind == CommandKind::find || a.command.kind == CommandKind::obstacles)
     end_beacon("a new question");  // the old target is not what the wearer wants now
   if (said.found >= 0) {
     beacon_.start(scene, said.found, now_s());

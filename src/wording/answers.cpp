@@ -27,8 +27,7 @@ constexpr std::string_view kRelative[] = {
 
 std::string class_words(int class_index) {
   if (class_index < 0 || class_index >= kNumClasses) return "obstacle";
-  const std::string_view n = kClasses[class_index].name;
-  return n == "otherfurniture" ? "furniture" : std::string(n);
+  return spoken_class(kClasses[class_index].name);
 }
 
 // "desk", "desk and cabinet", "maybe a desk", "obstacle": the obstacle's name, then the other

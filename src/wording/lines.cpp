@@ -39,9 +39,7 @@ std::string scan_ready(std::string_view summary) {
 }
 
 std::string beacon_reached(std::string_view class_name) {
-  return "Here is the " +
-         (class_name == "otherfurniture" ? std::string("furniture") : std::string(class_name)) +
-         ".";
+  return "Here is the " + spoken_class(class_name) + ".";
 }
 
 std::string camera_problem(std::string_view what) {

@@ -3,6 +3,7 @@
 
 #include <cctype>
 #include <string>
+#include <string_view>
 
 #include "hida/core/error.hpp"
 
@@ -11,6 +12,11 @@ namespace hida::wording {
 inline std::string capitalised(std::string s) {
   if (!s.empty()) s[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(s[0])));
   return s;
+}
+
+// What a benchmark class is called aloud: its name, but "furniture" for otherfurniture.
+inline std::string spoken_class(std::string_view benchmark_name) {
+  return benchmark_name == "otherfurniture" ? "furniture" : std::string(benchmark_name);
 }
 
 // "2.3", "2" (a whole number loses its ".0").
