@@ -4,7 +4,8 @@ find_package(JPEG REQUIRED)
 
 hida_add_module(sensor
   SOURCES ring.cpp sensor_thread.cpp source.cpp bytes.cpp image_codec.cpp tum_source.cpp
-          rosbag.cpp bag_source.cpp sens.cpp v4l2.cpp iio.cpp usb.cpp tum_writer.cpp record.cpp
+          rosbag.cpp bag_source.cpp sens.cpp v4l2.cpp hwm.cpp iio.cpp usb.cpp tum_writer.cpp
+          record.cpp
   PUBLIC_LIBS hida::core Threads::Threads
   PRIVATE_LIBS PkgConfig::HIDA_SENSOR_DEPS BZip2::BZip2 JPEG::JPEG nlohmann_json::nlohmann_json)
 

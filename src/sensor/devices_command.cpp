@@ -1,16 +1,18 @@
 // `hida devices`: the connected RealSense cameras, as rs-enumerate-devices lists them: model,
-// serial, USB speed and the nodes HIDA streams from. With none connected it says so and exits 0.
+// serial, firmware, USB speed and the nodes HIDA streams from. With none connected it says so and exits 0.
 #include <CLI/CLI.hpp>
 #include <cstdio>
 
 #include "hida/core/cli.hpp"
+#include "hida/core/error.hpp"
 #include "sensor/v4l2.hpp"
 
 namespace {
 
 int run(int argc, char** argv) {
   CLI::App app{
-      "List the connected RealSense cameras (model, serial, USB speed, video and IMU nodes)"};
+      "List the connected RealSense cameras (model, serial, firmware, USB speed, video and IMU "
+      "nodes)"};
   HIDA_CLI_PARSE(app, argc, argv);
   const auto cameras = hida::sensor::find_cameras(hida::sensor::real_sys());
   if (cameras.empty()) {
@@ -26,6 +28,11 @@ int run(int argc, char** argv) {
                 usb2 ? " (USB 2: too slow for depth and colour)" : "", c.usb.c_str());
     std::printf("  depth %s, infrared %s, accelerometer %s, gyro %s\n", c.depth.c_str(),
                 or_none(c.ir), or_none(c.accel), or_none(c.gyro));
+    std::string firmware;
+    try {
+      firmware = hida::sensor::camera_firmware(hida::sensor::real_sys(), c);
+    } catch (const hida::Error& e) { firmware = std::string("unknown (") + e.what() + ")"; }
+    std::printf("  firmware %s\n", firmware.c_str());
   }
   return 0;
 }

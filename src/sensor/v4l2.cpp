@@ -229,130 +229,6 @@ CameraNodes find_camera(Sys& sys, const std::string& which) {
        which.c_str(), kVideoRoot.c_str());
 }
 
-// ---------------------------------------------------------------------------------------------
-// HWM packets.
-
-namespace {
-
-void put32(uint8_t* p, uint32_t v) { std::memcpy(p, &v, 4); }
-uint32_t get32(const uint8_t* p) {
-  uint32_t v;
-  std::memcpy(&v, p, 4);
-  return v;
-}
-float getf(const uint8_t* p) {
-  float v;
-  std::memcpy(&v, p, 4);
-  return v;
-}
-
-}  // namespace
-
-std::vector<uint8_t> hwm_request(uint32_t opcode, uint32_t p1, uint32_t p2, uint32_t p3,
-                                 uint32_t p4, std::span<const uint8_t> data) {
-  if (data.size() > 1000)
-    fail("HWM command 0x%X: %zu data bytes, at most 1000 fit", opcode, data.size());
-  std::vector<uint8_t> pkt(kHwmPacket, 0);
-  const uint16_t length = uint16_t(24 + data.size() - 4);  // total request length - 4
-  const uint16_t magic = 0xCDAB;
-  std::memcpy(pkt.data(), &length, 2);
-  std::memcpy(pkt.data() + 2, &magic, 2);
-  put32(pkt.data() + 4, opcode);
-  put32(pkt.data() + 8, p1);
-  put32(pkt.data() + 12, p2);
-  put32(pkt.data() + 16, p3);
-  put32(pkt.data() + 20, p4);
-  if (!data.empty()) std::memcpy(pkt.data() + 24, data.data(), data.size());
-  return pkt;
-}
-
-const char* hwm_error_name(int32_t code) {
-  switch (code) {
-    case -1: return "WrongCommand";
-    case -6: return "WrongParameter";
-    case -7: return "HWNotReady";
-    case -21: return "NoDataToReturn";
-    case -25: return "TableIsEmpty";
-    case -27: return "CommandIsLocked";
-    case -32: return "Timeout";
-    case -38: return "IllegalHwState";
-    default: return "unknown error";
-  }
-}
-
-std::span<const uint8_t> hwm_payload(std::span<const uint8_t> reply, uint32_t opcode) {
-  if (reply.size() != kHwmPacket)
-    fail("HWM reply to 0x%X: %zu bytes, expected exactly %zu", opcode, reply.size(), kHwmPacket);
-  // Valid reply = the first length + 4 bytes: the opcode echo, then `length` payload bytes.
-  const uint32_t length = get32(reply.data() + 1020);
-  if (uint64_t(length) + 4 > 1020)
-    fail("HWM reply to 0x%X: length field %u (byte offset 1020) is outside 0..1016", opcode,
-         length);
-  const uint32_t echo = get32(reply.data());
-  if (echo != opcode) {
-    const int32_t code = int32_t(echo);
-    fail("HWM command 0x%X failed: device answered %d (%s)", opcode, code, hwm_error_name(code));
-  }
-  return reply.subspan(4, length);
-}
-
-DepthCalibration parse_depth_intrinsics(std::span<const uint8_t> p, int width, int height) {
-  if (p.size() < 16) fail("depth intrinsics table: %zu bytes, need at least 16", p.size());
-  const int n = p[15];
-  if (n < 1 || n > 5)
-    fail("depth intrinsics table: %d resolutions (byte offset 15), expected 1..5", n);
-  if (p.size() < size_t(16 + n * 112))
-    fail("depth intrinsics table: %zu bytes for %d resolutions, need %d", p.size(), n,
-         16 + n * 112);
-  struct Model {
-    uint32_t w, h;
-    float fx, fy, ppx, ppy, k[5], zo[2], znorm;
-  };
-  auto model = [&](int i, bool world) {
-    const uint8_t* m = p.data() + 16 + i * 112 + (world ? 56 : 0);
-    Model r{get32(m), get32(m + 4), getf(m + 8), getf(m + 12), getf(m + 16), getf(m + 20), {}, {},
-            0};
-    for (int k = 0; k < 5; ++k) r.k[k] = getf(m + 24 + 4 * k);
-    r.zo[0] = getf(m + 44);
-    r.zo[1] = getf(m + 48);
-    r.znorm = getf(m + 52);
-    return r;
-  };
-  DepthCalibration cal;
-  const float znorm = model(0, true).znorm;
-  if (!(znorm > 0))
-    fail("depth intrinsics table: znorm %g of the first resolution is not positive", znorm);
-  cal.depth_unit = 0.001f / znorm;
-  // LRS: the first entry whose world size matches, else whose raw size matches; a portrait match
-  // is turned into the landscape image by the same anti-transpose as the pixels.
-  for (bool world : {true, false})
-    for (bool portrait : {false, true})
-      for (int i = 0; i < n; ++i) {
-        const Model m = model(i, world);
-        const bool hit = portrait ? (int(m.w) == height && int(m.h) == width)
-                                  : (int(m.w) == width && int(m.h) == height);
-        if (!hit) continue;
-        CameraIntrinsics& k = cal.intrinsics;
-        k.width = width;
-        k.height = height;
-        if (!portrait) {
-          k.fx = m.fx;
-          k.fy = m.fy;
-          k.cx = m.ppx;
-          k.cy = m.ppy;
-        } else {  // output x <-> raw row W-1-x, output y <-> raw column H-1-y
-          k.fx = m.fy;
-          k.fy = m.fx;
-          k.cx = width - 1 - m.ppy;
-          k.cy = height - 1 - m.ppx;
-        }
-        // Depth is reported undistorted (LRS get_intrinsics: distortion NONE).
-        if (!k.valid()) fail("depth intrinsics table: resolution %d has no focal length", i);
-        return cal;
-      }
-  fail("depth intrinsics table has no entry for %dx%d", width, height);
-}
-
 void remap_portrait(const uint16_t* raw, size_t stride, int W, int H, uint16_t* out) {
   // output(y, x) = raw(W-1-x, H-1-y), in 32x32 tiles so both sides stay in cache.
   constexpr int T = 32;
@@ -554,6 +430,11 @@ std::vector<uint8_t> hwm_transfer(Sys& sys, int fd, const std::string& dev,
   return reply;
 }
 
+std::string read_firmware(Sys& sys, int fd, const std::string& dev) {
+  return firmware_version(
+      hwm_payload(hwm_transfer(sys, fd, dev, hwm_request(kHwmGvd), kHwmGvd), kHwmGvd));
+}
+
 // L515 firmware bug RS5-5453: consecutive depth start/stop actions need >= 2 s between them
 // (LRS's action_delayer). One clock for the process: there is one camera.
 void wait_for_action_gap(std::chrono::milliseconds gap) {
@@ -582,17 +463,7 @@ class LiveCamera final : public FrameSource {
         ir_ = std::make_unique<Pin>(sys, nodes.ir, V4L2_PIX_FMT_GREY, raw_w, raw_h, opt.fps,
                                     opt.buffers);
     } else {
-      // D400 depth units default to 1 mm; intrinsics come from a calibration table this driver
-      // does not read yet, so a nominal D435 depth field of view (87 x 58 degrees) stands in.
-      unit_ = 0.001f;
-      k_.width = opt.width;
-      k_.height = opt.height;
-      k_.fx = opt.width / 2.0 / std::tan(87.0 * std::numbers::pi / 360.0);
-      k_.fy = opt.height / 2.0 / std::tan(58.0 * std::numbers::pi / 360.0);
-      k_.cx = (opt.width - 1) / 2.0;
-      k_.cy = (opt.height - 1) / 2.0;
-      log::warn("%s: D400 intrinsics are nominal (87x58 deg field of view), not calibrated",
-                nodes.depth.c_str());
+      configure_d400();
     }
     if (!nodes.accel.empty() && !nodes.gyro.empty()) {
       try {
@@ -663,11 +534,7 @@ class LiveCamera final : public FrameSource {
   void configure_l500() {
     const int fd = depth_->fd();
     const std::string& dev = nodes_.depth;
-    const auto gvd = hwm_transfer(sys_, fd, dev, hwm_request(kHwmGvd), kHwmGvd);
-    const auto gvd_payload = hwm_payload(gvd, kHwmGvd);
-    if (gvd_payload.size() >= 16)
-      log::info("%s: L515 firmware %u.%u.%u.%u", dev.c_str(), gvd_payload[15], gvd_payload[14],
-                gvd_payload[13], gvd_payload[12]);
+    log::info("%s: L515 firmware %s", dev.c_str(), read_firmware(sys_, fd, dev).c_str());
     const auto table =
         hwm_transfer(sys_, fd, dev, hwm_request(kHwmDepthIntrinsics), kHwmDepthIntrinsics);
     const DepthCalibration cal =
@@ -679,6 +546,40 @@ class LiveCamera final : public FrameSource {
       const auto r = hwm_transfer(sys_, fd, dev, hwm_request(kHwmFallDetect, 0), kHwmFallDetect);
       hwm_payload(r, kHwmFallDetect);
     }
+  }
+
+  // D400 depth units default to 1 mm. The intrinsics are the camera's own, from its coefficients
+  // table. A camera that cannot give them (a refused command, a short or corrupt table) still
+  // streams, on a nominal D435 depth field of view (87 x 58 degrees) and with a warning: depth
+  // keeps coming and the geometry is close, where refusing would leave the wearer with nothing.
+  void configure_d400() {
+    unit_ = 0.001f;
+    const int fd = depth_->fd();
+    const std::string& dev = nodes_.depth;
+    try {
+      log::info("%s: D400 firmware %s", dev.c_str(), read_firmware(sys_, fd, dev).c_str());
+      const auto reply =
+          hwm_transfer(sys_, fd, dev, hwm_request(kHwmGetCalibrationTable, kD400CoefficientsTable),
+                       kHwmGetCalibrationTable);
+      const D400Calibration cal = parse_d400_coefficients(
+          hwm_payload(reply, kHwmGetCalibrationTable), opt_.width, opt_.height);
+      k_ = cal.intrinsics;
+      log::info(
+          "%s: D400 depth intrinsics from the camera: fx %.3f fy %.3f ppx %.3f ppy %.3f, "
+          "baseline %.2f mm",
+          dev.c_str(), k_.fx, k_.fy, k_.cx, k_.cy, cal.baseline_mm);
+      return;
+    } catch (const Error& e) {
+      log::warn("%s: D400 intrinsics are nominal (87x58 deg field of view), not calibrated: %s",
+                dev.c_str(), e.what());
+    }
+    k_ = CameraIntrinsics{};
+    k_.width = opt_.width;
+    k_.height = opt_.height;
+    k_.fx = opt_.width / 2.0 / std::tan(87.0 * std::numbers::pi / 360.0);
+    k_.fy = opt_.height / 2.0 / std::tan(58.0 * std::numbers::pi / 360.0);
+    k_.cx = (opt_.width - 1) / 2.0;
+    k_.cy = (opt_.height - 1) / 2.0;
   }
 
   bool take(const v4l2_buffer& b, DepthFrame& frame) {
@@ -727,6 +628,19 @@ class LiveCamera final : public FrameSource {
 std::unique_ptr<FrameSource> open_live_camera(Sys& sys, const CameraNodes& nodes,
                                               const LiveOptions& options) {
   return std::make_unique<LiveCamera>(sys, nodes, options);
+}
+
+std::string camera_firmware(Sys& sys, const CameraNodes& nodes) {
+  const int fd = sys.open(nodes.depth, O_RDWR | O_NONBLOCK);
+  if (fd < 0) fail("%s: cannot open: %s", nodes.depth.c_str(), std::strerror(errno));
+  try {
+    std::string version = read_firmware(sys, fd, nodes.depth);
+    sys.close(fd);
+    return version;
+  } catch (...) {
+    sys.close(fd);
+    throw;
+  }
 }
 
 std::unique_ptr<FrameSource> open_camera(const std::string& which, const CameraOptions& camera) {

@@ -22,6 +22,7 @@
 
 #include "hida/core/intrinsics.hpp"
 #include "hida/sensor/sensor.hpp"
+#include "hwm.hpp"
 
 namespace hida::sensor {
 
@@ -64,22 +65,10 @@ std::vector<CameraNodes> find_cameras(Sys& sys);
 // Throws hida::Error("no RealSense camera found ...") when there is none.
 CameraNodes find_camera(Sys& sys, const std::string& which);
 
-// --- HWM command channel ---
-constexpr size_t kHwmPacket = 1024;
-constexpr uint32_t kHwmGvd = 0x10, kHwmDepthIntrinsics = 0x7F, kHwmFallDetect = 0x9D;
-std::vector<uint8_t> hwm_request(uint32_t opcode, uint32_t p1 = 0, uint32_t p2 = 0, uint32_t p3 = 0,
-                                 uint32_t p4 = 0, std::span<const uint8_t> data = {});
-// Validates a 1024-byte GET_CUR reply to `opcode` and returns its payload (after the echo).
-// Throws hida::Error on a length past the packet, a short reply, or an error code.
-std::span<const uint8_t> hwm_payload(std::span<const uint8_t> reply, uint32_t opcode);
-const char* hwm_error_name(int32_t code);
-
-// Depth calibration from DPT_INTRINSICS_FULL_GET (0x7F) for an output of `width`x`height`.
-struct DepthCalibration {
-  CameraIntrinsics intrinsics;
-  float depth_unit = 0;  // 0.001 / znorm of the first resolution's world model
-};
-DepthCalibration parse_depth_intrinsics(std::span<const uint8_t> payload, int width, int height);
+// The camera's firmware version ("5.13.0.50"), asked over HWM (GVD) on its depth node, which
+// may be streaming in another process. Throws hida::Error when the node cannot be opened or the
+// camera does not answer.
+std::string camera_firmware(Sys& sys, const CameraNodes& nodes);
 
 // Anti-transpose of a portrait raw frame (raw is `height` wide, `width` tall, `raw_stride`
 // pixels per row) into a `width`x`height` landscape frame.

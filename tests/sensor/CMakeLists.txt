@@ -1,5 +1,6 @@
-# The bag fixture writer compresses with liblz4 / libbz2 itself.
-pkg_check_modules(HIDA_SENSOR_TEST_DEPS REQUIRED IMPORTED_TARGET liblz4)
+# The bag fixture writer compresses with liblz4 / libbz2 itself; the fake camera seals its D400
+# calibration table with zlib's CRC-32.
+pkg_check_modules(HIDA_SENSOR_TEST_DEPS REQUIRED IMPORTED_TARGET liblz4 zlib)
 find_package(BZip2 REQUIRED)
 
 hida_add_test(test_sensor
@@ -17,6 +18,8 @@ hida_add_test(test_sensor_threads
 foreach(f sensor_bag sensor_sens sensor_image sensor_tum sensor_usb_port)
   hida_add_fuzzer(${f} SOURCES ${HIDA_SOURCE_DIR}/tests/fuzz/${f}.cpp LIBS hida::sensor)
 endforeach()
+hida_add_fuzzer(sensor_calibration SOURCES ${HIDA_SOURCE_DIR}/tests/fuzz/sensor_calibration.cpp
+  LIBS hida::sensor PkgConfig::HIDA_SENSOR_TEST_DEPS)
 
 # Contract with the simulator's recordings.
 hida_add_test(test_sensor_sim SOURCES test_sim_replay.cpp LIBS hida::sensor hida::sim LABELS sensor)

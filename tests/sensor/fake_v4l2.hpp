@@ -22,6 +22,8 @@
 #include <set>
 #include <thread>
 
+#include <zlib.h>
+
 #include "hida/core/error.hpp"
 #include "sensor/v4l2.hpp"
 
@@ -120,8 +122,32 @@ class FakeCamera : public Sys {
       // Raw model portrait, world model landscape: the driver must match by size.
       model(16, uint32_t(height), uint32_t(width), 6.1f, 6.3f, 2.4f, 3.6f, 4.0f);
       model(16 + 56, uint32_t(width), uint32_t(height), 6.3f, 6.1f, 3.4f, 2.6f, 4.0f);
+    } else if (op == kHwmGetCalibrationTable) {
+      std::vector<float> rect(16 * 4, 0.f);
+      const float full_hd[4] = {1380.f, 1381.f, 955.f, 541.f};  // 1920x1080, scaled to any size
+      std::copy_n(full_hd, 4, rect.begin());
+      payload = d400_table(rect, 50.f);
     }
     return reply(op, payload);
+  }
+  // A D400 coefficients table (GETINTCAL 25) as librealsense lays it out: 16-byte header with the
+  // CRC-32 of the rest at byte 12, the baseline at byte 160, fx, fy, ppx, ppy of resolution i at
+  // byte 256 + 16 i, 576 bytes in all.
+  static std::vector<uint8_t> d400_table(const std::vector<float>& rect, float baseline_mm) {
+    std::vector<uint8_t> t(576, 0);
+    const uint16_t version = 0x0200, type = 25;  // version is big-endian there
+    std::memcpy(&t[0], &version, 2);
+    std::memcpy(&t[2], &type, 2);
+    const uint32_t size = uint32_t(t.size() - 16);
+    std::memcpy(&t[4], &size, 4);
+    std::memcpy(&t[160], &baseline_mm, 4);
+    std::memcpy(&t[256], rect.data(), std::min<size_t>(rect.size(), 64) * 4);
+    seal_d400_table(t);
+    return t;
+  }
+  static void seal_d400_table(std::vector<uint8_t>& t) {
+    const uint32_t crc = uint32_t(crc32(0L, t.data() + 16, uInt(t.size() - 16)));
+    std::memcpy(&t[12], &crc, 4);
   }
   static std::vector<uint8_t> reply(uint32_t echo, const std::vector<uint8_t>& payload,
                                     int64_t length = -1) {

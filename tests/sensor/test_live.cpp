@@ -1,4 +1,5 @@
 // The V4L2 driver against the scripted fake camera (tests/sensor/fake_v4l2.hpp).
+#include <limits>
 #include <numbers>
 #include <gtest/gtest.h>
 
@@ -212,19 +213,71 @@ TEST(LiveCamera, TruncatedOrErrorHwmRepliesAreRejected) {
   }
 }
 
-TEST(LiveCamera, D400ZNodeStreamsLandscapeWithoutHwm) {
+TEST(LiveCamera, D400DepthIntrinsicsComeFromItsCoefficientsTable) {
   FakeCamera cam;
   cam.pid = 0x0B07;  // D435
   cam.l500 = false;
   auto src = open_fake(cam);
   EXPECT_EQ(src->info().kind, "d400");
   EXPECT_FLOAT_EQ(src->info().depth_unit, 0.001f);
-  EXPECT_TRUE(cam.opcodes().empty());
+  // GVD for the firmware, then GETINTCAL of table 25 (parameter 1 at byte 8).
+  EXPECT_EQ(cam.opcodes(), (std::vector<uint32_t>{kHwmGvd, kHwmGetCalibrationTable}));
+  uint32_t table_id = 0;
+  std::memcpy(&table_id, cam.last_request(kHwmGetCalibrationTable).data() + 8, 4);
+  EXPECT_EQ(table_id, 25u);
+  // 8x6 is not in the table: librealsense scales the 1920x1080 entry (fake_v4l2.hpp).
+  const CameraIntrinsics k = src->info().intrinsics;
+  EXPECT_NEAR(k.fx, 1380.0 * 8 / 1920, 1e-5);
+  EXPECT_NEAR(k.fy, 1381.0 * 6 / 1080, 1e-5);
+  EXPECT_NEAR(k.cx, 955.0 * 8 / 1920, 1e-5);
+  EXPECT_NEAR(k.cy, 541.0 * 6 / 1080, 1e-5);
   cam.push(FakeCamera::Step::frame);
   DepthFrame f;
   std::vector<ImuSample> imu;
   ASSERT_EQ(src->read(f, imu, 100ms), ReadStatus::frame);
-  EXPECT_EQ(f.depth[2 * 8 + 5], FakeCamera::raw_value(2, 5, 0));
+  EXPECT_EQ(f.depth[2 * 8 + 5], FakeCamera::raw_value(2, 5, 0));  // landscape, as it comes
+  EXPECT_NEAR(f.intrinsics.fx, k.fx, 1e-9);
+}
+
+TEST(LiveCamera, D400WithoutAUsableTableStreamsOnNominalIntrinsics) {
+  const double nominal_fx = 8 / 2.0 / std::tan(87.0 * std::numbers::pi / 360.0);
+  const std::vector<std::function<std::vector<uint8_t>(FakeCamera&, uint32_t)>> tables = {
+      [](FakeCamera&, uint32_t) { return FakeCamera::reply(uint32_t(-25), {}); },  // no table
+      [](FakeCamera& c, uint32_t op) {  // one byte changed after the CRC was taken
+        auto r = c.good_reply(op, {});
+        r[4 + 300] ^= 1;
+        return r;
+      },
+      [](FakeCamera&, uint32_t op) {  // cut short by the length field
+        return FakeCamera::reply(op, std::vector<uint8_t>(576, 7), 100);
+      },
+  };
+  for (const auto& table : tables) {
+    FakeCamera cam;
+    cam.pid = 0x0B5C;  // D455
+    cam.l500 = false;
+    cam.hwm = [&](uint32_t op, const std::vector<uint8_t>& r) {
+      return op == kHwmGetCalibrationTable ? table(cam, op) : cam.good_reply(op, r);
+    };
+    auto src = open_fake(cam);
+    EXPECT_NEAR(src->info().intrinsics.fx, nominal_fx, 1e-9);
+    cam.push(FakeCamera::Step::frame);
+    DepthFrame f;
+    std::vector<ImuSample> imu;
+    EXPECT_EQ(src->read(f, imu, 100ms), ReadStatus::frame);
+  }
+}
+
+TEST(LiveCamera, FirmwareVersionIsAskedOnTheDepthNode) {
+  FakeCamera cam;
+  EXPECT_EQ(camera_firmware(cam, find_camera(cam, "live")), "1.5.8.1");
+  EXPECT_EQ(cam.open_fds(), 0);
+  cam.hwm = [](uint32_t, const std::vector<uint8_t>&) {
+    return FakeCamera::reply(uint32_t(-7), {});
+  };
+  EXPECT_NE(error_of([&] { camera_firmware(cam, find_camera(cam, "live")); }).find("HWNotReady"),
+            std::string::npos);
+  EXPECT_EQ(cam.open_fds(), 0);
 }
 
 TEST(LiveCamera, ImuFromIioIsScaledFlippedAndStamped) {
@@ -268,6 +321,75 @@ TEST(HwmPacket, LayoutAndReplyChecks) {
       error_of([] { hwm_payload(FakeCamera::reply(0x11, {}), 0x10); }).find("device answered 17"),
       std::string::npos);
   EXPECT_EQ(hwm_payload(FakeCamera::reply(0x10, {9, 8}), 0x10).size(), 2u);
+}
+
+// librealsense's get_d400_intrinsic_by_resolution_coefficients_table on the same bytes: the entry
+// of that size as stored; a size not in the table scaled from 1920x1080; an unset entry (fx == fy,
+// ppx == ppy) an ideal camera. The calibration is the real one of the shared D435 recording, as
+// librealsense reported it into the bag's camera_info.
+TEST(D400Calibration, GivesWhatLibrealsenseReportsForTheSameTable) {
+  HIDA_REQUIRE_SHARED_DATA("realsense_d435_bag");
+  const CameraIntrinsics d435 =
+      open_source(hida::test::shared_data("realsense_d435_bag/single_depth_color_640x480.bag"),
+                  false, {})
+          ->info()
+          .intrinsics;
+  ASSERT_NEAR(d435.fx, 390.431, 1e-3);
+  std::vector<float> rect(16 * 4, 0.f);
+  const float at_640x480[4] = {float(d435.fx), float(d435.fy), float(d435.cx), float(d435.cy)};
+  std::copy_n(at_640x480, 4, rect.begin() + 2 * 4);  // res_640_480 is index 2
+  const float at_1920x1080[4] = {1171.3f, 1171.3f, 994.2f, 544.9f};
+  std::copy_n(at_1920x1080, 4, rect.begin());
+  const float unset[4] = {1.f, 1.f, 2.f, 2.f};  // res_848_480, index 3
+  std::copy_n(unset, 4, rect.begin() + 3 * 4);
+  std::vector<uint8_t> table = FakeCamera::d400_table(rect, -50.08f);
+
+  const D400Calibration at_vga = parse_d400_coefficients(table, 640, 480);
+  EXPECT_FLOAT_EQ(float(at_vga.intrinsics.fx), at_640x480[0]);
+  EXPECT_FLOAT_EQ(float(at_vga.intrinsics.fy), at_640x480[1]);
+  EXPECT_FLOAT_EQ(float(at_vga.intrinsics.cx), at_640x480[2]);
+  EXPECT_FLOAT_EQ(float(at_vga.intrinsics.cy), at_640x480[3]);
+  EXPECT_FLOAT_EQ(at_vga.baseline_mm, 50.08f);  // stored negative, reported as its magnitude
+
+  const CameraIntrinsics scaled = parse_d400_coefficients(table, 1024, 576).intrinsics;
+  EXPECT_FLOAT_EQ(float(scaled.fx), 1171.3f * 1024 / 1920);
+  EXPECT_FLOAT_EQ(float(scaled.fy), 1171.3f * 576 / 1080);
+  EXPECT_FLOAT_EQ(float(scaled.cx), 994.2f * 1024 / 1920);
+  EXPECT_FLOAT_EQ(float(scaled.cy), 544.9f * 576 / 1080);
+
+  const CameraIntrinsics ideal = parse_d400_coefficients(table, 848, 480).intrinsics;
+  EXPECT_FLOAT_EQ(float(ideal.fx), 1272.f);
+  EXPECT_FLOAT_EQ(float(ideal.fy), 1272.f);
+  EXPECT_FLOAT_EQ(float(ideal.cx), 424.f);
+  EXPECT_FLOAT_EQ(float(ideal.cy), 240.f);
+
+  // Garbage is refused by name, never read past its end.
+  auto refused = [](std::vector<uint8_t> t, int w, int h) {
+    return error_of([&] { parse_d400_coefficients(t, w, h); });
+  };
+  std::vector<uint8_t> flipped = table;
+  flipped[300] ^= 0x40;
+  EXPECT_NE(refused(flipped, 640, 480).find("CRC-32"), std::string::npos);
+  EXPECT_NE(
+      refused(std::vector<uint8_t>(table.begin(), table.end() - 1), 640, 480).find("need 576"),
+      std::string::npos);
+  std::vector<uint8_t> not_a_number = table;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::memcpy(&not_a_number[256 + 2 * 16], &nan, 4);
+  FakeCamera::seal_d400_table(not_a_number);
+  EXPECT_NE(refused(not_a_number, 640, 480).find("no usable intrinsics"), std::string::npos);
+  EXPECT_NE(refused(table, 0, 480).find("no size"), std::string::npos);
+}
+
+TEST(HwmPacket, FirmwareVersionIsBytes12To15MostSignificantLast) {
+  std::vector<uint8_t> gvd(20, 0);
+  gvd[12] = 50;
+  gvd[13] = 0;
+  gvd[14] = 13;
+  gvd[15] = 5;
+  EXPECT_EQ(firmware_version(gvd), "5.13.0.50");
+  EXPECT_NE(error_of([] { firmware_version(std::vector<uint8_t>(15)); }).find("15 bytes"),
+            std::string::npos);
 }
 
 TEST(PortraitRemap, MatchesTheAntiTransposeOnALabelledGrid) {
