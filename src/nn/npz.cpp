@@ -1,5 +1,7 @@
 #include "nn/npz.hpp"
 
+#include <zlib.h>
+
 #include <cstring>
 
 #include "hida/core/error.hpp"
@@ -18,21 +20,6 @@ void put32(std::vector<uint8_t>& b, uint32_t v) {
 }
 
 }  // namespace
-
-uint32_t crc32(const uint8_t* data, size_t n) {
-  static const auto table = [] {
-    std::vector<uint32_t> t(256);
-    for (uint32_t i = 0; i < 256; ++i) {
-      uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      t[i] = c;
-    }
-    return t;
-  }();
-  uint32_t c = 0xFFFFFFFFu;
-  for (size_t i = 0; i < n; ++i) c = table[(c ^ data[i]) & 0xff] ^ (c >> 8);
-  return c ^ 0xFFFFFFFFu;
-}
 
 std::vector<uint8_t> npy_bytes(const NpyArray& a) {
   int64_t count = 1;
@@ -65,7 +52,7 @@ void write_npz(const std::string& path, const std::vector<NpyArray>& arrays) {
     if (body.size() >= 0xFFFFFFFFu || zip.size() >= 0xFFFFFFFFu - body.size())
       fail("%s: array '%s' too large for a non-zip64 archive", path.c_str(), a.name.c_str());
     const std::string name = a.name + ".npy";
-    const uint32_t crc = crc32(body.data(), body.size());
+    const uint32_t crc = uint32_t(::crc32(0L, body.data(), uInt(body.size())));
     const uint32_t offset = static_cast<uint32_t>(zip.size());
     auto common = [&](std::vector<uint8_t>& b) {
       put16(b, 20);    // version needed

@@ -20,6 +20,5 @@ std::vector<uint8_t> npy_bytes(const NpyArray& a);
 void write_npz(const std::string& path, const std::vector<NpyArray>& arrays);
 // Reads a C-order little-endian float32 (<f4) or float64 (<f8, converted) .npy file.
 NpyArray read_npy(const std::string& path);
-uint32_t crc32(const uint8_t* data, size_t n);
 
 }  // namespace hida::nn

@@ -5,9 +5,10 @@ hida_add_test(test_nn
   TIMEOUT 120)
 
 # `hida net` end to end (needs the hida tool, so it is its own executable).
+pkg_check_modules(HIDA_NN_TEST_DEPS REQUIRED IMPORTED_TARGET zlib)
 hida_add_test(test_nn_command
   SOURCES test_net_command.cpp
-  LIBS hida::nn
+  LIBS hida::nn PkgConfig::HIDA_NN_TEST_DEPS
   LABELS nn
   TIMEOUT 120)
 target_compile_definitions(test_nn_command PRIVATE HIDA_EXE="$<TARGET_FILE:hida>")

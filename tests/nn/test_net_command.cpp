@@ -1,5 +1,7 @@
 // `hida net` end to end: weights + cloud in, an .npz numpy can read out, matching the reference;
 // bad input gives a clear error and exit code 1.
+#include <zlib.h>
+
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -39,7 +41,7 @@ std::vector<float> npz_member(const std::vector<uint8_t>& zip, const std::string
     const std::string member(zip.begin() + i + 30, zip.begin() + i + 30 + nlen);
     const uint8_t* body = &zip[i + 30 + nlen + xlen];
     if (member == file) {
-      EXPECT_EQ(crc, crc32(body, size));
+      EXPECT_EQ(crc, uint32_t(::crc32(0L, body, size)));  // zlib's, as numpy's zipfile checks
       const std::string dir = HIDA_TEST_TMP;
       const std::string path = dir + "/" + file;
       FILE* f = std::fopen(path.c_str(), "wb");
