@@ -69,4 +69,6 @@ daemon:
   control_socket: /run/hida/control.sock  # hidactl's Unix socket
   max_saved_scans: 20          # oldest saved scans are deleted beyond this count ...
   max_saved_scans_mb: 500      # ... or this total size
+  keep_raw_scans: 1            # the newest N scans keep their raw depth and IMU (raw/, ~100 MB each,
+                               # counted in the size above) to replay a scan that went wrong; 0: none
   log_level: notice            # error | warning | notice (one line per event) | info | debug

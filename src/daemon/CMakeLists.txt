@@ -6,7 +6,9 @@ hida_add_module(daemon
   SOURCES scan_store.cpp control_socket.cpp notify.cpp settings.cpp
   PUBLIC_LIBS hida::core
   PRIVATE_LIBS PkgConfig::SYSTEMD)
-add_library(hida_daemon_runtime STATIC daemon.cpp allocator.cpp answers.cpp beacon.cpp audio_io.cpp tracking_thread.cpp perception_worker.cpp scan_archive.cpp control_protocol.cpp preferences.cpp)
+add_library(hida_daemon_runtime STATIC daemon.cpp allocator.cpp answers.cpp beacon.cpp audio_io.cpp
+  tracking_thread.cpp raw_recording.cpp perception_worker.cpp scan_archive.cpp control_protocol.cpp
+  preferences.cpp)
 hida_warnings(hida_daemon_runtime)
 target_include_directories(hida_daemon_runtime PRIVATE ${HIDA_SOURCE_DIR}/src)
 target_link_libraries(hida_daemon_runtime PUBLIC hida_daemon

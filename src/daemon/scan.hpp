@@ -10,6 +10,7 @@
 #include "hida/core/pose.hpp"
 #include "hida/guidance/guidance.hpp"
 #include "hida/perception/perception.hpp"
+#include "hida/sensor/sensor.hpp"
 #include "hida/tracking/tracking.hpp"
 
 namespace hida::daemon {
@@ -34,6 +35,9 @@ struct MapJob {
   Eigen::Vector3d scan_origin = Eigen::Vector3d::Zero();  // map frame
   std::vector<Pose> trajectory;
   Clock::time_point scan_end;
+  // The scan's raw stream, a complete TUM folder that the saved scan takes as raw/ ("": none).
+  std::string raw_dir;
+  sensor::RecordStats raw;
 };
 
 // A finished scan as the main thread uses it. Published once complete, then never changed.

@@ -1,5 +1,7 @@
 #include "scan_archive.hpp"
 
+#include <filesystem>
+
 #include <nlohmann/json.hpp>
 
 #include "hida/core/error.hpp"
@@ -10,6 +12,8 @@
 #include "json_text.hpp"
 
 namespace hida::daemon {
+
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -41,6 +45,18 @@ std::optional<SavedScan> store_scan(
       j["points"] = cloud.size();
       j["frames"] = job.trajectory.size();
       add(dir, j);
+      // Last, so that a failed write above leaves the raw folder where it was for a retry. A
+      // rename in the same file system: no copy, no space needed.
+      std::error_code ec;
+      if (!job.raw_dir.empty() && fs::exists(job.raw_dir, ec)) {
+        fs::rename(job.raw_dir, dir + "/raw", ec);
+        if (ec)
+          fail("cannot move the raw recording %s: %s", job.raw_dir.c_str(), ec.message().c_str());
+        j["raw"] = {{"frames", job.raw.frames},
+                    {"dropped", job.raw.dropped},
+                    {"imu", job.raw.imu},
+                    {"seconds", job.raw.seconds}};
+      }
       write_text_file_atomically(dir + "/summary.json", json_text(j, 2) + "\n");
     });
     if (saved.removed_for_space > 0) {
@@ -59,12 +75,32 @@ std::optional<SavedScan> store_scan(
   }
 }
 
+// Only the newest `keep` scans keep raw/: older ones lose it, and stay saved.
+void drop_old_raw(const ScanStore& store, int keep) {
+  const auto scans = store.list();
+  for (size_t k = 0; k + size_t(keep) < scans.size(); ++k) {
+    const fs::path raw = fs::path(scans[k].dir) / "raw";
+    std::error_code ec;
+    if (!fs::exists(raw, ec)) continue;
+    fs::remove_all(raw, ec);
+    log::info("scans: scan %d no longer keeps its raw recording (daemon.keep_raw_scans %d)",
+              scans[k].id, keep);
+  }
+}
+
 }  // namespace
 
 ScanArchive::ScanArchive(const Settings& settings, std::function<void(const std::string&)> notice)
-    : store_(settings.state_dir + "/scans", settings.max_saved_scans,
-             uint64_t(settings.max_saved_scans_mb) << 20),
-      notice_(std::move(notice)) {}
+    : root_(settings.state_dir + "/scans"),
+      keep_raw_scans_(settings.keep_raw_scans),
+      store_(root_, settings.max_saved_scans, uint64_t(settings.max_saved_scans_mb) << 20),
+      notice_(std::move(notice)) {
+  drop_old_raw(store_, keep_raw_scans_);
+}
+
+std::string ScanArchive::raw_staging_dir(int n) const {
+  return root_ + "/.tmp-raw-" + std::to_string(n);
+}
 
 std::optional<int> ScanArchive::save_scene(const Scene& scene, const MapJob& job, double range_m) {
   std::lock_guard lock(mutex_);
@@ -96,6 +132,7 @@ std::optional<int> ScanArchive::save_scene(const Scene& scene, const MapJob& job
             guidance::summary_json(scene.model, end, wording::summary_words(scene.model, end)));
       });
   if (!saved) return std::nullopt;
+  drop_old_raw(store_, keep_raw_scans_);
   log::notice("scans: saved scan %d (%llu bytes) in %s", saved->id,
               (unsigned long long)saved->bytes, saved->dir.c_str());
   return saved->id;
@@ -108,9 +145,9 @@ void ScanArchive::save_unprocessed(const MapJob& job, const char* why) {
         j["segmented"] = false;
         j["why"] = why;
       });
-  if (saved)
-    log::notice("scans: saved unsegmented scan %d (%zu points): %s", saved->id, job.map.size(),
-                why);
+  if (!saved) return;
+  drop_old_raw(store_, keep_raw_scans_);
+  log::notice("scans: saved unsegmented scan %d (%zu points): %s", saved->id, job.map.size(), why);
 }
 
 std::string ScanArchive::list_text() const {

@@ -25,9 +25,15 @@ class ScanArchive {
   // "ID DIR BYTES" per scan, oldest first, or "no saved scans".
   std::string list_text() const;
   std::optional<SavedScan> find(int id) const;
+  // Whether scans keep their raw stream, and the folder the tracking thread writes the `n`th one
+  // into until the scan is saved (a temp folder of the store, removed at start if left over).
+  bool keeps_raw() const { return keep_raw_scans_ > 0; }
+  std::string raw_staging_dir(int n) const;
 
  private:
   mutable std::mutex mutex_;
+  const std::string root_;
+  const int keep_raw_scans_;
   ScanStore store_;
   std::function<void(const std::string&)> notice_;
 };

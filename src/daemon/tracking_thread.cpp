@@ -75,6 +75,7 @@ void TrackingThread::start_scan() {
     open_sensor();
   }
   tracker_ = std::make_unique<tracking::Tracker>(config_.tracking);
+  raw_.reset();
   scanning_ = true;
   coverage_count_ = 0;
   log::notice("scan: started (source %s)", config_.sensor.source.c_str());
@@ -83,13 +84,14 @@ void TrackingThread::start_scan() {
 void TrackingThread::stop_scan(bool keep) {
   scanning_ = false;
   if (!keep || !tracker_) {
+    raw_.reset();
     log::notice("scan: cancelled");
     return;
   }
   const auto t0 = Clock::now();
   tracker_->close_loop();
   const auto t1 = Clock::now();
-  MapJob job = map_job(*tracker_);
+  MapJob job = finished_job();
   const auto t2 = Clock::now();
   auto ms = [](Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); };
   log::notice(
@@ -97,13 +99,46 @@ void TrackingThread::stop_scan(bool keep) {
       "(%.0f ms to close: loop %.0f, map %.0f)",
       job.trajectory.size(), tracker_->keyframe_count(), tracker_->loop_closures(), job.map.size(),
       double(tracker_->memory_bytes()) / (1 << 20), ms(t2 - t0), ms(t1 - t0), ms(t2 - t1));
+  const std::string raw_dir = job.raw_dir;
+  const sensor::RecordStats raw = job.raw;
   if (!hooks_.map_done(std::move(job))) {
     // Perception still works on the previous scan and the refused job is gone: the tracker
-    // still holds the map.
+    // still holds the map, and the raw folder is still in place.
     log::warn("perception: busy, scan saved unsegmented");
-    archive_.save_unprocessed(map_job(*tracker_),
-                              "perception was still busy with the previous scan");
+    MapJob unsegmented = map_job(*tracker_);
+    unsegmented.raw_dir = raw_dir;
+    unsegmented.raw = raw;
+    archive_.save_unprocessed(unsegmented, "perception was still busy with the previous scan");
   }
+}
+
+MapJob TrackingThread::finished_job() {
+  MapJob job = map_job(*tracker_);
+  if (raw_) {
+    if (auto done = raw_->finish()) {
+      log::notice("scan: raw recording of %lld frames (%lld dropped), %lld IMU samples, %.1f s",
+                  (long long)done->stats.frames, (long long)done->stats.dropped,
+                  (long long)done->stats.imu, done->stats.seconds);
+      job.raw_dir = done->dir;
+      job.raw = done->stats;
+    }
+    raw_.reset();
+  }
+  return job;
+}
+
+void TrackingThread::record_raw(const DepthFrame& frame, const std::vector<ImuSample>& imu) {
+  if (!archive_.keeps_raw()) return;
+  if (!raw_) {
+    try {
+      raw_ = std::make_unique<RawRecording>(archive_.raw_staging_dir(++raw_recordings_), frame,
+                                            config_.sensor.camera.fps);
+    } catch (const std::exception& e) {
+      log::error("scan: no raw recording: %s", e.what());
+      return;
+    }
+  }
+  raw_->add(frame, imu);
 }
 
 void TrackingThread::pass_on_sensor_events() {
@@ -191,12 +226,13 @@ void TrackingThread::loop(std::stop_token stop) {
     // (10 Hz, the IMU samples of the skipped ones kept for the next) keeps the pose current for
     // someone standing still, and leaves the worker the CPU.
     if (!scanning_ && hooks_.perception_busy() && ++frames_while_segmenting % 3 != 0) continue;
+    if (scanning_) record_raw(frame, imu);
     track(frame, imu);
     imu.clear();
   }
   // Stopped mid-scan (SIGTERM, shutdown): what the wearer scanned so far is kept, unsegmented.
   if (scanning_ && tracker_)
-    archive_.save_unprocessed(map_job(*tracker_), "the daemon stopped during the scan");
+    archive_.save_unprocessed(finished_job(), "the daemon stopped during the scan");
 }
 
 }  // namespace hida::daemon

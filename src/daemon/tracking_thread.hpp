@@ -15,6 +15,7 @@
 #include "hida/core/heartbeat.hpp"
 #include "hida/daemon/daemon.hpp"
 #include "hida/sensor/sensor.hpp"
+#include "raw_recording.hpp"
 #include "scan.hpp"
 #include "scan_archive.hpp"
 
@@ -46,6 +47,8 @@ class TrackingThread {
   void stop_scan(bool keep);  // keep: the map goes to perception
   void pass_on_sensor_events();
   void track(const DepthFrame& frame, const std::vector<ImuSample>& imu);
+  void record_raw(const DepthFrame& frame, const std::vector<ImuSample>& imu);
+  MapJob finished_job();  // the tracker's map, with the raw recording when there is one
 
   const DaemonOptions options_;
   ScanArchive& archive_;
@@ -60,6 +63,8 @@ class TrackingThread {
   std::unique_ptr<sensor::UsbWatch> usb_;  // live cameras only; declared first: outlives sensor_
   std::unique_ptr<sensor::SensorThread> sensor_;
   std::unique_ptr<tracking::Tracker> tracker_;
+  std::unique_ptr<RawRecording> raw_;  // the scan's raw stream, from its first frame
+  int raw_recordings_ = 0;             // names each one's staging folder
   bool scanning_ = false;
   int coverage_count_ = 0;  // sectors seen in this scan
   bool was_lost_ = false;

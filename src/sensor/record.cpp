@@ -1,5 +1,6 @@
-// record_to_folder(): a camera or recording, through the same SensorThread and ring as hidad, into
-// a TUM folder that `hida replay`, `hida track` and `hidad --replay` read back.
+// record_ring(): what a ring delivers, into a TUM folder; record_to_folder(): a camera or
+// recording, through the same SensorThread and ring as hidad, into a folder that `hida replay`,
+// `hida track` and `hidad --replay` read back.
 #include <optional>
 
 #include "hida/core/error.hpp"
@@ -8,32 +9,10 @@
 
 namespace hida::sensor {
 
-RecordStats record_to_folder(const std::string& uri, const std::string& dir, double seconds,
-                             const CameraOptions& camera, std::stop_token stop) {
+RecordStats record_ring(FrameRing& ring, const std::string& dir, const SourceInfo& info,
+                        const std::string& origin, double seconds, std::stop_token stop) {
   using namespace std::chrono_literals;
-  // Opened here first: a camera that is not there, or a recording that cannot be read, is an
-  // error before any file is written, and its intrinsics size the ring.
-  std::unique_ptr<FrameSource> first = open_source(uri, false, camera);
-  const SourceInfo info = first->info();
-  const bool live = info.frame_count < 0;
-  if (live && seconds <= 0) fail("record %s: a camera needs a duration", uri.c_str());
   const TumWriter out(dir);
-
-  SensorThreadOptions options;
-  options.width = info.intrinsics.width;
-  options.height = info.intrinsics.height;
-  options.with_rgb = info.has_rgb;
-  options.lossless = !live;  // a recording is copied whole; a camera drops what is not kept up with
-  std::optional<UsbWatch> usb;
-  if (live) options.devices = &usb.emplace();
-  SensorThread thread(
-      [&]() -> std::unique_ptr<FrameSource> {
-        if (first) return std::move(first);
-        return open_source(uri, false, camera);  // reconnect after a camera fault
-      },
-      options);
-  thread.start();
-
   RecordStats stats;
   std::vector<int64_t> times;
   std::vector<ImuSample> imu_all, imu;
@@ -42,7 +21,7 @@ RecordStats record_to_folder(const std::string& uri, const std::string& dir, dou
   DepthFrame frame;
   while (!stop.stop_requested()) {
     imu.clear();  // pop() appends
-    const ReadStatus status = thread.ring().pop(frame, imu, 200ms);
+    const ReadStatus status = ring.pop(frame, imu, 200ms);
     if (status == ReadStatus::end) break;
     imu_all.insert(imu_all.end(), imu.begin(), imu.end());
     if (status != ReadStatus::frame) continue;
@@ -59,11 +38,10 @@ RecordStats record_to_folder(const std::string& uri, const std::string& dir, dou
     times.push_back(frame.timestamp_ns);
     with_rgb = with_rgb || !frame.rgb.empty();
   }
-  stats.dropped = int64_t(thread.ring().stats().dropped);
-  thread.stop();
+  stats.dropped = int64_t(ring.stats().dropped);
 
   TumFolderInfo folder;
-  folder.origin = "hida record " + uri;
+  folder.origin = origin;
   folder.sensor = info.kind;
   folder.intrinsics = info.intrinsics;
   folder.fps = info.fps;
@@ -82,6 +60,32 @@ RecordStats record_to_folder(const std::string& uri, const std::string& dir, dou
   stats.imu = int64_t(imu_all.size());
   if (times.size() >= 2) stats.seconds = double(times.back() - times.front()) * 1e-9;
   return stats;
+}
+
+RecordStats record_to_folder(const std::string& uri, const std::string& dir, double seconds,
+                             const CameraOptions& camera, std::stop_token stop) {
+  // Opened here first: a camera that is not there, or a recording that cannot be read, is an
+  // error before any file is written, and its intrinsics size the ring.
+  std::unique_ptr<FrameSource> first = open_source(uri, false, camera);
+  const SourceInfo info = first->info();
+  const bool live = info.frame_count < 0;
+  if (live && seconds <= 0) fail("record %s: a camera needs a duration", uri.c_str());
+
+  SensorThreadOptions options;
+  options.width = info.intrinsics.width;
+  options.height = info.intrinsics.height;
+  options.with_rgb = info.has_rgb;
+  options.lossless = !live;  // a recording is copied whole; a camera drops what is not kept up with
+  std::optional<UsbWatch> usb;
+  if (live) options.devices = &usb.emplace();
+  SensorThread thread(
+      [&]() -> std::unique_ptr<FrameSource> {
+        if (first) return std::move(first);
+        return open_source(uri, false, camera);  // reconnect after a camera fault
+      },
+      options);
+  thread.start();
+  return record_ring(thread.ring(), dir, info, "hida record " + uri, seconds, stop);
 }
 
 }  // namespace hida::sensor

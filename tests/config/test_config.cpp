@@ -134,7 +134,7 @@ std::string built_from(const Config& c) {
     << c.voice.speech_rate_wpm << '\n';
   const auto& d = c.daemon;
   o << d.state_dir << ' ' << d.control_socket << ' ' << d.max_saved_scans << ' '
-    << d.max_saved_scans_mb << ' ' << d.log_level << '\n';
+    << d.max_saved_scans_mb << ' ' << d.keep_raw_scans << ' ' << d.log_level << '\n';
   return o.str();
 }
 

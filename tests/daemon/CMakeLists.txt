@@ -7,3 +7,7 @@ hida_add_test(test_systemd_unit SOURCES test_systemd_unit.cpp LIBS hida::core LA
 target_compile_definitions(test_systemd_unit PRIVATE HIDAD_EXE="$<TARGET_FILE:hidad>")
 add_dependencies(test_systemd_unit hidad)
 hida_add_test(test_preferences SOURCES test_preferences.cpp LIBS hida_daemon_runtime hida::config LABELS daemon)
+# The raw stream of a scan (its writer thread: also under ThreadSanitizer) and its place in the
+# saved scans.
+hida_add_test(test_daemon_raw SOURCES test_raw_recording.cpp
+  LIBS hida_daemon_runtime hida::sensor nlohmann_json::nlohmann_json LABELS daemon threads)

@@ -243,6 +243,8 @@ TEST(DaemonFaults, SigtermMidScanStopsWithinTwoSecondsAndKeepsWhatWasScanned) {
   EXPECT_TRUE(contains(summary, "\"segmented\": false")) << summary;
   EXPECT_GT(fs::file_size(saved + "/cloud.ply"), 100000u);  // thousands of fused points
   EXPECT_GT(fs::file_size(saved + "/trajectory.txt"), 0u);
+  EXPECT_TRUE(contains(summary, "\"raw\"")) << summary;  // and the raw stream, to replay it
+  EXPECT_TRUE(fs::exists(saved + "/raw/depth.txt"));
 }
 
 TEST(DaemonFaults, SighupWithAMissingModelKeepsTheWorkingModelAndConfiguration) {

@@ -149,6 +149,19 @@ TEST(DaemonReplay, RunsTheWholeWearCycle) {
   const auto trajectory = hida::read_tum_trajectory(c.dir + "/state/scans/1/trajectory.txt");
   ASSERT_GT(trajectory.size(), 50u);
   EXPECT_GT(trajectory.back().timestamp - trajectory.front().timestamp, 10.0);
+
+  // Its raw stream is kept beside it (daemon.keep_raw_scans), a recording `hida replay` reads:
+  // every frame the tracker was given, less those counted as dropped. Its writer runs only when
+  // the CPU is otherwise idle, so on a loaded machine it may keep few.
+  ASSERT_TRUE(summary.contains("raw")) << summary.dump(1);
+  const int raw_frames = summary["raw"]["frames"].get<int>();
+  EXPECT_EQ(raw_frames + summary["raw"]["dropped"].get<int>(), int(trajectory.size()));
+  EXPECT_GT(raw_frames, 0);
+  const CommandResult replay =
+      run_command(std::string(HIDA_EXE) + " replay " + c.dir + "/state/scans/1/raw");
+  ASSERT_EQ(replay.code, 0) << replay.output;
+  EXPECT_TRUE(contains(replay.output, "frames:      " + std::to_string(raw_frames) + "\n"))
+      << replay.output;
 }
 
 // The energy of each channel of a stereo 16-bit WAV over the frames where the channels differ.

@@ -23,8 +23,11 @@ namespace hida::daemon {
 struct Settings {
   std::string state_dir = "/var/lib/hida";  // saved scans go to <state_dir>/scans
   std::string control_socket = "/run/hida/control.sock";
-  int max_saved_scans = 20;          // oldest removed beyond this count ...
-  int max_saved_scans_mb = 500;      // ... or this size
+  int max_saved_scans = 20;      // oldest removed beyond this count ...
+  int max_saved_scans_mb = 500;  // ... or this size
+  // The newest N saved scans keep their raw stream (raw/, a TUM folder that `hida replay` and
+  // `hidad --replay` read), counted in the bounds above: about 100 MB for a 20 s scan at 640x480.
+  int keep_raw_scans = 1;
   std::string log_level = "notice";  // one line per event: the story of each scan in the journal
 };
 settings::Section settings_section(Settings& s);

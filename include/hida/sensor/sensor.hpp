@@ -122,6 +122,13 @@ struct RecordStats {
 // when they still fit, and the error is rethrown, so every frame on disk stays readable.
 RecordStats record_to_folder(const std::string& uri, const std::string& dir, double seconds,
                              const CameraOptions& camera = {}, std::stop_token stop = {});
+class FrameRing;
+// The writing half of record_to_folder, for any producer: pops `ring` into a TumWriter on `dir`
+// until the ring is closed and drained, `stop` is asked, `seconds` of frames are in (<= 0: no
+// limit) or a write fails, then writes the lists; `info` and `origin` go into intrinsics.json.
+// Throws like record_to_folder.
+RecordStats record_ring(FrameRing& ring, const std::string& dir, const SourceInfo& info,
+                        const std::string& origin, double seconds = 0, std::stop_token stop = {});
 
 // Fixed-capacity SPSC ring of preallocated frames. When the consumer falls behind, the producer
 // drops the oldest queued frame and counts it; publish() never blocks and never allocates per
