@@ -85,7 +85,8 @@ mode_t created_file_mode() {
 
 }  // namespace
 
-void write_file_atomically(const std::string& path, const std::function<void(std::FILE*)>& write) {
+void write_file_atomically(const std::string& path, const std::function<void(std::FILE*)>& write,
+                           Sync sync) {
   std::string tmp = path + ".tmp.XXXXXX";
   const int fd = ::mkstemp(tmp.data());
   if (fd < 0) fail_write(path, "cannot create a temp file beside it", errno);
@@ -113,7 +114,8 @@ void write_file_atomically(const std::string& path, const std::function<void(std
     throw;
   }
   // A full disk often shows only at flush or fsync: check both before the rename.
-  const bool ok = std::fflush(f) == 0 && !std::ferror(f) && ::fsync(fd) == 0;
+  const bool ok =
+      std::fflush(f) == 0 && !std::ferror(f) && (sync == Sync::later || ::fsync(fd) == 0);
   const int err = errno;
   const bool closed = std::fclose(f) == 0;
   if (!ok || !closed) {
@@ -140,6 +142,15 @@ std::string resolve_data_path(const std::string& path) {
   if (path.empty() || fs::path(path).is_absolute() || fs::exists(path)) return path;
   const fs::path installed = fs::path(HIDA_DATA_DIR) / path;
   return fs::exists(installed) ? installed.string() : path;
+}
+
+void sync_file_system(const std::string& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) fail_write(dir, "cannot open to sync", errno);
+  const bool ok = ::syncfs(fd) == 0;
+  const int err = errno;
+  ::close(fd);
+  if (!ok) fail_write(dir, "sync failed", err);
 }
 
 }  // namespace hida

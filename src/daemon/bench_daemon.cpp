@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "hida/core/cli.hpp"
+#include "hida/daemon/daemon.hpp"
 #include "hida/voice/voice.hpp"
 #include "hida/core/error.hpp"
 #include "hida/sim/sim.hpp"
@@ -68,6 +69,11 @@ int run(int argc, char** argv) {
   app.add_option("--cycles", cycles, "wear cycles (about 50 s each, in real time)")
       ->check(CLI::Range(1, 20));
   app.add_option("--hidad", hidad, "the daemon to run");
+  int keep_raw = daemon::Settings{}.keep_raw_scans;
+  app.add_option("--keep-raw-scans", keep_raw,
+                 "daemon.keep_raw_scans (0: no raw recording, the baseline of its cost)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 10));
   HIDA_CLI_PARSE(app, argc, argv);
 
   const fs::path tmp = fs::temp_directory_path() / strprintf("hida-bench-daemon-%d", int(getpid()));
@@ -84,11 +90,12 @@ int run(int argc, char** argv) {
   if (!ok) throw Error("could not make the spoken script: " + out);
   std::ofstream(tmp / "hida.yaml")
       << "perception:\n  model: " << src << "/models/hida-ddunet-s.safetensors\n"
-      << "daemon:\n  log_level: info\n";
+      << "daemon:\n  log_level: info\n  keep_raw_scans: " << keep_raw << "\n";
 
   std::vector<double> first_word, result, beacon_hz;
-  std::printf("%-6s %12s %12s %10s %10s  %s\n", "cycle", "first word s", "result s", "close ms",
-              "beacon Hz", "perception");
+  std::printf("daemon.keep_raw_scans %d\n", keep_raw);
+  std::printf("%-6s %12s %12s %10s %10s %14s  %s\n", "cycle", "first word s", "result s",
+              "close ms", "beacon Hz", "raw kept/ms", "perception");
   for (int c = 1; c <= cycles; ++c) {
     const fs::path run = tmp / strprintf("cycle%d", c);
     fs::create_directories(run);
@@ -108,8 +115,11 @@ int run(int argc, char** argv) {
         number_after(log, "beacon: toward the [a-z ]+ ended \\([a-z ]+\\): [0-9]+ updates,");
     std::smatch stages;
     const bool has_stages = std::regex_search(log, stages, std::regex("perception: (PRE[^;\n]*)"));
-    std::printf("%-6d %12.2f %12.2f %10.0f %10.1f  %s%s\n", c, w, r,
-                number_after(log, "ms to close: loop [0-9]+, map"), hz,
+    // The raw stream: frames kept of those tracked, and the wait for its writer at scan end.
+    const double raw_frames = number_after(log, "scan: raw recording of"),
+                 raw_ms = number_after(log, "scan: raw recording of [^;]+; finished in");
+    std::printf("%-6d %12.2f %12.2f %10.0f %10.1f %7.0f/%-6.0f  %s%s\n", c, w, r,
+                number_after(log, "ms to close: loop [0-9]+, map"), hz, raw_frames, raw_ms,
                 has_stages ? stages[1].str().c_str() : "-",
                 exited ? "" : "  (hidad failed: see its log)");
     std::fflush(stdout);

@@ -29,8 +29,10 @@ RawRecording::RawRecording(std::string dir, const DepthFrame& frame, double fps)
       writer_([this](std::stop_token stop) {
         // The recording yields to every other thread (SCHED_IDLE, not a real-time policy): on a
         // saturated CPU it is the recording that drops frames, and tracking never waits for it.
+        // finish() may have come first and asked for the normal class already.
         const sched_param idle{};
         pthread_setschedparam(pthread_self(), SCHED_IDLE, &idle);
+        if (finishing_) pthread_setschedparam(pthread_self(), SCHED_OTHER, &idle);
         try {
           stats_ =
               sensor::record_ring(ring_, dir_, info_, "hidad, the raw stream of a scan", 0, stop);
@@ -48,11 +50,19 @@ RawRecording::~RawRecording() {
 }
 
 void RawRecording::add(const DepthFrame& frame, std::span<const ImuSample> imu) {
+  ++added_;
   ring_.push_imu(imu);
   ring_.push(frame);
 }
 
 std::optional<RawRecording::Done> RawRecording::finish() {
+  // The scan is over and the wearer waits for its result: the writer ends with the frame it is
+  // writing (the frames still queued, the last ~0.3 s, are left out) and writes the lists, at
+  // the normal class rather than when the CPU happens to be idle.
+  finishing_ = true;
+  const sched_param normal{};
+  pthread_setschedparam(writer_.native_handle(), SCHED_OTHER, &normal);
+  writer_.request_stop();
   ring_.close();
   writer_.join();
   if (!stats_) {
@@ -60,7 +70,9 @@ std::optional<RawRecording::Done> RawRecording::finish() {
     return std::nullopt;
   }
   owned_by_caller_ = true;
-  return Done{dir_, *stats_};
+  Done done{dir_, *stats_};
+  done.stats.dropped = added_ - done.stats.frames;  // given and not kept, however it was lost
+  return done;
 }
 
 }  // namespace hida::daemon

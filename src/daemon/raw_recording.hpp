@@ -5,6 +5,7 @@
 // never time of the tracking thread.
 #pragma once
 
+#include <atomic>
 #include <optional>
 #include <span>
 #include <string>
@@ -24,9 +25,10 @@ class RawRecording {
 
   // From the tracking thread; never blocks. The IMU samples are those up to the frame.
   void add(const DepthFrame& frame, std::span<const ImuSample> imu);
-  // Ends the recording: the writer drains what is queued (at most the ring's 8 frames) and writes
-  // the lists. Returns the folder, now a complete recording that the caller owns, with what it
-  // holds; nullopt (logged, folder deleted) when the writing failed, a full disk for one.
+  // Ends the recording promptly: the writer finishes the frame it is on, leaves out those still
+  // queued (counted as dropped with the others it could not keep) and writes the lists. Returns
+  // the folder, now a complete recording that the caller owns, with what it holds; nullopt
+  // (logged, folder deleted) when the writing failed, a full disk for one.
   struct Done {
     std::string dir;
     sensor::RecordStats stats;
@@ -40,8 +42,10 @@ class RawRecording {
   // Written by the writer thread, read after joining it.
   std::optional<sensor::RecordStats> stats_;
   std::string error_;
+  int64_t added_ = 0;  // frames given by the tracking thread
   bool owned_by_caller_ = false;
-  std::jthread writer_;  // last: starts once everything above exists
+  std::atomic<bool> finishing_{false};  // finish() has begun: the writer drains at normal class
+  std::jthread writer_;                 // last: starts once everything above exists
 };
 
 }  // namespace hida::daemon

@@ -115,10 +115,14 @@ void TrackingThread::stop_scan(bool keep) {
 MapJob TrackingThread::finished_job() {
   MapJob job = map_job(*tracker_);
   if (raw_) {
+    const auto t0 = Clock::now();
     if (auto done = raw_->finish()) {
-      log::notice("scan: raw recording of %lld frames (%lld dropped), %lld IMU samples, %.1f s",
-                  (long long)done->stats.frames, (long long)done->stats.dropped,
-                  (long long)done->stats.imu, done->stats.seconds);
+      log::notice(
+          "scan: raw recording of %lld frames (%lld dropped), %lld IMU samples, %.1f s; finished "
+          "in %.0f ms",
+          (long long)done->stats.frames, (long long)done->stats.dropped, (long long)done->stats.imu,
+          done->stats.seconds,
+          std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
       job.raw_dir = done->dir;
       job.raw = done->stats;
     }

@@ -26,8 +26,11 @@ int run(int argc, char** argv) {
     std::printf("%s (USB id 8086:%04x) serial %s, USB %s Mb/s%s at %s\n",
                 hida::sensor::camera_model(c.pid), c.pid, or_none(c.serial), or_none(c.usb_speed),
                 usb2 ? " (USB 2: too slow for depth and colour)" : "", c.usb.c_str());
-    std::printf("  depth %s, infrared %s, accelerometer %s, gyro %s\n", c.depth.c_str(),
-                or_none(c.ir), or_none(c.accel), or_none(c.gyro));
+    std::string metadata;
+    for (const std::string& m : c.metadata) metadata += (metadata.empty() ? "" : " ") + m;
+    std::printf("  depth %s, infrared %s, metadata %s, accelerometer %s, gyro %s\n",
+                c.depth.c_str(), or_none(c.ir), or_none(metadata), or_none(c.accel),
+                or_none(c.gyro));
     std::string firmware;
     try {
       firmware = hida::sensor::camera_firmware(hida::sensor::real_sys(), c);

@@ -18,11 +18,16 @@ namespace {
 
 constexpr double kTumDepthScale = 5000;  // counts per metre
 
+// A frame's image, synced by finish() with all the others before the lists name it: one sync per
+// recording instead of one per file (two per frame cost ~50 ms of wall time here).
 void write_bytes(const std::string& path, const std::vector<uint8_t>& bytes) {
-  write_file_atomically(path, [&](std::FILE* f) {
-    if (std::fwrite(bytes.data(), 1, bytes.size(), f) != bytes.size())
-      fail("%s: short write", path.c_str());
-  });
+  write_file_atomically(
+      path,
+      [&](std::FILE* f) {
+        if (std::fwrite(bytes.data(), 1, bytes.size(), f) != bytes.size())
+          fail("%s: short write", path.c_str());
+      },
+      Sync::later);
 }
 
 }  // namespace
@@ -69,6 +74,7 @@ void TumWriter::finish(const TumFolderInfo& info, const std::vector<int64_t>& ti
     depth += t + " depth/" + t + ".png\n";
     rgb += t + " rgb/" + t + ".png\n";
   }
+  sync_file_system(dir_);  // every frame on disk before a list names it
   write_text_file_atomically(dir_ + "/depth.txt", depth);
   if (with_rgb) write_text_file_atomically(dir_ + "/rgb.txt", rgb);
   if (!imu.empty()) {

@@ -138,22 +138,28 @@ int video_index(const std::string& name) {
   return std::stoi(name.substr(5));
 }
 
-// Fourccs a capture node offers; empty for metadata nodes or nodes that do not open.
-std::vector<uint32_t> node_formats(Sys& sys, const std::string& dev) {
-  std::vector<uint32_t> out;
+// What a node is: the fourccs of a capture node, or a UVC metadata node (per-frame timestamps and
+// exposure, which HIDA lists but does not read). Neither for nodes that do not open.
+struct NodeKind {
+  std::vector<uint32_t> formats;
+  bool metadata = false;
+};
+NodeKind probe_node(Sys& sys, const std::string& dev) {
+  NodeKind out;
   const int fd = sys.open(dev, O_RDWR | O_NONBLOCK);
   if (fd < 0) return out;
   v4l2_capability cap{};
   if (sys.ioctl(fd, VIDIOC_QUERYCAP, &cap) == 0) {
     const uint32_t caps =
         (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
-    if ((caps & V4L2_CAP_VIDEO_CAPTURE) && !(caps & V4L2_CAP_META_CAPTURE)) {
+    out.metadata = (caps & V4L2_CAP_META_CAPTURE) != 0;
+    if ((caps & V4L2_CAP_VIDEO_CAPTURE) && !out.metadata) {
       for (uint32_t i = 0; i < 64; ++i) {
         v4l2_fmtdesc d{};
         d.index = i;
         d.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
         if (sys.ioctl(fd, VIDIOC_ENUM_FMT, &d) != 0) break;
-        out.push_back(d.pixelformat);
+        out.formats.push_back(d.pixelformat);
       }
     }
   }
@@ -198,7 +204,9 @@ std::vector<CameraNodes> find_cameras(Sys& sys) {
       it = found.end() - 1;
     }
     const std::string dev = "/dev/" + name;
-    for (uint32_t f : node_formats(sys, dev)) {
+    const NodeKind kind = probe_node(sys, dev);
+    if (kind.metadata) it->metadata.push_back(dev);
+    for (uint32_t f : kind.formats) {
       if (f == V4L2_PIX_FMT_Z16 && it->depth.empty()) it->depth = dev;
       if (f == V4L2_PIX_FMT_GREY && it->ir.empty() && it->depth != dev) it->ir = dev;
     }

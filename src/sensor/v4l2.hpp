@@ -52,10 +52,11 @@ const char* camera_model(uint16_t usb_pid);
 struct CameraNodes {
   CameraFamily family = CameraFamily::l500;
   uint16_t pid = 0;
-  std::string usb;          // "bus-devpath", to tell two cameras apart
-  std::string depth, ir;    // /dev/videoN of the Z16 and GREY pins ("" when absent)
-  std::string accel, gyro;  // /sys/bus/iio/devices/iio:deviceN ("" when absent)
-  std::string serial;       // the USB device's serial number ("" when sysfs has none)
+  std::string usb;                    // "bus-devpath", to tell two cameras apart
+  std::string depth, ir;              // /dev/videoN of the Z16 and GREY pins ("" when absent)
+  std::vector<std::string> metadata;  // UVC metadata nodes, listed (HIDA does not read them)
+  std::string accel, gyro;            // /sys/bus/iio/devices/iio:deviceN ("" when absent)
+  std::string serial;                 // the USB device's serial number ("" when sysfs has none)
   std::string
       usb_speed;  // Mb/s as sysfs says it ("5000": USB 3; "480": USB 2, too slow for depth + colour)
 };

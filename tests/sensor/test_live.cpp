@@ -56,6 +56,7 @@ TEST(LiveDiscovery, ListsEveryCameraWithModelSerialSpeedAndNodes) {
   EXPECT_EQ(all[0].serial, "f0245678");  // the sysfs newline dropped
   EXPECT_EQ(all[0].usb_speed, "5000");
   EXPECT_EQ(all[0].depth, "/dev/video0");
+  EXPECT_EQ(all[0].metadata, std::vector<std::string>{"/dev/video1"});
   EXPECT_FALSE(all[0].accel.empty());
   EXPECT_EQ(cam.open_fds(), 0);
   FakeCamera none;

@@ -34,8 +34,14 @@ std::string resolve_data_path(const std::string& path);
 
 // Calls `write` with a FILE* opened on a temp file next to `path`, then fsyncs and renames it
 // over `path`. On any failure (including a full disk) the temp file is removed, `path` is left
-// as it was, and hida::Error is thrown.
-void write_file_atomically(const std::string& path, const std::function<void(std::FILE*)>& write);
+// as it was, and hida::Error is thrown. Sync::later leaves out the fsync, for the many files of
+// a recording that one sync_file_system() makes durable before the list naming them is written.
+enum class Sync { now, later };
+void write_file_atomically(const std::string& path, const std::function<void(std::FILE*)>& write,
+                           Sync sync = Sync::now);
+// Everything written to the file system that holds `dir` reaches the disk (syncfs); throws
+// hida::Error naming `dir` when it cannot (a full disk shows here, as at fsync).
+void sync_file_system(const std::string& dir);
 void write_text_file_atomically(const std::string& path, const std::string& text);
 
 }  // namespace hida
