@@ -1,7 +1,7 @@
 hida_add_module(core
   SOURCES error.cpp log.cpp cli.cpp intrinsics.cpp frame.cpp pose.cpp point_cloud.cpp ply.cpp
           labels.cpp instance.cpp files.cpp settings.cpp
-  PUBLIC_LIBS Eigen3::Eigen Threads::Threads
+  PUBLIC_LIBS Eigen3::Eigen Threads::Threads nlohmann_json::nlohmann_json  # json_text.hpp
   PRIVATE_LIBS yaml-cpp CLI11::CLI11)
 target_compile_definitions(hida_core PRIVATE HIDA_VERSION="${PROJECT_VERSION}")
 # Where an installed hida finds its model (resolve_data_path).

@@ -8,8 +8,8 @@
 
 #include "hida/core/cli.hpp"
 #include "hida/core/error.hpp"
+#include "hida/core/json_text.hpp"
 #include "hida/core/labels.hpp"
-#include "json_text.hpp"
 
 namespace hida::daemon {
 

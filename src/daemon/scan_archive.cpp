@@ -6,10 +6,10 @@
 
 #include "hida/core/error.hpp"
 #include "hida/core/files.hpp"
+#include "hida/core/json_text.hpp"
 #include "hida/core/labels.hpp"
 #include "hida/core/log.hpp"
 #include "hida/wording/wording.hpp"
-#include "json_text.hpp"
 
 namespace hida::daemon {
 
