@@ -68,7 +68,7 @@ std::string control_reply(const std::string& line, const ControlHandlers& h) {
   const std::string verb = line.substr(0, space);
   const std::string rest = space == std::string::npos ? "" : line.substr(space + 1);
   if (verb == "status") return status_text(h.status());
-  if (verb == "scans") return h.archive->list_text();
+  if (verb == "scans") return rest == "json" ? h.archive->list_json() : h.archive->list_text();
   if (verb == "export") {
     int id = 0;
     if (std::sscanf(rest.c_str(), "%d", &id) != 1) return "error: usage: export N\n";

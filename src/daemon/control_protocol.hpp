@@ -1,6 +1,6 @@
 // What hidad answers on its control socket (docs/ARCHITECTURE.md, "Control socket"): one request
-// line, one reply. `status`, `scans` and `export N` are answered from the daemon's state; every
-// other line is a dialogue command, entering where spoken ones do.
+// line, one reply. `status`, `scans` (`scans json`) and `export N` are answered from the daemon's
+// state; every other line is a dialogue command, entering where spoken ones do.
 #pragma once
 
 #include <functional>

@@ -1,5 +1,8 @@
 #include "scan_archive.hpp"
 
+#include <algorithm>
+#include <chrono>
+#include <ctime>
 #include <filesystem>
 
 #include <nlohmann/json.hpp>
@@ -88,6 +91,43 @@ void drop_old_raw(const ScanStore& store, int keep) {
   }
 }
 
+// When a scan was saved: its summary.json is written once, last (an answer's top view, added
+// later, changes the folder's time but not the summary's). A folder without one (put there by
+// hand) has its own time. ISO 8601, UTC, to the second.
+std::string saved_utc(const std::filesystem::path& dir) {
+  std::error_code ec;
+  auto t = std::filesystem::last_write_time(dir / "summary.json", ec);
+  if (ec) t = std::filesystem::last_write_time(dir, ec);
+  if (ec) return "";
+  const std::time_t secs = std::chrono::system_clock::to_time_t(
+      std::chrono::time_point_cast<std::chrono::system_clock::duration>(
+          std::chrono::file_clock::to_sys(t)));
+  std::tm utc{};
+  gmtime_r(&secs, &utc);
+  char text[32];
+  std::strftime(text, sizeof text, "%FT%TZ", &utc);
+  return text;
+}
+
+// One scan for `scans json`: what list_text says, when it was saved, its files, and whether it
+// was segmented (null when its summary cannot be read).
+nlohmann::json scan_json(const SavedScan& s) {
+  std::vector<std::string> files;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(s.dir, ec))
+    files.push_back(e.path().filename().string());
+  std::sort(files.begin(), files.end());
+  nlohmann::json segmented;
+  try {
+    const auto summary =
+        nlohmann::json::parse(read_text_file(s.dir + "/summary.json", 16 << 20), nullptr, false);
+    if (summary.is_object() && summary.contains("segmented")) segmented = summary["segmented"];
+  } catch (const Error&) {}  // missing or unreadable: null
+  return {{"id", s.id},       {"path", s.dir},
+          {"bytes", s.bytes}, {"saved_utc", saved_utc(s.dir)},
+          {"files", files},   {"segmented", segmented}};
+}
+
 }  // namespace
 
 ScanArchive::ScanArchive(const Settings& settings, std::function<void(const std::string&)> notice)
@@ -156,6 +196,13 @@ std::string ScanArchive::list_text() const {
   for (const SavedScan& s : store_.list())
     out += strprintf("%d %s %llu\n", s.id, s.dir.c_str(), (unsigned long long)s.bytes);
   return out.empty() ? "no saved scans\n" : out;
+}
+
+std::string ScanArchive::list_json() const {
+  std::lock_guard lock(mutex_);
+  nlohmann::json scans = nlohmann::json::array();
+  for (const SavedScan& s : store_.list()) scans.push_back(scan_json(s));
+  return json_text(scans) + "\n";
 }
 
 std::optional<SavedScan> ScanArchive::find(int id) const {

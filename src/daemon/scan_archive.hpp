@@ -24,6 +24,9 @@ class ScanArchive {
   void save_unprocessed(const MapJob& job, const char* why);
   // "ID DIR BYTES" per scan, oldest first, or "no saved scans".
   std::string list_text() const;
+  // The same scans as one line of JSON, an array (empty when there are none): for each its id,
+  // path, bytes, saved_utc, files and segmented (docs/ARCHITECTURE.md, "Control socket").
+  std::string list_json() const;
   std::optional<SavedScan> find(int id) const;
   // Whether scans keep their raw stream, and the folder the tracking thread writes the `n`th one
   // into until the scan is saved (a temp folder of the store, removed at start if left over).

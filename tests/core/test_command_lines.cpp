@@ -70,6 +70,7 @@ TEST(CommandLines, UsageErrorsExitTwoAndNameTheTool) {
       {std::string(HIDA_EXE) + " bench track --no-such-option", "hida bench track"},
       {std::string(HIDAD_EXE) + " --no-such-option", "hidad"},
       {std::string(HIDACTL_EXE) + " --no-such-option", "hidactl"},
+      {std::string(HIDACTL_EXE) + " --json --no-such-option", "hidactl"},
   };
   for (const Case& c : cases) {
     const CommandResult r = run_command(c.command);
@@ -130,4 +131,10 @@ TEST(CommandLines, TrackJsonIsOneObjectWithTheSameAte) {
       << text.output << r.output;
   EXPECT_EQ(j["groundtruth"]["poses"], number_after(text.output, "groundtruth.txt: "));
   EXPECT_EQ(j["keyframes"], number_after(text.output, "lost, "));
+}
+
+TEST(CommandLines, HidactlJsonGoesWithScansOnly) {
+  const CommandResult r = run_command(std::string(HIDACTL_EXE) + " --json status");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("only goes with scans"), std::string::npos) << r.output;
 }

@@ -11,3 +11,4 @@ hida_add_test(test_preferences SOURCES test_preferences.cpp LIBS hida_daemon_run
 # saved scans.
 hida_add_test(test_daemon_raw SOURCES test_raw_recording.cpp
   LIBS hida_daemon_runtime hida::sensor nlohmann_json::nlohmann_json LABELS daemon threads)
+hida_add_test(test_control_protocol SOURCES test_control_protocol.cpp LIBS hida_daemon_runtime LABELS daemon)

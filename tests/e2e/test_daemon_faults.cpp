@@ -131,6 +131,7 @@ TEST(DaemonFaults, GarbageOnTheControlSocketGetsAnErrorAndSigtermStopsWithinTwoS
   // Typed commands enter the dialogue like spoken ones.
   EXPECT_TRUE(contains(d.ask("say find a chair"), "No scan yet"));
   EXPECT_EQ(d.ask("scans"), "no saved scans\n");
+  EXPECT_EQ(d.ask("scans json"), "[]\n");
   EXPECT_EQ(d.terminate(2s), 0) << d.log();
 }
 
@@ -329,6 +330,18 @@ TEST(DaemonFaults, ExportCopiesTheScanIntoTheFolderHidactlIsGiven) {
                                             "/control.sock export 7 " + dir + "/copy7");
   EXPECT_NE(missing.code, 0);
   EXPECT_TRUE(contains(missing.output, "no saved scan 7")) << missing.output;
+  // The same scan as `hidactl scans --json` lists it: a hand-made folder, so "segmented" is
+  // unknown, and only stdout (a JSON array) is parsed.
+  const CommandResult listed = run_command("{ " + std::string(HIDACTL_EXE) + " --socket " + dir +
+                                           "/control.sock scans --json 2>/dev/null; }");
+  ASSERT_EQ(listed.code, 0) << listed.output;
+  const auto scans = nlohmann::json::parse(listed.output);
+  ASSERT_EQ(scans.size(), 1u) << listed.output;
+  EXPECT_EQ(scans[0]["id"], 1);
+  EXPECT_EQ(scans[0]["path"], dir + "/state/scans/1");
+  EXPECT_EQ(scans[0]["bytes"], 7);  // "{}\n" and "ply\n"
+  EXPECT_EQ(scans[0]["files"], nlohmann::json({"cloud.ply", "summary.json"}));
+  EXPECT_TRUE(scans[0]["segmented"].is_null()) << listed.output;
   EXPECT_EQ(d.terminate(2s), 0) << d.log();
 }
 

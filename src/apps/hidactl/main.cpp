@@ -1,5 +1,6 @@
 // hidactl: talk to a running hidad over its control socket (over ssh on the wearable).
-//   hidactl status | say "find a chair" | scans | export N DIR | set range 2 | set verbosity brief
+//   hidactl status | say "find a chair" | scans [--json] | export N DIR | set range 2 |
+//   set verbosity brief
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <filesystem>
@@ -42,18 +43,26 @@ int export_scan(const std::string& socket, const std::string& id, const std::str
 
 int main(int argc, char** argv) {
   CLI::App app{
-      "Control a running hidad: status, say \"find a chair\", scans, export N DIR, "
+      "Control a running hidad: status, say \"find a chair\", scans [--json], export N DIR, "
       "set range 2, set verbosity brief|normal|detailed, set units metres|feet|steps, set rate 200, "
       "help; watch follows its events"};
   std::string socket = hida::daemon::Settings{}.control_socket;
   double timeout = 30;
   std::vector<std::string> words;
+  bool json = false;
   app.add_option("--socket", socket, "control socket of the daemon")->capture_default_str();
   app.add_option("--timeout", timeout, "seconds to wait for the answer")->capture_default_str();
   app.add_option("request", words, "the request, e.g. status")->required();
+  app.add_flag("--json", json, "with scans: the saved scans as a JSON array (status is JSON)");
+  // A usage error like any other (exit 2), thrown inside the parse.
+  app.callback([&] {
+    if (json && words != std::vector<std::string>{"scans"})
+      throw CLI::ValidationError("--json", "only goes with scans");
+  });
   HIDA_CLI_PARSE(app, argc, argv);
   std::string line;
   for (const auto& w : words) line += (line.empty() ? "" : " ") + w;
+  if (json) line = "scans json";
   try {
     if (words.size() == 3 && words[0] == "export")
       return export_scan(socket, words[1], words[2], timeout);
