@@ -331,6 +331,7 @@ void Daemon::execute(const voice::Action& a, std::string* reply) {
 void Daemon::answer_query(const voice::Action& a, std::string* reply) {
   voice::Event answer = event(voice::Event::Kind::answer);
   const std::shared_ptr<const Scene> scene = perception_->scene();
+  const log::ScanScope scope(scene ? scene->scan : 0);
   const Answer said =
       answer_command(scene.get(), tracking_->snapshot().pose, a.command, config_.guidance, speech_);
   answer.text = said.words;

@@ -124,6 +124,7 @@ void PerceptionWorker::loop(std::stop_token stop, std::shared_ptr<const nn::Mode
     }
     auto job = jobs_.pop(100ms);
     if (!job) continue;
+    const log::ScanScope scope(job->scan);
     busy_ = true;
     try {
       process(*job);
@@ -148,6 +149,7 @@ void PerceptionWorker::process(const MapJob& job) {
                             Eigen::Vector3d::UnitY());
   scene->segmentation = perception::segment(job.map, model.get(), config.perception, &down);
   scene->recognised = model != nullptr;
+  scene->scan = job.scan;
   const auto& seg = scene->segmentation;
   const auto t0 = Clock::now();
   // The model's own score thresholds (its metadata) unless the config overrides them.

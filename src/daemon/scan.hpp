@@ -38,6 +38,7 @@ struct MapJob {
   // The scan's raw stream, a complete TUM folder that the saved scan takes as raw/ ("": none).
   std::string raw_dir;
   sensor::RecordStats raw;
+  int scan = 0;  // its number since hidad started (log::ScanScope)
 };
 
 // A finished scan as the main thread uses it. Published once complete, then never changed.
@@ -45,6 +46,7 @@ struct Scene {
   perception::Segmentation segmentation;
   guidance::SceneModel model;
   bool recognised = false;  // a model ran (else geometry only)
+  int scan = 0;             // MapJob::scan
 };
 
 // Where the wearer stands when the scan ends: the last camera pose, in the floor frame.

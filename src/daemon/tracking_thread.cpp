@@ -12,8 +12,9 @@ using namespace std::chrono_literals;
 
 namespace {
 
-MapJob map_job(const tracking::Tracker& tracker) {
+MapJob map_job(const tracking::Tracker& tracker, int scan) {
   MapJob job;
+  job.scan = scan;
   job.map = tracker.map();
   job.gravity_aligned = tracker.gravity_aligned();
   job.trajectory = tracker.trajectory();
@@ -105,7 +106,7 @@ void TrackingThread::stop_scan(bool keep) {
     // Perception still works on the previous scan and the refused job is gone: the tracker
     // still holds the map, and the raw folder is still in place.
     log::warn("perception: busy, scan saved unsegmented");
-    MapJob unsegmented = map_job(*tracker_);
+    MapJob unsegmented = map_job(*tracker_, scan_);
     unsegmented.raw_dir = raw_dir;
     unsegmented.raw = raw;
     archive_.save_unprocessed(unsegmented, "perception was still busy with the previous scan");
@@ -113,7 +114,7 @@ void TrackingThread::stop_scan(bool keep) {
 }
 
 MapJob TrackingThread::finished_job() {
-  MapJob job = map_job(*tracker_);
+  MapJob job = map_job(*tracker_, scan_);
   if (raw_) {
     const auto t0 = Clock::now();
     if (auto done = raw_->finish()) {
@@ -207,6 +208,9 @@ void TrackingThread::loop(std::stop_token stop) {
       if (!sensor_) wait_for_command(lock, stop);
       command = std::exchange(command_, ScanCommand::none);
     }
+    if (command == ScanCommand::start) ++scan_;
+    // This round's lines are about the scan that runs, starts or stops in it.
+    const log::ScanScope scope(scanning_ || command == ScanCommand::start ? scan_ : 0);
     if (command == ScanCommand::start) start_scan();
     else if ((command == ScanCommand::stop_keep || command == ScanCommand::stop_discard) &&
              scanning_)
@@ -235,6 +239,7 @@ void TrackingThread::loop(std::stop_token stop) {
     imu.clear();
   }
   // Stopped mid-scan (SIGTERM, shutdown): what the wearer scanned so far is kept, unsegmented.
+  const log::ScanScope scope(scan_);
   if (scanning_ && tracker_)
     archive_.save_unprocessed(finished_job(), "the daemon stopped during the scan");
 }

@@ -66,6 +66,7 @@ class TrackingThread {
   std::unique_ptr<RawRecording> raw_;  // the scan's raw stream, from its first frame
   int raw_recordings_ = 0;             // names each one's staging folder
   bool scanning_ = false;
+  int scan_ = 0;            // the number of the last scan started (MapJob::scan)
   int coverage_count_ = 0;  // sectors seen in this scan
   bool was_lost_ = false;
   Clock::time_point fps_window_start_ = Clock::now();

@@ -7,6 +7,6 @@ target_compile_definitions(test_core PRIVATE HIDA_EXE="$<TARGET_FILE:hida>"
 add_dependencies(test_core hida hidad hidactl)
 
 hida_add_test(test_core_threads
-  SOURCES test_bounded_queue.cpp
+  SOURCES test_bounded_queue.cpp test_log.cpp
   LIBS hida::core
   LABELS core threads)
