@@ -20,10 +20,10 @@ target_link_libraries(hida_pocketsphinx INTERFACE ${POCKETSPHINX_LIBRARY} ${SPHI
 find_library(ESPEAK_NG_LIBRARY espeak-ng REQUIRED)
 
 hida_add_module(voice
-  SOURCES audio.cpp commands.cpp denoise.cpp recognizer.cpp speech.cpp alsa.cpp input.cpp dialogue.cpp settings.cpp
+  SOURCES audio.cpp commands.cpp denoise.cpp echo.cpp recognizer.cpp speech.cpp alsa.cpp input.cpp dialogue.cpp settings.cpp
   PUBLIC_LIBS hida::core Threads::Threads
   PRIVATE_LIBS hida::wording hida_pocketsphinx PkgConfig::ALSA PkgConfig::SNDFILE PkgConfig::SPEEXDSP ${ESPEAK_NG_LIBRARY})
 
 hida_add_command(listen SOURCES listen_command.cpp LIBS hida::voice hida::config)
 hida_add_command(say SOURCES say_command.cpp LIBS hida::voice)
-hida_add_bench(voice SOURCES bench_voice.cpp bench_voice_inputs.cpp LIBS hida::voice hida::config)
+hida_add_bench(voice SOURCES bench_voice.cpp bench_voice_inputs.cpp LIBS hida::voice hida::config hida::wording)

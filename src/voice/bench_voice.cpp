@@ -27,6 +27,7 @@
 #include "hida/config/config.hpp"
 #include "hida/core/error.hpp"
 #include "hida/voice/voice.hpp"
+#include "hida/wording/wording.hpp"
 #include "voice/bench_voice_inputs.hpp"
 
 namespace {
@@ -204,6 +205,73 @@ CommandRates measure_commands(const std::vector<std::string>& phrases,
     for (const auto& m : misses) std::printf("  miss: %s\n", m.c_str());
   std::sort(r.trials.begin(), r.trials.end(), [](const Trial& a, const Trial& b) {
     return std::tie(a.phrase, a.variant) < std::tie(b.phrase, b.variant);
+  });
+  return r;
+}
+
+// "Stop" and "cancel" said while HIDA speaks (its help, the longest thing it says). Its voice
+// reaches the microphone 5 ms late at the level of the wearer's speech, with a 2 ms tail: a
+// bone-conduction headset beside the microphone. The variant's noise is on top. Heard without
+// and with the echo canceller, which is given what HIDA played as its reference; the wearer
+// speaks 1.5 s into HIDA's sentence, so the canceller has had that long to adapt.
+struct BargeIn {
+  int trials = 0, heard_silent = 0, heard_raw = 0, heard_cancelled = 0;  // silent: no echo
+  double percent(int n) const { return trials ? 100.0 * n / trials : 0; }
+};
+
+BargeIn measure_barge_in(const std::vector<Variant>& variants, const RecognizerOptions& rc,
+                         const Noise& snr, int threads) {
+  const Variant hida_voice{SpeechStyle{}, 1, NoiseKind::white};
+  const Audio hida =
+      render(hida::wording::help(rc.wake_phrase), hida_voice, Noise{kNearCleanSnrDb, {}}, 0, 0);
+  const std::vector<std::string> phrases{"stop", "cancel"};
+  BargeIn r;
+  std::vector<std::unique_ptr<Recognizer>> recs;
+  for (int w = 0; w < threads; ++w) recs.push_back(std::make_unique<Recognizer>(rc));
+  std::mutex mu;
+  parallel_for(int(phrases.size() * variants.size()), threads, [&](int i, int w) {
+    const size_t p = size_t(i) / variants.size(), v = size_t(i) % variants.size();
+    size_t speech_end = 0;
+    Audio mic = render(phrases[p], variants[v], snr, 1.5, 0.8, &speech_end);
+    const Audio silent = mic;  // the same words and noise while HIDA is quiet
+    // HIDA's sentence as played (looped to the clip), and its echo at the wearer's level.
+    std::vector<int16_t> played(mic.samples.size());
+    for (size_t k = 0; k < played.size(); ++k) played[k] = hida.samples[k % hida.samples.size()];
+    std::vector<double> echo(played.size(), 0.0);
+    for (size_t k = 0; k < echo.size(); ++k)
+      for (auto [delay, gain] : {std::pair{80, 1.0}, std::pair{112, 0.3}})
+        if (k >= size_t(delay)) echo[k] += gain * played[k - size_t(delay)];
+    const size_t said = size_t(1.5 * kCaptureRate);
+    const double speech_db = rms_dbfs({mic.samples.data() + said, speech_end - said});
+    std::vector<int16_t> echo16(echo.size());
+    for (size_t k = 0; k < echo.size(); ++k)
+      echo16[k] = int16_t(std::clamp(echo[k], -32768.0, 32767.0));
+    const double echo_db = rms_dbfs(echo16);
+    const double g = std::pow(10.0, (speech_db - echo_db) / 20);
+    for (size_t k = 0; k < mic.samples.size(); ++k)
+      mic.samples[k] = int16_t(std::clamp(double(mic.samples[k]) + g * echo[k], -32768.0, 32767.0));
+    // The canceller runs all along; the recogniser listens from 0.5 s before the word, as for
+    // the other commands (a command wait that starts at the wake).
+    EchoCanceller aec;
+    Audio cleaned;
+    aec.process(mic.samples, played, cleaned.samples);
+    const auto listened = [&](const Audio& a) {
+      Audio part;
+      part.samples.assign(a.samples.begin() + long(said - kCaptureRate / 2), a.samples.end());
+      return part;
+    };
+    const UserCommand want = parse_command(phrases[p]);
+    const bool quiet =
+        parse_command(recognise_command(*recs[size_t(w)], listened(silent)).words) == want;
+    const bool raw =
+        parse_command(recognise_command(*recs[size_t(w)], listened(mic)).words) == want;
+    const bool clean =
+        parse_command(recognise_command(*recs[size_t(w)], listened(cleaned)).words) == want;
+    std::lock_guard lock(mu);
+    ++r.trials;
+    r.heard_silent += quiet;
+    r.heard_raw += raw;
+    r.heard_cancelled += clean;
   });
   return r;
 }
@@ -508,11 +576,14 @@ int run(int argc, char** argv) {
                  "measure only the command phrases containing one of these "
                  "(a quick subset while iterating; the goals need all)");
   app.add_option("--misses", g_max_misses, "command misses printed")->capture_default_str();
-  bool no_baseline = false, commands_only = false;
+  bool no_baseline = false, commands_only = false, barge_in_only = false;
   app.add_flag("--no-baseline", no_baseline,
                "skip the commands without the noise suppressor and the near-clean ones");
   app.add_flag("--commands-only", commands_only,
                "stop after the commands (no wake, false accepts, latency)");
+  app.add_flag("--barge-in", barge_in_only,
+               "measure only 'stop' and 'cancel' said while HIDA speaks, with and without the "
+               "echo canceller");
   app.add_flag("--sweep", do_sweep, "measure wake phrase x threshold candidates instead");
   app.add_option("--phrases", sweep_phrases, "sweep: wake phrases");
   app.add_option("--thresholds", sweep_thresholds, "sweep: thresholds");
@@ -539,6 +610,22 @@ int run(int argc, char** argv) {
       rc.wake_phrase.c_str(), rc.wake_threshold, rc.wake_check.value_or(NAN), n_variants,
       split.c_str(), color.c_str(), snr_db);
   const auto variants = make_variants(n_variants);
+
+  // 0. Barge-in: the commands that interrupt HIDA, said while it speaks.
+  const BargeIn barge = measure_barge_in(variants, rc, snr, threads);
+  std::printf(
+      "barge-in: 'stop' and 'cancel' x %zu variants while HIDA speaks (its echo at the speech's "
+      "level): heard %.1f %% without echo cancellation, %.1f %% with; %.1f %% while HIDA is "
+      "silent\n",
+      variants.size(), barge.percent(barge.heard_raw), barge.percent(barge.heard_cancelled),
+      barge.percent(barge.heard_silent));
+  auto print_barge_in_goal = [&] {
+    hida::cli::print_goal("barge_in_heard", barge.percent(barge.heard_cancelled), "%", ">=", 90);
+  };
+  if (barge_in_only) {
+    print_barge_in_goal();
+    return 0;
+  }
 
   // 1. Every grammar command, every variant, through the command search; the same without the
   // noise suppressor as the baseline.
@@ -590,6 +677,7 @@ int run(int argc, char** argv) {
   };
   if (commands_only) {
     std::printf("recogniser cost: commands %.3f x real time (one core)\n", cmd_rt);
+    print_barge_in_goal();
     print_command_goals();
     return 0;
   }
@@ -615,6 +703,7 @@ int run(int argc, char** argv) {
       "recogniser cost: commands %.3f x real time, keyword spotting %.3f x real time (one core each)\n",
       cmd_rt, fa.kws_real_time);
 
+  print_barge_in_goal();
   print_command_goals();
   hida::cli::print_goal("goforward_real", goforward_ok ? 1 : 0, "recognised", ">=", 1);
   hida::cli::print_goal("wake_detection", 100.0 * hits / n_variants, "%", ">=", 95);

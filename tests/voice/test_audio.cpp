@@ -265,3 +265,50 @@ TEST(NoiseSuppressor, LeavesQuietSpeechAlone) {
   }
   EXPECT_GT(snr_db(clean, out), 33);  // speech is not mistaken for noise
 }
+
+// HIDA's sentence reaches the microphone delayed, quieter and with a short tail, while the wearer
+// says "stop": the canceller takes out the echo and keeps the wearer's word.
+TEST(EchoCanceller, RemovesHidasOwnSpeechAndKeepsTheWearers) {
+  Audio played = spoken_sentence();  // HIDA, as it went to the headset: a sentence, then again
+  const size_t first_sentence = played.samples.size();
+  played.samples.insert(played.samples.end(), played.samples.begin(), played.samples.end());
+  const Audio stop = resample(synthesize("stop", {"en-us+f3", 150, 60}), kCaptureRate);
+  const size_t said_at = played.samples.size() - stop.samples.size() - kCaptureRate;
+  std::vector<double> echo(played.samples.size(), 0.0);
+  for (size_t i = 0; i < echo.size(); ++i)  // 5 ms late at half the level, a 2 ms tail
+    for (auto [delay, gain] : {std::pair{80, 0.5}, std::pair{112, 0.15}})
+      if (i >= size_t(delay)) echo[i] += gain * played.samples[i - size_t(delay)];
+  std::vector<int16_t> mic(echo.size()), wearer(echo.size(), 0);
+  for (size_t i = 0; i < stop.samples.size(); ++i) wearer[said_at + i] = stop.samples[i];
+  for (size_t i = 0; i < mic.size(); ++i) mic[i] = int16_t(std::lround(echo[i]) + wearer[i]);
+
+  EchoCanceller aec;
+  std::vector<int16_t> out, part;
+  for (size_t i = 0; i < mic.size(); i += 333) {  // uneven chunks, as audio arrives
+    const size_t n = std::min<size_t>(333, mic.size() - i);
+    aec.process({mic.data() + i, n}, {played.samples.data() + i, n}, part);
+    out.insert(out.end(), part.begin(), part.end());
+  }
+  ASSERT_GE(out.size(), mic.size() - 160);
+  // After the first sentence (the filter adapting on it), up to the wearer's word: what is left
+  // of the echo, against the echo itself.
+  auto energy = [](const std::vector<int16_t>& x, size_t a, size_t b) {
+    double e = 0;
+    for (size_t i = a; i < b; ++i) e += double(x[i]) * x[i];
+    return e;
+  };
+  const size_t from = first_sentence, to = said_at;
+  ASSERT_LT(from, to);
+  const double echo_db = 10 * std::log10(energy(mic, from, to) / energy(out, from, to));
+  EXPECT_GT(echo_db, 15) << "echo only " << echo_db << " dB lower";
+  // The wearer's word comes through: most of its energy is still there.
+  std::vector<int16_t> residual(out.size());
+  const size_t end = said_at + stop.samples.size();
+  for (size_t i = said_at; i < end; ++i) residual[i] = int16_t(out[i] - wearer[i]);
+  const double word_db =
+      10 * std::log10(energy(wearer, said_at, end) / energy(residual, said_at, end));
+  EXPECT_GT(word_db, 6);
+  std::printf("echo %.1f dB lower; the wearer's word %.1f dB above what is left of the echo\n",
+              echo_db, word_db);
+  EXPECT_THROW(aec.process({mic.data(), 10}, {mic.data(), 9}, part), hida::Error);
+}

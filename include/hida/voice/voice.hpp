@@ -22,6 +22,7 @@
 
 struct sf_private_tag;         // libsndfile's SNDFILE (WavFileSink)
 struct SpeexPreprocessState_;  // speexdsp's SpeexPreprocessState (NoiseSuppressor)
+struct SpeexEchoState_;        // speexdsp's SpeexEchoState (EchoCanceller)
 
 namespace hida::voice {
 
@@ -54,6 +55,27 @@ void add_noise(Audio& audio, double snr_db, uint64_t seed, NoiseColor color = No
 // recordings, resampled by the caller) from a random point, looped, summed.
 void add_babble(Audio& audio, double snr_db, uint64_t seed, std::span<const Audio> talkers,
                 int voices = 4);
+
+// Echo cancellation for barge-in (speexdsp's adaptive MDF filter): HIDA's own speech, as it went
+// to the headset, is taken out of the microphone, so that "stop" is heard while HIDA talks. The
+// microphone and the reference are the same stretch of time at 16 kHz; the filter learns the
+// path between them (delay, level, the headset's coupling) up to `tail_ms` long. Output sample i
+// is input sample i (no delay); a partial 10 ms frame waits for the next call.
+class EchoCanceller {
+ public:
+  explicit EchoCanceller(int tail_ms = 128);
+  ~EchoCanceller();
+  EchoCanceller(const EchoCanceller&) = delete;
+  EchoCanceller& operator=(const EchoCanceller&) = delete;
+  // Appends to `out` (cleared first) the cleaned microphone for every complete frame; `mic` and
+  // `played` must have the same length (played: zeros while HIDA is silent).
+  void process(std::span<const int16_t> mic, std::span<const int16_t> played,
+               std::vector<int16_t>& out);
+
+ private:
+  ::SpeexEchoState_* state_;
+  std::vector<int16_t> mic_, played_;  // a partial frame of each
+};
 
 // Streaming noise suppression for 16 kHz speech (speexdsp's preprocessor, denoising only):
 // noise is lowered, speech kept. Output sample i is input sample i, given once the input is
