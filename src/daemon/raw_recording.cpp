@@ -69,6 +69,11 @@ std::optional<RawRecording::Done> RawRecording::finish() {
     log::error("scan: raw recording not kept: %s", error_.c_str());
     return std::nullopt;
   }
+  if (stats_->frames == 0) {  // the CPU was never idle during the scan
+    log::notice("scan: raw recording not kept: none of its %lld frames was written",
+                (long long)added_);
+    return std::nullopt;
+  }
   owned_by_caller_ = true;
   Done done{dir_, *stats_};
   done.stats.dropped = added_ - done.stats.frames;  // given and not kept, however it was lost

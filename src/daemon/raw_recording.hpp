@@ -28,7 +28,8 @@ class RawRecording {
   // Ends the recording promptly: the writer finishes the frame it is on, leaves out those still
   // queued (counted as dropped with the others it could not keep) and writes the lists. Returns
   // the folder, now a complete recording that the caller owns, with what it holds; nullopt
-  // (logged, folder deleted) when the writing failed, a full disk for one.
+  // (logged, folder deleted) when the writing failed (a full disk) or kept no frame (a CPU that
+  // was never idle during the scan).
   struct Done {
     std::string dir;
     sensor::RecordStats stats;

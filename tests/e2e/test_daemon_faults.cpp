@@ -244,8 +244,9 @@ TEST(DaemonFaults, SigtermMidScanStopsWithinTwoSecondsAndKeepsWhatWasScanned) {
   EXPECT_TRUE(contains(summary, "\"segmented\": false")) << summary;
   EXPECT_GT(fs::file_size(saved + "/cloud.ply"), 100000u);  // thousands of fused points
   EXPECT_GT(fs::file_size(saved + "/trajectory.txt"), 0u);
-  EXPECT_TRUE(contains(summary, "\"raw\"")) << summary;  // and the raw stream, to replay it
-  EXPECT_TRUE(fs::exists(saved + "/raw/depth.txt"));
+  // And the raw stream, to replay it, unless the CPU was never idle enough to write a frame.
+  if (contains(summary, "\"raw\"")) EXPECT_TRUE(fs::exists(saved + "/raw/depth.txt"));
+  else EXPECT_TRUE(contains(d.log(), "raw recording not kept: none of its")) << d.log();
 }
 
 TEST(DaemonFaults, SighupWithAMissingModelKeepsTheWorkingModelAndConfiguration) {

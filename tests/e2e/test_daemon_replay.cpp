@@ -152,8 +152,13 @@ TEST(DaemonReplay, RunsTheWholeWearCycle) {
 
   // Its raw stream is kept beside it (daemon.keep_raw_scans), a recording `hida replay` reads:
   // every frame the tracker was given, less those counted as dropped. Its writer runs only when
-  // the CPU is otherwise idle, so on a loaded machine it may keep few.
-  ASSERT_TRUE(summary.contains("raw")) << summary.dump(1);
+  // the CPU is otherwise idle, so on a loaded machine it may keep few, or none: then there is no
+  // raw/ and the journal says so (RawRecording's own tests replay one whatever the load).
+  if (!summary.contains("raw")) {
+    EXPECT_TRUE(contains(log, "raw recording not kept: none of its")) << log;
+    EXPECT_FALSE(fs::exists(c.dir + "/state/scans/1/raw"));
+    return;
+  }
   const int raw_frames = summary["raw"]["frames"].get<int>();
   EXPECT_EQ(raw_frames + summary["raw"]["dropped"].get<int>(), int(trajectory.size()));
   EXPECT_GT(raw_frames, 0);
