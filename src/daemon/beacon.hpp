@@ -39,7 +39,7 @@ class Beacon {
  private:
   std::shared_ptr<const Scene> scene_;
   int object_ = -1;
-  std::string target_;
+  std::string target_;  // outlives scene_: the journal names it once the beacon has ended
   double started_s_ = 0, last_update_s_ = -1e9;
   int updates_ = 0;
   double lost_since_s_ = -1;
