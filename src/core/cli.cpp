@@ -4,6 +4,7 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <exception>
@@ -64,6 +65,29 @@ ProcessMemory process_memory() {
   if (getrusage(RUSAGE_SELF, &ru) == 0)
     m.peak_mb = double(ru.ru_maxrss) / 1024;  // ru_maxrss is in KiB
   return m;
+}
+
+Progress::Progress(std::string label, int64_t total, std::string unit)
+    : label_(std::move(label)), unit_(std::move(unit)), total_(total), shown_(isatty(2) == 1) {}
+
+Progress::~Progress() {
+  if (shown_ && done_ > 0) std::fputs("\r\033[K", stderr);  // erase the line
+}
+
+void Progress::advance(int64_t n) {
+  const int64_t done = done_ += n;
+  if (!shown_) return;
+  const int64_t now = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                          std::chrono::steady_clock::now().time_since_epoch())
+                          .count();
+  int64_t due = next_draw_ns_.load();
+  // One thread draws per 200 ms: the one that moves the deadline on.
+  if (now < due || !next_draw_ns_.compare_exchange_strong(due, now + 200'000'000)) return;
+  if (total_ > 0)
+    std::fprintf(stderr, "\r\033[K%s: %lld/%lld %s (%.0f %%)", label_.c_str(), (long long)done,
+                 (long long)total_, unit_.c_str(), 100.0 * double(done) / double(total_));
+  else std::fprintf(stderr, "\r\033[K%s: %lld %s", label_.c_str(), (long long)done, unit_.c_str());
+  std::fflush(stderr);
 }
 
 }  // namespace hida::cli

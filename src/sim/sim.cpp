@@ -251,7 +251,8 @@ void write_recording(const Recording& rec, const std::string& dir) {
                  fuse_ground_truth(rec, 0.02));
 }
 
-void simulate_to_folder(const SimOptions& options, const std::string& dir) {
+void simulate_to_folder(const SimOptions& options, const std::string& dir,
+                        const std::function<void()>& frame_written) {
   validate(options);
   const sensor::TumWriter out(dir);
   const Room room = generate_room(options.seed, options.furniture);
@@ -275,6 +276,7 @@ void simulate_to_folder(const SimOptions& options, const std::string& dir) {
         f.sequence = uint64_t(i);
         out.write_frame(f);
         if (i % stride == 0) fusers[size_t(t)].add(f, instance, pose.world_from_sensor);
+        if (frame_written) frame_written();
       } catch (...) {
         if (!failed.exchange(true)) error = std::current_exception();
       }

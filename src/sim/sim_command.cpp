@@ -48,14 +48,18 @@ int run(int argc, char** argv) {
   hida::sim::validate(o);
 
   const auto t0 = std::chrono::steady_clock::now();
-  hida::sim::simulate_to_folder(o, out);
+  const int frames = int(o.duration_s * o.fps + 1e-9);
+  {
+    hida::cli::Progress progress("hida sim", frames, "frames");
+    hida::sim::simulate_to_folder(o, out, [&] { progress.advance(); });
+  }
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const hida::sim::Room room = hida::sim::generate_room(o.seed, o.furniture);
   const Eigen::AlignedBox3d b = room.bounds();
   std::printf(
       "hida sim: %s, %zu objects, %.1f x %.1f m, %s path: %d frames %dx%d in %.1f s -> %s\n",
-      room.kind.c_str(), room.objects.size(), b.sizes().x(), b.sizes().y(), o.path.c_str(),
-      int(o.duration_s * o.fps + 1e-9), w, h, s, out.c_str());
+      room.kind.c_str(), room.objects.size(), b.sizes().x(), b.sizes().y(), o.path.c_str(), frames,
+      w, h, s, out.c_str());
   return 0;
 }
 

@@ -44,19 +44,24 @@ int run(int argc, char** argv) {
   std::vector<hida::ImuSample> imu;
   int64_t frames = 0, lost = 0;
   double seconds = 0;
-  for (; max_frames < 0 || frames < max_frames;) {
-    imu.clear();
-    const auto status = src->read(frame, imu, std::chrono::milliseconds(2000));
-    if (status == hida::sensor::ReadStatus::end) break;
-    if (status == hida::sensor::ReadStatus::timeout) continue;
-    if (status == hida::sensor::ReadStatus::fault)
-      hida::fail("%s: %s", source.c_str(), src->last_fault().c_str());
-    const auto t0 = std::chrono::steady_clock::now();
-    tracker.track(
-        frame, no_imu ? std::span<const hida::ImuSample>() : std::span<const hida::ImuSample>(imu));
-    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    ++frames;
-    lost += tracker.quality().lost;
+  {  // the progress line is erased before the results are printed
+    hida::cli::Progress progress("hida track", max_frames >= 0 ? max_frames : info.frame_count,
+                                 "frames");
+    for (; max_frames < 0 || frames < max_frames;) {
+      imu.clear();
+      const auto status = src->read(frame, imu, std::chrono::milliseconds(2000));
+      if (status == hida::sensor::ReadStatus::end) break;
+      if (status == hida::sensor::ReadStatus::timeout) continue;
+      if (status == hida::sensor::ReadStatus::fault)
+        hida::fail("%s: %s", source.c_str(), src->last_fault().c_str());
+      const auto t0 = std::chrono::steady_clock::now();
+      tracker.track(frame, no_imu ? std::span<const hida::ImuSample>()
+                                  : std::span<const hida::ImuSample>(imu));
+      seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      ++frames;
+      lost += tracker.quality().lost;
+      progress.advance();
+    }
   }
   if (frames == 0) hida::fail("%s: no frames", source.c_str());
   tracker.close_loop();

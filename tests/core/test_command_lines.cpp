@@ -133,6 +133,20 @@ TEST(CommandLines, TrackJsonIsOneObjectWithTheSameAte) {
   EXPECT_EQ(j["keyframes"], number_after(text.output, "lost, "));
 }
 
+// A long command shows its progress on stderr when that is a terminal (here a pseudo-terminal
+// from util-linux's script), and nothing of it in a pipe or a log.
+TEST(CommandLines, ProgressShowsOnATerminalOnly) {
+  const std::string track = std::string(HIDA_EXE) + " track " + recording() +
+                            " --out " HIDA_TEST_TMP "/progress-track.txt";
+  const CommandResult piped = run_command(track);
+  ASSERT_EQ(piped.code, 0) << piped.output;
+  EXPECT_EQ(piped.output.find("hida track: "), std::string::npos) << piped.output;
+  const CommandResult tty = run_command("script -qec '" + track + "' /dev/null");
+  ASSERT_EQ(tty.code, 0) << tty.output;
+  EXPECT_NE(tty.output.find("hida track: 1/30 frames"), std::string::npos) << tty.output;
+  EXPECT_NE(tty.output.find("\033[K"), std::string::npos) << tty.output;  // drawn in place
+}
+
 TEST(CommandLines, HidactlJsonGoesWithScansOnly) {
   const CommandResult r = run_command(std::string(HIDACTL_EXE) + " --json status");
   EXPECT_EQ(r.code, 2) << r.output;

@@ -5,6 +5,10 @@
 // in a source registered with hida_add_command() (cmake/HidaModule.cmake).
 #pragma once
 
+#include <atomic>
+#include <cstdint>
+#include <string>
+
 namespace CLI {
 class App;
 }
@@ -40,6 +44,27 @@ int run_guarded(const Command& command, int argc, char** argv);
 //   goal <name>: <value> <unit> (target <op> <target>) ok|short
 // op is ">=" or "<=".
 void print_goal(const char* name, double value, const char* unit, const char* op, double target);
+
+// A progress line on stderr while a long command runs ("hida sim: 240/600 frames"), only when
+// stderr is a terminal: a pipe, a file or the journal gets none of it. Redrawn in place at most
+// five times a second and erased when the Progress ends, so the command's own output stays as it
+// was. advance() may be called from any thread.
+class Progress {
+ public:
+  Progress(std::string label, int64_t total, std::string unit);  // total <= 0: not known
+  ~Progress();
+  Progress(const Progress&) = delete;
+  Progress& operator=(const Progress&) = delete;
+  void advance(int64_t n = 1);
+  bool shown() const { return shown_; }  // stderr is a terminal
+
+ private:
+  const std::string label_, unit_;
+  const int64_t total_;
+  const bool shown_;
+  std::atomic<int64_t> done_{0};
+  std::atomic<int64_t> next_draw_ns_{0};  // steady clock; the first advance() draws
+};
 
 // This process's memory in MB: resident now and the peak so far (for `hidactl status`, the soak
 // and the benches).

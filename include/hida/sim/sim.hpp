@@ -10,6 +10,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -163,6 +164,8 @@ void write_recording(const Recording&, const std::string& dir);
 
 // simulate() + write_recording() with bounded memory (frames are written as they are
 // rendered); the files are byte-identical to write_recording(simulate(options), dir).
-void simulate_to_folder(const SimOptions&, const std::string& dir);
+// `frame_written` is called once per frame, from the rendering threads.
+void simulate_to_folder(const SimOptions&, const std::string& dir,
+                        const std::function<void()>& frame_written = {});
 
 }  // namespace hida::sim
