@@ -13,6 +13,10 @@ namespace {
 constexpr double kPivotMemory = 0.95;
 // The belt prior's weight (fit_pivot): some fifty frames of a brisk turn's (I - R)^2.
 constexpr double kBeltPrior = 0.1;
+// Horizontal speed (m/s) beyond which the wearer walks: the simulated walks go at 0.5-1 m/s,
+// while the sway of a turn on the spot passed 0.1 m/s on a tuning spin (seed 208). Walks
+// measured the same at 0.1 and 0.25.
+constexpr double kWalkingSpeed = 0.25;
 
 }  // namespace
 
@@ -49,12 +53,28 @@ void MotionModel::update(const Eigen::Isometry3d& pose, const Eigen::Isometry3d&
   if (w.norm() > 0) turn_moment += w * w.transpose() / w.norm();
 }
 
-Eigen::Isometry3d MotionModel::predict(const Eigen::Isometry3d& pose, double dt, bool have_gyro,
-                                       const Eigen::Matrix3d& gyro_R, bool walking) const {
+Eigen::Isometry3d MotionModel::turn(double dt, bool have_gyro,
+                                    const Eigen::Matrix3d& gyro_R) const {
   Eigen::Isometry3d delta = Eigen::Isometry3d::Identity();
   delta.linear() = have_gyro ? gyro_R : rotation_from_vector(velocity_r * dt);
   delta.translation() = (Eigen::Matrix3d::Identity() - delta.linear()) * pivot;
-  if (walking) delta.translation() += velocity_t * dt;
+  return delta;
+}
+
+Eigen::Isometry3d MotionModel::predict(const Eigen::Isometry3d& pose, double dt, bool have_gyro,
+                                       const Eigen::Matrix3d& gyro_R) const {
+  Eigen::Isometry3d delta = turn(dt, have_gyro, gyro_R);
+  delta.translation() += velocity_t * dt;
+  return pose * delta;
+}
+
+Eigen::Isometry3d MotionModel::anchor(const Eigen::Isometry3d& pose, double dt, bool have_gyro,
+                                      const Eigen::Matrix3d& gyro_R,
+                                      const Eigen::Vector3d& up) const {
+  Eigen::Isometry3d delta = turn(dt, have_gyro, gyro_R);
+  const Eigen::Vector3d a = pose.linear().transpose() * up;  // camera frame
+  const Eigen::Vector3d horizontal = velocity_t - velocity_t.dot(a) * a;
+  if (horizontal.norm() > kWalkingSpeed) delta.translation() += horizontal * dt;
   return pose * delta;
 }
 

@@ -19,9 +19,10 @@ inline constexpr double kBeltLever = 0.15;
 // A belt-worn camera turns about the wearer's body: the point `pivot` (camera frame) stays put,
 // so a turn R moves the camera by t = (I - R) pivot. The pivot is the least-squares fit of the
 // recent good frames (exponentially forgotten); what that leaves is walking, a smoothed
-// velocity. Depth-only ICP cannot see a slide along a bare wall and floor, and there the model,
-// not a noisy velocity, is what the prediction keeps. `up` (world frame) is the world's up as the
-// tracker knows it: gravity's, or the first camera's -y.
+// velocity. Depth-only ICP cannot see a slide along a bare wall and floor, and there the model
+// is what the prediction keeps (anchor()): the turn on the spot, and the stride while walking.
+// `up` (world frame) is the world's up as the tracker knows it: gravity's, or the first camera's
+// -y.
 struct MotionModel {
   Eigen::Matrix3d pivot_A = Eigen::Matrix3d::Zero();
   Eigen::Vector3d pivot_b = Eigen::Vector3d::Zero(), pivot{0, 0, -kBeltLever};
@@ -40,12 +41,18 @@ struct MotionModel {
   void stop() { velocity_t.setZero(), velocity_r.setZero(); }
 
   // The pose `dt` after `pose`: the gyro's rotation `gyro_R` when `have_gyro`, else constant
-  // angular velocity; the turn's translation (I - R) pivot, plus the smoothed walking velocity
-  // when `walking`. ICP starts from the walking prediction but holds directions the geometry
-  // leaves free at the standing one: a velocity kept there would be measured back by the next
-  // frame and slide on for ever.
+  // angular velocity; the turn's translation (I - R) pivot, plus the smoothed walking velocity.
+  // ICP starts there.
   Eigen::Isometry3d predict(const Eigen::Isometry3d& pose, double dt, bool have_gyro,
-                            const Eigen::Matrix3d& gyro_R, bool walking) const;
+                            const Eigen::Matrix3d& gyro_R) const;
+  // Where ICP holds the directions the geometry leaves free: the same turn, and the walking
+  // velocity's horizontal part (across `up`, world frame) only while the wearer walks. On the
+  // spot the velocity is sway, and kept there it would be measured back by the next frame and
+  // slide on for ever; but held still, a walk past a bare wall and floor lost the stride (18 cm
+  // in 0.6 s on a tuning walk). Nor is the height carried on: the smoothed velocity's vertical
+  // part is the belt's bob, a step's +-2 cm swing that it extrapolates the wrong way.
+  Eigen::Isometry3d anchor(const Eigen::Isometry3d& pose, double dt, bool have_gyro,
+                           const Eigen::Matrix3d& gyro_R, const Eigen::Vector3d& up) const;
 
   // Whether `measured` is motion from `predicted`, not a wrong minimum. `elapsed_s`: since the
   // last good frame; `have_gyro`: the prediction turned with the gyro.
@@ -60,6 +67,10 @@ struct MotionModel {
   // body_axis()) through the pivot.
   Eigen::Isometry3d turned(const Eigen::Isometry3d& world_from_camera, double yaw,
                            const Eigen::Vector3d& axis) const;
+
+ private:
+  // The camera's motion over `dt` from the turn alone: its rotation and (I - R) pivot.
+  Eigen::Isometry3d turn(double dt, bool have_gyro, const Eigen::Matrix3d& gyro_R) const;
 };
 
 }  // namespace hida::tracking

@@ -158,13 +158,12 @@ Pose Tracker::Impl::track(const DepthFrame& frame, std::span<const ImuSample> im
     started = true;
     first_time_ns = t_ns;
   } else {
-    const Eigen::Isometry3d predicted = motion.predict(pose, dt, have_gyro, gyro_R, true);
+    const Eigen::Isometry3d predicted = motion.predict(pose, dt, have_gyro, gyro_R);
     if (usable && reference >= 0 && !lost_mode) {
       const Keyframe& kf = graph.keyframes[size_t(reference)];
-      const Eigen::Isometry3d standing = motion.predict(pose, dt, have_gyro, gyro_R, false);
+      const Eigen::Isometry3d held = motion.anchor(pose, dt, have_gyro, gyro_R, up);
       r = align(src, *graph.pyramid_of(reference), kf.world_from_camera.inverse() * predicted,
-                kf.world_from_camera.inverse() * standing,
-                icp_options_at(src, kf.world_from_camera));
+                kf.world_from_camera.inverse() * held, icp_options_at(src, kf.world_from_camera));
       const Eigen::Isometry3d measured = kf.world_from_camera * r.target_from_source;
       ok = good(r) && motion.plausible(measured, predicted, dt, have_gyro_now);
     }
