@@ -152,8 +152,8 @@ const char* verdict(bool ok) { return ok ? "ok" : "short"; }
 int run(int argc, char** argv) {
   CLI::App app{
       "Tracking benchmark: speed, memory, accuracy, and Open3D RGB-D odometry as the peer"};
-  // The tracker's parameters were tuned on the spins and walks of seeds 1-3: accuracy counts only
-  // on seeds no tuning saw, from 101 on.
+  // The tracker's parameters were tuned on the spins and walks of seeds 1-3 and 201-230: accuracy
+  // counts only on seeds no tuning saw, from 101 on.
   int spins = 20, walks = 10, first_seed = 101, peer_frames = 40;
   bool quick = false;
   app.add_option("--spins", spins, "simulated spins at 640x480")
@@ -162,7 +162,8 @@ int run(int argc, char** argv) {
   app.add_option("--walks", walks, "simulated walks at 640x480")
       ->check(CLI::Range(1, 100))
       ->capture_default_str();
-  app.add_option("--first-seed", first_seed, "the first simulated room (1-3: the tuning seeds)")
+  app.add_option("--first-seed", first_seed,
+                 "the first simulated room (1-3 and 201-230: the tuning seeds)")
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
   app.add_option("--peer-frames", peer_frames,
@@ -175,10 +176,14 @@ int run(int argc, char** argv) {
   const fs::path tmp = fs::temp_directory_path() / strprintf("hida-bench-track-%d", int(getpid()));
   fs::create_directories(tmp);
 
-  std::printf(
-      "hida bench track (single thread; sim: 20 s, 30 Hz, noise on; seeds %d..%d%s)\n\n",
-      first_seed, first_seed + std::max(spins, walks) - 1,
-      first_seed > 3 ? ", held out from tuning (seeds 1-3)" : ", INCLUDING THE TUNING SEEDS 1-3");
+  const int last_seed = first_seed + std::max(spins, walks) - 1;
+  auto tuned_on = [](int seed) { return seed <= 3 || (seed >= 201 && seed <= 230); };
+  bool held_out = true;
+  for (int seed = first_seed; seed <= last_seed; ++seed) held_out = held_out && !tuned_on(seed);
+  std::printf("hida bench track (single thread; sim: 20 s, 30 Hz, noise on; seeds %d..%d%s)\n\n",
+              first_seed, last_seed,
+              held_out ? ", held out from tuning (seeds 1-3 and 201-230)"
+                       : ", INCLUDING TUNING SEEDS (1-3 and 201-230)");
   double fps = 0, cpu_fps = 0, worst_yaw = 0;
   std::vector<double> spin_ate, walk_ate;  // 640x480
   int lost_frames = 0, loop_closures = 0;
@@ -293,7 +298,7 @@ int run(int argc, char** argv) {
   fs::remove_all(tmp);
 
   std::printf("\n");
-  const char* which = first_seed > 3 ? "held-out" : "tuning-seed";
+  const char* which = held_out ? "held-out" : "tuning-seed";
   // One core's worth: thread CPU time, which background load does not inflate; wall beside it.
   std::printf("goal track_fps_640x480: %.1f fps of thread CPU, wall %.1f (target >= 60) %s\n",
               cpu_fps, fps, verdict(cpu_fps >= 60));
