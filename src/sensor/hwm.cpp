@@ -169,12 +169,8 @@ D400Calibration parse_d400_coefficients(std::span<const uint8_t> t, int width, i
     fail("D400 coefficients table: CRC-32 %08x, the bytes give %08x", stored, computed);
 
   const RectResolution* entry = &kRectResolutions[0];  // 1920x1080: scaled for other sizes
-  bool exact = false;
   for (const RectResolution& r : kRectResolutions)
-    if (r.width == width && r.height == height) {
-      entry = &r;
-      exact = true;
-    }
+    if (r.width == width && r.height == height) entry = &r;
   const uint8_t* p = t.data() + kRectAt + size_t(entry->index) * 16;
   float fx = getf(p), fy = getf(p + 4), px = getf(p + 8), py = getf(p + 12);
   // DS5U units leave the table unset (fx == fy and ppx == ppy); librealsense then assumes an
@@ -189,8 +185,8 @@ D400Calibration parse_d400_coefficients(std::span<const uint8_t> t, int width, i
   CameraIntrinsics& k = cal.intrinsics;
   k.width = width;
   k.height = height;
-  const double sx = exact ? 1.0 : double(width) / entry->width;
-  const double sy = exact ? 1.0 : double(height) / entry->height;
+  // An entry of the asked size scales by exactly 1.
+  const double sx = double(width) / entry->width, sy = double(height) / entry->height;
   k.fx = fx * sx;
   k.fy = fy * sy;
   k.cx = px * sx;
